@@ -1,0 +1,78 @@
+"""Issue 2: both keyframes stand flat on the floor and are held still by a joint PD."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from wbmc.model import SOLE_SITES, Coman
+from wbmc.support import (
+    FOOT_GEOMS,
+    box_sole_corners,
+    convex_hull,
+    distance_to_edge_along,
+    signed_distance_inside,
+)
+
+KEYFRAMES = ("stand", "bent_knees")
+
+
+def at_keyframe(coman: Coman, key: str) -> mujoco.MjData:
+    data = mujoco.MjData(coman.mj)
+    mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(key).id)
+    mujoco.mj_forward(coman.mj, data)
+    return data
+
+
+def test_support_polygon_helpers() -> None:
+    square = convex_hull(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]]))
+    assert len(square) == 4
+    assert signed_distance_inside([0.5, 0.5], square) == pytest.approx(0.5)
+    assert signed_distance_inside([1.5, 0.5], square) == pytest.approx(-0.5)
+    assert distance_to_edge_along([0.25, 0.5], square, [1, 0]) == pytest.approx(0.75)
+    assert distance_to_edge_along([0.5, 0.5], square, [1, 1]) == pytest.approx(np.sqrt(0.5))
+
+
+@pytest.mark.parametrize("key", KEYFRAMES)
+def test_keyframe_feet_flat_and_com_inside(coman: Coman, key: str) -> None:
+    data = at_keyframe(coman, key)
+    for site in SOLE_SITES:
+        assert abs(data.site(site).xpos[2]) < 2e-3, site
+        tilt = np.degrees(np.arccos(np.clip(data.site(site).xmat.reshape(3, 3)[2, 2], -1, 1)))
+        assert tilt < 1.0, (site, tilt)
+    corners = np.vstack([box_sole_corners(coman.mj, data, g) for g in FOOT_GEOMS])
+    assert np.all(np.abs(corners[:, 2]) < 2e-3)
+    hull = convex_hull(corners)
+    com = data.subtree_com[coman.mj.body("Waist").id]
+    assert signed_distance_inside(com, hull) > 0.01  # at least 1 cm inside the polygon
+
+
+@pytest.mark.parametrize("key", KEYFRAMES)
+def test_keyframe_held_by_joint_pd(coman: Coman, key: str) -> None:
+    """A stiff joint PD holds the keyframe 2 s: no sole slides 2 mm, no foot lifts."""
+    model = coman.mj
+    data = at_keyframe(coman, key)
+    q_ref = data.qpos[coman.mj_qpos_idx].copy()
+    sole_start = {s: data.site(s).xpos.copy() for s in SOLE_SITES}
+    floor = model.geom("floor").id
+    foot_ids = {model.geom(g).id for g in FOOT_GEOMS}
+    kp, kd = 400.0, 4.0  # [N m/rad], [N m s/rad]
+    for _ in range(int(2.0 / model.opt.timestep)):
+        tau = kp * (q_ref - data.qpos[coman.mj_qpos_idx]) - kd * data.qvel[coman.mj_dof_idx]
+        data.ctrl[:] = coman.ctrl_from_tau(tau)
+        mujoco.mj_step(model, data)
+        touching = {
+            int(c.geom[0] + c.geom[1] - floor)
+            for c in data.contact[: data.ncon]
+            if floor in (c.geom[0], c.geom[1])
+        }
+        if data.time > 0.02:  # the feet start exactly on the floor, contact forms in a tick
+            assert foot_ids <= touching, f"a foot lifted at t={data.time:.3f}s"
+        for s in SOLE_SITES:
+            assert data.site(s).xpos[2] < 1e-3, f"{s} rose at t={data.time:.3f}s"
+    for s in SOLE_SITES:
+        slide = np.linalg.norm(data.site(s).xpos[:2] - sole_start[s][:2])
+        assert slide < 2e-3, (s, slide)
+        assert abs(data.site(s).xpos[2]) < 2e-3
+    assert np.all(np.isfinite(data.qpos))
