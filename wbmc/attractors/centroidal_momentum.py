@@ -1,0 +1,83 @@
+"""LMomCOM and AMomCOM: linear and angular centroidal momentum attractors (Eqs. 9-12).
+
+``h_g = A_g(q) v`` (pinocchio's centroidal map: linear rows 0-2, angular rows 3-5, about the
+CoM in world axes). The paper's ``-k d|h - h_ref| / dv = -k A^T (h - h_ref) / |h - h_ref|`` is
+a unit vector with a constant magnitude that chatters at zero, so two readings are offered:
+
+- ``"smooth_norm"`` (default): the paper's form with ``|x|`` smoothed to ``sqrt(|x|^2 + eps^2)``,
+  ``f = -k A^T (h - h_ref) / sqrt(|h - h_ref|^2 + eps^2)``: the paper's bounded push far
+  from the reference, a linear damper within eps of it.
+- ``"squared"``: gradient of ``|h - h_ref|^2 / 2``, ``f = -k A^T (h - h_ref)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Literal
+
+import numpy as np
+
+from wbmc.attractors.base import Attractor
+from wbmc.state import RobotState
+
+MomentumForm = Literal["smooth_norm", "squared"]
+MOMENTUM_FORMS = ("smooth_norm", "squared")
+
+
+def momentum_attractor_force(
+    rows: np.ndarray, error: np.ndarray, gain: float, form: str, eps: float
+) -> np.ndarray:
+    """``-k d phi(|error|) / dv`` for the momentum ``rows @ v`` (3 x nv) off its reference."""
+    if form == "squared":
+        return -gain * (rows.T @ error)
+    if form == "smooth_norm":
+        return -gain * (rows.T @ error) / np.sqrt(error @ error + eps * eps)
+    raise ValueError(f"form must be one of {MOMENTUM_FORMS}, got {form!r}")
+
+
+@dataclass
+class LinearMomentum(Attractor):
+    """LMomCOM (Eq. 11): attracts ``h_lin = m v_com`` to ``m v_ref`` (the gait velocity).
+
+    Attributes:
+        gain: k_LMC.
+        v_ref: reference CoM velocity, world frame [m/s] (``h_ref = m v_ref``).
+        form: ``"smooth_norm"`` or ``"squared"`` (module docstring).
+        eps: smoothing of the norm [kg m/s].
+    """
+
+    kind: ClassVar[str] = "lin_mom_com"
+    weight: float = 1.0
+    gain: float = 1.0
+    v_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [m/s]
+    form: MomentumForm = "smooth_norm"
+    eps: float = 0.05  # [kg m/s]
+
+    def reference(self, state: RobotState) -> np.ndarray:
+        return state.coman.total_mass * np.asarray(self.v_ref, dtype=float)
+
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        error = state.hg[:3] - self.reference(state)
+        return momentum_attractor_force(state.ag[:3], error, self.gain, self.form, self.eps)
+
+
+@dataclass
+class AngularMomentum(Attractor):
+    """AMomCOM (Eq. 12): attracts the angular momentum about the CoM to ``l_ref`` (zero).
+
+    Attributes:
+        gain: k_AMC.
+        l_ref: reference angular momentum about the CoM, world axes [kg m^2/s].
+        form, eps: as for :class:`LinearMomentum` (eps in [kg m^2/s]).
+    """
+
+    kind: ClassVar[str] = "ang_mom_com"
+    weight: float = 1.0
+    gain: float = 0.5
+    l_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [kg m^2/s]
+    form: MomentumForm = "smooth_norm"
+    eps: float = 0.05  # [kg m^2/s]
+
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        error = state.hg[3:] - np.asarray(self.l_ref, dtype=float)
+        return momentum_attractor_force(state.ag[3:], error, self.gain, self.form, self.eps)

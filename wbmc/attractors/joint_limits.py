@@ -1,0 +1,94 @@
+"""JLim: repulsion from the joint limits (Eqs. 13-15)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from wbmc.attractors.base import Attractor
+from wbmc.state import RobotState
+
+
+def joint_limit_torque(
+    q: np.ndarray,
+    qd: np.ndarray,
+    q_lower: np.ndarray,
+    q_upper: np.ndarray,
+    margin: np.ndarray | float,
+    k_spring: float,
+    k_damper: float,
+) -> np.ndarray:
+    """Eqs. 13-15, per joint.
+
+    Thresholds ``theta+- = q+- -+ Delta (q+ - q-)``. Below ``theta-``:
+    ``tau = k_s ((q - theta-)/(q- - theta-))^2 - k_d qd``, clamped >= 0 (Eq. 13); between the
+    thresholds ``tau = 0`` (Eq. 14); above ``theta+``:
+    ``tau = -k_s ((q - theta+)/(q+ - theta+))^2 - k_d qd``, clamped <= 0 (Eq. 15). The clamps
+    keep the damper from ever pulling toward the limit (no "sticky" limits).
+    """
+    span = q_upper - q_lower
+    delta = np.broadcast_to(np.asarray(margin, dtype=float), q.shape)
+    theta_lo = q_lower + delta * span
+    theta_hi = q_upper - delta * span
+    tau = np.zeros_like(q)
+    lo = q < theta_lo
+    hi = q > theta_hi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_lo = (q[lo] - theta_lo[lo]) / (q_lower[lo] - theta_lo[lo])
+        r_hi = (q[hi] - theta_hi[hi]) / (q_upper[hi] - theta_hi[hi])
+    tau[lo] = np.maximum(k_spring * r_lo**2 - k_damper * qd[lo], 0.0)
+    tau[hi] = np.minimum(-k_spring * r_hi**2 - k_damper * qd[hi], 0.0)
+    return tau
+
+
+@dataclass
+class JointLimits(Attractor):
+    """JLim, a joint-space repulsor: its torque acts at each joint directly (not projected).
+
+    It is a local safety reflex: projecting it through P would let the contact redistribute
+    it and could flip its sign at the joint, breaking the guarantee that it never pulls
+    toward a limit. Its generalized force is ``S^T tau``.
+
+    Attributes:
+        margin: Delta of Eqs. 13-15, 0 <= Delta <= 0.5, one for all joints.
+        margins: per-joint overrides of Delta, by joint name.
+        k_spring: k_JL,S [N m].
+        k_damper: k_JL,D [N m s/rad].
+    """
+
+    kind: ClassVar[str] = "jlim"
+    weight: float = 1.0
+    margin: float = 0.174
+    margins: dict[str, float] = field(default_factory=dict)
+    k_spring: float = 3000.0  # [N m]
+    k_damper: float = 2.0  # [N m s/rad]
+
+    def margin_vector(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        delta = np.full(len(joint_names), float(self.margin))
+        for name, value in self.margins.items():
+            delta[joint_names.index(name)] = value
+        return delta
+
+    def thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """(theta-, theta+) per joint [rad]."""
+        c = state.coman
+        delta = self.margin_vector(c.joint_names)
+        span = c.q_upper - c.q_lower
+        return c.q_lower + delta * span, c.q_upper - delta * span
+
+    def torque(self, state: RobotState) -> np.ndarray:
+        c = state.coman
+        return joint_limit_torque(
+            state.q_joints,
+            state.v_joints,
+            c.q_lower,
+            c.q_upper,
+            self.margin_vector(c.joint_names),
+            self.k_spring,
+            self.k_damper,
+        )
+
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        return np.concatenate([np.zeros(6), self.torque(state)])

@@ -1,0 +1,83 @@
+"""MinEff: attraction to the minimum-effort configuration (Eqs. 4-6).
+
+The effort gradient (nv, :func:`wbmc.effort.effort_gradient`) is taken over every tangent
+direction, base included, and projected: ``tau = P f``. P keeps only its part along motions
+that keep the contacts, so the descent is contact-consistent. (The base part matters most: it
+is what straightens the legs. Dropping it, E rises.)
+
+Eq. 6 as printed, ``-k sign(grad E) (tau_GC tau_GC^T)``, multiplies a vector by an n x n matrix;
+in the 1-link case of Fig. 4 it is ``-k sign(dE/dq) tau_GC^2``. Three n-dof readings:
+
+- ``"gradient"`` (default): ``f = -k grad E``, Fig. 4's blue line.
+- ``"effort_direction"``: ``f = -k E grad E / |grad E|``: direction from the gradient,
+  magnitude growing with the effort, Fig. 4's red line; smooth except at grad E = 0.
+- ``"sign_effort"``: ``f = -k sign(grad E) E`` per component: the literal reading; every
+  coordinate gets +-kE, it chatters and is offered for comparison only.
+
+``tau_max`` bounds the attractor's torque (the largest joint torque is scaled down to it,
+direction kept): the effort gradient is largest far from the optimum (at the paper's bent
+start a gain fast enough for "under 1 s" otherwise puts a ~40 N m step on knees and ankles
+and rolls the feet onto an edge).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Literal
+
+import numpy as np
+
+from wbmc.attractors.base import Attractor
+from wbmc.effort import effort, effort_gradient
+from wbmc.state import RobotState
+
+MinEffReading = Literal["gradient", "effort_direction", "sign_effort"]
+MIN_EFF_READINGS = ("gradient", "effort_direction", "sign_effort")
+
+
+@dataclass
+class MinEffort(Attractor):
+    """MinEff (Eqs. 4-6).
+
+    Attributes:
+        gain: k_ME; units make ``f`` a generalized force: [1/(N m)] for "gradient",
+            [1/(N m)] for the others too (E is in [N^2 m^2]).
+        reading: which reading of Eq. 6 (module docstring).
+        joint_weights: W's diagonal by joint name (default 1 for every joint).
+        tau_max: bound on the largest joint torque of this attractor [N m]; 0 = unbounded.
+    """
+
+    kind: ClassVar[str] = "min_eff"
+    weight: float = 1.0
+    gain: float = 0.1
+    reading: MinEffReading = "gradient"
+    joint_weights: dict[str, float] = field(default_factory=dict)
+    tau_max: float = 10.0  # [N m]
+
+    def w_diag(self, state: RobotState) -> np.ndarray | None:
+        if not self.joint_weights:
+            return None
+        w = np.ones(state.n)
+        for name, value in self.joint_weights.items():
+            w[state.coman.joint_names.index(name)] = value
+        return w
+
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        w = self.w_diag(state)
+        grad = effort_gradient(state, w)
+        if self.reading == "gradient":
+            return -self.gain * grad
+        e = effort(state, w)
+        if self.reading == "effort_direction":
+            norm = float(np.linalg.norm(grad))
+            return np.zeros_like(grad) if norm == 0.0 else -self.gain * e * grad / norm
+        if self.reading == "sign_effort":
+            return -self.gain * np.sign(grad) * e
+        raise ValueError(f"reading must be one of {MIN_EFF_READINGS}, got {self.reading!r}")
+
+    def torque(self, state: RobotState) -> np.ndarray:
+        tau = state.project(self.generalized_force(state))
+        peak = float(np.max(np.abs(tau))) if tau.size else 0.0
+        if self.tau_max > 0 and peak > self.tau_max:
+            tau *= self.tau_max / peak
+        return tau

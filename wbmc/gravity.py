@@ -1,0 +1,135 @@
+"""Floating-base gravity compensation through the contact null space (paper Sec. II.A).
+
+``tau_GC = P h`` with ``P = (Nc S^T)^+ Nc`` (Eq. 2), ``Nc = I - Jc^+ Jc``, or, with ``Vc`` an
+orthonormal basis of null(Jc) and ``B = S Vc``, ``P = ((S Vc)^+)^T Vc^T`` (Eq. 3).
+
+``P h`` is also the minimum-norm ``tau`` of ``S^T tau + Jc^T lambda = h``: its KKT system with
+``tau = S mu`` is ``[[S^T S, Jc^T], [Jc, 0]] [mu; lambda] = [h; 0]``. :class:`ContactKKT`
+solves it with the base rows eliminated (a (6 + k) system); the effort gradient
+(:mod:`wbmc.effort`) needs exactly that factorization.
+
+Conventions: ``S = [0_(n x 6) I_n]``; generalized forces are in pinocchio's coordinates;
+contact Jacobians are 6D, in each sole's LOCAL frame (the null space does not depend on
+the frame the rows are written in).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+GcMethod = Literal["eq2", "eq3", "kkt"]
+GC_METHODS: tuple[str, ...] = ("eq2", "eq3", "kkt")
+
+# Rank tolerance (relative to the largest singular value). numpy's default pinv tolerance
+# (1e-15) inverts the six ~1e-15 singular values of Nc S^T that are exactly zero in double
+# support and returns torques off by ~100 N m (the rank trap of Eq. 2).
+RANK_RTOL = 1e-10
+
+
+def nullspace_basis(jc: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
+    """Orthonormal basis ``Vc`` (nv x r) of null(Jc), from an SVD of Jc (rank by ``rtol``)."""
+    nv = jc.shape[1]
+    if jc.shape[0] == 0:
+        return np.eye(nv)
+    _, sv, vt = np.linalg.svd(jc)
+    rank = int(np.sum(sv > rtol * sv[0])) if sv.size else 0
+    return vt[rank:].T
+
+
+def nullspace_basis_qr(jc: np.ndarray) -> np.ndarray:
+    """``Vc`` from a complete QR of Jc^T; valid when Jc has full row rank (flat feet do)."""
+    nv = jc.shape[1]
+    k = jc.shape[0]
+    if k == 0:
+        return np.eye(nv)
+    qmat, rmat = np.linalg.qr(jc.T, mode="complete")
+    diag = np.abs(np.diag(rmat))
+    if diag.min() <= RANK_RTOL * diag.max():  # rank deficient: QR does not reveal rank
+        return nullspace_basis(jc)
+    return qmat[:, k:]
+
+
+def projector_eq2(jc: np.ndarray, n: int, rtol: float = RANK_RTOL) -> np.ndarray:
+    """``P = (Nc S^T)^+ Nc`` (Eq. 2), n x nv, pseudo-inverses with rank tolerance ``rtol``."""
+    nv = jc.shape[1]
+    nc = np.eye(nv) if jc.shape[0] == 0 else np.eye(nv) - np.linalg.pinv(jc, rcond=rtol) @ jc
+    nc_st = nc[:, nv - n :]  # Nc S^T
+    return np.linalg.pinv(nc_st, rcond=rtol) @ nc
+
+
+def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
+    """``P = ((S Vc)^+)^T Vc^T`` (Eq. 3), n x nv.
+
+    With ``B = S Vc`` (n x r) of full column rank (double and single support),
+    ``(B^+)^T = B (B^T B)^-1``: one r x r symmetric solve. In flight (r = nv > n) the
+    pseudo-inverse gives the least-squares answer ``P = S``.
+    """
+    nv = jc.shape[1]
+    vc = nullspace_basis_qr(jc)
+    b = vc[nv - n :]
+    if b.shape[1] <= n:
+        return b @ np.linalg.solve(b.T @ b, vc.T)
+    return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
+
+
+class ContactKKT:
+    """The KKT system of ``min |tau|^2  s.t.  S^T tau + Jc^T lambda = r``, base rows eliminated.
+
+    With ``mu = [mu_b; mu_j]`` (``tau = mu_j``), ``Jc = [Jb Jj]`` and a right-hand side
+    ``[r_b; r_j; r_c]`` (the generalized force and a constraint row ``Jc mu = r_c``):
+    ``mu_j = r_j - Jj^T lambda`` and ``[[0, Jb^T], [Jb, -Jj Jj^T]] [mu_b; lambda] =
+    [r_b; r_c - Jj r_j]``. The (6 + k) matrix is inverted once per tick.
+    """
+
+    def __init__(self, jc: np.ndarray) -> None:
+        k = jc.shape[0]
+        if k == 0:
+            raise ValueError("ContactKKT needs at least one contact (flight has no KKT system)")
+        self.jc = jc
+        self.jb = jc[:, :6]
+        self.jj = jc[:, 6:]
+        kmat = np.zeros((6 + k, 6 + k))
+        kmat[:6, 6:] = self.jb.T
+        kmat[6:, :6] = self.jb
+        kmat[6:, 6:] = -self.jj @ self.jj.T
+        self.kinv = np.linalg.inv(kmat)
+
+    def solve(
+        self, r_b: np.ndarray, r_j: np.ndarray, r_c: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Returns ``mu`` (nv) and ``lambda`` (k) for the right-hand side ``[r_b; r_j; r_c]``."""
+        rhs_c = -self.jj @ r_j if r_c is None else r_c - self.jj @ r_j
+        sol = self.kinv @ np.concatenate([r_b, rhs_c])
+        lam = sol[6:]
+        mu = np.concatenate([sol[:6], r_j - self.jj.T @ lam])
+        return mu, lam
+
+    def projector(self) -> np.ndarray:
+        """``P`` (n x nv) from the KKT form: ``P f = f_j - Jj^T lambda(f)``; equals Eqs. 2-3."""
+        a = self.kinv[6:, :6]
+        c = self.kinv[6:, 6:]
+        n = self.jj.shape[1]
+        p = np.empty((n, 6 + n))
+        p[:, :6] = -self.jj.T @ a
+        p[:, 6:] = np.eye(n) + self.jj.T @ c @ self.jj
+        return p
+
+
+def projector(jc: np.ndarray, n: int, method: GcMethod = "eq3") -> np.ndarray:
+    """The contact-consistent projection ``P`` (n x nv) by ``method`` (default Eq. 3)."""
+    if method == "eq3":
+        return projector_eq3(jc, n)
+    if method == "eq2":
+        return projector_eq2(jc, n)
+    if method == "kkt":
+        if jc.shape[0] == 0:
+            return projector_eq3(jc, n)
+        return ContactKKT(jc).projector()
+    raise ValueError(f"gc method must be one of {GC_METHODS}, got {method!r}")
+
+
+def gravity_compensation(p: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``tau_GC = P h`` (Eq. 2/3), h = g(q) plus any known ``J_ext^T F_ext``."""
+    return p @ h

@@ -1,0 +1,160 @@
+"""One tick's kinematics and dynamics of COMAN, computed once and shared by every attractor."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import pinocchio as pin
+
+from wbmc.gravity import ContactKKT, GcMethod, gravity_compensation, projector
+from wbmc.model import SOLE_SITES, Coman
+
+
+class Workspace:
+    """A pinocchio Data and frame ids for one thread's ticks (not thread-safe: one per loop)."""
+
+    def __init__(self, coman: Coman) -> None:
+        self.coman = coman
+        self.data = coman.pin.createData()
+        self.frame_ids = {
+            f.name: i for i, f in enumerate(coman.pin.frames) if f.type == pin.FrameType.OP_FRAME
+        }
+        for name in SOLE_SITES:
+            if name not in self.frame_ids:
+                raise ValueError(f"model has no frame {name!r}")
+
+    def frame_id(self, name: str) -> int:
+        try:
+            return self.frame_ids[name]
+        except KeyError:
+            raise ValueError(
+                f"unknown site {name!r}; the model's sites are {sorted(self.frame_ids)}"
+            ) from None
+
+
+@dataclass
+class RobotState:
+    """Robot state and the dynamics terms of one control tick (pinocchio coordinates).
+
+    Attributes:
+        q, v: configuration (nq) and velocity (nv); v's base part in the Waist frame.
+        contacts: sole sites in contact, e.g. ``("l_sole", "r_sole")``.
+        mass_matrix: M(q) (nv x nv).
+        h: the generalized force gravity compensation cancels: g(q) + h_ext (nv).
+        jc: stacked 6D contact Jacobians, LOCAL sole frames (6k x nv).
+        p: contact-consistent projection P (n x nv), Eq. 2/3.
+        tau_gc: gravity compensation torques P h (n) [N m].
+        ag: centroidal momentum matrix A_g (6 x nv): rows 0-2 linear, 3-5 angular about the CoM,
+            world axes.
+        hg: centroidal momentum A_g v (6): [kg m/s], [kg m^2/s].
+        com_world: centre of mass [m].
+        time: simulation time [s].
+    """
+
+    coman: Coman
+    ws: Workspace
+    q: np.ndarray
+    v: np.ndarray
+    contacts: tuple[str, ...]
+    mass_matrix: np.ndarray
+    h: np.ndarray
+    jc: np.ndarray
+    p: np.ndarray
+    tau_gc: np.ndarray
+    ag: np.ndarray
+    hg: np.ndarray
+    com_world: np.ndarray
+    gc_method: str = "eq3"
+    time: float = 0.0
+    _frame_cache: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def compute(
+        cls,
+        ws: Workspace,
+        q: np.ndarray,
+        v: np.ndarray,
+        contacts: Sequence[str] = SOLE_SITES,
+        h_ext: np.ndarray | None = None,
+        gc_method: GcMethod = "eq3",
+        time: float = 0.0,
+    ) -> RobotState:
+        """Run pinocchio once for (q, v) and derive every term the attractors need."""
+        model, data = ws.coman.pin, ws.data
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        pin.computeAllTerms(model, data, q, v)  # M, J, com, Ag, hg, kinematics
+        pin.updateFramePlacements(model, data)
+        mass_matrix = np.triu(data.M) + np.triu(data.M, 1).T
+        g = pin.computeGeneralizedGravity(model, data, q).copy()
+        h = g if h_ext is None else g + h_ext
+        contacts = tuple(contacts)
+        if contacts:
+            jc = np.vstack(
+                [pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL) for c in contacts]
+            )
+        else:
+            jc = np.zeros((0, model.nv))
+        p = projector(jc, ws.coman.n, gc_method)
+        return cls(
+            coman=ws.coman,
+            ws=ws,
+            q=q,
+            v=v,
+            contacts=contacts,
+            mass_matrix=mass_matrix,
+            h=h,
+            jc=jc,
+            p=p,
+            tau_gc=gravity_compensation(p, h),
+            ag=data.Ag.copy(),
+            hg=np.concatenate([data.hg.linear, data.hg.angular]),
+            com_world=data.com[0].copy(),
+            gc_method=gc_method,
+            time=time,
+        )
+
+    @property
+    def n(self) -> int:
+        return self.coman.n
+
+    @property
+    def nv(self) -> int:
+        return self.coman.nv
+
+    @property
+    def q_joints(self) -> np.ndarray:
+        return self.q[7:]
+
+    @property
+    def v_joints(self) -> np.ndarray:
+        return self.v[6:]
+
+    @cached_property
+    def kkt(self) -> ContactKKT | None:
+        """The contact KKT factorization (None in flight), built on first use."""
+        return ContactKKT(self.jc) if self.contacts else None
+
+    def project(self, f: np.ndarray) -> np.ndarray:
+        """Joint torques ``P f`` acting on contact-consistent motions as generalized force f."""
+        return self.p @ f
+
+    def frame_position(self, site: str) -> np.ndarray:
+        """World position [m] of a site's frame."""
+        return self.ws.data.oMf[self.ws.frame_id(site)].translation.copy()
+
+    def frame_jacobian(self, site: str) -> np.ndarray:
+        """6 x nv Jacobian of a site, LOCAL_WORLD_ALIGNED (linear rows: d x_world / dt)."""
+        key = ("J", site)
+        if key not in self._frame_cache:
+            self._frame_cache[key] = pin.getFrameJacobian(
+                self.coman.pin, self.ws.data, self.ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED
+            )
+        return self._frame_cache[key]
+
+    def frame_velocity(self, site: str) -> np.ndarray:
+        """6D velocity of a site (linear [m/s] then angular [rad/s]), world-aligned axes."""
+        return self.frame_jacobian(site) @ self.v
