@@ -18,13 +18,11 @@ class SoleContacts:
         self.foot_geoms = {model.geom(FOOT_OF_SOLE[s]).id: s for s in SOLE_SITES}
 
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
-        touching: set[str] = set()
-        for i in range(data.ncon):
-            g1, g2 = data.contact.geom1[i], data.contact.geom2[i]
-            other = g2 if g1 == self.floor else g1 if g2 == self.floor else -1
-            if other in self.foot_geoms:
-                touching.add(self.foot_geoms[other])
-        return tuple(s for s in SOLE_SITES if s in touching)
+        if data.ncon == 0:
+            return ()
+        g1, g2 = data.contact.geom1, data.contact.geom2
+        other = np.concatenate([g2[g1 == self.floor], g1[g2 == self.floor]])
+        return tuple(s for gid, s in self.foot_geoms.items() if np.any(other == gid))
 
     def forces(
         self, model: mujoco.MjModel, data: mujoco.MjData

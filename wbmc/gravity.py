@@ -63,15 +63,19 @@ def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
     """``P = ((S Vc)^+)^T Vc^T`` (Eq. 3), n x nv.
 
     With ``B = S Vc`` (n x r) of full column rank (double and single support),
-    ``(B^+)^T = B (B^T B)^-1``: one r x r symmetric solve. In flight (r = nv > n) the
+    ``(B^+)^T = B (B^T B)^-1``. Because Vc is orthonormal, ``B^T B = I - Vb^T Vb`` with
+    ``Vb`` Vc's 6 base rows, and the Woodbury identity turns the r x r inverse into a 6 x 6 one:
+    ``(B^T B)^-1 = I + Vb^T (I_6 - Vb Vb^T)^-1 Vb``. In flight (r = nv > n) the
     pseudo-inverse gives the least-squares answer ``P = S``.
     """
     nv = jc.shape[1]
     vc = nullspace_basis_qr(jc)
     b = vc[nv - n :]
-    if b.shape[1] <= n:
-        return b @ np.linalg.solve(b.T @ b, vc.T)
-    return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
+    if b.shape[1] > n:
+        return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
+    vb = vc[: nv - n]
+    x = np.linalg.inv(np.eye(nv - n) - vb @ vb.T)
+    return b @ vc.T + (b @ vb.T) @ x @ (vb @ vc.T)
 
 
 class ContactKKT:

@@ -22,6 +22,7 @@ class Workspace:
         self.frame_ids = {
             f.name: i for i, f in enumerate(coman.pin.frames) if f.type == pin.FrameType.OP_FRAME
         }
+        self.lower_idx = np.tril_indices(coman.nv, -1)
         for name in SOLE_SITES:
             if name not in self.frame_ids:
                 raise ValueError(f"model has no frame {name!r}")
@@ -88,7 +89,8 @@ class RobotState:
         v = np.asarray(v, dtype=float)
         pin.computeAllTerms(model, data, q, v)  # M, J, com, Ag, hg, kinematics
         pin.updateFramePlacements(model, data)
-        mass_matrix = np.triu(data.M) + np.triu(data.M, 1).T
+        mass_matrix = data.M.copy()  # pinocchio fills the upper triangle
+        mass_matrix[ws.lower_idx] = mass_matrix.T[ws.lower_idx]
         g = pin.computeGeneralizedGravity(model, data, q).copy()
         h = g if h_ext is None else g + h_ext
         contacts = tuple(contacts)

@@ -30,17 +30,16 @@ def joint_limit_torque(
     """
     span = q_upper - q_lower
     delta = np.broadcast_to(np.asarray(margin, dtype=float), q.shape)
-    theta_lo = q_lower + delta * span
-    theta_hi = q_upper - delta * span
-    tau = np.zeros_like(q)
-    lo = q < theta_lo
-    hi = q > theta_hi
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r_lo = (q[lo] - theta_lo[lo]) / (q_lower[lo] - theta_lo[lo])
-        r_hi = (q[hi] - theta_hi[hi]) / (q_upper[hi] - theta_hi[hi])
-    tau[lo] = np.maximum(k_spring * r_lo**2 - k_damper * qd[lo], 0.0)
-    tau[hi] = np.minimum(-k_spring * r_hi**2 - k_damper * qd[hi], 0.0)
-    return tau
+    band = delta * span  # threshold-to-limit distance; zero margin: no repulsion zone
+    safe_band = np.where(band > 0, band, 1.0)
+    theta_lo = q_lower + band
+    theta_hi = q_upper - band
+    r_lo = (theta_lo - q) / safe_band  # = (q - theta-)/(q- - theta-)
+    r_hi = (q - theta_hi) / safe_band  # = (q - theta+)/(q+ - theta+)
+    tau_lo = np.maximum(k_spring * r_lo * r_lo - k_damper * qd, 0.0)
+    tau_hi = np.minimum(-k_spring * r_hi * r_hi - k_damper * qd, 0.0)
+    active = band > 0
+    return np.where(active & (q < theta_lo), tau_lo, np.where(active & (q > theta_hi), tau_hi, 0.0))
 
 
 @dataclass

@@ -1,0 +1,106 @@
+"""Time the WBMC control tick and its parts next to one ``mj_step`` of the same model.
+
+COMAN in double support at `stand`, slightly moving, every attractor on, both hand targets
+active. Prints a table of medians; ``--json`` prints one JSON object as the last line.
+Figures are ratios to ``mj_step`` measured in the same run (the machine is shared).
+
+    python bench/controller.py [--repeat 2000] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from wbmc.attractors import EndEffector
+from wbmc.controller import compute_torques
+from wbmc.effort import effort_gradient
+from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3
+from wbmc.model import load_coman
+from wbmc.sim import Simulation, default_attractors
+
+
+def median_us(fn: Callable[[], object], repeat: int) -> float:
+    for _ in range(min(50, repeat)):
+        fn()
+    samples = np.empty(repeat)
+    for i in range(repeat):
+        t0 = time.perf_counter_ns()
+        fn()
+        samples[i] = time.perf_counter_ns() - t0
+    return float(np.median(samples) / 1e3)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=2000)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    coman = load_coman()
+    atts = default_attractors()
+    sim = Simulation(coman, atts, keyframe="stand")
+    for _ in range(300):  # settle into steady double support
+        sim.step()
+    for ee in atts:
+        if isinstance(ee, EndEffector):
+            ee.enabled = True
+            ee.target = sim.data.site(ee.site).xpos + np.array([0.1, 0.0, 0.05])
+    sim.data.qvel[6:] += 0.05  # a moving state: every velocity term is non-zero
+    mujoco.mj_forward(coman.mj, sim.data)
+
+    data_copy = mujoco.MjData(coman.mj)
+    mujoco.mj_copyData(data_copy, coman.mj, sim.data)
+    state = sim.read_state()
+    assert len(state.contacts) == 2, state.contacts
+    n = coman.n
+
+    def full_tick() -> None:
+        s = sim.read_state()
+        compute_torques(s, atts)
+
+    def mj_step() -> None:
+        mujoco.mj_step(coman.mj, data_copy)
+        data_copy.qpos[:] = sim.data.qpos  # stay at the same state
+        data_copy.qvel[:] = sim.data.qvel
+
+    fig: dict[str, float] = {}
+    fig["mj_step_us"] = median_us(mj_step, args.repeat)
+    fig["tick_us"] = median_us(full_tick, args.repeat)
+    fig["state_us"] = median_us(sim.read_state, args.repeat)
+    fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)
+    fig["gc_eq2_us"] = median_us(lambda: projector_eq2(state.jc, n) @ state.h, args.repeat)
+    fig["gc_eq3_us"] = median_us(lambda: projector_eq3(state.jc, n) @ state.h, args.repeat)
+    fig["gc_kkt_us"] = median_us(lambda: ContactKKT(state.jc).projector() @ state.h, args.repeat)
+    fig["effort_gradient_us"] = median_us(lambda: effort_gradient(state), args.repeat)
+
+    def fresh_attractor_torque(a):
+        def run():
+            state.__dict__.pop("kkt", None)  # do not reuse the cached KKT factorization
+            state._frame_cache.clear()
+            return a.torque(state)
+
+        return run
+
+    for a in atts:
+        fig[f"{a.name}_us"] = median_us(fresh_attractor_torque(a), args.repeat)
+    fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
+    fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
+
+    width = max(len(k) for k in fig)
+    print(f"COMAN, double support, {len(atts)} attractors on, {args.repeat} repeats (median)")
+    for k, v in fig.items():
+        unit = "" if "over" in k else " us"
+        ratio = "" if "over" in k else f"   ({v / fig['mj_step_us']:.2f} x mj_step)"
+        print(f"  {k:<{width}}  {v:9.2f}{unit}{ratio}")
+    if args.json:
+        print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
+
+
+if __name__ == "__main__":
+    main()

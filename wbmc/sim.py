@@ -1,0 +1,286 @@
+"""MuJoCo under the WBMC controller, one 1 ms step at a time.
+
+:class:`Simulation` owns one ``MjData`` and is meant to be driven by exactly one thread (the
+loop in :mod:`wbmc.runner`). Each :meth:`Simulation.step`: reads which soles touch the floor,
+builds the tick's :class:`~wbmc.state.RobotState`, computes the controller's torques (Eq. 1)
+for the joints under WBMC and a gravity-compensated joint PD for the held ones, applies the
+active pushes as ``xfrc_applied``, steps MuJoCo, then checks for a fall or a divergence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from wbmc.attractors.base import Attractor
+from wbmc.contacts import SoleContacts
+from wbmc.controller import ControlOutput, compute_torques
+from wbmc.gravity import GcMethod
+from wbmc.model import Coman
+from wbmc.state import RobotState, Workspace
+
+FALL_HEIGHT_M = 0.30  # Waist below this height [m] is a fall (stand: 0.51, bent knees: 0.46)
+FALL_TILT_DEG = 50.0  # Waist tilted further than this from upright is a fall
+
+
+@dataclass
+class Push:
+    """An external force on a body for a duration: ``xfrc_applied`` at the body's CoM.
+
+    Attributes:
+        body: MuJoCo body name.
+        force_world: [N], world frame.
+        start: sim time it starts [s]; duration: how long it acts [s].
+    """
+
+    body: str
+    force_world: np.ndarray
+    start: float
+    duration: float
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.start + self.duration
+
+
+@dataclass
+class Hold:
+    """Joints held by the PD at fixed angles [rad] until ``until`` [s] (inf: for ever)."""
+
+    angles: dict[str, float]
+    until: float = float("inf")
+
+
+@dataclass
+class StepResult:
+    state: RobotState
+    out: ControlOutput
+    pushes: list[tuple[np.ndarray, np.ndarray]]  # (application point, force) [m], [N]
+
+
+@dataclass
+class SimStatus:
+    fell: bool = False
+    diverged: bool = False
+    message: str = ""
+    fell_at: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        return not (self.fell or self.diverged)
+
+
+@dataclass
+class HoldGains:
+    kp: float = 400.0  # [N m/rad]
+    kd: float = 4.0  # [N m s/rad]
+
+
+class Simulation:
+    """COMAN in MuJoCo under WBMC (see module docstring).
+
+    Args:
+        coman: both engines' models.
+        attractors: the attractor objects; mutated in place by callers between steps
+            (weights, targets, switches) and read by the next step.
+        keyframe: the start posture.
+        wbmc_joints: joints driven by WBMC (``None``: all); the others are held.
+        wbmc_start: sim time [s] WBMC takes over; before it, every joint is held.
+        hold: PD gains of the hold.
+        gc_method: ``"eq3"`` (default), ``"eq2"`` or ``"kkt"``.
+    """
+
+    def __init__(
+        self,
+        coman: Coman,
+        attractors: Sequence[Attractor],
+        *,
+        keyframe: str = "stand",
+        wbmc_joints: Sequence[str] | None = None,
+        wbmc_start: float = 0.0,
+        hold: HoldGains | None = None,
+        gc_method: GcMethod = "eq3",
+    ) -> None:
+        self.coman = coman
+        self.model = coman.mj
+        self.data = mujoco.MjData(self.model)
+        self.ws = Workspace(coman)
+        self.contacts = SoleContacts(self.model)
+        self.attractors = list(attractors)
+        self.keyframe = keyframe
+        self.wbmc_start = float(wbmc_start)
+        self.hold_gains = hold or HoldGains()
+        self.gc_method: GcMethod = gc_method
+        self.set_wbmc_joints(wbmc_joints)
+        self.pushes: list[Push] = []
+        self.holds: list[Hold] = []
+        self.status = SimStatus()
+        self.wbmc_on = False
+        self.reset()
+
+    # --- configuration --------------------------------------------------------------
+    def set_wbmc_joints(self, names: Sequence[str] | None) -> None:
+        joint_names = self.coman.joint_names
+        if names is None:
+            self.driven = np.ones(self.coman.n, dtype=bool)
+            return
+        unknown = [n for n in names if n not in joint_names]
+        if unknown:
+            raise ValueError(f"wbmc_joints: unknown joints {unknown}; allowed: {joint_names}")
+        self.driven = np.array([n in names for n in joint_names])
+
+    def attractor(self, name: str) -> Attractor:
+        for a in self.attractors:
+            if a.name == name:
+                return a
+        raise KeyError(f"no attractor {name!r}; have {[a.name for a in self.attractors]}")
+
+    # --- lifecycle ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the keyframe, at rest, t = 0; pushes and holds cleared, status cleared."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(self.keyframe).id)
+        mujoco.mj_forward(self.model, self.data)
+        self.q_hold = self.data.qpos[self.coman.mj_qpos_idx].copy()
+        self.pushes.clear()
+        self.holds.clear()
+        self.status = SimStatus()
+        self.wbmc_on = self.wbmc_start <= 0.0
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def add_push(self, body: str, force_world: np.ndarray, duration: float) -> Push:
+        """Push ``body`` with ``force_world`` [N] for ``duration`` [s] from now."""
+        if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:
+            raise ValueError(f"push.body: unknown body {body!r}")
+        force = np.asarray(force_world, dtype=float).reshape(3)
+        if not np.all(np.isfinite(force)) or not (np.isfinite(duration) and duration > 0):
+            raise ValueError("push: force must be finite and duration finite and > 0 s")
+        push = Push(body, force, self.time, float(duration))
+        self.pushes.append(push)
+        return push
+
+    def hold_joints(self, names: Sequence[str], duration: float) -> None:
+        """PD-hold ``names`` at their current angles for ``duration`` [s]."""
+        idx = {n: i for i, n in enumerate(self.coman.joint_names)}
+        q = self.data.qpos[self.coman.mj_qpos_idx]
+        angles = {n: float(q[idx[n]]) for n in names}
+        self.holds.append(Hold(angles, self.time + float(duration)))
+
+    # --- the step -------------------------------------------------------------------
+    def read_state(self) -> RobotState:
+        c = self.coman
+        q = c.q_from_mj(self.data.qpos)
+        v = c.v_from_mj(self.data.qpos, self.data.qvel)
+        return RobotState.compute(
+            self.ws, q, v, self.contacts(self.data), gc_method=self.gc_method, time=self.time
+        )
+
+    def held_mask_and_targets(self) -> tuple[np.ndarray, np.ndarray]:
+        """Which joints the PD holds this tick, and at which angles [rad]."""
+        held = ~self.driven if self.wbmc_on else np.ones(self.coman.n, dtype=bool)
+        target = self.q_hold.copy()
+        self.holds = [h for h in self.holds if h.until > self.time]
+        names = self.coman.joint_names
+        for h in self.holds:
+            for name, angle in h.angles.items():
+                i = names.index(name)
+                held[i] = True
+                target[i] = angle
+        return held, target
+
+    def step(self) -> StepResult | None:
+        """Advance one timestep. Returns None (and does nothing) once fallen or diverged."""
+        if not self.status.ok:
+            return None
+        if not self.wbmc_on and self.time >= self.wbmc_start:
+            self.wbmc_on = True
+        state = self.read_state()
+        out = compute_torques(state, self.attractors if self.wbmc_on else ())
+        held, target = self.held_mask_and_targets()
+        if np.any(held):
+            q = state.q_joints
+            qd = state.v_joints
+            pd = self.hold_gains.kp * (target - q) - self.hold_gains.kd * qd
+            tau = np.where(held, state.tau_gc + pd, out.tau_total)
+            limit = self.coman.tau_limit
+            out.tau_total = tau
+            out.tau_cmd = np.clip(tau, -limit, limit)
+            out.saturated = np.abs(tau) > limit
+        self.data.ctrl[:] = self.coman.ctrl_from_tau(out.tau_cmd)
+        applied = self.apply_pushes()
+        mujoco.mj_step(self.model, self.data)
+        self.check_health()
+        return StepResult(state=state, out=out, pushes=applied)
+
+    def apply_pushes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        self.data.xfrc_applied[:] = 0.0
+        applied = []
+        t = self.time
+        for p in self.pushes:
+            if p.active(t):
+                bid = self.model.body(p.body).id
+                self.data.xfrc_applied[bid, :3] += p.force_world
+                applied.append((self.data.xipos[bid].copy(), p.force_world.copy()))
+        self.pushes = [p for p in self.pushes if t < p.start + p.duration]
+        return applied
+
+    def check_health(self) -> None:
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            self.status = SimStatus(
+                diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (non-finite)"
+            )
+            return
+        if np.any(np.abs(d.qvel) > 1e3):
+            self.status = SimStatus(
+                diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (|qvel| > 1e3)"
+            )
+            return
+        z = d.qpos[2]
+        up = d.xmat[self.model.body("Waist").id].reshape(3, 3)[2, 2]
+        tilt = float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0))))
+        if z < FALL_HEIGHT_M or tilt > FALL_TILT_DEG:
+            self.status = SimStatus(
+                fell=True,
+                fell_at=float(d.time),
+                message=(
+                    f"robot fell at t = {d.time:.3f} s (Waist z {z:.2f} m, tilt {tilt:.0f} deg)"
+                ),
+            )
+
+
+def default_attractors() -> list[Attractor]:
+    """Eq. 17's attractors with the gains that reproduce Sec. III, and both hands (off)."""
+    from wbmc.attractors import (
+        AngularMomentum,
+        EndEffector,
+        JointLimits,
+        JointMomentum,
+        LinearMomentum,
+        MinEffort,
+    )
+
+    return [
+        MinEffort(),
+        JointMomentum(),
+        LinearMomentum(),
+        AngularMomentum(),
+        JointLimits(),
+        EndEffector(site="l_wrist"),
+        EndEffector(site="r_wrist"),
+    ]
+
+
+__all__ = [
+    "Hold",
+    "HoldGains",
+    "Push",
+    "SimStatus",
+    "Simulation",
+    "StepResult",
+    "default_attractors",
+]
