@@ -164,11 +164,11 @@ class ModelInfo:
         """Names from a ``mujoco.MjModel``."""
         import mujoco
 
-        hinge = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         return cls(
             keyframes=tuple(model.key(i).name for i in range(model.nkey)),
             joints=tuple(
-                model.joint(i).name for i in range(model.njnt) if model.jnt_type[i] in hinge
+                model.joint(i).name for i in range(model.njnt) if int(model.jnt_type[i]) in hinge
             ),
             bodies=tuple(model.body(i).name for i in range(1, model.nbody)),
             sites=tuple(model.site(i).name for i in range(model.nsite)),

@@ -9,7 +9,8 @@ active pushes as ``xfrc_applied``, steps MuJoCo, then checks for a fall or a div
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -43,6 +44,15 @@ class Push:
 
     def active(self, t: float) -> bool:
         return self.start <= t < self.start + self.duration
+
+
+@dataclass
+class ScheduledEvent:
+    """Something that happens to the simulation at sim time ``t`` [s] (a scene's event)."""
+
+    t: float
+    apply: Callable[[Simulation], None]
+    label: str = ""
 
 
 @dataclass
@@ -102,13 +112,19 @@ class Simulation:
         wbmc_start: float = 0.0,
         hold: HoldGains | None = None,
         gc_method: GcMethod = "eq3",
+        attractor_factory: Callable[[], list[Attractor]] | None = None,
+        events: Sequence[ScheduledEvent] = (),
     ) -> None:
         self.coman = coman
         self.model = coman.mj
         self.data = mujoco.MjData(self.model)
         self.ws = Workspace(coman)
         self.contacts = SoleContacts(self.model)
+        self.attractor_factory = attractor_factory
         self.attractors = list(attractors)
+        self.events = sorted(events, key=lambda e: e.t)
+        self.pending: list[ScheduledEvent] = []
+        self.last_tick_ns = 0
         self.keyframe = keyframe
         self.wbmc_start = float(wbmc_start)
         self.hold_gains = hold or HoldGains()
@@ -147,6 +163,9 @@ class Simulation:
         self.holds.clear()
         self.status = SimStatus()
         self.wbmc_on = self.wbmc_start <= 0.0
+        if self.attractor_factory is not None:
+            self.attractors = self.attractor_factory()
+        self.pending = list(self.events)
 
     @property
     def time(self) -> float:
@@ -196,8 +215,11 @@ class Simulation:
         """Advance one timestep. Returns None (and does nothing) once fallen or diverged."""
         if not self.status.ok:
             return None
+        while self.pending and self.pending[0].t <= self.time + 1e-9:
+            self.pending.pop(0).apply(self)
         if not self.wbmc_on and self.time >= self.wbmc_start:
             self.wbmc_on = True
+        t0 = time.perf_counter_ns()
         state = self.read_state()
         out = compute_torques(state, self.attractors if self.wbmc_on else ())
         held, target = self.held_mask_and_targets()
@@ -211,6 +233,7 @@ class Simulation:
             out.tau_cmd = np.clip(tau, -limit, limit)
             out.saturated = np.abs(tau) > limit
         self.data.ctrl[:] = self.coman.ctrl_from_tau(out.tau_cmd)
+        self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()
         mujoco.mj_step(self.model, self.data)
         self.check_health()

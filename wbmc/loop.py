@@ -1,0 +1,282 @@
+"""The simulation thread: the only owner of the :class:`~wbmc.sim.Simulation`.
+
+Other threads (the web UI's callbacks) never touch the simulation: they :meth:`SimLoop.submit`
+a request (a function of the simulation) that the loop runs before its next tick, and they
+read :meth:`SimLoop.snapshot`, a copy published after each batch of ticks.
+
+Pacing: ``"realtime"`` keeps sim time on wall time (sleeping between batches, never trying to
+catch up more than ``max_lag_s``); ``"fast"`` steps as fast as the machine allows.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from wbmc.sim import SimStatus, Simulation, StepResult
+
+log = logging.getLogger(__name__)
+
+Pacing = Literal["realtime", "fast"]
+Request = Callable[[Simulation], object]
+
+
+@dataclass
+class Snapshot:
+    """A copy of what the UI shows, taken by the loop thread (safe to read anywhere)."""
+
+    sim_time: float = 0.0
+    xpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    xquat: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    status: SimStatus = field(default_factory=SimStatus)
+    paused: bool = False
+    realtime_factor: float = 0.0
+    tick_us: float = 0.0  # median controller tick (state + torques) [us]
+    step_us: float = 0.0  # median full step incl. mj_step [us]
+    contacts: tuple[str, ...] = ()
+    last: StepResult | None = None
+    wbmc_on: bool = False
+    serial: int = 0  # increments on every publish
+    resets: int = 0  # increments on every reset / scene load
+    error: str = ""  # last request or tick error, shown to the user
+
+
+class SimLoop:
+    """Runs ``sim.step()`` in a thread with the given pacing; see the module docstring.
+
+    Args:
+        sim: the simulation (owned by the loop from now on).
+        pacing: ``"realtime"`` or ``"fast"``.
+        on_step: called in the loop thread after each step with (sim, result), e.g. a logger.
+        on_reset: called in the loop thread after each reset or simulation swap.
+        publish_hz: how often the snapshot is refreshed.
+    """
+
+    def __init__(
+        self,
+        sim: Simulation,
+        *,
+        pacing: Pacing = "realtime",
+        on_step: Callable[[Simulation, StepResult], None] | None = None,
+        on_reset: Callable[[Simulation], None] | None = None,
+        publish_hz: float = 60.0,
+        max_lag_s: float = 0.05,
+    ) -> None:
+        self.sim = sim
+        self.pacing = pacing
+        self.on_step = on_step
+        self.on_reset = on_reset
+        self.publish_period = 1.0 / publish_hz
+        self.max_lag_s = max_lag_s
+        self._requests: queue.Queue[tuple[Request, threading.Event | None, list]] = queue.Queue()
+        self._lock = threading.Lock()
+        self._snapshot = Snapshot()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.paused = False
+        self._single_steps = 0
+        self._resets = 0
+        self._tick_ns: deque[int] = deque(maxlen=500)
+        self._step_ns: deque[int] = deque(maxlen=500)
+        self._rtf_window: deque[tuple[float, float]] = deque(maxlen=400)
+        self._error = ""
+        self.exceptions = 0
+        self.steps = 0
+
+    # --- thread control -------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="wbmc-sim", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    # --- requests from other threads ------------------------------------------------
+    def submit(self, fn: Request, wait: bool = False, timeout: float = 5.0) -> object:
+        """Queue ``fn(sim)`` for the loop thread. With ``wait``, block and return its result
+        (re-raising its exception)."""
+        done = threading.Event() if wait else None
+        box: list = []
+        self._requests.put((fn, done, box))
+        if done is None:
+            return None
+        if not done.wait(timeout):
+            raise TimeoutError("the simulation loop did not answer in time")
+        if box and isinstance(box[0], BaseException):
+            raise box[0]
+        return box[0] if box else None
+
+    def pause(self) -> None:
+        self.submit(lambda sim: setattr(self, "paused", True))
+
+    def resume(self) -> None:
+        def _resume(sim: Simulation) -> None:
+            self.paused = False
+
+        self.submit(_resume)
+
+    def step_once(self, n: int = 1) -> None:
+        """While paused, advance ``n`` steps."""
+
+        def _step(sim: Simulation) -> None:
+            self.paused = True
+            self._single_steps += n
+
+        self.submit(_step)
+
+    def reset(self) -> None:
+        self.submit(lambda sim: self._do_reset(sim))
+
+    def replace_simulation(self, new_sim: Simulation) -> None:
+        """Swap in another simulation (a scene switch), in the loop thread."""
+
+        def _swap(_: Simulation) -> None:
+            self.sim = new_sim
+            self._after_reset()
+
+        self.submit(_swap)
+
+    def snapshot(self) -> Snapshot:
+        with self._lock:
+            return self._snapshot
+
+    # --- the loop -------------------------------------------------------------------
+    def _do_reset(self, sim: Simulation) -> None:
+        sim.reset()
+        self._after_reset()
+
+    def _after_reset(self) -> None:
+        self._resets += 1
+        self._error = ""
+        self._rtf_window.clear()
+        self._wall0 = time.perf_counter()
+        self._sim0 = self.sim.time
+        if self.on_reset is not None:
+            self.on_reset(self.sim)
+        self._publish(None)
+
+    def _drain_requests(self) -> None:
+        while True:
+            try:
+                fn, done, box = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                box.append(fn(self.sim))
+            except Exception as exc:  # a bad request must not kill the loop
+                box.append(exc)
+                self._error = f"{type(exc).__name__}: {exc}"
+                log.warning("request failed: %s", self._error)
+            finally:
+                if done is not None:
+                    done.set()
+
+    def _one_step(self) -> StepResult | None:
+        t0 = time.perf_counter_ns()
+        try:
+            res = self.sim.step()
+        except Exception as exc:  # a controller bug must not kill the server
+            self.exceptions += 1
+            self._error = f"step failed: {type(exc).__name__}: {exc}"
+            log.error("%s\n%s", self._error, traceback.format_exc())
+            self.paused = True
+            return None
+        self._step_ns.append(time.perf_counter_ns() - t0)
+        self.steps += 1
+        if res is not None:
+            self._tick_ns.append(getattr(self.sim, "last_tick_ns", 0))
+            if self.on_step is not None:
+                try:
+                    self.on_step(self.sim, res)
+                except Exception as exc:
+                    self.exceptions += 1
+                    self._error = f"logging failed: {type(exc).__name__}: {exc}"
+                    log.error("%s", self._error)
+        return res
+
+    def _publish(self, last: StepResult | None) -> None:
+        d = self.sim.data
+        now = time.perf_counter()
+        self._rtf_window.append((now, self.sim.time))
+        rtf = 0.0
+        if len(self._rtf_window) >= 2:
+            (w0, s0), (w1, s1) = self._rtf_window[0], self._rtf_window[-1]
+            while len(self._rtf_window) > 2 and w1 - self._rtf_window[0][0] > 2.0:
+                self._rtf_window.popleft()
+                w0, s0 = self._rtf_window[0]
+            rtf = (s1 - s0) / (w1 - w0) if w1 > w0 else 0.0
+        snap = Snapshot(
+            sim_time=self.sim.time,
+            xpos=d.xpos.copy(),
+            xquat=d.xquat.copy(),
+            status=self.sim.status,
+            paused=self.paused,
+            realtime_factor=rtf,
+            tick_us=float(np.median(self._tick_ns)) / 1e3 if self._tick_ns else 0.0,
+            step_us=float(np.median(self._step_ns)) / 1e3 if self._step_ns else 0.0,
+            contacts=last.state.contacts if last is not None else (),
+            last=last,
+            wbmc_on=self.sim.wbmc_on,
+            serial=self._snapshot.serial + 1,
+            resets=self._resets,
+            error=self._error,
+        )
+        with self._lock:
+            self._snapshot = snap
+
+    def _run(self) -> None:
+        dt = self.sim.model.opt.timestep
+        self._wall0 = time.perf_counter()
+        self._sim0 = self.sim.time
+        last_publish = 0.0
+        last: StepResult | None = None
+        self._publish(None)
+        while not self._stop.is_set():
+            self._drain_requests()
+            now = time.perf_counter()
+            stepping = not self.paused and self.sim.status.ok
+            if stepping:
+                if self.pacing == "fast":
+                    n = 10
+                else:
+                    behind = (now - self._wall0) - (self.sim.time - self._sim0)
+                    if behind > self.max_lag_s:  # cannot keep up: drop the debt, report RTF < 1
+                        self._wall0 = now - (self.sim.time - self._sim0) - self.max_lag_s
+                        behind = self.max_lag_s
+                    n = int(behind / dt)
+                for _ in range(n):
+                    res = self._one_step()
+                    if res is None:
+                        break
+                    last = res
+                    if time.perf_counter() - now > 0.02:  # stay responsive to requests
+                        break
+            elif self._single_steps > 0:
+                while self._single_steps > 0 and self.sim.status.ok:
+                    self._single_steps -= 1
+                    last = self._one_step() or last
+            if not stepping:
+                # paused or stopped: wall clock restarts on resume
+                self._wall0 = time.perf_counter()
+                self._sim0 = self.sim.time
+            now = time.perf_counter()
+            if now - last_publish >= self.publish_period or not stepping:
+                self._publish(last)
+                last_publish = now
+            if self.pacing == "realtime" or not stepping:
+                time.sleep(0.002 if stepping else 0.01)
