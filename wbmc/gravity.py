@@ -44,6 +44,8 @@ def nullspace_basis_qr(jc: np.ndarray) -> np.ndarray:
     k = jc.shape[0]
     if k == 0:
         return np.eye(nv)
+    if k >= nv:
+        return nullspace_basis(jc)
     qmat, rmat = np.linalg.qr(jc.T, mode="complete")
     diag = np.abs(np.diag(rmat))
     if diag.min() <= RANK_RTOL * diag.max():  # rank deficient: QR does not reveal rank
@@ -71,11 +73,15 @@ def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
     nv = jc.shape[1]
     vc = nullspace_basis_qr(jc)
     b = vc[nv - n :]
-    if b.shape[1] > n:
-        return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
     vb = vc[: nv - n]
-    x = np.linalg.inv(np.eye(nv - n) - vb @ vb.T)
-    return b @ vc.T + (b @ vb.T) @ x @ (vb @ vc.T)
+    if b.shape[1] <= n:
+        try:
+            x = np.linalg.inv(np.eye(nv - n) - vb @ vb.T)  # singular iff B loses column rank
+        except np.linalg.LinAlgError:
+            x = None
+        if x is not None and np.abs(x).max() < 1.0 / RANK_RTOL:
+            return b @ vc.T + (b @ vb.T) @ x @ (vb @ vc.T)
+    return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
 
 
 class ContactKKT:

@@ -70,6 +70,7 @@ from wbmc.attractors.end_effector import EE_MODES
 from wbmc.attractors.min_effort import MIN_EFF_READINGS
 from wbmc.gravity import GC_METHODS
 from wbmc.model import DEFAULT_EFFORT_LIMIT, HAND_SITES, REPO_ROOT, SOLE_SITES
+from wbmc.sim import HoldGains
 
 SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
@@ -272,12 +273,11 @@ class _Vec3:
         allowed = "[x, y, z] of finite numbers" + (
             f", world frame [{self.unit}]" if self.unit else ""
         )
-        if isinstance(value, np.ndarray):
-            value = list(value) if value.ndim == 1 else None
-        if not isinstance(value, (list, tuple)) or len(value) != 3:
+        items = list(value) if isinstance(value, np.ndarray) and value.ndim == 1 else value
+        if not isinstance(items, (list, tuple)) or len(items) != 3:
             raise ctx.fail(path, f"must be a list of 3 finite numbers, got {_show(value)}", allowed)
         out = []
-        for i, item in enumerate(value):
+        for i, item in enumerate(items):
             x = _as_float(item)
             if x is None or not math.isfinite(x):
                 raise ctx.fail((*path, i), f"must be a finite number, got {_show(item)}", allowed)
@@ -643,18 +643,6 @@ def _event(
 # --------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class HoldGains:
-    """The joint PD that holds joints not (yet) under the WBMC.
-
-    Attributes:
-        kp: stiffness [N m/rad]; kd: damping [N m s/rad].
-    """
-
-    kp: float = 400.0
-    kd: float = 4.0
-
-
 @dataclass
 class Scene:
     """A validated scene.
@@ -674,6 +662,7 @@ class Scene:
         end_effectors: by site; both hands always, then any other configured site.
         events: sorted by t (file order among equal t).
         path: the file it came from (None for in-memory data); source: the name in errors.
+        model_joints: every actuated joint of the model it was checked against.
     """
 
     name: str
@@ -690,11 +679,18 @@ class Scene:
     events: tuple[Event, ...] = ()
     path: Path | None = None
     source: str = "<scene>"
+    model_joints: tuple[str, ...] = ()
 
     @property
     def attractor_names(self) -> tuple[str, ...]:
         """Names of :meth:`build_attractors`'s attractors, in order."""
         return (*self.attractors, *(f"ee_{site}" for site in self.end_effectors))
+
+    @property
+    def pd_joints(self) -> tuple[str, ...]:
+        """Joints the WBMC never drives: held by the joint PD for the whole scene."""
+        chosen = set(self.wbmc_joints)
+        return tuple(j for j in self.model_joints if j not in chosen)
 
     def build_attractors(self, default_targets: Mapping[str, Any] | None = None) -> list[Attractor]:
         """Fresh attractors: min_eff, mom_j, lin_mom_com, ang_mom_com, jlim, ee_l_wrist,
@@ -843,6 +839,7 @@ def parse_scene(
         events=tuple(events),
         path=path,
         source=source,
+        model_joints=info.joints,
     )
 
 

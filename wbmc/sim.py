@@ -82,8 +82,14 @@ class SimStatus:
         return not (self.fell or self.diverged)
 
 
-@dataclass
+@dataclass(frozen=True)
 class HoldGains:
+    """The joint PD that holds joints not (yet) under the WBMC (plus gravity compensation).
+
+    Attributes:
+        kp: stiffness [N m/rad]; kd: damping [N m s/rad].
+    """
+
     kp: float = 400.0  # [N m/rad]
     kd: float = 4.0  # [N m s/rad]
 
@@ -190,12 +196,18 @@ class Simulation:
         self.holds.append(Hold(angles, self.time + float(duration)))
 
     # --- the step -------------------------------------------------------------------
-    def read_state(self) -> RobotState:
+    def read_state(self, locked: np.ndarray | None = None) -> RobotState:
         c = self.coman
         q = c.q_from_mj(self.data.qpos)
         v = c.v_from_mj(self.data.qpos, self.data.qvel)
         return RobotState.compute(
-            self.ws, q, v, self.contacts(self.data), gc_method=self.gc_method, time=self.time
+            self.ws,
+            q,
+            v,
+            self.contacts(self.data),
+            gc_method=self.gc_method,
+            time=self.time,
+            locked=locked,
         )
 
     def held_mask_and_targets(self) -> tuple[np.ndarray, np.ndarray]:
@@ -220,9 +232,10 @@ class Simulation:
         if not self.wbmc_on and self.time >= self.wbmc_start:
             self.wbmc_on = True
         t0 = time.perf_counter_ns()
-        state = self.read_state()
-        out = compute_torques(state, self.attractors if self.wbmc_on else ())
         held, target = self.held_mask_and_targets()
+        partial = self.wbmc_on and np.any(held) and not np.all(held)
+        state = self.read_state(locked=held if partial else None)
+        out = compute_torques(state, self.attractors if self.wbmc_on else ())
         if np.any(held):
             q = state.q_joints
             qd = state.v_joints

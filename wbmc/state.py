@@ -47,6 +47,8 @@ class RobotState:
         h: the generalized force gravity compensation cancels: g(q) + h_ext (nv).
         jc: stacked 6D contact Jacobians, LOCAL sole frames (6k x nv).
         p: contact-consistent projection P (n x nv), Eq. 2/3.
+        p_attractors: the projection applied to attractors: P, or with locked joints the
+            projection that also keeps them still.
         tau_gc: gravity compensation torques P h (n) [N m].
         ag: centroidal momentum matrix A_g (6 x nv): rows 0-2 linear, 3-5 angular about the CoM,
             world axes.
@@ -64,6 +66,7 @@ class RobotState:
     h: np.ndarray
     jc: np.ndarray
     p: np.ndarray
+    p_attractors: np.ndarray
     tau_gc: np.ndarray
     ag: np.ndarray
     hg: np.ndarray
@@ -82,8 +85,16 @@ class RobotState:
         h_ext: np.ndarray | None = None,
         gc_method: GcMethod = "eq3",
         time: float = 0.0,
+        locked: np.ndarray | None = None,
     ) -> RobotState:
-        """Run pinocchio once for (q, v) and derive every term the attractors need."""
+        """Run pinocchio once for (q, v) and derive every term the attractors need.
+
+        ``locked`` (bool, n) marks joints held rigid by another controller (a position loop):
+        the attractors are then projected onto the motions that keep the contacts AND the
+        locked joints (their rows of S are appended to Jc), so the joints under WBMC get the
+        torque that acts on their own motions as the attractor's generalized force would.
+        Gravity compensation always uses the contacts alone.
+        """
         model, data = ws.coman.pin, ws.data
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
@@ -101,6 +112,11 @@ class RobotState:
         else:
             jc = np.zeros((0, model.nv))
         p = projector(jc, ws.coman.n, gc_method)
+        p_attractors = p
+        if locked is not None and np.any(locked):
+            rows = np.zeros((int(np.count_nonzero(locked)), model.nv))
+            rows[np.arange(rows.shape[0]), 6 + np.flatnonzero(locked)] = 1.0
+            p_attractors = projector(np.vstack([jc, rows]), ws.coman.n, "eq3")
         return cls(
             coman=ws.coman,
             ws=ws,
@@ -111,6 +127,7 @@ class RobotState:
             h=h,
             jc=jc,
             p=p,
+            p_attractors=p_attractors,
             tau_gc=gravity_compensation(p, h),
             ag=data.Ag.copy(),
             hg=np.concatenate([data.hg.linear, data.hg.angular]),
@@ -142,7 +159,7 @@ class RobotState:
 
     def project(self, f: np.ndarray) -> np.ndarray:
         """Joint torques ``P f`` acting on contact-consistent motions as generalized force f."""
-        return self.p @ f
+        return self.p_attractors @ f
 
     def frame_position(self, site: str) -> np.ndarray:
         """World position [m] of a site's frame."""

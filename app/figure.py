@@ -1,0 +1,95 @@
+"""The paper's Figs. 5-6 for a run: one joint's torque per attractor, its angle with limit and
+JLim threshold, and the effort and three momenta over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COLORS = {
+    "gc": "black",
+    "min_eff": "tab:blue",
+    "mom_j": "tab:green",
+    "lin_mom_com": "gold",
+    "ang_mom_com": "orange",
+    "jlim": "deepskyblue",
+    "ee_l_wrist": "tab:purple",
+    "ee_r_wrist": "tab:pink",
+}
+LABELS = {
+    "gc": "GC",
+    "min_eff": "MinEff",
+    "mom_j": "MomJ",
+    "lin_mom_com": "LMomCOM",
+    "ang_mom_com": "AMomCOM",
+    "jlim": "JLim",
+    "ee_l_wrist": "EEff left",
+    "ee_r_wrist": "EEff right",
+}
+
+
+def paper_figure(
+    arrays: dict[str, np.ndarray],
+    joint_names: tuple[str, ...],
+    joint: str,
+    q_limits: tuple[float, float],
+    thresholds: tuple[float, float] | None,
+    path: Path,
+    title: str = "",
+    wbmc_start: float | None = None,
+) -> Path:
+    """Write a 3 x 2 figure: (a) torques of ``joint`` per attractor, (b) its angle with limits
+    and JLim thresholds, then effort E, |M v|, |h_lin|, |h_ang| (paper Figs. 5, 6)."""
+    t = arrays["t"]
+    j = joint_names.index(joint)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
+    ax = axes[0, 0]
+    for key in arrays:
+        if not key.startswith("tau_") or key == "tau_total":
+            continue
+        name = key[4:]
+        series = arrays[key][:, j]
+        if name != "gc" and not np.any(series):
+            continue
+        ax.plot(t, series, color=COLORS.get(name), label=LABELS.get(name, name), lw=1.2)
+    ax.set_ylabel(f"{joint} torque [N m]")
+    ax.set_title("(a) torque per attractor")
+    ax.legend(fontsize=7, ncol=2)
+    ax = axes[0, 1]
+    ax.plot(t, arrays["q"][:, j], color="tab:blue", label=joint)
+    for lim in q_limits:
+        ax.axhline(lim, color="red", ls="-", lw=0.8)
+    if thresholds is not None:
+        for th in thresholds:
+            ax.axhline(th, color="red", ls="--", lw=0.8)
+    lo = min(arrays["q"][:, j].min(), q_limits[0]) - 0.05
+    hi = max(arrays["q"][:, j].max(), (thresholds or q_limits)[0] + 0.1) + 0.05
+    ax.set_ylim(lo, hi)
+    ax.set_ylabel(f"{joint} angle [rad]")
+    ax.set_title("(b) angle, limit (solid), JLim threshold (dashed)")
+    panels = [
+        ("effort", "effort E [N$^2$ m$^2$]"),
+        ("momentum_joint", "|M v| (MomJ)"),
+        ("momentum_linear", "|h_lin| [kg m/s]"),
+        ("momentum_angular", "|h_ang| [kg m$^2$/s]"),
+    ]
+    for ax, (key, label) in zip(axes[1:].ravel(), panels, strict=True):
+        ax.plot(t, arrays[key], color="tab:blue")
+        ax.set_ylabel(label)
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+        if wbmc_start is not None and wbmc_start > 0:
+            ax.axvline(wbmc_start, color="gray", ls=":", lw=0.8)
+    for ax in axes[-1]:
+        ax.set_xlabel("sim time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
