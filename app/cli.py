@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -20,6 +21,34 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from wbmc.scene import SceneError
+
+    try:
+        from app.headless import run_scene
+
+        metrics = run_scene(
+            args.scene,
+            Path(args.out),
+            duration=args.duration,
+            progress=not args.quiet,
+            rate_hz=args.log_rate,
+        )
+    except (SceneError, FileNotFoundError, ValueError) as exc:
+        print(f"wbmc run: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    status = "FELL" if metrics["fell"] else ("DIVERGED" if metrics["diverged"] else "ok")
+    print(
+        f"{metrics['scene']}: {status}, {metrics['sim_time_s']:.2f} s simulated in "
+        f"{metrics['wall_time_s']:.2f} s; effort {metrics['effort_start']:.1f} -> "
+        f"{metrics['effort_end']:.1f}"
+    )
+    for name in ("recording.rrd", "metrics.json", "figure.png"):
+        print(f"  wrote {out / name}")
+    return 1 if (metrics["fell"] or metrics["diverged"]) else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="wbmc",
@@ -28,6 +57,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     info = sub.add_parser("info", help="print the COMAN model's facts")
     info.set_defaults(func=_cmd_info)
+
+    run = sub.add_parser("run", help="run a scene headless: recording, metrics and figure")
+    run.add_argument("scene", help="a scene file, or a name in scenes/ (e.g. bent_knees)")
+    run.add_argument("--out", required=True, help="output directory")
+    run.add_argument("--duration", type=float, default=None, help="[s] override the scene's")
+    run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
     return parser
 
 

@@ -35,12 +35,18 @@ class ControlOutput:
         return int(np.count_nonzero(self.saturated))
 
 
-def compute_torques(state: RobotState, attractors: Iterable[Attractor]) -> ControlOutput:
-    """Eq. 1: ``tau = tau_GC + sum_k w_k tau_k``, clipped to the actuator limits (reported)."""
+def compute_torques(
+    state: RobotState, attractors: Iterable[Attractor], active: bool = True
+) -> ControlOutput:
+    """Eq. 1: ``tau = tau_GC + sum_k w_k tau_k``, clipped to the actuator limits (reported).
+
+    With ``active=False`` (WBMC not started yet) every attractor reports zeros: gravity
+    compensation alone, with the same channels.
+    """
     tau_total = state.tau_gc.copy()
     per: dict[str, np.ndarray] = {}
     for attractor in attractors:
-        if attractor.enabled and attractor.weight != 0.0:
+        if active and attractor.enabled and attractor.weight != 0.0:
             tau_k = attractor.weight * attractor.torque(state)
             tau_total += tau_k
         else:

@@ -235,7 +235,7 @@ class Simulation:
         held, target = self.held_mask_and_targets()
         partial = self.wbmc_on and np.any(held) and not np.all(held)
         state = self.read_state(locked=held if partial else None)
-        out = compute_torques(state, self.attractors if self.wbmc_on else ())
+        out = compute_torques(state, self.attractors, active=self.wbmc_on)
         if np.any(held):
             q = state.q_joints
             qd = state.v_joints

@@ -1,0 +1,158 @@
+"""``wbmc run SCENE --out DIR``: a scene headless, as fast as possible.
+
+Writes ``DIR/recording.rrd`` (Rerun, every channel), ``DIR/metrics.json`` and
+``DIR/figure.png`` (the paper's Figs. 5-6 for the run).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wbmc.measures import measures
+from wbmc.scenario import simulation_from_scene
+from wbmc.scene import Scene, load_scene, resolve_scene
+from wbmc.sim import Simulation
+from wbmc.trace import Trace
+
+
+def focus_joint(scene: Scene, joint_names: tuple[str, ...]) -> str:
+    """The joint a run's figure studies: the right knee, or the first joint under WBMC when
+    the WBMC drives only part of the body (the waist in the paper's robot test)."""
+    if len(scene.wbmc_joints) < len(joint_names) and scene.wbmc_joints:
+        return "WaistSag" if "WaistSag" in scene.wbmc_joints else scene.wbmc_joints[0]
+    return "RKneeSag"
+
+
+def run_metrics(
+    sim: Simulation, arrays: dict[str, np.ndarray], wall_s: float, joint: str
+) -> dict[str, Any]:
+    """The run's figures, the paper's Sec. III/IV quantities among them."""
+    names = sim.coman.joint_names
+    t = arrays["t"]
+    j = names.index(joint)
+    start = float(sim.wbmc_start)
+    i0 = int(np.searchsorted(t, start))
+    i0 = min(i0, len(t) - 1)
+    q = arrays["q"][:, j]
+    tau_gc = arrays["tau_gc"][:, j]
+    effort = arrays["effort"]
+    metrics: dict[str, Any] = {
+        "scene": sim.scene.name if hasattr(sim, "scene") else "",
+        "fell": bool(sim.status.fell),
+        "diverged": bool(sim.status.diverged),
+        "status": sim.status.message or "ok",
+        "sim_time_s": round(float(sim.time), 6),
+        "wall_time_s": round(wall_s, 3),
+        "realtime_factor": round(float(sim.time) / wall_s, 3) if wall_s > 0 else None,
+        "wbmc_start_s": start,
+        "final_joint_angles_rad": {
+            n: round(float(v), 5) for n, v in zip(names, arrays["q"][-1], strict=True)
+        },
+        "effort_start": round(float(effort[i0]), 4),
+        "effort_end": round(float(effort[-1]), 4),
+        "effort_ratio_start_over_end": round(float(effort[i0] / max(effort[-1], 1e-12)), 3),
+        "focus_joint": joint,
+        "focus_angle_start_rad": round(float(q[i0]), 5),
+        "focus_angle_min_rad": round(float(q[i0:].min()), 5),
+        "focus_angle_max_rad": round(float(q[i0:].max()), 5),
+        "focus_angle_end_rad": round(float(q[-1]), 5),
+        "focus_tau_gc_start_Nm": round(float(tau_gc[i0]), 4),
+        "focus_tau_gc_end_Nm": round(float(tau_gc[-1]), 4),
+        "momentum_peak": {
+            k: round(float(arrays[k][i0:].max()), 5)
+            for k in ("momentum_joint", "momentum_linear", "momentum_angular")
+        },
+        "momentum_end": {
+            k: round(float(arrays[k][-1]), 5)
+            for k in ("momentum_joint", "momentum_linear", "momentum_angular")
+        },
+    }
+    # time for the focus joint to cover 90 % of its travel after WBMC starts
+    travel = q[-1] - q[i0]
+    if abs(travel) > 1e-3:
+        reached = np.flatnonzero(np.abs(q[i0:] - q[i0]) >= 0.9 * abs(travel))
+        if reached.size:
+            metrics["focus_90pct_travel_s"] = round(float(t[i0 + reached[0]] - start), 4)
+    return metrics
+
+
+def run_scene(
+    scene_arg: str | Path,
+    out_dir: Path,
+    duration: float | None = None,
+    progress: bool = True,
+    rate_hz: float = 100.0,
+) -> dict[str, Any]:
+    """Run a scene headless; write recording, metrics and figure into ``out_dir``."""
+    from app.figure import paper_figure
+    from app.recording import Recorder
+
+    scene = load_scene(resolve_scene(scene_arg))
+    sim = simulation_from_scene(scene)
+    names = sim.coman.joint_names
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    joint = focus_joint(scene, names)
+    recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
+    recorder.save(out_dir / "recording.rrd")
+    trace = Trace(names, rate_hz=200.0)
+    total = float(scene.duration if duration is None else duration)
+    if not (np.isfinite(total) and total > 0):
+        raise ValueError(f"--duration must be a finite number > 0 s, got {duration}")
+    n_steps = int(round(total / sim.model.opt.timestep))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, unit="ms", desc=f"{scene.name} (sim time)", leave=False)
+    wall0 = time.perf_counter()
+    shown = 0
+    try:
+        for _ in range(n_steps):
+            res = sim.step()
+            if res is None:
+                break
+            trace.add(res)
+            if recorder.wants(res.state.time):
+                recorder.log_tick(
+                    res.state.time,
+                    res.out,
+                    res.state.q_joints,
+                    measures(res.state),
+                    res.pushes,
+                )
+            steps = sim.data.time / sim.model.opt.timestep
+            if bar is not None and steps - shown >= 50:
+                bar.update(int(steps - shown))
+                shown = int(steps)
+    finally:
+        if bar is not None:
+            bar.close()
+        recorder.close()
+    wall = time.perf_counter() - wall0
+    arrays = trace.arrays()
+    metrics = run_metrics(sim, arrays, wall, joint)
+    jlim = next((a for a in sim.attractors if a.name == "jlim"), None)
+    j = names.index(joint)
+    thresholds = None
+    if jlim is not None and jlim.enabled:
+        lo, hi = jlim.thresholds(sim.read_state())  # type: ignore[attr-defined]
+        thresholds = (float(lo[j]), float(hi[j]))
+    paper_figure(
+        arrays,
+        names,
+        joint,
+        (float(sim.coman.q_lower[j]), float(sim.coman.q_upper[j])),
+        thresholds,
+        out_dir / "figure.png",
+        title=f"{scene.name}: {scene.description}",
+        wbmc_start=sim.wbmc_start,
+    )
+    np.savez_compressed(out_dir / "trace.npz", **arrays)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    return metrics

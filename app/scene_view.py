@@ -1,0 +1,659 @@
+"""Render a MuJoCo model in a viser scene: one frame per body, one primitive per geom.
+
+:class:`RobotView` builds the scene once (boxes, spheres, cylinders, ellipsoids, capsules and
+meshes, coloured from their MuJoCo material) and then moves only the body frames, so a frame
+update costs one position and one orientation message per body. :class:`Overlays` draws the
+playground's markers (support polygon, CoM projection, centre of pressure, push arrow, contact
+points) as named nodes that are created once and updated in place. :func:`setup_stage` adds the
+floor, lights and initial camera.
+
+Run ``python -m app.scene_view`` for a demo: COMAN held at keyframe ``stand`` by a joint PD.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import mujoco
+import numpy as np
+import viser
+
+RGB = tuple[int, int, int]
+EnvironmentMap = Literal[
+    "apartment", "city", "dawn", "forest", "lobby", "night", "park", "studio", "sunset", "warehouse"
+]
+
+# MuJoCo geom types (mjtGeom), as plain ints so the code below reads without the enum.
+_PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
+_SPHERE = int(mujoco.mjtGeom.mjGEOM_SPHERE)
+_CAPSULE = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+_ELLIPSOID = int(mujoco.mjtGeom.mjGEOM_ELLIPSOID)
+_CYLINDER = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+_BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
+_MESH = int(mujoco.mjtGeom.mjGEOM_MESH)
+
+# Default viewpoint for COMAN (~1.0 m tall, CoM at ~0.54 m) standing at the origin, z up,
+# facing +x: from its front right, slightly above, the robot about half the view's height.
+CAMERA_POSITION = (1.7, -1.3, 0.95)
+CAMERA_LOOK_AT = (0.0, 0.0, 0.45)
+CAMERA_FOV = np.radians(50.0)  # vertical [rad]; viser's default is 75 degrees
+SUN_POSITION = (2.0, 1.3, 3.2)  # the sun shines from here toward the origin
+
+
+def rgba_to_rgb255(rgba: np.ndarray) -> RGB:
+    """MuJoCo float RGBA in [0, 1] -> an 8-bit RGB tuple."""
+    rgb = np.clip(np.asarray(rgba, dtype=float)[:3], 0.0, 1.0)
+    r, g, b = (int(round(255.0 * c)) for c in rgb)
+    return (r, g, b)
+
+
+def geom_rgba(model: mujoco.MjModel, geom_id: int) -> np.ndarray:
+    """A geom's colour: its material's RGBA if it has a material, else ``geom_rgba``."""
+    mat = int(model.geom_matid[geom_id])
+    return np.array(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom_id], dtype=float)
+
+
+def capsule_mesh(
+    radius: float, half_length: float, segments: int = 24, rings: int = 6
+) -> tuple[np.ndarray, np.ndarray]:
+    """A closed capsule along local z: a cylinder of half length ``half_length`` and two
+    hemispherical caps of ``radius`` (MuJoCo's ``size[0]``, ``size[1]``).
+
+    Returns:
+        ``(vertices (V x 3) float32, faces (F x 3) uint32)``, counter-clockwise seen from
+        outside, with vertices shared between rings so the shading is smooth.
+    """
+    # Polar angles from the top pole to the bottom pole; the equator ring appears twice (at
+    # +half_length and -half_length), which makes the straight cylinder section.
+    theta_top = np.linspace(0.0, np.pi / 2, rings + 1)
+    theta_bottom = np.linspace(np.pi / 2, np.pi, rings + 1)
+    thetas = np.concatenate([theta_top, theta_bottom])
+    offsets = np.concatenate([np.full(rings + 1, half_length), np.full(rings + 1, -half_length)])
+    phi = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+
+    verts = [np.array([[0.0, 0.0, half_length + radius]])]
+    for theta, dz in zip(thetas[1:-1], offsets[1:-1], strict=True):
+        ring = np.stack(
+            [
+                radius * np.sin(theta) * np.cos(phi),
+                radius * np.sin(theta) * np.sin(phi),
+                np.full(segments, radius * np.cos(theta) + dz),
+            ],
+            axis=1,
+        )
+        verts.append(ring)
+    verts.append(np.array([[0.0, 0.0, -half_length - radius]]))
+    vertices = np.concatenate(verts)
+
+    n_rings = len(thetas) - 2
+    top, bottom = 0, len(vertices) - 1
+    faces: list[tuple[int, int, int]] = []
+    j = np.arange(segments)
+    jn = (j + 1) % segments
+    for a, b in zip(j, jn, strict=True):  # top cap fan
+        faces.append((top, 1 + a, 1 + b))
+    for r in range(n_rings - 1):
+        r0, r1 = 1 + r * segments, 1 + (r + 1) * segments
+        for a, b in zip(j, jn, strict=True):
+            faces.append((r0 + a, r1 + a, r1 + b))
+            faces.append((r0 + a, r1 + b, r0 + b))
+    last = 1 + (n_rings - 1) * segments
+    for a, b in zip(j, jn, strict=True):  # bottom cap fan
+        faces.append((bottom, last + b, last + a))
+    return vertices.astype(np.float32), np.asarray(faces, dtype=np.uint32)
+
+
+@dataclass(frozen=True)
+class GeomInfo:
+    """One rendered geom: its MuJoCo id and name, its body, and its scene node name."""
+
+    geom_id: int
+    name: str
+    body: str
+    node: str
+
+
+PoseWriter = Callable[[list[int], list[list[float]], list[list[float]]], None]
+
+
+def _pose_writer(handles: Sequence[viser.SceneNodeHandle]) -> PoseWriter | None:
+    """A function setting ``handles[i]``'s position and wxyz like the public setters do (update
+    the handle's state, queue ``SetPositionMessage`` / ``SetOrientationMessage``), minus their
+    per-call ``np.allclose`` no-change test (:meth:`RobotView.update` tests all bodies at once).
+
+    Uses viser 1.1 internals (``handle._impl``, ``SceneApi._queue_scene_message``); returns
+    None when they are not there, and the caller then uses the public setters.
+    """
+    try:
+        from viser import _messages
+
+        impls = [h._impl for h in handles]
+        for impl in impls:
+            _ = (impl.position, impl.wxyz, impl.name, impl.removed)
+        queues = [impl.api._queue_scene_message for impl in impls]
+        set_pos, set_rot = _messages.SetPositionMessage, _messages.SetOrientationMessage
+    except (AttributeError, ImportError):
+        return None
+
+    def write(idx: list[int], pos: list[list[float]], quat: list[list[float]]) -> None:
+        for i, p, q in zip(idx, pos, quat, strict=True):
+            impl = impls[i]
+            if impl.removed:
+                raise RuntimeError(f"body frame {impl.name!r} was removed")
+            impl.position[:] = p
+            impl.wxyz[:] = q
+            queue = queues[i]
+            queue(set_pos(impl.name, (p[0], p[1], p[2])))
+            queue(set_rot(impl.name, (q[0], q[1], q[2], q[3])))
+
+    return write
+
+
+class RobotView:
+    """A MuJoCo model drawn in a viser scene, posed by the bodies' world poses.
+
+    Each body with at least one visible geom gets a frame ``<root>/<body>`` (world pose);
+    its geoms are children placed at their fixed body-frame offsets. :meth:`update` moves the
+    body frames only.
+
+    Attributes:
+        root: the root node; ``root.visible = False`` hides the whole robot.
+        frames: body name -> frame handle, for the bodies that are drawn.
+        geoms: geom node name -> handle of the primitive or mesh.
+        geom_info: what was drawn, in geom order.
+        body_ids: MuJoCo ids of the drawn bodies, in the order of :attr:`frames`.
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        model: mujoco.MjModel,
+        root: str = "/robot",
+        *,
+        hidden_groups: Collection[int] = (4, 5),
+        include_planes: bool = False,
+        cast_shadow: bool = True,
+        fast_path: bool = True,
+    ) -> None:
+        """Add the model's visible geoms to ``server``'s scene under ``root``.
+
+        Args:
+            server: the viser server.
+            model: the MuJoCo model.
+            root: scene path of the robot's root node.
+            hidden_groups: geom groups not drawn (MuJoCo group 4 holds the sites here).
+            include_planes: draw plane geoms (e.g. the floor) as thin boxes; off by default,
+                :func:`setup_stage` draws the floor.
+            cast_shadow: whether the robot's geoms cast shadows.
+            fast_path: let :meth:`update` write the frames' poses through viser's internal
+                message queue (2-3x faster than the public setters, whose per-call
+                ``np.allclose`` dominates); falls back to the public setters when this viser
+                lacks the internals.
+        """
+        self.server = server
+        self.model = model
+        self.root_name = root.rstrip("/") or "/robot"
+        self.root = server.scene.add_frame(self.root_name, show_axes=False)
+        self.frames: dict[str, viser.FrameHandle] = {}
+        self.geoms: dict[str, viser.SceneNodeHandle] = {}
+        self.geom_info: list[GeomInfo] = []
+
+        hidden = {int(g) for g in hidden_groups}
+        body_ids: list[int] = []
+        for gid in range(model.ngeom):
+            gtype = int(model.geom_type[gid])
+            rgba = geom_rgba(model, gid)
+            if int(model.geom_group[gid]) in hidden or rgba[3] <= 0.0:
+                continue
+            if gtype == _PLANE and not include_planes:
+                continue
+            bid = int(model.geom_bodyid[gid])
+            body = model.body(bid).name or f"body{bid}"
+            if body not in self.frames:
+                # At the world origin until the first update() (the world body stays there).
+                self.frames[body] = server.scene.add_frame(
+                    f"{self.root_name}/{body}", show_axes=False
+                )
+                body_ids.append(bid)
+            gname = model.geom(gid).name or f"geom{gid}"
+            node = f"{self.root_name}/{body}/{gname}"
+            handle = self._add_geom(node, gid, gtype, rgba, cast_shadow)
+            if handle is None:
+                continue
+            self.geoms[node] = handle
+            self.geom_info.append(GeomInfo(gid, gname, body, node))
+
+        self.body_ids = np.asarray(body_ids, dtype=int)
+        self._handles = [self.frames[model.body(b).name or f"body{b}"] for b in body_ids]
+        self._fast = _pose_writer(self._handles) if fast_path else None
+        n = len(body_ids)
+        # Last pose sent, to skip bodies that did not move (NaN: never sent).
+        self._last_pos = np.full((n, 3), np.nan)
+        self._last_quat = np.full((n, 4), np.nan)
+
+    def _add_geom(
+        self, node: str, gid: int, gtype: int, rgba: np.ndarray, cast_shadow: bool
+    ) -> viser.SceneNodeHandle | None:
+        """Add one geom as a child node of its body frame; None for unsupported types."""
+        scene = self.server.scene
+        m = self.model
+        size = m.geom_size[gid]
+        common = {
+            "wxyz": tuple(float(x) for x in m.geom_quat[gid]),
+            "position": tuple(float(x) for x in m.geom_pos[gid]),
+            "opacity": None if rgba[3] >= 1.0 else float(rgba[3]),
+            "cast_shadow": cast_shadow,
+            "receive_shadow": True,
+        }
+        color = rgba_to_rgb255(rgba)
+        if gtype == _BOX:
+            return scene.add_box(
+                node, color=color, dimensions=tuple(2.0 * size), flat_shading=False, **common
+            )
+        if gtype == _SPHERE:
+            return scene.add_icosphere(node, radius=float(size[0]), color=color, **common)
+        if gtype == _ELLIPSOID:
+            return scene.add_icosphere(
+                node, radius=1.0, color=color, scale=tuple(float(s) for s in size), **common
+            )
+        if gtype == _CYLINDER:
+            return scene.add_cylinder(
+                node, radius=float(size[0]), height=2.0 * float(size[1]), color=color, **common
+            )
+        if gtype == _CAPSULE:
+            vertices, faces = capsule_mesh(float(size[0]), float(size[1]))
+            return scene.add_mesh_simple(node, vertices, faces, color=color, **common)
+        if gtype == _MESH:
+            mid = int(m.geom_dataid[gid])
+            va, vn = int(m.mesh_vertadr[mid]), int(m.mesh_vertnum[mid])
+            fa, fn = int(m.mesh_faceadr[mid]), int(m.mesh_facenum[mid])
+            return scene.add_mesh_simple(
+                node, m.mesh_vert[va : va + vn], m.mesh_face[fa : fa + fn], color=color, **common
+            )
+        if gtype == _PLANE:
+            hx = float(size[0]) if size[0] > 0 else 5.0
+            hy = float(size[1]) if size[1] > 0 else 5.0
+            common["position"] = tuple(m.geom_pos[gid] - np.array([0.0, 0.0, 0.0005]))
+            return scene.add_box(node, color=color, dimensions=(2 * hx, 2 * hy, 0.001), **common)
+        return None
+
+    @property
+    def body_names(self) -> list[str]:
+        """Names of the drawn bodies, in the order of :attr:`body_ids`."""
+        return list(self.frames)
+
+    @property
+    def visible(self) -> bool:
+        """Whether the robot is shown (assignable)."""
+        return self.root.visible
+
+    @visible.setter
+    def visible(self, value: bool) -> None:
+        self.root.visible = bool(value)
+
+    def update(self, xpos: np.ndarray, xquat: np.ndarray, *, tol: float = 1e-6) -> int:
+        """Move the body frames to the bodies' world poses.
+
+        Args:
+            xpos: ``data.xpos`` (nbody x 3) [m]. Pass a copy when the simulation runs on
+                another thread; nothing is kept after the call.
+            xquat: ``data.xquat`` (nbody x 4), MuJoCo ``w x y z`` (viser's order too).
+            tol: bodies whose position and quaternion moved by at most this are not re-sent.
+
+        Returns:
+            The number of body frames whose pose was sent.
+        """
+        pos = np.asarray(xpos, dtype=float)[self.body_ids]
+        quat = np.asarray(xquat, dtype=float)[self.body_ids]
+        moved = ~(
+            (np.abs(pos - self._last_pos) <= tol).all(axis=1)
+            & (np.abs(quat - self._last_quat) <= tol).all(axis=1)
+        )
+        idx = np.flatnonzero(moved)
+        if idx.size == 0:
+            return 0
+        self._last_pos[idx] = pos[idx]
+        self._last_quat[idx] = quat[idx]
+        handles = self._handles
+        pos_rows = pos[idx].tolist()
+        quat_rows = quat[idx].tolist()
+        with self.server.atomic():
+            if self._fast is not None:
+                self._fast(idx.tolist(), pos_rows, quat_rows)
+            else:
+                for i, p, q in zip(idx.tolist(), pos_rows, quat_rows, strict=True):
+                    handle = handles[i]
+                    handle.position = p
+                    handle.wxyz = q
+        return int(idx.size)
+
+    def update_from_data(self, data: mujoco.MjData) -> int:
+        """:meth:`update` from ``data.xpos`` / ``data.xquat`` (call on the simulation thread)."""
+        return self.update(data.xpos.copy(), data.xquat.copy())
+
+    def remove(self) -> None:
+        """Remove the robot's nodes from the scene."""
+        self.root.remove()
+
+
+class Overlays:
+    """Named marker nodes under one root, created on first use and updated in place.
+
+    Every setter hides its node when given ``None`` (or too few points), so the playground can
+    call each one every frame. Colours are 8-bit RGB tuples (or float RGB in [0, 1]).
+    """
+
+    def __init__(self, server: viser.ViserServer, root: str = "/overlays") -> None:
+        self.server = server
+        self.root_name = root.rstrip("/") or "/overlays"
+        self.root = server.scene.add_frame(self.root_name, show_axes=False)
+        self.nodes: dict[str, viser.SceneNodeHandle] = {}
+        self._shape: dict[str, tuple[object, ...]] = {}
+
+    def _path(self, name: str) -> str:
+        return f"{self.root_name}/{name.strip('/')}"
+
+    def hide(self, name: str) -> None:
+        """Hide the node ``name`` if it exists."""
+        node = self.nodes.get(name)
+        if node is not None:
+            node.visible = False
+
+    def remove(self, name: str) -> None:
+        """Remove the node ``name`` if it exists."""
+        node = self.nodes.pop(name, None)
+        self._shape.pop(name, None)
+        if node is not None:
+            node.remove()
+
+    def _reuse(self, name: str, shape: tuple[object, ...]) -> viser.SceneNodeHandle | None:
+        """The existing node if it was built with the same ``shape`` key, else None (and the
+        stale node is removed)."""
+        node = self.nodes.get(name)
+        if node is not None and self._shape.get(name) == shape:
+            return node
+        if node is not None:
+            self.remove(name)
+        return None
+
+    def _store(
+        self, name: str, shape: tuple[object, ...], node: viser.SceneNodeHandle
+    ) -> viser.SceneNodeHandle:
+        self.nodes[name] = node
+        self._shape[name] = shape
+        return node
+
+    def set_line_loop(
+        self,
+        name: str,
+        points_xyz: np.ndarray | Sequence[Sequence[float]] | None,
+        color: RGB | tuple[float, float, float] = (230, 90, 30),
+        *,
+        thickness: float = 0.006,
+    ) -> viser.SceneNodeHandle | None:
+        """A closed polyline through ``points_xyz`` (k x 3, or k x 2 drawn at z=0), e.g. the
+        support polygon. Hidden for None or fewer than 2 points."""
+        pts = None if points_xyz is None else np.asarray(points_xyz, dtype=np.float32)
+        if pts is None or pts.ndim != 2 or len(pts) < 2:
+            self.hide(name)
+            return None
+        if pts.shape[1] == 2:
+            pts = np.column_stack([pts, np.full(len(pts), 0.002, dtype=np.float32)])
+        segments = np.stack([pts, np.roll(pts, -1, axis=0)], axis=1)  # k x 2 x 3
+        shape = ("loop", len(pts), color, thickness)
+        node = self._reuse(name, shape)
+        if node is None:
+            node = self.server.scene.add_line_segments(
+                self._path(name), segments, colors=color, thickness=thickness
+            )
+            return self._store(name, shape, node)
+        node.points = segments  # type: ignore[attr-defined]
+        node.visible = True
+        return node
+
+    def set_point(
+        self,
+        name: str,
+        xyz: np.ndarray | Sequence[float] | None,
+        color: RGB | tuple[float, float, float] = (220, 40, 40),
+        radius: float = 0.012,
+    ) -> viser.SceneNodeHandle | None:
+        """A sphere of ``radius`` [m] at ``xyz``, e.g. the CoM ground projection or the centre
+        of pressure. Hidden for None."""
+        if xyz is None:
+            self.hide(name)
+            return None
+        p = np.asarray(xyz, dtype=float).reshape(3)
+        shape = ("point", color, radius)
+        node = self._reuse(name, shape)
+        if node is None:
+            node = self.server.scene.add_icosphere(
+                self._path(name),
+                radius=radius,
+                color=color,
+                subdivisions=2,
+                position=tuple(p),
+                cast_shadow=False,
+            )
+            return self._store(name, shape, node)
+        node.position = p
+        node.visible = True
+        return node
+
+    def set_points(
+        self,
+        name: str,
+        points: np.ndarray | Sequence[Sequence[float]] | None,
+        color: RGB | tuple[float, float, float] = (250, 200, 40),
+        size: float = 0.015,
+    ) -> viser.SceneNodeHandle | None:
+        """A point cloud (k x 3) with points of ``size`` [m], e.g. contact points. Hidden for
+        None or zero points."""
+        pts = None if points is None else np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        if pts is None or len(pts) == 0:
+            self.hide(name)
+            return None
+        shape = ("points", len(pts), color, size)
+        node = self._reuse(name, shape)
+        if node is None:
+            node = self.server.scene.add_point_cloud(
+                self._path(name),
+                pts,
+                colors=color,
+                point_size=size,
+                point_shape="circle",
+                precision="float32",
+            )
+            return self._store(name, shape, node)
+        node.points = pts  # type: ignore[attr-defined]
+        node.visible = True
+        return node
+
+    def set_arrow(
+        self,
+        name: str,
+        origin: np.ndarray | Sequence[float] | None,
+        vector: np.ndarray | Sequence[float] | None,
+        color: RGB | tuple[float, float, float] = (230, 40, 160),
+        *,
+        scale: float = 1.0,
+        shaft_radius: float = 0.008,
+        head_radius: float = 0.02,
+        head_length: float = 0.05,
+    ) -> viser.SceneNodeHandle | None:
+        """An arrow from ``origin`` along ``scale * vector`` (e.g. a push force, with
+        ``scale`` in m/N). Hidden when ``vector`` (or ``origin``) is None or near zero."""
+        if origin is None or vector is None:
+            self.hide(name)
+            return None
+        o = np.asarray(origin, dtype=np.float32).reshape(3)
+        v = np.asarray(vector, dtype=np.float32).reshape(3) * np.float32(scale)
+        if float(np.linalg.norm(v)) < 1e-6:
+            self.hide(name)
+            return None
+        points = np.stack([o, o + v])[None]  # 1 x 2 x 3
+        shape = ("arrow", color, shaft_radius, head_radius, head_length)
+        node = self._reuse(name, shape)
+        if node is None:
+            node = self.server.scene.add_arrows(
+                self._path(name),
+                points,
+                colors=color,
+                shaft_radius=shaft_radius,
+                head_radius=head_radius,
+                head_length=head_length,
+            )
+            return self._store(name, shape, node)
+        node.points = points  # type: ignore[attr-defined]
+        node.visible = True
+        return node
+
+
+@dataclass
+class Stage:
+    """Handles of the static scene: floor grid and lights."""
+
+    floor: viser.GridHandle
+    sun: viser.DirectionalLightHandle
+    fill: viser.HemisphereLightHandle
+
+
+def setup_stage(
+    server: viser.ViserServer,
+    *,
+    floor_size: float = 8.0,
+    camera_position: Sequence[float] = CAMERA_POSITION,
+    camera_look_at: Sequence[float] = CAMERA_LOOK_AT,
+    camera_fov: float = CAMERA_FOV,
+    sun_position: Sequence[float] = SUN_POSITION,
+    shadows: bool = True,
+    environment_map: EnvironmentMap | None = None,
+) -> Stage:
+    """Floor, lights and initial camera for a robot standing on z=0 at the origin.
+
+    The floor is a grid drawn on an opaque plane that receives shadows. The lighting is a sun
+    (a shadow-casting directional light from the front right, high up) plus a hemisphere fill;
+    viser's default lights are turned off. The camera is the viewpoint new clients start at and
+    "reset view" returns to.
+    """
+    scene = server.scene
+    scene.set_up_direction("+z")
+    scene.configure_default_lights(enabled=False, cast_shadow=False)
+    # An HDRI environment adds soft reflections but costs seconds to prepare in a software
+    # (SwiftShader) browser; off by default, the sun and the hemisphere fill light the scene.
+    if environment_map is None:
+        scene.configure_environment_map(None)
+    else:
+        scene.configure_environment_map(environment_map, environment_intensity=0.25)
+    floor = scene.add_grid(
+        "/stage/floor",
+        width=floor_size,
+        height=floor_size,
+        plane="xy",
+        cell_size=0.1,
+        section_size=0.5,
+        cell_color=(200, 203, 208),
+        section_color=(165, 170, 178),
+        cell_thickness=0.8,
+        section_thickness=1.0,
+        plane_color=(228, 229, 232),
+        plane_opacity=1.0,
+        shadow_opacity=0.35 if shadows else 0.0,
+        fade_distance=3.0 * floor_size,
+        position=(0.0, 0.0, -0.0005),
+    )
+    # Directional lights shine from their position toward the world origin.
+    sun = scene.add_light_directional(
+        "/stage/sun",
+        intensity=2.6,
+        cast_shadow=shadows,
+        position=tuple(float(x) for x in sun_position),
+    )
+    fill = scene.add_light_hemisphere(
+        "/stage/fill", sky_color=(225, 232, 245), ground_color=(150, 140, 130), intensity=2.5
+    )
+    server.initial_camera.position = tuple(float(x) for x in camera_position)
+    server.initial_camera.look_at = tuple(float(x) for x in camera_look_at)
+    server.initial_camera.up = (0.0, 0.0, 1.0)
+    server.initial_camera.fov = float(camera_fov)
+    return Stage(floor=floor, sun=sun, fill=fill)
+
+
+def _pd_hold_torque(
+    model: mujoco.MjModel, data: mujoco.MjData, q_ref: np.ndarray, kp: float, kd: float
+) -> np.ndarray:
+    """Joint PD torque for every actuator's joint, toward ``q_ref`` (indexed like qpos)."""
+    jnt = model.actuator_trnid[:, 0]
+    qadr = model.jnt_qposadr[jnt]
+    dadr = model.jnt_dofadr[jnt]
+    tau = kp * (q_ref[qadr] - data.qpos[qadr]) - kd * data.qvel[dadr]
+    return np.clip(tau, model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Demo: COMAN at keyframe ``stand`` under a joint PD hold, with a periodic sideways push."""
+    from wbmc.model import load_mujoco
+    from wbmc.support import convex_hull
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=8080)
+    parser.add_argument("--seconds", type=float, default=0.0, help="stop after this (0: never)")
+    args = parser.parse_args(argv)
+
+    model = load_mujoco()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
+    mujoco.mj_forward(model, data)
+    q_ref = data.qpos.copy()
+
+    server = viser.ViserServer(host=args.host, port=args.port)
+    setup_stage(server)
+    view = RobotView(server, model)
+    overlays = Overlays(server)
+    view.update_from_data(data)
+    print(f"wbmc scene view: http://{args.host}:{server.get_port()}", flush=True)
+
+    floor_id = model.geom("floor").id
+    torso = model.body("DWYTorso").id
+    waist = model.body("Waist").id
+    frame_dt, t0 = 1.0 / 60.0, time.perf_counter()
+    steps_per_frame = max(1, round(frame_dt / model.opt.timestep))
+    try:
+        while args.seconds <= 0.0 or time.perf_counter() - t0 < args.seconds:
+            tick = time.perf_counter()
+            push = np.array([0.0, 25.0, 0.0]) if (data.time % 4.0) < 0.15 else None
+            for _ in range(steps_per_frame):
+                data.ctrl[:] = _pd_hold_torque(model, data, q_ref, kp=400.0, kd=4.0)
+                data.xfrc_applied[torso, :3] = 0.0 if push is None else push
+                mujoco.mj_step(model, data)
+            view.update(data.xpos.copy(), data.xquat.copy())
+
+            contacts = [
+                data.contact.pos[i].copy()
+                for i in range(data.ncon)
+                if floor_id in (data.contact.geom1[i], data.contact.geom2[i])
+            ]
+            com = data.subtree_com[waist].copy()
+            with server.atomic():
+                overlays.set_points("contacts", np.array(contacts) if contacts else None)
+                hull = convex_hull(np.array(contacts)) if len(contacts) >= 3 else None
+                overlays.set_line_loop("support", hull)
+                overlays.set_point("com_ground", (com[0], com[1], 0.003))
+                # The arrow ends at the torso, 1 cm per N.
+                tail = None if push is None else data.xpos[torso] - 0.01 * push
+                overlays.set_arrow("push", tail, push, scale=0.01)
+            time.sleep(max(0.0, frame_dt - (time.perf_counter() - tick)))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,395 @@
+"""The Rerun recorder: channels, decimation and values read back from an .rrd; loopback serving."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.recording import (
+    COM_PATH,
+    MEASURE_NAMES,
+    PUSHES_PATH,
+    SATURATION_PATH,
+    SIM_TIMELINE,
+    TORQUE_EXTRA_GROUPS,
+    Recorder,
+    blueprint,
+    channel_paths,
+    measure_path,
+    q_path,
+    read_rrd,
+    tau_path,
+)
+from wbmc.controller import ControlOutput
+from wbmc.measures import Measures
+from wbmc.model import JOINT_NAMES
+
+ATTRACTORS = (
+    "min_eff",
+    "mom_j",
+    "lin_mom_com",
+    "ang_mom_com",
+    "jlim",
+    "ee_l_wrist",
+    "ee_r_wrist",
+)
+GROUPS = (*ATTRACTORS, *TORQUE_EXTRA_GROUPS)
+N = len(JOINT_NAMES)
+J = np.arange(N, dtype=float)
+CONTROL_HZ = 1000
+DURATION = 2.0  # [s]
+RATE_HZ = 100.0
+PUSH_SCALE = 0.01  # [m/N]
+
+
+@pytest.fixture(autouse=True)
+def _private_rerun_config(tmp_path_factory: pytest.TempPathFactory, monkeypatch) -> None:
+    """Anything that runs the rerun CLI sees a throwaway config dir (no analytics notice)."""
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path_factory.mktemp("xdg_config")))
+
+
+# ------------------------------------------------------------------ synthetic run
+
+
+def group_value(g: int, t: float) -> np.ndarray:
+    """Synthetic torque of group ``g`` (index into GROUPS) at time t: 1000 (g + 1) + j + t."""
+    return 1000.0 * (g + 1) + J + t
+
+
+def n_saturated(k: int) -> int:
+    return k % 5
+
+
+def pushes_at(t: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    if 0.5 <= t < 0.7:
+        return [(np.array([0.1, 0.0, 1.0]), np.array([50.0, -20.0, 0.0]))]
+    if 1.2 <= t < 1.3:
+        return [
+            (np.array([0.0, 0.1, 0.8]), np.array([0.0, 30.0, 0.0])),
+            (np.array([0.0, -0.1, 0.8]), np.array([0.0, -30.0, 10.0])),
+        ]
+    return []
+
+
+def tick_inputs(k: int) -> tuple[float, ControlOutput, np.ndarray, Measures, list]:
+    t = k / CONTROL_HZ
+    saturated = np.zeros(N, dtype=bool)
+    saturated[: n_saturated(k)] = True
+    out = ControlOutput(
+        tau_gc=group_value(GROUPS.index("gc"), t),
+        tau_attractors={a: group_value(i, t) for i, a in enumerate(ATTRACTORS)},
+        tau_total=group_value(GROUPS.index("total"), t),
+        tau_cmd=group_value(GROUPS.index("cmd"), t),
+        saturated=saturated,
+    )
+    q = 0.01 * J + t
+    meas = Measures(
+        effort=10.0 + t,
+        momentum_joint=20.0 + t,
+        momentum_linear=30.0 + t,
+        momentum_angular=40.0 + t,
+        com_world=np.array([t, 2.0 * t, 1.0]),
+    )
+    return t, out, q, meas, pushes_at(t)
+
+
+def record(path: Path, *, background: bool) -> int:
+    """Log DURATION s of ticks at CONTROL_HZ into ``path``; returns how many were logged."""
+    logged = 0
+    with Recorder(
+        JOINT_NAMES,
+        ATTRACTORS,
+        rate_hz=RATE_HZ,
+        push_scale=PUSH_SCALE,
+        background=background,
+    ) as rec:
+        rec.save(path)
+        for k in range(int(DURATION * CONTROL_HZ)):
+            logged += rec.log_tick(*tick_inputs(k))
+    return logged
+
+
+@pytest.fixture(scope="module", params=[True, False], ids=["background", "synchronous"])
+def recording(request, tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("rrd") / "run.rrd"
+    logged = record(path, background=request.param)
+    return logged, *read_rrd(path)
+
+
+def seconds(cols: dict[str, list]) -> np.ndarray:
+    """The rows' sim_time [s] (stored as integer nanoseconds)."""
+    return np.array(cols[SIM_TIMELINE], dtype=np.int64) / 1e9
+
+
+def scalars(cols: dict[str, list]) -> np.ndarray:
+    values = cols["Scalars:scalars"]
+    assert all(len(v) == 1 for v in values)
+    return np.array([v[0] for v in values])
+
+
+# ------------------------------------------------------------------ tests on the .rrd
+
+
+def test_every_channel_is_recorded(recording) -> None:
+    logged, temporal, static, blueprints = recording
+    expected = {tau_path(g, j) for g in GROUPS for j in JOINT_NAMES}
+    expected |= {q_path(j) for j in JOINT_NAMES}
+    expected |= {measure_path(m) for m in MEASURE_NAMES}
+    expected |= {SATURATION_PATH, COM_PATH, PUSHES_PATH}
+    assert expected == set(channel_paths(JOINT_NAMES, ATTRACTORS)) | {COM_PATH, PUSHES_PATH}
+    assert expected <= set(temporal), sorted(expected - set(temporal))
+    assert "/tau/min_eff/RKneeSag" in temporal and "/tau/total/RKneeSag" in temporal
+    # Series names / styles are static; the blueprint travels with the recording.
+    assert tau_path("min_eff", "RKneeSag") in static and COM_PATH in static
+    assert len(blueprints) == 1
+
+
+def test_decimation_and_timeline(recording) -> None:
+    logged, temporal, _, _ = recording
+    n_rows = round(DURATION * RATE_HZ)
+    assert abs(logged - n_rows) <= 1
+    for path in (tau_path("min_eff", "RKneeSag"), q_path("LAnkSag"), SATURATION_PATH, COM_PATH):
+        cols = temporal[path]
+        assert SIM_TIMELINE in cols
+        assert abs(len(cols[SIM_TIMELINE]) - n_rows) <= 1
+        assert len(cols[SIM_TIMELINE]) == logged
+    t = seconds(temporal[tau_path("min_eff", "RKneeSag")])
+    np.testing.assert_allclose(t, np.arange(logged) / RATE_HZ, rtol=0, atol=1e-12)
+
+
+def test_values_match_what_was_logged(recording) -> None:
+    _, temporal, _, _ = recording
+    knee = JOINT_NAMES.index("RKneeSag")
+    for g, group in enumerate(GROUPS):
+        cols = temporal[tau_path(group, "RKneeSag")]
+        t = seconds(cols)
+        np.testing.assert_array_equal(scalars(cols), group_value(g, 0.0)[knee] + t)
+    cols = temporal[tau_path("min_eff", "RKneeSag")]
+    i = int(np.searchsorted(seconds(cols), 1.23))
+    assert seconds(cols)[i] == pytest.approx(1.23)
+    assert scalars(cols)[i] == 1000.0 + knee + 1.23
+    for j, joint in enumerate(JOINT_NAMES):
+        cols = temporal[q_path(joint)]
+        np.testing.assert_allclose(scalars(cols), 0.01 * j + seconds(cols), rtol=0, atol=1e-12)
+        cols = temporal[tau_path("jlim", joint)]
+        np.testing.assert_array_equal(scalars(cols), 5000.0 + j + seconds(cols))
+    for m, offset in zip(MEASURE_NAMES, (10.0, 20.0, 30.0, 40.0), strict=True):
+        cols = temporal[measure_path(m)]
+        np.testing.assert_array_equal(scalars(cols), offset + seconds(cols))
+    cols = temporal[SATURATION_PATH]
+    ticks = np.rint(seconds(cols) * CONTROL_HZ).astype(int)
+    np.testing.assert_array_equal(scalars(cols), [n_saturated(k) for k in ticks])
+
+
+def test_com_and_pushes(recording) -> None:
+    _, temporal, _, _ = recording
+    cols = temporal[COM_PATH]
+    t = seconds(cols)
+    com = np.array([p[0] for p in cols["Points3D:positions"]])
+    expected = np.stack([t, 2.0 * t, np.ones_like(t)], axis=1)
+    np.testing.assert_allclose(com, expected, rtol=1e-6, atol=1e-7)  # rerun stores float32
+
+    cols = temporal[PUSHES_PATH]
+    t = seconds(cols)
+    assert len(t) == len(temporal[COM_PATH][SIM_TIMELINE])
+    for ti, origins, vectors in zip(
+        t, cols["Arrows3D:origins"], cols["Arrows3D:vectors"], strict=True
+    ):
+        expected = pushes_at(ti)
+        assert len(origins) == len(vectors) == len(expected)  # empty set: the arrows vanish
+        for (point, force), o, v in zip(expected, origins, vectors, strict=True):
+            np.testing.assert_allclose(o, point, rtol=1e-6, atol=1e-7)
+            np.testing.assert_allclose(v, force * PUSH_SCALE, rtol=1e-6, atol=1e-7)
+    counts = np.array([len(v) for v in cols["Arrows3D:vectors"]])
+    assert counts.sum() == 20 * 1 + 10 * 2
+
+
+# ------------------------------------------------------------------ behaviour
+
+
+def test_import_is_cheap_and_starts_nothing() -> None:
+    code = (
+        "import sys, threading, app.recording\n"
+        "assert 'rerun' not in sys.modules and 'pyarrow' not in sys.modules\n"
+        "assert threading.active_count() == 1\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_decimation_reset_and_flush(tmp_path: Path) -> None:
+    rec = Recorder(JOINT_NAMES, ATTRACTORS, rate_hz=100.0, background=False)
+    try:
+        rec.save(tmp_path / "r.rrd")
+        flags = [rec.log_tick(*tick_inputs(k)) for k in range(35)]
+        assert [k for k, f in enumerate(flags) if f] == [0, 10, 20, 30]
+        assert rec.log_tick(*tick_inputs(3))  # time went back (a reset): logged at once
+        assert not rec.log_tick(*tick_inputs(4))
+        rec.flush()
+        with pytest.raises(RuntimeError, match="before logging"):
+            rec.save(tmp_path / "late.rrd")
+    finally:
+        rec.close()
+    rec.close()  # idempotent
+    temporal, _, _ = read_rrd(tmp_path / "r.rrd")
+    t = sorted(seconds(temporal[tau_path("gc", "WaistLat")]))
+    np.testing.assert_allclose(t, [0.0, 0.003, 0.01, 0.02, 0.03])
+
+
+def test_without_sinks_rows_are_dropped_until_one_is_attached(tmp_path: Path) -> None:
+    rec = Recorder(JOINT_NAMES, ATTRACTORS, rate_hz=100.0, background=False, flush_every=0.05)
+    try:
+        for k in range(100):  # 10 rows, two batches: dropped, not buffered by rerun
+            rec.log_tick(*tick_inputs(k))
+        rec.save(tmp_path / "late.rrd")
+        for k in range(100, 200):
+            rec.log_tick(*tick_inputs(k))
+    finally:
+        rec.close()
+    temporal, _, _ = read_rrd(tmp_path / "late.rrd")
+    t = seconds(temporal[SATURATION_PATH])
+    np.testing.assert_allclose(t, np.arange(10, 20) / RATE_HZ)
+
+
+def test_rejects_bad_names_and_unknown_attractors() -> None:
+    with pytest.raises(ValueError, match="clash"):
+        Recorder(JOINT_NAMES, ("min_eff", "gc"))
+    with pytest.raises(ValueError, match="entity path part"):
+        Recorder(JOINT_NAMES, ("min eff",))
+    with pytest.raises(ValueError, match="focus joint"):
+        blueprint(JOINT_NAMES, ATTRACTORS, focus_joint="Nope")
+    rec = Recorder(JOINT_NAMES, ATTRACTORS[:2], background=False)
+    try:
+        with pytest.raises(ValueError, match="not in the recorder"):
+            rec.log_tick(*tick_inputs(0))
+    finally:
+        rec.close()
+
+
+def test_blueprint_builds() -> None:
+    import rerun.blueprint as rrb
+
+    bp = blueprint(JOINT_NAMES, ATTRACTORS)
+    assert isinstance(bp, rrb.Blueprint)
+
+
+# ------------------------------------------------------------------ serving on loopback
+
+
+def _listen_sockets(pid: int) -> list[tuple[str, int]]:
+    """(local address hex, port) of every TCP socket in LISTEN state that ``pid`` owns."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not Path(table).exists():
+            continue
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            addr_hex, port_hex = fields[1].split(":")
+            if fields[3] == "0A" and fields[9] in inodes:  # 0A: TCP_LISTEN
+                found.append((addr_hex, int(port_hex, 16)))
+    return found
+
+
+def _non_loopback_ipv4() -> list[str]:
+    """This host's IPv4 addresses outside 127/8 (the outbound one and the hostname's)."""
+    addrs = set()
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.connect(("192.0.2.1", 9))  # UDP connect: picks a route, sends nothing
+            addrs.add(s.getsockname()[0])
+    except OSError:
+        pass
+    try:
+        addrs.update(socket.gethostbyname_ex(socket.gethostname())[2])
+    except OSError:
+        pass
+    return sorted(a for a in addrs if not a.startswith("127."))
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_serve_binds_loopback_only(tmp_path: Path) -> None:
+    grpc_port, web_port = _free_port(), _free_port()
+    rec = Recorder(JOINT_NAMES, ATTRACTORS)
+    try:
+        rec.save(tmp_path / "served.rrd")  # file + gRPC sinks together
+        urls = rec.serve(grpc_port=grpc_port, web_port=web_port)
+        assert urls.grpc == f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        assert urls.web.startswith(f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp")
+        pid = rec.server_pid
+        assert pid is not None
+
+        listening = _listen_sockets(pid)
+        assert {port for _, port in listening} == {grpc_port, web_port}
+        assert all(addr == "0100007F" for addr, _ in listening), listening  # 127.0.0.1 only
+
+        with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=5) as resp:
+            assert resp.status == 200
+            assert b"rerun" in resp.read().lower()
+        for ip in _non_loopback_ipv4():
+            for port in (grpc_port, web_port):
+                with pytest.raises(OSError):
+                    socket.create_connection((ip, port), timeout=1.0).close()
+
+        for k in range(300):
+            rec.log_tick(*tick_inputs(k))
+    finally:
+        rec.close()
+    deadline = time.monotonic() + 5.0
+    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text()
+    temporal, _, _ = read_rrd(tmp_path / "served.rrd")
+    assert len(temporal[SATURATION_PATH][SIM_TIMELINE]) == 30
+
+
+# ------------------------------------------------------------------ cost (printed)
+
+
+def test_log_tick_cost(tmp_path: Path) -> None:
+    """Cost of log_tick per 1 kHz tick, 7 attractors, rate 100 Hz (printed; run with -s).
+
+    Background sending is measured in a loop paced at 1 kHz (as the app runs it: the worker
+    sends while the loop sleeps); synchronous sending unpaced (the send cost lands in the tick
+    that fills a batch either way).
+    """
+    inputs = [tick_inputs(k) for k in range(2000)]
+    for background in (True, False):
+        rec = Recorder(JOINT_NAMES, ATTRACTORS, background=background)
+        rec.save(tmp_path / f"cost_{background}.rrd")
+        dt = np.empty(len(inputs))
+        start = time.perf_counter()
+        for i, args in enumerate(inputs):
+            if background:
+                wait = start + i / CONTROL_HZ - time.perf_counter()
+                if wait > 0:
+                    time.sleep(wait)
+            t0 = time.perf_counter()
+            rec.log_tick(*args)
+            dt[i] = time.perf_counter() - t0
+        rec.close()
+        us = dt * 1e6
+        print(
+            f"\nlog_tick, {'background send, paced 1 kHz' if background else 'synchronous send'}: "
+            f"median {np.median(us):.2f} us, median of logged ticks {np.median(us[::10]):.1f} us, "
+            f"mean {us.mean():.1f} us, p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us"
+        )
