@@ -49,6 +49,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 1 if (metrics["fell"] or metrics["diverged"]) else 0
 
 
+def _cmd_playground(args: argparse.Namespace) -> int:
+    from app.playground import PlaygroundConfig, main_playground
+    from wbmc.scene import SceneError
+
+    cfg = PlaygroundConfig(
+        host=args.host,
+        port=args.port,
+        scene=args.scene,
+        rerun=args.rerun,
+        rerun_url=args.rerun_url,
+        rerun_grpc_port=args.rerun_grpc_port,
+        rerun_web_port=args.rerun_web_port,
+        save_rrd=Path(args.save_rrd) if args.save_rrd else None,
+        log_rate_hz=args.log_rate,
+    )
+    try:
+        return main_playground(cfg)
+    except (SceneError, FileNotFoundError, OSError, ValueError) as exc:
+        print(f"wbmc playground: error: {exc}", file=sys.stderr)
+        return 2
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="wbmc",
@@ -65,6 +87,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    pg = sub.add_parser("playground", help="start the browser playground (viser + Rerun)")
+    pg.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
+    pg.add_argument("--port", type=int, default=8080, help="viser port")
+    pg.add_argument("--scene", default="stand", help="start scene (name in scenes/ or a file)")
+    pg.add_argument(
+        "--rerun",
+        choices=("embedded", "external", "off"),
+        default="embedded",
+        help="embedded: serve the Rerun web viewer from the app (default); external: stream to "
+        "a running viewer at --rerun-url; off: no Rerun",
+    )
+    pg.add_argument("--rerun-url", default="rerun+http://127.0.0.1:9876/proxy")
+    pg.add_argument("--rerun-grpc-port", type=int, default=9876)
+    pg.add_argument("--rerun-web-port", type=int, default=9090)
+    pg.add_argument("--save-rrd", default=None, help="also save the session to this .rrd file")
+    pg.add_argument("--log-rate", type=float, default=50.0, help="Rerun logging rate [Hz]")
+    pg.set_defaults(func=_cmd_playground)
     return parser
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from wbmc.attractors import EndEffector
 from wbmc.controller import compute_torques
 from wbmc.effort import effort_gradient
-from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3
+from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3, projector_eq3_basis
 from wbmc.model import load_coman
 from wbmc.sim import Simulation, default_attractors
 
@@ -76,12 +76,15 @@ def main() -> None:
     fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)
     fig["gc_eq2_us"] = median_us(lambda: projector_eq2(state.jc, n) @ state.h, args.repeat)
     fig["gc_eq3_us"] = median_us(lambda: projector_eq3(state.jc, n) @ state.h, args.repeat)
+    fig["gc_eq3_basis_us"] = median_us(
+        lambda: projector_eq3_basis(state.jc, n) @ state.h, args.repeat
+    )
     fig["gc_kkt_us"] = median_us(lambda: ContactKKT(state.jc).projector() @ state.h, args.repeat)
     fig["effort_gradient_us"] = median_us(lambda: effort_gradient(state), args.repeat)
 
     def fresh_attractor_torque(a):
         def run():
-            state.__dict__.pop("kkt", None)  # do not reuse the cached KKT factorization
+            state._solver = None  # do not reuse the tick's contact solver
             state._frame_cache.clear()
             return a.torque(state)
 

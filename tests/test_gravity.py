@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 from helpers import CONTACT_SETS, nullspace, random_posture, state_at
 
-from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3
+from wbmc.gravity import (
+    ContactKKT,
+    ContactProjection,
+    projector_eq2,
+    projector_eq3,
+    projector_eq3_basis,
+)
 from wbmc.state import Workspace
 
 SUPPORTED = ["double", "single_left", "single_right"]
@@ -25,8 +31,10 @@ def test_eq2_eq3_and_kkt_agree(ws, rng, contacts) -> None:
         p2 = projector_eq2(s.jc, 23)
         p3 = projector_eq3(s.jc, 23)
         pk = ContactKKT(s.jc).projector()
+        pb = projector_eq3_basis(s.jc, 23)  # Eq. 3 with an explicit QR basis Vc
         tau3 = p3 @ s.h
-        worst = max(worst, np.abs(p2 @ s.h - tau3).max(), np.abs(pk @ s.h - tau3).max())
+        for other in (p2, pk, pb):
+            worst = max(worst, np.abs(other @ s.h - tau3).max())
         assert np.abs(tau3).max() > 0.5  # a real load, not a vacuous comparison
     assert worst < 1e-9
 
@@ -94,3 +102,30 @@ def test_known_external_force_is_compensated(ws, rng) -> None:
     h_ext = jac.T @ np.array([0.0, 0.0, 9.81 * 0.5])  # a 0.5 kg object's weight, reversed sign
     s1 = type(s0).compute(ws, q, np.zeros(29), s0.contacts, h_ext=h_ext)
     np.testing.assert_allclose(s1.tau_gc - s0.tau_gc, s0.p @ h_ext, atol=1e-10)
+
+
+@pytest.mark.parametrize("contacts", SUPPORTED)
+def test_contact_projection_solves_the_kkt_system(ws, rng, contacts) -> None:
+    """mu, lambda of ContactProjection.solve satisfy the KKT rows exactly (independent check)."""
+    s = state_at(ws, random_posture(ws.coman, rng), contacts=CONTACT_SETS[contacts])
+    f = rng.normal(scale=5.0, size=29)
+    mu, lam = ContactProjection(s.jc, 23).solve(f)
+    np.testing.assert_allclose(s.jc @ mu, 0.0, atol=1e-10)  # Jc mu = 0
+    st_tau = np.concatenate([np.zeros(6), mu[6:]])
+    np.testing.assert_allclose(st_tau + s.jc.T @ lam, f, atol=1e-9)  # S^T tau + Jc^T lam = f
+    ref_mu, ref_lam = ContactKKT(s.jc).solve(f[:6], f[6:])
+    np.testing.assert_allclose(mu, ref_mu, atol=1e-9)
+    np.testing.assert_allclose(lam, ref_lam, atol=1e-8)
+
+
+def test_locked_joints_projection(ws, rng) -> None:
+    """With joints locked (rows of S appended to Jc) the attractor projection only moves the
+    free joints: for a force on the free joints it passes through unchanged."""
+    q = random_posture(ws.coman, rng)
+    locked = np.ones(23, dtype=bool)
+    free = [ws.coman.joint_names.index(n) for n in ("WaistSag", "WaistLat")]
+    locked[free] = False
+    s = type(state_at(ws, q)).compute(ws, q, np.zeros(29), CONTACT_SETS["double"], locked=locked)
+    f = np.zeros(29)
+    f[6 + np.array(free)] = [1.5, -0.7]
+    np.testing.assert_allclose(s.project(f)[free], [1.5, -0.7], atol=1e-9)

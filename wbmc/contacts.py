@@ -10,19 +10,32 @@ from wbmc.model import SOLE_SITES
 FOOT_OF_SOLE = {"l_sole": "l_foot", "r_sole": "r_foot"}
 
 
-class SoleContacts:
-    """Maps MuJoCo contacts to the sole sites whose foot geoms touch the floor."""
+TOUCH_OF_SOLE = {"l_sole": "l_foot_touch", "r_sole": "r_foot_touch"}
+MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
 
-    def __init__(self, model: mujoco.MjModel, floor: str = "floor") -> None:
+
+class SoleContacts:
+    """Which soles support the robot: the feet's touch sensors (normal force in a thin volume
+    at each sole) read more than ``min_force`` [N]. One array read per tick."""
+
+    def __init__(
+        self, model: mujoco.MjModel, floor: str = "floor", min_force: float = MIN_SUPPORT_FORCE_N
+    ) -> None:
         self.floor = model.geom(floor).id
         self.foot_geoms = {model.geom(FOOT_OF_SOLE[s]).id: s for s in SOLE_SITES}
+        self.min_force = float(min_force)
+        self.sensor_adr = np.array(
+            [model.sensor_adr[model.sensor(TOUCH_OF_SOLE[s]).id] for s in SOLE_SITES]
+        )
+        self._sets = {
+            (a, b): tuple(s for s, on in zip(SOLE_SITES, (a, b), strict=True) if on)
+            for a in (False, True)
+            for b in (False, True)
+        }
 
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
-        if data.ncon == 0:
-            return ()
-        g1, g2 = data.contact.geom1, data.contact.geom2
-        other = np.concatenate([g2[g1 == self.floor], g1[g2 == self.floor]])
-        return tuple(s for gid, s in self.foot_geoms.items() if np.any(other == gid))
+        force = data.sensordata[self.sensor_adr]
+        return self._sets[(bool(force[0] > self.min_force), bool(force[1] > self.min_force))]
 
     def forces(
         self, model: mujoco.MjModel, data: mujoco.MjData

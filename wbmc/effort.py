@@ -1,7 +1,7 @@
 """The robot effort E = tau_GC^T W tau_GC (Eq. 4) and its exact gradient (Eq. 5).
 
 E depends on q through h(q) and through the projection P(q) (via Jc(q)). The gradient is the
-adjoint of the contact KKT system (see :class:`wbmc.gravity.ContactKKT`): with
+adjoint of the contact KKT system (solved by :class:`wbmc.gravity.ContactProjection`): with
 ``K x = r``, ``x = [mu; lambda]``, ``r = [h; 0]`` and ``y = K^-1 [2 S^T W tau; 0]``:
 
     dE/dq_k = y_mu . dh/dq_k - lambda . (dJc/dq_k) y_mu - y_lambda . (dJc/dq_k) mu
@@ -30,11 +30,11 @@ def _contact_velocity_derivative(state: RobotState, b: np.ndarray) -> np.ndarray
     """d(Jc(q) b)/dq (6k x nv): derivative of the stacked LOCAL sole velocities for velocity b."""
     model, data = state.coman.pin, state.ws.data
     pin.computeForwardKinematicsDerivatives(model, data, state.q, b, np.zeros(model.nv))
-    rows = [
-        pin.getFrameVelocityDerivatives(model, data, state.ws.frame_id(c), pin.LOCAL)[0]
-        for c in state.contacts
-    ]
-    return np.vstack(rows)
+    ids = state.ws.frame_ids
+    out = np.empty((6 * len(state.contacts), model.nv))
+    for i, c in enumerate(state.contacts):
+        out[6 * i : 6 * i + 6] = pin.getFrameVelocityDerivatives(model, data, ids[c], pin.LOCAL)[0]
+    return out
 
 
 def effort_gradient(state: RobotState, w_diag: np.ndarray | None = None) -> np.ndarray:
@@ -43,12 +43,12 @@ def effort_gradient(state: RobotState, w_diag: np.ndarray | None = None) -> np.n
     n = state.n
     w = np.ones(n) if w_diag is None else np.asarray(w_diag, dtype=float)
     dh_dq = pin.computeGeneralizedGravityDerivatives(model, data, state.q)
-    kkt = state.kkt
-    if kkt is None:  # flight: tau = S h, E = |h_j|_W^2
+    solver = state.solver
+    if solver is None:  # flight: tau = S h, E = |h_j|_W^2
         return 2.0 * dh_dq[6:].T @ (w * state.h[6:])
-    mu, lam = kkt.solve(state.h[:6], state.h[6:])
+    mu, lam = solver.solve(state.h)
     tau = mu[6:]
-    y_mu, y_lam = kkt.solve(np.zeros(6), 2.0 * w * tau)
+    y_mu, y_lam = solver.solve(np.concatenate([np.zeros(6), 2.0 * w * tau]))
     grad = dh_dq.T @ y_mu
     grad -= _contact_velocity_derivative(state, y_mu).T @ lam
     grad -= _contact_velocity_derivative(state, mu).T @ y_lam

@@ -61,8 +61,8 @@ def projector_eq2(jc: np.ndarray, n: int, rtol: float = RANK_RTOL) -> np.ndarray
     return np.linalg.pinv(nc_st, rcond=rtol) @ nc
 
 
-def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
-    """``P = ((S Vc)^+)^T Vc^T`` (Eq. 3), n x nv.
+def projector_eq3_basis(jc: np.ndarray, n: int) -> np.ndarray:
+    """``P = ((S Vc)^+)^T Vc^T`` (Eq. 3) from an explicit basis Vc, n x nv (any rank of Jc).
 
     With ``B = S Vc`` (n x r) of full column rank (double and single support),
     ``(B^+)^T = B (B^T B)^-1``. Because Vc is orthonormal, ``B^T B = I - Vb^T Vb`` with
@@ -82,6 +82,67 @@ def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
         if x is not None and np.abs(x).max() < 1.0 / RANK_RTOL:
             return b @ vc.T + (b @ vb.T) @ x @ (vb @ vc.T)
     return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
+
+
+class ContactProjection:
+    """Eq. 3 without a null-space basis: everything from ``Nc = Vc Vc^T``.
+
+    With ``B = S Vc`` of full column rank, ``P = B (B^T B)^-1 Vc^T``; as Vc is orthonormal,
+    ``B^T B = I - Vb^T Vb`` (``Vb``: Vc's 6 base rows), and the Woodbury identity gives
+    ``(B^T B)^-1 = I + Vb^T X Vb`` with ``X = (I_6 - Vb Vb^T)^-1``. Every product of Vc's
+    blocks is a block of ``Nc = I - Jc^T (Jc Jc^T)^-1 Jc``, so
+
+        P = S Nc + (S Nc S_b^T) X (S_b Nc),   X = (I_6 - S_b Nc S_b^T)^-1
+
+    (``S_b = [I_6 0]``): one k x k and one 6 x 6 inverse per tick, no QR, no SVD, no
+    pseudo-inverse. It also solves the KKT system of ``min |tau|^2 s.t. S^T tau + Jc^T
+    lambda = f`` (:meth:`solve`): ``mu = [X S_b Nc f; P f]``, ``lambda = (Jc Jc^T)^-1 Jc
+    (f - S^T P f)``, which the effort gradient needs. Requires Jc of full row rank (flat feet
+    in contact); see :func:`projector_eq3` for the general case.
+    """
+
+    def __init__(self, jc: np.ndarray, n: int) -> None:
+        nv = jc.shape[1]
+        nb = nv - n
+        self.jc = jc
+        if jc.shape[0] == 0:
+            self.p = np.hstack([np.zeros((n, nb)), np.eye(n)])
+            self.gram_inv = None
+            self.mu_base = None
+            return
+        self.gram_inv = np.linalg.inv(jc @ jc.T)  # (Jc Jc^T)^-1
+        nc = jc.T @ self.gram_inv @ jc  # Jc^+ Jc; Nc = I - this
+        np.negative(nc, out=nc)
+        nc.flat[:: nv + 1] += 1.0  # Nc = I - Jc^+ Jc, in place
+        gram_base = -nc[:nb, :nb]
+        gram_base.flat[:: nb + 1] += 1.0  # I_6 - S_b Nc S_b^T
+        self.mu_base = np.linalg.inv(gram_base) @ nc[:nb]  # X S_b Nc: f -> mu_b
+        self.p = nc[nb:] + nc[nb:, :nb] @ self.mu_base
+
+    def solve(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``mu`` (nv, ``S mu = tau = P f``, ``Jc mu = 0``) and ``lambda`` (k) for force f."""
+        if self.mu_base is None or self.gram_inv is None:
+            raise ValueError("no contact: the KKT system is singular in flight")
+        tau = self.p @ f
+        nb = self.mu_base.shape[0]
+        residual = f.copy()
+        residual[nb:] -= tau
+        lam = self.gram_inv @ (self.jc @ residual)
+        return np.concatenate([self.mu_base @ f, tau]), lam
+
+
+def projector_eq3(jc: np.ndarray, n: int) -> np.ndarray:
+    """``P`` of Eq. 3 (n x nv): :class:`ContactProjection` when Jc has full row rank, else
+    the explicit-basis form :func:`projector_eq3_basis` (rank-deficient or stacked rows)."""
+    k = jc.shape[0]
+    if 0 < k < jc.shape[1]:
+        try:
+            proj = ContactProjection(jc, n)
+            if np.isfinite(proj.p).all():
+                return proj.p
+        except np.linalg.LinAlgError:
+            pass
+    return projector_eq3_basis(jc, n)
 
 
 class ContactKKT:

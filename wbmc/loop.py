@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from wbmc.sim import SimStatus, Simulation, StepResult
+from wbmc.sim import OverlayData, SimStatus, Simulation, StepResult, overlay_data
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +48,7 @@ class Snapshot:
     serial: int = 0  # increments on every publish
     resets: int = 0  # increments on every reset / scene load
     error: str = ""  # last request or tick error, shown to the user
+    overlay: OverlayData | None = None
 
 
 class SimLoop:
@@ -235,6 +236,7 @@ class SimLoop:
             serial=self._snapshot.serial + 1,
             resets=self._resets,
             error=self._error,
+            overlay=overlay_data(self.sim),
         )
         with self._lock:
             self._snapshot = snap

@@ -165,10 +165,15 @@ class Coman:
 
 def base_rotation_from_mj(qpos: np.ndarray) -> np.ndarray:
     """Base rotation matrix (world from base) from MuJoCo's wxyz quaternion in qpos[3:7]."""
-    mat = np.empty(9)
-    quat = np.asarray(qpos[3:7], dtype=float)
-    mujoco.mju_quat2Mat(mat, quat / np.linalg.norm(quat))
-    return mat.reshape(3, 3)
+    w, x, y, z = (float(c) for c in qpos[3:7])
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array(
+        [
+            [1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+            [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
+            [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)],
+        ]
+    )
 
 
 def load_coman(

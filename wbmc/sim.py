@@ -9,6 +9,7 @@ active pushes as ``xfrc_applied``, steps MuJoCo, then checks for a fall or a div
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ class Push:
     force_world: np.ndarray
     start: float
     duration: float
+    body_id: int = -1
 
     def active(self, t: float) -> bool:
         return self.start <= t < self.start + self.duration
@@ -147,11 +149,13 @@ class Simulation:
         joint_names = self.coman.joint_names
         if names is None:
             self.driven = np.ones(self.coman.n, dtype=bool)
+            self.all_driven = True
             return
         unknown = [n for n in names if n not in joint_names]
         if unknown:
             raise ValueError(f"wbmc_joints: unknown joints {unknown}; allowed: {joint_names}")
         self.driven = np.array([n in names for n in joint_names])
+        self.all_driven = bool(self.driven.all())
 
     def attractor(self, name: str) -> Attractor:
         for a in self.attractors:
@@ -167,6 +171,8 @@ class Simulation:
         self.q_hold = self.data.qpos[self.coman.mj_qpos_idx].copy()
         self.pushes.clear()
         self.holds.clear()
+        self.data.xfrc_applied[:] = 0.0
+        self._pushed_last_tick = False
         self.status = SimStatus()
         self.wbmc_on = self.wbmc_start <= 0.0
         if self.attractor_factory is not None:
@@ -185,6 +191,7 @@ class Simulation:
         if not np.all(np.isfinite(force)) or not (np.isfinite(duration) and duration > 0):
             raise ValueError("push: force must be finite and duration finite and > 0 s")
         push = Push(body, force, self.time, float(duration))
+        push.body_id = self.model.body(body).id
         self.pushes.append(push)
         return push
 
@@ -210,11 +217,14 @@ class Simulation:
             locked=locked,
         )
 
-    def held_mask_and_targets(self) -> tuple[np.ndarray, np.ndarray]:
-        """Which joints the PD holds this tick, and at which angles [rad]."""
+    def held_mask_and_targets(self) -> tuple[np.ndarray | None, np.ndarray]:
+        """Which joints the PD holds this tick (None: none), and at which angles [rad]."""
+        if self.holds:
+            self.holds = [h for h in self.holds if h.until > self.time]
+        if self.wbmc_on and self.all_driven and not self.holds:
+            return None, self.q_hold
         held = ~self.driven if self.wbmc_on else np.ones(self.coman.n, dtype=bool)
         target = self.q_hold.copy()
-        self.holds = [h for h in self.holds if h.until > self.time]
         names = self.coman.joint_names
         for h in self.holds:
             for name, angle in h.angles.items():
@@ -233,10 +243,10 @@ class Simulation:
             self.wbmc_on = True
         t0 = time.perf_counter_ns()
         held, target = self.held_mask_and_targets()
-        partial = self.wbmc_on and np.any(held) and not np.all(held)
+        partial = held is not None and self.wbmc_on and not held.all()
         state = self.read_state(locked=held if partial else None)
         out = compute_torques(state, self.attractors, active=self.wbmc_on)
-        if np.any(held):
+        if held is not None:
             q = state.q_joints
             qd = state.v_joints
             pd = self.hold_gains.kp * (target - q) - self.hold_gains.kd * qd
@@ -245,7 +255,7 @@ class Simulation:
             out.tau_total = tau
             out.tau_cmd = np.clip(tau, -limit, limit)
             out.saturated = np.abs(tau) > limit
-        self.data.ctrl[:] = self.coman.ctrl_from_tau(out.tau_cmd)
+        self.data.ctrl[self.coman.mj_act_idx] = out.tau_cmd
         self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()
         mujoco.mj_step(self.model, self.data)
@@ -253,12 +263,15 @@ class Simulation:
         return StepResult(state=state, out=out, pushes=applied)
 
     def apply_pushes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        if not self.pushes and not self._pushed_last_tick:
+            return []
         self.data.xfrc_applied[:] = 0.0
+        self._pushed_last_tick = bool(self.pushes)
         applied = []
         t = self.time
         for p in self.pushes:
             if p.active(t):
-                bid = self.model.body(p.body).id
+                bid = p.body_id
                 self.data.xfrc_applied[bid, :3] += p.force_world
                 applied.append((self.data.xipos[bid].copy(), p.force_world.copy()))
         self.pushes = [p for p in self.pushes if t < p.start + p.duration]
@@ -266,19 +279,20 @@ class Simulation:
 
     def check_health(self) -> None:
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
             self.status = SimStatus(
                 diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (non-finite)"
             )
             return
-        if np.any(np.abs(d.qvel) > 1e3):
+        if float(np.abs(d.qvel).max()) > 1e3:
             self.status = SimStatus(
                 diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (|qvel| > 1e3)"
             )
             return
-        z = d.qpos[2]
-        up = d.xmat[self.model.body("Waist").id].reshape(3, 3)[2, 2]
-        tilt = float(np.degrees(np.arccos(np.clip(up, -1.0, 1.0))))
+        z = float(d.qpos[2])
+        w, x, y, zq = (float(c) for c in d.qpos[3:7])  # Waist z axis, world z: 1 - 2(x^2+y^2)
+        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
         if z < FALL_HEIGHT_M or tilt > FALL_TILT_DEG:
             self.status = SimStatus(
                 fell=True,
@@ -287,6 +301,36 @@ class Simulation:
                     f"robot fell at t = {d.time:.3f} s (Waist z {z:.2f} m, tilt {tilt:.0f} deg)"
                 ),
             )
+
+
+@dataclass
+class OverlayData:
+    """What the viewer draws over the robot [m], world frame (copies)."""
+
+    com_world: np.ndarray
+    support_polygon: np.ndarray  # (k, 2), CCW, from the feet in contact
+    cop: np.ndarray | None  # centre of pressure on the floor
+    contact_points: np.ndarray  # (m, 3)
+    hands: dict[str, np.ndarray]
+
+
+def overlay_data(sim: Simulation) -> OverlayData:
+    """CoM, support polygon, centre of pressure and contacts of the current MjData."""
+    from wbmc.support import FOOT_GEOMS, box_sole_corners, centre_of_pressure, convex_hull
+
+    m, d = sim.model, sim.data
+    touching = sim.contacts(d)
+    feet = [g for g, s in zip(FOOT_GEOMS, ("l_sole", "r_sole"), strict=True) if s in touching]
+    corners = [box_sole_corners(m, d, g) for g in feet]
+    hull = convex_hull(np.vstack(corners)) if corners else np.zeros((0, 2))
+    pf = sim.contacts.forces(m, d)
+    return OverlayData(
+        com_world=d.subtree_com[m.body("Waist").id].copy(),
+        support_polygon=hull,
+        cop=centre_of_pressure(pf),
+        contact_points=np.array([p for p, _ in pf]) if pf else np.zeros((0, 3)),
+        hands={s: d.site(s).xpos.copy() for s in ("l_wrist", "r_wrist")},
+    )
 
 
 def default_attractors() -> list[Attractor]:

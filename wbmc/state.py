@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
 
-from wbmc.gravity import ContactKKT, GcMethod, gravity_compensation, projector
+from wbmc.gravity import ContactProjection, GcMethod, gravity_compensation, projector
 from wbmc.model import SOLE_SITES, Coman
 
 
@@ -73,6 +72,7 @@ class RobotState:
     com_world: np.ndarray
     gc_method: str = "eq3"
     time: float = 0.0
+    _solver: ContactProjection | None = field(default=None, repr=False)
     _frame_cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -105,13 +105,15 @@ class RobotState:
         g = pin.computeGeneralizedGravity(model, data, q).copy()
         h = g if h_ext is None else g + h_ext
         contacts = tuple(contacts)
-        if contacts:
-            jc = np.vstack(
-                [pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL) for c in contacts]
-            )
+        jc = np.empty((6 * len(contacts), model.nv))
+        for i, c in enumerate(contacts):
+            jc[6 * i : 6 * i + 6] = pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL)
+        solver = None
+        if gc_method == "eq3" and contacts:
+            solver = ContactProjection(jc, ws.coman.n)  # Eq. 3, also the gradient's solver
+            p = solver.p
         else:
-            jc = np.zeros((0, model.nv))
-        p = projector(jc, ws.coman.n, gc_method)
+            p = projector(jc, ws.coman.n, gc_method)
         p_attractors = p
         if locked is not None and np.any(locked):
             rows = np.zeros((int(np.count_nonzero(locked)), model.nv))
@@ -134,6 +136,7 @@ class RobotState:
             com_world=data.com[0].copy(),
             gc_method=gc_method,
             time=time,
+            _solver=solver,
         )
 
     @property
@@ -152,10 +155,12 @@ class RobotState:
     def v_joints(self) -> np.ndarray:
         return self.v[6:]
 
-    @cached_property
-    def kkt(self) -> ContactKKT | None:
-        """The contact KKT factorization (None in flight), built on first use."""
-        return ContactKKT(self.jc) if self.contacts else None
+    @property
+    def solver(self) -> ContactProjection | None:
+        """The contact KKT solver of Eq. 3 (None in flight), built at most once per tick."""
+        if self._solver is None and self.contacts:
+            self._solver = ContactProjection(self.jc, self.n)
+        return self._solver
 
     def project(self, f: np.ndarray) -> np.ndarray:
         """Joint torques ``P f`` acting on contact-consistent motions as generalized force f."""

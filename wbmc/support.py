@@ -71,3 +71,14 @@ def distance_to_edge_along(point: np.ndarray, hull: np.ndarray, direction: np.nd
         if s >= 0 and -1e-12 <= t <= 1 + 1e-12:
             best = min(best, s)
     return float(best)
+
+
+def centre_of_pressure(points_forces: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray | None:
+    """CoP on the floor [m] from contact (point, force) pairs: the f_z-weighted mean point."""
+    fz = np.array([f[2] for _, f in points_forces])
+    if fz.size == 0 or fz.sum() <= 1e-6:
+        return None
+    pts = np.array([p for p, _ in points_forces])
+    cop = (fz[:, None] * pts).sum(axis=0) / fz.sum()
+    cop[2] = 0.0
+    return cop

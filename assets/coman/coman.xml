@@ -180,6 +180,8 @@
                   <geom name="r_ankle_block" type="box" pos="0.01 0 -0.045" size="0.04 0.035 0.035"/>
                   <geom name="r_foot" class="foot" pos="0.03 0 -0.08"/>
                   <site name="r_sole" pos="0 0 -0.09"/>
+                  <!-- touch sensor volume: the sole and 1 cm below it -->
+                  <site name="r_foot_touch" type="box" pos="0.03 0 -0.09" size="0.105 0.055 0.012"/>
                 </body>
               </body>
             </body>
@@ -222,6 +224,8 @@
                   <geom name="l_ankle_block" type="box" pos="0.01 0 -0.045" size="0.04 0.035 0.035"/>
                   <geom name="l_foot" class="foot" pos="0.03 0 -0.08"/>
                   <site name="l_sole" pos="0 0 -0.09"/>
+                  <!-- touch sensor volume: the sole and 1 cm below it -->
+                  <site name="l_foot_touch" type="box" pos="0.03 0 -0.09" size="0.105 0.055 0.012"/>
                 </body>
               </body>
             </body>
@@ -244,6 +248,12 @@
     <key name="bent_knees"
          qpos="0 0 0.464552 1 0 0 0  0 0 0  0.1 -0.2 0 -0.6  0.1 0.2 0 -0.6  -0.5 0 0 1 0 -0.5  -0.5 0 0 1 0 -0.5"/>
   </keyframe>
+
+  <sensor>
+    <!-- normal contact force on each sole [N]: which feet support the robot -->
+    <touch name="l_foot_touch" site="l_foot_touch"/>
+    <touch name="r_foot_touch" site="r_foot_touch"/>
+  </sensor>
 
   <actuator>
     <motor name="RHipSag" joint="RHipSag"/>

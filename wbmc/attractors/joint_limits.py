@@ -29,8 +29,9 @@ def joint_limit_torque(
     keep the damper from ever pulling toward the limit (no "sticky" limits).
     """
     span = q_upper - q_lower
-    delta = np.broadcast_to(np.asarray(margin, dtype=float), q.shape)
-    band = delta * span  # threshold-to-limit distance; zero margin: no repulsion zone
+    band = (
+        np.asarray(margin, dtype=float) * span
+    )  # threshold-to-limit distance; zero margin: no repulsion zone
     safe_band = np.where(band > 0, band, 1.0)
     theta_lo = q_lower + band
     theta_hi = q_upper - band
@@ -65,9 +66,14 @@ class JointLimits(Attractor):
     k_damper: float = 2.0  # [N m s/rad]
 
     def margin_vector(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        key = (joint_names, float(self.margin), tuple(sorted(self.margins.items())))
+        cached = self.__dict__.get("_margin_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
         delta = np.full(len(joint_names), float(self.margin))
         for name, value in self.margins.items():
             delta[joint_names.index(name)] = value
+        self.__dict__["_margin_cache"] = (key, delta)
         return delta
 
     def thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
