@@ -368,11 +368,18 @@ class Playground:
         def number(field: str, label: str, lo: float, hi: float, step: float) -> None:
             handle = gui.add_slider(label, lo, hi, step, float(np.clip(getattr(a, field), lo, hi)))
             self.gui_params[(name, field)] = handle
+            last_good = [handle.value]
 
             def check(v: float) -> str | None:
                 return None if finite(v) and lo <= float(v) <= hi else f"must be in [{lo}, {hi}]"
 
-            self._on(handle, lambda v, f=field: self.set_attractor(name, f, float(v), check=check))
+            def changed(v: float, f: str = field) -> None:
+                if self.set_attractor(name, f, float(v), check=check):
+                    last_good[0] = v
+                else:  # refused: show the value still in use again
+                    self._sync(lambda: setattr(handle, "value", last_good[0]))
+
+            self._on(handle, changed)
 
         def choice(field: str, label: str, options: tuple[str, ...]) -> None:
             handle = gui.add_dropdown(label, options, initial_value=getattr(a, field))
@@ -401,6 +408,16 @@ class Playground:
         elif isinstance(a, AngularMomentum):
             number("gain", "gain k_AMC", 0.0, 10.0, 0.1)
             choice("form", "form", ("smooth_norm", "squared"))
+            lref = gui.add_vector3("l_ref [kg m^2/s]", tuple(a.l_ref), step=0.01)
+            self.gui_params[(name, "l_ref")] = lref
+
+            def set_lref(v: Any) -> None:
+                arr = np.asarray(v, dtype=float)
+                ok = finite(arr) and np.all(np.abs(arr) <= 5.0)
+                check = None if ok else (lambda _: "each component finite, |l| <= 5 kg m^2/s")
+                self.set_attractor(name, "l_ref", arr, check=check)
+
+            self._on(lref, set_lref)
         elif isinstance(a, JointLimits):
             number("margin", "margin Delta", 0.0, 0.5, 0.005)
             number("k_spring", "k_JL,S [N m]", 0.0, 6000.0, 50.0)
@@ -465,11 +482,11 @@ class Playground:
             try:
                 snap = self.loop.snapshot()
                 if snap.resets != self._last_resets:
-                    self._last_resets = snap.resets
                     if snap.resets > 0:
                         self._refresh_gui_from_sim()
                         for k in self._plot:
                             self._plot[k].clear()
+                    self._last_resets = snap.resets  # after the GUI shows the new scene
                 if snap.serial != self._last_serial:
                     self._last_serial = snap.serial
                     self._draw(snap)

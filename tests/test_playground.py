@@ -1,0 +1,184 @@
+"""Issue 5: the playground at the server level, driving its GUI handles as a browser would."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import numpy as np
+import pytest
+from browser import free_port, listening_on
+
+from app.playground import Playground, PlaygroundConfig
+
+
+def wait_until(pred, timeout=10.0, period=0.02):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        value = pred()
+        if value:
+            return value
+        time.sleep(period)
+    return False
+
+
+@pytest.fixture(scope="module")
+def app():
+    pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
+    pg.start()
+    assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.1)
+    yield pg
+    pg.stop()
+
+
+def sim_value(app, fn):
+    return app.loop.submit(fn, wait=True)
+
+
+def reset_and_wait(app):
+    resets = app.loop.snapshot().resets
+    app.gui_reset.value = True  # a click
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    assert wait_until(lambda: app._last_resets == app.loop.snapshot().resets)  # GUI refreshed
+
+
+def test_server_binds_loopback_only(app) -> None:
+    port = app.server.get_port()
+    addrs = listening_on(port)
+    assert addrs and all(a.startswith("127.0.0.1") for a in addrs), addrs
+
+
+def test_weight_slider_reaches_the_controller(app) -> None:
+    app.gui_weight["mom_j"].value = math.log10(3.0)
+    assert wait_until(
+        lambda: abs(sim_value(app, lambda s: s.attractor("mom_j").weight) - 3.0) < 1e-9
+    )
+    app.gui_enabled["lin_mom_com"].value = False
+    assert wait_until(lambda: not sim_value(app, lambda s: s.attractor("lin_mom_com").enabled))
+    app.gui_params[("min_eff", "reading")].value = "effort_direction"
+    assert wait_until(
+        lambda: sim_value(app, lambda s: s.attractor("min_eff").reading) == "effort_direction"
+    )
+    reset_and_wait(app)
+    assert sim_value(app, lambda s: s.attractor("mom_j").weight) == 1.0
+    assert app.gui_weight["mom_j"].value == pytest.approx(0.0)  # the GUI shows the scene again
+    assert app.gui_enabled["lin_mom_com"].value is True
+
+
+def test_push_button_changes_the_base_velocity(app) -> None:
+    reset_and_wait(app)
+    assert wait_until(lambda: app.loop.snapshot().sim_time > 0.3)
+    app.gui_push_mag.value = 80.0
+    app.gui_push_dur.value = 0.1
+    app.gui_push.value = "left"  # +y
+    peak = 0.0
+    t0 = time.time()
+    while time.time() - t0 < 1.0:
+        peak = max(peak, sim_value(app, lambda s: float(s.data.qvel[1])))
+        time.sleep(0.01)
+    assert peak > 0.03, peak  # [m/s] the torso was shoved sideways
+    assert wait_until(lambda: app.loop.snapshot().status.ok)
+
+
+def drag_gizmo(app, site: str, position: np.ndarray) -> None:
+    """Deliver the message a browser sends when the user drags a transform gizmo."""
+    from viser import _messages
+
+    msg = _messages.TransformControlsUpdateMessage(
+        name=f"/targets/{site}", wxyz=(1.0, 0.0, 0.0, 0.0), position=tuple(position)
+    )
+    scene = app.server.scene
+    loop = app.server._event_loop
+    asyncio.run_coroutine_threadsafe(
+        scene._handle_transform_controls_updates("test-client", msg), loop
+    ).result(5)
+
+
+def test_hand_target_moves_the_hand_and_release(app) -> None:
+    reset_and_wait(app)
+    hand0 = sim_value(app, lambda s: s.data.site("r_wrist").xpos.copy())
+    target = hand0 + np.array([0.06, 0.0, 0.06])
+    drag_gizmo(app, "r_wrist", target)
+    assert wait_until(lambda: sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
+    assert app.gui_enabled["ee_r_wrist"].value is True
+    ok = wait_until(
+        lambda: (
+            np.linalg.norm(sim_value(app, lambda s: s.data.site("r_wrist").xpos) - target) < 0.02
+        ),
+        timeout=8.0,
+    )
+    assert ok, sim_value(app, lambda s: s.data.site("r_wrist").xpos)
+    app.release_target("r_wrist")
+    assert wait_until(lambda: not sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
+
+
+def test_pause_step_resume_buttons(app) -> None:
+    app.gui_pause.value = True
+    assert wait_until(lambda: app.loop.snapshot().paused)
+    t = sim_value(app, lambda s: s.time)
+    time.sleep(0.1)
+    assert sim_value(app, lambda s: s.time) == t
+    app.gui_step.value = True
+    assert wait_until(lambda: sim_value(app, lambda s: s.time) >= t + 0.0099)
+    app.gui_resume.value = True
+    assert wait_until(lambda: sim_value(app, lambda s: s.time) > t + 0.1)
+
+
+def test_bad_values_refused_with_a_notice_and_the_loop_keeps_running(app) -> None:
+    n0 = len(app.notices)
+    assert not app.set_attractor("mom_j", "weight", float("nan"), check=lambda w: "not finite")
+    assert not app.set_target("l_wrist", np.array([np.nan, 0.0, 0.5]))
+    assert not app.set_target("l_wrist", np.array([50.0, 0.0, 0.5]))  # unreachable, far away
+    assert not app.push(0.0, float("inf"), 0.1)
+    app.gui_params[("jlim", "margin")].value = 0.9  # outside [0, 0.5]
+    assert len(app.notices) >= n0 + 5
+    assert any("margin" in n for n in list(app.notices)[n0:])
+    assert sim_value(app, lambda s: s.attractor("jlim").margin) == pytest.approx(0.174)
+    assert app.gui_params[("jlim", "margin")].value == pytest.approx(0.174)  # GUI reverted
+    t = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
+    assert app.loop.snapshot().status.ok
+    assert app.loop.exceptions == 0
+
+
+def test_scene_dropdown_switches_scene(app) -> None:
+    app.gui_scene.value = "bent_knees"
+    knee = app.sim.coman.joint_names.index("RKneeSag")
+    assert wait_until(
+        lambda: abs(sim_value(app, lambda s: float(s.read_state().q_joints[knee])) - 1.0) < 0.05
+    )
+    assert sim_value(app, lambda s: s.keyframe) == "bent_knees"
+    app.gui_scene.value = "stand"
+    assert wait_until(lambda: sim_value(app, lambda s: s.keyframe) == "stand")
+
+
+def test_a_fall_is_reported_and_reset_recovers(app) -> None:
+    reset_and_wait(app)
+    assert app.push(0.0, 400.0, 0.6)
+    assert wait_until(lambda: app.loop.snapshot().status.fell, timeout=10.0)
+    assert wait_until(lambda: "fell" in app.gui_status.content)
+    reset_and_wait(app)
+    assert wait_until(lambda: app.loop.snapshot().status.ok and app.loop.snapshot().sim_time > 0.1)
+    assert "fell" not in app.gui_status.content or wait_until(
+        lambda: "fell" not in app.gui_status.content
+    )
+
+
+def test_embedded_rerun_binds_loopback_and_streams(tmp_path, monkeypatch) -> None:
+    """Every port the app opens (viser, Rerun gRPC, Rerun web viewer) listens on 127.0.0.1."""
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    cfg = PlaygroundConfig(
+        port=free_port(), rerun="embedded", rerun_grpc_port=free_port(), rerun_web_port=free_port()
+    )
+    pg = Playground(cfg)
+    pg.start()
+    try:
+        for port in (pg.server.get_port(), cfg.rerun_grpc_port, cfg.rerun_web_port):
+            addrs = wait_until(lambda p=port: listening_on(p))
+            assert addrs and all(a.startswith("127.0.0.1") for a in addrs), (port, addrs)
+        assert pg.rerun_urls is not None and "127.0.0.1" in pg.rerun_urls.web
+        assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.3)
+        assert pg.loop.exceptions == 0
+    finally:
+        pg.stop()
