@@ -237,6 +237,9 @@ class Simulation:
         """Advance one timestep. Returns None (and does nothing) once fallen or diverged."""
         if not self.status.ok:
             return None
+        self.check_health()  # the state may have been edited from outside since the last step
+        if not self.status.ok:
+            return None
         while self.pending and self.pending[0].t <= self.time + 1e-9:
             self.pending.pop(0).apply(self)
         if not self.wbmc_on and self.time >= self.wbmc_start:
@@ -255,6 +258,17 @@ class Simulation:
             out.tau_total = tau
             out.tau_cmd = np.clip(tau, -limit, limit)
             out.saturated = np.abs(tau) > limit
+        if not math.isfinite(float(out.tau_total.sum())):
+            bad = [k for k, v in out.tau_attractors.items() if not np.isfinite(v).all()]
+            culprit = ", ".join(bad) if bad else "gravity compensation"
+            self.status = SimStatus(
+                diverged=True,
+                message=(
+                    f"controller output not finite at t = {self.time:.3f} s (from {culprit}); "
+                    "the torques were not applied"
+                ),
+            )
+            return None
         self.data.ctrl[self.coman.mj_act_idx] = out.tau_cmd
         self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()

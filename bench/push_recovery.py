@@ -1,0 +1,139 @@
+"""The largest torso push COMAN survives in `stand`, per direction, against the physical limit.
+
+For each of 8 horizontal directions, bisection finds the largest impulse [N s] of a short push
+(``--push-duration``, default 0.1 s) on the torso that the controller survives: no fall, no
+foot moving (a "stepping foot": a sole sliding or lifting off for good), back at rest in
+double support. Beside it: the capture-point limit for feet in place, the impulse that puts
+the instantaneous capture point on the support polygon's edge,
+``J = m * omega * d``, ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge.
+
+    python bench/push_recovery.py [--scene stand] [--iters 7] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import time
+
+import numpy as np
+
+from wbmc.scenario import simulation_from_scene
+from wbmc.sim import Simulation
+from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
+
+DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward +y (left)
+G = 9.81
+SETTLE_S = 1.0
+AFTER_S = 3.0
+FOOT_MOVE_M = 0.01
+
+
+def settled(scene: str) -> Simulation:
+    sim = simulation_from_scene(scene)
+    while sim.time < SETTLE_S:
+        sim.step()
+    return sim
+
+
+def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
+    m, d = sim.model, sim.data
+    corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
+    hull = convex_hull(corners)
+    com = d.subtree_com[m.body("Waist").id]
+    a = math.radians(direction_deg)
+    dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
+    omega = math.sqrt(G / com[2])
+    mass = sim.coman.total_mass
+    return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
+
+
+def survives(scene: str, direction_deg: float, impulse: float, push_s: float) -> bool:
+    sim = settled(scene)
+    soles = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
+    a = math.radians(direction_deg)
+    force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
+    sim.add_push("DWYTorso", force, push_s)
+    t_end = sim.time + push_s + AFTER_S
+    while sim.time < t_end:
+        if sim.step() is None:
+            return False  # fell or diverged
+        for s, p0 in soles.items():
+            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_MOVE_M:
+                return False  # a foot slid or stepped
+    state = sim.read_state()
+    at_rest = float(np.abs(sim.data.qvel).max()) < 0.2
+    return at_rest and len(state.contacts) == 2
+
+
+def bisect(args: tuple[str, float, float, int, float]) -> dict[str, float]:
+    scene, direction, hi, iters, push_s = args
+    lo = 0.0
+    if survives(scene, direction, hi, push_s):  # grow the bracket if the guess was too low
+        lo = hi
+        hi *= 2.0
+        while survives(scene, direction, hi, push_s) and hi < 200:
+            lo, hi = hi, hi * 2.0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if survives(scene, direction, mid, push_s):
+            lo = mid
+        else:
+            hi = mid
+    return {"direction_deg": direction, "max_impulse_Ns": lo, "bracket_hi_Ns": hi}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", default="scenes/stand.toml")
+    parser.add_argument("--iters", type=int, default=7, help="bisection steps per direction")
+    parser.add_argument("--push-duration", type=float, default=0.1, help="[s]")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    t0 = time.perf_counter()
+    sim = settled(args.scene)
+    limits = [capture_limit(sim, d) for d in DIRECTIONS_DEG]
+    jobs = [
+        (args.scene, d, max(0.5, 0.8 * lim["limit_Ns"]), args.iters, args.push_duration)
+        for d, lim in zip(DIRECTIONS_DEG, limits, strict=True)
+    ]
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        results = pool.map(bisect, jobs)
+    wall = time.perf_counter() - t0
+
+    print(f"push recovery, scene {args.scene}, {args.push_duration} s pushes on the torso")
+    print(
+        f"{'dir [deg]':>9} {'edge [m]':>9} {'limit [N s]':>12} {'survived [N s]':>15} {'ratio':>6}"
+    )
+    ratios = []
+    for lim, res in zip(limits, results, strict=True):
+        ratio = res["max_impulse_Ns"] / lim["limit_Ns"]
+        ratios.append(ratio)
+        print(
+            f"{res['direction_deg']:>9} {lim['edge_m']:>9.3f} {lim['limit_Ns']:>12.2f} "
+            f"{res['max_impulse_Ns']:>15.2f} {ratio:>6.2f}"
+        )
+    print(f"min ratio {min(ratios):.2f} (goal >= 0.6), wall {wall:.0f} s")
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "directions_deg": list(DIRECTIONS_DEG),
+                    "max_impulse_Ns": [round(r["max_impulse_Ns"], 3) for r in results],
+                    "capture_limit_Ns": [round(lim["limit_Ns"], 3) for lim in limits],
+                    "edge_distance_m": [round(lim["edge_m"], 4) for lim in limits],
+                    "ratio": [round(r, 3) for r in ratios],
+                    "push_duration_s": args.push_duration,
+                    "omega": round(limits[0]["omega"], 4),
+                    "wall_s": round(wall, 1),
+                }
+            )
+        )
+
+
+if __name__ == "__main__":
+    main()

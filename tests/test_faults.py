@@ -1,0 +1,143 @@
+"""Issue 6: faults the loop survives, each ending in a clear status, and a reset that works."""
+
+from __future__ import annotations
+
+import time
+import urllib.request
+
+import mujoco
+import numpy as np
+import pytest
+from browser import free_port
+
+from app.playground import Playground, PlaygroundConfig
+from wbmc.loop import SimLoop
+from wbmc.sim import Simulation, default_attractors
+
+
+def run(sim: Simulation, seconds: float) -> None:
+    for _ in range(int(seconds / sim.model.opt.timestep)):
+        if sim.step() is None:
+            return
+
+
+def wait_until(pred, timeout=10.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_nan_reaching_an_attractor_stops_before_the_plant(coman) -> None:
+    """A NaN that bypassed validation (set on the object directly) never reaches MuJoCo."""
+    sim = Simulation(coman, default_attractors())
+    run(sim, 0.05)
+    qpos = sim.data.qpos.copy()
+    sim.attractor("lin_mom_com").v_ref = np.array([np.nan, 0.0, 0.0])
+    assert sim.step() is None
+    assert sim.status.diverged and "lin_mom_com" in sim.status.message
+    np.testing.assert_array_equal(sim.data.qpos, qpos)  # nothing applied
+    sim.reset()  # the scene's attractors come back (factory) or the user fixes the value
+    sim.attractor("lin_mom_com").v_ref = np.zeros(3)
+    run(sim, 0.1)
+    assert sim.status.ok and np.all(np.isfinite(sim.data.qpos))
+
+
+@pytest.mark.parametrize("weight", [1e6, 1e-9])
+def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
+    sim = Simulation(coman, default_attractors())
+    for a in sim.attractors:
+        a.weight = weight
+    peak_sat = 0
+    for _ in range(500):
+        res = sim.step()
+        if res is None:
+            break
+        assert np.all(np.abs(res.out.tau_cmd) <= coman.tau_limit + 1e-12)
+        peak_sat = max(peak_sat, res.out.n_saturated)
+    if weight > 1:
+        assert peak_sat > 0  # the limits engaged and were reported
+    assert sim.status.ok or sim.status.message  # fell or diverged: said so
+
+
+def test_flight_and_landing(coman) -> None:
+    """Dropped from 5 cm: no contact (flight), then landing; the controller handles both."""
+    sim = Simulation(coman, default_attractors())
+    sim.data.qpos[2] += 0.05
+    mujoco.mj_forward(coman.mj, sim.data)
+    seen = set()
+    for _ in range(1500):
+        res = sim.step()
+        assert res is not None, sim.status.message
+        seen.add(res.state.contacts)
+        assert np.all(np.isfinite(res.out.tau_cmd))
+    assert () in seen and ("l_sole", "r_sole") in seen
+    assert sim.status.ok
+
+
+def test_target_far_out_of_reach_is_bounded(coman) -> None:
+    sim = Simulation(coman, default_attractors())
+    ee = sim.attractor("ee_r_wrist")
+    ee.target = np.array([5.0, -3.0, 4.0])
+    ee.enabled = True
+    for _ in range(1000):
+        res = sim.step()
+        if res is None:
+            break
+        force = ee.task_force(res.state)
+        assert np.linalg.norm(force) <= ee.max_force + 1e-9
+    assert sim.status.ok or "fell" in sim.status.message
+
+
+def test_divergence_and_fall_are_detected_and_reset(coman) -> None:
+    sim = Simulation(coman, default_attractors())
+    run(sim, 0.05)
+    sim.data.qvel[0] = np.inf
+    assert sim.step() is None or not sim.status.ok
+    run(sim, 0.01)
+    assert sim.status.diverged and "diverged" in sim.status.message
+    sim.reset()
+    assert sim.status.ok
+    sim.add_push("DWYTorso", np.array([500.0, 0.0, 0.0]), 0.5)
+    run(sim, 3.0)
+    assert sim.status.fell and "fell" in sim.status.message and sim.status.fell_at is not None
+    assert sim.step() is None  # stopped: nothing more happens until reset
+    sim.reset()
+    run(sim, 0.2)
+    assert sim.status.ok
+
+
+def test_loop_pauses_on_fault_and_server_keeps_serving(tmp_path) -> None:
+    app = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
+    app.start()
+    try:
+        assert wait_until(lambda: app.loop.snapshot().sim_time > 0.1)
+        app.loop.submit(lambda sim: sim.data.qvel.__setitem__(3, np.nan))
+        assert wait_until(lambda: app.loop.snapshot().status.diverged)
+        assert wait_until(lambda: "diverged" in app.gui_status.content)
+        t = app.loop.snapshot().sim_time
+        time.sleep(0.2)
+        assert app.loop.snapshot().sim_time == t  # stopped stepping
+        with urllib.request.urlopen(app.url, timeout=5) as resp:  # still serving the page
+            assert resp.status == 200
+        app.loop.reset()
+        assert wait_until(lambda: app.loop.snapshot().status.ok)
+        assert wait_until(lambda: app.loop.snapshot().sim_time > 0.1)
+        assert app.loop.running and app.loop.exceptions == 0
+    finally:
+        app.stop()
+
+
+def test_simloop_survives_a_raising_request_storm(coman) -> None:
+    loop = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
+    loop.start()
+    try:
+        for i in range(200):
+            loop.submit(lambda sim, i=i: 1 / 0 if i % 2 else sim.attractor("mom_j"))
+        t = loop.snapshot().sim_time
+        assert wait_until(lambda: loop.snapshot().sim_time > t + 0.05)
+        assert loop.running
+    finally:
+        loop.stop()
