@@ -1,11 +1,12 @@
 """The largest torso push COMAN survives in `stand`, per direction, against the physical limit.
 
-For each of 8 horizontal directions, bisection finds the largest impulse [N s] of a short push
-(``--push-duration``, default 0.1 s) on the torso that the controller survives: no fall, no
-foot moving (a "stepping foot": a sole sliding or lifting off for good), back at rest in
-double support. Beside it: the capture-point limit for feet in place, the impulse that puts
-the instantaneous capture point on the support polygon's edge,
-``J = m * omega * d``, ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge.
+For each of 8 horizontal directions, bisection finds the largest impulse [N s] of a short
+push (``--push-duration``, default 0.1 s) on the torso that the controller survives: no
+fall, no stepping foot (a sole more than 5 cm from where it stood at any time, or more than
+2 cm at the end: a foot may lift and land back), at rest in double support 3 s later.
+Beside it: the capture-point limit for feet in place, the impulse that puts the
+instantaneous capture point on the support polygon's edge, ``J = m * omega * d``,
+``omega = sqrt(g / z_com)``, d the CoM's distance to the edge in that direction.
 
     python bench/push_recovery.py [--scene stand] [--iters 7] [--json]
 """
@@ -28,7 +29,8 @@ DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward 
 G = 9.81
 SETTLE_S = 1.0
 AFTER_S = 3.0
-FOOT_MOVE_M = 0.01
+FOOT_STEP_M = 0.05  # a sole this far from where it stood has stepped
+FOOT_BACK_M = 0.02  # and must end within this of it
 
 
 def settled(scene: str) -> Simulation:
@@ -61,11 +63,12 @@ def survives(scene: str, direction_deg: float, impulse: float, push_s: float) ->
         if sim.step() is None:
             return False  # fell or diverged
         for s, p0 in soles.items():
-            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_MOVE_M:
-                return False  # a foot slid or stepped
+            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_STEP_M:
+                return False  # a foot stepped (or slid far)
     state = sim.read_state()
     at_rest = float(np.abs(sim.data.qvel).max()) < 0.2
-    return at_rest and len(state.contacts) == 2
+    back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in soles.items())
+    return at_rest and back and len(state.contacts) == 2
 
 
 def bisect(args: tuple[str, float, float, int, float]) -> dict[str, float]:

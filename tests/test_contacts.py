@@ -46,10 +46,10 @@ def test_lifted_foot_is_single_support(coman) -> None:
     angle = 0.03
     data.qpos[3:7] = [np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0]
     mujoco.mj_forward(sim.model, data)
-    assert SoleContacts(sim.model)(data) == ("r_sole",)
+    assert SoleContacts(sim.model).touching(data) == ("r_sole",)
     assert geometric_contacts(sim) == {"r_sole"}
     # and into the air: flight
     data.qpos[2] += 0.05
     mujoco.mj_forward(sim.model, data)
-    assert SoleContacts(sim.model)(data) == ()
+    assert SoleContacts(sim.model).touching(data) == ()
     assert geometric_contacts(sim) == set()

@@ -53,15 +53,16 @@ except ModuleNotFoundError:  # Python 3.10
 
 REPO = Path(__file__).resolve().parent.parent
 FIVE = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim")
-ORDER = (*FIVE, "ee_l_wrist", "ee_r_wrist")
+KINDS = (*FIVE, "foot_land")
+ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")
 
 # Which attractors each shipped scene starts with enabled.
 EXPECTED_ENABLED: dict[str, set[str]] = {
-    "stand": set(FIVE),
+    "stand": {*FIVE, "foot_land"},
     "bent_knees": set(FIVE),
     "waist_push": {"min_eff", "mom_j"},
-    "reach": {*FIVE, "ee_r_wrist"},
-    "push_recovery": set(FIVE),
+    "reach": {*FIVE, "foot_land", "ee_r_wrist"},
+    "push_recovery": {*FIVE, "foot_land"},
 }
 
 # A scene using every feature, the base of the malformed cases and of the fuzz tests.
@@ -188,7 +189,7 @@ def test_every_scene_loads(path: Path) -> None:
     assert all(0.0 <= e.t < scene.duration for e in scene.events)
     assert [e.t for e in scene.events] == sorted(e.t for e in scene.events)
     attractors = scene.build_attractors()
-    assert [a.name for a in attractors][:7] == list(ORDER)
+    assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
     assert tuple(a.name for a in attractors) == scene.attractor_names
 
 
@@ -203,7 +204,7 @@ def test_stand_parameters() -> None:
     scene = load_scene(SCENES_DIR / "stand.toml")
     assert (scene.keyframe, scene.duration, scene.wbmc_start) == ("stand", 30.0, 0.0)
     assert len(scene.wbmc_joints) == 23
-    me, mj, lm, am, jl, el, er = scene.build_attractors()
+    me, mj, lm, am, jl, fl, el, er = scene.build_attractors()
     assert isinstance(me, MinEffort) and (me.gain, me.tau_max) == (0.1, 10.0)
     assert isinstance(mj, JointMomentum) and mj.gain == 10.0
     assert isinstance(lm, LinearMomentum) and lm.gain == 1.0
@@ -234,7 +235,7 @@ def test_bent_knees_and_waist_push() -> None:
 def test_reach_and_push_recovery() -> None:
     reach = load_scene(SCENES_DIR / "reach.toml")
     hand = reach.build_attractors({"l_wrist": [0.1, 0.2, 0.5], "r_wrist": [9.0, 9.0, 9.0]})
-    el, er = hand[5], hand[6]
+    el, er = hand[6], hand[7]
     np.testing.assert_allclose(el.target, [0.1, 0.2, 0.5])  # filled: no target in the file
     shoulder = np.array([0.005, -0.156, 0.839])
     assert np.linalg.norm(er.target - shoulder) > 0.37  # beyond the arm (given target kept)
@@ -281,11 +282,12 @@ def test_full_scene() -> None:
 
 def test_build_attractors_fresh_objects() -> None:
     scene = parse_scene_text(FULL, "full.toml")
-    a, b = scene.build_attractors(), scene.build_attractors()
-    a[6].target[0] = 99.0
-    a[0].joint_weights["RKneeSag"] = 5.0
-    assert b[6].target[0] == pytest.approx(0.40)
-    assert b[0].joint_weights == {"RKneeSag": 2.0}
+    a = {x.name: x for x in scene.build_attractors()}
+    b = {x.name: x for x in scene.build_attractors()}
+    a["ee_r_wrist"].target[0] = 99.0
+    a["min_eff"].joint_weights["RKneeSag"] = 5.0
+    assert b["ee_r_wrist"].target[0] == pytest.approx(0.40)
+    assert b["min_eff"].joint_weights == {"RKneeSag": 2.0}
     assert scene.end_effectors["r_wrist"].params["target"] == (0.40, -0.16, 0.80)
 
 
@@ -658,7 +660,7 @@ def check_outcome(run: Any, source: str, dict_input: bool) -> None:
     else:
         assert isinstance(scene, Scene)
         attractors = scene.build_attractors()
-        assert [a.name for a in attractors][:7] == list(ORDER)
+        assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
 
 
 FUZZ = settings(

@@ -15,12 +15,32 @@ MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not 
 
 
 class SoleContacts:
-    """Which soles support the robot: the feet's touch sensors (normal force in a thin volume
-    at each sole) read more than ``min_force`` [N]. One array read per tick."""
+    """Which soles support the robot, for the controller.
+
+    A sole is a support when its touch sensor (normal force in a thin volume at the sole)
+    reads more than ``min_force`` [N], or when it pressed on the floor less than
+    ``persist_s`` ago and has not risen more than ``persist_height`` [m] since: a foot that a
+    push briefly unloads (tipping the robot onto the other foot's edge) stays a support, so
+    the controller keeps pushing it back onto the floor instead of switching to a
+    single-support model that would let the leg float. ``persist_s = 0`` gives the raw
+    sensor reading.
+    """
 
     def __init__(
-        self, model: mujoco.MjModel, floor: str = "floor", min_force: float = MIN_SUPPORT_FORCE_N
+        self,
+        model: mujoco.MjModel,
+        floor: str = "floor",
+        min_force: float = MIN_SUPPORT_FORCE_N,
+        persist_s: float = 0.5,
+        persist_height: float = 0.05,
+        flat_height: float = 0.005,
     ) -> None:
+        self.flat_height = float(flat_height)
+        self.persist_s = float(persist_s)
+        self.persist_height = float(persist_height)
+        self.sole_site = [model.site(s).id for s in SOLE_SITES]
+        self._last_touch = [-np.inf, -np.inf]  # sim time each sole last pressed [s]
+        self._touch_z = [0.0, 0.0]  # its height then [m]
         self.floor = model.geom(floor).id
         self.foot_geoms = {model.geom(FOOT_OF_SOLE[s]).id: s for s in SOLE_SITES}
         self.min_force = float(min_force)
@@ -33,9 +53,36 @@ class SoleContacts:
             for b in (False, True)
         }
 
+    def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
+        """Soles pressing on the floor now and flat on it (centre within ``flat_height`` of
+        the floor: a foot rolled onto an edge presses, but is not standing flat)."""
+        force = data.sensordata[self.sensor_adr]
+        z = data.site_xpos[self.sole_site, 2]
+        return self._sets[
+            (
+                bool(force[0] > self.min_force and z[0] < self.flat_height),
+                bool(force[1] > self.min_force and z[1] < self.flat_height),
+            )
+        ]
+
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
         force = data.sensordata[self.sensor_adr]
-        return self._sets[(bool(force[0] > self.min_force), bool(force[1] > self.min_force))]
+        t = float(data.time)
+        support = []
+        for i in range(2):
+            z = float(data.site_xpos[self.sole_site[i], 2])
+            if t < self._last_touch[i]:  # time went back: a reset
+                self._last_touch[i] = -np.inf
+            if force[i] > self.min_force:
+                self._last_touch[i] = t
+                self._touch_z[i] = z
+                support.append(True)
+            else:
+                support.append(
+                    t - self._last_touch[i] < self.persist_s
+                    and z - self._touch_z[i] < self.persist_height
+                )
+        return self._sets[(support[0], support[1])]
 
     def forces(
         self, model: mujoco.MjModel, data: mujoco.MjData

@@ -60,6 +60,7 @@ from wbmc.attractors import (
     AngularMomentum,
     Attractor,
     EndEffector,
+    FootLanding,
     JointLimits,
     JointMomentum,
     LinearMomentum,
@@ -383,7 +384,14 @@ _GAIN = _Num(0.0)
 _WEIGHT = _Num(0.0)
 _MARGIN = _Num(0.0, 0.5)
 
-ATTRACTOR_KINDS: tuple[str, ...] = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim")
+ATTRACTOR_KINDS: tuple[str, ...] = (
+    "min_eff",
+    "mom_j",
+    "lin_mom_com",
+    "ang_mom_com",
+    "jlim",
+    "foot_land",
+)
 
 ATTRACTOR_CLASSES: dict[str, type[Attractor]] = {
     "min_eff": MinEffort,
@@ -391,6 +399,7 @@ ATTRACTOR_CLASSES: dict[str, type[Attractor]] = {
     "lin_mom_com": LinearMomentum,
     "ang_mom_com": AngularMomentum,
     "jlim": JointLimits,
+    "foot_land": FootLanding,
 }
 
 _COMMON_PARAMS: dict[str, _Checker] = {"enabled": _Bool(), "weight": _WEIGHT}
@@ -421,6 +430,13 @@ ATTRACTOR_PARAMS: dict[str, dict[str, _Checker]] = {
         "margins": _JointMap(_MARGIN),
         "k_spring": _Num(0.0, unit="N m"),
         "k_damper": _Num(0.0, unit="N m s/rad"),
+    },
+    "foot_land": {
+        "k_spring": _Num(0.0, unit="N/m"),
+        "k_damper": _Num(0.0, unit="N s/m"),
+        "k_rot": _Num(0.0, unit="N m/rad"),
+        "k_rot_damper": _Num(0.0, unit="N m s/rad"),
+        "max_force": _Num(0.0, unit="N"),
     },
 }
 

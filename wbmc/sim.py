@@ -215,6 +215,7 @@ class Simulation:
             gc_method=self.gc_method,
             time=self.time,
             locked=locked,
+            touching=self.contacts.touching(self.data),
         )
 
     def held_mask_and_targets(self) -> tuple[np.ndarray | None, np.ndarray]:
@@ -348,10 +349,11 @@ def overlay_data(sim: Simulation) -> OverlayData:
 
 
 def default_attractors() -> list[Attractor]:
-    """Eq. 17's attractors with the gains that reproduce Sec. III, and both hands (off)."""
+    """Eq. 17's attractors (Sec. III gains), foot landing, and both hands (off)."""
     from wbmc.attractors import (
         AngularMomentum,
         EndEffector,
+        FootLanding,
         JointLimits,
         JointMomentum,
         LinearMomentum,
@@ -364,6 +366,7 @@ def default_attractors() -> list[Attractor]:
         LinearMomentum(),
         AngularMomentum(),
         JointLimits(),
+        FootLanding(),
         EndEffector(site="l_wrist"),
         EndEffector(site="r_wrist"),
     ]

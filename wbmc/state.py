@@ -41,7 +41,8 @@ class RobotState:
 
     Attributes:
         q, v: configuration (nq) and velocity (nv); v's base part in the Waist frame.
-        contacts: sole sites in contact, e.g. ``("l_sole", "r_sole")``.
+        contacts: sole sites the controller treats as supports, e.g. ``("l_sole", "r_sole")``.
+        touching: sole sites pressing on the floor this tick (a subset of, or equal to, contacts).
         mass_matrix: M(q) (nv x nv).
         h: the generalized force gravity compensation cancels: g(q) + h_ext (nv).
         jc: stacked 6D contact Jacobians, LOCAL sole frames (6k x nv).
@@ -72,6 +73,7 @@ class RobotState:
     com_world: np.ndarray
     gc_method: str = "eq3"
     time: float = 0.0
+    touching: tuple[str, ...] = ()
     _solver: ContactProjection | None = field(default=None, repr=False)
     _frame_cache: dict = field(default_factory=dict, repr=False)
 
@@ -86,6 +88,7 @@ class RobotState:
         gc_method: GcMethod = "eq3",
         time: float = 0.0,
         locked: np.ndarray | None = None,
+        touching: Sequence[str] | None = None,
     ) -> RobotState:
         """Run pinocchio once for (q, v) and derive every term the attractors need.
 
@@ -94,6 +97,10 @@ class RobotState:
         locked joints (their rows of S are appended to Jc), so the joints under WBMC get the
         torque that acts on their own motions as the attractor's generalized force would.
         Gravity compensation always uses the contacts alone.
+
+        ``touching``: the soles pressing on the floor right now (default: ``contacts``); the
+        controller's ``contacts`` may keep a briefly lifted sole (see
+        :class:`wbmc.contacts.SoleContacts`).
         """
         model, data = ws.coman.pin, ws.data
         q = np.asarray(q, dtype=float)
@@ -137,6 +144,7 @@ class RobotState:
             gc_method=gc_method,
             time=time,
             _solver=solver,
+            touching=contacts if touching is None else tuple(touching),
         )
 
     @property

@@ -1,0 +1,80 @@
+"""FootLanding: a lifted sole is attracted back to where it last stood (an EEff on the feet).
+
+When a push unloads a foot, the contact set loses that sole and the controller treats the leg
+as a free limb: nothing in Eq. 17 brings it back down, and COMAN ends up standing on one leg.
+This attractor is the paper's EEff (Eq. 16) applied to each sole, switched on only while that
+sole does not press on the floor (``state.touching``; the controller may still count it as a
+support for a moment, see :class:`wbmc.contacts.SoleContacts`), with its touchdown pose
+(position and orientation, remembered from the last tick it pressed) as the target:
+
+    F = k_s (x_td - x) - k_d xd,   M = k_r log(R_td R^T) - k_rd w,   f = J^T [F; M]
+
+(world axes, J the sole's 6D Jacobian). The force is bounded by ``max_force``.
+
+Unlike the other attractors its torque is NOT projected through P: while the controller
+still counts the lifted sole as a support, P treats that sole as fixed and would remove any
+force on it. It acts at the leg's own joints instead, ``tau = (J^T [F; M])`` without the base
+columns (the swing leg's Jacobian transpose), the stance leg taking the reaction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from wbmc.attractors.base import Attractor
+from wbmc.model import SOLE_SITES
+from wbmc.state import RobotState
+
+
+@dataclass
+class FootLanding(Attractor):
+    """Attributes:
+    k_spring: [N/m]; k_damper: [N s/m] (position of the sole).
+    k_rot: [N m/rad]; k_rot_damper: [N m s/rad] (orientation of the sole).
+    max_force: bound on |F| [N] (the moment is bounded by the same factor).
+    """
+
+    kind: ClassVar[str] = "foot_land"
+    weight: float = 1.0
+    k_spring: float = 2000.0  # [N/m]
+    k_damper: float = 80.0  # [N s/m]
+    k_rot: float = 30.0  # [N m/rad]
+    k_rot_damper: float = 1.0  # [N m s/rad]
+    max_force: float = 150.0  # [N]
+
+    def touchdown(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Each sole's last pose in contact: (position [m], rotation), world frame."""
+        return self.__dict__.setdefault("_touchdown", {})
+
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        f = np.zeros(state.nv)
+        memory = self.touchdown()
+        data = state.ws.data
+        for site in SOLE_SITES:
+            placement = data.oMf[state.ws.frame_id(site)]
+            if site in state.touching:
+                memory[site] = (placement.translation.copy(), placement.rotation.copy())
+                continue
+            if site not in memory:
+                continue  # never stood on it (e.g. started in the air): nothing to return to
+            x_td, r_td = memory[site]
+            jac = state.frame_jacobian(site)
+            vel = jac @ state.v
+            force = self.k_spring * (x_td - placement.translation) - self.k_damper * vel[:3]
+            moment = self.k_rot * pin.log3(r_td @ placement.rotation.T)
+            moment -= self.k_rot_damper * vel[3:]
+            norm = float(np.linalg.norm(force))
+            if self.max_force > 0 and norm > self.max_force:
+                scale = self.max_force / norm
+                force *= scale
+                moment *= scale
+            f += jac.T @ np.concatenate([force, moment])
+        return f
+
+    def torque(self, state: RobotState) -> np.ndarray:
+        """Joint torques (n) [N m]: the generalized force's joint part, unprojected."""
+        return self.generalized_force(state)[6:]
