@@ -386,6 +386,18 @@ class Playground:
             self.gui_params[(name, field)] = handle
             self._on(handle, lambda v, f=field: self.set_attractor(name, f, str(v)))
 
+        def vector(field: str, label: str, bound: float, unit: str) -> None:
+            handle = gui.add_vector3(label, tuple(getattr(a, field)), step=0.01)
+            self.gui_params[(name, field)] = handle
+
+            def changed(v: Any, f: str = field) -> None:
+                arr = np.asarray(v, dtype=float)
+                ok = finite(arr) and np.all(np.abs(arr) <= bound)
+                problem = f"each component must be finite, within +-{bound} {unit}"
+                self.set_attractor(name, f, arr, check=None if ok else (lambda _: problem))
+
+            self._on(handle, changed)
+
         if isinstance(a, MinEffort):
             choice("reading", "Eq. 6 reading", MIN_EFF_READINGS)
             number("gain", "gain k_ME", 0.0, 1.0, 0.005)
@@ -395,29 +407,11 @@ class Playground:
         elif isinstance(a, LinearMomentum):
             number("gain", "gain k_LMC", 0.0, 10.0, 0.1)
             choice("form", "form", ("smooth_norm", "squared"))
-            vref = gui.add_vector3("v_ref [m/s]", tuple(a.v_ref), step=0.01)
-            self.gui_params[(name, "v_ref")] = vref
-
-            def set_vref(v: Any) -> None:
-                arr = np.asarray(v, dtype=float)
-                ok = finite(arr) and np.all(np.abs(arr) <= 1.0)
-                check = None if ok else (lambda _: "each component must be finite, |v| <= 1 m/s")
-                self.set_attractor(name, "v_ref", arr, check=check)
-
-            self._on(vref, set_vref)
+            vector("v_ref", "v_ref [m/s]", 1.0, "m/s")
         elif isinstance(a, AngularMomentum):
             number("gain", "gain k_AMC", 0.0, 10.0, 0.1)
             choice("form", "form", ("smooth_norm", "squared"))
-            lref = gui.add_vector3("l_ref [kg m^2/s]", tuple(a.l_ref), step=0.01)
-            self.gui_params[(name, "l_ref")] = lref
-
-            def set_lref(v: Any) -> None:
-                arr = np.asarray(v, dtype=float)
-                ok = finite(arr) and np.all(np.abs(arr) <= 5.0)
-                check = None if ok else (lambda _: "each component finite, |l| <= 5 kg m^2/s")
-                self.set_attractor(name, "l_ref", arr, check=check)
-
-            self._on(lref, set_lref)
+            vector("l_ref", "l_ref [kg m^2/s]", 5.0, "kg m^2/s")
         elif isinstance(a, JointLimits):
             number("margin", "margin Delta", 0.0, 0.5, 0.005)
             number("k_spring", "k_JL,S [N m]", 0.0, 6000.0, 50.0)

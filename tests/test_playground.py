@@ -132,7 +132,11 @@ def test_bad_values_refused_with_a_notice_and_the_loop_keeps_running(app) -> Non
     assert not app.set_target("l_wrist", np.array([50.0, 0.0, 0.5]))  # unreachable, far away
     assert not app.push(0.0, float("inf"), 0.1)
     app.gui_params[("jlim", "margin")].value = 0.9  # outside [0, 0.5]
-    assert len(app.notices) >= n0 + 5
+    app.gui_params[("lin_mom_com", "v_ref")].value = (float("nan"), 0.0, 0.0)
+    assert len(app.notices) >= n0 + 6
+    assert any("v_ref" in n for n in list(app.notices)[n0:])
+    v_ref = sim_value(app, lambda s: s.attractor("lin_mom_com").v_ref.copy())
+    np.testing.assert_array_equal(v_ref, 0.0)
     assert any("margin" in n for n in list(app.notices)[n0:])
     assert sim_value(app, lambda s: s.attractor("jlim").margin) == pytest.approx(0.174)
     assert app.gui_params[("jlim", "margin")].value == pytest.approx(0.174)  # GUI reverted
