@@ -8,7 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from wbmc.gravity import ContactProjection, GcMethod, gravity_compensation, projector
+from wbmc.gravity import (
+    ContactProjection,
+    GcMethod,
+    gravity_compensation,
+    projector,
+    projector_eq3_basis,
+)
 from wbmc.model import SOLE_SITES, Coman
 
 
@@ -123,9 +129,13 @@ class RobotState:
             p = projector(jc, ws.coman.n, gc_method)
         p_attractors = p
         if locked is not None and np.any(locked):
-            rows = np.zeros((int(np.count_nonzero(locked)), model.nv))
-            rows[np.arange(rows.shape[0]), 6 + np.flatnonzero(locked)] = 1.0
-            p_attractors = projector(np.vstack([jc, rows]), ws.coman.n, "eq3")
+            # motions that keep the contacts with the locked joints still: the locked columns
+            # drop out of Jc, leaving the base and the free joints
+            free = np.flatnonzero(~np.asarray(locked, dtype=bool))
+            keep = np.concatenate([np.arange(6), 6 + free])
+            p_free = projector_eq3_basis(jc[:, keep], free.size)
+            p_attractors = np.zeros((ws.coman.n, model.nv))
+            p_attractors[np.ix_(free, keep)] = p_free
         return cls(
             coman=ws.coman,
             ws=ws,
