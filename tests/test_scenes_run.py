@@ -155,3 +155,22 @@ def test_malformed_scene_rejected_by_the_cli(tmp_path: Path, case: str) -> None:
             "negative_duration": "duration",
         }[case]
         assert field in res.stderr
+
+
+def test_reach_gets_the_hand_to_a_target_beyond_the_arm() -> None:
+    """The paper's motivating case: a target the arm cannot reach from the shoulder alone."""
+    sim = simulation_from_scene(REPO / "scenes" / "reach.toml")
+    ee = sim.attractor("ee_r_wrist")
+    target = np.array(ee.target)
+    m = sim.model
+    shoulder = sim.data.xpos[m.body("RShr").id].copy()
+    # the straight arm: shoulder roll -> yaw -> elbow -> wrist, the links' lengths summed
+    arm = sum(np.linalg.norm(m.body(b).pos) for b in ("RShy", "RElb"))
+    arm += np.linalg.norm(m.site("r_wrist").pos)
+    assert np.linalg.norm(target - shoulder) > arm + 0.03  # out of the arm's reach
+    soles = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
+    while sim.time < 5.0:
+        assert sim.step() is not None, sim.status.message
+    assert np.linalg.norm(sim.data.site("r_wrist").xpos - target) < 0.03
+    for s, p0 in soles.items():
+        assert np.linalg.norm(sim.data.site(s).xpos - p0) < 0.01, s  # without stepping
