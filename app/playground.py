@@ -58,6 +58,7 @@ LABELS = {
     "lin_mom_com": "LMomCOM: linear CoM momentum (Eq. 11)",
     "ang_mom_com": "AMomCOM: angular CoM momentum (Eq. 12)",
     "jlim": "JLim: joint-limit repulsion (Eqs. 13-15)",
+    "foot_land": "FootLanding: a lifted sole back to its place",
     "ee_l_wrist": "EEff: left hand (Eq. 16)",
     "ee_r_wrist": "EEff: right hand (Eq. 16)",
 }
@@ -310,6 +311,7 @@ class Playground:
             gui.add_markdown("Drag a gizmo to switch that hand's EEff on; release it here.")
             self._gizmos: dict[str, Any] = {}
             self._snap_gizmo: dict[str, bool] = {}
+            self._dragged_at: dict[str, float] = {}
             for site in ("l_wrist", "r_wrist"):
                 self._add_gizmo(site)
                 button = gui.add_button(f"Release {'left' if site[0] == 'l' else 'right'} hand")
@@ -441,10 +443,12 @@ class Playground:
         @gizmo.on_update
         def _(_event: Any) -> None:
             if not self._syncing:
+                self._dragged_at[site] = time.monotonic()
                 self.set_target(site, np.array(gizmo.position))
 
         self._gizmos[site] = gizmo
         self._snap_gizmo[site] = not ee.enabled
+        self._dragged_at[site] = -np.inf
 
     def _refresh_gui_from_sim(self) -> None:
         """After a reset or scene switch: show the (new) scene's attractor settings."""

@@ -111,6 +111,13 @@ def test_hand_target_moves_the_hand_and_release(app) -> None:
     assert ok, sim_value(app, lambda s: s.data.site("r_wrist").xpos)
     app.release_target("r_wrist")
     assert wait_until(lambda: not sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
+    # a target set without the gizmo (a scene event, another tool): the gizmo follows it
+    left = sim_value(app, lambda s: s.data.site("l_wrist").xpos.copy()) + [0.05, 0.0, 0.05]
+    assert app.set_target("l_wrist", left)
+    assert wait_until(
+        lambda: np.linalg.norm(np.array(app._gizmos["l_wrist"].position) - left) < 1e-6
+    )
+    app.release_target("l_wrist")
 
 
 def test_pause_step_resume_buttons(app) -> None:

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors.base import Attractor
+from wbmc.attractors.end_effector import EndEffector
 from wbmc.contacts import SoleContacts
 from wbmc.controller import ControlOutput, compute_torques
 from wbmc.gravity import GcMethod
@@ -327,6 +328,7 @@ class OverlayData:
     cop: np.ndarray | None  # centre of pressure on the floor
     contact_points: np.ndarray  # (m, 3)
     hands: dict[str, np.ndarray]
+    targets: dict[str, tuple[bool, np.ndarray]]  # hand site -> (EEff enabled, target)
 
 
 def overlay_data(sim: Simulation) -> OverlayData:
@@ -345,6 +347,11 @@ def overlay_data(sim: Simulation) -> OverlayData:
         cop=centre_of_pressure(pf),
         contact_points=np.array([p for p, _ in pf]) if pf else np.zeros((0, 3)),
         hands={s: d.site(s).xpos.copy() for s in ("l_wrist", "r_wrist")},
+        targets={
+            a.site: (bool(a.enabled), np.array(a.target, dtype=float))
+            for a in sim.attractors
+            if isinstance(a, EndEffector)
+        },
     )
 
 
