@@ -531,11 +531,15 @@ class Playground:
                 self.overlays.set_arrow("push", None, None, (230, 50, 50))
             if ov is not None:
                 for site, gizmo in self._gizmos.items():
-                    if self._snap_gizmo.get(site):
+                    enabled, target = ov.targets.get(site, (False, ov.hands[site]))
+                    dragging = time.monotonic() - self._dragged_at[site] < 1.0
+                    if self._snap_gizmo.get(site):  # released or reset: to the target or hand
                         self._snap_gizmo[site] = False
-                        self._sync(
-                            lambda g=gizmo, p=ov.hands[site]: setattr(g, "position", tuple(p))
-                        )
+                        place = target if enabled else ov.hands[site]
+                        self._sync(lambda g=gizmo, p=place: setattr(g, "position", tuple(p)))
+                    elif enabled and not dragging:  # a scene event or another tab moved it
+                        if np.linalg.norm(np.array(gizmo.position) - target) > 1e-3:
+                            self._sync(lambda g=gizmo, p=target: setattr(g, "position", tuple(p)))
                 for site in self._gizmos:
                     ee_on = self.gui_enabled[f"ee_{site}"].value
                     hand = ov.hands[site]

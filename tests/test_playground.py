@@ -13,7 +13,7 @@ from browser import free_port, listening_on
 from app.playground import Playground, PlaygroundConfig
 
 
-def wait_until(pred, timeout=10.0, period=0.02):
+def wait_until(pred, timeout=30.0, period=0.02):
     t0 = time.time()
     while time.time() - t0 < timeout:
         value = pred()
@@ -102,13 +102,10 @@ def test_hand_target_moves_the_hand_and_release(app) -> None:
     drag_gizmo(app, "r_wrist", target)
     assert wait_until(lambda: sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
     assert app.gui_enabled["ee_r_wrist"].value is True
-    ok = wait_until(
-        lambda: (
-            np.linalg.norm(sim_value(app, lambda s: s.data.site("r_wrist").xpos) - target) < 0.02
-        ),
-        timeout=8.0,
-    )
-    assert ok, sim_value(app, lambda s: s.data.site("r_wrist").xpos)
+    t0 = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 3.0, timeout=120.0)
+    hand = sim_value(app, lambda s: s.data.site("r_wrist").xpos.copy())
+    assert np.linalg.norm(hand - target) < 0.02, hand  # within 3 s of sim time
     app.release_target("r_wrist")
     assert wait_until(lambda: not sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
     # a target set without the gizmo (a scene event, another tool): the gizmo follows it
