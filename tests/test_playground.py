@@ -73,10 +73,11 @@ def test_push_button_changes_the_base_velocity(app) -> None:
     app.gui_push_dur.value = 0.1
     app.gui_push.value = "left"  # +y
     peak = 0.0
-    t0 = time.time()
-    while time.time() - t0 < 1.0:
+    t0 = app.loop.snapshot().sim_time
+    wall0 = time.time()
+    while app.loop.snapshot().sim_time < t0 + 0.5 and time.time() - wall0 < 120.0:
         peak = max(peak, sim_value(app, lambda s: float(s.data.qvel[1])))
-        time.sleep(0.01)
+        time.sleep(0.005)
     assert peak > 0.03, peak  # [m/s] the torso was shoved sideways
     assert wait_until(lambda: app.loop.snapshot().status.ok)
 
