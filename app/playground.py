@@ -100,7 +100,8 @@ class Playground:
         self.recorder = None
         self.rerun_urls = None
         self.notices: deque[str] = deque(maxlen=20)
-        self._syncing = False  # set while the app itself writes GUI values
+        self._tls = threading.local()  # .syncing: this thread is writing GUI values itself
+        self._last_status = 0.0
         self._stop = threading.Event()
         self._render_thread: threading.Thread | None = None
         self._last_serial = -1
@@ -259,12 +260,20 @@ class Playground:
         return True
 
     # ------------------------------------------------------------------ GUI
+    @property
+    def _syncing(self) -> bool:
+        """Whether the current thread is the app writing GUI values (callbacks then skip).
+
+        Per thread: a browser's change arriving on viser's thread while the render thread
+        writes must still reach the simulation."""
+        return bool(getattr(self._tls, "syncing", False))
+
     def _sync(self, fn: Callable[[], None]) -> None:
-        self._syncing = True
+        self._tls.syncing = True
         try:
             fn()
         finally:
-            self._syncing = False
+            self._tls.syncing = False
 
     def _on(self, handle: Any, fn: Callable[[Any], None]) -> None:
         """Register ``fn(value)`` on a GUI handle, skipped while the app itself writes."""
@@ -546,7 +555,10 @@ class Playground:
                     target = np.array(self._gizmos[site].position)
                     line = np.array([hand, target]) if ee_on else None
                     self.overlays.set_line_loop(f"err_{site}", line, (230, 60, 60))
-            self.gui_status.content = self._status_text(snap)
+            now = time.monotonic()
+            if now - self._last_status > 0.25 or not snap.status.ok or snap.paused:
+                self._last_status = now
+                self.gui_status.content = self._status_text(snap)
         if snap.last is not None and snap.overlay is not None:
             m = snap.last.state
             self._plot["t"].append(snap.sim_time)

@@ -60,6 +60,8 @@ class SimLoop:
         on_step: called in the loop thread after each step with (sim, result), e.g. a logger.
         on_reset: called in the loop thread after each reset or simulation swap.
         publish_hz: how often the snapshot is refreshed.
+        max_lag_s: in real time, how far behind wall time the loop may fall and still catch
+            up (a stall of the thread longer than this is dropped: the RTF shows it).
     """
 
     def __init__(
@@ -70,7 +72,7 @@ class SimLoop:
         on_step: Callable[[Simulation, StepResult], None] | None = None,
         on_reset: Callable[[Simulation], None] | None = None,
         publish_hz: float = 60.0,
-        max_lag_s: float = 0.05,
+        max_lag_s: float = 0.25,
     ) -> None:
         self.sim = sim
         self.pacing = pacing
@@ -273,9 +275,10 @@ class SimLoop:
                     self._single_steps -= 1
                     last = self._one_step() or last
             if not stepping:
-                # paused or stopped: wall clock restarts on resume
+                # paused or stopped: wall clock restarts on resume, no RTF across the pause
                 self._wall0 = time.perf_counter()
                 self._sim0 = self.sim.time
+                self._rtf_window.clear()
             now = time.perf_counter()
             if now - last_publish >= self.publish_period or not stepping:
                 self._publish(last)
