@@ -1,0 +1,179 @@
+"""End to end: the playground (app/playground.py) in headless Chromium, driven through its page.
+
+One playground (Rerun off) and one browser page serve the whole module: the first frame takes
+seconds in SwiftShader and, with the simulation sharing the CPU, one screenshot or one
+playwright action takes 1-3 s, so the page is opened once and round trips are few (~40 s for
+the module on an idle 2-core machine). Timeouts are generous: on a loaded machine everything
+takes several times longer. The tests run in file order; each leaves the robot standing with
+the scene's settings for the next.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from browser import (
+    chromium_page,
+    crop,
+    free_port,
+    hide_notifications,
+    image_stats,
+    region_difference,
+    screenshot,
+    wait_for_canvas,
+    wait_for_http,
+)
+
+from app.playground import LABELS, Playground, PlaygroundConfig
+
+SCREENSHOT = "/tmp/playground.png"
+WAIST = 1  # MuJoCo body id of the floating base ("Waist")
+# (x0, y0, x1, y1) fractions of the 1280 x 800 viewport: where the initial camera shows the
+# robot, and a patch of floor (grid only) left of it.
+ROBOT_BOX = (0.42, 0.2, 0.6, 0.75)
+FLOOR_BOX = (0.02, 0.55, 0.2, 0.85)
+PUSH_N = 120.0  # [N] for the default 0.1 s: 12 N s, below the 13 N s the robot survives
+MIN_PUSH_MOVE_M = 0.015  # [m]
+
+
+def wait_for(fn: Callable[[], Any], ok: Callable[[Any], bool], timeout: float, what: str) -> Any:
+    """Poll ``fn()`` every 50 ms until ``ok(value)``; return the value. Raises TimeoutError."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = fn()
+        if ok(value):
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{what}: still {value!r} after {timeout} s")
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[Playground]:
+    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
+    playground.start()
+    try:
+        wait_for_http(playground.url)
+        yield playground
+    finally:
+        playground.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app: Playground) -> Iterator[Any]:
+    with chromium_page(app.url, width=1280, height=800) as pg:
+        hide_notifications(pg)
+        wait_for_canvas(pg, timeout=40.0)
+        yield pg
+
+
+def folder(page: Any, title: str) -> Any:
+    """The GUI folder titled ``title``: viser draws it as a bordered box whose first child, the
+    clickable title bar, holds the title text (plus a chevron icon)."""
+    return page.get_by_text(title, exact=True).locator("xpath=..")
+
+
+def open_folder(page: Any, title: str) -> Any:
+    """Click a collapsed folder's title bar (viser renders no content until then); return the
+    folder once a slider in it is visible."""
+    box = folder(page, title)
+    if box.get_by_role("slider").count() == 0:
+        page.get_by_text(title, exact=True).click()
+    box.get_by_role("slider").first.wait_for(state="visible", timeout=20_000)
+    return box
+
+
+def slider_root(box: Any, label: str) -> Any:
+    """The slider labelled ``label`` inside ``box`` (track, marks and thumb).
+
+    viser writes ``<label for=ID>`` beside ``<div id=ID>`` (the Mantine slider); a div is not
+    labelable, so the ``for`` attribute is followed instead of using ``get_by_label``.
+    """
+    target = box.locator("label", has_text=label).first.get_attribute("for")
+    assert target, f"no label {label!r} in the folder"
+    return box.locator(f'[id="{target}"]')
+
+
+def test_page_draws_robot(app: Playground, page: Any) -> None:
+    # (the page fixture waited for a drawn, settled scene: one screenshot is enough)
+    png, rgb = screenshot(page)
+    with open(SCREENSHOT, "wb") as f:  # the page is one viewport high: this is all of it
+        f.write(png)
+    stats = image_stats(rgb)
+    assert stats.distinct_colors > 500 and stats.std > 10.0, stats
+    robot, floor = image_stats(crop(rgb, ROBOT_BOX)), image_stats(crop(rgb, FLOOR_BOX))
+    # The robot (grey-blue shells, dark joints and feet) against the white floor grid.
+    assert robot.std > floor.std + 15.0, (robot, floor)
+    assert robot.distinct_colors > 2 * floor.distinct_colors, (robot, floor)
+    assert robot.foreground_fraction > 0.3, robot
+    # The GUI is there and the loop runs.
+    page.get_by_text("real-time factor").first.wait_for(timeout=20_000)
+    snap = app.loop.snapshot()
+    assert snap.sim_time > 0.0 and snap.status.ok and not snap.paused
+
+
+def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
+    def server_weight() -> float:
+        return float(app.loop.submit(lambda sim: sim.attractor("mom_j").weight, wait=True))
+
+    w0 = server_weight()  # the scene's weight (1 in stand): the slider shows log10 w0
+    slider0 = app.gui_weight["mom_j"].value
+    assert slider0 == pytest.approx(math.log10(w0)) and slider0 < 1.0
+    box = open_folder(page, LABELS["mom_j"])
+    thumb = slider_root(box, "weight (log10)").get_by_role("slider")
+
+    # Keyboard: one step right (+0.05 in log10 w), then the top of the range (log10 w = 1).
+    # (A mouse drag works too but costs a dozen round trips to a CPU-starved browser.)
+    thumb.press("ArrowRight")  # (press focuses the thumb first)
+    w = wait_for(server_weight, lambda w: w != pytest.approx(w0), 20.0, "MomJ weight")
+    assert math.log10(w) == pytest.approx(math.log10(w0) + 0.05, abs=0.026)
+    thumb.press("End")
+    wait_for(server_weight, lambda w: w == pytest.approx(10.0), 20.0, "MomJ weight")
+    assert app.gui_weight["mom_j"].value == pytest.approx(1.0)
+    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
+
+    app.gui_weight["mom_j"].value = slider0  # the scene's weight again, set from the server
+    wait_for(server_weight, lambda w: w == pytest.approx(w0), 20.0, "MomJ weight")
+
+
+def test_push_button_moves_robot(app: Playground, page: Any) -> None:
+    assert app.loop.snapshot().status.ok
+    app.gui_push_mag.value = PUSH_N
+    front = folder(page, "Push the torso").get_by_role("button", name="front", exact=True)
+    front.wait_for(state="visible", timeout=20_000)
+    _, before = screenshot(page)
+
+    x0 = float(app.loop.snapshot().xpos[WAIST][0])
+    t_click = app.loop.snapshot().sim_time
+    front.click()
+    # The Waist moves forward (+x) by centimetres within ~0.3 s of sim time.
+    moved = wait_for(
+        app.loop.snapshot,
+        lambda s: s.xpos[WAIST][0] - x0 > MIN_PUSH_MOVE_M or s.sim_time > t_click + 2.0,
+        20.0,
+        "Waist x",
+    )
+    shift = float(moved.xpos[WAIST][0] - x0)
+    assert shift > MIN_PUSH_MOVE_M, f"Waist moved {1e3 * shift:.1f} mm forward in 2 s"
+
+    # Hold the robot there (the loop's pause, as the Pause button does): the page shows it
+    # moved. Two frames of the standing robot differ in ~3 % of the box (sway, antialiasing).
+    app.loop.pause()
+    paused = wait_for(app.loop.snapshot, lambda s: s.paused, 20.0, "paused")
+    shift = float(paused.xpos[WAIST][0] - x0)
+    time.sleep(0.3)  # a render period or two
+    _, after = screenshot(page)
+    changed = region_difference(before, after, ROBOT_BOX)
+    assert changed > 0.08, f"robot pixels changed by {changed:.1%} (Waist {1e3 * shift:.0f} mm)"
+
+    # Resume in the page: the simulation goes on and the robot recovers.
+    page.get_by_role("button", name="Resume").click()
+    t_resume = wait_for(app.loop.snapshot, lambda s: not s.paused, 20.0, "resumed").sim_time
+    end = wait_for(app.loop.snapshot, lambda s: s.sim_time > t_resume + 1.5, 30.0, "sim time")
+    assert end.status.ok, end.status.message
+    assert np.isfinite(end.xpos).all()
