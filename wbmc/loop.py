@@ -11,6 +11,7 @@ catch up more than ``max_lag_s``); ``"fast"`` steps as fast as the machine allow
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import threading
 import time
@@ -243,7 +244,18 @@ class SimLoop:
         with self._lock:
             self._snapshot = snap
 
+    def _raise_priority(self) -> None:
+        """Ask the OS to favour this thread over the browser sharing the cores (nice -10).
+        Allowed for root or with CAP_SYS_NICE; otherwise a no-op."""
+        if not hasattr(os, "setpriority"):
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
+        except OSError:
+            pass
+
     def _run(self) -> None:
+        self._raise_priority()
         dt = self.sim.model.opt.timestep
         self._wall0 = time.perf_counter()
         self._sim0 = self.sim.time
