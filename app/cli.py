@@ -63,6 +63,7 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         rerun_web_port=args.rerun_web_port,
         save_rrd=Path(args.save_rrd) if args.save_rrd else None,
         log_rate_hz=args.log_rate,
+        rerun_memory_limit=args.rerun_memory_limit,
     )
     try:
         return main_playground(cfg)
@@ -104,6 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("--rerun-web-port", type=int, default=9090)
     pg.add_argument("--save-rrd", default=None, help="also save the session to this .rrd file")
     pg.add_argument("--log-rate", type=float, default=50.0, help="Rerun logging rate [Hz]")
+    pg.add_argument(
+        "--rerun-memory-limit",
+        default="256MiB",
+        help="how much the embedded Rerun server buffers for late viewers (oldest dropped)",
+    )
     pg.set_defaults(func=_cmd_playground)
     return parser
 

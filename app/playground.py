@@ -77,9 +77,29 @@ class PlaygroundConfig:
     rerun_grpc_port: int | None = 9876
     rerun_web_port: int | None = 9090
     save_rrd: Path | None = None
+    rerun_memory_limit: str = "256MiB"  # the Rerun server's buffer for late viewers
     log_rate_hz: float = 50.0
     render_hz: float = 40.0
     pacing: Literal["realtime", "fast"] = "realtime"
+
+
+def weight_to_log10(weight: float) -> float:
+    lo, hi = WEIGHT_LOG10_RANGE
+    return float(np.clip(math.log10(weight), lo, hi)) if weight > 0 else lo
+
+
+def in_range(value: Any, lo: float, hi: float) -> str | None:
+    """None if ``lo <= value <= hi`` (finite), else what is wrong."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return "must be a number"
+    return None if math.isfinite(v) and lo <= v <= hi else f"must be in [{lo}, {hi}]"
+
+
+def finite_or_text(value: Any) -> bool:
+    """Strings (dropdowns) pass; numbers and vectors must be finite."""
+    return isinstance(value, str) or finite(value)
 
 
 def finite(value: Any) -> bool:
@@ -158,6 +178,7 @@ class Playground:
                 host=self.cfg.host,
                 grpc_port=self.cfg.rerun_grpc_port,
                 web_port=self.cfg.rerun_web_port,
+                server_memory_limit=self.cfg.rerun_memory_limit,
             )
         elif self.cfg.rerun == "external":
             self.recorder.connect_grpc(self.cfg.rerun_url)
@@ -227,11 +248,15 @@ class Playground:
     def set_target(self, site: str, position: np.ndarray) -> bool:
         """Move a hand target and switch that hand's EEff attractor on."""
         pos = np.asarray(position, dtype=float)
+        problem = None
         if pos.shape != (3,) or not finite(pos):
-            self.notify("Target refused", f"{site}: target must be 3 finite numbers")
-            return False
-        if np.linalg.norm(pos - np.array([0.0, 0.0, 0.5])) > 3.0:
-            self.notify("Target refused", f"{site}: target must lie within 3 m of the robot")
+            problem = "target must be 3 finite numbers"
+        elif np.linalg.norm(pos - np.array([0.0, 0.0, 0.5])) > 3.0:
+            problem = "target must lie within 3 m of the robot"
+        if problem is not None:
+            self.notify("Target refused", f"{site}: {problem}")
+            if hasattr(self, "_snap_gizmo"):
+                self._snap_gizmo[site] = True  # the gizmo goes back to the target in use
             return False
 
         def apply(sim: Simulation) -> None:
@@ -254,6 +279,8 @@ class Playground:
             sim = simulation_from_scene(load_scene(path))
         except (SceneError, FileNotFoundError, ValueError) as exc:
             self.notify("Scene refused", str(exc))
+            if self.server is not None:  # show the scene still running again
+                self._sync(lambda: setattr(self.gui_scene, "value", self.scene_path.stem))
             return False
         self.scene_path = path
         self.loop.replace_simulation(sim)
@@ -352,6 +379,36 @@ class Playground:
             self.gui_show_overlays = gui.add_checkbox("CoM, support polygon, CoP", True)
             self.gui_show_contacts = gui.add_checkbox("contact points", True)
 
+    def _bind(
+        self,
+        handle: Any,
+        name: str,
+        field: str,
+        convert: Callable[[Any], Any],
+        check: Callable[[Any], str | None],
+        to_gui: Callable[[Any], Any],
+    ) -> None:
+        """Wire a GUI handle to ``attractor.field``: the GUI value is checked (``check`` on the
+        raw value), converted and queued; a refused value gets a notice and the handle shows
+        the value the simulation still uses again."""
+
+        def changed(value: Any) -> None:
+            problem = check(value) if finite_or_text(value) else "must be finite"
+            if problem is None:
+                self.set_attractor(name, field, convert(value))
+                return
+            self.notify("Value refused", f"{name}.{field}: {problem}, got {value!r}")
+            self._revert(handle, name, field, to_gui)
+
+        self._on(handle, changed)
+
+    def _revert(self, handle: Any, name: str, field: str, to_gui: Callable[[Any], Any]) -> None:
+        try:
+            current = self.loop.submit(lambda sim: getattr(sim.attractor(name), field), wait=True)
+        except Exception:  # the loop did not answer: leave the GUI as it is
+            return
+        self._sync(lambda: setattr(handle, "value", to_gui(current)))
+
     def _attractor_controls(self, a: Attractor) -> None:
         gui = self.server.gui  # type: ignore[union-attr]
         name = a.name
@@ -359,55 +416,55 @@ class Playground:
         self._on(enabled, lambda v, n=name: self.set_attractor(n, "enabled", bool(v)))
         self.gui_enabled[name] = enabled
         lo, hi = WEIGHT_LOG10_RANGE
-        w0 = math.log10(a.weight) if a.weight > 0 else lo
         weight = gui.add_slider(
             "weight (log10)",
             lo,
             hi,
             0.05,
-            float(np.clip(w0, lo, hi)),
+            weight_to_log10(a.weight),
             marks=((-3, "0.001"), (-2, "0.01"), (-1, "0.1"), (0, "1"), (1, "10")),
         )
-        self._on(
+        self._bind(
             weight,
-            lambda v, n=name: self.set_attractor(
-                n, "weight", 10.0 ** float(v), check=lambda w: None if finite(w) else "not finite"
-            ),
+            name,
+            "weight",
+            convert=lambda v: 10.0 ** float(v),
+            check=lambda v: in_range(v, lo, hi),
+            to_gui=weight_to_log10,
         )
         self.gui_weight[name] = weight
 
         def number(field: str, label: str, lo: float, hi: float, step: float) -> None:
             handle = gui.add_slider(label, lo, hi, step, float(np.clip(getattr(a, field), lo, hi)))
             self.gui_params[(name, field)] = handle
-            last_good = [handle.value]
-
-            def check(v: float) -> str | None:
-                return None if finite(v) and lo <= float(v) <= hi else f"must be in [{lo}, {hi}]"
-
-            def changed(v: float, f: str = field) -> None:
-                if self.set_attractor(name, f, float(v), check=check):
-                    last_good[0] = v
-                else:  # refused: show the value still in use again
-                    self._sync(lambda: setattr(handle, "value", last_good[0]))
-
-            self._on(handle, changed)
+            self._bind(handle, name, field, float, lambda v: in_range(v, lo, hi), float)
 
         def choice(field: str, label: str, options: tuple[str, ...]) -> None:
             handle = gui.add_dropdown(label, options, initial_value=getattr(a, field))
             self.gui_params[(name, field)] = handle
-            self._on(handle, lambda v, f=field: self.set_attractor(name, f, str(v)))
+
+            def check(v: Any) -> str | None:
+                return None if v in options else f"must be one of {options}"
+
+            self._bind(handle, name, field, str, check, str)
 
         def vector(field: str, label: str, bound: float, unit: str) -> None:
             handle = gui.add_vector3(label, tuple(getattr(a, field)), step=0.01)
             self.gui_params[(name, field)] = handle
 
-            def changed(v: Any, f: str = field) -> None:
+            def check(v: Any) -> str | None:
                 arr = np.asarray(v, dtype=float)
-                ok = finite(arr) and np.all(np.abs(arr) <= bound)
-                problem = f"each component must be finite, within +-{bound} {unit}"
-                self.set_attractor(name, f, arr, check=None if ok else (lambda _: problem))
+                ok = arr.shape == (3,) and finite(arr) and np.all(np.abs(arr) <= bound)
+                return None if ok else f"each component must be finite, within +-{bound} {unit}"
 
-            self._on(handle, changed)
+            self._bind(
+                handle,
+                name,
+                field,
+                lambda v: np.asarray(v, dtype=float),
+                check,
+                lambda v: tuple(float(x) for x in v),
+            )
 
         if isinstance(a, MinEffort):
             choice("reading", "Eq. 6 reading", MIN_EFF_READINGS)
@@ -547,7 +604,8 @@ class Playground:
                         place = target if enabled else ov.hands[site]
                         self._sync(lambda g=gizmo, p=place: setattr(g, "position", tuple(p)))
                     elif enabled and not dragging:  # a scene event or another tab moved it
-                        if np.linalg.norm(np.array(gizmo.position) - target) > 1e-3:
+                        off = np.linalg.norm(np.array(gizmo.position) - target)
+                        if not off <= 1e-3:  # also when the gizmo holds a non-finite value
                             self._sync(lambda g=gizmo, p=target: setattr(g, "position", tuple(p)))
                 for site in self._gizmos:
                     ee_on = self.gui_enabled[f"ee_{site}"].value

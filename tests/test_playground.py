@@ -191,3 +191,40 @@ def test_embedded_rerun_binds_loopback_and_streams(tmp_path, monkeypatch) -> Non
         assert pg.loop.exceptions == 0
     finally:
         pg.stop()
+
+
+def test_soak_findings_are_refused_and_reverted(app) -> None:
+    """Inputs the soak found: each is refused, the GUI shows the value in use again."""
+    reset_and_wait(app)
+    n0 = len(app.notices)
+    app.gui_weight["mom_j"].value = 400.0  # log10 weight far out of range (10^400 overflows)
+    app.gui_params[("min_eff", "reading")].value = "bogus"
+    app.gui_params[("ang_mom_com", "l_ref")].value = (0.0, 50.0, 0.0)
+    app.gui_scene.value = "no_such_scene"
+    assert len(app.notices) >= n0 + 4
+    assert wait_until(lambda: app.gui_weight["mom_j"].value == pytest.approx(0.0))
+    assert app.gui_params[("min_eff", "reading")].value == "gradient"
+    assert tuple(app.gui_params[("ang_mom_com", "l_ref")].value) == (0.0, 0.0, 0.0)
+    assert app.gui_scene.value == "stand"
+    assert sim_value(app, lambda s: s.attractor("mom_j").weight) == 1.0
+    assert sim_value(app, lambda s: s.attractor("min_eff").reading) == "gradient"
+    # a refused drag puts the gizmo back
+    drag_gizmo(app, "l_wrist", np.array([np.nan, 0.0, 0.5]))
+    assert wait_until(lambda: np.all(np.isfinite(app._gizmos["l_wrist"].position)))
+    t = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
+    assert app.loop.exceptions == 0
+
+
+def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
+    reset_and_wait(app)
+    app.loop.submit(lambda s: setattr(s.attractor("mom_j"), "gain", "bad"), wait=True)
+    assert wait_until(lambda: app.loop.snapshot().paused)
+    n = app.loop.exceptions
+    app.gui_step.value = True  # 10 steps asked: the first fails, the rest are dropped
+    time.sleep(0.3)
+    assert app.loop.exceptions == n + 1
+    reset_and_wait(app)  # the scene's attractors come back; an automatic pause ends
+    t = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
+    assert not app.loop.snapshot().paused

@@ -87,6 +87,7 @@ class SimLoop:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.paused = False
+        self._auto_paused = False
         self._single_steps = 0
         self._resets = 0
         self._tick_ns: deque[int] = deque(maxlen=500)
@@ -151,6 +152,8 @@ class SimLoop:
 
         def _swap(_: Simulation) -> None:
             self.sim = new_sim
+            if self._auto_paused:  # paused by a failure, not by the user: run again
+                self.paused = False
             self._after_reset()
 
         self.submit(_swap)
@@ -162,11 +165,14 @@ class SimLoop:
     # --- the loop -------------------------------------------------------------------
     def _do_reset(self, sim: Simulation) -> None:
         sim.reset()
+        if self._auto_paused:  # paused by a failure, not by the user: run again
+            self.paused = False
         self._after_reset()
 
     def _after_reset(self) -> None:
         self._resets += 1
         self._error = ""
+        self._auto_paused = False
         self._rtf_window.clear()
         self._wall0 = time.perf_counter()
         self._sim0 = self.sim.time
@@ -199,6 +205,7 @@ class SimLoop:
             self._error = f"step failed: {type(exc).__name__}: {exc}"
             log.error("%s\n%s", self._error, traceback.format_exc())
             self.paused = True
+            self._auto_paused = True
             return None
         self._step_ns.append(time.perf_counter_ns() - t0)
         self.steps += 1
@@ -285,7 +292,11 @@ class SimLoop:
             elif self._single_steps > 0:
                 while self._single_steps > 0 and self.sim.status.ok:
                     self._single_steps -= 1
-                    last = self._one_step() or last
+                    res = self._one_step()
+                    if res is None:  # failed or stopped: the rest of the steps are dropped
+                        self._single_steps = 0
+                        break
+                    last = res
             if not stepping:
                 # paused or stopped: wall clock restarts on resume, no RTF across the pause
                 self._wall0 = time.perf_counter()
