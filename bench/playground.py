@@ -43,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py)
 
 from browser import chromium_page, free_port, hide_notifications, wait_for_canvas  # noqa: E402
+from controller import median_us  # noqa: E402  (bench/controller.py, the same helper)
 
 from app.playground import Playground, PlaygroundConfig  # noqa: E402
 from wbmc.scenario import simulation_from_scene  # noqa: E402
@@ -63,18 +64,6 @@ class Sample:
     rtf: float  # the loop's real-time factor over its last ~2 s
     tick_us: float  # median controller tick (state + torques) [us]
     step_us: float  # median full step incl. mj_step [us]
-
-
-def median_us(fn: Callable[[], object], repeat: int, warmup: int = 50) -> float:
-    """Median wall time of ``fn()`` [us]."""
-    for _ in range(warmup):
-        fn()
-    samples = np.empty(repeat)
-    for i in range(repeat):
-        t0 = time.perf_counter_ns()
-        fn()
-        samples[i] = time.perf_counter_ns() - t0
-    return float(np.median(samples) / 1e3)
 
 
 def mj_step_us(sim: Simulation, repeat: int = 2000) -> float:
