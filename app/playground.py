@@ -590,11 +590,19 @@ class Playground:
             else:
                 self.overlays.hide("contacts")
             pushes = snap.last.pushes if snap.last is not None else []
-            if pushes:
+            if pushes:  # the arrow points at the torso and ends outside it
                 point, force = pushes[0]
-                self.overlays.set_arrow("push", point - 0.01 * force, 0.01 * force, (230, 50, 50))
+                mag = float(np.linalg.norm(force))
+                u = force / mag if mag > 0 else np.zeros(3)
+                length = max(0.2, 0.008 * mag)  # [m], 8 mm per N
+                tip = point - 0.25 * u  # clear of the trunk and the arms
+                tail = tip - length * u
+                red = (230, 50, 50)
+                self.overlays.set_line_loop("push", np.array([tail, tip]), red, thickness=0.012)
+                self.overlays.set_point("push_head", tip, red, radius=0.022)
             else:
-                self.overlays.set_arrow("push", None, None, (230, 50, 50))
+                self.overlays.hide("push")
+                self.overlays.hide("push_head")
             if ov is not None:
                 for site, gizmo in self._gizmos.items():
                     enabled, target = ov.targets.get(site, (False, ov.hands[site]))
@@ -646,9 +654,9 @@ class Playground:
         if snap.last is not None and snap.last.out.n_saturated:
             parts.append(f"  \n{snap.last.out.n_saturated} joints at their torque limit")
         if not snap.status.ok:
-            parts.append(f"  \n**:warning: {snap.status.message}: press Reset scene.**")
+            parts.append(f"  \n**⚠ {snap.status.message}: press Reset scene.**")
         if snap.error:
-            parts.append(f"  \n:warning: {snap.error}")
+            parts.append(f"  \n⚠ {snap.error}")
         return "".join(parts)
 
 
