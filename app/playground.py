@@ -141,6 +141,12 @@ class Playground:
         self.robot = RobotView(self.server, self.sim.model)
         self.overlays = Overlays(self.server)
         self._build_gui()
+        for info in self.robot.geom_info:  # click a link to push it
+
+            @self.robot.geoms[info.node].on_click
+            def _(event: Any, body: str = info.body) -> None:
+                self._on_robot_click(body, event.ray_direction)
+
         self.loop.start()
         self._render_thread = threading.Thread(target=self._render, name="wbmc-render", daemon=True)
         self._render_thread.start()
@@ -234,16 +240,41 @@ class Playground:
         return True
 
     def push(self, direction_deg: float, magnitude_n: float, duration_s: float) -> bool:
-        if not (finite(direction_deg) and finite(magnitude_n) and finite(duration_s)):
+        """Push the torso horizontally, ``direction_deg`` from the front (+x) toward the left."""
+        if not finite(direction_deg):
+            self.notify("Push refused", "the direction must be finite")
+            return False
+        a = math.radians(direction_deg)
+        return self.push_body(
+            PUSH_BODY, np.array([math.cos(a), math.sin(a), 0.0]), magnitude_n, duration_s
+        )
+
+    def push_body(
+        self, body: str, direction: np.ndarray, magnitude_n: float, duration_s: float
+    ) -> bool:
+        """Push ``body`` (at its CoM) along ``direction`` (world) with ``magnitude_n`` [N]."""
+        d = np.asarray(direction, dtype=float).reshape(3)
+        if not (finite(d) and finite(magnitude_n) and finite(duration_s)):
             self.notify("Push refused", "direction, magnitude and duration must be finite")
             return False
         if not (0 < duration_s <= 5.0 and 0 <= magnitude_n <= 500.0):
             self.notify("Push refused", "duration in (0, 5] s and magnitude in [0, 500] N")
             return False
-        a = math.radians(direction_deg)
-        force = magnitude_n * np.array([math.cos(a), math.sin(a), 0.0])
-        self.submit(lambda sim: sim.add_push(PUSH_BODY, force, duration_s), "push")
+        norm = float(np.linalg.norm(d))
+        if norm < 1e-9:
+            self.notify("Push refused", "the direction must not be zero")
+            return False
+        force = magnitude_n * d / norm
+        self.submit(lambda sim: sim.add_push(body, force, duration_s), f"push {body}")
         return True
+
+    def _on_robot_click(self, body: str, ray_direction: tuple[float, float, float]) -> None:
+        """A click on the robot pushes the clicked body away from the viewer, horizontally."""
+        if not self.gui_click_push.value:
+            return
+        d = np.array(ray_direction, dtype=float)
+        d[2] = 0.0
+        self.push_body(body, d, self.gui_push_mag.value, self.gui_push_dur.value)
 
     def set_target(self, site: str, position: np.ndarray) -> bool:
         """Move a hand target and switch that hand's EEff attractor on."""
@@ -335,6 +366,10 @@ class Playground:
             def _(_event: Any) -> None:
                 label = self.gui_push.value
                 self.push(PUSH_DIRECTIONS[label], self.gui_push_mag.value, self.gui_push_dur.value)
+
+            self.gui_click_push = gui.add_checkbox(
+                "click the robot to push it", True, hint="pushes the clicked link, away from you"
+            )
 
         self.gui_weight: dict[str, Any] = {}
         self.gui_enabled: dict[str, Any] = {}

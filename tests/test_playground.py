@@ -228,3 +228,25 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
     t = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
     assert not app.loop.snapshot().paused
+
+
+def test_clicking_a_link_pushes_that_link(app) -> None:
+    """Every drawn geom is clickable; a click pushes its body away from the viewer."""
+    assert all(h._impl.click_cb for h in app.robot.geoms.values())
+    reset_and_wait(app)
+    app.gui_push_mag.value = 30.0
+    app.gui_push_dur.value = 0.5
+    pushed = []
+
+    def spy(sim):
+        pushed.extend((p.body, p.force_world.copy()) for p in sim.pushes)
+
+    app._on_robot_click("RElb", (0.0, 1.0, -0.5))  # as the click handler of a forearm geom
+    assert wait_until(lambda: (app.loop.submit(spy, wait=True), pushed)[1])
+    body, force = pushed[0]
+    assert body == "RElb"
+    np.testing.assert_allclose(force, [0.0, 30.0, 0.0], atol=1e-9)  # horizontal, 30 N
+    app.gui_click_push.value = False
+    n = len(app.notices)
+    app._on_robot_click("RElb", (0.0, 1.0, 0.0))
+    assert len(app.notices) == n

@@ -177,3 +177,32 @@ def test_push_button_moves_robot(app: Playground, page: Any) -> None:
     end = wait_for(app.loop.snapshot, lambda s: s.sim_time > t_resume + 1.5, 30.0, "sim time")
     assert end.status.ok, end.status.message
     assert np.isfinite(end.xpos).all()
+
+
+def test_clicking_the_robot_pushes_the_clicked_link(app: Playground, page: Any) -> None:
+    """A click on the robot in the page pushes the link under the cursor (a real 3D pick)."""
+    hits: list[str] = []
+    original = app._on_robot_click
+
+    def spy(body: str, ray: tuple[float, float, float]) -> None:
+        hits.append(body)
+        original(body, ray)
+
+    app._on_robot_click = spy  # type: ignore[method-assign]
+    try:
+        width, height = 1280, 800
+        for fx, fy in ((0.507, 0.337), (0.49, 0.31), (0.51, 0.42), (0.47, 0.27)):
+            page.mouse.move(fx * width, fy * height)
+            time.sleep(0.3)
+            page.mouse.down()
+            time.sleep(0.05)
+            page.mouse.up()
+            deadline = time.time() + 5.0
+            while not hits and time.time() < deadline:
+                time.sleep(0.1)
+            if hits:
+                break
+    finally:
+        app._on_robot_click = original  # type: ignore[method-assign]
+    assert hits, "no click on the robot reached the app"
+    assert hits[0] in {app.sim.model.body(i).name for i in range(app.sim.model.nbody)}
