@@ -661,12 +661,12 @@ class Playground:
                 self._last_status = now
                 self.gui_status.content = self._status_text(snap)
         if snap.last is not None and snap.overlay is not None:
-            m = snap.last.state
+            m = measures(snap.last.state)
             self._plot["t"].append(snap.sim_time)
-            self._plot["effort"].append(float(m.tau_gc @ m.tau_gc) / 100.0)
-            self._plot["mom_j"].append(float(np.linalg.norm(m.mass_matrix @ m.v)))
-            self._plot["lin"].append(float(np.linalg.norm(m.hg[:3])))
-            self._plot["ang"].append(float(np.linalg.norm(m.hg[3:])))
+            self._plot["effort"].append(m.effort / 100.0)
+            self._plot["mom_j"].append(m.momentum_joint)
+            self._plot["lin"].append(m.momentum_linear)
+            self._plot["ang"].append(m.momentum_angular)
 
     def _update_plot(self) -> None:
         if len(self._plot["t"]) < 2:

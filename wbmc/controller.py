@@ -34,6 +34,16 @@ class ControlOutput:
     def n_saturated(self) -> int:
         return int(np.count_nonzero(self.saturated))
 
+    def override(self, tau_total: np.ndarray, limit: np.ndarray) -> None:
+        """Replace the total torque (e.g. by a joint hold) and re-apply the actuator limits."""
+        self.tau_total = tau_total
+        self.tau_cmd, self.saturated = apply_limits(tau_total, limit)
+
+
+def apply_limits(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Torques clipped to +-limit [N m], and which joints were clipped."""
+    return np.clip(tau, -limit, limit), np.abs(tau) > limit
+
 
 def compute_torques(
     state: RobotState, attractors: Iterable[Attractor], active: bool = True
@@ -52,12 +62,11 @@ def compute_torques(
         else:
             tau_k = np.zeros(state.n)
         per[attractor.name] = tau_k
-    limit = state.coman.tau_limit
-    tau_cmd = np.clip(tau_total, -limit, limit)
+    tau_cmd, saturated = apply_limits(tau_total, state.coman.tau_limit)
     return ControlOutput(
         tau_gc=state.tau_gc,
         tau_attractors=per,
         tau_total=tau_total,
         tau_cmd=tau_cmd,
-        saturated=np.abs(tau_total) > limit,
+        saturated=saturated,
     )

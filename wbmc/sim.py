@@ -255,11 +255,7 @@ class Simulation:
             q = state.q_joints
             qd = state.v_joints
             pd = self.hold_gains.kp * (target - q) - self.hold_gains.kd * qd
-            tau = np.where(held, state.tau_gc + pd, out.tau_total)
-            limit = self.coman.tau_limit
-            out.tau_total = tau
-            out.tau_cmd = np.clip(tau, -limit, limit)
-            out.saturated = np.abs(tau) > limit
+            out.override(np.where(held, state.tau_gc + pd, out.tau_total), self.coman.tau_limit)
         if not math.isfinite(float(out.tau_total.sum())):
             bad = [k for k, v in out.tau_attractors.items() if not np.isfinite(v).all()]
             culprit = ", ".join(bad) if bad else "gravity compensation"
