@@ -11,26 +11,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-COLORS = {
-    "gc": "black",
-    "min_eff": "tab:blue",
-    "mom_j": "tab:green",
-    "lin_mom_com": "gold",
-    "ang_mom_com": "orange",
-    "jlim": "deepskyblue",
-    "ee_l_wrist": "tab:purple",
-    "ee_r_wrist": "tab:pink",
-}
-LABELS = {
-    "gc": "GC",
-    "min_eff": "MinEff",
-    "mom_j": "MomJ",
-    "lin_mom_com": "LMomCOM",
-    "ang_mom_com": "AMomCOM",
-    "jlim": "JLim",
-    "ee_l_wrist": "EEff left",
-    "ee_r_wrist": "EEff right",
-}
+from wbmc.attractors import color_of, label_of  # noqa: E402
+
+GC_COLOR = "black"
+
+
+def channel_color(name: str) -> str:
+    """A torque channel's colour: GC black, each attractor its class's colour (the GUI's)."""
+    return GC_COLOR if name == "gc" else color_of(name)
+
+
+def channel_label(name: str) -> str:
+    return "GC" if name == "gc" else label_of(name)
 
 
 def paper_figure(
@@ -56,7 +48,7 @@ def paper_figure(
         series = arrays[key][:, j]
         if name != "gc" and not np.any(series):
             continue
-        ax.plot(t, series, color=COLORS.get(name), label=LABELS.get(name, name), lw=1.2)
+        ax.plot(t, series, color=channel_color(name), label=channel_label(name), lw=1.2)
     ax.set_ylabel(f"{joint} torque [N m]")
     ax.set_title("(a) torque per attractor")
     ax.legend(fontsize=7, ncol=2)

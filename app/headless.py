@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
-from wbmc.scenario import simulation_from_scene
-from wbmc.scene import Scene, load_scene, resolve_scene
+from wbmc.scene import Scene, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation
 from wbmc.trace import Trace
 
@@ -42,7 +42,7 @@ def run_metrics(
     tau_gc = arrays["tau_gc"][:, j]
     effort = arrays["effort"]
     metrics: dict[str, Any] = {
-        "scene": sim.scene.name if hasattr(sim, "scene") else "",
+        "scene": sim.scene.name if sim.scene is not None else "",
         "fell": bool(sim.status.fell),
         "diverged": bool(sim.status.diverged),
         "status": sim.status.message or "ok",
@@ -137,11 +137,11 @@ def run_scene(
     wall = time.perf_counter() - wall0
     arrays = trace.arrays()
     metrics = run_metrics(sim, arrays, wall, joint)
-    jlim = next((a for a in sim.attractors if a.name == "jlim"), None)
+    jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)
     j = names.index(joint)
     thresholds = None
     if jlim is not None and jlim.enabled:
-        lo, hi = jlim.thresholds(sim.read_state())  # type: ignore[attr-defined]
+        lo, hi = jlim.thresholds(sim.read_state())
         thresholds = (float(lo[j]), float(hi[j]))
     paper_figure(
         arrays,

@@ -102,6 +102,18 @@ def measure_path(name: str) -> str:
     return f"/measures/{name}"
 
 
+_EXTRA_COLORS = {"gc": "#000000", "total": "#444444", "cmd": "#999999"}
+
+
+def group_color(group: str) -> list[int]:
+    """The RGB colour of a torque group: the attractor's own colour (as in the GUI and the
+    figure, from its class), GC black, total and cmd greys."""
+    from wbmc.attractors import color_of
+
+    hex_color = _EXTRA_COLORS.get(group) or color_of(group)
+    return [int(hex_color[i : i + 2], 16) for i in (1, 3, 5)]
+
+
 def _check_names(kind: str, names: Sequence[str]) -> tuple[str, ...]:
     names = tuple(names)
     if len(set(names)) != len(names):
@@ -155,7 +167,7 @@ def blueprint(
         name=f"{focus_joint}: torque contributions [N m]",
         contents=focus_paths,
         overrides={
-            path: rr.SeriesLines.from_fields(names=g).visualizer()
+            path: rr.SeriesLines.from_fields(names=g, colors=[group_color(g)]).visualizer()
             for path, g in zip(focus_paths, groups, strict=True)
         },
     )

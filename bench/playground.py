@@ -46,8 +46,11 @@ from browser import chromium_page, free_port, hide_notifications, wait_for_canva
 from controller import median_us  # noqa: E402  (bench/controller.py, the same helper)
 
 from app.playground import Playground, PlaygroundConfig  # noqa: E402
-from wbmc.scenario import simulation_from_scene  # noqa: E402
-from wbmc.scene import load_scene, resolve_scene  # noqa: E402
+from wbmc.scene import (  # noqa: E402
+    load_scene,
+    resolve_scene,
+    simulation_from_scene,  # noqa: E402
+)
 from wbmc.sim import Simulation  # noqa: E402
 
 SAMPLE_PERIOD_S = 0.5

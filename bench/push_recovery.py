@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from wbmc.scenario import simulation_from_scene
+from wbmc.scene import simulation_from_scene
 from wbmc.sim import Simulation
 from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
 

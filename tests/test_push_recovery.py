@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
 import push_recovery as bench  # noqa: E402
 
 from wbmc.contacts import SoleContacts  # noqa: E402
-from wbmc.scenario import simulation_from_scene  # noqa: E402
+from wbmc.scene import simulation_from_scene  # noqa: E402
 
 SCENE = str(Path(__file__).resolve().parent.parent / "scenes" / "stand.toml")
 

@@ -21,12 +21,10 @@ from wbmc.attractors import (
     JointMomentum,
     LinearMomentum,
     MinEffort,
+    attractor_class,
+    kinds,
 )
 from wbmc.scene import (
-    ATTRACTOR_CLASSES,
-    ATTRACTOR_KINDS,
-    ATTRACTOR_PARAMS,
-    END_EFFECTOR_PARAMS,
     EVENT_TYPES,
     SCENES_DIR,
     HoldEvent,
@@ -38,6 +36,7 @@ from wbmc.scene import (
     SetWeightEvent,
     StartWbmcEvent,
     SwitchEvent,
+    attractor_checkers,
     format_path,
     list_scenes,
     load_scene,
@@ -52,6 +51,16 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 REPO = Path(__file__).resolve().parent.parent
+ATTRACTOR_KINDS = kinds()
+ATTRACTOR_CLASSES = {kind: attractor_class(kind) for kind in ATTRACTOR_KINDS}
+COMMON = ("weight", "enabled")
+ATTRACTOR_PARAMS = {
+    kind: {k: c for k, c in attractor_checkers(cls).items() if k not in COMMON}
+    for kind, cls in ATTRACTOR_CLASSES.items()
+}
+END_EFFECTOR_PARAMS = {
+    k: c for k, c in attractor_checkers(EndEffector).items() if k not in COMMON
+}
 FIVE = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim")
 KINDS = (*FIVE, "foot_land")
 ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")
@@ -313,10 +322,11 @@ def test_params_match_the_dataclasses() -> None:
     """The loader knows exactly the attractors' own fields (no more, no fewer)."""
     common = {"weight", "enabled"}
     for kind in ATTRACTOR_KINDS:
-        names = {f.name for f in dataclasses.fields(ATTRACTOR_CLASSES[kind])} - common
+        fields = dataclasses.fields(ATTRACTOR_CLASSES[kind])
+        names = {f.name for f in fields if f.init} - common  # init=False: runtime memory
         assert names == set(ATTRACTOR_PARAMS[kind]), kind
         assert ATTRACTOR_CLASSES[kind].kind == kind
-    names = {f.name for f in dataclasses.fields(EndEffector)} - common - {"site"}
+    names = {f.name for f in dataclasses.fields(EndEffector) if f.init} - common - {"site"}
     assert names == set(END_EFFECTOR_PARAMS)
     assert set(EVENT_TYPES) == {"push", "move_target", "set_weight", "switch", "start_wbmc", "hold"}
 

@@ -14,8 +14,7 @@ import pytest
 
 from app.recording import COM_PATH, PUSHES_PATH, channel_paths, read_rrd, scalar_series
 from wbmc.model import JOINT_NAMES
-from wbmc.scenario import simulation_from_scene
-from wbmc.scene import list_scenes
+from wbmc.scene import list_scenes, simulation_from_scene
 
 REPO = Path(__file__).resolve().parent.parent
 ATTRACTORS = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "ee_l_wrist", "ee_r_wrist")

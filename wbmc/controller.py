@@ -1,14 +1,23 @@
-"""The WBMC controller (Eq. 1): gravity compensation plus the weighted attractor torques."""
+"""The WBMC controller (Eq. 1): gravity compensation plus the weighted attractor torques.
+
+:func:`compute_torques` is Eq. 1 for one tick's :class:`~wbmc.state.RobotState`.
+:class:`WbmcController` is the whole controller behind one call, ``(q, v, contacts, t) ->
+ControlOutput``: it owns the attractors, which joints the WBMC drives and which a joint PD
+holds (before the WBMC starts, joints outside ``wbmc_joints``, timed holds), and the check that
+its torques are finite. It needs no simulator: MuJoCo (:mod:`wbmc.sim`) or a real robot calls it.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor
-from wbmc.state import RobotState
+from wbmc.gravity import GcMethod
+from wbmc.model import SOLE_SITES, Coman
+from wbmc.state import RobotState, Workspace
 
 
 @dataclass
@@ -19,9 +28,12 @@ class ControlOutput:
         tau_gc: gravity compensation P h (Eqs. 2-3).
         tau_attractors: each attractor's weighted torque ``w_k tau_k``, by attractor name;
             disabled attractors appear with zeros so plots keep their channels.
-        tau_total: ``tau_gc + sum_k w_k tau_k`` (Eq. 1), before actuator limits.
+        tau_total: ``tau_gc + sum_k w_k tau_k`` (Eq. 1), before actuator limits (with the
+            hold PD on held joints).
         tau_cmd: tau_total clipped to the actuator limits: what the motors get.
         saturated: which joints hit their limit this tick.
+        state: the tick's kinematics and dynamics (None when not computed).
+        fault: why the torques must not be applied (non-finite output), else None.
     """
 
     tau_gc: np.ndarray
@@ -29,6 +41,8 @@ class ControlOutput:
     tau_total: np.ndarray
     tau_cmd: np.ndarray
     saturated: np.ndarray
+    state: RobotState | None = None
+    fault: str | None = None
 
     @property
     def n_saturated(self) -> int:
@@ -69,4 +83,153 @@ def compute_torques(
         tau_total=tau_total,
         tau_cmd=tau_cmd,
         saturated=saturated,
+        state=state,
     )
+
+
+@dataclass(frozen=True)
+class HoldGains:
+    """The joint PD that holds joints not (yet) under the WBMC (plus gravity compensation).
+
+    Attributes:
+        kp: stiffness [N m/rad]; kd: damping [N m s/rad].
+    """
+
+    kp: float = 400.0  # [N m/rad]
+    kd: float = 4.0  # [N m s/rad]
+
+
+@dataclass
+class Hold:
+    """Joints held by the PD at fixed angles [rad] until ``until`` [s] (inf: for ever)."""
+
+    angles: dict[str, float]
+    until: float = float("inf")
+
+
+@dataclass
+class WbmcController:
+    """The WBMC of the paper behind one call (see the module docstring).
+
+    Args:
+        robot: the model (pinocchio side used; MuJoCo's only for names and limits).
+        attractors: the attractor objects, read at every tick (weights, targets, switches
+            may change between ticks; the caller owns the thread that changes them).
+        wbmc_joints: joints driven by WBMC (None: all); the others are held by the PD.
+        wbmc_start: time [s] the WBMC takes over; before it, every joint is held.
+        hold: PD gains of the hold.
+        gc_method: ``"eq3"`` (default), ``"eq2"`` or ``"kkt"``.
+    """
+
+    robot: Coman
+    attractors: list[Attractor] = field(default_factory=list)
+    wbmc_joints: Sequence[str] | None = None
+    wbmc_start: float = 0.0
+    hold: HoldGains = field(default_factory=HoldGains)
+    gc_method: GcMethod = "eq3"
+
+    def __post_init__(self) -> None:
+        self.attractors = list(self.attractors)
+        self.ws = Workspace(self.robot)
+        self.set_wbmc_joints(self.wbmc_joints)
+        self.holds: list[Hold] = []
+        self.q_hold = np.zeros(self.robot.n)
+        self.wbmc_on = self.wbmc_start <= 0.0
+
+    # --- configuration ------------------------------------------------------------------
+    def set_wbmc_joints(self, names: Sequence[str] | None) -> None:
+        joint_names = self.robot.joint_names
+        if names is None:
+            self.driven = np.ones(self.robot.n, dtype=bool)
+        else:
+            unknown = [n for n in names if n not in joint_names]
+            if unknown:
+                raise ValueError(f"wbmc_joints: unknown joints {unknown}; allowed: {joint_names}")
+            self.driven = np.array([n in names for n in joint_names])
+        self.all_driven = bool(self.driven.all())
+
+    def attractor(self, name: str) -> Attractor:
+        for a in self.attractors:
+            if a.name == name:
+                return a
+        raise KeyError(f"no attractor {name!r}; have {[a.name for a in self.attractors]}")
+
+    def reset(self, q_hold: np.ndarray, attractors: Sequence[Attractor] | None = None) -> None:
+        """Start over: hold at ``q_hold`` [rad] (n) until the WBMC starts, timed holds dropped,
+        every attractor's memory cleared (or the attractors replaced)."""
+        if attractors is not None:
+            self.attractors = list(attractors)
+        for a in self.attractors:
+            a.reset()
+        self.q_hold = np.array(q_hold, dtype=float).reshape(self.robot.n)
+        self.holds.clear()
+        self.wbmc_on = self.wbmc_start <= 0.0
+
+    def hold_joints(self, angles: Mapping[str, float], until: float) -> None:
+        """PD-hold joints at ``angles`` [rad] until time ``until`` [s]."""
+        unknown = [n for n in angles if n not in self.robot.joint_names]
+        if unknown:
+            raise ValueError(f"hold: unknown joints {unknown}")
+        self.holds.append(Hold(dict(angles), float(until)))
+
+    def held_mask_and_targets(self, t: float) -> tuple[np.ndarray | None, np.ndarray]:
+        """Which joints the PD holds at time ``t`` (None: none), and at which angles [rad]."""
+        if self.holds:
+            self.holds = [h for h in self.holds if h.until > t]
+        if self.wbmc_on and self.all_driven and not self.holds:
+            return None, self.q_hold
+        held = ~self.driven if self.wbmc_on else np.ones(self.robot.n, dtype=bool)
+        target = self.q_hold.copy()
+        names = self.robot.joint_names
+        for h in self.holds:
+            for name, angle in h.angles.items():
+                i = names.index(name)
+                held[i] = True
+                target[i] = angle
+        return held, target
+
+    # --- the tick -----------------------------------------------------------------------
+    def __call__(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        contacts: Sequence[str] = SOLE_SITES,
+        t: float = 0.0,
+        *,
+        touching: Sequence[str] | None = None,
+    ) -> ControlOutput:
+        """One control tick: Eq. 1 on the joints under WBMC, the PD plus gravity compensation
+        on the held ones, actuator limits applied; ``out.fault`` says when not to apply it.
+
+        Args:
+            q, v: pinocchio configuration (nq) and velocity (nv, base part in the base frame).
+            contacts: the contact sites the controller treats as supports.
+            t: time [s] (the WBMC start and timed holds are in this time).
+            touching: the sites pressing on the floor right now (default ``contacts``).
+        """
+        if not self.wbmc_on and t >= self.wbmc_start:
+            self.wbmc_on = True
+        held, target = self.held_mask_and_targets(t)
+        partial = held is not None and self.wbmc_on and not held.all()
+        state = RobotState.compute(
+            self.ws,
+            q,
+            v,
+            contacts,
+            gc_method=self.gc_method,
+            time=t,
+            locked=held if partial else None,
+            touching=touching,
+        )
+        out = compute_torques(state, self.attractors, active=self.wbmc_on)
+        if held is not None:
+            pd = self.hold.kp * (target - state.q_joints) - self.hold.kd * state.v_joints
+            out.override(np.where(held, state.tau_gc + pd, out.tau_total), self.robot.tau_limit)
+        if not np.isfinite(out.tau_total).all():
+            bad = [k for k, tau in out.tau_attractors.items() if not np.isfinite(tau).all()]
+            culprit = ", ".join(bad) if bad else "gravity compensation"
+            out.fault = (
+                f"controller output not finite at t = {t:.3f} s (from {culprit}); "
+                "the torques were not applied"
+            )
+        return out

@@ -1,8 +1,21 @@
 """The simulation thread: the only owner of the :class:`~wbmc.sim.Simulation`.
 
-Other threads (the web UI's callbacks) never touch the simulation: they :meth:`SimLoop.submit`
-a request (a function of the simulation) that the loop runs before its next tick, and they
-read :meth:`SimLoop.snapshot`, a copy published after each batch of ticks.
+The thread contract (every front end follows it):
+
+- **One owner.** The loop thread alone touches the ``Simulation``, its ``MjData``, the
+  controller, the attractor objects and pinocchio's data. Other threads change them only by
+  :meth:`SimLoop.submit`: a request (a function of the simulation) the loop runs before its
+  next tick. A UI callback submits and returns; it never waits for the loop
+  (``submit(wait=True)`` is for scripts and tests).
+- **Snapshots are copies.** After each batch of ticks the loop publishes a :class:`Snapshot`:
+  numpy copies, floats, strings and each attractor's parameter values as plain Python; never a
+  live MuJoCo or pinocchio object. Any thread may read it (:meth:`SimLoop.snapshot`), under
+  the loop's one lock, and keep it.
+- **The loop never calls the UI.** What the loop has to tell the user is in the snapshot
+  (``status``, ``error``) or in the notices queue (:meth:`SimLoop.notices`), which the UI
+  drains in its own thread.
+- **Callbacks in the loop thread** (``on_step``, ``on_reset``) must not block (no network, no
+  UI calls).
 
 Pacing: ``"realtime"`` keeps sim time on wall time (sleeping between batches, never trying to
 catch up more than ``max_lag_s``); ``"fast"`` steps as fast as the machine allows.
@@ -19,16 +32,66 @@ import traceback
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
-from wbmc.sim import OverlayData, SimStatus, Simulation, StepResult, overlay_data
+from wbmc.measures import Measures, measures
+from wbmc.overlay import OverlayData, overlay_data
+from wbmc.sim import SimStatus, Simulation, StepResult
 
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
 Request = Callable[[Simulation], object]
+
+
+@dataclass(frozen=True)
+class TickView:
+    """One tick's controller signals, copied (n-vectors in the model's joint order).
+
+    Attributes:
+        time: sim time [s]; q_joints: joint angles [rad].
+        tau_gc, tau_total, tau_cmd: [N m] (see :class:`~wbmc.controller.ControlOutput`).
+        tau_attractors: each attractor's weighted torque [N m], by name.
+        n_saturated: joints at their torque limit.
+        measures: effort and momenta of the tick.
+        pushes: (application point [m], force [N]) of the pushes acting.
+    """
+
+    time: float
+    q_joints: np.ndarray
+    tau_gc: np.ndarray
+    tau_attractors: dict[str, np.ndarray]
+    tau_total: np.ndarray
+    tau_cmd: np.ndarray
+    n_saturated: int
+    measures: Measures
+    pushes: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+    @classmethod
+    def of(cls, res: StepResult) -> TickView:
+        out, state = res.out, res.state
+        return cls(
+            time=float(state.time),
+            q_joints=state.q_joints.copy(),
+            tau_gc=out.tau_gc.copy(),
+            tau_attractors={k: v.copy() for k, v in out.tau_attractors.items()},
+            tau_total=out.tau_total.copy(),
+            tau_cmd=out.tau_cmd.copy(),
+            n_saturated=out.n_saturated,
+            measures=measures(state),
+            pushes=tuple((p.copy(), f.copy()) for p, f in res.pushes),
+        )
+
+
+@dataclass(frozen=True)
+class AttractorView:
+    """An attractor's identity and current parameter values (plain Python, a copy)."""
+
+    name: str
+    kind: str
+    values: dict[str, Any]
 
 
 @dataclass
@@ -44,12 +107,17 @@ class Snapshot:
     tick_us: float = 0.0  # median controller tick (state + torques) [us]
     step_us: float = 0.0  # median full step incl. mj_step [us]
     contacts: tuple[str, ...] = ()
-    last: StepResult | None = None
+    last: TickView | None = None
     wbmc_on: bool = False
     serial: int = 0  # increments on every publish
     resets: int = 0  # increments on every reset / scene load
     error: str = ""  # last request or tick error, shown to the user
     overlay: OverlayData | None = None
+    attractors: tuple[AttractorView, ...] = ()
+    scene: str = ""
+
+    def attractor(self, name: str) -> AttractorView | None:
+        return next((a for a in self.attractors if a.name == name), None)
 
 
 class SimLoop:
@@ -94,6 +162,7 @@ class SimLoop:
         self._step_ns: deque[int] = deque(maxlen=500)
         self._rtf_window: deque[tuple[float, float]] = deque(maxlen=400)
         self._error = ""
+        self._notices: queue.SimpleQueue[tuple[str, str]] = queue.SimpleQueue()
         self.exceptions = 0
         self.steps = 0
 
@@ -162,6 +231,19 @@ class SimLoop:
         with self._lock:
             return self._snapshot
 
+    def notify(self, title: str, body: str) -> None:
+        """Queue a notice for the user (any thread; the UI drains them in its own)."""
+        self._notices.put((title, body))
+
+    def notices(self) -> list[tuple[str, str]]:
+        """Take every queued (title, body) notice."""
+        out = []
+        while True:
+            try:
+                out.append(self._notices.get_nowait())
+            except queue.Empty:
+                return out
+
     # --- the loop -------------------------------------------------------------------
     def _do_reset(self, sim: Simulation) -> None:
         sim.reset()
@@ -221,7 +303,8 @@ class SimLoop:
         return res
 
     def _publish(self, last: StepResult | None) -> None:
-        d = self.sim.data
+        sim = self.sim
+        d = sim.data
         now = time.perf_counter()
         self._rtf_window.append((now, self.sim.time))
         rtf = 0.0
@@ -241,12 +324,14 @@ class SimLoop:
             tick_us=float(np.median(self._tick_ns)) / 1e3 if self._tick_ns else 0.0,
             step_us=float(np.median(self._step_ns)) / 1e3 if self._step_ns else 0.0,
             contacts=last.state.contacts if last is not None else (),
-            last=last,
-            wbmc_on=self.sim.wbmc_on,
+            last=TickView.of(last) if last is not None else None,
+            wbmc_on=sim.wbmc_on,
             serial=self._snapshot.serial + 1,
             resets=self._resets,
             error=self._error,
-            overlay=overlay_data(self.sim),
+            overlay=overlay_data(sim.model, d, sim.last_contacts, sim.contacts),
+            attractors=tuple(AttractorView(a.name, a.kind, a.values()) for a in sim.attractors),
+            scene=sim.scene.name if sim.scene is not None else "",
         )
         with self._lock:
             self._snapshot = snap
@@ -304,7 +389,12 @@ class SimLoop:
                 self._rtf_window.clear()
             now = time.perf_counter()
             if now - last_publish >= self.publish_period or not stepping:
-                self._publish(last)
+                try:
+                    self._publish(last)
+                except Exception as exc:  # a snapshot that fails must not end the loop
+                    self.exceptions += 1
+                    self._error = f"snapshot failed: {type(exc).__name__}: {exc}"
+                    log.error("%s\n%s", self._error, traceback.format_exc())
                 last_publish = now
             if self.pacing == "realtime" or not stepping:
                 time.sleep(0.002 if stepping else 0.01)

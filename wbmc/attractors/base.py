@@ -1,14 +1,225 @@
-"""The attractor interface: a weighted module that maps the tick's state to joint torques."""
+"""The attractor interface, its registry and its parameter metadata.
+
+An attractor is one dataclass in one file of ``wbmc/attractors/``::
+
+    @dataclass
+    class Probe(Attractor):
+        \"\"\"Probe: damps every generalized velocity.\"\"\"
+        kind: ClassVar[str] = "probe"
+        label: ClassVar[str] = "Probe: velocity damping"
+        gain: float = field(default=1.0, metadata={"lo": 0.0, "hi": 10.0, "unit": "1/s"})
+
+        def generalized_force(self, state):
+            return -self.gain * state.v
+
+Defining the class registers it under ``kind`` (:func:`attractor_classes`); the package
+imports every module of ``wbmc/attractors/``, so a new file is all it takes. The scene loader's
+schema, the playground's panel, the figure's colours and the Rerun channels are all generated
+from the class and its fields' metadata (:class:`Param`), the one place those facts live:
+
+==============  =========================================================================
+metadata key    meaning
+==============  =========================================================================
+``lo``, ``hi``  the allowed range of a number (or of each vector component, of each value
+                of a joint table); None = unbounded. Checked by the scene loader and by
+                :meth:`Attractor.validate`. Default: ``lo = 0``, ``hi`` unbounded.
+``lo_open``     ``lo`` itself is not allowed (``x > lo``)
+``unit``        the unit, e.g. ``"N m"`` (shown in errors and GUI labels)
+``label``       the GUI label (default: the field name)
+``log``         the GUI slider is logarithmic
+``slider``      ``(lo, hi)``: the GUI slider's range when it differs from ``(lo, hi)``
+                (e.g. an unbounded gain); the GUI refuses values outside it
+``step``        the GUI slider's step
+``choices``     the allowed strings of a string field (a dropdown)
+``gui``         False: the scene may set it, the GUI does not show it
+==============  =========================================================================
+
+Field types come from the default: float (a number), bool, str (``choices``), a 3-vector
+(``default_factory`` returning a length-3 array) or a ``{joint: number}`` table (a dict).
+Fields declared with :func:`runtime` are the attractor's memory between ticks (caches, a
+touchdown pose): not parameters, cleared by :meth:`Attractor.reset`.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import ClassVar
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
-from wbmc.state import RobotState
+if TYPE_CHECKING:
+    from wbmc.state import RobotState
+
+ParamKind = Literal["number", "bool", "choice", "string", "vector", "joint_map"]
+
+# Matplotlib's default cycle: the colour of an attractor that names none (by registry order).
+_FALLBACK_COLORS = (
+    "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
+    "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#d62728",
+)  # fmt: skip
+
+
+def param(
+    default: Any = dataclasses.MISSING,
+    *,
+    default_factory: Callable[[], Any] | Any = dataclasses.MISSING,
+    **metadata: Any,
+) -> Any:
+    """A dataclass field with parameter metadata (keys: see the module docstring)."""
+    unknown = set(metadata) - set(Param.KEYS)
+    if unknown:
+        raise TypeError(f"unknown parameter metadata {sorted(unknown)}; allowed: {Param.KEYS}")
+    if default_factory is not dataclasses.MISSING:
+        return field(default_factory=default_factory, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+def runtime(factory: Callable[[], Any]) -> Any:
+    """A field for the attractor's memory between ticks: not a parameter (no scene key, no GUI
+    control), reset to ``factory()`` by :meth:`Attractor.reset`."""
+    return field(
+        default_factory=factory, init=False, repr=False, compare=False, metadata={"runtime": True}
+    )
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of an attractor class: its field, type and metadata, resolved."""
+
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "lo",
+        "hi",
+        "lo_open",
+        "unit",
+        "label",
+        "log",
+        "slider",
+        "step",
+        "choices",
+        "gui",
+    )
+
+    name: str
+    kind: ParamKind
+    default: Any
+    lo: float | None = 0.0
+    hi: float | None = None
+    lo_open: bool = False
+    unit: str = ""
+    label: str = ""
+    log: bool = False
+    slider: tuple[float, float] | None = None
+    step: float | None = None
+    choices: tuple[str, ...] = ()
+    gui: bool = True
+
+    @property
+    def gui_label(self) -> str:
+        text = self.label or self.name
+        return f"{text} [{self.unit}]" if self.unit and "[" not in text else text
+
+    @property
+    def gui_range(self) -> tuple[float, float] | None:
+        """The slider's range: ``slider`` or the finite ``(lo, hi)``; None when unbounded."""
+        if self.slider is not None:
+            return (float(self.slider[0]), float(self.slider[1]))
+        if self.lo is not None and self.hi is not None:
+            return (float(self.lo), float(self.hi))
+        return None
+
+    def in_range(self, x: float) -> bool:
+        if not math.isfinite(x):
+            return False
+        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
+            return False
+        return self.hi is None or x <= self.hi
+
+    def interval(self) -> str:
+        """``[0, 10] 1/s`` style text of the allowed range."""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        left = "(" if self.lo is None or self.lo_open else "["
+        right = ")" if self.hi is None else "]"
+        return f"{left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
+
+    def check(self, value: Any) -> str | None:
+        """None when ``value`` is allowed, else what is wrong (for :meth:`Attractor.validate`)."""
+        if self.kind == "bool":
+            return None if isinstance(value, (bool, np.bool_)) else "must be a boolean"
+        if self.kind == "choice":
+            return None if value in self.choices else f"must be one of {list(self.choices)}"
+        if self.kind == "string":
+            return None if isinstance(value, str) else "must be a string"
+        if self.kind == "number":
+            ok = _real(value) and self.in_range(float(value))
+            return None if ok else f"must be a finite number in {self.interval()}"
+        if self.kind == "vector":
+            arr = np.asarray(value, dtype=float) if _array_like(value) else None
+            ok = arr is not None and arr.shape == (3,) and all(self.in_range(x) for x in arr)
+            return None if ok else f"must be 3 finite numbers in {self.interval()}"
+        if not isinstance(value, Mapping):  # joint_map
+            return "must be a table {joint: number}"
+        for key, x in value.items():
+            if not (isinstance(key, str) and _real(x) and self.in_range(float(x))):
+                return f"{key!r} must be a finite number in {self.interval()}"
+        return None
+
+
+def _real(value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    try:
+        float(value)
+    except (TypeError, ValueError, OverflowError):
+        return False
+    return np.ndim(value) == 0
+
+
+def _array_like(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _param_of(f: dataclasses.Field) -> Param:
+    meta = dict(f.metadata)
+    if f.default is not dataclasses.MISSING:
+        default = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
+    else:
+        raise TypeError(f"attractor parameter {f.name!r} needs a default")
+    if "choices" in meta:
+        kind: ParamKind = "choice"
+        meta["choices"] = tuple(meta["choices"])
+    elif isinstance(default, (bool, np.bool_)):
+        kind = "bool"
+    elif isinstance(default, str):
+        kind = "string"
+    elif isinstance(default, Mapping):
+        kind = "joint_map"
+    elif isinstance(default, (np.ndarray, list, tuple)):
+        kind = "vector"
+        meta.setdefault("lo", None)  # a vector component is signed unless the field says
+    elif isinstance(default, (int, float)):
+        kind = "number"
+    else:
+        raise TypeError(
+            f"attractor parameter {f.name!r}: unsupported default {default!r} (a number, bool, "
+            "str, 3-vector or {joint: number} table)"
+        )
+    known = {k: meta[k] for k in Param.KEYS if k in meta}
+    return Param(name=f.name, kind=kind, default=default, **known)
+
+
+_REGISTRY: dict[str, type[Attractor]] = {}
 
 
 @dataclass
@@ -19,20 +230,98 @@ class Attractor(ABC):
     :meth:`torque` projects it through the contact-consistent P of the tick. Joint-space
     attractors (JLim) override :meth:`torque` instead.
 
+    Class attributes (not parameters):
+        kind: the registry key, the scene table ``[attractors.<kind>]`` and the name in plots.
+        label: a line a teacher reads (GUI panel title, figure legend).
+        short: a short legend name (default: ``kind``).
+        color: the plot colour, one for the GUI, the figure and Rerun.
+        order: where it comes in lists (the paper's order for the built-in ones).
+        per_site: one instance per model site (an end effector), configured in the scene's
+            ``[end_effectors.<site>]`` tables; the class then has a ``site`` field.
+
     Attributes:
         weight: the attractor's weight in the sum of Eq. 1 (dimensionless, >= 0).
         enabled: an off attractor contributes zero torque and costs nothing.
     """
 
-    kind: ClassVar[str] = "attractor"
-    weight: float = 1.0
-    enabled: bool = True
+    kind: ClassVar[str] = ""
+    label: ClassVar[str] = ""
+    short: ClassVar[str] = ""
+    color: ClassVar[str] = ""
+    order: ClassVar[float] = 100.0
+    per_site: ClassVar[bool] = False
 
+    weight: float = param(1.0, lo=0.0, log=True, slider=(1e-3, 10.0), label="weight")
+    enabled: bool = param(True, label="enabled")
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        kind = cls.__dict__.get("kind")
+        if not kind:
+            return  # an intermediate base class: not registered
+        if not kind.replace("_", "").isalnum():
+            raise TypeError(f"{cls.__name__}.kind {kind!r} must be [A-Za-z0-9_]+")
+        old = _REGISTRY.get(kind)
+        if old is not None and old.__qualname__ != cls.__qualname__:
+            raise TypeError(f"attractor kind {kind!r} is already {old.__module__}.{old.__name__}")
+        _REGISTRY[kind] = cls
+
+    # --- identity -----------------------------------------------------------------------
     @property
     def name(self) -> str:
         """Stable identifier, used in plots and Rerun paths (``/tau/<name>/<joint>``)."""
         return self.kind
 
+    @classmethod
+    def params(cls) -> tuple[Param, ...]:
+        """Every parameter (``weight`` and ``enabled`` first), with its metadata."""
+        return tuple(_param_of(f) for f in dataclasses.fields(cls) if _is_param(cls, f))
+
+    @classmethod
+    def own_params(cls) -> tuple[Param, ...]:
+        """The parameters a scene table may set besides ``weight`` and ``enabled``."""
+        return tuple(p for p in cls.params() if p.name not in ("weight", "enabled"))
+
+    def values(self) -> dict[str, Any]:
+        """The current parameter values as plain Python (floats, str, tuples, dicts): a copy
+        safe to hand to another thread. A value of the wrong type (set from code) is given
+        as its repr, never raised on."""
+        out: dict[str, Any] = {}
+        for p in self.params():
+            value = getattr(self, p.name)
+            try:
+                if p.kind == "vector":
+                    value = tuple(float(x) for x in np.asarray(value, dtype=float))
+                elif p.kind == "joint_map":
+                    value = {str(k): float(x) for k, x in value.items()}
+                elif p.kind == "number":
+                    value = float(value)
+                elif p.kind == "bool":
+                    value = bool(value)
+                elif not isinstance(value, str):
+                    value = repr(value)
+            except (TypeError, ValueError, AttributeError):
+                value = repr(value)
+            out[p.name] = value
+        if self.per_site:
+            out["site"] = str(getattr(self, "site", ""))
+        return out
+
+    # --- lifecycle ----------------------------------------------------------------------
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first parameter outside its declared range."""
+        for p in self.params():
+            problem = p.check(getattr(self, p.name))
+            if problem:
+                raise ValueError(f"{self.name}.{p.name}: {problem}, got {getattr(self, p.name)!r}")
+
+    def reset(self) -> None:
+        """Forget the memory between ticks (every :func:`runtime` field back to its default)."""
+        for f in dataclasses.fields(self):
+            if f.metadata.get("runtime"):
+                setattr(self, f.name, f.default_factory())  # type: ignore[misc]
+
+    # --- the torque ---------------------------------------------------------------------
     @abstractmethod
     def generalized_force(self, state: RobotState) -> np.ndarray:
         """The attractor's generalized force f (nv), before weighting."""
@@ -40,3 +329,79 @@ class Attractor(ABC):
     def torque(self, state: RobotState) -> np.ndarray:
         """Joint torques (n) [N m] before weighting: ``P f`` (Eq. 16's form for every attractor)."""
         return state.project(self.generalized_force(state))
+
+
+def _is_param(cls: type, f: dataclasses.Field) -> bool:
+    return f.init and not f.metadata.get("runtime") and not (cls.per_site and f.name == "site")
+
+
+# --- the registry ---------------------------------------------------------------------------
+def attractor_classes() -> tuple[type[Attractor], ...]:
+    """Every registered attractor class, in ``order`` (then kind)."""
+    return tuple(sorted(_REGISTRY.values(), key=lambda c: (c.order, c.kind)))
+
+
+def attractor_class(kind: str) -> type[Attractor]:
+    try:
+        return _REGISTRY[kind]
+    except KeyError:
+        raise KeyError(f"no attractor kind {kind!r}; registered: {sorted(_REGISTRY)}") from None
+
+
+def kinds(per_site: bool = False) -> tuple[str, ...]:
+    """The registered kinds configured per scene (``per_site=False``) or per site."""
+    return tuple(c.kind for c in attractor_classes() if c.per_site == per_site)
+
+
+def site_class() -> type[Attractor]:
+    """The per-site attractor class (the end effector) the scene's end-effector tables use."""
+    found = [c for c in attractor_classes() if c.per_site]
+    if len(found) != 1:
+        raise TypeError(f"expected one per-site attractor class, have {found}")
+    return found[0]
+
+
+def color_of(name: str) -> str:
+    """The plot colour of an attractor name (``kind`` or ``<kind>_<site>``), hex ``#rrggbb``.
+
+    Per-site instances get shades of their class's colour; a class without a colour gets one
+    from a fixed cycle by registry position."""
+    classes = attractor_classes()
+    for i, cls in enumerate(classes):
+        if name == cls.kind or (cls.per_site and name.startswith(cls.kind + "_")):
+            base = cls.color or _FALLBACK_COLORS[i % len(_FALLBACK_COLORS)]
+            if cls.per_site and name != cls.kind:
+                return _shade(base, name)
+            return base
+    return "#7f7f7f"
+
+
+def label_of(name: str) -> str:
+    """The short legend name of an attractor name (``MinEff``, ``EEff r_wrist``)."""
+    for cls in attractor_classes():
+        if name == cls.kind:
+            return cls.short or cls.kind
+        if cls.per_site and name.startswith(cls.kind + "_"):
+            return f"{cls.short or cls.kind} {name[len(cls.kind) + 1 :]}"
+    return name
+
+
+def _shade(hex_color: str, key: str) -> str:
+    """A lighter or darker variant of a colour, fixed per ``key`` (a site's instance)."""
+    r, g, b = (int(hex_color[i : i + 2], 16) for i in (1, 3, 5))
+    f = (0.65, 1.0, 1.35, 0.85, 1.2)[sum(map(ord, key)) % 5]
+    return "#" + "".join(f"{min(255, int(c * f)):02x}" for c in (r, g, b))
+
+
+@contextmanager
+def registered(*classes: type[Attractor]) -> Iterator[None]:
+    """Keep attractor classes registered only inside the block (for tests and notebooks): the
+    registry is restored on exit."""
+    saved = dict(_REGISTRY)
+    try:
+        for cls in classes:
+            _REGISTRY[cls.kind] = cls
+        yield
+    finally:
+        _REGISTRY.clear()
+        _REGISTRY.update(saved)

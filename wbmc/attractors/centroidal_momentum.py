@@ -12,16 +12,16 @@ a unit vector with a constant magnitude that chatters at zero, so two readings a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from dataclasses import dataclass
+from typing import ClassVar, Literal, get_args
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
 
 MomentumForm = Literal["smooth_norm", "squared"]
-MOMENTUM_FORMS = ("smooth_norm", "squared")
+MOMENTUM_FORMS: tuple[str, ...] = get_args(MomentumForm)
 
 
 def momentum_attractor_force(
@@ -47,11 +47,16 @@ class LinearMomentum(Attractor):
     """
 
     kind: ClassVar[str] = "lin_mom_com"
-    weight: float = 1.0
-    gain: float = 1.0
-    v_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [m/s]
-    form: MomentumForm = "smooth_norm"
-    eps: float = 0.05  # [kg m/s]
+    label: ClassVar[str] = "LMomCOM: linear CoM momentum (Eq. 11)"
+    short: ClassVar[str] = "LMomCOM"
+    color: ClassVar[str] = "#ffd700"
+    order: ClassVar[float] = 3.0
+    gain: float = param(1.0, lo=0.0, label="gain k_LMC", slider=(0.0, 10.0), step=0.1)
+    v_ref: np.ndarray = param(
+        default_factory=lambda: np.zeros(3), lo=None, unit="m/s", slider=(-1.0, 1.0)
+    )
+    form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
+    eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m/s", gui=False)
 
     def reference(self, state: RobotState) -> np.ndarray:
         return state.coman.total_mass * np.asarray(self.v_ref, dtype=float)
@@ -72,11 +77,16 @@ class AngularMomentum(Attractor):
     """
 
     kind: ClassVar[str] = "ang_mom_com"
-    weight: float = 1.0
-    gain: float = 0.5
-    l_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [kg m^2/s]
-    form: MomentumForm = "smooth_norm"
-    eps: float = 0.05  # [kg m^2/s]
+    label: ClassVar[str] = "AMomCOM: angular CoM momentum (Eq. 12)"
+    short: ClassVar[str] = "AMomCOM"
+    color: ClassVar[str] = "#ffa500"
+    order: ClassVar[float] = 4.0
+    gain: float = param(0.5, lo=0.0, label="gain k_AMC", slider=(0.0, 10.0), step=0.1)
+    l_ref: np.ndarray = param(
+        default_factory=lambda: np.zeros(3), lo=None, unit="kg m^2/s", slider=(-5.0, 5.0)
+    )
+    form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
+    eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m^2/s", gui=False)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         error = state.hg[3:] - np.asarray(self.l_ref, dtype=float)

@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from dataclasses import dataclass
+from typing import ClassVar, Literal, get_args
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
 
 EeMode = Literal["position", "force"]
-EE_MODES = ("position", "force")
+EE_MODES: tuple[str, ...] = get_args(EeMode)
 
 
 @dataclass
@@ -30,16 +30,28 @@ class EndEffector(Attractor):
     """
 
     kind: ClassVar[str] = "ee"
-    weight: float = 1.0
-    enabled: bool = False
+    label: ClassVar[str] = "EEff: end effector (Eq. 16)"
+    short: ClassVar[str] = "EEff"
+    color: ClassVar[str] = "#9467bd"
+    order: ClassVar[float] = 10.0
+    per_site: ClassVar[bool] = True
+    enabled: bool = param(False, label="enabled")
     site: str = "r_wrist"
-    mode: EeMode = "position"
-    target: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [m]
-    target_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [m/s]
-    k_spring: float = 200.0  # [N/m]
-    k_damper: float = 20.0  # [N s/m]
-    force: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [N]
-    max_force: float = 40.0  # [N]
+    mode: EeMode = param("position", choices=EE_MODES, gui=False)
+    target: np.ndarray = param(default_factory=lambda: np.zeros(3), lo=None, unit="m", gui=False)
+    target_velocity: np.ndarray = param(
+        default_factory=lambda: np.zeros(3), lo=None, unit="m/s", gui=False
+    )
+    k_spring: float = param(
+        200.0, lo=0.0, unit="N/m", label="k_EE,S", slider=(0.0, 1000.0), step=10.0
+    )
+    k_damper: float = param(
+        20.0, lo=0.0, unit="N s/m", label="k_EE,D", slider=(0.0, 100.0), step=1.0
+    )
+    force: np.ndarray = param(default_factory=lambda: np.zeros(3), lo=None, unit="N", gui=False)
+    max_force: float = param(
+        40.0, lo=0.0, unit="N", label="force bound", slider=(0.0, 100.0), step=1.0
+    )
 
     @property
     def name(self) -> str:

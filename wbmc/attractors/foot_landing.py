@@ -25,7 +25,7 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param, runtime
 from wbmc.model import SOLE_SITES
 from wbmc.state import RobotState
 
@@ -39,20 +39,21 @@ class FootLanding(Attractor):
     """
 
     kind: ClassVar[str] = "foot_land"
-    weight: float = 1.0
-    k_spring: float = 2000.0  # [N/m]
-    k_damper: float = 80.0  # [N s/m]
-    k_rot: float = 30.0  # [N m/rad]
-    k_rot_damper: float = 1.0  # [N m s/rad]
-    max_force: float = 150.0  # [N]
-
-    def touchdown(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Each sole's last pose in contact: (position [m], rotation), world frame."""
-        return self.__dict__.setdefault("_touchdown", {})
+    label: ClassVar[str] = "FootLanding: a lifted sole back to its place"
+    short: ClassVar[str] = "FootLanding"
+    color: ClassVar[str] = "#8c564b"
+    order: ClassVar[float] = 6.0
+    k_spring: float = param(2000.0, lo=0.0, unit="N/m", slider=(0.0, 5000.0), step=50.0)
+    k_damper: float = param(80.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
+    k_rot: float = param(30.0, lo=0.0, unit="N m/rad", slider=(0.0, 100.0), step=1.0)
+    k_rot_damper: float = param(1.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
+    max_force: float = param(150.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
+    # each sole's last pose in contact: site -> (position [m], rotation), world frame
+    touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
-        memory = self.touchdown()
+        memory = self.touchdown
         data = state.ws.data
         for site in SOLE_SITES:
             placement = data.oMf[state.ws.frame_id(site)]

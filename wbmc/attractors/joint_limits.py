@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param, runtime
 from wbmc.state import RobotState
 
 
@@ -59,21 +59,31 @@ class JointLimits(Attractor):
     """
 
     kind: ClassVar[str] = "jlim"
-    weight: float = 1.0
-    margin: float = 0.174
-    margins: dict[str, float] = field(default_factory=dict)
-    k_spring: float = 3000.0  # [N m]
-    k_damper: float = 2.0  # [N m s/rad]
+    label: ClassVar[str] = "JLim: joint-limit repulsion (Eqs. 13-15)"
+    short: ClassVar[str] = "JLim"
+    color: ClassVar[str] = "#00bfff"
+    order: ClassVar[float] = 5.0
+    margin: float = param(0.174, lo=0.0, hi=0.5, label="margin Delta", step=0.005)
+    margins: dict[str, float] = param(default_factory=dict, lo=0.0, hi=0.5, gui=False)
+    k_spring: float = param(
+        3000.0, lo=0.0, unit="N m", label="k_JL,S", slider=(0.0, 6000.0), step=50.0
+    )
+    k_damper: float = param(
+        2.0, lo=0.0, unit="N m s/rad", label="k_JL,D", slider=(0.0, 20.0), step=0.5
+    )
+    # (joint names, margin, margins) -> Delta per joint: rebuilt only when they change
+    margin_cache: dict = runtime(dict)
 
     def margin_vector(self, joint_names: tuple[str, ...]) -> np.ndarray:
         key = (joint_names, float(self.margin), tuple(sorted(self.margins.items())))
-        cached = self.__dict__.get("_margin_cache")
-        if cached is not None and cached[0] == key:
-            return cached[1]
+        cached = self.margin_cache.get(key)
+        if cached is not None:
+            return cached
         delta = np.full(len(joint_names), float(self.margin))
         for name, value in self.margins.items():
             delta[joint_names.index(name)] = value
-        self.__dict__["_margin_cache"] = (key, delta)
+        self.margin_cache.clear()
+        self.margin_cache[key] = delta
         return delta
 
     def thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
 
 
@@ -23,8 +23,11 @@ class JointMomentum(Attractor):
     """
 
     kind: ClassVar[str] = "mom_j"
-    weight: float = 1.0
-    gain: float = 10.0  # [1/s]
+    label: ClassVar[str] = "MomJ: joint momentum (Eq. 8)"
+    short: ClassVar[str] = "MomJ"
+    color: ClassVar[str] = "#2ca02c"
+    order: ClassVar[float] = 2.0
+    gain: float = param(10.0, lo=0.0, unit="1/s", label="gain k_MJ", slider=(0.0, 50.0), step=0.5)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         return -self.gain * (state.mass_matrix @ state.v)

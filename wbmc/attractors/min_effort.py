@@ -22,17 +22,17 @@ and rolls the feet onto an edge).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from dataclasses import dataclass
+from typing import ClassVar, Literal, get_args
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
+from wbmc.attractors.base import Attractor, param
 from wbmc.effort import effort, effort_gradient
 from wbmc.state import RobotState
 
 MinEffReading = Literal["gradient", "effort_direction", "sign_effort"]
-MIN_EFF_READINGS = ("gradient", "effort_direction", "sign_effort")
+MIN_EFF_READINGS: tuple[str, ...] = get_args(MinEffReading)
 
 
 @dataclass
@@ -48,11 +48,16 @@ class MinEffort(Attractor):
     """
 
     kind: ClassVar[str] = "min_eff"
-    weight: float = 1.0
-    gain: float = 0.1
-    reading: MinEffReading = "gradient"
-    joint_weights: dict[str, float] = field(default_factory=dict)
-    tau_max: float = 10.0  # [N m]
+    label: ClassVar[str] = "MinEff: minimum effort (Eqs. 4-6)"
+    short: ClassVar[str] = "MinEff"
+    color: ClassVar[str] = "#1f77b4"
+    order: ClassVar[float] = 1.0
+    reading: MinEffReading = param("gradient", choices=MIN_EFF_READINGS, label="Eq. 6 reading")
+    gain: float = param(0.1, lo=0.0, label="gain k_ME", slider=(0.0, 1.0), step=0.005)
+    joint_weights: dict[str, float] = param(default_factory=dict, lo=0.0, gui=False)
+    tau_max: float = param(
+        10.0, lo=0.0, unit="N m", label="torque bound", slider=(0.0, 30.0), step=0.5
+    )
 
     def w_diag(self, state: RobotState) -> np.ndarray | None:
         if not self.joint_weights:

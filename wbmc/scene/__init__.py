@@ -1,0 +1,74 @@
+"""Scene files: one TOML file per experiment, validated into a :class:`Scene`, built into a
+:class:`~wbmc.sim.Simulation`.
+
+- :mod:`wbmc.scene.schema`: errors naming the field, the model's names, field checkers, the
+  attractor tables generated from the attractor classes' parameter metadata.
+- :mod:`wbmc.scene.events`: the timed events, each a class that parses and applies itself.
+- :mod:`wbmc.scene.loader`: the file format (see its docstring for an example) and
+  :func:`load_scene`.
+- :mod:`wbmc.scene.build`: :func:`simulation_from_scene`.
+
+This package imports neither viser nor rerun.
+"""
+
+from wbmc.controller import HoldGains
+from wbmc.scene.build import coman_for, simulation_from_scene, site_positions
+from wbmc.scene.events import (
+    EVENT_TYPES,
+    Event,
+    HoldEvent,
+    MoveTargetEvent,
+    PushEvent,
+    SceneEvent,
+    SetWeightEvent,
+    StartWbmcEvent,
+    SwitchEvent,
+)
+from wbmc.scene.loader import (
+    DEFAULT_SCENE,
+    SCENES_DIR,
+    Scene,
+    list_scenes,
+    load_scene,
+    parse_scene,
+    parse_scene_text,
+    resolve_scene,
+)
+from wbmc.scene.schema import (
+    AttractorConfig,
+    ModelInfo,
+    SceneError,
+    attractor_checkers,
+    default_model_info,
+    format_path,
+)
+
+__all__ = [
+    "DEFAULT_SCENE",
+    "EVENT_TYPES",
+    "SCENES_DIR",
+    "AttractorConfig",
+    "Event",
+    "HoldEvent",
+    "HoldGains",
+    "ModelInfo",
+    "MoveTargetEvent",
+    "PushEvent",
+    "Scene",
+    "SceneError",
+    "SceneEvent",
+    "SetWeightEvent",
+    "StartWbmcEvent",
+    "SwitchEvent",
+    "attractor_checkers",
+    "coman_for",
+    "default_model_info",
+    "format_path",
+    "list_scenes",
+    "load_scene",
+    "parse_scene",
+    "parse_scene_text",
+    "resolve_scene",
+    "simulation_from_scene",
+    "site_positions",
+]

@@ -1,0 +1,52 @@
+"""A scene made into a running :class:`~wbmc.sim.Simulation`: the model, attractors, events."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from wbmc.attractors import Attractor
+from wbmc.model import HAND_SITES, Coman, load_coman
+from wbmc.scene.loader import Scene, load_scene
+from wbmc.sim import Simulation
+
+
+@lru_cache(maxsize=4)
+def coman_for(effort_limit: float) -> Coman:
+    """The model with a given effort limit, loaded once per limit."""
+    return load_coman(effort_limit=effort_limit)
+
+
+def site_positions(coman: Coman, keyframe: str, sites=HAND_SITES) -> dict[str, np.ndarray]:
+    """World positions [m] of sites at a keyframe (the hands' rest targets)."""
+    data = mujoco.MjData(coman.mj)
+    mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(keyframe).id)
+    mujoco.mj_kinematics(coman.mj, data)
+    return {s: data.site(s).xpos.copy() for s in sites}
+
+
+def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
+    """Build the simulation a scene describes (loading the file if given a path)."""
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    coman = coman_for(float(scene.effort_limit))
+    targets = site_positions(coman, scene.keyframe, tuple(scene.end_effectors))
+
+    def attractors() -> list[Attractor]:
+        return scene.build_attractors(targets)
+
+    return Simulation(
+        coman,
+        attractors(),
+        keyframe=scene.keyframe,
+        wbmc_joints=scene.wbmc_joints,
+        wbmc_start=scene.wbmc_start,
+        hold=scene.hold,
+        gc_method=scene.gc_method,  # type: ignore[arg-type]
+        attractor_factory=attractors,
+        events=scene.events,
+        scene=scene,
+    )

@@ -1,0 +1,342 @@
+"""Scene files: one TOML file per experiment, loaded and validated into a :class:`Scene`.
+
+A scene names the start keyframe, how long it runs, when the WBMC takes over from the joint
+PD and which joints it drives, the attractors' parameters, the end effectors, and timed
+events (pushes, target moves, weight changes, switches, holds). Example::
+
+    name = "bent_knees"
+    description = "Paper Sec. III: from bent knees to the minimum-effort stance"
+    keyframe = "bent_knees"       # one of the model's keyframes
+    duration = 6.0                # [s] > 0
+    wbmc_start = 2.0              # [s]; before it the joint PD (+ gravity comp.) holds all joints
+    wbmc_joints = "all"           # or a list of joint names; the others stay held by the PD
+    effort_limit = 50.0           # [N m] > 0
+    gc_method = "eq3"             # "eq2" | "eq3" | "kkt"
+
+    [hold]                        # joint PD of the held joints
+    kp = 400.0                    # [N m/rad]
+    kd = 4.0                      # [N m s/rad]
+
+    [attractors.min_eff]          # enabled, weight, then the dataclass's own parameters
+    gain = 0.1
+
+    [end_effectors.r_wrist]       # an EndEffector on a site
+    enabled = true
+    target = [0.40, -0.16, 0.80]  # world [m]
+
+    [[events]]
+    type = "push"                 # push | move_target | set_weight | switch | start_wbmc | hold
+    t = 3.0
+    body = "DWYTorso"
+    force = [40.0, 0.0, 0.0]      # world [N]
+    duration = 0.1                # [s]
+
+Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
+``scenes/x.toml: attractors.min_eff.gain: must be a finite number >= 0, got nan; allowed:
+[0, inf)``. This module imports neither viser nor rerun.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from wbmc.attractors import Attractor, attractor_class, kinds, site_class
+from wbmc.controller import HoldGains
+from wbmc.gravity import GC_METHODS
+from wbmc.model import DEFAULT_EFFORT_LIMIT, HAND_SITES, REPO_ROOT
+from wbmc.scene.events import EVENT_TYPES, Event, EventContext, StartWbmcEvent
+from wbmc.scene.schema import (
+    AttractorConfig,
+    Ctx,
+    Enum,
+    FieldPath,
+    ModelInfo,
+    Num,
+    SceneError,
+    attractor_config,
+    choices,
+    default_model_info,
+    joint_list,
+    name_of,
+    show,
+    string,
+    table,
+)
+
+SCENES_DIR = REPO_ROOT / "scenes"
+DEFAULT_SCENE = "stand"
+
+
+def _event(ec: EventContext, path: FieldPath, value: Any, duration: float) -> Event:
+    """One ``[[events]]`` table: its type's class parses the rest."""
+    ctx = ec.ctx
+    if not isinstance(value, Mapping):
+        raise ctx.fail(path, f"must be a table, got {show(value)}", "a table with type and t")
+    if "type" not in value:
+        raise ctx.fail((*path, "type"), "missing required key", choices(EVENT_TYPES))
+    cls = EVENT_TYPES[Enum(tuple(EVENT_TYPES)).check(ctx, (*path, "type"), value["type"])]
+    keys = ("type", "t", *cls.keys)
+    tbl = table(ctx, path, value, keys, required=keys)
+    t = Num(0.0, unit="s").check(ctx, (*path, "t"), tbl["t"])
+    if t >= duration:
+        raise ctx.fail(
+            (*path, "t"),
+            f"must be before the end of the scene (duration = {duration:g} s), got {t:g}",
+            f"[0, {duration:g}) s",
+        )
+    return cls.parse(ec, path, t, tbl)
+
+
+@dataclass
+class Scene:
+    """A validated scene.
+
+    Attributes:
+        name, description: as in the file.
+        keyframe: the start keyframe.
+        duration: [s].
+        wbmc_start: [s] when the WBMC takes over ``wbmc_joints``: the file's ``wbmc_start``,
+            or an earlier ``start_wbmc`` event's t (0 when neither is given). Before it every
+            joint is held by the joint PD plus gravity compensation.
+        wbmc_joints: the joints the WBMC drives, in the model's order (``"all"`` resolved).
+        effort_limit: [N m], every motor.
+        gc_method: the projection of Eqs. 2-3 (``"eq2"``, ``"eq3"``, ``"kkt"``).
+        hold: the joint PD's gains.
+        attractors: every registered attractor kind's config, in registry order.
+        end_effectors: by site; both hands always, then any other configured site.
+        events: sorted by t (file order among equal t).
+        path: the file it came from (None for in-memory data); source: the name in errors.
+        model_joints: every actuated joint of the model it was checked against.
+    """
+
+    name: str
+    keyframe: str
+    duration: float
+    description: str = ""
+    wbmc_start: float = 0.0
+    wbmc_joints: tuple[str, ...] = ()
+    effort_limit: float = DEFAULT_EFFORT_LIMIT
+    gc_method: str = "eq3"
+    hold: HoldGains = field(default_factory=HoldGains)
+    attractors: dict[str, AttractorConfig] = field(default_factory=dict)
+    end_effectors: dict[str, AttractorConfig] = field(default_factory=dict)
+    events: tuple[Event, ...] = ()
+    path: Path | None = None
+    source: str = "<scene>"
+    model_joints: tuple[str, ...] = ()
+
+    @property
+    def attractor_names(self) -> tuple[str, ...]:
+        """Names of :meth:`build_attractors`'s attractors, in order."""
+        return (*self.attractors, *(cfg.name for cfg in self.end_effectors.values()))
+
+    @property
+    def pd_joints(self) -> tuple[str, ...]:
+        """Joints the WBMC never drives: held by the joint PD for the whole scene."""
+        chosen = set(self.wbmc_joints)
+        return tuple(j for j in self.model_joints if j not in chosen)
+
+    def build_attractors(self, default_targets: Mapping[str, Any] | None = None) -> list[Attractor]:
+        """Fresh attractors: every registered kind in registry order (min_eff, mom_j,
+        lin_mom_com, ang_mom_com, jlim, foot_land, ...), then the end effectors (ee_l_wrist,
+        ee_r_wrist, then other configured sites).
+
+        An attractor absent from the file keeps its dataclass defaults and is disabled. An end
+        effector without a ``target`` gets ``default_targets[site]`` if given (the caller passes
+        the hands' positions at the start), else zeros.
+        """
+        targets = default_targets or {}
+        out = [cfg.build() for cfg in self.attractors.values()]
+        out += [cfg.build(targets.get(site)) for site, cfg in self.end_effectors.items()]
+        return out
+
+    def events_of(self, cls: type) -> list[Any]:
+        """The events of one type, in time order, e.g. ``scene.events_of(PushEvent)``."""
+        return [e for e in self.events if isinstance(e, cls)]
+
+
+_TOP_KEYS = (
+    "name",
+    "description",
+    "keyframe",
+    "duration",
+    "wbmc_start",
+    "wbmc_joints",
+    "effort_limit",
+    "gc_method",
+    "hold",
+    "attractors",
+    "end_effectors",
+    "events",
+)
+_REQUIRED = ("name", "keyframe", "duration")
+
+
+def parse_scene(
+    data: Any,
+    source: str = "<scene>",
+    model_info: ModelInfo | None = None,
+    path: Path | None = None,
+) -> Scene:
+    """Validate a scene's data (a TOML document as a dict) into a :class:`Scene`.
+
+    Raises:
+        SceneError: on anything invalid, naming ``source`` and the dotted field.
+    """
+    ctx = Ctx(source, model_info or default_model_info())
+    info = ctx.info
+    top = table(ctx, (), data, _TOP_KEYS, required=_REQUIRED)
+
+    name = string(ctx, ("name",), top["name"], allow_empty=False)
+    description = string(ctx, ("description",), top.get("description", ""))
+    keyframe = name_of(ctx, ("keyframe",), top["keyframe"], info.keyframes, "keyframe")
+    duration = Num(0.0, lo_open=True, unit="s").check(ctx, ("duration",), top["duration"])
+    wbmc_start_given = "wbmc_start" in top
+    wbmc_start = 0.0
+    if wbmc_start_given:
+        wbmc_start = Num(0.0, duration, unit="s").check(ctx, ("wbmc_start",), top["wbmc_start"])
+
+    joints_value = top.get("wbmc_joints", "all")
+    if isinstance(joints_value, str):
+        if joints_value != "all":
+            raise ctx.fail(
+                ("wbmc_joints",),
+                f'must be "all" or a list of joint names, got {show(joints_value)}',
+                '"all" or a list of ' + choices(info.joints),
+            )
+        wbmc_joints = info.joints
+    else:
+        chosen = set(joint_list(ctx, ("wbmc_joints",), joints_value))
+        wbmc_joints = tuple(j for j in info.joints if j in chosen)
+
+    effort_limit = Num(0.0, lo_open=True, unit="N m").check(
+        ctx, ("effort_limit",), top.get("effort_limit", DEFAULT_EFFORT_LIMIT)
+    )
+    gc_method = Enum(GC_METHODS).check(ctx, ("gc_method",), top.get("gc_method", "eq3"))
+
+    hold_table = table(ctx, ("hold",), top.get("hold", {}), ("kp", "kd"))
+    defaults = HoldGains()
+    hold = HoldGains(
+        kp=Num(0.0, unit="N m/rad").check(ctx, ("hold", "kp"), hold_table.get("kp", defaults.kp)),
+        kd=Num(0.0, unit="N m s/rad").check(
+            ctx, ("hold", "kd"), hold_table.get("kd", defaults.kd)
+        ),
+    )
+
+    scene_kinds = kinds()
+    att_table = table(
+        ctx, ("attractors",), top.get("attractors", {}), scene_kinds, what="attractor"
+    )
+    attractors: dict[str, AttractorConfig] = {}
+    for kind in scene_kinds:
+        cls = attractor_class(kind)
+        if kind in att_table:
+            attractors[kind] = attractor_config(
+                ctx, ("attractors", kind), att_table[kind], kind, cls, None
+            )
+        else:
+            attractors[kind] = AttractorConfig(name=kind, enabled=False, cls=cls)
+
+    ee_table = table(
+        ctx, ("end_effectors",), top.get("end_effectors", {}), info.ee_sites, what="site"
+    )
+    sites = [s for s in HAND_SITES if s in info.sites]
+    sites += [s for s in info.ee_sites if s in ee_table and s not in sites]
+    ee_cls = site_class()
+    end_effectors: dict[str, AttractorConfig] = {}
+    for site in sites:
+        ee_name = f"{ee_cls.kind}_{site}"
+        if site in ee_table:
+            end_effectors[site] = attractor_config(
+                ctx, ("end_effectors", site), ee_table[site], ee_name, ee_cls, site
+            )
+        else:
+            end_effectors[site] = AttractorConfig(
+                name=ee_name, enabled=False, site=site, cls=ee_cls
+            )
+
+    names = (*attractors, *(cfg.name for cfg in end_effectors.values()))
+    ec = EventContext(ctx, tuple(end_effectors), names)
+    raw_events = top.get("events", [])
+    if not isinstance(raw_events, (list, tuple)):
+        raise ctx.fail(
+            ("events",), f"must be a list of tables, got {show(raw_events)}", "[[events]] tables"
+        )
+    events = [
+        _event(ec, ("events", i), item, duration)
+        for i, item in enumerate(raw_events)
+    ]
+    events.sort(key=lambda e: e.t)
+    starts = [e.t for e in events if isinstance(e, StartWbmcEvent)]
+    if starts:
+        wbmc_start = min(starts) if not wbmc_start_given else min(wbmc_start, *starts)
+
+    return Scene(
+        name=name,
+        keyframe=keyframe,
+        duration=duration,
+        description=description,
+        wbmc_start=wbmc_start,
+        wbmc_joints=wbmc_joints,
+        effort_limit=effort_limit,
+        gc_method=gc_method,
+        hold=hold,
+        attractors=attractors,
+        end_effectors=end_effectors,
+        events=tuple(events),
+        path=path,
+        source=source,
+        model_joints=info.joints,
+    )
+
+
+def parse_scene_text(
+    text: str,
+    source: str = "<scene>",
+    model_info: ModelInfo | None = None,
+    path: Path | None = None,
+) -> Scene:
+    """Parse TOML text into a :class:`Scene` (syntax errors: "<file>: TOML syntax error: ...")."""
+    try:
+        data = tomllib.loads(text)
+    except (ValueError, RecursionError) as exc:  # TOMLDecodeError is a ValueError
+        raise SceneError(source, None, f"TOML syntax error: {exc}") from exc
+    return parse_scene(data, source, model_info, path)
+
+
+def load_scene(path: Path | str, model_info: ModelInfo | None = None) -> Scene:
+    """Load and validate a scene file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise SceneError(source, None, f"cannot read the file: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise SceneError(source, None, f"TOML syntax error: not UTF-8 ({exc.reason})") from exc
+    return parse_scene_text(text, source, model_info, path)
+
+
+def list_scenes(directory: Path | str = SCENES_DIR) -> list[Path]:
+    """The ``*.toml`` scene files of ``directory``, sorted by name."""
+    return sorted(Path(directory).glob("*.toml"))
+
+
+def resolve_scene(name_or_path: str | Path, directory: Path | str = SCENES_DIR) -> Path:
+    """A scene file from a path, or from a name in ``directory`` (``"reach"`` -> reach.toml)."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return candidate
+    found = Path(directory) / f"{name_or_path}.toml"
+    if not found.exists():
+        known = ", ".join(p.stem for p in list_scenes(directory))
+        raise SceneError(str(name_or_path), None, "no such scene", known)
+    return found
