@@ -212,6 +212,8 @@ class _Batch:
     values: np.ndarray
     com: np.ndarray
     pushes: list[tuple[np.ndarray, np.ndarray] | None]
+    paths: list[str]  # the channel of each column (the layout it was made for)
+    free: queue.Queue[_Batch]  # where it goes back once sent
     n: int = 0
     wall_start: float = 0.0
 
@@ -371,19 +373,6 @@ class Recorder:
         self._tmpdir: str | None = None
         self._finalizer = weakref.finalize(self, _cleanup, self._proc_box, None)
 
-        # Buffer column layout: see channel_paths().
-        n = len(self.joint_names)
-        n_groups = len(self.attractor_names) + len(TORQUE_EXTRA_GROUPS)
-        self.paths = channel_paths(self.joint_names, self.attractor_names)
-        self._n = n
-        self._slices = [slice(i * n, (i + 1) * n) for i in range(n_groups + 1)]
-        self._attr_slices = list(zip(self.attractor_names, self._slices, strict=False))
-        k = len(self.attractor_names)
-        self._gc, self._total, self._cmd, self._q = self._slices[k : k + 4]
-        self._meas = slice((n_groups + 1) * n, (n_groups + 1) * n + len(MEASURE_NAMES) + 1)
-        n_channels = len(self.paths)
-        assert self._meas.stop == n_channels
-
         self._period = 1.0 / self.rate_hz
         self._last_time = -math.inf
         self._capacity = max(1, math.ceil(flush_every * self.rate_hz - 1e-9))
@@ -391,19 +380,9 @@ class Recorder:
         self._closed = False
         self._error: BaseException | None = None
         self._descriptor = rr.Scalars.descriptor_scalars()
-
-        n_batches = 4 if background else 1
-        self._free: queue.Queue[_Batch] = queue.Queue()
-        for _ in range(n_batches):
-            self._free.put(
-                _Batch(
-                    times=np.zeros(self._capacity),
-                    values=np.zeros((self._capacity, n_channels)),
-                    com=np.zeros((self._capacity, 3)),
-                    pushes=[None] * self._capacity,
-                )
-            )
+        self._n_batches = 4 if background else 1
         self._batch: _Batch | None = None
+        self._set_layout(self.attractor_names)
         self._full: queue.Queue[_Batch | None] | None = None
         self._worker: threading.Thread | None = None
         if background:
@@ -412,6 +391,48 @@ class Recorder:
                 target=self._work, name="wbmc-rerun-recorder", daemon=True
             )
             self._worker.start()
+
+    def _set_layout(self, attractor_names: tuple[str, ...]) -> None:
+        """The buffer's column layout (see :func:`channel_paths`) and fresh batches for it."""
+        n = len(self.joint_names)
+        n_groups = len(attractor_names) + len(TORQUE_EXTRA_GROUPS)
+        self.attractor_names = attractor_names
+        self.paths = channel_paths(self.joint_names, attractor_names)
+        self._n = n
+        self._slices = [slice(i * n, (i + 1) * n) for i in range(n_groups + 1)]
+        self._attr_slices = list(zip(attractor_names, self._slices, strict=False))
+        k = len(attractor_names)
+        self._gc, self._total, self._cmd, self._q = self._slices[k : k + 4]
+        self._meas = slice((n_groups + 1) * n, (n_groups + 1) * n + len(MEASURE_NAMES) + 1)
+        n_channels = len(self.paths)
+        assert self._meas.stop == n_channels
+        self._free: queue.Queue[_Batch] = queue.Queue()
+        for _ in range(self._n_batches):
+            self._free.put(
+                _Batch(
+                    times=np.zeros(self._capacity),
+                    values=np.zeros((self._capacity, n_channels)),
+                    com=np.zeros((self._capacity, 3)),
+                    pushes=[None] * self._capacity,
+                    paths=self.paths,
+                    free=self._free,
+                )
+            )
+
+    def set_attractors(self, attractor_names: Sequence[str]) -> None:
+        """Switch to another attractor set (a scene switch): the rows logged so far are sent,
+        the channels of the new set get their series names and colours, and the blueprint
+        shows them. Call it from the thread that calls :meth:`log_tick`."""
+        names = _check_names("attractor", attractor_names)
+        clash = set(names) & set(TORQUE_EXTRA_GROUPS)
+        if clash:
+            raise ValueError(f"attractor names clash with the torque groups: {sorted(clash)}")
+        if names == self.attractor_names:
+            return
+        self._dispatch()
+        self._set_layout(names)
+        if self._sinks:
+            self._send_static()
 
     # ---------------------------------------------------------------- sinks
 
@@ -640,7 +661,7 @@ class Recorder:
             return
         self._batch = None
         if batch.n == 0 or not self._sinks:  # without a sink rerun would buffer forever
-            self._free.put(batch)
+            batch.free.put(batch)
             return
         self._rows_sent += batch.n
         if self._full is not None:
@@ -649,7 +670,7 @@ class Recorder:
             try:
                 self._send(batch)
             finally:
-                self._free.put(batch)
+                batch.free.put(batch)
 
     def _work(self) -> None:
         assert self._full is not None
@@ -664,7 +685,7 @@ class Recorder:
                 self._error = exc
             finally:
                 if batch is not None:
-                    self._free.put(batch)
+                    batch.free.put(batch)
                 self._full.task_done()
 
     def _raise_worker_error(self) -> None:
@@ -683,7 +704,7 @@ class Recorder:
         offsets = np.arange(n + 1, dtype=np.int32)
         desc = self._descriptor
         yield_gil = self._worker is not None
-        for c, path in enumerate(self.paths):
+        for c, path in enumerate(batch.paths):
             column = rr.ComponentColumn(desc, _ArrowBatch(values.slice(c * n, n)), offsets=offsets)
             stream.send_columns(path, indexes=index, columns=[column])
             if yield_gil and c % 4 == 3:

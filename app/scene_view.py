@@ -7,13 +7,11 @@ playground's markers (support polygon, CoM projection, centre of pressure, push 
 points) as named nodes that are created once and updated in place. :func:`setup_stage` adds the
 floor, lights and initial camera.
 
-Run ``python -m app.scene_view`` for a demo: COMAN held at keyframe ``stand`` by a joint PD.
+``examples/robot_view.py`` shows them live: COMAN held at keyframe ``stand`` by a joint PD.
 """
 
 from __future__ import annotations
 
-import argparse
-import time
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -282,11 +280,6 @@ class RobotView:
         return None
 
     @property
-    def body_names(self) -> list[str]:
-        """Names of the drawn bodies, in the order of :attr:`body_ids`."""
-        return list(self.frames)
-
-    @property
     def visible(self) -> bool:
         """Whether the robot is shown (assignable)."""
         return self.root.visible
@@ -330,14 +323,6 @@ class RobotView:
                     handle.position = p
                     handle.wxyz = q
         return int(idx.size)
-
-    def update_from_data(self, data: mujoco.MjData) -> int:
-        """:meth:`update` from ``data.xpos`` / ``data.xquat`` (call on the simulation thread)."""
-        return self.update(data.xpos.copy(), data.xquat.copy())
-
-    def remove(self) -> None:
-        """Remove the robot's nodes from the scene."""
-        self.root.remove()
 
 
 class Overlays:
@@ -581,79 +566,3 @@ def setup_stage(
     server.initial_camera.up = (0.0, 0.0, 1.0)
     server.initial_camera.fov = float(camera_fov)
     return Stage(floor=floor, sun=sun, fill=fill)
-
-
-def _pd_hold_torque(
-    model: mujoco.MjModel, data: mujoco.MjData, q_ref: np.ndarray, kp: float, kd: float
-) -> np.ndarray:
-    """Joint PD torque for every actuator's joint, toward ``q_ref`` (indexed like qpos)."""
-    jnt = model.actuator_trnid[:, 0]
-    qadr = model.jnt_qposadr[jnt]
-    dadr = model.jnt_dofadr[jnt]
-    tau = kp * (q_ref[qadr] - data.qpos[qadr]) - kd * data.qvel[dadr]
-    return np.clip(tau, model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1])
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Demo: COMAN at keyframe ``stand`` under a joint PD hold, with a periodic sideways push."""
-    from wbmc.model import load_mujoco
-    from wbmc.support import convex_hull
-
-    parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=8080)
-    parser.add_argument("--seconds", type=float, default=0.0, help="stop after this (0: never)")
-    args = parser.parse_args(argv)
-
-    model = load_mujoco()
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
-    mujoco.mj_forward(model, data)
-    q_ref = data.qpos.copy()
-
-    server = viser.ViserServer(host=args.host, port=args.port)
-    setup_stage(server)
-    view = RobotView(server, model)
-    overlays = Overlays(server)
-    view.update_from_data(data)
-    print(f"wbmc scene view: http://{args.host}:{server.get_port()}", flush=True)
-
-    floor_id = model.geom("floor").id
-    torso = model.body("DWYTorso").id
-    waist = model.body("Waist").id
-    frame_dt, t0 = 1.0 / 60.0, time.perf_counter()
-    steps_per_frame = max(1, round(frame_dt / model.opt.timestep))
-    try:
-        while args.seconds <= 0.0 or time.perf_counter() - t0 < args.seconds:
-            tick = time.perf_counter()
-            push = np.array([0.0, 25.0, 0.0]) if (data.time % 4.0) < 0.15 else None
-            for _ in range(steps_per_frame):
-                data.ctrl[:] = _pd_hold_torque(model, data, q_ref, kp=400.0, kd=4.0)
-                data.xfrc_applied[torso, :3] = 0.0 if push is None else push
-                mujoco.mj_step(model, data)
-            view.update(data.xpos.copy(), data.xquat.copy())
-
-            contacts = [
-                data.contact.pos[i].copy()
-                for i in range(data.ncon)
-                if floor_id in (data.contact.geom1[i], data.contact.geom2[i])
-            ]
-            com = data.subtree_com[waist].copy()
-            with server.atomic():
-                overlays.set_points("contacts", np.array(contacts) if contacts else None)
-                hull = convex_hull(np.array(contacts)) if len(contacts) >= 3 else None
-                overlays.set_line_loop("support", hull)
-                overlays.set_point("com_ground", (com[0], com[1], 0.003))
-                # The arrow ends at the torso, 1 cm per N.
-                tail = None if push is None else data.xpos[torso] - 0.01 * push
-                overlays.set_arrow("push", tail, push, scale=0.01)
-            time.sleep(max(0.0, frame_dt - (time.perf_counter() - tick)))
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.stop()
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

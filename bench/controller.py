@@ -36,6 +36,21 @@ def median_us(fn: Callable[[], object], repeat: int) -> float:
     return float(np.median(samples) / 1e3)
 
 
+def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -> float:
+    """Median ``mujoco.mj_step`` [us] from ``data``'s state, on a copy put back to that state
+    after every step (the baseline the benchmarks divide by)."""
+    copy = mujoco.MjData(model)
+    mujoco.mj_copyData(copy, model, data)
+    qpos, qvel = data.qpos.copy(), data.qvel.copy()
+
+    def step() -> None:
+        mujoco.mj_step(model, copy)
+        copy.qpos[:] = qpos
+        copy.qvel[:] = qvel
+
+    return median_us(step, repeat)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2000)
@@ -54,8 +69,6 @@ def main() -> None:
     sim.data.qvel[6:] += 0.05  # a moving state: every velocity term is non-zero
     mujoco.mj_forward(coman.mj, sim.data)
 
-    data_copy = mujoco.MjData(coman.mj)
-    mujoco.mj_copyData(data_copy, coman.mj, sim.data)
     state = sim.read_state()
     assert len(state.contacts) == 2, state.contacts
     n = coman.n
@@ -64,13 +77,8 @@ def main() -> None:
         s = sim.read_state()
         compute_torques(s, atts)
 
-    def mj_step() -> None:
-        mujoco.mj_step(coman.mj, data_copy)
-        data_copy.qpos[:] = sim.data.qpos  # stay at the same state
-        data_copy.qvel[:] = sim.data.qvel
-
     fig: dict[str, float] = {}
-    fig["mj_step_us"] = median_us(mj_step, args.repeat)
+    fig["mj_step_us"] = mj_step_us(coman.mj, sim.data, args.repeat)
     fig["tick_us"] = median_us(full_tick, args.repeat)
     fig["state_us"] = median_us(sim.read_state, args.repeat)
     fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)

@@ -341,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_lag is not None:
         app.loop.max_lag_s = args.max_lag
     # Baselines first, alone on the machine (well, with whatever else runs on it).
-    base = {"mj_step_us": mj_step_us(app.sim)}
+    base = {"mj_step_us": mj_step_us(app.loop.sim)}
     base["offline_step_us"], base["offline_tick_us"] = offline_step_us(args.scene)
     variant = {
         "browser": not args.no_browser,

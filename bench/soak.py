@@ -612,7 +612,7 @@ class Client(threading.Thread):
         ov = self.app.loop.snapshot().overlay
         if ov is None:
             return np.array([0.2, 0.2 if site[0] == "l" else -0.2, 0.8])
-        return np.asarray(ov.hands[site], dtype=float)
+        return np.asarray(ov.sites[site], dtype=float)
 
     def drag(self, site: str, target: np.ndarray, n_updates: int) -> None:
         """What a browser sends while the user drags a gizmo: start, updates along the way
@@ -623,7 +623,7 @@ class Client(threading.Thread):
         assert app.server is not None
         scene, loop = app.server.scene, app.server._event_loop
         name = f"/targets/{site}"
-        start = np.asarray(app._gizmos[site].position, dtype=float)
+        start = np.asarray(app.gizmos.handles[f"ee_{site}"].position, dtype=float)
         if not np.all(np.isfinite(start)) or np.linalg.norm(start) > 3.0:
             start = self.hand(site)  # the gizmo was left somewhere odd: grab it at the hand
 
@@ -963,8 +963,9 @@ def gui_mismatches(app: Playground) -> list[str]:
                 ok = shown == used
             if not ok:
                 problems.append(f"{name}.{f}: GUI {shown!r}, sim {used!r}")
-    for site, gizmo in app._gizmos.items():
-        values = sim_values.get(f"ee_{site}")
+    for name, gizmo in app.gizmos.handles.items():
+        site = app.gizmos.sites[name]
+        values = sim_values.get(name)
         pos = np.array(gizmo.position, dtype=float)
         if not np.all(np.isfinite(pos)):
             problems.append(f"gizmo {site} at {pos.tolist()} (not finite)")

@@ -55,8 +55,9 @@ def test_pause_single_step_resume_reset(loop) -> None:
     loop.pause()
     assert wait_until(lambda: loop.snapshot().paused)
     t = loop.submit(lambda sim: sim.time, wait=True)
-    time.sleep(0.1)
-    assert loop.submit(lambda sim: sim.time, wait=True) == t
+    steps, serial = loop.steps, loop.snapshot().serial
+    assert wait_until(lambda: loop.snapshot().serial >= serial + 5)  # 5 paused publishes
+    assert loop.submit(lambda sim: sim.time, wait=True) == t and loop.steps == steps
     loop.step_once(5)
     assert wait_until(lambda: loop.submit(lambda sim: sim.time, wait=True) >= t + 0.005 - 1e-9)
     assert loop.submit(lambda sim: sim.time, wait=True) == pytest.approx(t + 0.005)
@@ -67,14 +68,54 @@ def test_pause_single_step_resume_reset(loop) -> None:
     assert wait_until(lambda: loop.snapshot().sim_time > 0.05)
 
 
-def test_realtime_pacing_keeps_sim_time_on_wall_time(coman) -> None:
+def test_realtime_pacing_never_runs_ahead_of_wall_time(coman) -> None:
+    """Paced in real time, the sim advances but never ahead of the wall clock.
+
+    Only upper bounds on sim time: a loaded machine runs the loop slower than real time (see
+    the next test), never faster. (Real-time factors under load: bench/playground.py.)
+    """
     lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime")
+    dt = lp.sim.model.opt.timestep
+    sim0, wall0 = lp.sim.time, time.perf_counter()
     lp.start()
     try:
-        time.sleep(1.5)
+
+        def on_time() -> bool:
+            snap = lp.snapshot()
+            elapsed = time.perf_counter() - wall0  # read after the snapshot: an upper bound
+            assert snap.sim_time - sim0 <= elapsed + dt, (snap.sim_time - sim0, elapsed)
+            return snap.sim_time - sim0 >= 0.5
+
+        assert wait_until(on_time, timeout=120.0)
         snap = lp.snapshot()
-        assert 1.0 < snap.sim_time < 1.6
-        assert snap.realtime_factor == pytest.approx(1.0, abs=0.15)
+        assert snap.realtime_factor > 0.0 and snap.status.ok
+    finally:
+        lp.stop()
+
+
+def test_realtime_pacing_drops_a_stall_instead_of_catching_up(coman) -> None:
+    """A stall of the loop thread longer than ``max_lag_s`` is lost, not made up in a burst:
+    afterwards the sim is at most ``max_lag_s`` ahead of the wall time since the stall ended."""
+    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", max_lag_s=0.1)
+    dt = lp.sim.model.opt.timestep
+    lp.start()
+    try:
+        assert wait_until(lambda: lp.snapshot().sim_time > 0.05, timeout=120.0)
+
+        def stall(sim: Simulation) -> tuple[float, float]:  # in the loop thread: no stepping
+            t = sim.time
+            time.sleep(1.0)  # 10 x max_lag_s of debt
+            return t, time.perf_counter()
+
+        sim_stalled, wall_resumed = lp.submit(stall, wait=True, timeout=60.0)
+
+        def no_burst() -> bool:
+            ahead = lp.snapshot().sim_time - sim_stalled
+            since = time.perf_counter() - wall_resumed  # read after the snapshot
+            assert ahead <= since + lp.max_lag_s + dt, (ahead, since)
+            return ahead >= 0.5
+
+        assert wait_until(no_burst, timeout=120.0)
     finally:
         lp.stop()
 

@@ -113,7 +113,7 @@ def test_hand_target_moves_the_hand_and_release(app) -> None:
     left = sim_value(app, lambda s: s.data.site("l_wrist").xpos.copy()) + [0.05, 0.0, 0.05]
     assert app.set_target("l_wrist", left)
     assert wait_until(
-        lambda: np.linalg.norm(np.array(app._gizmos["l_wrist"].position) - left) < 1e-6
+        lambda: np.linalg.norm(np.array(app.gizmos.handles["ee_l_wrist"].position) - left) < 1e-6
     )
     app.release_target("l_wrist")
 
@@ -153,7 +153,7 @@ def test_bad_values_refused_with_a_notice_and_the_loop_keeps_running(app) -> Non
 
 def test_scene_dropdown_switches_scene(app) -> None:
     app.gui_scene.value = "bent_knees"
-    knee = app.sim.coman.joint_names.index("RKneeSag")
+    knee = app.joint_names.index("RKneeSag")
     assert wait_until(
         lambda: abs(sim_value(app, lambda s: float(s.read_state().q_joints[knee])) - 1.0) < 0.05
     )
@@ -210,7 +210,7 @@ def test_soak_findings_are_refused_and_reverted(app) -> None:
     assert sim_value(app, lambda s: s.attractor("min_eff").reading) == "gradient"
     # a refused drag puts the gizmo back
     drag_gizmo(app, "l_wrist", np.array([np.nan, 0.0, 0.5]))
-    assert wait_until(lambda: np.all(np.isfinite(app._gizmos["l_wrist"].position)))
+    assert wait_until(lambda: np.all(np.isfinite(app.gizmos.handles["ee_l_wrist"].position)))
     t = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
     assert app.loop.exceptions == 0
@@ -222,7 +222,9 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
     assert wait_until(lambda: app.loop.snapshot().paused)
     n = app.loop.exceptions
     app.gui_step.value = True  # 10 steps asked: the first fails, the rest are dropped
-    time.sleep(0.3)
+    assert wait_until(lambda: app.loop.exceptions >= n + 1)
+    for _ in range(2):  # two requests answered: the loop went round after the steps
+        app.loop.submit(lambda s: None, wait=True)
     assert app.loop.exceptions == n + 1
     reset_and_wait(app)  # the scene's attractors come back; an automatic pause ends
     t = app.loop.snapshot().sim_time

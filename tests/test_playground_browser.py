@@ -29,7 +29,8 @@ from browser import (
     wait_for_http,
 )
 
-from app.playground import LABELS, Playground, PlaygroundConfig
+from app.playground import Playground, PlaygroundConfig
+from wbmc.attractors import attractor_class
 
 SCREENSHOT = "/tmp/playground.png"
 WAIST = 1  # MuJoCo body id of the floating base ("Waist")
@@ -124,7 +125,7 @@ def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
     w0 = server_weight()  # the scene's weight (1 in stand): the slider shows log10 w0
     slider0 = app.gui_weight["mom_j"].value
     assert slider0 == pytest.approx(math.log10(w0)) and slider0 < 1.0
-    box = open_folder(page, LABELS["mom_j"])
+    box = open_folder(page, attractor_class("mom_j").label)
     thumb = slider_root(box, "weight (log10)").get_by_role("slider")
 
     # Keyboard: one step right (+0.05 in log10 w), then the top of the range (log10 w = 1).
@@ -205,4 +206,4 @@ def test_clicking_the_robot_pushes_the_clicked_link(app: Playground, page: Any) 
     finally:
         app._on_robot_click = original  # type: ignore[method-assign]
     assert hits, "no click on the robot reached the app"
-    assert hits[0] in {app.sim.model.body(i).name for i in range(app.sim.model.nbody)}
+    assert hits[0] in {app.loop.sim.model.body(i).name for i in range(app.loop.sim.model.nbody)}

@@ -6,6 +6,7 @@ import os
 import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -48,6 +49,7 @@ CONTROL_HZ = 1000
 DURATION = 2.0  # [s]
 RATE_HZ = 100.0
 PUSH_SCALE = 0.01  # [m/N]
+FLUSH_EVERY = 0.25  # [s] of sim time per batch sent
 
 
 @pytest.fixture(autouse=True)
@@ -362,34 +364,62 @@ def test_serve_binds_loopback_only(tmp_path: Path) -> None:
     assert len(temporal[SATURATION_PATH][SIM_TIMELINE]) == 30
 
 
-# ------------------------------------------------------------------ cost (printed)
+# ------------------------------------------------------------------ batching (counted)
 
 
-def test_log_tick_cost(tmp_path: Path) -> None:
-    """Cost of log_tick per 1 kHz tick, 7 attractors, rate 100 Hz (printed; run with -s).
+@pytest.mark.parametrize("background", [False, True], ids=["synchronous", "background"])
+def test_log_tick_sends_whole_batches_not_ticks(tmp_path: Path, background: bool) -> None:
+    """log_tick copies a row; rerun is called once per channel per batch of ``flush_every`` of
+    sim time, never per tick: synchronously in the tick that fills a batch, in the background
+    never in the ticking thread. (What a tick costs: bench/recorder.py.)"""
+    ticks = int(DURATION * CONTROL_HZ)
+    rows = round(DURATION * RATE_HZ)
+    rows_per_batch = round(FLUSH_EVERY * RATE_HZ)
+    batches = rows // rows_per_batch
+    assert batches * rows_per_batch == rows and batches > 1
+    rec = Recorder(
+        JOINT_NAMES,
+        ATTRACTORS,
+        rate_hz=RATE_HZ,
+        flush_every=FLUSH_EVERY,
+        max_wall_latency=None,  # batches close on sim time only
+        background=background,
+    )
+    calls: list[tuple[int, str, int]] = []  # (tick being logged, entity path, thread)
+    tick = -1
 
-    Background sending is measured in a loop paced at 1 kHz (as the app runs it: the worker
-    sends while the loop sleeps); synchronous sending unpaced (the send cost lands in the tick
-    that fills a batch either way).
-    """
-    inputs = [tick_inputs(k) for k in range(2000)]
-    for background in (True, False):
-        rec = Recorder(JOINT_NAMES, ATTRACTORS, background=background)
-        rec.save(tmp_path / f"cost_{background}.rrd")
-        dt = np.empty(len(inputs))
-        start = time.perf_counter()
-        for i, args in enumerate(inputs):
-            if background:
-                wait = start + i / CONTROL_HZ - time.perf_counter()
-                if wait > 0:
-                    time.sleep(wait)
-            t0 = time.perf_counter()
-            rec.log_tick(*args)
-            dt[i] = time.perf_counter() - t0
+    def counted(method):
+        def call(*args, **kwargs):
+            path = args[0] if args else kwargs.get("entity_path")
+            calls.append((tick, path, threading.get_ident()))
+            return method(*args, **kwargs)
+
+        return call
+
+    try:
+        rec.save(tmp_path / "batched.rrd")  # (static series names and the blueprint: not counted)
+        rec.stream.send_columns = counted(rec.stream.send_columns)
+        rec.stream.log = counted(rec.stream.log)
+        for tick in range(ticks):
+            rec.log_tick(*tick_inputs(tick))
+        tick = ticks
+        rec.flush()
+    finally:
         rec.close()
-        us = dt * 1e6
-        print(
-            f"\nlog_tick, {'background send, paced 1 kHz' if background else 'synchronous send'}: "
-            f"median {np.median(us):.2f} us, median of logged ticks {np.median(us[::10]):.1f} us, "
-            f"mean {us.mean():.1f} us, p99 {np.percentile(us, 99):.1f} us, max {us.max():.0f} us"
-        )
+
+    channels = {*channel_paths(JOINT_NAMES, ATTRACTORS), COM_PATH, PUSHES_PATH}
+    per_path: dict[str, int] = {}
+    for _, path, _ in calls:
+        per_path[path] = per_path.get(path, 0) + 1
+    assert per_path == dict.fromkeys(channels, batches)  # every channel, once per batch
+    assert len(calls) == batches * len(channels)  # not once per tick or per row
+    ticker = threading.get_ident()
+    if background:
+        assert all(thread != ticker for _, _, thread in calls)
+    else:
+        ticks_per_row = CONTROL_HZ // round(RATE_HZ)
+        filling = {(b + 1) * rows_per_batch * ticks_per_row - ticks_per_row for b in range(batches)}
+        assert {t for t, _, _ in calls} == filling  # only the tick that fills a batch sends
+        assert all(thread == ticker for _, _, thread in calls)
+    temporal, _, _ = read_rrd(tmp_path / "batched.rrd")
+    assert len(temporal[SATURATION_PATH][SIM_TIMELINE]) == rows

@@ -58,9 +58,7 @@ ATTRACTOR_PARAMS = {
     kind: {k: c for k, c in attractor_checkers(cls).items() if k not in COMMON}
     for kind, cls in ATTRACTOR_CLASSES.items()
 }
-END_EFFECTOR_PARAMS = {
-    k: c for k, c in attractor_checkers(EndEffector).items() if k not in COMMON
-}
+END_EFFECTOR_PARAMS = {k: c for k, c in attractor_checkers(EndEffector).items() if k not in COMMON}
 FIVE = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim")
 KINDS = (*FIVE, "foot_land")
 ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")

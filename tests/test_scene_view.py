@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-import time
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -22,7 +24,6 @@ from browser import (
     wait_until_stable,
 )
 
-from app import scene_view
 from app.scene_view import Overlays, RobotView, capsule_mesh, geom_rgba, setup_stage
 from wbmc.model import load_mujoco
 
@@ -136,20 +137,80 @@ def test_update_moves_body_frames(
     assert view.update(xpos, xquat) == 1
 
 
-def test_update_is_cheap(
-    server: viser.ViserServer, model: mujoco.MjModel, standing: mujoco.MjData
+class MessageLog:
+    """What reaches the server's broadcast buffer: each message, and whether it was queued
+    inside an atomic group (``server.atomic()``); ``groups`` counts the outermost groups."""
+
+    def __init__(self, server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) -> None:
+        self.messages: list[tuple[object, bool]] = []
+        self.groups = 0
+        self._depth = 0
+        buffer = server._websock_server.get_message_buffer()
+        push, start, end = buffer.push, buffer.atomic_start, buffer.atomic_end
+
+        def logged_push(message) -> None:
+            self.messages.append((message, self._depth > 0))
+            push(message)
+
+        def logged_start() -> None:
+            self.groups += self._depth == 0
+            self._depth += 1
+            start()
+
+        def logged_end() -> None:
+            self._depth -= 1
+            end()
+
+        monkeypatch.setattr(buffer, "push", logged_push)
+        monkeypatch.setattr(buffer, "atomic_start", logged_start)
+        monkeypatch.setattr(buffer, "atomic_end", logged_end)
+
+    def clear(self) -> None:
+        self.messages.clear()
+        self.groups = 0
+
+    def names(self, kind: type) -> list[str]:
+        return sorted(m.name for m, _ in self.messages if isinstance(m, kind))
+
+
+@pytest.mark.parametrize("fast_path", [True, False])
+def test_update_sends_one_atomic_batch_of_frame_poses(
+    server: viser.ViserServer,
+    model: mujoco.MjModel,
+    standing: mujoco.MjData,
+    monkeypatch: pytest.MonkeyPatch,
+    fast_path: bool,
 ) -> None:
-    view = RobotView(server, model)
+    """An update is one atomic group of one position and one orientation per moved body frame,
+    nothing else: every geom hangs under a frame, none is re-sent. (Its cost: bench/render.py.)"""
+    from viser import _messages
+
+    view = RobotView(server, model, fast_path=fast_path)
+    frames = sorted(f"/robot/{b}" for b in view.frames)
+    assert {f"/robot/{g.body}" for g in view.geom_info} == set(frames)  # every geom rides along
+    log = MessageLog(server, monkeypatch)
     rng = np.random.default_rng(0)
-    times = []
-    for _ in range(200):
+    for _ in range(20):
+        log.clear()
         xpos = standing.xpos + rng.normal(0.0, 1e-3, standing.xpos.shape)
-        t = time.perf_counter()
-        view.update(xpos, standing.xquat)
-        times.append(time.perf_counter() - t)
-    median_ms = 1e3 * float(np.median(times))
-    print(f"RobotView.update: median {median_ms:.3f} ms for {len(view.frames)} bodies")
-    assert median_ms < 2.0  # ~0.3 ms measured; generous for slow CI machines
+        xquat = standing.xquat + rng.normal(0.0, 1e-3, standing.xquat.shape)
+        xquat /= np.linalg.norm(xquat, axis=1, keepdims=True)
+        assert view.update(xpos, xquat) == len(frames)
+        assert log.groups == 1 and all(inside for _, inside in log.messages)
+        assert log.names(_messages.SetPositionMessage) == frames
+        assert log.names(_messages.SetOrientationMessage) == frames
+        assert len(log.messages) == 2 * len(frames)
+
+    log.clear()
+    moved = view.body_ids[3]  # one body moved and turned: its two messages only
+    xpos[moved] += 0.01
+    xquat[moved] = _rotz(0.1)[1]
+    assert view.update(xpos, xquat) == 1
+    assert log.groups == 1 and len(log.messages) == 2
+    assert {m.name for m, _ in log.messages} == {f"/robot/{list(view.frames)[3]}"}
+    log.clear()
+    assert view.update(xpos, xquat) == 0  # nothing moved: nothing sent, no group
+    assert log.groups == 0 and log.messages == []
 
 
 def test_server_binds_loopback_only(server: viser.ViserServer) -> None:
@@ -190,8 +251,11 @@ def test_overlays_update_in_place_and_hide(server: viser.ViserServer) -> None:
     assert server.scene.get_handle_by_name("/overlays/contacts") is pts
 
 
-def test_demo_main_runs(model: mujoco.MjModel) -> None:
-    assert scene_view.main(["--port", str(free_port()), "--seconds", "0.5"]) == 0
+def test_robot_view_example_runs() -> None:
+    example = Path(__file__).resolve().parents[1] / "examples" / "robot_view.py"
+    args = ["--port", str(free_port()), "--seconds", "0.5"]
+    run = subprocess.run([sys.executable, str(example), *args], capture_output=True, timeout=300)
+    assert run.returncode == 0, run.stderr.decode()[-2000:]
 
 
 def test_robot_drawn_in_chromium(

@@ -165,6 +165,9 @@ class SimLoop:
         self._notices: queue.SimpleQueue[tuple[str, str]] = queue.SimpleQueue()
         self.exceptions = 0
         self.steps = 0
+        self._wall0 = time.perf_counter()
+        self._sim0 = sim.time
+        self._publish(None)  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
     def start(self) -> None:

@@ -226,9 +226,7 @@ def parse_scene(
     defaults = HoldGains()
     hold = HoldGains(
         kp=Num(0.0, unit="N m/rad").check(ctx, ("hold", "kp"), hold_table.get("kp", defaults.kp)),
-        kd=Num(0.0, unit="N m s/rad").check(
-            ctx, ("hold", "kd"), hold_table.get("kd", defaults.kd)
-        ),
+        kd=Num(0.0, unit="N m s/rad").check(ctx, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
     )
 
     scene_kinds = kinds()
@@ -270,10 +268,7 @@ def parse_scene(
         raise ctx.fail(
             ("events",), f"must be a list of tables, got {show(raw_events)}", "[[events]] tables"
         )
-    events = [
-        _event(ec, ("events", i), item, duration)
-        for i, item in enumerate(raw_events)
-    ]
+    events = [_event(ec, ("events", i), item, duration) for i, item in enumerate(raw_events)]
     events.sort(key=lambda e: e.t)
     starts = [e.t for e in events if isinstance(e, StartWbmcEvent)]
     if starts:

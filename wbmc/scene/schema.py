@@ -331,7 +331,6 @@ def joint_list(ctx: Ctx, path: FieldPath, value: Any) -> tuple[str, ...]:
     return tuple(seen)
 
 
-
 # --------------------------------------------------------------------------------------
 # Attractor tables, from the classes' parameter metadata
 # --------------------------------------------------------------------------------------
@@ -406,6 +405,4 @@ def attractor_config(
     tbl = table(ctx, path, value, tuple(checkers))
     out = {key: checkers[key].check(ctx, (*path, key), tbl[key]) for key in checkers if key in tbl}
     enabled = out.pop("enabled", True)
-    return AttractorConfig(
-        name=name, enabled=enabled, params=out, listed=True, site=site, cls=cls
-    )
+    return AttractorConfig(name=name, enabled=enabled, params=out, listed=True, site=site, cls=cls)

@@ -1,0 +1,343 @@
+"""``wbmc playground``: COMAN live under the attractors, in the browser.
+
+Lifecycle and threads. Three kinds of thread, following :mod:`wbmc.loop`'s contract:
+
+- the loop thread (:class:`~wbmc.loop.SimLoop`) owns the simulation and streams ticks to Rerun
+  (:class:`~app.recording.Recorder` copies rows; its own thread sends them);
+- viser's callback threads run :class:`~app.playground.commands.Commands`: validate, queue,
+  return;
+- the render thread (:meth:`Playground._render`) reads snapshots and alone writes the scene,
+  the status line, notices and GUI values the app sets itself; on a scene switch it rebuilds the
+  attractor panels and gizmos for the new scene's attractors.
+
+GUI handles are shared by every connected browser, so a control changed in one shows in all.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import viser
+
+from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices
+from app.playground.panels import AttractorPanels, GuiSync
+from app.playground.render import Gizmos, Renderer
+from app.scene_view import Overlays, RobotView, setup_stage
+from wbmc.loop import SimLoop, Snapshot
+from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_scene
+from wbmc.sim import Simulation, StepResult
+
+log = logging.getLogger(__name__)
+
+RerunMode = Literal["embedded", "external", "off"]
+
+
+@dataclass
+class PlaygroundConfig:
+    """Command-line options of the playground."""
+
+    host: str = "127.0.0.1"
+    port: int = 8080
+    scene: str = "stand"
+    rerun: RerunMode = "embedded"
+    rerun_url: str = "rerun+http://127.0.0.1:9876/proxy"  # for rerun = "external"
+    rerun_grpc_port: int | None = 9876
+    rerun_web_port: int | None = 9090
+    save_rrd: Path | None = None
+    rerun_memory_limit: str = "256MiB"  # the Rerun server's buffer for late viewers
+    log_rate_hz: float = 50.0
+    render_hz: float = 40.0
+    pacing: Literal["realtime", "fast"] = "realtime"
+    scenes_dir: Path = SCENES_DIR
+
+
+class Playground:
+    """The web app: a viser server, the simulation loop, Rerun, and the GUI between them."""
+
+    def __init__(self, config: PlaygroundConfig | None = None) -> None:
+        self.cfg = config or PlaygroundConfig()
+        scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)
+        sim = simulation_from_scene(load_scene(scene_path))
+        self.joint_names = sim.coman.joint_names
+        self._robot_model = sim.model
+        self._start_names = tuple(a.name for a in sim.attractors)
+        self.recorder: Any = None
+        self.rerun_urls: Any = None
+        self.notices = Notices()
+        self.sync = GuiSync()
+        self._stop = threading.Event()
+        self._render_thread: threading.Thread | None = None
+        self._last_serial = -1
+        self._last_resets = -1
+        self.server: viser.ViserServer | None = None
+        self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self._on_step)
+        self.commands = Commands(self.loop, self.notices, scene_path, self.cfg.scenes_dir)
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        self._start_rerun()
+        self.server = viser.ViserServer(host=self.cfg.host, port=self.cfg.port, verbose=False)
+        self.server.gui.configure_theme(control_width="large", dark_mode=False)
+        setup_stage(self.server)
+        self.robot = RobotView(self.server, self._robot_model)
+        self.overlays = Overlays(self.server)
+        self._build_gui()
+        for info in self.robot.geom_info:  # click a link to push it
+
+            @self.robot.geoms[info.node].on_click
+            def _(event: Any, body: str = info.body) -> None:
+                self._on_robot_click(body, event.ray_direction)
+
+        self.loop.start()
+        self._render_thread = threading.Thread(target=self._render, name="wbmc-render", daemon=True)
+        self._render_thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.loop.stop()
+        if self._render_thread is not None:
+            self._render_thread.join(2.0)
+        if self.recorder is not None:
+            try:
+                self.recorder.close()
+            except Exception as exc:  # never hang the shutdown on the recorder
+                log.warning("closing the recorder: %s", exc)
+        if self.server is not None:
+            self.server.stop()
+
+    @property
+    def url(self) -> str:
+        assert self.server is not None
+        return f"http://{self.cfg.host}:{self.server.get_port()}"
+
+    @property
+    def scene_path(self) -> Path:
+        return self.commands.scene_path
+
+    # ------------------------------------------------------------------ rerun
+    def _start_rerun(self) -> None:
+        if self.cfg.rerun == "off" and self.cfg.save_rrd is None:
+            return
+        from app.recording import Recorder
+
+        self.recorder = Recorder(self.joint_names, self._start_names, rate_hz=self.cfg.log_rate_hz)
+        if self.cfg.save_rrd is not None:
+            self.recorder.save(self.cfg.save_rrd)
+        if self.cfg.rerun == "embedded":
+            self.rerun_urls = self.recorder.serve(
+                host=self.cfg.host,
+                grpc_port=self.cfg.rerun_grpc_port,
+                web_port=self.cfg.rerun_web_port,
+                server_memory_limit=self.cfg.rerun_memory_limit,
+            )
+        elif self.cfg.rerun == "external":
+            self.recorder.connect_grpc(self.cfg.rerun_url)
+
+    def _on_step(self, sim: Simulation, res: StepResult) -> None:
+        """In the loop thread: stream the tick to Rerun (decimated by the recorder). A scene
+        with another attractor set gets the recorder's channels rebuilt first."""
+        rec = self.recorder
+        if rec is None:
+            return
+        if tuple(res.out.tau_attractors) != rec.attractor_names:
+            rec.set_attractors(tuple(res.out.tau_attractors))
+        if rec.wants(res.state.time):
+            from wbmc.measures import measures
+
+            rec.log_tick(
+                res.state.time, res.out, res.state.q_joints, measures(res.state), res.pushes
+            )
+
+    # ------------------------------------------------------------------ commands (any thread)
+    def notify(self, title: str, body: str) -> None:
+        """Tell every connected browser (and the status line) what happened."""
+        self.notices.add(title, body)
+
+    def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> bool:
+        return self.commands.set_attractor(name, field, value, check=check)
+
+    def push(self, direction_deg: float, magnitude_n: float, duration_s: float) -> bool:
+        return self.commands.push(direction_deg, magnitude_n, duration_s)
+
+    def push_body(self, body: str, direction: Any, magnitude_n: float, duration_s: float) -> bool:
+        return self.commands.push_body(body, direction, magnitude_n, duration_s)
+
+    def set_target(self, site: str, position: Any) -> bool:
+        """Move a hand target (its EEff switched on); a refused one puts the gizmo back."""
+        return self.gizmos.set_target(f"ee_{site}", position)
+
+    def release_target(self, site: str) -> None:
+        self.gizmos.release(f"ee_{site}")
+
+    def load_scene(self, name: str) -> bool:
+        if self.commands.load_scene(name):
+            return True
+        if self.server is not None:  # show the scene still running again
+            self.sync.write(lambda: setattr(self.gui_scene, "value", self.scene_path.stem))
+        return False
+
+    def _on_robot_click(self, body: str, ray_direction: tuple[float, float, float]) -> None:
+        """A click on the robot pushes the clicked body away from the viewer, horizontally."""
+        if not self.gui_click_push.value:
+            return
+        d = np.array(ray_direction, dtype=float)
+        d[2] = 0.0
+        self.push_body(body, d, self.gui_push_mag.value, self.gui_push_dur.value)
+
+    # ------------------------------------------------------------------ GUI
+    @property
+    def gui_weight(self) -> dict[str, Any]:
+        return self.panels.weight
+
+    @property
+    def gui_enabled(self) -> dict[str, Any]:
+        return self.panels.enabled
+
+    @property
+    def gui_params(self) -> dict[tuple[str, str], Any]:
+        return self.panels.params
+
+    def _build_gui(self) -> None:
+        assert self.server is not None
+        gui, on = self.server.gui, self.sync.on_update
+        self.gui_status = gui.add_markdown("starting ...")
+        loop = self.loop
+        with gui.add_folder("Simulation"):
+            names = self.commands.scene_names()
+            self.gui_scene = gui.add_dropdown("scene", names, initial_value=self.scene_path.stem)
+            on(self.gui_scene, self.load_scene)
+            self.gui_pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.gui_resume = gui.add_button("Resume", icon=viser.Icon.PLAYER_PLAY)
+            self.gui_step = gui.add_button("Step 10 ms", icon=viser.Icon.PLAYER_SKIP_FORWARD)
+            self.gui_reset = gui.add_button("Reset scene", icon=viser.Icon.REFRESH, color="red")
+            self.gui_pause.on_click(lambda _: loop.pause())
+            self.gui_resume.on_click(lambda _: loop.resume())
+            self.gui_step.on_click(lambda _: loop.step_once(10))
+            self.gui_reset.on_click(lambda _: loop.reset())
+        with gui.add_folder("Push the torso"):
+            self.gui_push_mag = gui.add_slider("force [N]", 0.0, 200.0, 1.0, 40.0)
+            self.gui_push_dur = gui.add_slider("duration [s]", 0.01, 1.0, 0.01, 0.1)
+            self.gui_push = gui.add_button_group("push", tuple(PUSH_DIRECTIONS))
+
+            @self.gui_push.on_click
+            def _(_event: Any) -> None:
+                label = self.gui_push.value
+                self.push(PUSH_DIRECTIONS[label], self.gui_push_mag.value, self.gui_push_dur.value)
+
+            self.gui_click_push = gui.add_checkbox(
+                "click the robot to push it", True, hint="pushes the clicked link, away from you"
+            )
+        snap = self.loop.snapshot()
+        self.panels = AttractorPanels(self.server, self.loop, self.commands, self.sync)
+        self.panels.build(snap.attractors)
+        self.gizmos = Gizmos(self.server, self.commands, self.panels, self.sync)
+        with gui.add_folder("Hand targets"):
+            gui.add_markdown("Drag a gizmo to switch that hand's EEff on; release it here.")
+            for site in ("l_wrist", "r_wrist"):
+                button = gui.add_button(f"Release {'left' if site[0] == 'l' else 'right'} hand")
+                button.on_click(lambda _, s=site: self.release_target(s))
+        if snap.overlay is not None:
+            self.gizmos.build(snap.attractors, snap.overlay.sites)
+        self.renderer = Renderer(self.server, self.robot, self.overlays, self.gizmos, self.commands)
+        self.renderer.status = self.gui_status
+        with gui.add_folder("Live plots"):
+            self.gui_plot = gui.add_uplot(
+                data=(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
+                series=(
+                    {"label": "t [s]"},
+                    {"label": "E/100", "stroke": "#1f77b4"},
+                    {"label": "|Mv|", "stroke": "#2ca02c"},
+                    {"label": "|h_lin|", "stroke": "#d4a017"},
+                    {"label": "|h_ang|", "stroke": "#ff7f0e"},
+                ),
+                title="effort and momenta (last 10 s)",
+                aspect=1.6,
+            )
+            if self.rerun_urls is not None:
+                gui.add_markdown(
+                    f"Per-attractor torques in Rerun: [open full size]({self.rerun_urls.web})"
+                )
+                self.gui_rerun = gui.add_html(
+                    f'<iframe src="{self.rerun_urls.web}" '
+                    'style="width:100%;height:460px;border:0" title="Rerun"></iframe>'
+                )
+            elif self.cfg.rerun == "external":
+                gui.add_markdown(f"Streaming to the Rerun viewer at `{self.cfg.rerun_url}`.")
+        self.renderer.plot = self.gui_plot
+        with gui.add_folder("Overlays"):
+            self.renderer.show_overlays = gui.add_checkbox("CoM, support polygon, CoP", True)
+            self.renderer.show_contacts = gui.add_checkbox("contact points", True)
+        self._last_resets = snap.resets
+
+    # ------------------------------------------------------------------ the render thread
+    def _render(self) -> None:
+        period = 1.0 / self.cfg.render_hz
+        last_plot = 0.0
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            try:
+                self._deliver_notices()
+                snap = self.loop.snapshot()
+                if snap.resets != self._last_resets:
+                    self._after_reset(snap)
+                    self._last_resets = snap.resets  # after the GUI shows the new scene
+                if snap.serial != self._last_serial:
+                    self._last_serial = snap.serial
+                    self.renderer.draw(snap)
+                    if t0 - last_plot > 0.2:
+                        self.renderer.update_plot()
+                        last_plot = t0
+            except Exception as exc:  # the page must keep updating
+                log.exception("render: %s", exc)
+            time.sleep(max(0.0, period - (time.perf_counter() - t0)))
+
+    def _after_reset(self, snap: Snapshot) -> None:
+        """A reset or a scene switch: rebuild the panels and gizmos when the attractor set
+        changed, else show the scene's values again."""
+        names = tuple(a.name for a in snap.attractors)
+        if names != self.panels.names:
+            self.panels.build(snap.attractors)
+            if snap.overlay is not None:
+                self.gizmos.build(snap.attractors, snap.overlay.sites)
+        else:
+            self.panels.refresh(snap.attractors)
+        self.gizmos.put_all_back()
+        self.renderer.clear_plot()
+        stem = self.scene_path.stem
+        if self.gui_scene.value != stem:
+            self.sync.write(lambda: setattr(self.gui_scene, "value", stem))
+
+    def _deliver_notices(self) -> None:
+        for title, body in self.loop.notices():
+            self.notices.add(title, body)
+        pending = self.notices.take()
+        if not pending or self.server is None:
+            return
+        for client in self.server.get_clients().values():
+            for title, body in pending:
+                try:
+                    client.add_notification(title, body, auto_close_seconds=6.0, color="red")
+                except Exception:  # a client that just left
+                    pass
+
+
+def main_playground(cfg: PlaygroundConfig) -> int:
+    app = Playground(cfg)
+    app.start()
+    print(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+    if app.rerun_urls is not None:
+        print(f"  Rerun viewer: {app.rerun_urls.web}")
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.stop()
+    return 0
