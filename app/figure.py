@@ -25,6 +25,19 @@ def channel_label(name: str) -> str:
     return "GC" if name == "gc" else label_of(name)
 
 
+def torque_channels(arrays: dict[str, np.ndarray], j: int) -> list[str]:
+    """The torque channels panel (a) draws for joint ``j``: GC and every attractor with a
+    nonzero torque there (``tau_<name>`` arrays of a trace; the total is left out)."""
+    names = []
+    for key in arrays:
+        if not key.startswith("tau_") or key == "tau_total":
+            continue
+        name = key[4:]
+        if name == "gc" or np.any(arrays[key][:, j]):
+            names.append(name)
+    return names
+
+
 def paper_figure(
     arrays: dict[str, np.ndarray],
     joint_names: tuple[str, ...],
@@ -41,13 +54,8 @@ def paper_figure(
     j = joint_names.index(joint)
     fig, axes = plt.subplots(3, 2, figsize=(11, 9), sharex=True)
     ax = axes[0, 0]
-    for key in arrays:
-        if not key.startswith("tau_") or key == "tau_total":
-            continue
-        name = key[4:]
-        series = arrays[key][:, j]
-        if name != "gc" and not np.any(series):
-            continue
+    for name in torque_channels(arrays, j):
+        series = arrays[f"tau_{name}"][:, j]
         ax.plot(t, series, color=channel_color(name), label=channel_label(name), lw=1.2)
     ax.set_ylabel(f"{joint} torque [N m]")
     ax.set_title("(a) torque per attractor")

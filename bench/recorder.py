@@ -28,8 +28,9 @@ from app.recording import Recorder
 from wbmc.controller import ControlOutput
 from wbmc.measures import Measures
 from wbmc.model import JOINT_NAMES, load_mujoco
+from wbmc.sim import default_attractors
 
-ATTRACTORS = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "ee_l_wrist", "ee_r_wrist")
+ATTRACTORS = tuple(a.name for a in default_attractors())  # every registered one
 CONTROL_HZ = 1000
 RATE_HZ = 100.0
 

@@ -29,6 +29,7 @@ from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices
 from app.playground.panels import AttractorPanels, GuiSync
 from app.playground.render import Gizmos, Renderer
 from app.scene_view import Overlays, RobotView, setup_stage
+from wbmc.attractors import site_class
 from wbmc.loop import SimLoop, Snapshot
 from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, StepResult
@@ -169,11 +170,12 @@ class Playground:
         return self.commands.push_body(body, direction, magnitude_n, duration_s)
 
     def set_target(self, site: str, position: Any) -> bool:
-        """Move a hand target (its EEff switched on); a refused one puts the gizmo back."""
-        return self.gizmos.set_target(f"ee_{site}", position)
+        """Move the target of the end effector on ``site`` (switched on); a refused one puts
+        the gizmo back."""
+        return self.gizmos.set_target(f"{site_class().kind}_{site}", position)
 
     def release_target(self, site: str) -> None:
-        self.gizmos.release(f"ee_{site}")
+        self.gizmos.release(f"{site_class().kind}_{site}")
 
     def load_scene(self, name: str) -> bool:
         if self.commands.load_scene(name):
@@ -236,12 +238,9 @@ class Playground:
         snap = self.loop.snapshot()
         self.panels = AttractorPanels(self.server, self.loop, self.commands, self.sync)
         self.panels.build(snap.attractors)
-        self.gizmos = Gizmos(self.server, self.commands, self.panels, self.sync)
-        with gui.add_folder("Hand targets"):
+        with gui.add_folder("Hand targets") as targets:
             gui.add_markdown("Drag a gizmo to switch that hand's EEff on; release it here.")
-            for site in ("l_wrist", "r_wrist"):
-                button = gui.add_button(f"Release {'left' if site[0] == 'l' else 'right'} hand")
-                button.on_click(lambda _, s=site: self.release_target(s))
+        self.gizmos = Gizmos(self.server, self.commands, self.panels, self.sync, targets)
         if snap.overlay is not None:
             self.gizmos.build(snap.attractors, snap.overlay.sites)
         self.renderer = Renderer(self.server, self.robot, self.overlays, self.gizmos, self.commands)

@@ -22,16 +22,29 @@ from app.scene_view import Overlays, RobotView
 from wbmc.loop import AttractorView, Snapshot
 
 DRAG_HOLD_S = 1.0  # a gizmo dragged this recently is the user's, not the scene's
+SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
+
+
+def site_name(site: str) -> str:
+    return SITE_NAMES.get(site, site)
 
 
 class Gizmos:
     """One drag gizmo per end effector with a position target (its target, or at its site
-    while off); rebuilt with the panels on a scene switch."""
+    while off), and its "Release" button in ``folder``; rebuilt with the panels on a scene
+    switch."""
 
     def __init__(
-        self, server: viser.ViserServer, commands: Commands, panels: AttractorPanels, sync: GuiSync
+        self,
+        server: viser.ViserServer,
+        commands: Commands,
+        panels: AttractorPanels,
+        sync: GuiSync,
+        folder: Any,
     ) -> None:
         self.server = server
+        self.folder = folder
+        self._buttons: list[Any] = []
         self.commands = commands
         self.panels = panels
         self.sync = sync
@@ -45,12 +58,19 @@ class Gizmos:
         for name in list(self.handles):
             self.handles.pop(name).remove()
             self.server.scene.remove_by_name(f"/targets/{self.sites[name]}/ball")
+        for button in self._buttons:
+            button.remove()
+        self._buttons.clear()
         self.sites.clear()
         for view in views:
             site = view.values.get("site")
             if not site or "target" not in view.values or site not in sites:
                 continue
             self._add(view, site, sites[site])
+            with self.folder:
+                button = self.server.gui.add_button(f"Release {site_name(site)}")
+            button.on_click(lambda _, n=view.name: self.release(n))
+            self._buttons.append(button)
 
     def _add(self, view: AttractorView, site: str, site_pos: np.ndarray) -> None:
         enabled = bool(view.values["enabled"])
@@ -133,7 +153,7 @@ class Gizmos:
 class Renderer:
     """Draws a snapshot: robot, overlays, gizmos, status line and the live plot."""
 
-    PLOT_KEYS = ("t", "effort", "mom_j", "lin", "ang")
+    PLOT_KEYS = ("t", "effort", "momentum_joint", "momentum_linear", "momentum_angular")
 
     def __init__(
         self,
