@@ -1,7 +1,9 @@
 """Time the WBMC control tick and its parts next to one ``mj_step`` of the same model.
 
 COMAN in double support at `stand`, slightly moving, every attractor on, both hand targets
-active. Prints a table of medians; ``--json`` prints one JSON object as the last line.
+active. ``tick`` is the controller's one call (:class:`wbmc.controller.WbmcController`:
+state, every attractor, Eq. 1, limits, the finiteness check). Prints a table of medians;
+``--json`` prints one JSON object as the last line.
 Figures are ratios to ``mj_step`` measured in the same run (the machine is shared).
 
     python bench/controller.py [--repeat 2000] [--json]
@@ -73,13 +75,21 @@ def main() -> None:
     assert len(state.contacts) == 2, state.contacts
     n = coman.n
 
-    def full_tick() -> None:
+    def state_and_eq1() -> None:
         s = sim.read_state()
         compute_torques(s, atts)
 
+    d = sim.data
+    q, v = coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel)
+    contacts, touching = sim.contacts.touching(d), sim.contacts.touching(d)
+
+    def controller_call() -> None:  # the tick the simulation runs: WbmcController's one call
+        sim.controller(q, v, contacts, sim.time, touching=touching)
+
     fig: dict[str, float] = {}
     fig["mj_step_us"] = mj_step_us(coman.mj, sim.data, args.repeat)
-    fig["tick_us"] = median_us(full_tick, args.repeat)
+    fig["tick_us"] = median_us(controller_call, args.repeat)
+    fig["state_and_eq1_us"] = median_us(state_and_eq1, args.repeat)
     fig["state_us"] = median_us(sim.read_state, args.repeat)
     fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)
     fig["gc_eq2_us"] = median_us(lambda: projector_eq2(state.jc, n) @ state.h, args.repeat)

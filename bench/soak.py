@@ -76,10 +76,13 @@ from browser import (  # noqa: E402
 
 from app.playground import (  # noqa: E402
     PUSH_DIRECTIONS,
-    WEIGHT_LOG10_RANGE,
     Playground,
     PlaygroundConfig,
 )
+from wbmc.attractors import Attractor  # noqa: E402
+
+_WEIGHT = next(p for p in Attractor.params() if p.name == "weight")
+WEIGHT_LOG10_RANGE = tuple(math.log10(x) for x in _WEIGHT.gui_range)  # the weight slider's
 from wbmc.scene import list_scenes  # noqa: E402
 
 log = logging.getLogger("soak")
@@ -223,7 +226,7 @@ class LogCounter(logging.Handler):
                 print(f"[soak] ERROR logged in {record.threadName}: {msg[:200]}", flush=True)
             elif record.levelno >= logging.WARNING:
                 self.warnings[f"{record.name}: {msg[:70]}"] += 1
-            elif record.name == "app.playground" and record.args:
+            elif record.name.startswith("app.playground") and record.args:
                 title = str(record.args[0])
                 if title.endswith("refused"):
                     self.total_refusals += 1
@@ -383,11 +386,11 @@ class Shared:
 
 
 def instrument_set_attractor(shared: Shared) -> None:
-    """Wrap ``Playground.set_attractor`` on the instance (the GUI callbacks look it up on
-    ``self`` at call time): count calls per thread, and calls from the render thread (the
-    app's own GUI writes are meant to be skipped while ``_syncing``)."""
+    """Wrap ``Commands.set_attractor`` on the app's instance (the GUI callbacks look it up at
+    call time): count calls per thread, and calls from the render thread (the app's own GUI
+    writes are meant to be skipped while it writes)."""
     app = shared.app
-    original = app.set_attractor
+    original = app.commands.set_attractor
 
     def counted(*args: Any, **kwargs: Any) -> bool:
         shared.calls.n = getattr(shared.calls, "n", 0) + 1
@@ -398,7 +401,7 @@ def instrument_set_attractor(shared: Shared) -> None:
             )
         return original(*args, **kwargs)
 
-    app.set_attractor = counted  # type: ignore[method-assign]
+    app.commands.set_attractor = counted  # type: ignore[method-assign]
 
 
 def find_button(app: Playground, label: str) -> Any | None:
@@ -537,8 +540,10 @@ class Client(threading.Thread):
         old = handle.value
         changes = not same(old, viser_value(old, value))
         before = getattr(self.sh.calls, "n", 0)
+        refusals = self.sh.logs.refusals_of(threading.get_ident())
         handle.value = value
-        if track and changes and getattr(self.sh.calls, "n", 0) == before:
+        refused = self.sh.logs.refusals_of(threading.get_ident()) > refusals
+        if track and changes and not refused and getattr(self.sh.calls, "n", 0) == before:
             self.sh.stats.add("dropped_updates")
             self.sh.stats.note(
                 "a GUI change never reached set_attractor", f"{handle.label!r} = {value!r}"

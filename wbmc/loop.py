@@ -14,8 +14,7 @@ The thread contract (every front end follows it):
 - **The loop never calls the UI.** What the loop has to tell the user is in the snapshot
   (``status``, ``error``) or in the notices queue (:meth:`SimLoop.notices`), which the UI
   drains in its own thread.
-- **Callbacks in the loop thread** (``on_step``, ``on_reset``) must not block (no network, no
-  UI calls).
+- **A callback in the loop thread** (``on_step``) must not block (no network, no UI calls).
 
 Pacing: ``"realtime"`` keeps sim time on wall time (sleeping between batches, never trying to
 catch up more than ``max_lag_s``); ``"fast"`` steps as fast as the machine allows.
@@ -127,7 +126,6 @@ class SimLoop:
         sim: the simulation (owned by the loop from now on).
         pacing: ``"realtime"`` or ``"fast"``.
         on_step: called in the loop thread after each step with (sim, result), e.g. a logger.
-        on_reset: called in the loop thread after each reset or simulation swap.
         publish_hz: how often the snapshot is refreshed.
         max_lag_s: in real time, how far behind wall time the loop may fall and still catch
             up (a stall of the thread longer than this is dropped: the RTF shows it).
@@ -139,14 +137,12 @@ class SimLoop:
         *,
         pacing: Pacing = "realtime",
         on_step: Callable[[Simulation, StepResult], None] | None = None,
-        on_reset: Callable[[Simulation], None] | None = None,
         publish_hz: float = 60.0,
         max_lag_s: float = 0.25,
     ) -> None:
         self.sim = sim
         self.pacing = pacing
         self.on_step = on_step
-        self.on_reset = on_reset
         self.publish_period = 1.0 / publish_hz
         self.max_lag_s = max_lag_s
         self._requests: queue.Queue[tuple[Request, threading.Event | None, list]] = queue.Queue()
@@ -261,8 +257,6 @@ class SimLoop:
         self._rtf_window.clear()
         self._wall0 = time.perf_counter()
         self._sim0 = self.sim.time
-        if self.on_reset is not None:
-            self.on_reset(self.sim)
         self._publish(None)
 
     def _drain_requests(self) -> None:

@@ -62,18 +62,6 @@ class TimedEvent(Protocol):
 
 
 @dataclass
-class ScheduledEvent:
-    """A :class:`TimedEvent` from a function, for events made in code."""
-
-    t: float
-    action: Callable[[Simulation], None]
-    label: str = ""
-
-    def apply(self, sim: Simulation) -> None:
-        self.action(sim)
-
-
-@dataclass
 class StepResult:
     state: RobotState
     out: ControlOutput
@@ -320,7 +308,6 @@ __all__ = [
     "Hold",
     "HoldGains",
     "Push",
-    "ScheduledEvent",
     "SimStatus",
     "Simulation",
     "StepResult",

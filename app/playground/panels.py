@@ -107,8 +107,9 @@ class AttractorPanels:
                             enabled[view.name] = handle
                         else:
                             params[(view.name, p.name)] = handle
-        self.weight, self.enabled, self.params = weight, enabled, params
-        self._names = tuple(v.name for v in views)
+        with self._lock:  # callbacks on viser's threads look handles up
+            self.weight, self.enabled, self.params = weight, enabled, params
+            self._names = tuple(v.name for v in views)
 
     def _control(self, p: Param, value: Any) -> Any:
         gui = self.server.gui
@@ -163,13 +164,15 @@ class AttractorPanels:
         self.sync.write(write)
 
     def _handle(self, name: str, field: str) -> Any:
-        if field == "weight":
-            return self.weight.get(name)
-        if field == "enabled":
-            return self.enabled.get(name)
-        return self.params.get((name, field))
+        with self._lock:
+            if field == "weight":
+                return self.weight.get(name)
+            if field == "enabled":
+                return self.enabled.get(name)
+            return self.params.get((name, field))
 
     def show_enabled(self, name: str, on: bool) -> None:
-        handle = self.enabled.get(name)
+        """Show an attractor switched on or off (any thread)."""
+        handle = self._handle(name, "enabled")
         if handle is not None:
             self.sync.write(lambda: setattr(handle, "value", bool(on)))

@@ -220,6 +220,7 @@ def _param_of(f: dataclasses.Field) -> Param:
 
 
 _REGISTRY: dict[str, type[Attractor]] = {}
+_PARAMS: dict[type, tuple[Param, ...]] = {}  # each class's resolved parameters
 
 
 @dataclass
@@ -274,8 +275,13 @@ class Attractor(ABC):
 
     @classmethod
     def params(cls) -> tuple[Param, ...]:
-        """Every parameter (``weight`` and ``enabled`` first), with its metadata."""
-        return tuple(_param_of(f) for f in dataclasses.fields(cls) if _is_param(cls, f))
+        """Every parameter (``weight`` and ``enabled`` first), with its metadata (resolved once
+        per class)."""
+        found = _PARAMS.get(cls)
+        if found is None:
+            found = tuple(_param_of(f) for f in dataclasses.fields(cls) if _is_param(cls, f))
+            _PARAMS[cls] = found
+        return found
 
     @classmethod
     def own_params(cls) -> tuple[Param, ...]:

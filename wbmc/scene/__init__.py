@@ -15,7 +15,6 @@ from wbmc.controller import HoldGains
 from wbmc.scene.build import coman_for, simulation_from_scene, site_positions
 from wbmc.scene.events import (
     EVENT_TYPES,
-    Event,
     HoldEvent,
     MoveTargetEvent,
     PushEvent,
@@ -48,7 +47,6 @@ __all__ = [
     "EVENT_TYPES",
     "SCENES_DIR",
     "AttractorConfig",
-    "Event",
     "HoldEvent",
     "HoldGains",
     "ModelInfo",

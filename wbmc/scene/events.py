@@ -221,6 +221,3 @@ class HoldEvent(SceneEvent):
     @property
     def label(self) -> str:
         return f"hold {', '.join(self.joints)} for {self.duration} s"
-
-
-Event = SceneEvent

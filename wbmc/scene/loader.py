@@ -52,7 +52,7 @@ from wbmc.attractors import Attractor, attractor_class, kinds, site_class
 from wbmc.controller import HoldGains
 from wbmc.gravity import GC_METHODS
 from wbmc.model import DEFAULT_EFFORT_LIMIT, HAND_SITES, REPO_ROOT
-from wbmc.scene.events import EVENT_TYPES, Event, EventContext, StartWbmcEvent
+from wbmc.scene.events import EVENT_TYPES, EventContext, SceneEvent, StartWbmcEvent
 from wbmc.scene.schema import (
     AttractorConfig,
     Ctx,
@@ -75,7 +75,7 @@ SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
 
 
-def _event(ec: EventContext, path: FieldPath, value: Any, duration: float) -> Event:
+def _event(ec: EventContext, path: FieldPath, value: Any, duration: float) -> SceneEvent:
     """One ``[[events]]`` table: its type's class parses the rest."""
     ctx = ec.ctx
     if not isinstance(value, Mapping):
@@ -128,7 +128,7 @@ class Scene:
     hold: HoldGains = field(default_factory=HoldGains)
     attractors: dict[str, AttractorConfig] = field(default_factory=dict)
     end_effectors: dict[str, AttractorConfig] = field(default_factory=dict)
-    events: tuple[Event, ...] = ()
+    events: tuple[SceneEvent, ...] = ()
     path: Path | None = None
     source: str = "<scene>"
     model_joints: tuple[str, ...] = ()
