@@ -1,4 +1,10 @@
-"""``wbmc``: the project's command line (subcommands import their dependencies lazily)."""
+"""``wbmc``: the project's command line (subcommands import their dependencies lazily).
+
+Exit codes: 0 done; 1 the robot fell or the simulation diverged (metrics written); 2 bad
+input (the message names the field or flag); 3 an internal error (a bug: one line here, the
+traceback in ``wbmc-error.log`` of the output folder or the working directory). Never a
+traceback on the terminal.
+"""
 
 from __future__ import annotations
 
@@ -21,23 +27,55 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+EXIT_OK, EXIT_FELL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
+    """Report a bug in one line; the traceback goes to a file, not the terminal."""
+    import traceback
+
+    text = "".join(traceback.format_exception(exc))
+    where = "not written"
+    for base in (folder, Path.cwd()):
+        if base is None:
+            continue
+        try:
+            path = base / "wbmc-error.log"
+            path.write_text(text)
+            where = str(path)
+            break
+        except OSError:
+            continue
+    print(
+        f"wbmc {cmd}: internal error: {type(exc).__name__}: {exc} (traceback: {where}); "
+        "please report it",
+        file=sys.stderr,
+    )
+    return EXIT_INTERNAL
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from wbmc.scene import SceneError
 
+    out = Path(args.out)
     try:
         from app.headless import run_scene
 
         metrics = run_scene(
             args.scene,
-            Path(args.out),
+            out,
             duration=args.duration,
             progress=not args.quiet,
             rate_hz=args.log_rate,
         )
     except (SceneError, FileNotFoundError, ValueError) as exc:
         print(f"wbmc run: error: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("wbmc run: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
+        return _internal_error("run", exc, out if out.is_dir() else None)
     status = "FELL" if metrics["fell"] else ("DIVERGED" if metrics["diverged"] else "ok")
     print(
         f"{metrics['scene']}: {status}, {metrics['sim_time_s']:.2f} s simulated in "
@@ -46,13 +84,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     for name in ("recording.rrd", "metrics.json", "figure.png"):
         print(f"  wrote {out / name}")
-    return 1 if (metrics["fell"] or metrics["diverged"]) else 0
+    if metrics.get("rerun_rows_dropped"):
+        print(f"  warning: {metrics['rerun_rows_dropped']} recording rows dropped (slow disk)")
+    return EXIT_FELL if (metrics["fell"] or metrics["diverged"]) else EXIT_OK
 
 
 def _cmd_playground(args: argparse.Namespace) -> int:
+    from app.headless import check_log_rate
     from app.playground import PlaygroundConfig, main_playground
     from wbmc.scene import SceneError
 
+    try:
+        check_log_rate(args.log_rate)
+        for flag, port in (
+            ("--port", args.port),
+            ("--rerun-grpc-port", args.rerun_grpc_port),
+            ("--rerun-web-port", args.rerun_web_port),
+        ):
+            if not 1 <= port <= 65535:
+                raise ValueError(f"{flag}: must be a port number in [1, 65535], got {port}")
+    except ValueError as exc:
+        print(f"wbmc playground: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     cfg = PlaygroundConfig(
         host=args.host,
         port=args.port,
@@ -64,12 +117,15 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         save_rrd=Path(args.save_rrd) if args.save_rrd else None,
         log_rate_hz=args.log_rate,
         rerun_memory_limit=args.rerun_memory_limit,
+        allowed_origins=tuple(args.allow_origin),
     )
     try:
         return main_playground(cfg)
     except (SceneError, FileNotFoundError, OSError, ValueError) as exc:
         print(f"wbmc playground: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
+        return _internal_error("playground", exc, None)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -109,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--rerun-memory-limit",
         default="256MiB",
         help="how much the embedded Rerun server buffers for late viewers (oldest dropped)",
+    )
+    pg.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="also accept websocket connections from pages of this origin (e.g. "
+        "http://myhost:8080 behind a proxy); repeatable. The page's own origin is always "
+        "accepted, every other one refused",
     )
     pg.set_defaults(func=_cmd_playground)
     return parser

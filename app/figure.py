@@ -87,7 +87,7 @@ def paper_figure(
             ax.axvline(wbmc_start, color="gray", ls=":", lw=0.8)
     for ax in axes[-1]:
         ax.set_xlabel("sim time [s]")
-    fig.suptitle(title)
+    fig.suptitle(title, parse_math=False)  # a scene's text is shown as it is
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)

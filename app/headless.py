@@ -16,8 +16,29 @@ import numpy as np
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
 from wbmc.scene import Scene, load_scene, resolve_scene, simulation_from_scene
-from wbmc.sim import Simulation
+from wbmc.sim import MAX_DURATION_S, Simulation
 from wbmc.trace import Trace
+
+MAX_LOG_RATE_HZ = 1000.0  # no more rows than control ticks
+
+
+def check_log_rate(rate_hz: float) -> None:
+    if not (np.isfinite(rate_hz) and 0 < rate_hz <= MAX_LOG_RATE_HZ):
+        raise ValueError(
+            f"--log-rate: must be a finite number in (0, {MAX_LOG_RATE_HZ:g}] Hz, got {rate_hz}"
+        )
+
+
+def prepare_out_dir(out_dir: Path) -> Path:
+    """The output folder, created; a clear error when it cannot be (a file is in the way)."""
+    for part in (out_dir, *out_dir.parents):
+        if part.exists() and not part.is_dir():
+            raise ValueError(f"--out: {part} is a file, not a folder; name a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out: cannot create {out_dir}: {exc.strerror or exc}") from None
+    return out_dir
 
 
 def focus_joint(scene: Scene, joint_names: tuple[str, ...]) -> str:
@@ -92,19 +113,28 @@ def run_scene(
     from app.figure import paper_figure
     from app.recording import Recorder
 
+    check_log_rate(rate_hz)
     scene = load_scene(resolve_scene(scene_arg))
     sim = simulation_from_scene(scene)
+    dt = float(sim.model.opt.timestep)
+    total = float(scene.duration if duration is None else duration)
+    if duration is not None and not (np.isfinite(total) and 0 < total <= MAX_DURATION_S):
+        raise ValueError(
+            f"--duration: must be a finite number in (0, {MAX_DURATION_S:g}] s, got {duration}"
+        )
+    n_steps = int(round(total / dt))
+    if n_steps < 1:
+        what = "--duration" if duration is not None else f"{scene.source}: duration"
+        raise ValueError(
+            f"{what}: must be at least one timestep ({dt:g} s), got {total:g} s; "
+            f"allowed: [{dt:g}, {MAX_DURATION_S:g}] s"
+        )
     names = sim.coman.joint_names
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = prepare_out_dir(Path(out_dir))
     joint = focus_joint(scene, names)
     recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
     recorder.save(out_dir / "recording.rrd")
     trace = Trace(names, rate_hz=200.0)
-    total = float(scene.duration if duration is None else duration)
-    if not (np.isfinite(total) and total > 0):
-        raise ValueError(f"--duration must be a finite number > 0 s, got {duration}")
-    n_steps = int(round(total / sim.model.opt.timestep))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -133,10 +163,12 @@ def run_scene(
     finally:
         if bar is not None:
             bar.close()
-        recorder.close()
+        recorder_complete = recorder.close(timeout=30.0)
     wall = time.perf_counter() - wall0
     arrays = trace.arrays()
     metrics = run_metrics(sim, arrays, wall, joint)
+    metrics["rerun_rows_dropped"] = recorder.rows_dropped
+    metrics["recording_complete"] = bool(recorder_complete)
     jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)
     j = names.index(joint)
     thresholds = None

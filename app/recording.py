@@ -43,7 +43,7 @@ import tempfile
 import threading
 import time
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -298,6 +298,72 @@ def _stop_process(proc: subprocess.Popen[bytes], timeout: float = 5.0) -> None:
             proc.wait(timeout=timeout)
 
 
+_TMP_PREFIX = "wbmc-rerun-"
+
+
+def _prctl() -> Any:
+    """libc's prctl, looked up in the parent (the child between fork and exec only calls it)."""
+    import ctypes
+
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _prctl() if sys.platform.startswith("linux") else None
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the rerun child, before exec (Linux): SIGTERM when the parent dies, even by SIGKILL."""
+    if _PRCTL is not None:
+        _PRCTL(_PR_SET_PDEATHSIG, 15, 0, 0, 0)  # 15 = SIGTERM
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_tmpdirs(root: str | os.PathLike[str] | None = None) -> list[Path]:
+    """Remove the temp folders of rerun servers whose app is gone (killed with SIGKILL, which
+    leaves no chance to clean up); returns the folders removed."""
+    removed = []
+    for path in Path(root or tempfile.gettempdir()).glob(f"{_TMP_PREFIX}*"):
+        pid_text = path.name[len(_TMP_PREFIX) :].split("-", 1)[0]
+        if path.is_dir() and pid_text.isdigit() and not _pid_alive(int(pid_text)):
+            shutil.rmtree(path, ignore_errors=True)
+            removed.append(path)
+    return removed
+
+
+def _call_with_timeout(fn: Callable[[], object], timeout: float) -> bool:
+    """Run ``fn`` on a daemon thread; whether it returned within ``timeout`` s (a Rerun call
+    stuck on a dead sink must not hold up the caller)."""
+    done = threading.Event()
+    error: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            fn()
+        except BaseException as exc:  # reported below
+            error.append(exc)
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="wbmc-rerun-call", daemon=True).start()
+    finished = done.wait(timeout)
+    if error:
+        raise error[0]
+    return finished
+
+
 def _cleanup(proc_box: list[subprocess.Popen[bytes]], tmpdir: str | None) -> None:
     """Finalizer: stop the server child this recorder started and remove its temp dir."""
     for proc in proc_box:
@@ -325,6 +391,10 @@ class Recorder:
             synchronously inside :meth:`log_tick`.
         focus_joint: the joint of the blueprint's "paper figure" view.
         send_blueprint: send :func:`blueprint` whenever sinks are attached.
+        max_wait_s: how long :meth:`log_tick` may wait for a free buffer when every one waits
+            on a slow sink, before it drops the row (counted in :attr:`rows_dropped`). 0: never
+            wait (a real-time loop); the default suits offline runs, which record every row
+            unless the sink is stuck.
     """
 
     def __init__(
@@ -341,6 +411,7 @@ class Recorder:
         background: bool = True,
         focus_joint: str = "RKneeSag",
         send_blueprint: bool = True,
+        max_wait_s: float = 10.0,
     ) -> None:
         import pyarrow as pa
         import rerun as rr
@@ -363,6 +434,7 @@ class Recorder:
         self.focus_joint = focus_joint
         self._send_blueprint = send_blueprint
         self._max_wall_latency = max_wall_latency
+        self.max_wait_s = float(max_wait_s)
 
         self.stream: rr.RecordingStream = rr.RecordingStream(
             application_id, recording_id=recording_id
@@ -382,8 +454,12 @@ class Recorder:
         self._descriptor = rr.Scalars.descriptor_scalars()
         self._n_batches = 4 if background else 1
         self._batch: _Batch | None = None
+        self._stats_lock = threading.Lock()
+        self._rows_dropped = 0
+        self._send_started: float | None = None  # when the sender's current send began
+        self.stall_s = 2.0  # a send running longer than this: the stream is down or behind
         self._set_layout(self.attractor_names)
-        self._full: queue.Queue[_Batch | None] | None = None
+        self._full: queue.Queue[_Batch | Callable[[], None] | None] | None = None
         self._worker: threading.Thread | None = None
         if background:
             self._full = queue.Queue()
@@ -432,7 +508,27 @@ class Recorder:
         self._dispatch()
         self._set_layout(names)
         if self._sinks:
-            self._send_static()
+            self._run_on_sender(self._send_static)
+
+    def _run_on_sender(self, job: Callable[[], None]) -> None:
+        """Run ``job`` (rerun calls) on the sender thread, so the caller never waits on Rerun."""
+        if self._full is not None:
+            self._full.put(job)
+        else:
+            job()
+
+    @property
+    def rows_dropped(self) -> int:
+        """Rows not recorded because every buffer was waiting on a slow or stuck sink."""
+        with self._stats_lock:
+            return self._rows_dropped
+
+    @property
+    def stalled(self) -> bool:
+        """Whether a send has been blocked for more than ``stall_s`` (Rerun down or behind)."""
+        with self._stats_lock:
+            started = self._send_started
+        return started is not None and time.monotonic() - started > self.stall_s
 
     # ---------------------------------------------------------------- sinks
 
@@ -480,7 +576,8 @@ class Recorder:
             if _port_open(host, port):
                 raise OSError(f"port {port} on {host} is already in use")
         if self._tmpdir is None:
-            self._tmpdir = tempfile.mkdtemp(prefix="wbmc-rerun-")
+            remove_stale_tmpdirs()
+            self._tmpdir = tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-")
             self._finalizer.detach()
             self._finalizer = weakref.finalize(self, _cleanup, self._proc_box, self._tmpdir)
         env = rerun_cli_env(Path(self._tmpdir) / "config")
@@ -499,7 +596,13 @@ class Recorder:
         log_path = Path(self._tmpdir) / _SERVER_LOG
         with open(log_path, "wb") as log:
             proc = subprocess.Popen(
-                cmd, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT
+                cmd,
+                env=env,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                preexec_fn=_die_with_parent if _PRCTL is not None else None,
+                start_new_session=True,  # a Ctrl-C in the terminal goes to the app, which stops it
             )
         self._proc_box.append(proc)
         deadline = time.monotonic() + timeout
@@ -613,7 +716,17 @@ class Recorder:
             self._dispatch()
             batch = None
         if batch is None:
-            batch = self._batch = self._free.get()
+            try:
+                if self.max_wait_s > 0:
+                    batch = self._free.get(timeout=self.max_wait_s)
+                else:
+                    batch = self._free.get_nowait()
+            except queue.Empty:  # every buffer waits on the sender: drop the row
+                self._last_time = sim_time
+                with self._stats_lock:
+                    self._rows_dropped += 1
+                return False
+            self._batch = batch
             batch.n = 0
             batch.wall_start = time.perf_counter()
         self._last_time = sim_time
@@ -675,17 +788,24 @@ class Recorder:
     def _work(self) -> None:
         assert self._full is not None
         while True:
-            batch = self._full.get()
+            job = self._full.get()
             try:
-                if batch is None:
+                if job is None:
                     return
                 if self._error is None:
-                    self._send(batch)
+                    with self._stats_lock:
+                        self._send_started = time.monotonic()
+                    if isinstance(job, _Batch):
+                        self._send(job)
+                    else:
+                        job()
             except BaseException as exc:  # surfaced in the caller's thread
                 self._error = exc
             finally:
-                if batch is not None:
-                    batch.free.put(batch)
+                with self._stats_lock:
+                    self._send_started = None
+                if isinstance(job, _Batch):
+                    job.free.put(job)
                 self._full.task_done()
 
     def _raise_worker_error(self) -> None:
@@ -726,34 +846,50 @@ class Recorder:
             columns=rr.Arrows3D.columns(origins=origins, vectors=vectors).partition(lengths),
         )
 
-    def flush(self, timeout: float = 10.0) -> None:
-        """Send the buffered rows and wait (up to ``timeout`` s) until the sinks took them."""
+    def flush(self, timeout: float = 10.0) -> bool:
+        """Send the buffered rows and wait up to ``timeout`` s until the sinks took them.
+
+        Returns whether everything was sent in time (False: the sink is slow or down; the rows
+        are still queued)."""
         if self._closed:
-            return
+            return True
+        deadline = time.monotonic() + timeout
         self._dispatch()
         if self._full is not None:
-            self._full.join()
+            while self._full.unfinished_tasks:
+                if time.monotonic() > deadline:
+                    return False
+                time.sleep(0.005)
         self._raise_worker_error()
-        self.stream.flush(timeout_sec=timeout)
+        return _call_with_timeout(
+            lambda: self.stream.flush(timeout_sec=max(0.0, deadline - time.monotonic())),
+            max(0.0, deadline - time.monotonic()),
+        )
 
-    def close(self, timeout: float = 10.0) -> None:
+    def close(self, timeout: float = 10.0) -> bool:
         """Flush, stop the worker, disconnect the sinks and stop the server :meth:`serve` started.
 
-        Idempotent. The .rrd file is complete afterwards.
-        """
+        Idempotent, and never waits longer than about ``timeout`` s: with a stuck sink the
+        rows still queued are dropped (returns False). The .rrd file is complete after a
+        True."""
         if self._closed:
-            return
+            return True
+        deadline = time.monotonic() + timeout
+        ok = False
         try:
-            self.flush(timeout=timeout)
+            ok = self.flush(timeout=timeout)
         finally:
             self._closed = True
             if self._worker is not None and self._full is not None:
                 self._full.put(None)
-                self._worker.join(timeout=timeout)
+                self._worker.join(timeout=max(0.0, deadline - time.monotonic()))
+                ok = ok and not self._worker.is_alive()
             try:
-                self.stream.disconnect()
+                left = max(0.5, deadline - time.monotonic())
+                ok = _call_with_timeout(self.stream.disconnect, left) and ok
             finally:
                 self._finalizer()
+        return ok
 
     def __enter__(self) -> Recorder:
         return self

@@ -31,6 +31,15 @@ if TYPE_CHECKING:
 
 FALL_HEIGHT_M = 0.30  # Waist below this height [m] is a fall (stand: 0.51, bent knees: 0.46)
 FALL_TILT_DEG = 50.0  # Waist tilted further than this from upright is a fall
+PUSH_MAX_FORCE_N = 500.0  # a push the simulation meets (17 g on COMAN): scenes and GUI bounds
+PUSH_MAX_DURATION_S = 5.0
+MAX_DURATION_S = 3600.0  # the longest scene or headless run [s]
+# MuJoCo resets the state itself on these (and counts them in data.warning): a divergence
+_RESET_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
 
 
 @dataclass
@@ -169,6 +178,7 @@ class Simulation:
         self._pushed_last_tick = False
         self.status = SimStatus()
         self.last_contacts = ()
+        self._last_time = float(self.data.time)
         fresh = self.attractor_factory() if self.attractor_factory is not None else None
         self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
         self.pending = list(self.events)
@@ -184,6 +194,11 @@ class Simulation:
         force = np.asarray(force_world, dtype=float).reshape(3)
         if not np.all(np.isfinite(force)) or not (np.isfinite(duration) and duration > 0):
             raise ValueError("push: force must be finite and duration finite and > 0 s")
+        if np.linalg.norm(force) > PUSH_MAX_FORCE_N or duration > PUSH_MAX_DURATION_S:
+            raise ValueError(
+                f"push: |force| must be <= {PUSH_MAX_FORCE_N:g} N and duration <= "
+                f"{PUSH_MAX_DURATION_S:g} s, got {np.linalg.norm(force):.4g} N, {duration:g} s"
+            )
         push = Push(body, force, self.time, float(duration))
         push.body_id = self.model.body(body).id
         self.pushes.append(push)
@@ -264,7 +279,30 @@ class Simulation:
         return applied
 
     def check_health(self) -> None:
+        """Fall and divergence detection, however a divergence shows: a non-finite or huge
+        state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
+        warnings), or time going backwards."""
         d = self.data
+        for w in _RESET_WARNINGS:
+            if d.warning[w].number > 0:
+                self.status = SimStatus(
+                    diverged=True,
+                    message=(
+                        f"simulation diverged at t = {self._last_time:.3f} s (MuJoCo reset the "
+                        f"state: {mujoco.mjtWarning(w).name})"
+                    ),
+                )
+                return
+        if float(d.time) < self._last_time - 1e-12:
+            self.status = SimStatus(
+                diverged=True,
+                message=(
+                    f"simulation diverged at t = {self._last_time:.3f} s (time went back to "
+                    f"{d.time:.3f} s)"
+                ),
+            )
+            return
+        self._last_time = float(d.time)
         if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
             self.status = SimStatus(
                 diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (non-finite)"

@@ -12,10 +12,13 @@ from wbmc.sim import StepResult
 
 @dataclass
 class Trace:
-    """Samples of a run at ``rate_hz`` (decimated from the 1 kHz loop).
+    """Samples of a run at ``rate_hz`` (decimated from the 1 kHz loop), in bounded memory.
 
     Per sample: time [s]; joint angles [rad]; tau_gc and each attractor's weighted torque
     [N m] (every joint); tau_total; effort E; |M v|; |h_lin|; |h_ang|; CoM [m]; contacts.
+    When ``max_samples`` are held, every other sample is dropped and the rate halves: memory
+    stays bounded whatever the run's duration (a 1-hour run keeps ~2 Hz), the figure and the
+    metrics come from the samples kept.
     """
 
     joint_names: tuple[str, ...]
@@ -29,6 +32,7 @@ class Trace:
     momentum_angular: list[float] = field(default_factory=list)
     com: list[np.ndarray] = field(default_factory=list)
     n_contacts: list[int] = field(default_factory=list)
+    max_samples: int = 8000
     _next_t: float = -np.inf
 
     def add(self, res: StepResult) -> None:
@@ -48,6 +52,18 @@ class Trace:
         self.momentum_angular.append(m.momentum_angular)
         self.com.append(m.com_world)
         self.n_contacts.append(len(s.contacts))
+        if len(self.t) >= self.max_samples:
+            self._halve()
+
+    def _halve(self) -> None:
+        """Keep every other sample (from the first), at half the rate."""
+        for name in ("t", "q", "effort", "momentum_joint", "momentum_linear"):
+            setattr(self, name, getattr(self, name)[::2])
+        for name in ("momentum_angular", "com", "n_contacts"):
+            setattr(self, name, getattr(self, name)[::2])
+        self.tau = {k: v[::2] for k, v in self.tau.items()}
+        self.rate_hz /= 2.0
+        self._next_t = self.t[-1] + 1.0 / self.rate_hz
 
     def arrays(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {

@@ -28,6 +28,7 @@ import viser
 from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices
 from app.playground.panels import AttractorPanels, GuiSync
 from app.playground.render import Gizmos, Renderer
+from app.playground.security import check_port_free, serve_viser
 from app.scene_view import Overlays, RobotView, setup_stage
 from wbmc.attractors import site_class
 from wbmc.loop import SimLoop, Snapshot
@@ -56,6 +57,7 @@ class PlaygroundConfig:
     render_hz: float = 40.0
     pacing: Literal["realtime", "fast"] = "realtime"
     scenes_dir: Path = SCENES_DIR
+    allowed_origins: tuple[str, ...] = ()  # besides the page's own (see app.playground.security)
 
 
 class Playground:
@@ -76,14 +78,18 @@ class Playground:
         self._render_thread: threading.Thread | None = None
         self._last_serial = -1
         self._last_resets = -1
+        self._rerun_down = False
         self.server: viser.ViserServer | None = None
         self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self._on_step)
         self.commands = Commands(self.loop, self.notices, scene_path, self.cfg.scenes_dir)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
+        """Start Rerun, the web server and the threads. A taken port raises ``PortInUse``
+        naming the option (nothing is left running: call :meth:`stop` as usual)."""
+        check_port_free(self.cfg.host, self.cfg.port, "--port")
         self._start_rerun()
-        self.server = viser.ViserServer(host=self.cfg.host, port=self.cfg.port, verbose=False)
+        self.server = serve_viser(self.cfg.host, self.cfg.port, self.cfg.allowed_origins)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         setup_stage(self.server)
         self.robot = RobotView(self.server, self._robot_model)
@@ -127,10 +133,17 @@ class Playground:
             return
         from app.recording import Recorder
 
-        self.recorder = Recorder(self.joint_names, self._start_names, rate_hz=self.cfg.log_rate_hz)
+        self.recorder = Recorder(
+            self.joint_names,
+            self._start_names,
+            rate_hz=self.cfg.log_rate_hz,
+            max_wait_s=0.0,  # the loop never waits on Rerun: a full buffer drops the row
+        )
         if self.cfg.save_rrd is not None:
             self.recorder.save(self.cfg.save_rrd)
         if self.cfg.rerun == "embedded":
+            check_port_free(self.cfg.host, self.cfg.rerun_grpc_port, "--rerun-grpc-port")
+            check_port_free(self.cfg.host, self.cfg.rerun_web_port, "--rerun-web-port")
             self.rerun_urls = self.recorder.serve(
                 host=self.cfg.host,
                 grpc_port=self.cfg.rerun_grpc_port,
@@ -245,6 +258,7 @@ class Playground:
             self.gizmos.build(snap.attractors, snap.overlay.sites)
         self.renderer = Renderer(self.server, self.robot, self.overlays, self.gizmos, self.commands)
         self.renderer.status = self.gui_status
+        self.renderer.status_extra = self._recorder_status  # type: ignore[method-assign]
         with gui.add_folder("Live plots"):
             self.gui_plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
@@ -312,6 +326,23 @@ class Playground:
         if self.gui_scene.value != stem:
             self.sync.write(lambda: setattr(self.gui_scene, "value", stem))
 
+    def _recorder_status(self) -> list[str]:
+        """The Rerun stream's health for the status line; a notice when it goes down."""
+        rec = self.recorder
+        if rec is None:
+            return []
+        dropped, stalled = rec.rows_dropped, rec.stalled
+        if stalled and not self._rerun_down:
+            self.notify(
+                "Rerun stream down",
+                "the viewer does not take the data; rows are dropped, the simulation runs on",
+            )
+        self._rerun_down = stalled
+        if not (dropped or stalled):
+            return []
+        state = "down or behind" if stalled else "catching up"
+        return [f"⚠ Rerun stream {state}: {dropped} rows dropped (the simulation runs on)"]
+
     def _deliver_notices(self) -> None:
         for title, body in self.loop.notices():
             self.notices.add(title, body)
@@ -326,17 +357,48 @@ class Playground:
                     pass
 
 
-def main_playground(cfg: PlaygroundConfig) -> int:
-    app = Playground(cfg)
-    app.start()
-    print(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
-    if app.rerun_urls is not None:
-        print(f"  Rerun viewer: {app.rerun_urls.web}")
+class _Stop(Exception):
+    """A signal asked the app to stop."""
+
+
+def _raise_stop(signum: int, _frame: Any) -> None:
+    raise _Stop(signum)
+
+
+def _say(text: str) -> None:
+    """Print, unless the terminal is gone (after SIGHUP)."""
     try:
+        print(text, flush=True)
+    except OSError:
+        pass
+
+
+def main_playground(cfg: PlaygroundConfig) -> int:
+    """Run the playground until Ctrl-C, SIGTERM or SIGHUP (a closed terminal); every child
+    process and temp folder ends with it (a SIGKILL is covered by the children's parent-death
+    signal and the next start's clean-up)."""
+    import signal
+
+    # SIGINT too: a process started with SIGINT ignored (by a shell's background job, a test
+    # runner) would otherwise not stop on Ctrl-C / kill -INT
+    wanted = (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None))
+    previous = {s: signal.signal(s, _raise_stop) for s in wanted if s is not None}
+    app: Playground | None = None
+    try:
+        app = Playground(cfg)
+        app.start()
+        _say(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+        if app.rerun_urls is not None:
+            _say(f"  Rerun viewer: {app.rerun_urls.web}")
         while True:
             time.sleep(1.0)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Stop):
         pass
     finally:
-        app.stop()
+        for s in previous:  # a second signal during the shutdown does not interrupt it
+            signal.signal(s, signal.SIG_IGN)
+        if app is not None:
+            app.stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     return 0

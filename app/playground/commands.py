@@ -21,7 +21,7 @@ import numpy as np
 from wbmc.attractors import Param
 from wbmc.loop import SimLoop
 from wbmc.scene import SceneError, list_scenes, load_scene, resolve_scene, simulation_from_scene
-from wbmc.sim import Simulation
+from wbmc.sim import PUSH_MAX_DURATION_S, PUSH_MAX_FORCE_N, Simulation
 
 log = logging.getLogger(__name__)
 
@@ -36,8 +36,8 @@ PUSH_DIRECTIONS = {  # label -> angle from +x (front) toward +y (left) [deg]
     "front-right": 315,
 }
 PUSH_BODY = "DWYTorso"
-PUSH_FORCE_RANGE_N = (0.0, 500.0)
-PUSH_DURATION_RANGE_S = (0.0, 5.0)  # open at 0
+PUSH_FORCE_RANGE_N = (0.0, PUSH_MAX_FORCE_N)
+PUSH_DURATION_RANGE_S = (0.0, PUSH_MAX_DURATION_S)  # open at 0
 TARGET_RADIUS_M = 3.0  # a target must lie this close to the robot's start
 TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
 

@@ -8,6 +8,7 @@ on viser's threads: they queue commands and share two small tables with the rend
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections import deque
@@ -27,6 +28,14 @@ SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI na
 
 def site_name(site: str) -> str:
     return SITE_NAMES.get(site, site)
+
+
+_MARKDOWN = re.compile(r"([\\`*_{}\[\]()#+\-.!|<>~$])")
+
+
+def plain(text: str) -> str:
+    """``text`` escaped for the markdown status line: shown as it is, never as markup."""
+    return _MARKDOWN.sub(r"\\\1", str(text))
 
 
 class Gizmos:
@@ -235,18 +244,25 @@ class Renderer:
         self.plot.data = tuple(np.array(self.plot_rows[k])[keep] for k in self.PLOT_KEYS)
 
     def status_text(self, snap: Snapshot) -> str:
+        return self._status_text(snap) + "".join(f"  \n{line}" for line in self.status_extra())
+
+    def status_extra(self) -> list[str]:
+        """More status lines (set by the app: the Rerun stream's health)."""
+        return []
+
+    def _status_text(self, snap: Snapshot) -> str:
         contacts = " ".join("L" if c == "l_sole" else "R" for c in snap.contacts) or "none"
         state = "paused" if snap.paused else "running"
         wbmc = "WBMC on" if snap.wbmc_on else "held (WBMC not started)"
         parts = [
-            f"**{self.commands.scene_path.stem}** {state}, {wbmc}  \n"
+            f"**{plain(self.commands.scene_path.stem)}** {state}, {wbmc}  \n"
             f"t = {snap.sim_time:6.2f} s, real-time factor {snap.realtime_factor:4.2f}, "
             f"tick {snap.tick_us:5.0f} us, step {snap.step_us:5.0f} us, contacts: {contacts}"
         ]
         if snap.last is not None and snap.last.n_saturated:
             parts.append(f"  \n{snap.last.n_saturated} joints at their torque limit")
         if not snap.status.ok:
-            parts.append(f"  \n**⚠ {snap.status.message}: press Reset scene.**")
+            parts.append(f"  \n**⚠ {plain(snap.status.message)}: press Reset scene.**")
         if snap.error:
-            parts.append(f"  \n⚠ {snap.error}")
+            parts.append(f"  \n⚠ {plain(snap.error)}")
         return "".join(parts)

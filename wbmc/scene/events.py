@@ -23,12 +23,15 @@ from wbmc.scene.schema import (
     joint_list,
     name_of,
 )
+from wbmc.sim import PUSH_MAX_DURATION_S, PUSH_MAX_FORCE_N
 
 if TYPE_CHECKING:
     from wbmc.sim import Simulation
 
 _WEIGHT = Num(0.0)
 _DURATION = Num(0.0, lo_open=True, unit="s")
+_PUSH_DURATION = Num(0.0, PUSH_MAX_DURATION_S, lo_open=True, unit="s")
+_PUSH_COMPONENT = Num(-PUSH_MAX_FORCE_N, PUSH_MAX_FORCE_N, unit="N")
 
 EVENT_TYPES: dict[str, type[SceneEvent]] = {}
 
@@ -85,11 +88,19 @@ class PushEvent(SceneEvent):
     @classmethod
     def parse(cls, ec: EventContext, path: FieldPath, t: float, table: dict) -> PushEvent:
         c = ec.ctx
+        force = Vec3("N", _PUSH_COMPONENT).check(c, (*path, "force"), table["force"])
+        norm = float(np.linalg.norm(force))
+        if norm > PUSH_MAX_FORCE_N:
+            raise c.fail(
+                (*path, "force"),
+                f"must be at most {PUSH_MAX_FORCE_N:g} N in magnitude, got {norm:.4g} N",
+                f"|force| <= {PUSH_MAX_FORCE_N:g} N",
+            )
         return cls(
             t=t,
             body=name_of(c, (*path, "body"), table["body"], c.info.bodies, "body"),
-            force=Vec3("N").check(c, (*path, "force"), table["force"]),
-            duration=_DURATION.check(c, (*path, "duration"), table["duration"]),
+            force=force,
+            duration=_PUSH_DURATION.check(c, (*path, "duration"), table["duration"]),
         )
 
     def apply(self, sim: Simulation) -> None:

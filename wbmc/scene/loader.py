@@ -7,7 +7,7 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     name = "bent_knees"
     description = "Paper Sec. III: from bent knees to the minimum-effort stance"
     keyframe = "bent_knees"       # one of the model's keyframes
-    duration = 6.0                # [s] > 0
+    duration = 6.0                # [s] in (0, 3600]
     wbmc_start = 2.0              # [s]; before it the joint PD (+ gravity comp.) holds all joints
     wbmc_joints = "all"           # or a list of joint names; the others stay held by the PD
     effort_limit = 50.0           # [N m] > 0
@@ -28,8 +28,8 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     type = "push"                 # push | move_target | set_weight | switch | start_wbmc | hold
     t = 3.0
     body = "DWYTorso"
-    force = [40.0, 0.0, 0.0]      # world [N]
-    duration = 0.1                # [s]
+    force = [40.0, 0.0, 0.0]      # world [N], |force| <= 500
+    duration = 0.1                # [s] in (0, 5]
 
 Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 ``scenes/x.toml: attractors.min_eff.gain: must be a finite number >= 0, got nan; allowed:
@@ -70,6 +70,7 @@ from wbmc.scene.schema import (
     string,
     table,
 )
+from wbmc.sim import MAX_DURATION_S
 
 SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
@@ -198,7 +199,9 @@ def parse_scene(
     name = string(ctx, ("name",), top["name"], allow_empty=False)
     description = string(ctx, ("description",), top.get("description", ""))
     keyframe = name_of(ctx, ("keyframe",), top["keyframe"], info.keyframes, "keyframe")
-    duration = Num(0.0, lo_open=True, unit="s").check(ctx, ("duration",), top["duration"])
+    duration = Num(0.0, MAX_DURATION_S, lo_open=True, unit="s").check(
+        ctx, ("duration",), top["duration"]
+    )
     wbmc_start_given = "wbmc_start" in top
     wbmc_start = 0.0
     if wbmc_start_given:

@@ -174,7 +174,7 @@ class Num:
         right = ")" if self.hi is None else "]"
         interval = f"{left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
         if self.lo is not None and self.hi is not None:
-            need = f"in {left}{lo}, {hi}{right}"
+            need = f"> {lo} and <= {hi}" if self.lo_open else f"in {left}{lo}, {hi}{right}"
         elif self.lo is not None:
             need = f"{'>' if self.lo_open else '>='} {lo}"
         elif self.hi is not None:

@@ -1,0 +1,380 @@
+"""Issue 10: nothing a client, the recorder, a signal or an odd input does stops the app.
+
+Asserts in simulated time and counts; wall clock only as deadlines for a test to give up."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import psutil
+import pytest
+import websockets
+from browser import free_port, listening_on
+
+from app.cli import main as wbmc_main
+from app.recording import Recorder, remove_stale_tmpdirs
+from wbmc.loop import SimLoop
+from wbmc.measures import Measures
+from wbmc.model import JOINT_NAMES
+from wbmc.scene import SceneError, parse_scene_text, resolve_scene, simulation_from_scene
+from wbmc.trace import Trace
+
+REPO = Path(__file__).resolve().parent.parent
+STAND = (REPO / "scenes" / "stand.toml").read_text()
+
+
+def wait_until(pred, timeout: float = 60.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def block_sends(rec: Recorder) -> threading.Event:
+    """Make the recorder's Rerun stream block in every send, as a sink that never reads does
+    (the sender then waits in ``send_columns`` for good). Set the event to let it go."""
+    release = threading.Event()
+    stream = rec.stream
+    original = stream.send_columns
+
+    def stuck(*args, **kwargs):
+        release.wait()
+        return original(*args, **kwargs)
+
+    stream.send_columns = stuck  # type: ignore[method-assign]
+    return release
+
+
+# ----------------------------------------------------------------------------- 1. Rerun
+def test_log_tick_never_waits_on_a_stuck_sink(tmp_path) -> None:
+    rec = Recorder(JOINT_NAMES, ["a"], rate_hz=1000.0, max_wait_s=0.0, send_blueprint=False)
+    rec.save(tmp_path / "x.rrd")
+    release = block_sends(rec)
+    rec.stall_s = 0.0
+    n = len(JOINT_NAMES)
+    out = type(
+        "Out",
+        (),
+        {
+            "tau_attractors": {"a": np.zeros(n)},
+            "tau_gc": np.zeros(n),
+            "tau_total": np.zeros(n),
+            "tau_cmd": np.zeros(n),
+            "saturated": np.zeros(n, dtype=bool),
+        },
+    )()
+    m = Measures(0.0, 0.0, 0.0, 0.0, np.zeros(3))
+    logged = sum(bool(rec.log_tick(k * 1e-3, out, np.zeros(n), m)) for k in range(3000))
+    assert logged + rec.rows_dropped == 3000  # every tick returned: logged or counted
+    assert rec.rows_dropped >= 1500  # 4 buffers filled, the rest was dropped, not waited for
+    assert wait_until(lambda: rec.stalled)  # the sender is stuck in a send
+    closer = threading.Thread(target=rec.close, kwargs={"timeout": 0.5})
+    closer.start()
+    closer.join(30.0)
+    assert not closer.is_alive()  # close gave up on the stuck sink instead of hanging
+    release.set()
+
+
+def test_playground_keeps_simulating_with_rerun_stuck(tmp_path) -> None:
+    from app.playground import Playground, PlaygroundConfig
+
+    cfg = PlaygroundConfig(port=free_port(), rerun="off", save_rrd=tmp_path / "s.rrd")
+    app = Playground(cfg)
+    app.start()
+    release = block_sends(app.recorder)
+    app.recorder.stall_s = 0.2
+    try:
+        t0 = app.loop.snapshot().sim_time
+        assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 3.0, 120.0)
+        assert app.loop.snapshot().status.ok and app.loop.exceptions == 0
+        assert app.recorder.rows_dropped > 0
+        assert wait_until(lambda: "rows dropped" in app.gui_status.content)
+        assert any("Rerun stream down" in n for n in app.notices)
+    finally:
+        release.set()
+        app.stop()
+
+
+# ----------------------------------------------------------------------------- 2. signals
+def _playground(tmp: Path) -> tuple[subprocess.Popen, dict[str, int]]:
+    ports = {"--port": free_port(), "--rerun-grpc-port": free_port()}
+    ports["--rerun-web-port"] = free_port()
+    args = [a for kv in ports.items() for a in (kv[0], str(kv[1]))]
+    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp / "xdg"), TMPDIR=str(tmp))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "playground", *args],
+        cwd=REPO,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    ok = wait_until(lambda: all(listening_on(p) for p in ports.values()), 120.0)
+    assert ok, proc.stderr.read().decode() if proc.poll() is not None else "ports not open"
+    return proc, ports
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
+def test_every_child_ends_with_the_app(sig: str, tmp_path) -> None:
+    proc, ports = _playground(tmp_path)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert children, "the playground started no Rerun server"
+    assert list(tmp_path.glob("wbmc-rerun-*"))
+    proc.send_signal(getattr(signal, sig))
+    proc.wait(60)
+    gone, alive = psutil.wait_procs(children, timeout=30)
+    assert not alive, f"left running after {sig}: {alive}"
+    assert wait_until(lambda: not any(listening_on(p) for p in ports.values()))
+    if sig == "SIGKILL":  # no chance to clean up: the next start does
+        remove_stale_tmpdirs(tmp_path)
+    else:
+        assert proc.returncode == 0, proc.stderr.read().decode()
+    assert not list(tmp_path.glob("wbmc-rerun-*"))
+    assert b"Traceback" not in proc.stderr.read()
+
+
+def test_a_taken_port_is_an_error_naming_it(capsys) -> None:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        code = wbmc_main(["playground", "--port", str(port), "--rerun", "off"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"--port {port}" in err and "already in use" in err
+
+
+# ----------------------------------------------------------------------------- 3. clients
+@pytest.fixture(scope="module")
+def app():
+    from app.playground import Playground, PlaygroundConfig
+
+    pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
+    pg.start()
+    assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.1)
+    yield pg
+    pg.stop()
+
+
+def _connect(app, origin: str | None):
+    import viser
+
+    headers = {"Origin": origin} if origin else {}
+    return websockets.connect(
+        f"ws://127.0.0.1:{app.server.get_port()}",
+        additional_headers=headers,
+        subprotocols=[f"viser-v{viser.__version__}"],
+        max_size=None,
+    )
+
+
+def test_cross_origin_websockets_are_refused(app) -> None:
+    port = app.server.get_port()
+
+    async def attempt(origin):
+        try:
+            async with _connect(app, origin):
+                return "open"
+        except websockets.InvalidStatus as exc:
+            return exc.response.status_code
+
+    for origin in ("http://evil.example", f"http://127.0.0.1:{port + 1}", "null"):
+        assert asyncio.run(attempt(origin)) == 403, origin
+    for origin in (f"http://127.0.0.1:{port}", f"http://localhost:{port}", None):
+        assert asyncio.run(attempt(origin)) == "open", origin
+
+
+def test_raw_client_cannot_load_a_file_through_the_scene_dropdown(app) -> None:
+    secret = Path(tempfile.mkdtemp()) / "secret.toml"
+    secret.write_text(STAND.replace('name = "stand"', 'name = "secret"'))
+    uuid = app.gui_scene._impl.uuid
+    n = len(app.notices)
+    resets = app.loop.snapshot().resets
+
+    camera = {  # what a page sends first: the server then counts it as a client
+        "type": "ViewerCameraMessage",
+        "wxyz": (1.0, 0.0, 0.0, 0.0),
+        "position": (1.0, 1.0, 1.0),
+        "fov": 1.0,
+        "near": 0.01,
+        "far": 100.0,
+        "image_height": 600,
+        "image_width": 800,
+        "look_at": (0.0, 0.0, 0.0),
+        "up_direction": (0.0, 0.0, 1.0),
+    }
+
+    async def send(value):
+        async with _connect(app, f"http://127.0.0.1:{app.server.get_port()}") as ws:
+            await ws.send(msgspec.msgpack.encode(camera))
+            msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
+            await ws.send(msgspec.msgpack.encode(msg))
+            await asyncio.sleep(0.3)
+
+    for value in (str(secret), "/etc/hostname", "../scenes/stand", "/dev/zero"):
+        asyncio.run(send(value))
+    assert wait_until(lambda: len(app.notices) >= n + 4)
+    refused = [x for x in list(app.notices)[n:] if x.startswith("Scene refused")]
+    assert len(refused) >= 4 and all("is not one of" in x for x in refused)
+    assert app.scene_path.stem == "stand" and app.loop.snapshot().resets == resets
+    assert app.gui_scene.value == "stand"
+
+
+# ----------------------------------------------------------------------------- 4. divergence
+def test_a_state_mujoco_resets_is_a_divergence() -> None:
+    sim = simulation_from_scene(resolve_scene("stand"))
+    for _ in range(100):
+        sim.step()
+    sim.data.xfrc_applied[sim.model.body("DWYTorso").id, 0] = 1e12  # past every bound
+    steps = 0
+    while sim.step() is not None and steps < 5000:
+        steps += 1
+    assert sim.status.diverged and not sim.status.fell, sim.status
+    assert "diverged" in sim.status.message
+    t = sim.time
+    assert sim.step() is None and sim.time == t  # stopped stepping
+
+
+def test_time_going_back_is_a_divergence() -> None:
+    sim = simulation_from_scene(resolve_scene("stand"))
+    for _ in range(50):
+        sim.step()
+    sim.data.time = 0.0  # what MuJoCo's own reset does to the clock
+    assert sim.step() is None and sim.status.diverged and "time went back" in sim.status.message
+
+
+def test_pushes_are_bounded_to_what_the_simulation_meets() -> None:
+    push = '[[events]]\ntype = "push"\nt = 1.0\nbody = "DWYTorso"\nforce = [{f}, 0, 0]\n'
+    push += "duration = {d}\n"
+    with pytest.raises(SceneError) as info:
+        parse_scene_text(STAND + push.format(f="1e12", d="0.1"))
+    assert info.value.field == "events[0].force[0]"
+    with pytest.raises(SceneError) as info:
+        parse_scene_text(STAND + push.format(f="400", d="0.1").replace("0, 0]", "400, 0]"))
+    assert info.value.field == "events[0].force" and "500 N" in str(info.value)
+    with pytest.raises(SceneError) as info:
+        parse_scene_text(STAND + push.format(f="40", d="60"))
+    assert info.value.field == "events[0].duration"
+    sim = simulation_from_scene(resolve_scene("stand"))
+    with pytest.raises(ValueError, match="500 N"):
+        sim.add_push("DWYTorso", np.array([1e12, 0, 0]), 0.1)
+
+
+def test_a_diverging_run_exits_1_with_metrics(tmp_path, monkeypatch, capsys) -> None:
+    import wbmc.scene.events as events
+    from wbmc.scene.schema import Num
+
+    monkeypatch.setattr(events, "_PUSH_COMPONENT", Num(None, None, unit="N"))
+    monkeypatch.setattr(events, "PUSH_MAX_FORCE_N", float("inf"))
+    monkeypatch.setattr("wbmc.sim.PUSH_MAX_FORCE_N", float("inf"))
+    scene = tmp_path / "blow.toml"
+    scene.write_text(
+        STAND.replace("duration = 30.0", "duration = 2.0")
+        + '[[events]]\ntype = "push"\nt = 0.5\nbody = "DWYTorso"\nforce = [1e12, 0, 0]\n'
+        + "duration = 0.1\n"
+    )
+    code = wbmc_main(["run", str(scene), "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 1, capsys.readouterr().err
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["diverged"] is True and metrics["sim_time_s"] < 0.6
+    assert "diverged" in metrics["status"]
+
+
+# ----------------------------------------------------------------------------- 5. wbmc run
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (["--duration", "0.0004"], "--duration"),
+        (["--duration", "nan"], "--duration"),
+        (["--duration", "1e9"], "--duration"),
+        (["--log-rate", "1e9"], "--log-rate"),
+        (["--log-rate", "0"], "--log-rate"),
+    ],
+)
+def test_run_flags_out_of_range_exit_2(args, flag, tmp_path, capsys) -> None:
+    code = wbmc_main(["run", "scenes/stand.toml", "--out", str(tmp_path / "o"), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and flag in err and "Traceback" not in err, err
+
+
+def test_run_out_that_is_a_file_exits_2(tmp_path, capsys) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for out in (a_file, a_file / "below"):
+        code = wbmc_main(["run", "scenes/stand.toml", "--out", str(out), "--duration", "0.01"])
+        err = capsys.readouterr().err
+        assert code == 2 and "--out" in err and "is a file" in err, err
+
+
+def test_a_scene_shorter_than_a_step_exits_2(tmp_path, capsys) -> None:
+    scene = tmp_path / "short.toml"
+    scene.write_text(STAND.replace("duration = 30.0", "duration = 1e-6"))
+    code = wbmc_main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "duration" in err and "one timestep" in err, err
+    scene.write_text(STAND.replace("duration = 30.0", "duration = 4000"))
+    assert wbmc_main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "duration" in capsys.readouterr().err
+
+
+def test_scene_text_is_shown_as_plain_text(tmp_path, capsys) -> None:
+    scene = tmp_path / "math.toml"
+    text = STAND.replace('name = "stand"', 'name = "$\\\\frac{"')
+    scene.write_text(text.replace("duration = 30.0", "duration = 0.05"))
+    code = wbmc_main(["run", str(scene), "--out", str(tmp_path / "o"), "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    assert (tmp_path / "o" / "figure.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["scene"] == "$\\frac{"
+
+
+def test_an_internal_error_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys) -> None:
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr("app.headless.run_scene", broken)
+    (tmp_path / "o").mkdir()
+    code = wbmc_main(["run", "scenes/stand.toml", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 3 and "internal error: ZeroDivisionError: a bug" in err
+    assert "Traceback" not in err
+    assert "Traceback" in (tmp_path / "o" / "wbmc-error.log").read_text()
+
+
+# ----------------------------------------------------------------------------- 6. memory
+def test_trace_memory_is_bounded_whatever_the_duration() -> None:
+    sim = simulation_from_scene(resolve_scene("stand"))
+    trace = Trace(sim.coman.joint_names, rate_hz=1000.0, max_samples=500)
+    for _ in range(3000):
+        trace.add(sim.step())
+    assert len(trace.t) <= 500
+    assert trace.t[0] == pytest.approx(0.0, abs=2e-3) and trace.t[-1] > 2.9  # the whole run
+    assert all(len(v) == len(trace.t) for v in trace.tau.values())
+    assert len(trace.q) == len(trace.effort) == len(trace.com) == len(trace.t)
+    assert np.all(np.diff(trace.t) > 0)
+
+
+def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
+    """The loop keeps fixed-size windows (tick timings, RTF) whatever the run's length."""
+    loop = SimLoop(simulation_from_scene(resolve_scene("stand")), pacing="fast")
+    loop.start()
+    try:
+        assert wait_until(lambda: loop.snapshot().sim_time > 2.0, 120.0)
+    finally:
+        loop.stop()
+    assert len(loop._tick_ns) <= 500 and len(loop._step_ns) <= 500
+    assert len(loop._rtf_window) <= 400
