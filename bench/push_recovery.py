@@ -1,14 +1,16 @@
 """The largest torso push COMAN survives in `stand`, per direction, against the physical limit.
 
-For each of 8 horizontal directions, bisection finds the largest impulse [N s] of a short
-push (``--push-duration``, default 0.1 s) on the torso that the controller survives: no
+For each horizontal direction (``--directions``: 8 by default, every 45 degrees) and push
+duration (``--push-durations``, default 0.1 s), bisection finds the largest impulse [N s] of
+a push on the torso that the controller survives: no
 fall, no stepping foot (a sole more than 5 cm from where it stood at any time, or more than
 2 cm at the end: a foot may lift and land back), at rest in double support 3 s later.
 Beside it: the capture-point limit for feet in place, the impulse that puts the
 instantaneous capture point on the support polygon's edge, ``J = m * omega * d``,
 ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge in that direction.
 
-    python bench/push_recovery.py [--scene stand] [--iters 7] [--json]
+    python bench/push_recovery.py [--scene stand] [--iters 7] [--directions 16]
+        [--push-durations 0.05,0.1,0.2,0.3] [--json]
 """
 
 from __future__ import annotations
@@ -92,48 +94,71 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", default="scenes/stand.toml")
     parser.add_argument("--iters", type=int, default=7, help="bisection steps per direction")
-    parser.add_argument("--push-duration", type=float, default=0.1, help="[s]")
+    parser.add_argument(
+        "--push-durations", default="0.1", help="comma-separated push durations [s]"
+    )
+    parser.add_argument(
+        "--push-duration", type=float, default=None, help="one push duration [s] (old flag)"
+    )
+    parser.add_argument(
+        "--directions", type=int, default=len(DIRECTIONS_DEG), help="evenly spaced, from front"
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    durations = (
+        [args.push_duration]
+        if args.push_duration is not None
+        else [float(x) for x in args.push_durations.split(",")]
+    )
+    directions = [round(360.0 * k / args.directions, 3) for k in range(args.directions)]
 
     t0 = time.perf_counter()
     sim = settled(args.scene)
-    limits = [capture_limit(sim, d) for d in DIRECTIONS_DEG]
+    limits = {d: capture_limit(sim, d) for d in directions}
     jobs = [
-        (args.scene, d, max(0.5, 0.8 * lim["limit_Ns"]), args.iters, args.push_duration)
-        for d, lim in zip(DIRECTIONS_DEG, limits, strict=True)
+        (args.scene, d, max(0.5, 0.8 * limits[d]["limit_Ns"]), args.iters, push_s)
+        for push_s in durations
+        for d in directions
     ]
     with mp.get_context("spawn").Pool(args.workers) as pool:
         results = pool.map(bisect, jobs)
     wall = time.perf_counter() - t0
 
-    print(f"push recovery, scene {args.scene}, {args.push_duration} s pushes on the torso")
-    print(
-        f"{'dir [deg]':>9} {'edge [m]':>9} {'limit [N s]':>12} {'survived [N s]':>15} {'ratio':>6}"
-    )
-    ratios = []
-    for lim, res in zip(limits, results, strict=True):
-        ratio = res["max_impulse_Ns"] / lim["limit_Ns"]
-        ratios.append(ratio)
-        print(
-            f"{res['direction_deg']:>9} {lim['edge_m']:>9.3f} {lim['limit_Ns']:>12.2f} "
-            f"{res['max_impulse_Ns']:>15.2f} {ratio:>6.2f}"
+    rows = []
+    for (_, d, _, _, push_s), res in zip(jobs, results, strict=True):
+        lim = limits[d]
+        rows.append(
+            {
+                "push_duration_s": push_s,
+                "direction_deg": d,
+                "edge_m": round(lim["edge_m"], 4),
+                "capture_limit_Ns": round(lim["limit_Ns"], 3),
+                "max_impulse_Ns": round(res["max_impulse_Ns"], 3),
+                "ratio": round(res["max_impulse_Ns"] / lim["limit_Ns"], 3),
+            }
         )
-    print(f"min ratio {min(ratios):.2f} (goal >= 0.6), wall {wall:.0f} s")
+    print(f"push recovery, scene {args.scene}, pushes on the torso")
+    print(
+        f"{'push [s]':>8} {'dir [deg]':>9} {'edge [m]':>9} {'limit [N s]':>12} "
+        f"{'survived [N s]':>15} {'ratio':>6}"
+    )
+    for r in rows:
+        print(
+            f"{r['push_duration_s']:>8.2f} {r['direction_deg']:>9.1f} {r['edge_m']:>9.3f} "
+            f"{r['capture_limit_Ns']:>12.2f} {r['max_impulse_Ns']:>15.2f} {r['ratio']:>6.2f}"
+        )
+    for push_s in durations:
+        worst = min((r for r in rows if r["push_duration_s"] == push_s), key=lambda r: r["ratio"])
+        print(
+            f"{push_s:.2f} s pushes: min ratio {worst['ratio']:.2f} at "
+            f"{worst['direction_deg']:.1f} deg"
+        )
+    print(f"min ratio {min(r['ratio'] for r in rows):.2f} (goal >= 0.65), wall {wall:.0f} s")
     if args.json:
         print(
             json.dumps(
-                {
-                    "directions_deg": list(DIRECTIONS_DEG),
-                    "max_impulse_Ns": [round(r["max_impulse_Ns"], 3) for r in results],
-                    "capture_limit_Ns": [round(lim["limit_Ns"], 3) for lim in limits],
-                    "edge_distance_m": [round(lim["edge_m"], 4) for lim in limits],
-                    "ratio": [round(r, 3) for r in ratios],
-                    "push_duration_s": args.push_duration,
-                    "omega": round(limits[0]["omega"], 4),
-                    "wall_s": round(wall, 1),
-                }
+                {"rows": rows, "omega": round(limits[0.0]["omega"], 4), "wall_s": round(wall, 1)}
             )
         )
 

@@ -378,3 +378,18 @@ def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
         loop.stop()
     assert len(loop._tick_ns) <= 500 and len(loop._step_ns) <= 500
     assert len(loop._rtf_window) <= 400
+
+
+def test_push_values_beyond_the_sliders_are_refused(app) -> None:
+    """A raw client can send any slider value; the push uses only what the sliders offer."""
+    pushed: list[int] = []
+    n = len(app.notices)
+    app.gui_push_mag.value = 450.0  # the slider offers [0, 200] N
+    app.gui_push.value = "left"
+    app._on_robot_click("DWYTorso", (0.0, 1.0, 0.0))
+    app.gui_push_mag.value = 40.0
+    app._on_push_button("sideways")  # not a button of the group
+    assert wait_until(lambda: len(app.notices) >= n + 3)
+    assert all(x.startswith("Push refused") for x in list(app.notices)[n:])
+    app.loop.submit(lambda s: pushed.append(len(s.pushes)), wait=True)
+    assert pushed == [0]

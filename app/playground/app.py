@@ -25,7 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import viser
 
-from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices
+from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices, in_range
 from app.playground.panels import AttractorPanels, GuiSync
 from app.playground.render import Gizmos, Renderer
 from app.playground.security import check_port_free, serve_viser
@@ -197,13 +197,38 @@ class Playground:
             self.sync.write(lambda: setattr(self.gui_scene, "value", self.scene_path.stem))
         return False
 
+    def _push_settings(self) -> tuple[float, float] | None:
+        """The push sliders' force [N] and duration [s], if within what the sliders offer
+        (a raw client can send any value); else a notice and None."""
+        out = []
+        for handle in (self.gui_push_mag, self.gui_push_dur):
+            problem = in_range(handle.value, handle.min, handle.max)
+            if problem is not None:
+                self.notify("Push refused", f"{handle.label}: {problem}, got {handle.value!r}")
+                return None
+            out.append(float(handle.value))
+        return out[0], out[1]
+
+    def _on_push_button(self, label: Any) -> None:
+        if label not in PUSH_DIRECTIONS:
+            self.notify(
+                "Push refused", f"direction {label!r} is not one of {list(PUSH_DIRECTIONS)}"
+            )
+            return
+        settings = self._push_settings()
+        if settings is not None:
+            self.push(PUSH_DIRECTIONS[label], *settings)
+
     def _on_robot_click(self, body: str, ray_direction: tuple[float, float, float]) -> None:
         """A click on the robot pushes the clicked body away from the viewer, horizontally."""
         if not self.gui_click_push.value:
             return
+        settings = self._push_settings()
+        if settings is None:
+            return
         d = np.array(ray_direction, dtype=float)
         d[2] = 0.0
-        self.push_body(body, d, self.gui_push_mag.value, self.gui_push_dur.value)
+        self.push_body(body, d, *settings)
 
     # ------------------------------------------------------------------ GUI
     @property
@@ -240,10 +265,7 @@ class Playground:
             self.gui_push_dur = gui.add_slider("duration [s]", 0.01, 1.0, 0.01, 0.1)
             self.gui_push = gui.add_button_group("push", tuple(PUSH_DIRECTIONS))
 
-            @self.gui_push.on_click
-            def _(_event: Any) -> None:
-                label = self.gui_push.value
-                self.push(PUSH_DIRECTIONS[label], self.gui_push_mag.value, self.gui_push_dur.value)
+            self.gui_push.on_click(lambda _: self._on_push_button(self.gui_push.value))
 
             self.gui_click_push = gui.add_checkbox(
                 "click the robot to push it", True, hint="pushes the clicked link, away from you"
