@@ -11,10 +11,12 @@ support for a moment, see :class:`wbmc.contacts.SoleContacts`), with its touchdo
 
 (world axes, J the sole's 6D Jacobian). The force is bounded by ``max_force``.
 
-Unlike the other attractors its torque is NOT projected through P: while the controller
-still counts the lifted sole as a support, P treats that sole as fixed and would remove any
-force on it. It acts at the leg's own joints instead, ``tau = (J^T [F; M])`` without the base
-columns (the swing leg's Jacobian transpose), the stance leg taking the reaction.
+While the controller still counts the lifted sole as a support, P treats that sole as fixed
+and would remove any force on it: the force then acts at the leg's own joints, ``tau =
+(J^T [F; M])`` without the base columns (the swing leg's Jacobian transpose), the stance leg
+taking the reaction. Once the sole is no longer a support, the force is projected like any
+EEff (Eq. 16), ``tau = P J^T [F; M]``: the stance leg moves too (it levels a tilted pelvis, so
+the swing hip is not pushed into its joint-limit zone and held there by JLim).
 """
 
 from __future__ import annotations
@@ -43,16 +45,23 @@ class FootLanding(Attractor):
     short: ClassVar[str] = "FootLanding"
     color: ClassVar[str] = "#8c564b"
     order: ClassVar[float] = 6.0
-    k_spring: float = param(2000.0, lo=0.0, unit="N/m", slider=(0.0, 5000.0), step=50.0)
-    k_damper: float = param(80.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
+    k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 8000.0), step=50.0)
+    k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
     k_rot: float = param(30.0, lo=0.0, unit="N m/rad", slider=(0.0, 100.0), step=1.0)
     k_rot_damper: float = param(1.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
-    max_force: float = param(150.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
+    max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
     # each sole's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
+        for f_sole in self.sole_forces(state).values():
+            f += f_sole
+        return f
+
+    def sole_forces(self, state: RobotState) -> dict[str, np.ndarray]:
+        """Each lifted sole's generalized force ``J^T [F; M]`` (nv), by site."""
+        out: dict[str, np.ndarray] = {}
         memory = self.touchdown
         data = state.ws.data
         for site in SOLE_SITES:
@@ -73,9 +82,13 @@ class FootLanding(Attractor):
                 scale = self.max_force / norm
                 force *= scale
                 moment *= scale
-            f += jac.T @ np.concatenate([force, moment])
-        return f
+            out[site] = jac.T @ np.concatenate([force, moment])
+        return out
 
     def torque(self, state: RobotState) -> np.ndarray:
-        """Joint torques (n) [N m]: the generalized force's joint part, unprojected."""
-        return self.generalized_force(state)[6:]
+        """Joint torques (n) [N m]: a sole still counted as a support acts at its leg's joints
+        (the joint part of its force, unprojected); a sole that is not, through P."""
+        tau = np.zeros(state.n)
+        for site, f_sole in self.sole_forces(state).items():
+            tau += f_sole[6:] if site in state.contacts else state.project(f_sole)
+        return tau
