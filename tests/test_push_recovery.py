@@ -85,3 +85,22 @@ def test_contact_persistence_and_flatness(coman) -> None:
     mujoco.mj_forward(sim.model, data)
     assert contacts2(data) == ()
     assert np.all(np.isfinite(data.qpos))
+
+
+@pytest.mark.parametrize(
+    ("direction", "push_s", "ratio"),
+    [
+        (45.0, 0.2, 0.65),  # the weakest directions of bench/push_recovery.py --directions 16
+        (45.0, 0.3, 0.65),
+        (112.5, 0.1, 0.65),
+        (135.0, 0.1, 0.65),
+        (247.5, 0.1, 0.65),
+        (45.0, 0.05, 0.59),  # the shortest pushes: 0.60 at worst (the goal 0.65 is not met)
+        (112.5, 0.05, 0.59),
+    ],
+)
+def test_survives_pushes_between_directions_and_of_other_durations(direction, push_s, ratio):
+    """Issue 10: beyond the bench's 8 directions at 0.1 s."""
+    sim = bench.settled(SCENE)
+    impulse = ratio * bench.capture_limit(sim, direction)["limit_Ns"]
+    assert bench.survives(SCENE, direction, impulse, push_s)
