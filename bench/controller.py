@@ -53,6 +53,19 @@ def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -
     return median_us(step, repeat)
 
 
+def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
+    """One line per figure, times also as a ratio to ``fig["mj_step_us"]`` (keys with "over"
+    are ratios already); with ``as_json`` a JSON object as the last line."""
+    width = max(len(k) for k in fig)
+    print(title)
+    for k, v in fig.items():
+        unit = "" if "over" in k else " us"
+        ratio = "" if "over" in k else f"   ({v / fig['mj_step_us']:.2f} x mj_step)"
+        print(f"  {k:<{width}}  {v:9.2f}{unit}{ratio}")
+    if as_json:
+        print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2000)
@@ -113,14 +126,8 @@ def main() -> None:
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 
-    width = max(len(k) for k in fig)
-    print(f"COMAN, double support, {len(atts)} attractors on, {args.repeat} repeats (median)")
-    for k, v in fig.items():
-        unit = "" if "over" in k else " us"
-        ratio = "" if "over" in k else f"   ({v / fig['mj_step_us']:.2f} x mj_step)"
-        print(f"  {k:<{width}}  {v:9.2f}{unit}{ratio}")
-    if args.json:
-        print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
+    title = f"COMAN, double support, {len(atts)} attractors on, {args.repeat} repeats (median)"
+    print_figures(title, fig, args.json)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ is shared); the tests count the sends instead (tests/test_recording.py).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from controller import mj_step_us  # bench/controller.py, the same helper
+from controller import mj_step_us, print_figures  # bench/controller.py, the same helpers
 
 from app.recording import Recorder
 from wbmc.controller import ControlOutput
@@ -102,18 +101,12 @@ def main() -> None:
     fig["background_mean_over_mj_step"] = fig["background_mean_us"] / fig["mj_step_us"]
     fig["synchronous_mean_over_mj_step"] = fig["synchronous_mean_us"] / fig["mj_step_us"]
 
-    width = max(len(k) for k in fig)
-    print(
+    title = (
         f"Recorder.log_tick, {len(JOINT_NAMES)} joints, {len(ATTRACTORS)} attractors, "
         f"{args.ticks} ticks at {CONTROL_HZ} Hz logged at {RATE_HZ:.0f} Hz "
         "(background paced at 1 kHz, synchronous unpaced)"
     )
-    for k, v in fig.items():
-        unit = "" if "over" in k else " us"
-        ratio = "" if "over" in k else f"   ({v / fig['mj_step_us']:.2f} x mj_step)"
-        print(f"  {k:<{width}}  {v:9.2f}{unit}{ratio}")
-    if args.json:
-        print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
+    print_figures(title, fig, args.json)
 
 
 if __name__ == "__main__":

@@ -13,12 +13,11 @@ is shared); the tests count the messages instead (tests/test_scene_view.py).
 from __future__ import annotations
 
 import argparse
-import json
 
 import mujoco
 import numpy as np
 import viser
-from controller import median_us, mj_step_us  # bench/controller.py, the same helpers
+from controller import median_us, mj_step_us, print_figures  # bench/controller.py
 
 from app.scene_view import RobotView
 from wbmc.model import load_mujoco
@@ -67,14 +66,8 @@ def main() -> None:
     fig["update_over_mj_step"] = fig["update_us"] / fig["mj_step_us"]
     fig["public_over_fast"] = fig["update_public_setters_us"] / fig["update_us"]
 
-    width = max(len(k) for k in fig)
-    print(f"RobotView.update, COMAN {n_bodies} body frames, {args.repeat} repeats (median)")
-    for k, v in fig.items():
-        unit = "" if "over" in k else " us"
-        ratio = "" if "over" in k else f"   ({v / fig['mj_step_us']:.2f} x mj_step)"
-        print(f"  {k:<{width}}  {v:9.2f}{unit}{ratio}")
-    if args.json:
-        print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
+    title = f"RobotView.update, COMAN {n_bodies} body frames, {args.repeat} repeats (median)"
+    print_figures(title, fig, args.json)
 
 
 if __name__ == "__main__":
