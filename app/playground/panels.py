@@ -23,6 +23,11 @@ from wbmc.attractors import Param, attractor_class
 from wbmc.loop import AttractorView, SimLoop
 
 ATTRACTORS_FOLDER = "Attractors (Eq. 1: tau = tau_GC + sum w_k tau_k)"
+SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
+
+
+def site_name(site: str) -> str:
+    return SITE_NAMES.get(site, site)
 
 
 class GuiSync:
@@ -57,7 +62,7 @@ def panel_title(view: AttractorView) -> str:
     cls = attractor_class(view.kind)
     label = cls.label or view.kind
     site = view.values.get("site")
-    return f"{label} on {site}" if cls.per_site and site else label
+    return f"{label}, {site_name(site)}" if cls.per_site and site else label
 
 
 class AttractorPanels:

@@ -18,16 +18,11 @@ import numpy as np
 import viser
 
 from app.playground.commands import Commands
-from app.playground.panels import AttractorPanels, GuiSync
+from app.playground.panels import AttractorPanels, GuiSync, site_name
 from app.scene_view import Overlays, RobotView
 from wbmc.loop import AttractorView, Snapshot
 
 DRAG_HOLD_S = 1.0  # a gizmo dragged this recently is the user's, not the scene's
-SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
-
-
-def site_name(site: str) -> str:
-    return SITE_NAMES.get(site, site)
 
 
 _MARKDOWN = re.compile(r"([\\`*_{}\[\]()#+\-.!|<>~$])")
