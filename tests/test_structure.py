@@ -154,12 +154,13 @@ def app():
 
 
 def test_no_gui_callback_waits_on_the_loop(app, monkeypatch) -> None:
-    """Every GUI path, good values and bad: no request waits for the loop's answer."""
+    """Every GUI path, good values and bad: no UI callback waits for the loop's answer (the
+    render thread may, to show a reset's values)."""
     waits: list[str] = []
     submit = app.loop.submit
 
     def spy(fn, wait=False, timeout=5.0):
-        if wait:
+        if wait and threading.current_thread().name != "wbmc-render":  # (it may, briefly)
             waits.append(threading.current_thread().name)
         return submit(fn, wait=wait, timeout=timeout)
 

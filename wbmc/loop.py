@@ -6,7 +6,8 @@ The thread contract (every front end follows it):
   controller, the attractor objects and pinocchio's data. Other threads change them only by
   :meth:`SimLoop.submit`: a request (a function of the simulation) the loop runs before its
   next tick. A UI callback submits and returns; it never waits for the loop
-  (``submit(wait=True)`` is for scripts and tests).
+  (``submit(wait=True)`` is for scripts, tests and the UI's render thread,
+  with a timeout).
 - **Snapshots are copies.** After each batch of ticks the loop publishes a :class:`Snapshot`:
   numpy copies, floats, strings and each attractor's parameter values as plain Python; never a
   live MuJoCo or pinocchio object. Any thread may read it (:meth:`SimLoop.snapshot`), under
@@ -91,6 +92,11 @@ class AttractorView:
     name: str
     kind: str
     values: dict[str, Any]
+
+
+def attractor_views(sim: Simulation) -> tuple[AttractorView, ...]:
+    """Copies of the simulation's attractors' identities and values (in the loop thread)."""
+    return tuple(AttractorView(a.name, a.kind, a.values()) for a in sim.attractors)
 
 
 @dataclass
@@ -327,7 +333,7 @@ class SimLoop:
             resets=self._resets,
             error=self._error,
             overlay=overlay_data(sim.model, d, sim.last_contacts, sim.contacts),
-            attractors=tuple(AttractorView(a.name, a.kind, a.values()) for a in sim.attractors),
+            attractors=attractor_views(sim),
             scene=sim.scene.name if sim.scene is not None else "",
         )
         with self._lock:

@@ -31,7 +31,7 @@ from app.playground.render import Gizmos, Renderer
 from app.playground.security import check_port_free, serve_viser
 from app.scene_view import Overlays, RobotView, setup_stage
 from wbmc.attractors import site_class
-from wbmc.loop import SimLoop, Snapshot
+from wbmc.loop import SimLoop, Snapshot, attractor_views
 from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, StepResult
 
@@ -334,14 +334,23 @@ class Playground:
 
     def _after_reset(self, snap: Snapshot) -> None:
         """A reset or a scene switch: rebuild the panels and gizmos when the attractor set
-        changed, else show the scene's values again."""
-        names = tuple(a.name for a in snap.attractors)
+        changed, else show the scene's values again.
+
+        The values are read from the loop after every request queued so far (the render
+        thread may wait for that, briefly; UI callbacks never do): the snapshot published at
+        the reset would miss a change a user made just after it."""
+        try:
+            views = self.loop.submit(attractor_views, wait=True, timeout=2.0)
+        except Exception:  # the loop did not answer: the snapshot's values
+            views = snap.attractors
+        assert isinstance(views, tuple)
+        names = tuple(a.name for a in views)
         if names != self.panels.names:
-            self.panels.build(snap.attractors)
+            self.panels.build(views)
             if snap.overlay is not None:
-                self.gizmos.build(snap.attractors, snap.overlay.sites)
+                self.gizmos.build(views, snap.overlay.sites)
         else:
-            self.panels.refresh(snap.attractors)
+            self.panels.refresh(views)
         self.gizmos.put_all_back()
         self.renderer.clear_plot()
         stem = self.scene_path.stem
