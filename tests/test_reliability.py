@@ -127,10 +127,23 @@ def _playground(tmp: Path) -> tuple[subprocess.Popen, dict[str, int]]:
     return proc, ports
 
 
-@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
-def test_every_child_ends_with_the_app(sig: str, tmp_path) -> None:
+@pytest.fixture
+def playground_process(tmp_path):
+    """A real ``wbmc playground`` process; killed with its children however the test ends."""
     proc, ports = _playground(tmp_path)
     children = psutil.Process(proc.pid).children(recursive=True)
+    yield proc, ports, children
+    for p in (proc, *children):
+        try:
+            p.kill()
+        except (ProcessLookupError, psutil.NoSuchProcess):
+            pass
+    proc.wait(30)
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGHUP", "SIGKILL"])
+def test_every_child_ends_with_the_app(sig: str, tmp_path, playground_process) -> None:
+    proc, ports, children = playground_process
     assert children, "the playground started no Rerun server"
     assert list(tmp_path.glob("wbmc-rerun-*"))
     proc.send_signal(getattr(signal, sig))
