@@ -388,14 +388,6 @@ class Playground:
                     pass
 
 
-class _Stop(Exception):
-    """A signal asked the app to stop."""
-
-
-def _raise_stop(signum: int, _frame: Any) -> None:
-    raise _Stop(signum)
-
-
 def _say(text: str) -> None:
     """Print, unless the terminal is gone (after SIGHUP)."""
     try:
@@ -407,27 +399,32 @@ def _say(text: str) -> None:
 def main_playground(cfg: PlaygroundConfig) -> int:
     """Run the playground until Ctrl-C, SIGTERM or SIGHUP (a closed terminal); every child
     process and temp folder ends with it (a SIGKILL is covered by the children's parent-death
-    signal and the next start's clean-up)."""
+    signal and the next start's clean-up).
+
+    The signal handlers only set a flag (raising from a handler could leave a lock held by
+    whatever the main thread was doing); the main thread then stops the app."""
     import signal
+
+    stop = threading.Event()
+
+    def request_stop(_signum: int, _frame: Any) -> None:
+        stop.set()
 
     # SIGINT too: a process started with SIGINT ignored (by a shell's background job, a test
     # runner) would otherwise not stop on Ctrl-C / kill -INT
     wanted = (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None))
-    previous = {s: signal.signal(s, _raise_stop) for s in wanted if s is not None}
+    previous = {s: signal.signal(s, request_stop) for s in wanted if s is not None}
     app: Playground | None = None
     try:
         app = Playground(cfg)
-        app.start()
-        _say(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
-        if app.rerun_urls is not None:
-            _say(f"  Rerun viewer: {app.rerun_urls.web}")
-        while True:
-            time.sleep(1.0)
-    except (KeyboardInterrupt, _Stop):
-        pass
+        if not stop.is_set():
+            app.start()
+            _say(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+            if app.rerun_urls is not None:
+                _say(f"  Rerun viewer: {app.rerun_urls.web}")
+        while not stop.wait(0.5):
+            pass
     finally:
-        for s in previous:  # a second signal during the shutdown does not interrupt it
-            signal.signal(s, signal.SIG_IGN)
         if app is not None:
             app.stop()
         for s, handler in previous.items():
