@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -47,3 +50,13 @@ def nullspace(jc: np.ndarray) -> np.ndarray:
         return np.eye(jc.shape[1])
     _, sv, vt = np.linalg.svd(jc)
     return vt[int(np.sum(sv > 1e-9 * sv[0])) :].T
+
+
+def wait_until(pred: Callable[[], object], timeout: float = 60.0) -> bool:
+    """Poll ``pred`` until it is true; ``timeout`` [s] is only when to give up (a deadline)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return False

@@ -88,7 +88,7 @@ def test_realtime_pacing_never_runs_ahead_of_wall_time(coman) -> None:
 
         assert wait_until(on_time, timeout=120.0)
         snap = lp.snapshot()
-        assert snap.realtime_factor > 0.0 and snap.status.ok
+        assert snap.status.ok and lp.steps >= 500  # 0.5 s of 1 ms steps, counted
     finally:
         lp.stop()
 

@@ -9,7 +9,6 @@ import math
 import shutil
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 from browser import free_port
+from helpers import wait_until
 
 from app.cli import main as wbmc_main
 from app.figure import torque_channels
@@ -163,15 +163,6 @@ def test_the_rerun_blueprint_has_its_panel(probe) -> None:
     assert "/tau/probe" in origins
 
 
-def _wait(pred, timeout: float = 30.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
-
-
 def test_the_playground_gives_it_a_panel_and_rebuilds_panels_per_scene(probe, tmp_path) -> None:
     from app.playground import Playground, PlaygroundConfig
 
@@ -197,17 +188,17 @@ def test_the_playground_gives_it_a_panel_and_rebuilds_panels_per_scene(probe, tm
             return app.loop.submit(lambda s: s.attractor("probe").gain, wait=True)
 
         gain.value = 5.0
-        assert _wait(lambda: sim_gain() == 5.0)
-        assert _wait(lambda: app.loop.snapshot().attractor("probe").values["gain"] == 5.0)
+        assert wait_until(lambda: sim_gain() == 5.0)
+        assert wait_until(lambda: app.loop.snapshot().attractor("probe").values["gain"] == 5.0)
         n = len(app.notices)
         gain.value = 50.0  # beyond the slider: refused, the slider shows 5 again
         assert len(app.notices) == n + 1 and "probe.gain" in list(app.notices)[-1]
         assert gain.value == 5.0 and sim_gain() == 5.0
-        assert _wait(lambda: "probe" in (app.recorder.attractor_names if app.recorder else ()))
+        assert wait_until(lambda: "probe" in (app.recorder.attractor_names if app.recorder else ()))
 
         app.gui_scene.value = "torso"  # another attractor set: panels and channels rebuilt
-        assert _wait(lambda: "ee_torso" in app.gui_weight)
-        assert _wait(lambda: "ee_torso" in app.recorder.attractor_names)
+        assert wait_until(lambda: "ee_torso" in app.gui_weight)
+        assert wait_until(lambda: "ee_torso" in app.recorder.attractor_names)
         assert app.gui_params[("probe", "gain")].value == 1.0  # the new scene's default
         assert app.loop.exceptions == 0
     finally:

@@ -12,7 +12,6 @@ import subprocess
 import sys
 import tempfile
 import threading
-import time
 from pathlib import Path
 
 import msgspec
@@ -21,6 +20,7 @@ import psutil
 import pytest
 import websockets
 from browser import free_port, listening_on
+from helpers import wait_until
 
 from app.cli import main as wbmc_main
 from app.recording import Recorder, remove_stale_tmpdirs
@@ -32,15 +32,6 @@ from wbmc.trace import Trace
 
 REPO = Path(__file__).resolve().parent.parent
 STAND = (REPO / "scenes" / "stand.toml").read_text()
-
-
-def wait_until(pred, timeout: float = 60.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 def block_sends(rec: Recorder) -> threading.Event:

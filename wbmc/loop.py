@@ -13,8 +13,8 @@ The thread contract (every front end follows it):
   live MuJoCo or pinocchio object. Any thread may read it (:meth:`SimLoop.snapshot`), under
   the loop's one lock, and keep it.
 - **The loop never calls the UI.** What the loop has to tell the user is in the snapshot
-  (``status``, ``error``) or in the notices queue (:meth:`SimLoop.notices`), which the UI
-  drains in its own thread.
+  (``status``, ``error``) or in a thread-safe queue of the UI's own (the playground's
+  ``Notices``), which the UI drains in its own thread.
 - **A callback in the loop thread** (``on_step``) must not block (no network, no UI calls).
 
 Pacing: ``"realtime"`` keeps sim time on wall time (sleeping between batches, never trying to
@@ -164,7 +164,6 @@ class SimLoop:
         self._step_ns: deque[int] = deque(maxlen=500)
         self._rtf_window: deque[tuple[float, float]] = deque(maxlen=400)
         self._error = ""
-        self._notices: queue.SimpleQueue[tuple[str, str]] = queue.SimpleQueue()
         self.exceptions = 0
         self.steps = 0
         self._wall0 = time.perf_counter()
@@ -235,19 +234,6 @@ class SimLoop:
     def snapshot(self) -> Snapshot:
         with self._lock:
             return self._snapshot
-
-    def notify(self, title: str, body: str) -> None:
-        """Queue a notice for the user (any thread; the UI drains them in its own)."""
-        self._notices.put((title, body))
-
-    def notices(self) -> list[tuple[str, str]]:
-        """Take every queued (title, body) notice."""
-        out = []
-        while True:
-            try:
-                out.append(self._notices.get_nowait())
-            except queue.Empty:
-                return out
 
     # --- the loop -------------------------------------------------------------------
     def _do_reset(self, sim: Simulation) -> None:

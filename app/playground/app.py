@@ -375,8 +375,6 @@ class Playground:
         return [f"⚠ Rerun stream {state}: {dropped} rows dropped (the simulation runs on)"]
 
     def _deliver_notices(self) -> None:
-        for title, body in self.loop.notices():
-            self.notices.add(title, body)
         pending = self.notices.take()
         if not pending or self.server is None:
             return
