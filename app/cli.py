@@ -14,9 +14,11 @@ from pathlib import Path
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
+    from wbmc.compiled import tick_status
     from wbmc.model import load_coman
 
     coman = load_coman()
+    print(f"controller tick: {tick_status()}")
     print(f"COMAN model: {coman.xml_path}")
     print(f"  nq {coman.pin.nq}, nv {coman.nv}, actuated joints {coman.n}")
     print(f"  total mass {coman.total_mass:.3f} kg")
@@ -133,11 +135,21 @@ def build_parser() -> argparse.ArgumentParser:
         prog="wbmc",
         description="Attractor-based whole-body motion control (WBMC) of the COMAN humanoid.",
     )
+    tick = argparse.ArgumentParser(add_help=False)
+    tick.add_argument(
+        "--tick",
+        choices=("auto", "compiled", "python"),
+        default="auto",
+        help="the controller tick: auto (the compiled C++ tick when installed, default), "
+        "compiled (an error if it is not), python (the reference implementation)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    info = sub.add_parser("info", help="print the COMAN model's facts")
+    info = sub.add_parser("info", help="print the COMAN model's facts", parents=[tick])
     info.set_defaults(func=_cmd_info)
 
-    run = sub.add_parser("run", help="run a scene headless: recording, metrics and figure")
+    run = sub.add_parser(
+        "run", help="run a scene headless: recording, metrics and figure", parents=[tick]
+    )
     run.add_argument("scene", help="a scene file, or a name in scenes/ (e.g. bent_knees)")
     run.add_argument("--out", required=True, help="output directory")
     run.add_argument("--duration", type=float, default=None, help="[s] override the scene's")
@@ -145,7 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
 
-    pg = sub.add_parser("playground", help="start the browser playground (viser + Rerun)")
+    pg = sub.add_parser(
+        "playground", help="start the browser playground (viser + Rerun)", parents=[tick]
+    )
     pg.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
     pg.add_argument("--port", type=int, default=8080, help="viser port")
     pg.add_argument("--scene", default="stand", help="start scene (name in scenes/ or a file)")
@@ -179,13 +193,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _choose_tick(tick: str) -> str | None:
+    """Apply ``--tick`` (through WBMC_TICK, so every simulation of the process follows it);
+    returns an error message when the choice cannot run."""
+    import os
+
+    from wbmc.compiled import TICK_ENV, tick_choice
+
+    if tick != "auto":
+        os.environ[TICK_ENV] = tick
+    try:
+        tick_choice("auto", "eq3")
+    except (RuntimeError, ValueError) as exc:
+        return f"--tick {tick}: {exc}"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
         parser.print_help()
         return 0
-    return int(args.func(args))
+    problem = _choose_tick(getattr(args, "tick", "auto"))
+    if problem:
+        print(f"wbmc: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return int(args.func(args))
+    except BrokenPipeError:  # `wbmc info | head`: the reader left; not an error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -167,6 +167,7 @@ def run_scene(
     wall = time.perf_counter() - wall0
     arrays = trace.arrays()
     metrics = run_metrics(sim, arrays, wall, joint)
+    metrics["tick"] = sim.controller.tick_name
     metrics["rerun_rows_dropped"] = recorder.rows_dropped
     metrics["recording_complete"] = bool(recorder_complete)
     jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)

@@ -224,6 +224,11 @@ def test_a_new_file_in_the_package_is_all_it_takes(tmp_path) -> None:
         "        return -self.gain * state.v\n"
     )
     code = (
+        # the editable install's import hook maps `wbmc` to the checkout: drop it, so that
+        # PYTHONPATH (the copy) decides, as a plain path install would
+        "import sys\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path"
+        " if not type(f).__module__.startswith('_editable')]\n"
         "import wbmc, wbmc.attractors as A\n"
         "from wbmc.scene import parse_scene_text\n"
         f"assert wbmc.__file__.startswith({str(tmp_path)!r}), wbmc.__file__\n"

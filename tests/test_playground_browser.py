@@ -33,7 +33,9 @@ from app.playground import Playground, PlaygroundConfig
 from wbmc.attractors import attractor_class
 
 SCREENSHOT = "/tmp/playground.png"
-WAIST = 1  # MuJoCo body id of the floating base ("Waist")
+TORSO_BODY = (
+    "DWYTorso"  # the pushed body: the upper body bends at the waist, the pelvis barely moves
+)
 # (x0, y0, x1, y1) fractions of the 1280 x 800 viewport: where the initial camera shows the
 # robot, and a patch of floor (grid only) left of it.
 ROBOT_BOX = (0.42, 0.2, 0.6, 0.75)
@@ -149,28 +151,30 @@ def test_push_button_moves_robot(app: Playground, page: Any) -> None:
     front.wait_for(state="visible", timeout=20_000)
     _, before = screenshot(page)
 
-    x0 = float(app.loop.snapshot().xpos[WAIST][0])
+    torso = app.loop.sim.model.body(TORSO_BODY).id
+    x0 = float(app.loop.snapshot().xpos[torso][0])
     t_click = app.loop.snapshot().sim_time
     front.click()
-    # The Waist moves forward (+x) by centimetres within ~0.3 s of sim time.
+    # The torso moves forward (+x) by centimetres within ~0.3 s of sim time (76 mm at most
+    # in a headless run; the pelvis moves ~3 mm: the feet hold it).
     moved = wait_for(
         app.loop.snapshot,
-        lambda s: s.xpos[WAIST][0] - x0 > MIN_PUSH_MOVE_M or s.sim_time > t_click + 2.0,
+        lambda s: s.xpos[torso][0] - x0 > MIN_PUSH_MOVE_M or s.sim_time > t_click + 2.0,
         20.0,
-        "Waist x",
+        "torso x",
     )
-    shift = float(moved.xpos[WAIST][0] - x0)
-    assert shift > MIN_PUSH_MOVE_M, f"Waist moved {1e3 * shift:.1f} mm forward in 2 s"
+    shift = float(moved.xpos[torso][0] - x0)
+    assert shift > MIN_PUSH_MOVE_M, f"torso moved {1e3 * shift:.1f} mm forward in 2 s"
 
     # Hold the robot there (the loop's pause, as the Pause button does): the page shows it
     # moved. Two frames of the standing robot differ in ~3 % of the box (sway, antialiasing).
     app.loop.pause()
     paused = wait_for(app.loop.snapshot, lambda s: s.paused, 20.0, "paused")
-    shift = float(paused.xpos[WAIST][0] - x0)
+    shift = float(paused.xpos[torso][0] - x0)
     time.sleep(0.3)  # a render period or two
     _, after = screenshot(page)
     changed = region_difference(before, after, ROBOT_BOX)
-    assert changed > 0.08, f"robot pixels changed by {changed:.1%} (Waist {1e3 * shift:.0f} mm)"
+    assert changed > 0.08, f"robot pixels changed by {changed:.1%} (torso {1e3 * shift:.0f} mm)"
 
     # Resume in the page: the simulation goes on and the robot recovers.
     page.get_by_role("button", name="Resume").click()

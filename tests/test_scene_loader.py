@@ -291,7 +291,9 @@ def test_build_attractors_fresh_objects() -> None:
     scene = parse_scene_text(FULL, "full.toml")
     a = {x.name: x for x in scene.build_attractors()}
     b = {x.name: x for x in scene.build_attractors()}
-    a["ee_r_wrist"].target[0] = 99.0
+    with pytest.raises(ValueError, match="read-only"):  # vectors change by assignment only
+        a["ee_r_wrist"].target[0] = 99.0
+    a["ee_r_wrist"].target = np.array([99.0, 0.0, 0.0])
     a["min_eff"].joint_weights["RKneeSag"] = 5.0
     assert b["ee_r_wrist"].target[0] == pytest.approx(0.40)
     assert b["min_eff"].joint_weights == {"RKneeSag": 2.0}

@@ -64,7 +64,10 @@ def test_controller_holds_before_the_start_and_guards_finiteness(coman) -> None:
     assert bad.fault is not None and "mom_j" in bad.fault
 
 
-def test_reset_clears_attractor_memory(coman) -> None:
+def test_reset_clears_attractor_memory(coman, monkeypatch) -> None:
+    # the Python tick's memory lives in the attractors (the compiled tick's in C++:
+    # test_compiled.py checks its reset)
+    monkeypatch.setenv("WBMC_TICK", "python")
     sim = simulation_from_scene(resolve_scene("stand"))
     for _ in range(20):
         sim.step()

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wbmc.attractors.base import Attractor
+from wbmc.compiled import CompiledState, CompiledTick, tick_choice
 from wbmc.gravity import GcMethod
 from wbmc.model import SOLE_SITES, Coman
 from wbmc.state import RobotState, Workspace
@@ -41,7 +42,7 @@ class ControlOutput:
     tau_total: np.ndarray
     tau_cmd: np.ndarray
     saturated: np.ndarray
-    state: RobotState | None = None
+    state: RobotState | CompiledState | None = None
     fault: str | None = None
 
     @property
@@ -119,6 +120,9 @@ class WbmcController:
         wbmc_start: time [s] the WBMC takes over; before it, every joint is held.
         hold: PD gains of the hold.
         gc_method: ``"eq3"`` (default), ``"eq2"`` or ``"kkt"``.
+        tick: ``"auto"`` (the compiled tick when installed and ``gc_method`` is eq3, else the
+            Python one), ``"compiled"`` (an error if it cannot run) or ``"python"`` (the
+            reference). :attr:`tick_name` says which runs.
     """
 
     robot: Coman
@@ -127,14 +131,24 @@ class WbmcController:
     wbmc_start: float = 0.0
     hold: HoldGains = field(default_factory=HoldGains)
     gc_method: GcMethod = "eq3"
+    tick: str = "auto"
 
     def __post_init__(self) -> None:
         self.attractors = list(self.attractors)
         self.ws = Workspace(self.robot)
+        use_compiled, self.tick_reason = tick_choice(self.tick, self.gc_method)
+        self.compiled = CompiledTick(self.robot) if use_compiled else None
+        # the Python state of a compiled tick, when analysis code asks for it (loop thread)
+        self._analysis_ws = Workspace(self.robot) if use_compiled else None
         self.set_wbmc_joints(self.wbmc_joints)
         self.holds: list[Hold] = []
         self.q_hold = np.zeros(self.robot.n)
         self.wbmc_on = self.wbmc_start <= 0.0
+
+    @property
+    def tick_name(self) -> str:
+        """Which tick runs: ``"compiled"`` or ``"python (<why>)"``."""
+        return "compiled" if self.compiled is not None else f"python ({self.tick_reason})"
 
     # --- configuration ------------------------------------------------------------------
     def set_wbmc_joints(self, names: Sequence[str] | None) -> None:
@@ -161,6 +175,8 @@ class WbmcController:
             self.attractors = list(attractors)
         for a in self.attractors:
             a.reset()
+        if self.compiled is not None:
+            self.compiled.reset()
         self.q_hold = np.array(q_hold, dtype=float).reshape(self.robot.n)
         self.holds.clear()
         self.wbmc_on = self.wbmc_start <= 0.0
@@ -211,20 +227,26 @@ class WbmcController:
             self.wbmc_on = True
         held, target = self.held_mask_and_targets(t)
         partial = held is not None and self.wbmc_on and not held.all()
-        state = RobotState.compute(
-            self.ws,
-            q,
-            v,
-            contacts,
-            gc_method=self.gc_method,
-            time=t,
-            locked=held if partial else None,
-            touching=touching,
-        )
-        out = compute_torques(state, self.attractors, active=self.wbmc_on)
+        locked = held if partial else None
+        if self.compiled is not None:
+            out = self._compiled_tick(q, v, contacts, t, touching, locked)
+        else:
+            state = RobotState.compute(
+                self.ws,
+                q,
+                v,
+                contacts,
+                gc_method=self.gc_method,
+                time=t,
+                locked=locked,
+                touching=touching,
+            )
+            out = compute_torques(state, self.attractors, active=self.wbmc_on)
         if held is not None:
-            pd = self.hold.kp * (target - state.q_joints) - self.hold.kd * state.v_joints
-            out.override(np.where(held, state.tau_gc + pd, out.tau_total), self.robot.tau_limit)
+            st = out.state
+            assert st is not None
+            pd = self.hold.kp * (target - st.q_joints) - self.hold.kd * st.v_joints
+            out.override(np.where(held, st.tau_gc + pd, out.tau_total), self.robot.tau_limit)
         if not np.isfinite(out.tau_total).all():
             bad = [k for k, tau in out.tau_attractors.items() if not np.isfinite(tau).all()]
             culprit = ", ".join(bad) if bad else "gravity compensation"
@@ -233,3 +255,69 @@ class WbmcController:
                 "the torques were not applied"
             )
         return out
+
+    def _compiled_tick(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        contacts: Sequence[str],
+        t: float,
+        touching: Sequence[str] | None,
+        locked: np.ndarray | None,
+    ) -> ControlOutput:
+        """Eq. 1 by the compiled tick; attractors with no C++ twin computed here and added."""
+        compiled = self.compiled
+        assert compiled is not None
+        compiled.sync(self.attractors)
+        contacts = tuple(contacts)
+        touching = contacts if touching is None else tuple(touching)
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        rows, saturated, mass, hg_com, _ = compiled.run(
+            q, v, contacts, touching, locked, self.wbmc_on
+        )
+        state: RobotState | CompiledState = CompiledState(
+            self.robot,
+            q,
+            v,
+            contacts,
+            touching,
+            mass,
+            hg_com[:6],
+            hg_com[6:],
+            rows[0],
+            t,
+            locked=locked,
+            workspace=self._analysis_ws,
+        )
+        tau_total, tau_cmd = rows[1], rows[2]
+        extra = False
+        if not compiled.python_only:  # the common case: every attractor compiled
+            per = dict(zip(compiled.names, rows[3:], strict=True))
+        else:
+            per = {}
+            for a, (is_compiled, index) in zip(self.attractors, compiled.order, strict=True):
+                if is_compiled:
+                    per[a.name] = rows[3 + index]
+                    continue
+                if self.wbmc_on and a.enabled and a.weight != 0.0:
+                    if not isinstance(state, RobotState):
+                        state = RobotState.compute(
+                            self.ws, q, v, contacts, time=t, locked=locked, touching=touching
+                        )
+                    tau_k = a.weight * a.torque(state)
+                    tau_total = tau_total + tau_k
+                    extra = True
+                else:
+                    tau_k = np.zeros(self.robot.n)
+                per[a.name] = tau_k
+        if extra:
+            tau_cmd, saturated = apply_limits(tau_total, self.robot.tau_limit)
+        return ControlOutput(
+            tau_gc=rows[0],
+            tau_attractors=per,
+            tau_total=tau_total,
+            tau_cmd=tau_cmd,
+            saturated=saturated,
+            state=state,
+        )

@@ -110,6 +110,7 @@ class Snapshot:
     paused: bool = False
     realtime_factor: float = 0.0
     tick_us: float = 0.0  # median controller tick (state + torques) [us]
+    tick_name: str = ""  # which tick runs: "compiled" or "python (<why>)"
     step_us: float = 0.0  # median full step incl. mj_step [us]
     contacts: tuple[str, ...] = ()
     last: TickView | None = None
@@ -311,6 +312,7 @@ class SimLoop:
             paused=self.paused,
             realtime_factor=rtf,
             tick_us=float(np.median(self._tick_ns)) / 1e3 if self._tick_ns else 0.0,
+            tick_name=sim.controller.tick_name,
             step_us=float(np.median(self._step_ns)) / 1e3 if self._step_ns else 0.0,
             contacts=last.state.contacts if last is not None else (),
             last=TickView.of(last) if last is not None else None,

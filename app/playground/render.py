@@ -252,7 +252,8 @@ class Renderer:
         parts = [
             f"**{plain(self.commands.scene_path.stem)}** {state}, {wbmc}  \n"
             f"t = {snap.sim_time:6.2f} s, real-time factor {snap.realtime_factor:4.2f}, "
-            f"tick {snap.tick_us:5.0f} us, step {snap.step_us:5.0f} us, contacts: {contacts}"
+            f"tick {snap.tick_us:5.0f} us ({plain(snap.tick_name) or '?'}), "
+            f"step {snap.step_us:5.0f} us, contacts: {contacts}"
         ]
         if snap.last is not None and snap.last.n_saturated:
             parts.append(f"  \n{snap.last.n_saturated} joints at their torque limit")

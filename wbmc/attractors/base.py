@@ -53,6 +53,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 
 if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
     from wbmc.state import RobotState
 
 ParamKind = Literal["number", "bool", "choice", "string", "vector", "joint_map"]
@@ -312,6 +313,28 @@ class Attractor(ABC):
         if self.per_site:
             out["site"] = str(getattr(self, "site", ""))
         return out
+
+    # --- changes, for the compiled tick -------------------------------------------------
+    def __setattr__(self, name: str, value: Any) -> None:
+        """Every assignment bumps :attr:`version` (the compiled tick repacks an attractor's
+        parameters only when it changed). Vector parameters are stored as read-only copies:
+        change them by assignment (``ee.target = x``), never in place."""
+        if isinstance(value, np.ndarray) and not name.startswith("_"):
+            value = np.array(value, dtype=float)
+            value.setflags(write=False)
+        object.__setattr__(self, name, value)
+        object.__setattr__(self, "_version", self.__dict__.get("_version", 0) + 1)
+
+    @property
+    def version(self) -> int:
+        """A counter of assignments to this attractor's fields."""
+        return self.__dict__.get("_version", 0)
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray | None:
+        """The parameters packed for the C++ twin of this attractor (``cpp/attractors/``), or
+        None: no compiled twin, the torque is computed in Python. A class that overrides
+        :meth:`torque` or :meth:`generalized_force` without overriding this is Python-only."""
+        return None
 
     # --- lifecycle ----------------------------------------------------------------------
     def validate(self) -> None:

@@ -13,12 +13,15 @@ a unit vector with a constant magnitude that chatters at zero, so two readings a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, ClassVar, Literal, get_args
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
+
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
 
 MomentumForm = Literal["smooth_norm", "squared"]
 MOMENTUM_FORMS: tuple[str, ...] = get_args(MomentumForm)
@@ -61,6 +64,11 @@ class LinearMomentum(Attractor):
     def reference(self, state: RobotState) -> np.ndarray:
         return state.coman.total_mass * np.asarray(self.v_ref, dtype=float)
 
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/centroidal_momentum.hpp: [gain, form, eps, m v_ref (3)]."""
+        ref = robot.total_mass * np.asarray(self.v_ref, dtype=float)
+        return np.concatenate([[self.gain, MOMENTUM_FORMS.index(self.form), self.eps], ref])
+
     def generalized_force(self, state: RobotState) -> np.ndarray:
         error = state.hg[:3] - self.reference(state)
         return momentum_attractor_force(state.ag[:3], error, self.gain, self.form, self.eps)
@@ -87,6 +95,11 @@ class AngularMomentum(Attractor):
     )
     form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
     eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m^2/s", gui=False)
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/centroidal_momentum.hpp: [gain, form, eps, l_ref (3)]."""
+        ref = np.asarray(self.l_ref, dtype=float)
+        return np.concatenate([[self.gain, MOMENTUM_FORMS.index(self.form), self.eps], ref])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         error = state.hg[3:] - np.asarray(self.l_ref, dtype=float)

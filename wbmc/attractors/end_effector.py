@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, ClassVar, Literal, get_args
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
+
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
 
 EeMode = Literal["position", "force"]
 EE_MODES: tuple[str, ...] = get_args(EeMode)
@@ -73,6 +76,17 @@ class EndEffector(Attractor):
         if self.max_force > 0 and norm > self.max_force:
             f = f * (self.max_force / norm)
         return f
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/end_effector.hpp: [site, mode, k_s, k_d, max_force, x_ref, xd_ref,
+        F_ref]."""
+        head = [robot.site_index(self.site), EE_MODES.index(self.mode)]
+        head += [self.k_spring, self.k_damper, self.max_force]
+        vectors = [
+            np.asarray(v, dtype=float).reshape(3)
+            for v in (self.target, self.target_velocity, self.force)
+        ]
+        return np.concatenate([head, *vectors])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         return state.frame_jacobian(self.site)[:3].T @ self.task_force(state)

@@ -22,7 +22,7 @@ the swing hip is not pushed into its joint-limit zone and held there by JLim).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -30,6 +30,9 @@ import pinocchio as pin
 from wbmc.attractors.base import Attractor, param, runtime
 from wbmc.model import SOLE_SITES
 from wbmc.state import RobotState
+
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
 
 
 @dataclass
@@ -47,11 +50,16 @@ class FootLanding(Attractor):
     order: ClassVar[float] = 6.0
     k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 8000.0), step=50.0)
     k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
-    k_rot: float = param(30.0, lo=0.0, unit="N m/rad", slider=(0.0, 100.0), step=1.0)
-    k_rot_damper: float = param(1.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
+    k_rot: float = param(150.0, lo=0.0, unit="N m/rad", slider=(0.0, 300.0), step=1.0)
+    k_rot_damper: float = param(3.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
     # each sole's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, soles...]."""
+        gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
+        return np.array(gains + [robot.site_index(s) for s in SOLE_SITES], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param, runtime
 from wbmc.state import RobotState
+
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
 
 
 def joint_limit_torque(
@@ -104,6 +107,12 @@ class JointLimits(Attractor):
             self.k_spring,
             self.k_damper,
         )
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/joint_limits.hpp: [k_spring, k_damper, q- (n), q+ (n), Delta (n)]."""
+        c = robot.coman
+        delta = self.margin_vector(c.joint_names)
+        return np.concatenate([[self.k_spring, self.k_damper], c.q_lower, c.q_upper, delta])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         return np.concatenate([np.zeros(6), self.torque(state)])

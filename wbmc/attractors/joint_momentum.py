@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
 from wbmc.state import RobotState
+
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
 
 
 @dataclass
@@ -28,6 +31,10 @@ class JointMomentum(Attractor):
     color: ClassVar[str] = "#2ca02c"
     order: ClassVar[float] = 2.0
     gain: float = param(10.0, lo=0.0, unit="1/s", label="gain k_MJ", slider=(0.0, 50.0), step=0.5)
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/joint_momentum.hpp: [gain]."""
+        return np.array([self.gain])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         return -self.gain * (state.mass_matrix @ state.v)

@@ -12,6 +12,9 @@ in the 1-link case of Fig. 4 it is ``-k sign(dE/dq) tau_GC^2``. Three n-dof read
 - ``"effort_direction"``: ``f = -k E grad E / |grad E|``: direction from the gradient,
   magnitude growing with the effort, Fig. 4's red line; smooth except at grad E = 0.
 - ``"sign_effort"``: ``f = -k sign(grad E) E`` per component: the literal reading; every
+  component whose gradient is rounding noise (``|dE/dq_k| <= 1e-9 max_j |dE/dq_j|``, e.g. the
+  stance ankle's, exactly zero in theory) gets sign 0, so the result does not depend on the
+  order of floating-point operations;
   coordinate gets +-kE, it chatters and is offered for comparison only.
 
 ``tau_max`` bounds the attractor's torque (the largest joint torque is scaled down to it,
@@ -23,7 +26,7 @@ and rolls the feet onto an edge).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, ClassVar, Literal, get_args
 
 import numpy as np
 
@@ -31,8 +34,12 @@ from wbmc.attractors.base import Attractor, param
 from wbmc.effort import effort, effort_gradient
 from wbmc.state import RobotState
 
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
+
 MinEffReading = Literal["gradient", "effort_direction", "sign_effort"]
 MIN_EFF_READINGS: tuple[str, ...] = get_args(MinEffReading)
+SIGN_DEAD_ZONE = 1e-9  # relative: a gradient component below this times the largest has sign 0
 
 
 @dataclass
@@ -67,6 +74,12 @@ class MinEffort(Attractor):
             w[state.coman.joint_names.index(name)] = value
         return w
 
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/min_effort.hpp: [gain, reading, tau_max, has_w, w (n)]."""
+        w = robot.joint_vector(self.joint_weights, 1.0) if self.joint_weights else np.zeros(0)
+        head = [self.gain, MIN_EFF_READINGS.index(self.reading), self.tau_max, float(w.size > 0)]
+        return np.concatenate([head, w])
+
     def generalized_force(self, state: RobotState) -> np.ndarray:
         w = self.w_diag(state)
         grad = effort_gradient(state, w)
@@ -77,7 +90,8 @@ class MinEffort(Attractor):
             norm = float(np.linalg.norm(grad))
             return np.zeros_like(grad) if norm == 0.0 else -self.gain * e * grad / norm
         if self.reading == "sign_effort":
-            return -self.gain * np.sign(grad) * e
+            dead = SIGN_DEAD_ZONE * float(np.max(np.abs(grad))) if grad.size else 0.0
+            return -self.gain * np.where(np.abs(grad) > dead, np.sign(grad), 0.0) * e
         raise ValueError(f"reading must be one of {MIN_EFF_READINGS}, got {self.reading!r}")
 
     def torque(self, state: RobotState) -> np.ndarray:

@@ -1,0 +1,71 @@
+# The compiled tick (cpp/): one nanobind module, `_wbmc_tick`, built by scikit-build-core from
+# `pip install -e .`. Optional: with no C++ compiler, no Python headers, or WBMC_COMPILED=OFF
+# (`pip install -e . -C cmake.define.WBMC_COMPILED=OFF`), nothing is built, the install still
+# succeeds, and the Python tick runs (`wbmc info` says so).
+#
+# Pinocchio is used header-only (its templates compiled here; no link to libpinocchio): the
+# model comes from Python as arrays, so no object crosses between this module and `pin`.
+cmake_minimum_required(VERSION 3.18)
+project(wbmc_tick LANGUAGES NONE)
+
+option(WBMC_COMPILED "Build the compiled tick" ON)
+
+function(wbmc_skip why)
+  message(WARNING "wbmc: the compiled tick is not built (${why}); the Python tick will run.")
+endfunction()
+
+if(NOT WBMC_COMPILED)
+  wbmc_skip("WBMC_COMPILED=OFF")
+  return()
+endif()
+
+include(CheckLanguage)
+check_language(CXX)
+if(NOT CMAKE_CXX_COMPILER)
+  wbmc_skip("no C++ compiler found; install one, e.g. `apt-get install g++`, and reinstall")
+  return()
+endif()
+enable_language(CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.10 COMPONENTS Interpreter Development.Module)
+if(NOT Python_Development.Module_FOUND)
+  wbmc_skip("no Python development headers; install e.g. `apt-get install python3-dev`")
+  return()
+endif()
+
+# Headers from the build environment's wheels (pyproject's build-system.requires):
+# libpinocchio and cmeel-boost (pinocchio, boost), cmeel-eigen (Eigen).
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import cmeel, pathlib; print(pathlib.Path(cmeel.__file__).resolve().parents[1] / 'cmeel.prefix')"
+  OUTPUT_VARIABLE WBMC_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE)
+# (not find_path: its cache would keep the first isolated build environment's temporary path)
+set(WBMC_PINOCCHIO_INCLUDE "${WBMC_CMEEL_PREFIX}/include")
+set(WBMC_EIGEN_INCLUDE "${WBMC_CMEEL_PREFIX}/include/eigen3")
+message(STATUS "wbmc: headers from ${WBMC_CMEEL_PREFIX}")
+if(NOT EXISTS "${WBMC_PINOCCHIO_INCLUDE}/pinocchio/config.hpp"
+   OR NOT EXISTS "${WBMC_EIGEN_INCLUDE}/Eigen/Core")
+  wbmc_skip("pinocchio or Eigen headers not found under ${WBMC_CMEEL_PREFIX}")
+  return()
+endif()
+
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
+find_package(nanobind CONFIG REQUIRED)
+
+# NOMINSIZE: nanobind optimises for size by default (-Os), ~30% slower here.
+# No -march=native: the wheel's Eigen alignment assumptions stay the portable default.
+nanobind_add_module(_wbmc_tick NOMINSIZE NOSTRIP NB_STATIC cpp/module.cpp)
+target_include_directories(_wbmc_tick SYSTEM PRIVATE
+  "${WBMC_PINOCCHIO_INCLUDE}" "${WBMC_EIGEN_INCLUDE}")
+target_include_directories(_wbmc_tick PRIVATE cpp)
+target_compile_definitions(_wbmc_tick PRIVATE
+  BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_MPL_LIMIT_LIST_SIZE=30
+  BOOST_MPL_LIMIT_VECTOR_SIZE=30 BOOST_FUSION_INVOKE_MAX_ARITY=12)
+install(TARGETS _wbmc_tick LIBRARY DESTINATION .)

@@ -1,0 +1,38 @@
+// LMomCOM and AMomCOM (Eqs. 9-12): one struct, the rows of A_g it attracts (0-2 linear, 3-5
+// angular); wbmc/attractors/centroidal_momentum.py.
+#pragma once
+
+#include <cmath>
+
+#include "attractor.hpp"
+
+namespace wbmc {
+
+struct CentroidalMomentum : Attractor {
+  enum Form { kSmoothNorm = 0, kSquared = 1 };
+  int first_row = 0;  // 0: linear (LMomCOM), 3: angular (AMomCOM)
+  double gain = 1.0;
+  int form = kSmoothNorm;
+  double eps = 0.05;
+  Vector3d reference = Vector3d::Zero();  // h_ref: m v_ref [kg m/s] or l_ref [kg m^2/s]
+  VectorXd f;
+
+  explicit CentroidalMomentum(int row) : first_row(row) {}
+
+  void set(const VectorXd & p) override {  // [gain, form, eps, h_ref (3)]
+    expect_size(p, 6, first_row == 0 ? "lin_mom_com" : "ang_mom_com");
+    gain = p(0);
+    form = (int)p(1);
+    eps = p(2);
+    reference = p.segment<3>(3);
+  }
+
+  void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override {
+    const Vector3d error = s.hg.segment<3>(first_row) - reference;
+    f.noalias() = -gain * (s.ag.middleRows<3>(first_row).transpose() * error);
+    if (form == kSmoothNorm) f /= std::sqrt(error.squaredNorm() + eps * eps);
+    s.project(f, tau);
+  }
+};
+
+}  // namespace wbmc

@@ -1,0 +1,83 @@
+// FootLanding: a lifted sole is attracted back to where it last stood (EEff on the feet);
+// wbmc/attractors/foot_landing.py.
+#pragma once
+
+#include <algorithm>
+#include <vector>
+
+#include <pinocchio/spatial.hpp>
+
+#include "attractor.hpp"
+
+namespace wbmc {
+
+struct FootLanding : Attractor {
+  double k_spring = 4000.0, k_damper = 120.0;  // [N/m], [N s/m]
+  double k_rot = 100.0, k_rot_damper = 3.0;    // [N m/rad], [N m s/rad]
+  double max_force = 300.0;                    // [N]
+  std::vector<int> soles;                      // site indices
+  struct Touchdown {
+    bool known = false;
+    Vector3d position;
+    Matrix3d rotation;
+  };
+  std::vector<Touchdown> touchdown;  // per sole: its last pose in contact (world)
+  Eigen::Matrix<double, 6, 1> wrench, vel;
+  VectorXd f_sole, tau_sole;
+
+  // params: [k_spring, k_damper, k_rot, k_rot_damper, max_force, sole site indices...]
+  void set(const VectorXd & p) override {
+    if (p.size() < 5) expect_size(p, 5, "foot_land");
+    k_spring = p(0);
+    k_damper = p(1);
+    k_rot = p(2);
+    k_rot_damper = p(3);
+    max_force = p(4);
+    std::vector<int> new_soles;
+    for (Eigen::Index i = 5; i < p.size(); ++i) new_soles.push_back((int)p(i));
+    if (new_soles != soles) {
+      soles = new_soles;
+      touchdown.assign(soles.size(), Touchdown());
+    }
+  }
+
+  void reset() override { touchdown.assign(soles.size(), Touchdown()); }
+
+  void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override {
+    tau.setZero();
+    for (size_t i = 0; i < soles.size(); ++i) {
+      const int site = soles[i];
+      const pinocchio::SE3 & placement = s.frame_placement(site);
+      if (s.touching(site)) {
+        touchdown[i].known = true;
+        touchdown[i].position = placement.translation();
+        touchdown[i].rotation = placement.rotation();
+        continue;
+      }
+      if (!touchdown[i].known) continue;
+      const Matrix6x & jac = s.frame_jacobian(site);
+      vel.noalias() = jac * s.v;
+      Vector3d force =
+          k_spring * (touchdown[i].position - placement.translation()) - k_damper * vel.head<3>();
+      const Matrix3d r_err = touchdown[i].rotation * placement.rotation().transpose();
+      Vector3d moment = k_rot * pinocchio::log3(r_err) - k_rot_damper * vel.tail<3>();
+      const double norm = force.norm();
+      if (max_force > 0 && norm > max_force) {
+        const double scale = max_force / norm;
+        force *= scale;
+        moment *= scale;
+      }
+      wrench.head<3>() = force;
+      wrench.tail<3>() = moment;
+      f_sole.noalias() = jac.transpose() * wrench;
+      if (s.in_contact(site)) {
+        tau += f_sole.tail(s.n);  // still a support: the swing leg's own joints
+      } else {
+        s.project(f_sole, tau_sole);
+        tau += tau_sole;
+      }
+    }
+  }
+};
+
+}  // namespace wbmc

@@ -1,0 +1,62 @@
+// The robot effort E = tau_GC^T W tau_GC (Eq. 4) and its exact gradient (Eq. 5).
+// C++ twin of wbmc/effort.py: the adjoint of the contact KKT system.
+#pragma once
+
+#include <pinocchio/algorithm/frames-derivatives.hpp>
+#include <pinocchio/algorithm/kinematics-derivatives.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+
+#include "robot_state.hpp"
+
+namespace wbmc {
+
+inline double effort(const RobotState & s, const VectorXd & w) {
+  return w.size() ? s.tau_gc.dot(w.cwiseProduct(s.tau_gc)) : s.tau_gc.squaredNorm();
+}
+
+struct EffortGradient {
+  MatrixXd dh_dq, dvel;  // nv x nv, 6k x nv
+  Matrix6x v_dq, v_dv;
+  VectorXd mu, lam, y_mu, y_lam, rhs, zero_a;
+
+  // d(Jc(q) b)/dq (6k x nv): derivative of the stacked LOCAL sole velocities for velocity b.
+  void contact_velocity_derivative(RobotState & s, const VectorXd & b) {
+    zero_a.setZero(s.nv);
+    pinocchio::computeForwardKinematicsDerivatives(*s.model, *s.data, s.q, b, zero_a);
+    dvel.resize(6 * (Eigen::Index)s.contacts.size(), s.nv);
+    v_dq.setZero(6, s.nv);
+    v_dv.setZero(6, s.nv);
+    for (size_t i = 0; i < s.contacts.size(); ++i) {
+      v_dq.setZero();
+      v_dv.setZero();
+      pinocchio::getFrameVelocityDerivatives(*s.model, *s.data, s.site_frames[s.contacts[i]],
+                                             pinocchio::LOCAL, v_dq, v_dv);
+      dvel.middleRows(6 * i, 6) = v_dq;
+    }
+  }
+
+  // grad E (nv, tangent space), every direction including the base; w empty = identity.
+  void compute(RobotState & s, const VectorXd & w, VectorXd & grad) {
+    dh_dq.setZero(s.nv, s.nv);
+    pinocchio::computeGeneralizedGravityDerivatives(*s.model, *s.data, s.q, dh_dq);
+    const Eigen::Index n = s.n;
+    if (s.solver.in_flight()) {  // tau = S h, E = |h_j|_W^2
+      VectorXd wh = s.h.tail(n);
+      if (w.size()) wh = w.cwiseProduct(wh);
+      grad.noalias() = 2.0 * dh_dq.bottomRows(n).transpose() * wh;
+      return;
+    }
+    s.solver.solve(s.h, mu, lam);
+    rhs.setZero(s.nv);
+    rhs.tail(n) = 2.0 * mu.tail(n);
+    if (w.size()) rhs.tail(n) = rhs.tail(n).cwiseProduct(w);
+    s.solver.solve(rhs, y_mu, y_lam);
+    grad.noalias() = dh_dq.transpose() * y_mu;
+    contact_velocity_derivative(s, y_mu);
+    grad.noalias() -= dvel.transpose() * lam;
+    contact_velocity_derivative(s, mu);
+    grad.noalias() -= dvel.transpose() * y_lam;
+  }
+};
+
+}  // namespace wbmc

@@ -1,0 +1,199 @@
+// nanobind module `_wbmc_tick`: the compiled tick behind wbmc.compiled.CompiledTick.
+// Pinocchio is used header-only; the model arrives as arrays from the Python pinocchio model.
+#include <nanobind/eigen/dense.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/map.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <pinocchio/multibody/joint.hpp>
+
+#include <chrono>
+#include <map>
+
+#include "controller.hpp"
+
+namespace nb = nanobind;
+using namespace wbmc;
+
+using CArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using OutMatrix = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using OutBool = nb::ndarray<bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using InBool = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+namespace {
+
+pinocchio::SE3 se3_of(const double * h) {  // row-major 4x4 homogeneous
+  Matrix3d r;
+  Vector3d p;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r(i, j) = h[4 * i + j];
+    p(i) = h[4 * i + 3];
+  }
+  return pinocchio::SE3(r, p);
+}
+
+void check(bool ok, const std::string & what) {
+  if (!ok) throw std::invalid_argument(what);
+}
+
+// The model: joints 1..nj-1 (type, parent, placement, axis, inertia), armature, sites.
+Model build_model(const std::vector<std::string> & types, const std::vector<int> & parents,
+                  CArray placements, CArray axes, CArray masses, CArray levers, CArray inertias,
+                  CArray armature, const std::vector<int> & site_parents, CArray site_placements,
+                  std::vector<pinocchio::FrameIndex> & site_frames) {
+  const size_t nj = types.size();
+  check(parents.size() == nj && placements.size() == 16 * nj && axes.size() == 3 * nj &&
+            masses.size() == nj && levers.size() == 3 * nj && inertias.size() == 9 * nj,
+        "model arrays: one entry per joint expected");
+  Model m;
+  for (size_t j = 0; j < nj; ++j) {
+    const pinocchio::SE3 placement = se3_of(placements.data() + 16 * j);
+    const std::string name = "j" + std::to_string(j + 1);
+    const std::string & t = types[j];
+    const Vector3d axis(axes.data()[3 * j], axes.data()[3 * j + 1], axes.data()[3 * j + 2]);
+    pinocchio::JointIndex id;
+    check(parents[j] >= 0 && parents[j] <= (int)j, "model arrays: parent after child");
+    if (t == "JointModelFreeFlyer") id = m.addJoint(parents[j], pinocchio::JointModelFreeFlyer(), placement, name);
+    else if (t == "JointModelRX") id = m.addJoint(parents[j], pinocchio::JointModelRX(), placement, name);
+    else if (t == "JointModelRY") id = m.addJoint(parents[j], pinocchio::JointModelRY(), placement, name);
+    else if (t == "JointModelRZ") id = m.addJoint(parents[j], pinocchio::JointModelRZ(), placement, name);
+    else if (t == "JointModelRevoluteUnaligned")
+      id = m.addJoint(parents[j], pinocchio::JointModelRevoluteUnaligned(axis), placement, name);
+    else throw std::invalid_argument("joint type " + t + " has no compiled counterpart");
+    Matrix3d inertia;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) inertia(a, b) = inertias.data()[9 * j + 3 * a + b];
+    const Vector3d lever(levers.data()[3 * j], levers.data()[3 * j + 1], levers.data()[3 * j + 2]);
+    m.appendBodyToJoint(id, pinocchio::Inertia(masses.data()[j], lever, pinocchio::Symmetric3(inertia)),
+                        pinocchio::SE3::Identity());
+  }
+  check(armature.size() == (size_t)m.nv, "armature: expected nv values");
+  for (int i = 0; i < m.nv; ++i) m.armature(i) = armature.data()[i];
+  check(site_placements.size() == 16 * site_parents.size(), "site arrays: one per site");
+  for (size_t s = 0; s < site_parents.size(); ++s) {
+    site_frames.push_back(m.addFrame(pinocchio::Frame("site" + std::to_string(s),
+                                                      site_parents[s], 0,
+                                                      se3_of(site_placements.data() + 16 * s),
+                                                      pinocchio::OP_FRAME),
+                                     false));
+  }
+  return m;
+}
+
+struct PyController {
+  std::unique_ptr<Controller> c;
+
+  PyController(const std::vector<std::string> & types, const std::vector<int> & parents,
+               CArray placements, CArray axes, CArray masses, CArray levers, CArray inertias,
+               CArray armature, const std::vector<int> & site_parents, CArray site_placements,
+               const VectorXd & tau_limit) {
+    std::vector<pinocchio::FrameIndex> frames;
+    Model m = build_model(types, parents, placements, axes, masses, levers, inertias, armature,
+                          site_parents, site_placements, frames);
+    c = std::make_unique<Controller>(std::move(m), std::move(frames), tau_limit);
+  }
+
+  bool run(CArray q, CArray v, unsigned long long contacts, unsigned long long touching,
+           InBool locked, bool active, OutMatrix out, OutBool saturated, OutMatrix mass,
+           nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu> hg_com) {
+    const RobotState & s = c->state;
+    check(q.size() == (size_t)c->model.nq, "q: expected nq values");
+    check(v.size() == (size_t)c->model.nv, "v: expected nv values");
+    check(out.shape(0) == 3 + c->attractors.size() && out.shape(1) == (size_t)s.n,
+          "out: expected (3 + attractors) x n");
+    check(saturated.shape(0) == (size_t)s.n, "saturated: expected n");
+    check(mass.shape(0) == (size_t)s.nv && mass.shape(1) == (size_t)s.nv, "mass: nv x nv");
+    check(hg_com.shape(0) == 9, "hg_com: expected 9");
+    check(locked.shape(0) == 0 || locked.shape(0) == (size_t)s.n, "locked: expected 0 or n");
+    Eigen::Map<const VectorXd> qm(q.data(), c->model.nq), vm(v.data(), c->model.nv);
+    Eigen::Map<RowMatrixXd> outm(out.data(), out.shape(0), out.shape(1));
+    bool finite;
+    {
+      nb::gil_scoped_release release;
+      finite = c->run(qm, vm, contacts, touching, locked.shape(0) ? locked.data() : nullptr,
+                      active, outm, saturated.data());
+      Eigen::Map<RowMatrixXd>(mass.data(), s.nv, s.nv) = s.mass_matrix;
+      Eigen::Map<VectorXd> hc(hg_com.data(), 9);
+      hc.head<6>() = s.hg;
+      hc.tail<3>() = s.com_world;
+    }
+    return finite;
+  }
+
+  // Median time [us] of each part of the tick over `repeat` runs at one state (bench only).
+  std::map<std::string, double> profile(CArray q, CArray v, unsigned long long contacts,
+                                        unsigned long long touching, int repeat) {
+    Eigen::Map<const VectorXd> qm(q.data(), c->model.nq), vm(v.data(), c->model.nv);
+    Controller & ctl = *c;
+    RobotState & s = ctl.state;
+    std::map<std::string, double> out;
+    auto median_us = [repeat](auto && fn) {
+      std::vector<double> t(repeat);
+      for (int i = 0; i < repeat; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        fn();
+        t[i] = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+      }
+      std::nth_element(t.begin(), t.begin() + repeat / 2, t.end());
+      return t[repeat / 2];
+    };
+    nb::gil_scoped_release release;
+    out["compute_all_terms"] = median_us([&] {
+      pinocchio::computeAllTerms(ctl.model, ctl.data, qm, vm);
+      pinocchio::updateFramePlacements(ctl.model, ctl.data);
+    });
+    out["gravity"] = median_us([&] { pinocchio::computeGeneralizedGravity(ctl.model, ctl.data, qm); });
+    out["state"] = median_us([&] { s.compute(qm, vm, contacts, touching, nullptr); });
+    out["projection"] = median_us([&] { s.solver.compute(s.jc, s.n); });
+    VectorXd tau(s.n), grad;
+    for (size_t k = 0; k < ctl.attractors.size(); ++k) {
+      Attractor & a = *ctl.attractors[k];
+      out["attractor_" + std::to_string(k)] = median_us([&] {
+        std::fill(s.frame_jac_ok.begin(), s.frame_jac_ok.end(), 0);
+        a.torque(s, tau);
+      });
+    }
+    EffortGradient eg;
+    VectorXd no_w;
+    out["effort_gradient"] = median_us([&] { eg.compute(s, no_w, grad); });
+    out["gravity_derivatives"] = median_us([&] {
+      pinocchio::computeGeneralizedGravityDerivatives(ctl.model, ctl.data, s.q, eg.dh_dq);
+    });
+    out["velocity_derivative"] = median_us([&] { eg.contact_velocity_derivative(s, s.v); });
+    RowMatrixXd rows(3 + ctl.attractors.size(), s.n);
+    std::vector<char> sat(s.n);
+    out["tick"] = median_us([&] {
+      ctl.run(qm, vm, contacts, touching, nullptr, true, rows, reinterpret_cast<bool *>(sat.data()));
+    });
+    return out;
+  }
+};
+
+}  // namespace
+
+NB_MODULE(_wbmc_tick, m) {
+  m.doc() = "The WBMC tick in C++ (wbmc.compiled); the Python tick is its reference.";
+  m.def("kinds", &compiled_kinds, "The attractor kinds with a compiled counterpart.");
+  nb::class_<PyController>(m, "Controller")
+      .def(nb::init<const std::vector<std::string> &, const std::vector<int> &, CArray, CArray,
+                    CArray, CArray, CArray, CArray, const std::vector<int> &, CArray,
+                    const VectorXd &>())
+      .def("add", [](PyController & p, const std::string & kind) { return p.c->add(kind); })
+      .def("set", [](PyController & p, int slot, bool enabled, double weight, const VectorXd & params) {
+        p.c->set(slot, enabled, weight, params);
+      })
+      .def("reset", [](PyController & p) { p.c->reset(); })
+      .def("clear", [](PyController & p) { p.c->attractors.clear(); })
+      .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
+      .def("run", &PyController::run)
+      .def("profile", &PyController::profile);
+  nb::register_exception_translator([](const std::exception_ptr & p, void *) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const std::invalid_argument & e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+}

@@ -1,0 +1,128 @@
+// Floating-base gravity compensation through the contact null space (paper Eqs. 2-3).
+// C++ twin of wbmc/gravity.py: ContactProjection (Eq. 3 from Nc, no basis) and
+// projector_eq3_basis (Eq. 3 from an explicit basis, for the locked-joint variant).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include "types.hpp"
+
+namespace wbmc {
+
+// Moore-Penrose pseudo-inverse with singular values below rtol * s_max dropped (numpy's pinv).
+inline MatrixXd pinv(const MatrixXd & a, double rtol = kRankRtol) {
+  if (a.size() == 0) return MatrixXd::Zero(a.cols(), a.rows());
+  Eigen::JacobiSVD<MatrixXd> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const VectorXd & s = svd.singularValues();
+  const double cutoff = rtol * (s.size() ? s(0) : 0.0);
+  VectorXd s_inv = VectorXd::Zero(s.size());
+  for (Eigen::Index i = 0; i < s.size(); ++i)
+    if (s(i) > cutoff) s_inv(i) = 1.0 / s(i);
+  return svd.matrixV() * s_inv.asDiagonal() * svd.matrixU().transpose();
+}
+
+// Orthonormal basis of null(jc) (nv x r): SVD, rank by rtol.
+inline MatrixXd nullspace_basis(const MatrixXd & jc, double rtol = kRankRtol) {
+  const Eigen::Index nv = jc.cols();
+  if (jc.rows() == 0) return MatrixXd::Identity(nv, nv);
+  Eigen::JacobiSVD<MatrixXd> svd(jc, Eigen::ComputeFullV);
+  const VectorXd & s = svd.singularValues();
+  Eigen::Index rank = 0;
+  for (Eigen::Index i = 0; i < s.size(); ++i)
+    if (s(i) > rtol * s(0)) ++rank;
+  return svd.matrixV().rightCols(nv - rank);
+}
+
+// Vc from a complete QR of Jc^T (full row rank), else the SVD.
+inline MatrixXd nullspace_basis_qr(const MatrixXd & jc) {
+  const Eigen::Index nv = jc.cols(), k = jc.rows();
+  if (k == 0) return MatrixXd::Identity(nv, nv);
+  if (k >= nv) return nullspace_basis(jc);
+  Eigen::HouseholderQR<MatrixXd> qr(jc.transpose());
+  const VectorXd diag = qr.matrixQR().diagonal().cwiseAbs();
+  if (diag.minCoeff() <= kRankRtol * diag.maxCoeff()) return nullspace_basis(jc);
+  const MatrixXd q = qr.householderQ();
+  return q.rightCols(nv - k);
+}
+
+// P = ((S Vc)^+)^T Vc^T (Eq. 3) from an explicit basis, n x nv (wbmc.gravity.projector_eq3_basis).
+inline MatrixXd projector_eq3_basis(const MatrixXd & jc, Eigen::Index n) {
+  const Eigen::Index nv = jc.cols(), nb = nv - n;
+  const MatrixXd vc = nullspace_basis_qr(jc);
+  const MatrixXd b = vc.bottomRows(n);
+  const MatrixXd vb = vc.topRows(nb);
+  if (b.cols() <= n) {
+    const MatrixXd g = MatrixXd::Identity(nb, nb) - vb * vb.transpose();
+    Eigen::FullPivLU<MatrixXd> lu(g);
+    if (lu.isInvertible()) {
+      const MatrixXd x = lu.inverse();
+      if (x.cwiseAbs().maxCoeff() < 1.0 / kRankRtol)
+        return b * vc.transpose() + (b * vb.transpose()) * x * (vb * vc.transpose());
+    }
+  }
+  return pinv(b).transpose() * vc.transpose();
+}
+
+// Eq. 3 without a basis (wbmc.gravity.ContactProjection): P = S Nc + (S Nc Sb^T) X (Sb Nc),
+// X = (I_6 - Sb Nc Sb^T)^-1, and the KKT solve the effort gradient needs.
+// With L L^T = Jc Jc^T (Cholesky) and Y = L^-1 Jc, Nc = I - Y^T Y: one k x k factorization,
+// one triangular solve and a symmetric rank-k update; buffers reused from tick to tick.
+struct ContactProjection {
+  Eigen::Index n = 0, nv = 0, nb = 0, k = 0;
+  MatrixXd jc;        // 6k x nv (a copy: solve() needs it)
+  MatrixXd gram;      // Jc Jc^T
+  Eigen::LLT<MatrixXd> gram_llt;
+  MatrixXd y;         // L^-1 Jc
+  MatrixXd nc;        // Nc = I - Jc^+ Jc, nv x nv
+  MatrixXd gram_base; // I_6 - Sb Nc Sb^T
+  Eigen::PartialPivLU<MatrixXd> base_lu;
+  MatrixXd mu_base;   // X Sb Nc, nb x nv
+  MatrixXd p;         // n x nv
+  mutable VectorXd residual, jc_residual;
+
+  void compute(const Eigen::Ref<const MatrixXd> & jc_in, Eigen::Index n_joints) {
+    n = n_joints;
+    nv = jc_in.cols();
+    nb = nv - n;
+    k = jc_in.rows();
+    jc = jc_in;
+    if (k == 0) {
+      p.setZero(n, nv);
+      p.rightCols(n).setIdentity();
+      return;
+    }
+    gram.resize(k, k);
+    gram.setZero();
+    gram.selfadjointView<Eigen::Lower>().rankUpdate(jc);
+    gram_llt.compute(gram);
+    y = jc;
+    gram_llt.matrixL().solveInPlace(y);
+    nc.setIdentity(nv, nv);
+    nc.selfadjointView<Eigen::Lower>().rankUpdate(y.transpose(), -1.0);
+    nc.triangularView<Eigen::StrictlyUpper>() = nc.transpose();
+    gram_base = -nc.topLeftCorner(nb, nb);
+    gram_base.diagonal().array() += 1.0;
+    base_lu.compute(gram_base);
+    mu_base = base_lu.solve(nc.topRows(nb));
+    p = nc.bottomRows(n);
+    p.noalias() += nc.bottomLeftCorner(n, nb) * mu_base;
+  }
+
+  bool in_flight() const { return k == 0; }
+
+  // mu (nv; S mu = P f, Jc mu = 0) and lambda (k) for a generalized force f.
+  void solve(const Eigen::Ref<const VectorXd> & f, VectorXd & mu, VectorXd & lam) const {
+    mu.resize(nv);
+    mu.head(nb).noalias() = mu_base * f;
+    mu.tail(n).noalias() = p * f;
+    residual = f;
+    residual.tail(n) -= mu.tail(n);
+    jc_residual.noalias() = jc * residual;
+    lam = gram_llt.solve(jc_residual);
+  }
+};
+
+}  // namespace wbmc

@@ -1,0 +1,139 @@
+// One tick's kinematics and dynamics, computed once and shared by every attractor.
+// C++ twin of wbmc/state.py (RobotState.compute).
+#pragma once
+
+#include <vector>
+
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include "projection.hpp"
+#include "types.hpp"
+
+namespace wbmc {
+
+struct RobotState {
+  const Model * model = nullptr;
+  Data * data = nullptr;
+  Eigen::Index n = 0, nv = 0;
+  std::vector<pinocchio::FrameIndex> site_frames;  // site index -> pinocchio frame
+
+  // per tick (buffers sized once)
+  VectorXd q, v;
+  MatrixXd mass_matrix;  // M(q), full
+  VectorXd h;            // g(q)
+  MatrixXd jc;           // stacked LOCAL 6D contact Jacobians (6k x nv)
+  std::vector<int> contacts;  // site indices treated as supports
+  unsigned long long touching_mask = 0;  // site bits pressing on the floor now
+  unsigned long long contact_mask = 0;
+  ContactProjection solver;  // Eq. 3 (p is P)
+  MatrixXd p_locked;         // P with locked joints kept still (valid when has_locked)
+  bool has_locked = false;
+  VectorXd tau_gc;           // P h
+  Matrix6x ag;               // centroidal momentum matrix
+  Eigen::Matrix<double, 6, 1> hg;
+  Vector3d com_world;
+
+  Matrix6x j6;  // one contact's Jacobian (buffer)
+
+  // frame Jacobians (LOCAL_WORLD_ALIGNED), computed on first use per tick
+  std::vector<Matrix6x> frame_jac;
+  std::vector<char> frame_jac_ok;
+
+  void init(const Model & m, Data & d, std::vector<pinocchio::FrameIndex> frames) {
+    model = &m;
+    data = &d;
+    nv = m.nv;
+    n = m.nv - 6;
+    site_frames = std::move(frames);
+    q.resize(m.nq);
+    v.resize(nv);
+    mass_matrix.resize(nv, nv);
+    h.resize(nv);
+    tau_gc.resize(n);
+    frame_jac.assign(site_frames.size(), Matrix6x::Zero(6, nv));
+    frame_jac_ok.assign(site_frames.size(), 0);
+  }
+
+  const MatrixXd & p_attractors() const { return has_locked ? p_locked : solver.p; }
+
+  bool touching(int site) const { return (touching_mask >> site) & 1ULL; }
+  bool in_contact(int site) const { return (contact_mask >> site) & 1ULL; }
+
+  // Runs pinocchio once for (q, v) and derives every term (wbmc.state.RobotState.compute).
+  // locked: bool per joint (nullptr or all false: none).
+  void compute(const Eigen::Ref<const VectorXd> & q_in, const Eigen::Ref<const VectorXd> & v_in,
+               unsigned long long contacts_bits, unsigned long long touching_bits,
+               const bool * locked) {
+    const Model & m = *model;
+    Data & d = *data;
+    q = q_in;
+    v = v_in;
+    pinocchio::computeAllTerms(m, d, q, v);
+    pinocchio::updateFramePlacements(m, d);
+    mass_matrix = d.M;
+    mass_matrix.triangularView<Eigen::StrictlyLower>() =
+        mass_matrix.transpose().triangularView<Eigen::StrictlyLower>();
+    h = pinocchio::computeGeneralizedGravity(m, d, q);
+    contact_mask = contacts_bits;
+    touching_mask = touching_bits;
+    contacts.clear();
+    for (int s = 0; s < (int)site_frames.size(); ++s)
+      if ((contacts_bits >> s) & 1ULL) contacts.push_back(s);
+    jc.resize(6 * (Eigen::Index)contacts.size(), nv);
+    j6.resize(6, nv);
+    for (size_t i = 0; i < contacts.size(); ++i) {
+      j6.setZero();
+      pinocchio::getFrameJacobian(m, d, site_frames[contacts[i]], pinocchio::LOCAL, j6);
+      jc.middleRows(6 * i, 6) = j6;
+    }
+    solver.compute(jc, n);
+    has_locked = false;
+    if (locked != nullptr) {
+      std::vector<Eigen::Index> free;
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (!locked[i]) free.push_back(i);
+      if ((Eigen::Index)free.size() < n) {
+        has_locked = true;
+        const Eigen::Index nf = (Eigen::Index)free.size();
+        MatrixXd jc_keep(jc.rows(), 6 + nf);
+        jc_keep.leftCols(6) = jc.leftCols(6);
+        for (Eigen::Index j = 0; j < nf; ++j) jc_keep.col(6 + j) = jc.col(6 + free[j]);
+        const MatrixXd p_free = projector_eq3_basis(jc_keep, nf);
+        p_locked.setZero(n, nv);
+        for (Eigen::Index r = 0; r < nf; ++r) {
+          for (Eigen::Index c = 0; c < 6; ++c) p_locked(free[r], c) = p_free(r, c);
+          for (Eigen::Index c = 0; c < nf; ++c) p_locked(free[r], 6 + free[c]) = p_free(r, 6 + c);
+        }
+      }
+    }
+    tau_gc.noalias() = solver.p * h;
+    ag = d.Ag;
+    hg.head<3>() = d.hg.linear();
+    hg.tail<3>() = d.hg.angular();
+    com_world = d.com[0];
+    std::fill(frame_jac_ok.begin(), frame_jac_ok.end(), 0);
+  }
+
+  // 6 x nv Jacobian of a site, LOCAL_WORLD_ALIGNED (cached for the tick).
+  const Matrix6x & frame_jacobian(int site) {
+    if (!frame_jac_ok[site]) {
+      frame_jac[site].setZero();
+      pinocchio::getFrameJacobian(*model, *data, site_frames[site],
+                                  pinocchio::LOCAL_WORLD_ALIGNED, frame_jac[site]);
+      frame_jac_ok[site] = 1;
+    }
+    return frame_jac[site];
+  }
+
+  const pinocchio::SE3 & frame_placement(int site) const { return data->oMf[site_frames[site]]; }
+
+  // P f (joint torques of a generalized force), through the attractors' projection.
+  template <typename Out>
+  void project(const Eigen::Ref<const VectorXd> & f, Out && tau) const {
+    tau.noalias() = p_attractors() * f;
+  }
+};
+
+}  // namespace wbmc

@@ -1,0 +1,331 @@
+"""The compiled tick: the whole WBMC tick (Eqs. 1-16) in one C++ call (``cpp/``, module
+``_wbmc_tick``), with the Python tick (:mod:`wbmc.state`, :mod:`wbmc.attractors`) as its
+readable reference, tested equal to it (tests/test_compiled.py).
+
+One call per tick: pinocchio's ``computeAllTerms``, the contact Jacobians, Eq. 3's projection
+(and the locked-joint variant), every compiled attractor, Eq. 1 and the actuator limits, with
+the GIL released. Parameters reach C++ only when an attractor changed (its :attr:`version`,
+bumped by every assignment; a ``{joint: value}`` table is compared, as it can change in place).
+An attractor with no C++ twin (:meth:`Attractor.compiled_params` returns None, e.g. a one-file
+attractor of a user) is computed in Python on a full :class:`~wbmc.state.RobotState` and added.
+
+:func:`tick_status` says which tick runs and, when it is the Python one, why and how to get the
+compiled one.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from wbmc.model import Coman
+from wbmc.state import RobotState, Workspace
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from wbmc.attractors.base import Attractor
+
+try:  # built by `pip install -e .` when a C++ compiler is present (CMakeLists.txt)
+    import _wbmc_tick
+
+    IMPORT_ERROR: str | None = None
+except ImportError as exc:  # pragma: no cover - depends on the install
+    _wbmc_tick = None
+    IMPORT_ERROR = str(exc)
+
+HOW_TO_BUILD = "install a C++ compiler (e.g. `apt-get install g++`) and rerun `pip install -e .`"
+TICK_ENV = "WBMC_TICK"  # "python" forces the Python tick, "compiled" requires the compiled one
+TICKS = ("auto", "compiled", "python")
+
+
+def available() -> bool:
+    """Whether the compiled tick is installed."""
+    return _wbmc_tick is not None
+
+
+def compiled_kinds() -> tuple[str, ...]:
+    return tuple(_wbmc_tick.kinds()) if _wbmc_tick is not None else ()
+
+
+def tick_status(tick: str = "auto", gc_method: str = "eq3") -> str:
+    """One line: which tick a controller built now would run, and when it is the Python one,
+    why (and how to get the compiled one)."""
+    use, why = tick_choice(tick, gc_method)
+    return "compiled (C++, cpp/)" if use else f"python ({why})"
+
+
+@dataclass
+class CompiledRobot:
+    """What the C++ side needs of the model: the pinocchio model as arrays, and site indices."""
+
+    coman: Coman
+    sites: tuple[str, ...] = ()
+    total_mass: float = 0.0
+
+    def __post_init__(self) -> None:
+        model = self.coman.pin
+        self.sites = tuple(f.name for f in model.frames if f.type == pin.FrameType.OP_FRAME)
+        self.total_mass = self.coman.total_mass
+        self._site_index = {s: i for i, s in enumerate(self.sites)}
+        self._masks: dict[tuple[str, ...], int] = {}
+
+    def site_index(self, name: str) -> int:
+        try:
+            return self._site_index[name]
+        except KeyError:
+            raise ValueError(f"unknown site {name!r}; the model's sites are {self.sites}") from None
+
+    def mask(self, sites: Sequence[str]) -> int:
+        """The bit mask of a set of sites (cached per tuple)."""
+        key = tuple(sites)
+        found = self._masks.get(key)
+        if found is None:
+            found = 0
+            for s in key:
+                found |= 1 << self.site_index(s)
+            self._masks[key] = found
+        return found
+
+    def joint_vector(self, table: dict[str, float], default: float) -> np.ndarray:
+        """A per-joint vector (n) from a ``{joint: value}`` table."""
+        out = np.full(self.coman.n, float(default))
+        for name, value in table.items():
+            out[self.coman.joint_names.index(name)] = float(value)
+        return out
+
+    def build(self) -> object:
+        """The C++ controller for this model."""
+        m = self.coman.pin
+        joints = range(1, m.njoints)
+        homog = np.array([m.jointPlacements[j].homogeneous for j in joints])
+        axes = np.zeros((len(joints), 3))
+        for k, j in enumerate(joints):
+            jm = m.joints[j]
+            if jm.shortname() == "JointModelRevoluteUnaligned":
+                axes[k] = jm.extract().axis
+        frames = [f for f in m.frames if f.type == pin.FrameType.OP_FRAME]
+        return _wbmc_tick.Controller(
+            [m.joints[j].shortname() for j in joints],
+            [int(m.parents[j]) for j in joints],
+            np.ascontiguousarray(homog),
+            axes,
+            np.array([m.inertias[j].mass for j in joints]),
+            np.array([m.inertias[j].lever for j in joints]),
+            np.array([m.inertias[j].inertia for j in joints]),
+            np.array(m.armature, dtype=float),
+            [int(f.parentJoint) for f in frames],
+            np.ascontiguousarray(np.array([f.placement.homogeneous for f in frames])),
+            np.array(self.coman.tau_limit, dtype=float),
+        )
+
+
+@dataclass
+class CompiledState:
+    """The part of a tick's state the compiled tick hands back (what plots and measures read),
+    under the same names as :class:`~wbmc.state.RobotState`'s fields. Anything else a
+    RobotState has (``jc``, ``p``, ``frame_jacobian()`` ...) is computed on first use by the
+    Python reference (:meth:`full`), off the hot path: for analysis code and tests."""
+
+    coman: Coman
+    q: np.ndarray
+    v: np.ndarray
+    contacts: tuple[str, ...]
+    touching: tuple[str, ...]
+    mass_matrix: np.ndarray
+    hg: np.ndarray
+    com_world: np.ndarray
+    tau_gc: np.ndarray
+    time: float = 0.0
+    gc_method: str = "eq3"
+    locked: np.ndarray | None = None
+    workspace: Workspace | None = field(default=None, repr=False)
+    _full: RobotState | None = field(default=None, repr=False)
+
+    def full(self) -> RobotState:
+        """The complete :class:`~wbmc.state.RobotState` of this tick (Python, computed once)."""
+        if self._full is None:
+            ws = self.workspace or Workspace(self.coman)
+            self._full = RobotState.compute(
+                ws,
+                self.q,
+                self.v,
+                self.contacts,
+                time=self.time,
+                locked=self.locked,
+                touching=self.touching,
+            )
+        return self._full
+
+    def __getattr__(self, name: str) -> object:
+        if name.startswith("_") or name in ("workspace", "locked"):
+            raise AttributeError(name)
+        return getattr(self.full(), name)
+
+    @property
+    def n(self) -> int:
+        return self.coman.n
+
+    @property
+    def nv(self) -> int:
+        return self.coman.nv
+
+    @property
+    def q_joints(self) -> np.ndarray:
+        return self.q[7:]
+
+    @property
+    def v_joints(self) -> np.ndarray:
+        return self.v[6:]
+
+
+@dataclass
+class _Slot:
+    attractor: Attractor
+    version: int = -1
+    tables: dict[str, dict] = field(default_factory=dict)  # joint-map params, as last packed
+
+
+class CompiledTick:
+    """The compiled twin of :func:`wbmc.controller.compute_torques` (plus the state terms).
+
+    It mirrors a list of attractors: those with a C++ twin get a slot in the C++ controller,
+    the others run in Python. :meth:`sync` (every tick, cheap) rebuilds the slots when the list
+    changed and repacks an attractor's parameters when its version moved.
+    """
+
+    def __init__(self, coman: Coman) -> None:
+        if _wbmc_tick is None:
+            raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
+        self.robot = CompiledRobot(coman)
+        self.cpp = self.robot.build()
+        self.kinds = set(compiled_kinds())
+        self._listed: tuple[Attractor, ...] = ()
+        self._ids: tuple[int, ...] = ()
+        self.slots: list[_Slot] = []
+        self.python_only: list[Attractor] = []
+        self.order: list[tuple[bool, int]] = []  # per listed attractor: (compiled, index)
+        self.names: tuple[str, ...] = ()  # the compiled slots' attractor names, in order
+
+    def is_compiled(self, a: Attractor) -> bool:
+        """Whether an attractor runs in C++: its kind has a twin there and its class (not a
+        subclass overriding the torque in Python) defines the packing."""
+        return type(a).kind in self.kinds and _defines_last(
+            type(a), "compiled_params", ("torque", "generalized_force")
+        )
+
+    def sync(self, attractors: list[Attractor]) -> None:
+        """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
+        for an attractor whose version moved (or whose joint table changed in place)."""
+        if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
+            self._rebuild(attractors)
+        for i, slot in enumerate(self.slots):
+            a = slot.attractor
+            if a.__dict__.get("_version", 0) != slot.version or (
+                slot.tables and any(getattr(a, k) != t for k, t in slot.tables.items())
+            ):
+                self._pack(i, slot)
+
+    def _rebuild(self, attractors: list[Attractor]) -> None:
+        self.cpp.clear()
+        self._listed = tuple(attractors)  # held, so the ids stay theirs
+        self._ids = tuple(map(id, attractors))
+        self.slots, self.python_only, self.order = [], [], []
+        for a in attractors:
+            if self.is_compiled(a):
+                self.cpp.add(a.kind)
+                self.order.append((True, len(self.slots)))
+                self.slots.append(_Slot(a))
+            else:
+                self.order.append((False, len(self.python_only)))
+                self.python_only.append(a)
+        self.names = tuple(slot.attractor.name for slot in self.slots)
+
+    def _pack(self, index: int, slot: _Slot) -> None:
+        a = slot.attractor
+        params = a.compiled_params(self.robot)
+        self.cpp.set(index, bool(a.enabled), float(a.weight), np.asarray(params, dtype=float))
+        slot.version = a.version
+        slot.tables = {
+            p.name: dict(getattr(a, p.name)) for p in a.params() if p.kind == "joint_map"
+        }
+
+    def reset(self) -> None:
+        """Forget every compiled attractor's memory (FootLanding's touchdown poses)."""
+        self.cpp.reset()
+
+    def run(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        contacts: tuple[str, ...],
+        touching: tuple[str, ...],
+        locked: np.ndarray | None,
+        active: bool,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """One C++ call: returns (rows [gc, total, cmd, per slot...] (3+K x n), saturated (n),
+        M (nv x nv), [hg (6), com (3)], finite)."""
+        c = self.robot.coman
+        rows = np.empty((3 + len(self.slots), c.n))
+        saturated = np.empty(c.n, dtype=bool)
+        mass = np.empty((c.nv, c.nv))
+        hg_com = np.empty(9)
+        lock = _NO_LOCK if locked is None else np.ascontiguousarray(locked, dtype=bool)
+        finite = self.cpp.run(
+            q,
+            v,
+            self.robot.mask(contacts),
+            self.robot.mask(touching),
+            lock,
+            bool(active),
+            rows,
+            saturated,
+            mass,
+            hg_com,
+        )
+        return rows, saturated, mass, hg_com, bool(finite)
+
+
+_NO_LOCK = np.zeros(0, dtype=bool)
+
+
+def _defines_last(cls: type, name: str, rivals: tuple[str, ...]) -> bool:
+    """Whether ``name`` is defined at least as low in the MRO as every one of ``rivals``: a
+    subclass overriding the torque in Python but not the packing must run in Python."""
+    mro = [k for k in cls.__mro__ if k.__name__ != "Attractor" and k is not object]
+    where = {
+        n: next((i for i, k in enumerate(mro) if n in k.__dict__), len(mro))
+        for n in (name, *rivals)
+    }
+    return where[name] < len(mro) and all(where[name] <= where[r] for r in rivals)
+
+
+def tick_choice(tick: str, gc_method: str) -> tuple[bool, str]:
+    """(use the compiled tick, why not) for a requested tick ``"auto" | "compiled" |
+    "python"`` and a gravity-compensation method."""
+    if tick not in TICKS:
+        raise ValueError(f"tick must be one of {TICKS}, got {tick!r}")
+    if tick == "python":
+        return False, "requested"
+    env = os.environ.get(TICK_ENV, "").strip().lower()
+    if tick == "auto" and env not in ("", *TICKS):
+        raise ValueError(f"{TICK_ENV} must be one of {TICKS}, got {env!r}")
+    if tick == "auto" and env == "python":
+        return False, f"{TICK_ENV}=python"
+    if tick == "auto" and env == "compiled":
+        tick = "compiled"
+    if _wbmc_tick is None:
+        if tick == "compiled":
+            raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
+        return False, f"the compiled tick is not installed: {HOW_TO_BUILD}"
+    if gc_method != "eq3":
+        if tick == "compiled":
+            raise ValueError(
+                f"the compiled tick implements gc_method 'eq3' only, got {gc_method!r}"
+            )
+        return False, f"gc_method {gc_method!r} has no compiled form (eq3 has)"
+    return True, ""
