@@ -8,13 +8,18 @@
 cmake_minimum_required(VERSION 3.18)
 project(wbmc_tick LANGUAGES NONE)
 
-option(WBMC_COMPILED "Build the compiled tick" ON)
+# Not a cached option: a build directory kept between installs must not remember an OFF.
+if(NOT DEFINED WBMC_COMPILED)
+  set(WBMC_COMPILED ON)
+endif()
+set(wbmc_build_compiled ${WBMC_COMPILED})
+unset(WBMC_COMPILED CACHE)
 
 function(wbmc_skip why)
   message(WARNING "wbmc: the compiled tick is not built (${why}); the Python tick will run.")
 endfunction()
 
-if(NOT WBMC_COMPILED)
+if(NOT wbmc_build_compiled)
   wbmc_skip("WBMC_COMPILED=OFF")
   return()
 endif()
