@@ -95,29 +95,85 @@ struct PyController {
     c = std::make_unique<Controller>(std::move(m), std::move(frames), tau_limit);
   }
 
-  bool run(CArray q, CArray v, unsigned long long contacts, unsigned long long touching,
-           InBool locked, bool active, OutMatrix out, OutBool saturated, OutMatrix mass,
-           nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu> hg_com) {
+  // MuJoCo -> pinocchio coordinates (wbmc.model.Coman.q_from_mj / v_from_mj): quaternion
+  // wxyz -> xyzw, base linear velocity world -> base frame, joints by index.
+  std::vector<int> mj_qpos_idx, mj_dof_idx;
+  size_t mj_nq = 0, mj_nv = 0;
+  VectorXd q_buf, v_buf;
+
+  void set_mujoco_map(const std::vector<int> & qpos_idx, const std::vector<int> & dof_idx,
+                      size_t nq, size_t nv) {
+    check(qpos_idx.size() == (size_t)c->state.n && dof_idx.size() == (size_t)c->state.n,
+          "mujoco map: one index per joint expected");
+    for (size_t i = 0; i < qpos_idx.size(); ++i)
+      check(qpos_idx[i] >= 7 && (size_t)qpos_idx[i] < nq && dof_idx[i] >= 6 &&
+                (size_t)dof_idx[i] < nv,
+            "mujoco map: index out of range");
+    mj_qpos_idx = qpos_idx;
+    mj_dof_idx = dof_idx;
+    mj_nq = nq;
+    mj_nv = nv;
+  }
+
+  void from_mujoco(const double * qpos, const double * qvel) {
+    const Eigen::Index n = c->state.n;
+    q_buf.resize(c->model.nq);
+    v_buf.resize(c->model.nv);
+    q_buf.head<3>() = Eigen::Map<const Vector3d>(qpos);
+    q_buf.segment<3>(3) = Eigen::Map<const Vector3d>(qpos + 4);
+    q_buf(6) = qpos[3];
+    const double w = qpos[3], x = qpos[4], y = qpos[5], z = qpos[6];
+    const double sc = 2.0 / (w * w + x * x + y * y + z * z);
+    Matrix3d r;
+    r << 1 - sc * (y * y + z * z), sc * (x * y - w * z), sc * (x * z + w * y),
+        sc * (x * y + w * z), 1 - sc * (x * x + z * z), sc * (y * z - w * x),
+        sc * (x * z - w * y), sc * (y * z + w * x), 1 - sc * (x * x + y * y);
+    v_buf.head<3>().noalias() = r.transpose() * Eigen::Map<const Vector3d>(qvel);
+    v_buf.segment<3>(3) = Eigen::Map<const Vector3d>(qvel + 3);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      q_buf(7 + i) = qpos[mj_qpos_idx[i]];
+      v_buf(6 + i) = qvel[mj_dof_idx[i]];
+    }
+  }
+
+  // One tick. x, xd: pinocchio (q, v) or, with from_mujoco, MuJoCo (qpos, qvel).
+  // out: (3 + attractors) x n rows [gc, total, cmd, weighted torque per slot]; state_out:
+  // [q (nq), v (nv), hg (6), com (3), M (nv x nv, row-major)]. Returns tau_total's finiteness.
+  bool run(CArray x, CArray xd, bool mujoco, unsigned long long contacts,
+           unsigned long long touching, InBool locked, bool active, OutMatrix out,
+           OutBool saturated, nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu> state_out) {
     const RobotState & s = c->state;
-    check(q.size() == (size_t)c->model.nq, "q: expected nq values");
-    check(v.size() == (size_t)c->model.nv, "v: expected nv values");
+    const size_t nq = c->model.nq, nv = c->model.nv;
+    if (mujoco) {
+      check(!mj_qpos_idx.empty(), "run: set_mujoco_map first");
+      check(x.size() == mj_nq && xd.size() == mj_nv, "qpos/qvel: MuJoCo sizes expected");
+    } else {
+      check(x.size() == nq, "q: expected nq values");
+      check(xd.size() == nv, "v: expected nv values");
+    }
     check(out.shape(0) == 3 + c->attractors.size() && out.shape(1) == (size_t)s.n,
           "out: expected (3 + attractors) x n");
     check(saturated.shape(0) == (size_t)s.n, "saturated: expected n");
-    check(mass.shape(0) == (size_t)s.nv && mass.shape(1) == (size_t)s.nv, "mass: nv x nv");
-    check(hg_com.shape(0) == 9, "hg_com: expected 9");
+    check(state_out.shape(0) == nq + nv + 9 + nv * nv, "state_out: nq + nv + 9 + nv^2");
     check(locked.shape(0) == 0 || locked.shape(0) == (size_t)s.n, "locked: expected 0 or n");
-    Eigen::Map<const VectorXd> qm(q.data(), c->model.nq), vm(v.data(), c->model.nv);
     Eigen::Map<RowMatrixXd> outm(out.data(), out.shape(0), out.shape(1));
     bool finite;
     {
       nb::gil_scoped_release release;
-      finite = c->run(qm, vm, contacts, touching, locked.shape(0) ? locked.data() : nullptr,
-                      active, outm, saturated.data());
-      Eigen::Map<RowMatrixXd>(mass.data(), s.nv, s.nv) = s.mass_matrix;
-      Eigen::Map<VectorXd> hc(hg_com.data(), 9);
-      hc.head<6>() = s.hg;
-      hc.tail<3>() = s.com_world;
+      if (mujoco) {
+        from_mujoco(x.data(), xd.data());
+      } else {
+        q_buf = Eigen::Map<const VectorXd>(x.data(), nq);
+        v_buf = Eigen::Map<const VectorXd>(xd.data(), nv);
+      }
+      finite = c->run(q_buf, v_buf, contacts, touching,
+                      locked.shape(0) ? locked.data() : nullptr, active, outm, saturated.data());
+      double * so = state_out.data();
+      Eigen::Map<VectorXd>(so, nq) = q_buf;
+      Eigen::Map<VectorXd>(so + nq, nv) = v_buf;
+      Eigen::Map<VectorXd>(so + nq + nv, 6) = s.hg;
+      Eigen::Map<VectorXd>(so + nq + nv + 6, 3) = s.com_world;
+      Eigen::Map<RowMatrixXd>(so + nq + nv + 9, nv, nv) = s.mass_matrix;
     }
     return finite;
   }
@@ -140,8 +196,8 @@ struct PyController {
       return t[repeat / 2];
     };
     nb::gil_scoped_release release;
-    out["compute_all_terms"] = median_us([&] {
-      pinocchio::computeAllTerms(ctl.model, ctl.data, qm, vm);
+    out["crba_world"] = median_us([&] {
+      pinocchio::crba(ctl.model, ctl.data, qm, pinocchio::Convention::WORLD);
       pinocchio::updateFramePlacements(ctl.model, ctl.data);
     });
     out["gravity"] = median_us([&] { pinocchio::computeGeneralizedGravity(ctl.model, ctl.data, qm); });
@@ -188,6 +244,7 @@ NB_MODULE(_wbmc_tick, m) {
       .def("clear", [](PyController & p) { p.c->attractors.clear(); })
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)
+      .def("set_mujoco_map", &PyController::set_mujoco_map)
       .def("profile", &PyController::profile);
   nb::register_exception_translator([](const std::exception_ptr & p, void *) {
     try {

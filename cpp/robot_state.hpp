@@ -4,7 +4,7 @@
 
 #include <vector>
 
-#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
@@ -70,12 +70,21 @@ struct RobotState {
     Data & d = *data;
     q = q_in;
     v = v_in;
-    pinocchio::computeAllTerms(m, d, q, v);
+    // One CRBA pass in the world convention gives the kinematics (oMi, joint Jacobians), M
+    // (armature included) and, as a by-product, the centroidal map A_g (linear rows, then
+    // angular about the CoM, world axes) and the CoM; h_g = A_g v, and
+    // g(q) = dV/dq with V = -m gravity . com(q): g = -A_lin^T gravity (= m Jcom^T (-gravity)).
+    // The Python tick (wbmc/state.py) gets the same terms from computeAllTerms and
+    // computeGeneralizedGravity; tests/test_compiled.py checks they agree.
+    pinocchio::crba(m, d, q, pinocchio::Convention::WORLD);
     pinocchio::updateFramePlacements(m, d);
     mass_matrix = d.M;
     mass_matrix.triangularView<Eigen::StrictlyLower>() =
         mass_matrix.transpose().triangularView<Eigen::StrictlyLower>();
-    h = pinocchio::computeGeneralizedGravity(m, d, q);
+    com_world = d.com[0];
+    ag = d.Ag;
+    hg.noalias() = ag * v;
+    h.noalias() = -(ag.topRows<3>().transpose() * m.gravity.linear());
     contact_mask = contacts_bits;
     touching_mask = touching_bits;
     contacts.clear();
@@ -109,10 +118,6 @@ struct RobotState {
       }
     }
     tau_gc.noalias() = solver.p * h;
-    ag = d.Ag;
-    hg.head<3>() = d.hg.linear();
-    hg.tail<3>() = d.hg.angular();
-    com_world = d.com[0];
     std::fill(frame_jac_ok.begin(), frame_jac_ok.end(), 0);
   }
 

@@ -268,7 +268,10 @@ def test_locked_joint_projection_matches(coman, settled, hands, support) -> None
         mine, ref = every_attractor(hands), every_attractor(hands)
         tick.sync(mine)
         q, v = random_state(coman, q0, rng)
-        rows, saturated, mass, hg_com, finite = tick.run(q, v, contacts, contacts, locked, True)
+        rows, saturated, st, finite = tick.run(q, v, contacts, contacts, locked, True)
+        nq, nv = coman.pin.nq, coman.nv
+        assert np.array_equal(st[:nq], q) and np.array_equal(st[nq : nq + nv], v)
+        hg_com, mass = st[nq + nv : nq + nv + 9], st[nq + nv + 9 :].reshape(nv, nv)
         state = RobotState.compute(ws, q, v, contacts, locked=locked, touching=contacts)
         out = compute_torques(state, ref)
         assert finite
@@ -580,3 +583,21 @@ def test_copies_of_attractors_are_independent(coman, settled, hands) -> None:
     assert_same(*both(ctrls, q0, v0, BOTH, 0.0), "copies, double")
     q, v = random_state(coman, q0, np.random.default_rng(2))
     assert_same(*both(ctrls, q, v, ("r_sole",), 0.001), "copies, single")
+
+
+def test_mujoco_state_is_converted_in_cpp_as_in_python(coman, settled, hands) -> None:
+    """``from_mujoco``: the compiled tick converts qpos/qvel (quaternion order, base velocity
+    frame, joint order) in C++; the result equals Coman.q_from_mj / v_from_mj and the tick
+    on the converted state."""
+    q0, _, q_hold = settled
+    fast, ref = pair(coman, partial(every_attractor, hands), q_hold)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        q, v = random_state(coman, q0, rng)
+        qpos = coman.qpos_from_pin(q)
+        qvel = coman.qvel_from_pin(q, v)
+        a = fast.from_mujoco(qpos, qvel, ("l_sole", "r_sole"), 1.0)
+        b = ref(coman.q_from_mj(qpos), coman.v_from_mj(qpos, qvel), ("l_sole", "r_sole"), 1.0)
+        assert np.abs(a.state.q - coman.q_from_mj(qpos)).max() <= 1e-15
+        assert np.abs(a.state.v - coman.v_from_mj(qpos, qvel)).max() <= 1e-12
+        assert_same(a, b, "from_mujoco")

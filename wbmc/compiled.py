@@ -16,17 +16,19 @@ compiled one.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
+from wbmc.attractors.base import assignments
 from wbmc.model import Coman
 from wbmc.state import RobotState, Workspace
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import Iterator, Sequence
 
     from wbmc.attractors.base import Attractor
 
@@ -124,27 +126,80 @@ class CompiledRobot:
         )
 
 
-@dataclass
 class CompiledState:
     """The part of a tick's state the compiled tick hands back (what plots and measures read),
-    under the same names as :class:`~wbmc.state.RobotState`'s fields. Anything else a
-    RobotState has (``jc``, ``p``, ``frame_jacobian()`` ...) is computed on first use by the
-    Python reference (:meth:`full`), off the hot path: for analysis code and tests."""
+    under the same names as :class:`~wbmc.state.RobotState`'s fields, as views of the one
+    buffer the C++ call wrote. Anything else a RobotState has (``jc``, ``p``,
+    ``frame_jacobian()`` ...) is computed on first use by the Python reference
+    (:meth:`full`), off the hot path: for analysis code and tests."""
 
-    coman: Coman
-    q: np.ndarray
-    v: np.ndarray
-    contacts: tuple[str, ...]
-    touching: tuple[str, ...]
-    mass_matrix: np.ndarray
-    hg: np.ndarray
-    com_world: np.ndarray
-    tau_gc: np.ndarray
-    time: float = 0.0
-    gc_method: str = "eq3"
-    locked: np.ndarray | None = None
-    workspace: Workspace | None = field(default=None, repr=False)
-    _full: RobotState | None = field(default=None, repr=False)
+    __slots__ = (
+        "coman", "buffer", "contacts", "touching", "tau_gc", "time", "locked", "workspace",
+        "_full",
+    )  # fmt: skip
+    gc_method = "eq3"
+
+    def __init__(
+        self,
+        coman: Coman,
+        buffer: np.ndarray,
+        contacts: tuple[str, ...],
+        touching: tuple[str, ...],
+        tau_gc: np.ndarray,
+        time: float = 0.0,
+        locked: np.ndarray | None = None,
+        workspace: Workspace | None = None,
+    ) -> None:
+        self.coman = coman
+        self.buffer = buffer  # [q (nq), v (nv), hg (6), com (3), M (nv x nv)]
+        self.contacts = contacts
+        self.touching = touching
+        self.tau_gc = tau_gc
+        self.time = time
+        self.locked = locked
+        self.workspace = workspace
+        self._full: RobotState | None = None
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.buffer[: self.coman.pin.nq]
+
+    @property
+    def v(self) -> np.ndarray:
+        nq = self.coman.pin.nq
+        return self.buffer[nq : nq + self.coman.nv]
+
+    @property
+    def hg(self) -> np.ndarray:
+        start = self.coman.pin.nq + self.coman.nv
+        return self.buffer[start : start + 6]
+
+    @property
+    def com_world(self) -> np.ndarray:
+        start = self.coman.pin.nq + self.coman.nv + 6
+        return self.buffer[start : start + 3]
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        nv = self.coman.nv
+        return self.buffer[self.coman.pin.nq + nv + 9 :].reshape(nv, nv)
+
+    @property
+    def n(self) -> int:
+        return self.coman.n
+
+    @property
+    def nv(self) -> int:
+        return self.coman.nv
+
+    @property
+    def q_joints(self) -> np.ndarray:
+        return self.buffer[7 : self.coman.pin.nq]
+
+    @property
+    def v_joints(self) -> np.ndarray:
+        nq = self.coman.pin.nq
+        return self.buffer[nq + 6 : nq + self.coman.nv]
 
     def full(self) -> RobotState:
         """The complete :class:`~wbmc.state.RobotState` of this tick (Python, computed once)."""
@@ -161,26 +216,33 @@ class CompiledState:
             )
         return self._full
 
-    def __getattr__(self, name: str) -> object:
-        if name.startswith("_") or name in ("workspace", "locked"):
+    def __getattr__(self, name: str) -> object:  # only for names not defined above
+        if name.startswith("_"):
             raise AttributeError(name)
         return getattr(self.full(), name)
 
-    @property
-    def n(self) -> int:
-        return self.coman.n
 
-    @property
-    def nv(self) -> int:
-        return self.coman.nv
+class TorqueRows(Mapping[str, np.ndarray]):
+    """``{attractor name: weighted torque (n)}`` over the rows the C++ call wrote: a row view
+    is made when read, not every tick."""
 
-    @property
-    def q_joints(self) -> np.ndarray:
-        return self.q[7:]
+    __slots__ = ("_index", "_rows")
 
-    @property
-    def v_joints(self) -> np.ndarray:
-        return self.v[6:]
+    def __init__(self, index: dict[str, int], rows: np.ndarray) -> None:
+        self._index = index
+        self._rows = rows
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._rows[self._index[name]]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
 
 
 @dataclass
@@ -203,13 +265,24 @@ class CompiledTick:
             raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
         self.robot = CompiledRobot(coman)
         self.cpp = self.robot.build()
+        self.cpp.set_mujoco_map(
+            [int(i) for i in coman.mj_qpos_idx],
+            [int(i) for i in coman.mj_dof_idx],
+            coman.mj.nq,
+            coman.mj.nv,
+        )
+        nq, nv = coman.pin.nq, coman.nv
+        self._state_size = nq + nv + 9 + nv * nv
         self.kinds = set(compiled_kinds())
         self._listed: tuple[Attractor, ...] = ()
         self._ids: tuple[int, ...] = ()
+        self._epoch = -1  # assignments() when last synced
+        self._table_slots: list[int] = []  # slots with {joint: value} tables
         self.slots: list[_Slot] = []
         self.python_only: list[Attractor] = []
         self.order: list[tuple[bool, int]] = []  # per listed attractor: (compiled, index)
         self.names: tuple[str, ...] = ()  # the compiled slots' attractor names, in order
+        self.row_index: dict[str, int] = {}  # name -> its row in run()'s output
 
     def is_compiled(self, a: Attractor) -> bool:
         """Whether an attractor runs in C++: its kind has a twin there and its class (not a
@@ -221,14 +294,22 @@ class CompiledTick:
     def sync(self, attractors: list[Attractor]) -> None:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
         for an attractor whose version moved (or whose joint table changed in place)."""
+        epoch = assignments()
         if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
             self._rebuild(attractors)
+        elif epoch == self._epoch:  # no attractor was assigned to: only tables can change
+            for i in self._table_slots:
+                slot = self.slots[i]
+                if any(getattr(slot.attractor, k) != t for k, t in slot.tables.items()):
+                    self._pack(i, slot)
+            return
         for i, slot in enumerate(self.slots):
             a = slot.attractor
             if a.__dict__.get("_version", 0) != slot.version or (
                 slot.tables and any(getattr(a, k) != t for k, t in slot.tables.items())
             ):
                 self._pack(i, slot)
+        self._epoch = epoch
 
     def _rebuild(self, attractors: list[Attractor]) -> None:
         self.cpp.clear()
@@ -244,6 +325,13 @@ class CompiledTick:
                 self.order.append((False, len(self.python_only)))
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
+        self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
+        self._table_slots = [
+            i
+            for i, slot in enumerate(self.slots)
+            if any(p.kind == "joint_map" for p in slot.attractor.params())
+        ]
+        self._epoch = -1
 
     def _pack(self, index: int, slot: _Slot) -> None:
         a = slot.attractor
@@ -260,34 +348,35 @@ class CompiledTick:
 
     def run(
         self,
-        q: np.ndarray,
-        v: np.ndarray,
+        x: np.ndarray,
+        xd: np.ndarray,
         contacts: tuple[str, ...],
         touching: tuple[str, ...],
         locked: np.ndarray | None,
         active: bool,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-        """One C++ call: returns (rows [gc, total, cmd, per slot...] (3+K x n), saturated (n),
-        M (nv x nv), [hg (6), com (3)], finite)."""
+        mujoco: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """One C++ call on pinocchio (q, v), or with ``mujoco`` on MuJoCo (qpos, qvel).
+        Returns (rows [gc, total, cmd, per slot...] (3+K x n), saturated (n), state
+        [q, v, hg (6), com (3), M (nv x nv)], finite)."""
         c = self.robot.coman
         rows = np.empty((3 + len(self.slots), c.n))
         saturated = np.empty(c.n, dtype=bool)
-        mass = np.empty((c.nv, c.nv))
-        hg_com = np.empty(9)
+        state = np.empty(self._state_size)
         lock = _NO_LOCK if locked is None else np.ascontiguousarray(locked, dtype=bool)
         finite = self.cpp.run(
-            q,
-            v,
+            x,
+            xd,
+            mujoco,
             self.robot.mask(contacts),
             self.robot.mask(touching),
             lock,
             bool(active),
             rows,
             saturated,
-            mass,
-            hg_com,
+            state,
         )
-        return rows, saturated, mass, hg_com, bool(finite)
+        return rows, saturated, state, bool(finite)
 
 
 _NO_LOCK = np.zeros(0, dtype=bool)

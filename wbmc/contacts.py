@@ -44,9 +44,9 @@ class SoleContacts:
         self.floor = model.geom(floor).id
         self.foot_geoms = {model.geom(FOOT_OF_SOLE[s]).id: s for s in SOLE_SITES}
         self.min_force = float(min_force)
-        self.sensor_adr = np.array(
-            [model.sensor_adr[model.sensor(TOUCH_OF_SOLE[s]).id] for s in SOLE_SITES]
-        )
+        self.sensor_adr = [
+            int(model.sensor_adr[model.sensor(TOUCH_OF_SOLE[s]).id]) for s in SOLE_SITES
+        ]
         self._sets = {
             (a, b): tuple(s for s, on in zip(SOLE_SITES, (a, b), strict=True) if on)
             for a in (False, True)
@@ -66,39 +66,50 @@ class SoleContacts:
         ]
 
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
-        force = data.sensordata[self.sensor_adr]
+        return self.update(data)[0]
+
+    def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """Advance the estimator one tick: (supports, soles touching now), one sensor read."""
+        sensordata, site_xpos = data.sensordata, data.site_xpos
         t = float(data.time)
-        support = []
+        support = [False, False]
+        touch = [False, False]
         for i in range(2):
-            z = float(data.site_xpos[self.sole_site[i], 2])
+            force = float(sensordata[self.sensor_adr[i]])
+            z = float(site_xpos[self.sole_site[i], 2])
             if t < self._last_touch[i]:  # time went back: a reset
                 self._last_touch[i] = -np.inf
-            if force[i] > self.min_force:
+            if force > self.min_force:
                 self._last_touch[i] = t
                 self._touch_z[i] = z
-                support.append(True)
+                support[i] = True
+                touch[i] = z < self.flat_height
             else:
-                support.append(
+                support[i] = (
                     t - self._last_touch[i] < self.persist_s
                     and z - self._touch_z[i] < self.persist_height
                 )
-        return self._sets[(support[0], support[1])]
+        return self._sets[(support[0], support[1])], self._sets[(touch[0], touch[1])]
 
     def forces(
         self, model: mujoco.MjModel, data: mujoco.MjData
     ) -> list[tuple[np.ndarray, np.ndarray]]:
         """(position, world force on the foot) of each foot-floor contact point."""
-        out = []
+        out: list[tuple[np.ndarray, np.ndarray]] = []
+        if data.ncon == 0:
+            return out
         wrench = np.zeros(6)
+        con = data.contact  # the arrays once (each access builds a wrapper)
+        geom1, geom2, frames, pos = con.geom1, con.geom2, con.frame, con.pos
         for i in range(data.ncon):
-            g1, g2 = data.contact.geom1[i], data.contact.geom2[i]
+            g1, g2 = int(geom1[i]), int(geom2[i])
             if self.floor not in (g1, g2) or (
                 g1 not in self.foot_geoms and g2 not in self.foot_geoms
             ):
                 continue
             mujoco.mj_contactForce(model, data, i, wrench)
-            frame = data.contact.frame[i].reshape(3, 3)
+            frame = frames[i].reshape(3, 3)
             f_on_geom2 = frame.T @ wrench[:3]  # the normal points from geom1 to geom2
             f_on_foot = f_on_geom2 if g1 == self.floor else -f_on_geom2
-            out.append((data.contact.pos[i].copy(), f_on_foot))
+            out.append((pos[i].copy(), f_on_foot))
         return out

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wbmc.attractors.base import Attractor
-from wbmc.compiled import CompiledState, CompiledTick, tick_choice
+from wbmc.compiled import CompiledState, CompiledTick, TorqueRows, tick_choice
 from wbmc.gravity import GcMethod
 from wbmc.model import SOLE_SITES, Coman
 from wbmc.state import RobotState, Workspace
@@ -27,7 +27,8 @@ class ControlOutput:
 
     Attributes:
         tau_gc: gravity compensation P h (Eqs. 2-3).
-        tau_attractors: each attractor's weighted torque ``w_k tau_k``, by attractor name;
+        tau_attractors: each attractor's weighted torque ``w_k tau_k``, by attractor name (a
+            read-only mapping);
             disabled attractors appear with zeros so plots keep their channels.
         tau_total: ``tau_gc + sum_k w_k tau_k`` (Eq. 1), before actuator limits (with the
             hold PD on held joints).
@@ -38,7 +39,7 @@ class ControlOutput:
     """
 
     tau_gc: np.ndarray
-    tau_attractors: dict[str, np.ndarray]
+    tau_attractors: Mapping[str, np.ndarray]
     tau_total: np.ndarray
     tau_cmd: np.ndarray
     saturated: np.ndarray
@@ -223,18 +224,45 @@ class WbmcController:
             t: time [s] (the WBMC start and timed holds are in this time).
             touching: the sites pressing on the floor right now (default ``contacts``).
         """
+        return self._tick(q, v, False, contacts, t, touching)
+
+    def from_mujoco(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        contacts: Sequence[str] = SOLE_SITES,
+        t: float = 0.0,
+        *,
+        touching: Sequence[str] | None = None,
+    ) -> ControlOutput:
+        """The tick from MuJoCo's ``qpos``, ``qvel`` (converted in C++ by the compiled tick,
+        by :meth:`Coman.q_from_mj` / :meth:`Coman.v_from_mj` by the Python one)."""
+        if self.compiled is None:
+            q, v = self.robot.q_from_mj(qpos), self.robot.v_from_mj(qpos, qvel)
+            return self._tick(q, v, False, contacts, t, touching)
+        return self._tick(qpos, qvel, True, contacts, t, touching)
+
+    def _tick(
+        self,
+        x: np.ndarray,
+        xd: np.ndarray,
+        mujoco: bool,
+        contacts: Sequence[str],
+        t: float,
+        touching: Sequence[str] | None,
+    ) -> ControlOutput:
         if not self.wbmc_on and t >= self.wbmc_start:
             self.wbmc_on = True
         held, target = self.held_mask_and_targets(t)
         partial = held is not None and self.wbmc_on and not held.all()
         locked = held if partial else None
         if self.compiled is not None:
-            out = self._compiled_tick(q, v, contacts, t, touching, locked)
+            out, finite = self._compiled_tick(x, xd, mujoco, contacts, t, touching, locked)
         else:
             state = RobotState.compute(
                 self.ws,
-                q,
-                v,
+                x,
+                xd,
                 contacts,
                 gc_method=self.gc_method,
                 time=t,
@@ -242,12 +270,16 @@ class WbmcController:
                 touching=touching,
             )
             out = compute_torques(state, self.attractors, active=self.wbmc_on)
+            finite = None
         if held is not None:
             st = out.state
             assert st is not None
             pd = self.hold.kp * (target - st.q_joints) - self.hold.kd * st.v_joints
             out.override(np.where(held, st.tau_gc + pd, out.tau_total), self.robot.tau_limit)
-        if not np.isfinite(out.tau_total).all():
+            finite = None
+        if finite is None:
+            finite = bool(np.isfinite(out.tau_total).all())
+        if not finite:
             bad = [k for k, tau in out.tau_attractors.items() if not np.isfinite(tau).all()]
             culprit = ", ".join(bad) if bad else "gravity compensation"
             out.fault = (
@@ -258,42 +290,32 @@ class WbmcController:
 
     def _compiled_tick(
         self,
-        q: np.ndarray,
-        v: np.ndarray,
+        x: np.ndarray,
+        xd: np.ndarray,
+        mujoco: bool,
         contacts: Sequence[str],
         t: float,
         touching: Sequence[str] | None,
         locked: np.ndarray | None,
-    ) -> ControlOutput:
-        """Eq. 1 by the compiled tick; attractors with no C++ twin computed here and added."""
+    ) -> tuple[ControlOutput, bool | None]:
+        """Eq. 1 by the compiled tick; attractors with no C++ twin computed here and added.
+        Returns the output and the finiteness of its total (None: to be checked)."""
         compiled = self.compiled
         assert compiled is not None
         compiled.sync(self.attractors)
         contacts = tuple(contacts)
         touching = contacts if touching is None else tuple(touching)
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
-        rows, saturated, mass, hg_com, _ = compiled.run(
-            q, v, contacts, touching, locked, self.wbmc_on
+        rows, saturated, st, finite = compiled.run(
+            x, xd, contacts, touching, locked, self.wbmc_on, mujoco
         )
         state: RobotState | CompiledState = CompiledState(
-            self.robot,
-            q,
-            v,
-            contacts,
-            touching,
-            mass,
-            hg_com[:6],
-            hg_com[6:],
-            rows[0],
-            t,
-            locked=locked,
-            workspace=self._analysis_ws,
+            self.robot, st, contacts, touching, rows[0], t, locked, self._analysis_ws
         )
         tau_total, tau_cmd = rows[1], rows[2]
         extra = False
+        per: Mapping[str, np.ndarray]
         if not compiled.python_only:  # the common case: every attractor compiled
-            per = dict(zip(compiled.names, rows[3:], strict=True))
+            per = TorqueRows(compiled.row_index, rows)
         else:
             per = {}
             for a, (is_compiled, index) in zip(self.attractors, compiled.order, strict=True):
@@ -303,7 +325,13 @@ class WbmcController:
                 if self.wbmc_on and a.enabled and a.weight != 0.0:
                     if not isinstance(state, RobotState):
                         state = RobotState.compute(
-                            self.ws, q, v, contacts, time=t, locked=locked, touching=touching
+                            self.ws,
+                            state.q,
+                            state.v,
+                            contacts,
+                            time=t,
+                            locked=locked,
+                            touching=touching,
                         )
                     tau_k = a.weight * a.torque(state)
                     tau_total = tau_total + tau_k
@@ -313,7 +341,7 @@ class WbmcController:
                 per[a.name] = tau_k
         if extra:
             tau_cmd, saturated = apply_limits(tau_total, self.robot.tau_limit)
-        return ControlOutput(
+        out = ControlOutput(
             tau_gc=rows[0],
             tau_attractors=per,
             tau_total=tau_total,
@@ -321,3 +349,4 @@ class WbmcController:
             saturated=saturated,
             state=state,
         )
+        return out, (None if extra else finite)

@@ -169,6 +169,8 @@ class SimLoop:
         self.steps = 0
         self._wall0 = time.perf_counter()
         self._sim0 = sim.time
+        self._views_key: tuple = ()
+        self._views: tuple[AttractorView, ...] = ()
         self._publish(None)  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
@@ -321,11 +323,20 @@ class SimLoop:
             resets=self._resets,
             error=self._error,
             overlay=overlay_data(sim.model, d, sim.last_contacts, sim.contacts),
-            attractors=attractor_views(sim),
+            attractors=self._attractor_views(sim),
             scene=sim.scene.name if sim.scene is not None else "",
         )
         with self._lock:
             self._snapshot = snap
+
+    def _attractor_views(self, sim: Simulation) -> tuple[AttractorView, ...]:
+        """:func:`attractor_views`, rebuilt only when an attractor was assigned to (its
+        version) or the set changed."""
+        key = tuple((id(a), a.version) for a in sim.attractors)
+        if key != self._views_key:
+            self._views = attractor_views(sim)
+            self._views_key = key
+        return self._views
 
     def _raise_priority(self) -> None:
         """Ask the OS to favour this thread over the browser sharing the cores (nice -10).

@@ -14,7 +14,7 @@ import numpy as np
 
 from wbmc.contacts import SoleContacts
 from wbmc.model import ROOT_BODY, SOLE_SITES
-from wbmc.support import FOOT_GEOMS, box_sole_corners, centre_of_pressure, convex_hull
+from wbmc.support import FOOT_GEOMS, centre_of_pressure, convex_hull
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,41 @@ class OverlayData:
     sites: dict[str, np.ndarray]
 
 
+@dataclass(frozen=True)
+class _ModelFacts:
+    """Names and ids the overlay needs, looked up once per model (MuJoCo's named accessors
+    cost microseconds each)."""
+
+    root: int
+    site_names: tuple[str, ...]
+    sole_corners_local: dict[str, np.ndarray]  # foot geom -> (4, 3) bottom corners, geom frame
+    foot_geom_ids: dict[str, int]
+
+
+_FACTS: dict[int, tuple[mujoco.MjModel, _ModelFacts]] = {}
+
+
+def _facts(model: mujoco.MjModel) -> _ModelFacts:
+    found = _FACTS.get(id(model))
+    if found is not None and found[0] is model:
+        return found[1]
+    corners, ids = {}, {}
+    for g in FOOT_GEOMS:
+        hx, hy, hz = model.geom(g).size
+        corners[g] = np.array([[hx, hy, -hz], [-hx, hy, -hz], [-hx, -hy, -hz], [hx, -hy, -hz]])
+        ids[g] = model.geom(g).id
+    facts = _ModelFacts(
+        root=model.body(ROOT_BODY).id,
+        site_names=tuple(model.site(i).name for i in range(model.nsite)),
+        sole_corners_local=corners,
+        foot_geom_ids=ids,
+    )
+    if len(_FACTS) > 16:
+        _FACTS.clear()
+    _FACTS[id(model)] = (model, facts)
+    return facts
+
+
 def overlay_data(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -43,14 +78,20 @@ def overlay_data(
     estimator: SoleContacts,
 ) -> OverlayData:
     """The overlay of ``data``, with ``contacts`` (the tick's supports) for the polygon."""
-    feet = [g for g, s in zip(FOOT_GEOMS, SOLE_SITES, strict=True) if s in contacts]
-    corners = [box_sole_corners(model, data, g) for g in feet]
+    facts = _facts(model)
+    corners = []
+    for g, s in zip(FOOT_GEOMS, SOLE_SITES, strict=True):
+        if s in contacts:
+            gid = facts.foot_geom_ids[g]
+            rot = data.geom_xmat[gid].reshape(3, 3)
+            corners.append(data.geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
     hull = convex_hull(np.vstack(corners)) if corners else np.zeros((0, 2))
     pf = estimator.forces(model, data)
+    site_xpos = data.site_xpos.copy()
     return OverlayData(
-        com_world=data.subtree_com[model.body(ROOT_BODY).id].copy(),
+        com_world=data.subtree_com[facts.root].copy(),
         support_polygon=hull,
         cop=centre_of_pressure(pf),
         contact_points=np.array([p for p, _ in pf]) if pf else np.zeros((0, 3)),
-        sites={model.site(i).name: data.site_xpos[i].copy() for i in range(model.nsite)},
+        sites=dict(zip(facts.site_names, site_xpos, strict=True)),
     )

@@ -236,24 +236,21 @@ class Simulation:
         """Advance one timestep. Returns None (and does nothing) once fallen or diverged."""
         if not self.status.ok:
             return None
-        self.check_health()  # the state may have been edited from outside since the last step
-        if not self.status.ok:
-            return None
+        if float(self.data.time) != self._last_time:  # time moved outside step(): look again
+            self.check_health()
+            if not self.status.ok:
+                return None
         while self.pending and self.pending[0].t <= self.time + 1e-9:
             self.pending.pop(0).apply(self)
         t0 = time.perf_counter_ns()
         c, d = self.coman, self.data
-        contacts = self.contacts(d)
+        contacts, touching = self.contacts.update(d)
         self.last_contacts = contacts
-        out = self.controller(
-            c.q_from_mj(d.qpos),
-            c.v_from_mj(d.qpos, d.qvel),
-            contacts,
-            self.time,
-            touching=self.contacts.touching(d),
-        )
+        out = self.controller.from_mujoco(d.qpos, d.qvel, contacts, self.time, touching=touching)
         if out.fault is not None:
-            self.status = SimStatus(diverged=True, message=out.fault)
+            self.check_health()  # a state made non-finite from outside says so first
+            if self.status.ok:
+                self.status = SimStatus(diverged=True, message=f"simulation diverged: {out.fault}")
             return None
         d.ctrl[c.mj_act_idx] = out.tau_cmd
         self.last_tick_ns = time.perf_counter_ns() - t0
@@ -283,8 +280,9 @@ class Simulation:
         state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
         warnings), or time going backwards."""
         d = self.data
+        counts = d.warning.number  # one array read (each d.warning[w] costs a struct wrapper)
         for w in _RESET_WARNINGS:
-            if d.warning[w].number > 0:
+            if counts[w] > 0:
                 self.status = SimStatus(
                     diverged=True,
                     message=(
@@ -303,12 +301,13 @@ class Simulation:
             )
             return
         self._last_time = float(d.time)
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
+        qvel_max = float(np.abs(d.qvel).max())  # nan if any is
+        if not (math.isfinite(float(d.qpos.sum())) and math.isfinite(qvel_max)):
             self.status = SimStatus(
                 diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (non-finite)"
             )
             return
-        if float(np.abs(d.qvel).max()) > 1e3:
+        if qvel_max > 1e3:
             self.status = SimStatus(
                 diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (|qvel| > 1e3)"
             )

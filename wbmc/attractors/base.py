@@ -221,6 +221,14 @@ def _param_of(f: dataclasses.Field) -> Param:
 
 
 _REGISTRY: dict[str, type[Attractor]] = {}
+_EPOCH = [0]  # assignments to any attractor so far (a cheap "did anything change" test)
+
+
+def assignments() -> int:
+    """How many assignments any attractor has had (grows with every one)."""
+    return _EPOCH[0]
+
+
 _PARAMS: dict[type, tuple[Param, ...]] = {}  # each class's resolved parameters
 
 
@@ -324,6 +332,7 @@ class Attractor(ABC):
             value.setflags(write=False)
         object.__setattr__(self, name, value)
         object.__setattr__(self, "_version", self.__dict__.get("_version", 0) + 1)
+        _EPOCH[0] += 1
 
     @property
     def version(self) -> int:
