@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import tempfile
 import time
@@ -31,6 +32,8 @@ from wbmc.loop import SimLoop
 from wbmc.measures import measures
 from wbmc.model import load_coman
 from wbmc.sim import Simulation, StepResult, default_attractors
+
+FLUSH_EVERY = float(os.environ.get("WBMC_BENCH_FLUSH", "0.25"))  # the recorder's batch [s]
 
 
 def median_us(fn: Callable[[], object], repeat: int) -> float:
@@ -110,42 +113,10 @@ def main() -> None:
     def python_tick_call() -> None:  # the reference implementation, same state
         python_tick(q, v, contacts, sim.time, touching=touching)
 
-    loop_sim = Simulation(coman, default_attractors(), keyframe="stand")
-    for a in loop_sim.attractors:
-        if isinstance(a, EndEffector):
-            a.enabled = True
-            a.target = loop_sim.data.site(a.site).xpos + np.array([0.1, 0.0, 0.05])
-    for _ in range(300):
-        loop_sim.step()
-    out_dir = Path(tempfile.mkdtemp(prefix="wbmc-bench-"))
-    recorder = Recorder(
-        coman.joint_names, [a.name for a in loop_sim.attractors], rate_hz=100.0, max_wait_s=0.0
-    )
-    recorder.save(out_dir / "bench.rrd")
-
-    def on_step(_: Simulation, res: StepResult) -> None:  # the playground's, decimated
-        if recorder.wants(res.state.time):
-            recorder.log_tick(
-                res.state.time, res.out, res.state.q_joints, measures(res.state), res.pushes
-            )
-
-    loop = SimLoop(loop_sim, pacing="fast", on_step=on_step)
-    publish_every = max(1, round(1.0 / (60.0 * coman.mj.opt.timestep)))  # 60 Hz snapshots
-    count = [0]
-
-    def loop_step() -> None:
-        """One full loop step: contacts, controller, mj_step, events, the recorder's
-        decimation and (every 1/60 s of simulated time) the snapshot, amortized."""
-        res = loop._one_step()
-        count[0] += 1
-        if count[0] % publish_every == 0:
-            loop._publish(res)
-
     fig: dict[str, float] = {}
     fig["mj_step_us"] = mj_step_us(coman.mj, sim.data, args.repeat)
     fig["tick_us"] = median_us(controller_call, args.repeat)
     fig["python_tick_us"] = median_us(python_tick_call, args.repeat)
-    fig["loop_step_us"] = median_us(loop_step, args.repeat)
     fig["state_and_eq1_us"] = median_us(state_and_eq1, args.repeat)
     fig["state_us"] = median_us(sim.read_state, args.repeat)
     fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)
@@ -167,12 +138,52 @@ def main() -> None:
 
     for a in atts:
         fig[f"{a.name}_us"] = median_us(fresh_attractor_torque(a), args.repeat)
+    # the full loop last: its recorder's Rerun threads must not disturb the figures above
+    loop_sim = Simulation(coman, default_attractors(), keyframe="stand")
+    for a in loop_sim.attractors:
+        if isinstance(a, EndEffector):
+            a.enabled = True
+            a.target = loop_sim.data.site(a.site).xpos + np.array([0.1, 0.0, 0.05])
+    for _ in range(300):
+        loop_sim.step()
+    out_dir = Path(tempfile.mkdtemp(prefix="wbmc-bench-"))
+    recorder = Recorder(
+        coman.joint_names,
+        [a.name for a in loop_sim.attractors],
+        rate_hz=100.0,
+        max_wait_s=0.0,
+        flush_every=FLUSH_EVERY,
+    )
+    recorder.save(out_dir / "bench.rrd")
+
+    def on_step(_: Simulation, res: StepResult) -> None:  # the playground's, decimated
+        if recorder.wants(res.state.time):
+            recorder.log_tick(
+                res.state.time, res.out, res.state.q_joints, measures(res.state), res.pushes
+            )
+
+    loop = SimLoop(loop_sim, pacing="fast", on_step=on_step)
+    publish_every = max(1, round(1.0 / (60.0 * coman.mj.opt.timestep)))  # 60 Hz snapshots
+    count = [0]
+
+    def loop_step() -> None:
+        """One full loop step: contacts, controller, mj_step, events, the recorder's
+        decimation and (every 1/60 s of simulated time) the snapshot, amortized."""
+        res = loop._one_step()
+        count[0] += 1
+        if count[0] % publish_every == 0:
+            loop._publish(res)
+
+    fig["loop_step_us"] = median_us(loop_step, args.repeat)
+    recorder.close()  # the same loop without Rerun: what the recorder's threads cost
+    loop.on_step = None
+    fig["loop_step_no_rerun_us"] = median_us(loop_step, args.repeat)
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
     fig["python_tick_over_mj_step"] = fig["python_tick_us"] / fig["mj_step_us"]
     fig["loop_step_over_mj_step"] = fig["loop_step_us"] / fig["mj_step_us"]
+    fig["loop_step_no_rerun_over_mj_step"] = fig["loop_step_no_rerun_us"] / fig["mj_step_us"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 
-    recorder.close()
     shutil.rmtree(out_dir, ignore_errors=True)
     title = (
         f"COMAN, double support, {len(atts)} attractors on, {args.repeat} repeats (median); "

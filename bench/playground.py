@@ -308,6 +308,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-browser", action="store_true", help="no Chromium page")
     parser.add_argument("--no-rerun", action="store_true", help="rerun='off'")
     parser.add_argument(
+        "--no-priority",
+        action="store_true",
+        help="do not raise the loop thread's priority (WBMC_LOOP_NICE=0: an ordinary user)",
+    )
+    parser.add_argument(
         "--rerun-page", action="store_true", help="also open the Rerun web viewer in a tab"
     )
     parser.add_argument("--warmup", type=float, default=3.0, help="before sampling [s]")
@@ -327,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.no_priority:
+        os.environ["WBMC_LOOP_NICE"] = "0"
     if args.switch_interval is not None:
         sys.setswitchinterval(args.switch_interval)
 

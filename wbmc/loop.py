@@ -340,8 +340,9 @@ class SimLoop:
 
     def _raise_priority(self) -> None:
         """Ask the OS to favour this thread over the browser sharing the cores (nice -10).
-        Allowed for root or with CAP_SYS_NICE; otherwise a no-op."""
-        if not hasattr(os, "setpriority"):
+        Allowed for root or with CAP_SYS_NICE; otherwise a no-op. ``WBMC_LOOP_NICE=0`` in the
+        environment leaves the priority alone (what an ordinary user gets)."""
+        if not hasattr(os, "setpriority") or os.environ.get("WBMC_LOOP_NICE") == "0":
             return
         try:
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)

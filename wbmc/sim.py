@@ -278,7 +278,7 @@ class Simulation:
     def check_health(self) -> None:
         """Fall and divergence detection, however a divergence shows: a non-finite or huge
         state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
-        warnings), or time going backwards."""
+        warnings; a non-finite qpos is one), or time going backwards."""
         d = self.data
         counts = d.warning.number  # one array read (each d.warning[w] costs a struct wrapper)
         for w in _RESET_WARNINGS:
@@ -291,38 +291,36 @@ class Simulation:
                     ),
                 )
                 return
-        if float(d.time) < self._last_time - 1e-12:
+        t = float(d.time)
+        if t < self._last_time - 1e-12:
             self.status = SimStatus(
                 diverged=True,
                 message=(
                     f"simulation diverged at t = {self._last_time:.3f} s (time went back to "
-                    f"{d.time:.3f} s)"
+                    f"{t:.3f} s)"
                 ),
             )
             return
-        self._last_time = float(d.time)
+        self._last_time = t
         qvel_max = float(np.abs(d.qvel).max())  # nan if any is
-        if not (math.isfinite(float(d.qpos.sum())) and math.isfinite(qvel_max)):
+        z, w, x, y, zq = d.qpos[2:7].tolist()
+        if not (math.isfinite(qvel_max) and math.isfinite(z + w + x + y + zq)):
             self.status = SimStatus(
-                diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (non-finite)"
+                diverged=True, message=f"simulation diverged at t = {t:.3f} s (non-finite)"
             )
             return
         if qvel_max > 1e3:
             self.status = SimStatus(
-                diverged=True, message=f"simulation diverged at t = {d.time:.3f} s (|qvel| > 1e3)"
+                diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
             )
             return
-        z = float(d.qpos[2])
-        w, x, y, zq = (float(c) for c in d.qpos[3:7])  # Waist z axis, world z: 1 - 2(x^2+y^2)
-        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)
+        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # Waist z . world z
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
         if z < FALL_HEIGHT_M or tilt > FALL_TILT_DEG:
             self.status = SimStatus(
                 fell=True,
-                fell_at=float(d.time),
-                message=(
-                    f"robot fell at t = {d.time:.3f} s (Waist z {z:.2f} m, tilt {tilt:.0f} deg)"
-                ),
+                fell_at=t,
+                message=f"robot fell at t = {t:.3f} s (Waist z {z:.2f} m, tilt {tilt:.0f} deg)",
             )
 
 
