@@ -117,6 +117,14 @@ def main() -> None:
     fig["mj_step_us"] = mj_step_us(coman.mj, sim.data, args.repeat)
     fig["tick_us"] = median_us(controller_call, args.repeat)
     fig["python_tick_us"] = median_us(python_tick_call, args.repeat)
+    compiled = sim.controller.compiled
+    if compiled is not None:  # the C++ parts, timed inside C++ (no Python in the way)
+        mask = compiled.robot.mask(contacts)
+        names = dict(enumerate(compiled.names))
+        for key, us in compiled.cpp.profile(q, v, mask, mask, args.repeat).items():
+            if key.startswith("attractor_"):
+                key = names[int(key.split("_")[1])]
+            fig[f"cpp_{key}_us"] = us
     fig["state_and_eq1_us"] = median_us(state_and_eq1, args.repeat)
     fig["state_us"] = median_us(sim.read_state, args.repeat)
     fig["contacts_us"] = median_us(lambda: sim.contacts(sim.data), args.repeat)
