@@ -90,13 +90,16 @@ def test_contact_persistence_and_flatness(coman) -> None:
 @pytest.mark.parametrize(
     ("direction", "push_s", "ratio"),
     [
-        (45.0, 0.2, 0.65),  # the weakest directions of bench/push_recovery.py --directions 16
-        (45.0, 0.3, 0.65),
+        # the weakest direction per duration of bench/push_recovery.py --directions 16 (0.66,
+        # 0.72, 0.82, 0.94 of the limit), at the goal of issue 10: 0.65
+        (45.0, 0.05, 0.65),
+        (315.0, 0.05, 0.65),
+        (112.5, 0.05, 0.65),
+        (247.5, 0.05, 0.65),
+        (45.0, 0.1, 0.65),
         (112.5, 0.1, 0.65),
-        (135.0, 0.1, 0.65),
-        (247.5, 0.1, 0.65),
-        (45.0, 0.05, 0.59),  # the shortest pushes: 0.60 at worst (the goal 0.65 is not met)
-        (112.5, 0.05, 0.59),
+        (90.0, 0.2, 0.65),
+        (67.5, 0.3, 0.65),
     ],
 )
 def test_survives_pushes_between_directions_and_of_other_durations(direction, push_s, ratio):
