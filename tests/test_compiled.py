@@ -601,3 +601,19 @@ def test_mujoco_state_is_converted_in_cpp_as_in_python(coman, settled, hands) ->
         assert np.abs(a.state.q - coman.q_from_mj(qpos)).max() <= 1e-15
         assert np.abs(a.state.v - coman.v_from_mj(qpos, qvel)).max() <= 1e-12
         assert_same(a, b, "from_mujoco")
+
+
+def test_info_and_the_status_line_name_the_tick(capsys, monkeypatch) -> None:
+    """`wbmc info` says which tick runs; `--tick python` switches, and the simulation's
+    status line (Snapshot.tick_name) follows."""
+    from app.cli import main
+
+    assert main(["info"]) == 0
+    assert "controller tick: compiled (C++, cpp/)" in capsys.readouterr().out
+    monkeypatch.setenv("WBMC_TICK", "auto")  # restored after the test (the CLI sets it)
+    assert main(["info", "--tick", "python"]) == 0
+    assert "controller tick: python (WBMC_TICK=python)" in capsys.readouterr().out
+    from wbmc.loop import SimLoop
+
+    sim = simulation_from_scene(REPO / "scenes" / "stand.toml")
+    assert SimLoop(sim).snapshot().tick_name.startswith("python")
