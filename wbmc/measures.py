@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,10 +23,12 @@ class Measures:
 
 
 def measures(state: RobotState, w_diag: np.ndarray | None = None) -> Measures:
+    mv = state.mass_matrix @ state.v
+    hg = state.hg
     return Measures(
         effort=effort(state, w_diag),
-        momentum_joint=float(np.linalg.norm(state.mass_matrix @ state.v)),
-        momentum_linear=float(np.linalg.norm(state.hg[:3])),
-        momentum_angular=float(np.linalg.norm(state.hg[3:])),
+        momentum_joint=math.sqrt(float(mv @ mv)),
+        momentum_linear=math.sqrt(float(hg[:3] @ hg[:3])),
+        momentum_angular=math.sqrt(float(hg[3:] @ hg[3:])),
         com_world=state.com_world.copy(),
     )

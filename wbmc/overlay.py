@@ -71,6 +71,23 @@ def _facts(model: mujoco.MjModel) -> _ModelFacts:
     return facts
 
 
+_HULL_CACHE: dict[bytes, np.ndarray] = {}
+
+
+def _hull(corners: np.ndarray) -> np.ndarray:
+    """The support polygon of the sole corners, recomputed only when a corner moved by more
+    than 0.1 mm (a standing robot's feet do not move)."""
+    key = np.round(corners[:, :2], 4).tobytes()
+    found = _HULL_CACHE.get(key)
+    if found is None:
+        found = convex_hull(corners)
+        found.setflags(write=False)
+        if len(_HULL_CACHE) > 64:
+            _HULL_CACHE.clear()
+        _HULL_CACHE[key] = found
+    return found
+
+
 def overlay_data(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -85,7 +102,7 @@ def overlay_data(
             gid = facts.foot_geom_ids[g]
             rot = data.geom_xmat[gid].reshape(3, 3)
             corners.append(data.geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
-    hull = convex_hull(np.vstack(corners)) if corners else np.zeros((0, 2))
+    hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
     pf = estimator.forces(model, data)
     site_xpos = data.site_xpos.copy()
     return OverlayData(
