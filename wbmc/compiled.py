@@ -277,7 +277,7 @@ class CompiledTick:
         self._listed: tuple[Attractor, ...] = ()
         self._ids: tuple[int, ...] = ()
         self._epoch = -1  # assignments() when last synced
-        self._table_slots: list[int] = []  # slots with {joint: value} tables
+        self._tables: list[tuple[int, Attractor, str]] = []  # {joint: value} tables
         self.slots: list[_Slot] = []
         self.python_only: list[Attractor] = []
         self.order: list[tuple[bool, int]] = []  # per listed attractor: (compiled, index)
@@ -298,10 +298,9 @@ class CompiledTick:
         if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
             self._rebuild(attractors)
         elif epoch == self._epoch:  # no attractor was assigned to: only tables can change
-            for i in self._table_slots:
-                slot = self.slots[i]
-                if any(getattr(slot.attractor, k) != t for k, t in slot.tables.items()):
-                    self._pack(i, slot)
+            for i, a, name in self._tables:
+                if a.__dict__[name] != self.slots[i].tables[name]:
+                    self._pack(i, self.slots[i])
             return
         for i, slot in enumerate(self.slots):
             a = slot.attractor
@@ -326,10 +325,11 @@ class CompiledTick:
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
         self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
-        self._table_slots = [
-            i
+        self._tables = [  # (slot, attractor, field) of every {joint: value} table
+            (i, slot.attractor, p.name)
             for i, slot in enumerate(self.slots)
-            if any(p.kind == "joint_map" for p in slot.attractor.params())
+            for p in slot.attractor.params()
+            if p.kind == "joint_map"
         ]
         self._epoch = -1
 
