@@ -15,7 +15,8 @@ inline double effort(const RobotState & s, const VectorXd & w) {
 }
 
 struct EffortGradient {
-  MatrixXd dh_dq, dvel;  // nv x nv, 6k x nv
+  MatrixXd dh_dq, dvel, static_dq;  // nv x nv, 6k x nv, nv x nv
+  std::vector<pinocchio::Force> fext;  // per joint, for the static-torque derivative
   Matrix6x v_dq, v_dv;
   VectorXd mu, lam, y_mu, y_lam, rhs, zero_a;
 
@@ -37,10 +38,10 @@ struct EffortGradient {
 
   // grad E (nv, tangent space), every direction including the base; w empty = identity.
   void compute(RobotState & s, const VectorXd & w, VectorXd & grad) {
-    dh_dq.setZero(s.nv, s.nv);
-    pinocchio::computeGeneralizedGravityDerivatives(*s.model, *s.data, s.q, dh_dq);
     const Eigen::Index n = s.n;
     if (s.solver.in_flight()) {  // tau = S h, E = |h_j|_W^2
+      dh_dq.setZero(s.nv, s.nv);
+      pinocchio::computeGeneralizedGravityDerivatives(*s.model, *s.data, s.q, dh_dq);
       VectorXd wh = s.h.tail(n);
       if (w.size()) wh = w.cwiseProduct(wh);
       grad.noalias() = 2.0 * dh_dq.bottomRows(n).transpose() * wh;
@@ -51,9 +52,19 @@ struct EffortGradient {
     rhs.tail(n) = 2.0 * mu.tail(n);
     if (w.size()) rhs.tail(n) = rhs.tail(n).cwiseProduct(w);
     s.solver.solve(rhs, y_mu, y_lam);
-    grad.noalias() = dh_dq.transpose() * y_mu;
-    contact_velocity_derivative(s, y_mu);
-    grad.noalias() -= dvel.transpose() * lam;
+    // The first two terms in one pass: dh/dq^T y_mu - lambda . (dJc/dq) y_mu is
+    // [d(g - Jc^T lambda)/dq]^T y_mu, the static torque's derivative with lambda applied at the
+    // soles (each sole's LOCAL wrench moved to its parent joint's frame). The Python tick
+    // (wbmc/effort.py) computes the two terms apart; tests/test_compiled.py checks they agree.
+    fext.assign(s.model->njoints, pinocchio::Force::Zero());
+    for (size_t i = 0; i < s.contacts.size(); ++i) {
+      const pinocchio::Frame & frame = s.model->frames[s.site_frames[s.contacts[i]]];
+      const pinocchio::Force wrench(lam.segment<3>(6 * i), lam.segment<3>(6 * i + 3));
+      fext[frame.parentJoint] += frame.placement.act(wrench);
+    }
+    static_dq.setZero(s.nv, s.nv);
+    pinocchio::computeStaticTorqueDerivatives(*s.model, *s.data, s.q, fext, static_dq);
+    grad.noalias() = static_dq.transpose() * y_mu;
     contact_velocity_derivative(s, mu);
     grad.noalias() -= dvel.transpose() * y_lam;
   }

@@ -214,6 +214,7 @@ struct PyController {
     EffortGradient eg;
     VectorXd no_w;
     out["effort_gradient"] = median_us([&] { eg.compute(s, no_w, grad); });
+    eg.dh_dq.setZero(s.nv, s.nv);
     out["gravity_derivatives"] = median_us([&] {
       pinocchio::computeGeneralizedGravityDerivatives(ctl.model, ctl.data, s.q, eg.dh_dq);
     });
