@@ -4,7 +4,8 @@ COMAN in double support at `stand`, slightly moving, every attractor on, both ha
 active. ``tick`` is the controller's one call (:class:`wbmc.controller.WbmcController`:
 state, every attractor, Eq. 1, limits, the finiteness check). Prints a table of medians;
 ``--json`` prints one JSON object as the last line.
-Figures are ratios to ``mj_step`` measured in the same run (the machine is shared).
+Figures are ratios to ``mj_step`` measured in the same run, interleaved with what they are
+compared with in blocks of 100 calls (the machine is shared and has slow spells).
 
     python bench/controller.py [--repeat 2000] [--json]
 """
@@ -47,9 +48,30 @@ def median_us(fn: Callable[[], object], repeat: int) -> float:
     return float(np.median(samples) / 1e3)
 
 
-def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -> float:
-    """Median ``mujoco.mj_step`` [us] from ``data``'s state, on a copy put back to that state
-    after every step (the baseline the benchmarks divide by)."""
+BLOCK = 100  # calls per block of interleaved_us
+
+
+def interleaved_us(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Median time [us] of each function over ``repeat`` calls (after 50 warm-up calls each),
+    timed in interleaved blocks of ``BLOCK`` calls, so that the machine's slow and fast spells
+    (they last ~0.1 s here and move figures by 1.5x) fall on every function alike: what the
+    ratios to ``mj_step`` are computed from."""
+    for fn in fns.values():
+        for _ in range(min(50, repeat)):
+            fn()
+    samples = {name: np.empty(repeat) for name in fns}
+    for start in range(0, repeat, BLOCK):
+        for name, fn in fns.items():
+            for i in range(start, min(start + BLOCK, repeat)):
+                t0 = time.perf_counter_ns()
+                fn()
+                samples[name][i] = time.perf_counter_ns() - t0
+    return {name: float(np.median(x) / 1e3) for name, x in samples.items()}
+
+
+def mj_stepper(model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], None]:
+    """One ``mujoco.mj_step`` from ``data``'s state, on a copy put back to that state after
+    every step (the baseline the benchmarks divide by)."""
     copy = mujoco.MjData(model)
     mujoco.mj_copyData(copy, model, data)
     qpos, qvel = data.qpos.copy(), data.qvel.copy()
@@ -59,7 +81,13 @@ def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -
         copy.qpos[:] = qpos
         copy.qvel[:] = qvel
 
-    return median_us(step, repeat)
+    return step
+
+
+def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -> float:
+    """Median ``mujoco.mj_step`` [us] from ``data``'s state, on a copy put back to that state
+    after every step (the baseline the benchmarks divide by)."""
+    return median_us(mj_stepper(model, data), repeat)
 
 
 def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
@@ -114,9 +142,11 @@ def main() -> None:
         python_tick(q, v, contacts, sim.time, touching=touching)
 
     fig: dict[str, float] = {}
-    fig["mj_step_us"] = mj_step_us(coman.mj, sim.data, args.repeat)
-    fig["tick_us"] = median_us(controller_call, args.repeat)
-    fig["python_tick_us"] = median_us(python_tick_call, args.repeat)
+    mj_step = mj_stepper(coman.mj, sim.data)
+    fig.update(interleaved_us({"mj_step_us": mj_step, "tick_us": controller_call}, args.repeat))
+    both = interleaved_us({"mj_step": mj_step, "python_tick": python_tick_call}, args.repeat)
+    fig["python_tick_us"] = both["python_tick"]
+    python_over = both["python_tick"] / both["mj_step"]
     compiled = sim.controller.compiled
     if compiled is not None:  # the C++ parts, timed inside C++ (no Python in the way)
         mask = compiled.robot.mask(contacts)
@@ -182,14 +212,18 @@ def main() -> None:
         if count[0] % publish_every == 0:
             loop._publish(res)
 
-    fig["loop_step_us"] = median_us(loop_step, args.repeat)
+    loop_fig = interleaved_us({"mj_step": mj_step, "loop": loop_step}, args.repeat)
+    fig["loop_step_us"] = loop_fig["loop"]
+    loop_over = loop_fig["loop"] / loop_fig["mj_step"]
     recorder.close()  # the same loop without Rerun: what the recorder's threads cost
     loop.on_step = None
-    fig["loop_step_no_rerun_us"] = median_us(loop_step, args.repeat)
+    loop_fig = interleaved_us({"mj_step": mj_step, "loop": loop_step}, args.repeat)
+    fig["loop_step_no_rerun_us"] = loop_fig["loop"]
+    # each ratio from the mj_step timed interleaved with it
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
-    fig["python_tick_over_mj_step"] = fig["python_tick_us"] / fig["mj_step_us"]
-    fig["loop_step_over_mj_step"] = fig["loop_step_us"] / fig["mj_step_us"]
-    fig["loop_step_no_rerun_over_mj_step"] = fig["loop_step_no_rerun_us"] / fig["mj_step_us"]
+    fig["python_tick_over_mj_step"] = python_over
+    fig["loop_step_over_mj_step"] = loop_over
+    fig["loop_step_no_rerun_over_mj_step"] = loop_fig["loop"] / loop_fig["mj_step"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 
     shutil.rmtree(out_dir, ignore_errors=True)
