@@ -2,10 +2,11 @@
 ``_wbmc_tick``), with the Python tick (:mod:`wbmc.state`, :mod:`wbmc.attractors`) as its
 readable reference, tested equal to it (tests/test_compiled.py).
 
-One call per tick: pinocchio's ``computeAllTerms``, the contact Jacobians, Eq. 3's projection
-(and the locked-joint variant), every compiled attractor, Eq. 1 and the actuator limits, with
-the GIL released. Parameters reach C++ only when an attractor changed (its :attr:`version`,
-bumped by every assignment; a ``{joint: value}`` table is compared, as it can change in place).
+One call per tick: MuJoCo's state to pinocchio coordinates, one CRBA pass (M, Jacobians, the
+centroidal map), the contact Jacobians, Eq. 3's projection (and the locked-joint variant),
+every compiled attractor, Eq. 1 and the actuator limits, with the GIL released. Parameters
+reach C++ only when an attractor changed (its :attr:`version`, bumped by every assignment; a
+``{joint: value}`` table is compared, as it can change in place).
 An attractor with no C++ twin (:meth:`Attractor.compiled_params` returns None, e.g. a one-file
 attractor of a user) is computed in Python on a full :class:`~wbmc.state.RobotState` and added.
 
@@ -92,13 +93,6 @@ class CompiledRobot:
                 found |= 1 << self.site_index(s)
             self._masks[key] = found
         return found
-
-    def joint_vector(self, table: dict[str, float], default: float) -> np.ndarray:
-        """A per-joint vector (n) from a ``{joint: value}`` table."""
-        out = np.full(self.coman.n, float(default))
-        for name, value in table.items():
-            out[self.coman.joint_names.index(name)] = float(value)
-        return out
 
     def build(self) -> object:
         """The C++ controller for this model."""
@@ -293,22 +287,19 @@ class CompiledTick:
 
     def sync(self, attractors: list[Attractor]) -> None:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
-        for an attractor whose version moved (or whose joint table changed in place)."""
-        epoch = assignments()
+        for an attractor whose version moved (looked at only when some attractor was assigned
+        to) or whose ``{joint: value}`` table changed in place."""
         if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
             self._rebuild(attractors)
-        elif epoch == self._epoch:  # no attractor was assigned to: only tables can change
-            for i, a, name in self._tables:
-                if a.__dict__[name] != self.slots[i].tables[name]:
-                    self._pack(i, self.slots[i])
-            return
-        for i, slot in enumerate(self.slots):
-            a = slot.attractor
-            if a.__dict__.get("_version", 0) != slot.version or (
-                slot.tables and any(getattr(a, k) != t for k, t in slot.tables.items())
-            ):
-                self._pack(i, slot)
-        self._epoch = epoch
+        epoch = assignments()
+        if epoch != self._epoch:
+            for i, slot in enumerate(self.slots):
+                if slot.attractor.version != slot.version:
+                    self._pack(i, slot)
+            self._epoch = epoch
+        for i, a, name in self._tables:
+            if a.__dict__[name] != self.slots[i].tables[name]:
+                self._pack(i, self.slots[i])
 
     def _rebuild(self, attractors: list[Attractor]) -> None:
         self.cpp.clear()
@@ -338,9 +329,7 @@ class CompiledTick:
         params = a.compiled_params(self.robot)
         self.cpp.set(index, bool(a.enabled), float(a.weight), np.asarray(params, dtype=float))
         slot.version = a.version
-        slot.tables = {
-            p.name: dict(getattr(a, p.name)) for p in a.params() if p.kind == "joint_map"
-        }
+        slot.tables = {name: dict(a.__dict__[name]) for j, _, name in self._tables if j == index}
 
     def reset(self) -> None:
         """Forget every compiled attractor's memory (FootLanding's touchdown poses)."""

@@ -56,14 +56,18 @@ class SoleContacts:
     def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
         """Soles pressing on the floor now and flat on it (centre within ``flat_height`` of
         the floor: a foot rolled onto an edge presses, but is not standing flat)."""
-        force = data.sensordata[self.sensor_adr]
-        z = data.site_xpos[self.sole_site, 2]
-        return self._sets[
-            (
-                bool(force[0] > self.min_force and z[0] < self.flat_height),
-                bool(force[1] > self.min_force and z[1] < self.flat_height),
+        sensordata, site_xpos = data.sensordata, data.site_xpos
+        flat = [
+            self._flat_press(
+                float(sensordata[self.sensor_adr[i]]), float(site_xpos[self.sole_site[i], 2])
             )
+            for i in range(2)
         ]
+        return self._sets[(flat[0], flat[1])]
+
+    def _flat_press(self, force: float, z: float) -> bool:
+        """A sole presses on the floor (> ``min_force``) and lies flat on it."""
+        return force > self.min_force and z < self.flat_height
 
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
         return self.update(data)[0]
@@ -79,11 +83,11 @@ class SoleContacts:
             z = float(site_xpos[self.sole_site[i], 2])
             if t < self._last_touch[i]:  # time went back: a reset
                 self._last_touch[i] = -np.inf
+            touch[i] = self._flat_press(force, z)
             if force > self.min_force:
                 self._last_touch[i] = t
                 self._touch_z[i] = z
                 support[i] = True
-                touch[i] = z < self.flat_height
             else:
                 support[i] = (
                     t - self._last_touch[i] < self.persist_s

@@ -66,22 +66,24 @@ class MinEffort(Attractor):
         10.0, lo=0.0, unit="N m", label="torque bound", slider=(0.0, 30.0), step=0.5
     )
 
-    def w_diag(self, state: RobotState) -> np.ndarray | None:
+    def w_diag(self, joint_names: tuple[str, ...]) -> np.ndarray | None:
+        """W's diagonal (n) in ``joint_names`` order, or None for the identity."""
         if not self.joint_weights:
             return None
-        w = np.ones(state.n)
+        w = np.ones(len(joint_names))
         for name, value in self.joint_weights.items():
-            w[state.coman.joint_names.index(name)] = value
+            w[joint_names.index(name)] = value
         return w
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/min_effort.hpp: [gain, reading, tau_max, has_w, w (n)]."""
-        w = robot.joint_vector(self.joint_weights, 1.0) if self.joint_weights else np.zeros(0)
+        w = self.w_diag(robot.coman.joint_names)
+        w = np.zeros(0) if w is None else w
         head = [self.gain, MIN_EFF_READINGS.index(self.reading), self.tau_max, float(w.size > 0)]
         return np.concatenate([head, w])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
-        w = self.w_diag(state)
+        w = self.w_diag(state.coman.joint_names)
         grad = effort_gradient(state, w)
         if self.reading == "gradient":
             return -self.gain * grad
