@@ -17,77 +17,23 @@ import json
 import os
 import shutil
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
+from timing import interleaved_us, median_us, mj_stepper  # bench/timing.py
 
 from app.recording import Recorder
-from wbmc.attractors import EndEffector
+from wbmc.attractors import Attractor, EndEffector
 from wbmc.controller import WbmcController, compute_torques
 from wbmc.effort import effort_gradient
 from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3, projector_eq3_basis
 from wbmc.loop import SimLoop
 from wbmc.measures import measures
-from wbmc.model import load_coman
+from wbmc.model import Coman, load_coman
 from wbmc.sim import Simulation, StepResult, default_attractors
 
 FLUSH_EVERY = float(os.environ.get("WBMC_BENCH_FLUSH", "0.25"))  # the recorder's batch [s]
-
-
-def median_us(fn: Callable[[], object], repeat: int) -> float:
-    for _ in range(min(50, repeat)):
-        fn()
-    samples = np.empty(repeat)
-    for i in range(repeat):
-        t0 = time.perf_counter_ns()
-        fn()
-        samples[i] = time.perf_counter_ns() - t0
-    return float(np.median(samples) / 1e3)
-
-
-BLOCK = 100  # calls per block of interleaved_us
-
-
-def interleaved_us(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
-    """Median time [us] of each function over ``repeat`` calls (after 50 warm-up calls each),
-    timed in interleaved blocks of ``BLOCK`` calls, so that the machine's slow and fast spells
-    (they last ~0.1 s here and move figures by 1.5x) fall on every function alike: what the
-    ratios to ``mj_step`` are computed from."""
-    for fn in fns.values():
-        for _ in range(min(50, repeat)):
-            fn()
-    samples = {name: np.empty(repeat) for name in fns}
-    for start in range(0, repeat, BLOCK):
-        for name, fn in fns.items():
-            for i in range(start, min(start + BLOCK, repeat)):
-                t0 = time.perf_counter_ns()
-                fn()
-                samples[name][i] = time.perf_counter_ns() - t0
-    return {name: float(np.median(x) / 1e3) for name, x in samples.items()}
-
-
-def mj_stepper(model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], None]:
-    """One ``mujoco.mj_step`` from ``data``'s state, on a copy put back to that state after
-    every step (the baseline the benchmarks divide by)."""
-    copy = mujoco.MjData(model)
-    mujoco.mj_copyData(copy, model, data)
-    qpos, qvel = data.qpos.copy(), data.qvel.copy()
-
-    def step() -> None:
-        mujoco.mj_step(model, copy)
-        copy.qpos[:] = qpos
-        copy.qvel[:] = qvel
-
-    return step
-
-
-def mj_step_us(model: mujoco.MjModel, data: mujoco.MjData, repeat: int = 2000) -> float:
-    """Median ``mujoco.mj_step`` [us] from ``data``'s state, on a copy put back to that state
-    after every step (the baseline the benchmarks divide by)."""
-    return median_us(mj_stepper(model, data), repeat)
 
 
 def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
@@ -103,12 +49,13 @@ def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
         print(json.dumps({k: round(v, 3) for k, v in fig.items()}))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=2000)
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+HAND_OFFSET = np.array([0.1, 0.0, 0.05])  # [m] each hand's target from its wrist
 
+
+def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
+    """The benchmarked state: COMAN settled 0.3 s in double support at `stand`, every
+    attractor on, both hand targets ``HAND_OFFSET`` from the wrists, joints moving at
+    0.05 rad/s (every velocity term non-zero). Also bench/placo_compare.py's."""
     coman = load_coman()
     atts = default_attractors()
     sim = Simulation(coman, atts, keyframe="stand")
@@ -117,10 +64,19 @@ def main() -> None:
     for ee in atts:
         if isinstance(ee, EndEffector):
             ee.enabled = True
-            ee.target = sim.data.site(ee.site).xpos + np.array([0.1, 0.0, 0.05])
-    sim.data.qvel[6:] += 0.05  # a moving state: every velocity term is non-zero
+            ee.target = sim.data.site(ee.site).xpos + HAND_OFFSET
+    sim.data.qvel[6:] += 0.05
     mujoco.mj_forward(coman.mj, sim.data)
+    return coman, atts, sim
 
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=2000)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+
+    coman, atts, sim = moving_stand()
     state = sim.read_state()
     assert len(state.contacts) == 2, state.contacts
     n = coman.n

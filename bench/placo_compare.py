@@ -44,6 +44,7 @@ from xml.etree import ElementTree as ET
 
 import mujoco
 import numpy as np
+from timing import interleaved_us, mj_stepper  # bench/timing.py (both processes)
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -56,47 +57,12 @@ PLACO_PYTHON = PLACO_VENV / "bin" / "python"
 PLACO_VERSION = "0.10.2"
 PLACO_PIN = "3.8"  # the pinocchio placo's wheel requires
 GOAL = 1.0 / 3.0  # our tick over placo's, each over its own mj_step
-HAND_OFFSET = np.array([0.1, 0.0, 0.05])  # hand targets from the wrists, as bench/controller.py
 URDF_EFFORT = 50.0  # [N m] the project's effort limit (wbmc.model.DEFAULT_EFFORT_LIMIT)
 URDF_VELOCITY = 10.0  # [rad/s] (placo's velocity limits stay off: our tick has none)
 EXPORT_TOL = 1e-6
-BLOCK = 100  # calls per timing block
 PLACO_SETTLE = 500  # placo ticks before timing (the QP's own closed loop settles)
 CHECK_PREFIXES = ("export_", "placo_state_")  # the worker's model checks (max differences)
 PIN_MJCF_WARNING = "Warning - Only texture with files"  # pinocchio's MJCF parser, harmless
-
-
-# --- timing (used by both processes) ----------------------------------------------------------
-def medians_us(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
-    """Median time [us] of each function over ``repeat`` calls, after 50 warm-up calls each,
-    timed in interleaved blocks of ``BLOCK`` calls: the machine's slow and fast spells (they
-    last ~0.1 s here and change figures by 1.5x) fall on every function alike."""
-    for fn in fns.values():
-        for _ in range(min(50, repeat)):
-            fn()
-    samples = {name: np.empty(repeat) for name in fns}
-    for start in range(0, repeat, BLOCK):
-        for name, fn in fns.items():
-            for i in range(start, min(start + BLOCK, repeat)):
-                t0 = time.perf_counter_ns()
-                fn()
-                samples[name][i] = time.perf_counter_ns() - t0
-    return {name: float(np.median(s) / 1e3) for name, s in samples.items()}
-
-
-def mj_stepper(model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], None]:
-    """One ``mujoco.mj_step`` from ``data``'s state, on a copy put back to that state after
-    every step (bench/controller.py's baseline)."""
-    copy = mujoco.MjData(model)
-    mujoco.mj_copyData(copy, model, data)
-    qpos, qvel = data.qpos.copy(), data.qvel.copy()
-
-    def step() -> None:
-        mujoco.mj_step(model, copy)
-        copy.qpos[:] = qpos
-        copy.qvel[:] = qvel
-
-    return step
 
 
 def mj_data_from(model: mujoco.MjModel, state: dict[str, Any]) -> mujoco.MjData:
@@ -112,24 +78,13 @@ def mj_data_from(model: mujoco.MjModel, state: dict[str, Any]) -> mujoco.MjData:
 def our_tick() -> tuple[Callable[[int], dict[str, float]], dict[str, Any]]:
     """bench/controller.py's state; a function timing our tick, the Python reference and
     ``mj_step`` there, and that state (MuJoCo's, and the hand targets) for the placo worker."""
+    from controller import moving_stand  # bench/controller.py (main venv only)
+
     from wbmc.attractors import EndEffector
     from wbmc.controller import WbmcController
-    from wbmc.model import load_coman
-    from wbmc.sim import Simulation, default_attractors
 
-    coman = load_coman()
-    atts = default_attractors()
-    sim = Simulation(coman, atts, keyframe="stand")
-    for _ in range(300):  # settle into steady double support
-        sim.step()
-    targets: dict[str, list[float]] = {}
-    for ee in atts:
-        if isinstance(ee, EndEffector):
-            ee.enabled = True
-            ee.target = sim.data.site(ee.site).xpos + HAND_OFFSET
-            targets[ee.site] = [float(x) for x in ee.target]
-    sim.data.qvel[6:] += 0.05  # a moving state: every velocity term is non-zero
-    mujoco.mj_forward(coman.mj, sim.data)
+    coman, atts, sim = moving_stand()
+    targets = {ee.site: [float(x) for x in ee.target] for ee in atts if isinstance(ee, EndEffector)}
     d = sim.data
     assert len(sim.read_state().contacts) == 2
     q, v = coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel)
@@ -139,14 +94,14 @@ def our_tick() -> tuple[Callable[[int], dict[str, float]], dict[str, Any]]:
     def measure(repeat: int) -> dict[str, float]:
         """The tick interleaved with ``mj_step``, then the Python tick with another."""
         step = mj_stepper(coman.mj, d)
-        fig = medians_us(
+        fig = interleaved_us(
             {
                 "mj_step_us": step,
                 "tick_us": lambda: sim.controller(q, v, contacts, sim.time, touching=touching),
             },
             repeat,
         )
-        python = medians_us(
+        python = interleaved_us(
             {
                 "python_mj_step_us": step,
                 "python_tick_us": lambda: python_tick(q, v, contacts, sim.time, touching=touching),
@@ -501,8 +456,10 @@ def placo_worker(state_path: Path, repeat: int) -> None:
         tick()
         settling[i] = time.perf_counter_ns() - t0
     settle_failures, failures[0] = failures[0], 0
-    fig = medians_us({"placo_mj_step_us": mj_stepper(mj, mj_data), "placo_tick_us": tick}, repeat)
-    fig |= medians_us({"placo_update_kinematics_us": robot.update_kinematics}, repeat)
+    fig = interleaved_us(
+        {"placo_mj_step_us": mj_stepper(mj, mj_data), "placo_tick_us": tick}, repeat
+    )
+    fig |= interleaved_us({"placo_update_kinematics_us": robot.update_kinematics}, repeat)
     fig["placo_settling_tick_us"] = float(np.median(settling) / 1e3)
     robot.update_kinematics()
     hand_err = max(float(np.linalg.norm(t.error)) for t in hands.values())

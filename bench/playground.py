@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 import psutil
 
@@ -43,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py)
 
 from browser import chromium_page, free_port, hide_notifications, wait_for_canvas  # noqa: E402
-from controller import median_us  # noqa: E402  (bench/controller.py, the same helper)
+from timing import mj_step_us as mj_step_of  # noqa: E402  (bench/timing.py)
 
 from app.playground import Playground, PlaygroundConfig  # noqa: E402
 from wbmc.scene import (  # noqa: E402
@@ -70,19 +69,8 @@ class Sample:
 
 
 def mj_step_us(sim: Simulation, repeat: int = 2000) -> float:
-    """Median ``mj_step`` [us] on a copy of ``sim``'s data, put back to the same state after
-    every step."""
-    model = sim.model
-    data = mujoco.MjData(model)
-    mujoco.mj_copyData(data, model, sim.data)
-    qpos, qvel = data.qpos.copy(), data.qvel.copy()
-
-    def mj_step() -> None:
-        mujoco.mj_step(model, data)
-        data.qpos[:] = qpos
-        data.qvel[:] = qvel
-
-    return median_us(mj_step, repeat)
+    """Median ``mj_step`` [us] from ``sim``'s state (bench/timing.py)."""
+    return mj_step_of(sim.model, sim.data, repeat)
 
 
 def offline_step_us(scene: str, repeat: int = 1000) -> tuple[float, float]:

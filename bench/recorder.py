@@ -21,7 +21,8 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from controller import mj_step_us, print_figures  # bench/controller.py, the same helpers
+from controller import print_figures  # bench/controller.py
+from timing import mj_step_us  # bench/timing.py
 
 from app.recording import Recorder
 from wbmc.controller import ControlOutput

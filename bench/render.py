@@ -17,7 +17,8 @@ import argparse
 import mujoco
 import numpy as np
 import viser
-from controller import median_us, mj_step_us, print_figures  # bench/controller.py
+from controller import print_figures  # bench/controller.py
+from timing import median_us, mj_step_us  # bench/timing.py
 
 from app.scene_view import RobotView
 from wbmc.model import load_mujoco
