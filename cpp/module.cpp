@@ -200,7 +200,6 @@ struct PyController {
       pinocchio::crba(ctl.model, ctl.data, qm, pinocchio::Convention::WORLD);
       pinocchio::updateFramePlacements(ctl.model, ctl.data);
     });
-    out["gravity"] = median_us([&] { pinocchio::computeGeneralizedGravity(ctl.model, ctl.data, qm); });
     out["state"] = median_us([&] { s.compute(qm, vm, contacts, touching, nullptr); });
     out["projection"] = median_us([&] { s.solver.compute(s.jc, s.n); });
     VectorXd tau(s.n), grad;
@@ -214,10 +213,6 @@ struct PyController {
     EffortGradient eg;
     VectorXd no_w;
     out["effort_gradient"] = median_us([&] { eg.compute(s, no_w, grad); });
-    eg.dh_dq.setZero(s.nv, s.nv);
-    out["gravity_derivatives"] = median_us([&] {
-      pinocchio::computeGeneralizedGravityDerivatives(ctl.model, ctl.data, s.q, eg.dh_dq);
-    });
     out["velocity_derivative"] = median_us([&] { eg.contact_velocity_derivative(s, s.v); });
     RowMatrixXd rows(3 + ctl.attractors.size(), s.n);
     std::vector<char> sat(s.n);

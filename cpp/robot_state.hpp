@@ -6,7 +6,6 @@
 
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
 
 #include "projection.hpp"
 #include "types.hpp"
