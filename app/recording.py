@@ -6,11 +6,15 @@ row into preallocated numpy buffers, and sends full buffers in batches with ``se
 the ``sim_time`` duration timeline (by default on a background thread, so the loop only pays for
 the copy).
 
-Channels (entity paths)::
+Channels (entity paths); a multi-instance ``Scalars`` entity is one series per instance, named
+by its static ``SeriesLines``, and costs one ``send_columns`` per batch however many series::
 
-    /tau/<group>/<joint>      Scalars [N m]; group: every attractor, then gc, total (Eq. 1,
-                              before the actuator limits) and cmd (clipped: what the motors get)
-    /q/<joint>                Scalars [rad]
+    /tau/<group>              Scalars [N m], one instance per joint; group: every attractor,
+                              then gc, total (Eq. 1, before the actuator limits) and cmd
+                              (clipped: what the motors get)
+    /q                        Scalars [rad], one instance per joint
+    /focus                    Scalars [N m], one instance per group: every group's torque on the
+                              focus joint (the paper's Fig. 5a), in the groups' colours
     /measures/<name>          Scalars: effort, momentum_joint, momentum_linear, momentum_angular
     /saturation/count         Scalars: joints at their torque limit
     /world/com                Points3D [m]
@@ -77,6 +81,8 @@ MEASURE_LABELS: dict[str, str] = {
     "momentum_angular": "|h_ang| [kg m^2/s]",
 }
 
+Q_PATH = "/q"
+FOCUS_PATH = "/focus"
 COM_PATH = "/world/com"
 PUSHES_PATH = "/world/pushes"
 SATURATION_PATH = "/saturation/count"
@@ -87,14 +93,10 @@ _TIME_EPS = 1e-9  # [s] tolerance of the decimation test (sim time accumulates r
 _SERVER_LOG = "rerun-server.log"
 
 
-def tau_path(group: str, joint: str) -> str:
-    """Entity path of one joint's torque in a group (an attractor, ``gc``, ``total``, ``cmd``)."""
-    return f"/tau/{group}/{joint}"
-
-
-def q_path(joint: str) -> str:
-    """Entity path of one joint's position."""
-    return f"/q/{joint}"
+def tau_path(group: str) -> str:
+    """Entity path of a torque group (an attractor, ``gc``, ``total``, ``cmd``): one instance
+    per joint."""
+    return f"/tau/{group}"
 
 
 def measure_path(name: str) -> str:
@@ -124,14 +126,27 @@ def _check_names(kind: str, names: Sequence[str]) -> tuple[str, ...]:
     return names
 
 
-def channel_paths(joint_names: Sequence[str], attractor_names: Sequence[str]) -> list[str]:
-    """Every scalar entity path, in the order of the recorder's buffer columns."""
+def channels(
+    joint_names: Sequence[str], attractor_names: Sequence[str], focus_joint: str | None = None
+) -> list[tuple[str, int]]:
+    """Every scalar entity and its instance count, in the order of the recorder's buffer
+    columns (``/focus`` only with a ``focus_joint``)."""
     groups = (*attractor_names, *TORQUE_EXTRA_GROUPS)
-    paths = [tau_path(g, j) for g in groups for j in joint_names]
-    paths += [q_path(j) for j in joint_names]
-    paths += [measure_path(m) for m in MEASURE_NAMES]
-    paths.append(SATURATION_PATH)
-    return paths
+    n = len(joint_names)
+    out = [(tau_path(g), n) for g in groups]
+    out.append((Q_PATH, n))
+    if focus_joint is not None:
+        out.append((FOCUS_PATH, len(groups)))
+    out += [(measure_path(m), 1) for m in MEASURE_NAMES]
+    out.append((SATURATION_PATH, 1))
+    return out
+
+
+def channel_paths(
+    joint_names: Sequence[str], attractor_names: Sequence[str], focus_joint: str | None = None
+) -> list[str]:
+    """Every scalar entity path, in the order of the recorder's buffer columns."""
+    return [path for path, _ in channels(joint_names, attractor_names, focus_joint)]
 
 
 def blueprint(
@@ -143,11 +158,10 @@ def blueprint(
 
     Left: a tab per torque group (one TimeSeriesView per attractor, then gc, total and cmd, each
     with every joint as a series, so joints toggle in the legend), above the "paper figure" of
-    ``focus_joint`` (every group's torque on that joint). Right: the 3D ``/world`` view (CoM,
-    pushes) above tabs for the joint positions and the measures (a grid of one plot per measure
-    plus the saturation count).
+    ``focus_joint`` (every group's torque on that joint, ``/focus``). Right: the 3D ``/world``
+    view (CoM, pushes) above tabs for the joint positions and the measures (a grid of one plot
+    per measure plus the saturation count).
     """
-    import rerun as rr
     import rerun.blueprint as rrb
 
     joint_names = _check_names("joint", joint_names)
@@ -160,17 +174,7 @@ def blueprint(
         *[rrb.TimeSeriesView(origin=f"/tau/{g}", name=f"tau {g} [N m]") for g in groups],
         name="torques per group",
     )
-    # Query expressions only support a trailing "/**" (no "/tau/*/joint"): list the paths. The
-    # series are named per joint in the recording; here they are renamed after their group.
-    focus_paths = [tau_path(g, focus_joint) for g in groups]
-    focus = rrb.TimeSeriesView(
-        name=f"{focus_joint}: torque contributions [N m]",
-        contents=focus_paths,
-        overrides={
-            path: rr.SeriesLines.from_fields(names=g, colors=[group_color(g)]).visualizer()
-            for path, g in zip(focus_paths, groups, strict=True)
-        },
-    )
+    focus = rrb.TimeSeriesView(origin=FOCUS_PATH, name=f"{focus_joint}: torque contributions [N m]")
     measures = rrb.Grid(
         *[
             rrb.TimeSeriesView(origin=measure_path(m), name=MEASURE_LABELS[m])
@@ -212,7 +216,7 @@ class _Batch:
     values: np.ndarray
     com: np.ndarray
     pushes: list[tuple[np.ndarray, np.ndarray] | None]
-    paths: list[str]  # the channel of each column (the layout it was made for)
+    layout: list[tuple[str, slice, int]]  # each entity's columns and width (its layout)
     free: queue.Queue[_Batch]  # where it goes back once sent
     n: int = 0
     wall_start: float = 0.0
@@ -469,28 +473,39 @@ class Recorder:
             self._worker.start()
 
     def _set_layout(self, attractor_names: tuple[str, ...]) -> None:
-        """The buffer's column layout (see :func:`channel_paths`) and fresh batches for it."""
+        """The buffer's column layout (see :func:`channels`) and fresh batches for it."""
         n = len(self.joint_names)
-        n_groups = len(attractor_names) + len(TORQUE_EXTRA_GROUPS)
         self.attractor_names = attractor_names
-        self.paths = channel_paths(self.joint_names, attractor_names)
-        self._n = n
-        self._slices = [slice(i * n, (i + 1) * n) for i in range(n_groups + 1)]
-        self._attr_slices = list(zip(attractor_names, self._slices, strict=False))
+        focus = self.focus_joint if self.focus_joint in self.joint_names else None
+        self.channels = channels(self.joint_names, attractor_names, focus)
+        self.paths = [path for path, _ in self.channels]
+        layout, start = [], 0
+        for path, width in self.channels:
+            layout.append((path, slice(start, start + width), width))
+            start += width
+        self._layout = layout
+        n_groups = len(attractor_names) + len(TORQUE_EXTRA_GROUPS)
+        slices = [sl for _, sl, _ in layout]
+        self._attr_slices = list(zip(attractor_names, slices, strict=False))
         k = len(attractor_names)
-        self._gc, self._total, self._cmd, self._q = self._slices[k : k + 4]
-        self._meas = slice((n_groups + 1) * n, (n_groups + 1) * n + len(MEASURE_NAMES) + 1)
-        n_channels = len(self.paths)
-        assert self._meas.stop == n_channels
+        self._gc, self._total, self._cmd, self._q = slices[k : k + 4]
+        # /focus copies the focus joint's column of every group
+        self._focus: slice | None = None
+        self._focus_src = np.zeros(0, dtype=np.intp)
+        if focus is not None:
+            self._focus = slices[n_groups + 1]
+            j = self.joint_names.index(focus)
+            self._focus_src = np.array([g * n + j for g in range(n_groups)], dtype=np.intp)
+        self._meas = slice(slices[-len(MEASURE_NAMES) - 1].start, start)
         self._free: queue.Queue[_Batch] = queue.Queue()
         for _ in range(self._n_batches):
             self._free.put(
                 _Batch(
                     times=np.zeros(self._capacity),
-                    values=np.zeros((self._capacity, n_channels)),
+                    values=np.zeros((self._capacity, start)),
                     com=np.zeros((self._capacity, 3)),
                     pushes=[None] * self._capacity,
-                    paths=self.paths,
+                    layout=layout,
                     free=self._free,
                 )
             )
@@ -655,11 +670,14 @@ class Recorder:
         """Series names, styles and the blueprint (sent again to every new set of sinks)."""
         rr, stream = self._rr, self.stream
         stream.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for group in (*self.attractor_names, *TORQUE_EXTRA_GROUPS):
-            for joint in self.joint_names:
-                stream.log(tau_path(group, joint), rr.SeriesLines(names=joint), static=True)
-        for joint in self.joint_names:
-            stream.log(q_path(joint), rr.SeriesLines(names=joint), static=True)
+        groups = (*self.attractor_names, *TORQUE_EXTRA_GROUPS)
+        joints = list(self.joint_names)
+        for group in groups:
+            stream.log(tau_path(group), rr.SeriesLines(names=joints), static=True)
+        stream.log(Q_PATH, rr.SeriesLines(names=joints), static=True)
+        if self._focus is not None:
+            colors = [group_color(g) for g in groups]
+            stream.log(FOCUS_PATH, rr.SeriesLines(names=list(groups), colors=colors), static=True)
         for m in MEASURE_NAMES:
             stream.log(measure_path(m), rr.SeriesLines(names=MEASURE_LABELS[m]), static=True)
         stream.log(SATURATION_PATH, rr.SeriesLines(names="saturated joints"), static=True)
@@ -744,6 +762,8 @@ class Recorder:
         row[self._total] = out.tau_total
         row[self._cmd] = out.tau_cmd
         row[self._q] = q_joints
+        if self._focus is not None:
+            row[self._focus] = row[self._focus_src]
         row[self._meas] = (
             measures.effort,
             measures.momentum_joint,
@@ -814,18 +834,20 @@ class Recorder:
             raise RuntimeError("sending to rerun failed on the recorder's thread") from err
 
     def _send(self, batch: _Batch) -> None:
-        """Send a batch: one ``send_columns`` per scalar channel, then the CoM and the pushes."""
+        """Send a batch: one ``send_columns`` per scalar entity (all its instances), then the
+        CoM and the pushes."""
         rr, pa, stream = self._rr, self._pa, self.stream
         n = batch.n
         nanos = np.rint(batch.times[:n] * 1e9).astype(np.int64)
         index = [rr.TimeColumn(SIM_TIMELINE, duration=nanos.astype("timedelta64[ns]"))]
         # Channel-major copy: channel c's rows are values[c * n : (c + 1) * n].
-        values = pa.array(np.ascontiguousarray(batch.values[:n].T).reshape(-1))
-        offsets = np.arange(n + 1, dtype=np.int32)
+        values = batch.values[:n]
         desc = self._descriptor
         yield_gil = self._worker is not None
-        for c, path in enumerate(batch.paths):
-            column = rr.ComponentColumn(desc, _ArrowBatch(values.slice(c * n, n)), offsets=offsets)
+        for c, (path, columns, width) in enumerate(batch.layout):
+            flat = pa.array(np.ascontiguousarray(values[:, columns]).reshape(-1))
+            offsets = np.arange(0, (n + 1) * width, width, dtype=np.int32)
+            column = rr.ComponentColumn(desc, _ArrowBatch(flat), offsets=offsets)
             stream.send_columns(path, indexes=index, columns=[column])
             if yield_gil and c % 4 == 3:
                 time.sleep(0)  # let the control thread take the GIL (the worker holds it)
@@ -929,8 +951,34 @@ def read_rrd(path: str | os.PathLike[str]) -> tuple[dict[str, dict[str, list]], 
     return temporal, static, reader.blueprints()
 
 
-def scalar_series(temporal: dict[str, dict[str, list]], path: str) -> tuple[np.ndarray, np.ndarray]:
-    """(sim_time [s], values) of one scalar channel from :func:`read_rrd`'s temporal rows."""
+def read_static(path: str | os.PathLike[str]) -> dict[str, dict[str, list]]:
+    """The static rows of an .rrd per entity (``{path: {column: values}}``): series names,
+    colours, styles."""
+    from rerun.chunk import RrdReader
+
+    out: dict[str, dict[str, list]] = {}
+    for chunk in RrdReader(Path(path)).stream().to_chunks():
+        if not chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        cols = out.setdefault(chunk.entity_path, {})
+        for field in batch.schema:
+            cols[field.name] = batch.column(field.name).to_pylist()
+    return out
+
+
+def scalar_series(
+    temporal: dict[str, dict[str, list]], path: str, instance: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time [s], values) of one series from :func:`read_rrd`'s temporal rows: instance
+    ``instance`` of entity ``path`` (e.g. a joint's index in ``/tau/<group>`` or ``/q``)."""
     cols = temporal[path]
     t = np.array(cols[SIM_TIMELINE], dtype=np.int64) / 1e9
-    return t, np.array([v[0] for v in cols["Scalars:scalars"]], dtype=float)
+    return t, np.array([v[instance] for v in cols["Scalars:scalars"]], dtype=float)
+
+
+def scalar_rows(temporal: dict[str, dict[str, list]], path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time [s] (m,), values (m, instances)) of a multi-instance scalar entity."""
+    cols = temporal[path]
+    t = np.array(cols[SIM_TIMELINE], dtype=np.int64) / 1e9
+    return t, np.array(cols["Scalars:scalars"], dtype=float)

@@ -29,10 +29,12 @@ def test_double_support_standing(coman) -> None:
     assert sim.contacts(sim.data) == ("l_sole", "r_sole")
     assert set(sim.contacts(sim.data)) == geometric_contacts(sim)
     # the contact forces carry the robot's weight, and the CoP sits under the CoM
-    pf = sim.contacts.forces(sim.model, sim.data)
-    total = sum(f for _, f in pf)
+    points, forces = sim.contacts.forces(sim.model, sim.data)
+    assert points.shape == forces.shape and len(points) >= 4  # the corners of two soles
+    total = forces.sum(axis=0)
     assert abs(total[2] - coman.total_mass * 9.81) < 0.02 * coman.total_mass * 9.81
-    cop = centre_of_pressure(pf)
+    assert np.all(forces[:, 2] >= 0.0)  # the floor pushes up on the feet
+    cop = centre_of_pressure(points, forces)
     com = sim.data.subtree_com[sim.model.body("Waist").id]
     assert np.linalg.norm(cop[:2] - com[:2]) < 0.01
 

@@ -133,9 +133,8 @@ def test_wbmc_run_records_it_and_the_figure_draws_it(probe, tmp_path, capsys) ->
     code = wbmc_main(["run", str(scene), "--out", str(out), "--quiet", "--duration", "0.3"])
     assert code == 0, capsys.readouterr().err
     temporal, _, _ = read_rrd(out / "recording.rrd")
-    for joint in JOINT_NAMES:
-        assert f"/tau/probe/{joint}" in temporal
-    t, knee = scalar_series(temporal, "/tau/probe/RKneeSag")
+    assert {len(v) for v in temporal["/tau/probe"]["Scalars:scalars"]} == {len(JOINT_NAMES)}
+    t, knee = scalar_series(temporal, "/tau/probe", JOINT_NAMES.index("RKneeSag"))
     assert len(t) > 10 and np.abs(knee).max() > 0
     arrays = dict(np.load(out / "trace.npz"))
     assert "probe" in torque_channels(arrays, JOINT_NAMES.index("RKneeSag"))

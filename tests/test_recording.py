@@ -16,17 +16,22 @@ import pytest
 
 from app.recording import (
     COM_PATH,
+    FOCUS_PATH,
     MEASURE_NAMES,
     PUSHES_PATH,
+    Q_PATH,
     SATURATION_PATH,
     SIM_TIMELINE,
     TORQUE_EXTRA_GROUPS,
     Recorder,
     blueprint,
     channel_paths,
+    channels,
+    group_color,
     measure_path,
-    q_path,
     read_rrd,
+    read_static,
+    scalar_rows,
     tau_path,
 )
 from wbmc.controller import ControlOutput
@@ -43,6 +48,7 @@ ATTRACTORS = (
     "ee_r_wrist",
 )
 GROUPS = (*ATTRACTORS, *TORQUE_EXTRA_GROUPS)
+FOCUS = "RKneeSag"  # the recorder's default focus joint
 N = len(JOINT_NAMES)
 J = np.arange(N, dtype=float)
 CONTROL_HZ = 1000
@@ -142,47 +148,62 @@ def scalars(cols: dict[str, list]) -> np.ndarray:
 
 def test_every_channel_is_recorded(recording) -> None:
     logged, temporal, static, blueprints = recording
-    expected = {tau_path(g, j) for g in GROUPS for j in JOINT_NAMES}
-    expected |= {q_path(j) for j in JOINT_NAMES}
+    expected = {tau_path(g) for g in GROUPS} | {Q_PATH, FOCUS_PATH}
     expected |= {measure_path(m) for m in MEASURE_NAMES}
     expected |= {SATURATION_PATH, COM_PATH, PUSHES_PATH}
-    assert expected == set(channel_paths(JOINT_NAMES, ATTRACTORS)) | {COM_PATH, PUSHES_PATH}
+    assert expected == set(channel_paths(JOINT_NAMES, ATTRACTORS, FOCUS)) | {COM_PATH, PUSHES_PATH}
     assert expected <= set(temporal), sorted(expected - set(temporal))
-    assert "/tau/min_eff/RKneeSag" in temporal and "/tau/total/RKneeSag" in temporal
+    # one entity per group, one instance per joint (one send per batch, not one per joint)
+    for path, width in channels(JOINT_NAMES, ATTRACTORS, FOCUS):
+        assert {len(v) for v in temporal[path]["Scalars:scalars"]} == {width}, path
+    assert dict(channels(JOINT_NAMES, ATTRACTORS, FOCUS))[FOCUS_PATH] == len(GROUPS)
     # Series names / styles are static; the blueprint travels with the recording.
-    assert tau_path("min_eff", "RKneeSag") in static and COM_PATH in static
+    assert tau_path("min_eff") in static and COM_PATH in static
     assert len(blueprints) == 1
+
+
+def test_series_are_named_and_the_focus_coloured(tmp_path: Path) -> None:
+    """Each instance of a multi-instance entity is a series the legend names: joints in the
+    torque groups and /q, groups (in the attractors' colours) in /focus."""
+    record(tmp_path / "r.rrd", background=False)
+    static = read_static(tmp_path / "r.rrd")
+    for path in (tau_path("min_eff"), tau_path("cmd"), Q_PATH):
+        assert static[path]["SeriesLines:names"] == [list(JOINT_NAMES)], path
+    focus = static[FOCUS_PATH]
+    assert focus["SeriesLines:names"] == [list(GROUPS)]
+    colors = [int(c) for c in focus["SeriesLines:colors"][0]]
+    expected = [(r << 24) | (g << 16) | (b << 8) | 0xFF for r, g, b in map(group_color, GROUPS)]
+    assert colors == expected
 
 
 def test_decimation_and_timeline(recording) -> None:
     logged, temporal, _, _ = recording
     n_rows = round(DURATION * RATE_HZ)
     assert abs(logged - n_rows) <= 1
-    for path in (tau_path("min_eff", "RKneeSag"), q_path("LAnkSag"), SATURATION_PATH, COM_PATH):
+    for path in (tau_path("min_eff"), Q_PATH, FOCUS_PATH, SATURATION_PATH, COM_PATH):
         cols = temporal[path]
         assert SIM_TIMELINE in cols
         assert abs(len(cols[SIM_TIMELINE]) - n_rows) <= 1
         assert len(cols[SIM_TIMELINE]) == logged
-    t = seconds(temporal[tau_path("min_eff", "RKneeSag")])
+    t = seconds(temporal[tau_path("min_eff")])
     np.testing.assert_allclose(t, np.arange(logged) / RATE_HZ, rtol=0, atol=1e-12)
 
 
 def test_values_match_what_was_logged(recording) -> None:
     _, temporal, _, _ = recording
-    knee = JOINT_NAMES.index("RKneeSag")
+    knee = JOINT_NAMES.index(FOCUS)
+    t_focus, focus = scalar_rows(temporal, FOCUS_PATH)
     for g, group in enumerate(GROUPS):
-        cols = temporal[tau_path(group, "RKneeSag")]
-        t = seconds(cols)
-        np.testing.assert_array_equal(scalars(cols), group_value(g, 0.0)[knee] + t)
-    cols = temporal[tau_path("min_eff", "RKneeSag")]
-    i = int(np.searchsorted(seconds(cols), 1.23))
-    assert seconds(cols)[i] == pytest.approx(1.23)
-    assert scalars(cols)[i] == 1000.0 + knee + 1.23
-    for j, joint in enumerate(JOINT_NAMES):
-        cols = temporal[q_path(joint)]
-        np.testing.assert_allclose(scalars(cols), 0.01 * j + seconds(cols), rtol=0, atol=1e-12)
-        cols = temporal[tau_path("jlim", joint)]
-        np.testing.assert_array_equal(scalars(cols), 5000.0 + j + seconds(cols))
+        t, rows = scalar_rows(temporal, tau_path(group))
+        np.testing.assert_array_equal(rows, group_value(g, 0.0)[None, :] + t[:, None])
+        np.testing.assert_array_equal(t_focus, t)
+        np.testing.assert_array_equal(focus[:, g], rows[:, knee])  # the paper figure's column
+    t, rows = scalar_rows(temporal, tau_path("min_eff"))
+    i = int(np.searchsorted(t, 1.23))
+    assert t[i] == pytest.approx(1.23)
+    assert rows[i, knee] == 1000.0 + knee + 1.23
+    t, q = scalar_rows(temporal, Q_PATH)
+    np.testing.assert_allclose(q, 0.01 * J[None, :] + t[:, None], rtol=0, atol=1e-12)
     for m, offset in zip(MEASURE_NAMES, (10.0, 20.0, 30.0, 40.0), strict=True):
         cols = temporal[measure_path(m)]
         np.testing.assert_array_equal(scalars(cols), offset + seconds(cols))
@@ -241,7 +262,7 @@ def test_decimation_reset_and_flush(tmp_path: Path) -> None:
         rec.close()
     rec.close()  # idempotent
     temporal, _, _ = read_rrd(tmp_path / "r.rrd")
-    t = sorted(seconds(temporal[tau_path("gc", "WaistLat")]))
+    t = sorted(seconds(temporal[tau_path("gc")]))
     np.testing.assert_allclose(t, [0.0, 0.003, 0.01, 0.02, 0.03])
 
 
@@ -407,7 +428,8 @@ def test_log_tick_sends_whole_batches_not_ticks(tmp_path: Path, background: bool
     finally:
         rec.close()
 
-    channels = {*channel_paths(JOINT_NAMES, ATTRACTORS), COM_PATH, PUSHES_PATH}
+    channels = {*channel_paths(JOINT_NAMES, ATTRACTORS, FOCUS), COM_PATH, PUSHES_PATH}
+    assert len(channels) == len(GROUPS) + 9  # q, focus, 4 measures, saturation, CoM, pushes
     per_path: dict[str, int] = {}
     for _, path, _ in calls:
         per_path[path] = per_path.get(path, 0) + 1

@@ -380,7 +380,7 @@ def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
         assert wait_until(lambda: loop.snapshot().sim_time > 2.0, 120.0)
     finally:
         loop.stop()
-    assert len(loop._tick_ns) <= 500 and len(loop._step_ns) <= 500
+    assert len(loop._tick_ns) == len(loop._step_ns) == 500  # full, and no bigger
     assert len(loop._rtf_window) <= 400
 
 

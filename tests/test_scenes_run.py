@@ -12,7 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.recording import COM_PATH, PUSHES_PATH, channel_paths, read_rrd, scalar_series
+from app.recording import (
+    COM_PATH,
+    PUSHES_PATH,
+    Q_PATH,
+    channel_paths,
+    read_rrd,
+    scalar_series,
+    tau_path,
+)
 from wbmc.model import JOINT_NAMES
 from wbmc.scene import list_scenes, simulation_from_scene
 
@@ -67,7 +75,8 @@ def test_bent_knees_reproduces_section_iii_from_the_recording(bent_knees_run) ->
     out, metrics = bent_knees_run
     temporal, _, _ = read_rrd(out / "recording.rrd")
     start = metrics["wbmc_start_s"]
-    t, knee = scalar_series(temporal, "/q/RKneeSag")
+    knee_i = JOINT_NAMES.index("RKneeSag")
+    t, knee = scalar_series(temporal, Q_PATH, knee_i)
     before = knee[t < start]
     assert np.all(np.abs(before - 1.0) < 0.02)  # held bent at ~1 rad until WBMC starts
     after = t >= start
@@ -80,7 +89,7 @@ def test_bent_knees_reproduces_section_iii_from_the_recording(bent_knees_run) ->
     # stops short of the 0 rad... the model's lower limit -0.1745 rad, near the JLim threshold
     assert knee[after].min() > 0.15 and final > 0.15
     # right knee gravity torque falls several-fold
-    _, tau_gc = scalar_series(temporal, "/tau/gc/RKneeSag")
+    _, tau_gc = scalar_series(temporal, tau_path("gc"), knee_i)
     assert abs(tau_gc[after][0]) > 4 * abs(tau_gc[-1])
     # effort falls several-fold
     _, effort = scalar_series(temporal, "/measures/effort")
@@ -96,11 +105,11 @@ def test_bent_knees_reproduces_section_iii_from_the_recording(bent_knees_run) ->
 def test_bent_knees_recording_holds_every_channel(bent_knees_run) -> None:
     out, _ = bent_knees_run
     temporal, static, _ = read_rrd(out / "recording.rrd")
-    expected = set(channel_paths(JOINT_NAMES, ATTRACTORS)) | {COM_PATH}
+    expected = set(channel_paths(JOINT_NAMES, ATTRACTORS, "RKneeSag")) | {COM_PATH}
     missing = expected - set(temporal)
     assert not missing, sorted(missing)[:10]
     assert PUSHES_PATH in set(temporal) | static
-    t, _ = scalar_series(temporal, "/tau/min_eff/RKneeSag")
+    t, _ = scalar_series(temporal, tau_path("min_eff"), JOINT_NAMES.index("RKneeSag"))
     assert len(t) == pytest.approx(600, abs=3)  # 6 s at the default 100 Hz
 
 

@@ -88,10 +88,14 @@ def test_overlay_never_changes_the_contact_estimator(coman) -> None:
         sim.step()
     sim.data.qpos[2] += 0.02  # lift the robot: the soles stop pressing
     mujoco.mj_forward(sim.model, sim.data)
-    before = copy.deepcopy(vars(sim.contacts))
+
+    def estimator_state() -> dict:  # without the cache of array views (not state)
+        return {k: v for k, v in vars(sim.contacts).items() if k != "_views"}
+
+    before = copy.deepcopy(estimator_state())
     for _ in range(5):
         ov = overlay_data(sim.model, sim.data, sim.last_contacts, sim.contacts)
-    after = vars(sim.contacts)
+    after = estimator_state()
     assert before.keys() == after.keys()
     for key, value in before.items():
         np.testing.assert_equal(after[key], value, err_msg=key)

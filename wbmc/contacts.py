@@ -47,6 +47,7 @@ class SoleContacts:
         self.sensor_adr = [
             int(model.sensor_adr[model.sensor(TOUCH_OF_SOLE[s]).id]) for s in SOLE_SITES
         ]
+        self._views: tuple = ()  # (data, sensordata, site_xpos): views made once per MjData
         self._sets = {
             (a, b): tuple(s for s, on in zip(SOLE_SITES, (a, b), strict=True) if on)
             for a in (False, True)
@@ -74,8 +75,11 @@ class SoleContacts:
 
     def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Advance the estimator one tick: (supports, soles touching now), one sensor read."""
-        sensordata, site_xpos = data.sensordata, data.site_xpos
-        t = float(data.time)
+        views = self._views
+        if not views or views[0] is not data:  # each attribute read builds a view (~0.2 us)
+            views = self._views = (data, data.sensordata, data.site_xpos)
+        _, sensordata, site_xpos = views
+        t = data.time
         support = [False, False]
         touch = [False, False]
         for i in range(2):
@@ -95,25 +99,28 @@ class SoleContacts:
                 )
         return self._sets[(support[0], support[1])], self._sets[(touch[0], touch[1])]
 
-    def forces(
-        self, model: mujoco.MjModel, data: mujoco.MjData
-    ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(position, world force on the foot) of each foot-floor contact point."""
-        out: list[tuple[np.ndarray, np.ndarray]] = []
-        if data.ncon == 0:
-            return out
-        wrench = np.zeros(6)
+    def forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(points (m, 3) [m], world forces on the feet (m, 3) [N]) of the foot-floor contacts."""
+        n = data.ncon
+        if n == 0:
+            return _NO_POINTS, _NO_POINTS
         con = data.contact  # the arrays once (each access builds a wrapper)
-        geom1, geom2, frames, pos = con.geom1, con.geom2, con.frame, con.pos
-        for i in range(data.ncon):
-            g1, g2 = int(geom1[i]), int(geom2[i])
-            if self.floor not in (g1, g2) or (
-                g1 not in self.foot_geoms and g2 not in self.foot_geoms
-            ):
-                continue
-            mujoco.mj_contactForce(model, data, i, wrench)
-            frame = frames[i].reshape(3, 3)
-            f_on_geom2 = frame.T @ wrench[:3]  # the normal points from geom1 to geom2
-            f_on_foot = f_on_geom2 if g1 == self.floor else -f_on_geom2
-            out.append((pos[i].copy(), f_on_foot))
-        return out
+        floor, feet = self.floor, self.foot_geoms
+        keep, sign = [], []  # a Python loop: a handful of contacts, numpy would cost more
+        pairs = zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), strict=True)
+        for i, (g1, g2) in enumerate(pairs):
+            if (g1 == floor and g2 in feet) or (g2 == floor and g1 in feet):
+                keep.append(i)
+                sign.append(1.0 if g1 == floor else -1.0)  # the normal points from geom1 to 2
+        if not keep:
+            return _NO_POINTS, _NO_POINTS
+        wrench = np.empty((len(keep), 6))  # in the contact frame, on geom2
+        for k, i in enumerate(keep):
+            mujoco.mj_contactForce(model, data, i, wrench[k])
+        frames = con.frame[keep].reshape(-1, 3, 3)  # rows: the frame's axes in world
+        f_on_foot = np.einsum("kji,kj,k->ki", frames, wrench[:, :3], np.array(sign))
+        return con.pos[keep], f_on_foot
+
+
+_NO_POINTS = np.zeros((0, 3))
+_NO_POINTS.setflags(write=False)

@@ -46,6 +46,31 @@ Pacing = Literal["realtime", "fast"]
 Request = Callable[[Simulation], object]
 
 
+class RecentMedian:
+    """The median of the last ``size`` samples, in a fixed ring buffer; recomputed after every
+    ``every`` new samples (the status line needs no more, and a median costs ~10 us)."""
+
+    def __init__(self, size: int = 500, every: int = 100) -> None:
+        self._ring = np.zeros(size, dtype=np.int64)
+        self._count = 0
+        self._every = every
+        self._median = 0.0
+        self._at = 0  # the count the median was computed at
+
+    def __len__(self) -> int:
+        return min(self._count, len(self._ring))
+
+    def add(self, x: int) -> None:
+        self._ring[self._count % len(self._ring)] = x
+        self._count += 1
+
+    def median(self) -> float:
+        if self._count and (self._at == 0 or self._count - self._at >= self._every):
+            self._median = float(np.median(self._ring[: len(self)]))
+            self._at = self._count
+        return self._median
+
+
 @dataclass(frozen=True)
 class TickView:
     """One tick's controller signals, copied (n-vectors in the model's joint order).
@@ -161,8 +186,8 @@ class SimLoop:
         self._auto_paused = False
         self._single_steps = 0
         self._resets = 0
-        self._tick_ns: deque[int] = deque(maxlen=500)
-        self._step_ns: deque[int] = deque(maxlen=500)
+        self._tick_ns = RecentMedian()  # [ns]
+        self._step_ns = RecentMedian()  # [ns]
         self._rtf_window: deque[tuple[float, float]] = deque(maxlen=400)
         self._error = ""
         self.exceptions = 0
@@ -281,10 +306,10 @@ class SimLoop:
             self.paused = True
             self._auto_paused = True
             return None
-        self._step_ns.append(time.perf_counter_ns() - t0)
+        self._step_ns.add(time.perf_counter_ns() - t0)
         self.steps += 1
         if res is not None:
-            self._tick_ns.append(getattr(self.sim, "last_tick_ns", 0))
+            self._tick_ns.add(getattr(self.sim, "last_tick_ns", 0))
             if self.on_step is not None:
                 try:
                     self.on_step(self.sim, res)
@@ -313,9 +338,9 @@ class SimLoop:
             status=self.sim.status,
             paused=self.paused,
             realtime_factor=rtf,
-            tick_us=float(np.median(self._tick_ns)) / 1e3 if self._tick_ns else 0.0,
+            tick_us=self._tick_ns.median() / 1e3,
             tick_name=sim.controller.tick_name,
-            step_us=float(np.median(self._step_ns)) / 1e3 if self._step_ns else 0.0,
+            step_us=self._step_ns.median() / 1e3,
             contacts=last.state.contacts if last is not None else (),
             last=TickView.of(last) if last is not None else None,
             wbmc_on=sim.wbmc_on,

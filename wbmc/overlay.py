@@ -26,6 +26,7 @@ class OverlayData:
         support_polygon: (k, 2), CCW, from the soles the controller counts as supports.
         cop: the centre of pressure on the floor (None without contact force).
         contact_points: (m, 3) foot-floor contact points.
+        contact_forces: (m, 3) [N] the floor's force on the foot at each of them (MuJoCo's).
         sites: world position of each model site, by name.
     """
 
@@ -33,6 +34,7 @@ class OverlayData:
     support_polygon: np.ndarray
     cop: np.ndarray | None
     contact_points: np.ndarray
+    contact_forces: np.ndarray
     sites: dict[str, np.ndarray]
 
 
@@ -97,18 +99,19 @@ def overlay_data(
     """The overlay of ``data``, with ``contacts`` (the tick's supports) for the polygon."""
     facts = _facts(model)
     corners = []
+    geom_xmat, geom_xpos = data.geom_xmat, data.geom_xpos
     for g, s in zip(FOOT_GEOMS, SOLE_SITES, strict=True):
         if s in contacts:
             gid = facts.foot_geom_ids[g]
-            rot = data.geom_xmat[gid].reshape(3, 3)
-            corners.append(data.geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
+            rot = geom_xmat[gid].reshape(3, 3)
+            corners.append(geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
     hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
-    pf = estimator.forces(model, data)
-    site_xpos = data.site_xpos.copy()
+    points, forces = estimator.forces(model, data)
     return OverlayData(
         com_world=data.subtree_com[facts.root].copy(),
         support_polygon=hull,
-        cop=centre_of_pressure(pf),
-        contact_points=np.array([p for p, _ in pf]) if pf else np.zeros((0, 3)),
-        sites=dict(zip(facts.site_names, site_xpos, strict=True)),
+        cop=centre_of_pressure(points, forces),
+        contact_points=points,
+        contact_forces=forces,
+        sites=dict(zip(facts.site_names, data.site_xpos.copy(), strict=True)),
     )

@@ -35,10 +35,13 @@ PUSH_MAX_FORCE_N = 500.0  # a push the simulation meets (17 g on COMAN): scenes 
 PUSH_MAX_DURATION_S = 5.0
 MAX_DURATION_S = 3600.0  # the longest scene or headless run [s]
 # MuJoCo resets the state itself on these (and counts them in data.warning): a divergence
-_RESET_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+_RESET_WARNINGS = tuple(
+    int(w)
+    for w in (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+    )
 )
 
 
@@ -123,6 +126,7 @@ class Simulation:
         self.coman = coman
         self.model = coman.mj
         self.data = mujoco.MjData(self.model)
+        self._health_views: tuple = ()
         self.controller = controller or WbmcController(
             coman,
             list(attractors),
@@ -236,17 +240,18 @@ class Simulation:
         """Advance one timestep. Returns None (and does nothing) once fallen or diverged."""
         if not self.status.ok:
             return None
-        if float(self.data.time) != self._last_time:  # time moved outside step(): look again
+        if self.data.time != self._last_time:  # time moved outside step(): look again
             self.check_health()
             if not self.status.ok:
                 return None
         while self.pending and self.pending[0].t <= self.time + 1e-9:
             self.pending.pop(0).apply(self)
         t0 = time.perf_counter_ns()
-        c, d = self.coman, self.data
+        c = self.coman
+        d, _, qpos, qvel = self._views()
         contacts, touching = self.contacts.update(d)
         self.last_contacts = contacts
-        out = self.controller.from_mujoco(d.qpos, d.qvel, contacts, self.time, touching=touching)
+        out = self.controller.from_mujoco(qpos, qvel, contacts, d.time, touching=touching)
         if out.fault is not None:
             self.check_health()  # a state made non-finite from outside says so first
             if self.status.ok:
@@ -275,12 +280,20 @@ class Simulation:
         self.pushes = [p for p in self.pushes if t < p.start + p.duration]
         return applied
 
+    def _views(self) -> tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray]:
+        """(data, warning counts, qpos, qvel): numpy views of the data's arrays, made once per
+        MjData (each attribute read builds a new view, ~1 us)."""
+        views = self._health_views
+        if not views or views[0] is not self.data:
+            d = self.data
+            views = self._health_views = (d, d.warning.number, d.qpos, d.qvel)
+        return views
+
     def check_health(self) -> None:
         """Fall and divergence detection, however a divergence shows: a non-finite or huge
         state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
         warnings; a non-finite qpos is one), or time going backwards."""
-        d = self.data
-        counts = d.warning.number  # one array read (each d.warning[w] costs a struct wrapper)
+        d, counts, qpos, qvel = self._views()
         for w in _RESET_WARNINGS:
             if counts[w] > 0:
                 self.status = SimStatus(
@@ -291,7 +304,7 @@ class Simulation:
                     ),
                 )
                 return
-        t = float(d.time)
+        t = d.time
         if t < self._last_time - 1e-12:
             self.status = SimStatus(
                 diverged=True,
@@ -302,18 +315,20 @@ class Simulation:
             )
             return
         self._last_time = t
-        qvel_max = float(np.abs(d.qvel).max())  # nan if any is
-        z, w, x, y, zq = d.qpos[2:7].tolist()
-        if not (math.isfinite(qvel_max) and math.isfinite(z + w + x + y + zq)):
-            self.status = SimStatus(
-                diverged=True, message=f"simulation diverged at t = {t:.3f} s (non-finite)"
-            )
-            return
-        if qvel_max > 1e3:
-            self.status = SimStatus(
-                diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
-            )
-            return
+        vv = float(qvel @ qvel)  # nan if any is; <= 1e6 means every |qvel| <= 1e3
+        z, w, x, y, zq = qpos[2:7].tolist()
+        if not (vv <= 1e6 and math.isfinite(z + w + x + y + zq)):
+            qvel_max = float(np.abs(qvel).max())
+            if not (math.isfinite(qvel_max) and math.isfinite(z + w + x + y + zq)):
+                self.status = SimStatus(
+                    diverged=True, message=f"simulation diverged at t = {t:.3f} s (non-finite)"
+                )
+                return
+            if qvel_max > 1e3:
+                self.status = SimStatus(
+                    diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
+                )
+                return
         up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # Waist z . world z
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
         if z < FALL_HEIGHT_M or tilt > FALL_TILT_DEG:

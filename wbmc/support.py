@@ -73,12 +73,13 @@ def distance_to_edge_along(point: np.ndarray, hull: np.ndarray, direction: np.nd
     return float(best)
 
 
-def centre_of_pressure(points_forces: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray | None:
-    """CoP on the floor [m] from contact (point, force) pairs: the f_z-weighted mean point."""
-    fz = np.array([f[2] for _, f in points_forces])
-    if fz.size == 0 or fz.sum() <= 1e-6:
+def centre_of_pressure(points: np.ndarray, forces: np.ndarray) -> np.ndarray | None:
+    """CoP on the floor [m] from contact points (m, 3) [m] and forces (m, 3) [N]: the
+    f_z-weighted mean point (None without a pressing force)."""
+    fz = forces[:, 2]
+    total = float(fz.sum())
+    if fz.size == 0 or total <= 1e-6:
         return None
-    pts = np.array([p for p, _ in points_forces])
-    cop = (fz[:, None] * pts).sum(axis=0) / fz.sum()
+    cop = fz @ points / total
     cop[2] = 0.0
     return cop
