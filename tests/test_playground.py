@@ -248,7 +248,7 @@ def test_clicking_a_link_pushes_that_link(app) -> None:
     body, force = pushed[0]
     assert body == "RElb"
     np.testing.assert_allclose(force, [0.0, 30.0, 0.0], atol=1e-9)  # horizontal, 30 N
-    app.gui_click_push.value = False
+    app.gui_click.value = "nothing"
     n = len(app.notices)
     app._on_robot_click("RElb", (0.0, 1.0, 0.0))
     assert len(app.notices) == n

@@ -30,7 +30,7 @@ from browser import (
 )
 
 from app.playground import Playground, PlaygroundConfig
-from wbmc.attractors import attractor_class
+from app.playground.board import BOARD_TITLE
 
 SCREENSHOT = "/tmp/playground.png"
 TORSO_BODY = (
@@ -122,15 +122,22 @@ def test_page_draws_robot(app: Playground, page: Any) -> None:
     assert snap.sim_time > 0.0 and snap.status.ok and not snap.paused
 
 
+def board_slider(app: Playground, page: Any, name: str) -> Any:
+    """The weight slider of attractor ``name`` on the weights board (open on load): the
+    board's rows follow the attractors' order."""
+    names = [a.name for a in app.loop.snapshot().attractors]
+    return folder(page, BOARD_TITLE).get_by_role("slider").nth(names.index(name))
+
+
 def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
     def server_weight() -> float:
         return float(app.loop.submit(lambda sim: sim.attractor("mom_j").weight, wait=True))
 
-    w0 = server_weight()  # the scene's weight (1 in stand): the slider shows log10 w0
+    w0 = server_weight()  # the scene's weight (1 in stand): the slider moves in log10 w0
     slider0 = app.gui_weight["mom_j"].value
     assert slider0 == pytest.approx(math.log10(w0)) and slider0 < 1.0
-    box = open_folder(page, attractor_class("mom_j").label)
-    thumb = slider_root(box, "weight (log10)").get_by_role("slider")
+    thumb = board_slider(app, page, "mom_j")
+    thumb.wait_for(state="visible", timeout=20_000)  # no folder to open: the board is open
 
     # Keyboard: one step right (+0.05 in log10 w), then the top of the range (log10 w = 1).
     # (A mouse drag works too but costs a dozen round trips to a CPU-starved browser.)
@@ -141,6 +148,8 @@ def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
     wait_for(server_weight, lambda w: w == pytest.approx(10.0), 20.0, "MomJ weight")
     assert app.gui_weight["mom_j"].value == pytest.approx(1.0)
     assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
+    # the row shows the weight itself, not its exponent
+    folder(page, BOARD_TITLE).get_by_text("w 10", exact=True).wait_for(timeout=20_000)
 
     app.gui_weight["mom_j"].value = slider0  # the scene's weight again, set from the server
     wait_for(server_weight, lambda w: w == pytest.approx(w0), 20.0, "MomJ weight")

@@ -101,26 +101,36 @@ class SoleContacts:
 
     def forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(points (m, 3) [m], world forces on the feet (m, 3) [N]) of the foot-floor contacts."""
+        points, forces, _ = self.foot_forces(model, data)
+        return points, forces
+
+    def foot_forces(
+        self, model: mujoco.MjModel, data: mujoco.MjData
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`forces` and, per contact, the index of its sole in ``SOLE_SITES`` (m,)."""
         n = data.ncon
         if n == 0:
-            return _NO_POINTS, _NO_POINTS
+            return _NO_POINTS, _NO_POINTS, _NO_FEET
         con = data.contact  # the arrays once (each access builds a wrapper)
         floor, feet = self.floor, self.foot_geoms
-        keep, sign = [], []  # a Python loop: a handful of contacts, numpy would cost more
+        keep, sign, sole = [], [], []  # a Python loop: a handful of contacts, numpy costs more
         pairs = zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), strict=True)
         for i, (g1, g2) in enumerate(pairs):
             if (g1 == floor and g2 in feet) or (g2 == floor and g1 in feet):
                 keep.append(i)
                 sign.append(1.0 if g1 == floor else -1.0)  # the normal points from geom1 to 2
+                sole.append(SOLE_SITES.index(feet[g2 if g1 == floor else g1]))
         if not keep:
-            return _NO_POINTS, _NO_POINTS
+            return _NO_POINTS, _NO_POINTS, _NO_FEET
         wrench = np.empty((len(keep), 6))  # in the contact frame, on geom2
         for k, i in enumerate(keep):
             mujoco.mj_contactForce(model, data, i, wrench[k])
         frames = con.frame[keep].reshape(-1, 3, 3)  # rows: the frame's axes in world
         f_on_foot = np.einsum("kji,kj,k->ki", frames, wrench[:, :3], np.array(sign))
-        return con.pos[keep], f_on_foot
+        return con.pos[keep], f_on_foot, np.array(sole, dtype=int)
 
 
 _NO_POINTS = np.zeros((0, 3))
 _NO_POINTS.setflags(write=False)
+_NO_FEET = np.zeros(0, dtype=int)
+_NO_FEET.setflags(write=False)

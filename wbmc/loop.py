@@ -17,13 +17,16 @@ The thread contract (every front end follows it):
   ``Notices``), which the UI drains in its own thread.
 - **A callback in the loop thread** (``on_step``) must not block (no network, no UI calls).
 
-Pacing: ``"realtime"`` keeps sim time on wall time (sleeping between batches, never trying to
-catch up more than ``max_lag_s``); ``"fast"`` steps as fast as the machine allows.
+Pacing: ``"realtime"`` keeps sim time on wall time times :attr:`SimLoop.speed` (slow motion:
+0.05 to 1; the control still runs at the model's timestep of simulated time), sleeping
+between batches, never trying to catch up more than ``max_lag_s``; ``"fast"`` steps as fast as
+the machine allows.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import queue
 import threading
@@ -39,10 +42,13 @@ import numpy as np
 from wbmc.measures import Measures, measures
 from wbmc.overlay import OverlayData, overlay_data
 from wbmc.sim import SimStatus, Simulation, StepResult
+from wbmc.teaching import ProjectionView, projection_view
 
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
+SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
+PROJECTION_PERIOD_S = 0.1  # [s] wall time between two projection views (Python, ~0.3 ms)
 Request = Callable[[Simulation], object]
 
 
@@ -146,6 +152,10 @@ class Snapshot:
     overlay: OverlayData | None = None
     attractors: tuple[AttractorView, ...] = ()
     scene: str = ""
+    speed: float = 1.0  # sim time per wall time asked for (real-time pacing)
+    joint_anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [m], world
+    joint_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # unit, world
+    projection: ProjectionView | None = None  # of the attractor the UI asked for
 
     def attractor(self, name: str) -> AttractorView | None:
         return next((a for a in self.attractors if a.name == name), None)
@@ -196,6 +206,10 @@ class SimLoop:
         self._sim0 = sim.time
         self._views_key: tuple = ()
         self._views: tuple[AttractorView, ...] = ()
+        self.speed = 1.0
+        self.projection_of: str | None = None  # the attractor whose ProjectionView to publish
+        self._projection: ProjectionView | None = None
+        self._projection_at = -math.inf
         self._publish(None)  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
@@ -248,6 +262,29 @@ class SimLoop:
     def reset(self) -> None:
         self.submit(lambda sim: self._do_reset(sim))
 
+    def set_speed(self, speed: float) -> None:
+        """Slow motion: sim time per wall time in real-time pacing, in :data:`SPEED_RANGE`."""
+        lo, hi = SPEED_RANGE
+        if not (isinstance(speed, (int, float)) and lo <= float(speed) <= hi):
+            raise ValueError(f"speed must be in [{lo:g}, {hi:g}], got {speed!r}")
+
+        def _set(sim: Simulation) -> None:
+            self.speed = float(speed)
+            self._restart_clock()
+
+        self.submit(_set)
+
+    def show_projection(self, name: str | None) -> None:
+        """Publish the :class:`~wbmc.teaching.ProjectionView` of attractor ``name`` (None: of
+        none) in the snapshots, every :data:`PROJECTION_PERIOD_S`."""
+
+        def _set(sim: Simulation) -> None:
+            self.projection_of = name
+            self._projection = None
+            self._projection_at = -math.inf
+
+        self.submit(_set)
+
     def replace_simulation(self, new_sim: Simulation) -> None:
         """Swap in another simulation (a scene switch), in the loop thread."""
 
@@ -274,10 +311,15 @@ class SimLoop:
         self._resets += 1
         self._error = ""
         self._auto_paused = False
+        self._projection = None
+        self._restart_clock()
+        self._publish(None)
+
+    def _restart_clock(self) -> None:
+        """Real-time pacing counts from now (after a reset, a pause or a speed change)."""
         self._rtf_window.clear()
         self._wall0 = time.perf_counter()
         self._sim0 = self.sim.time
-        self._publish(None)
 
     def _drain_requests(self) -> None:
         while True:
@@ -343,6 +385,10 @@ class SimLoop:
             step_us=self._step_ns.median() / 1e3,
             contacts=last.state.contacts if last is not None else (),
             last=TickView.of(last) if last is not None else None,
+            speed=self.speed,
+            joint_anchor=d.xanchor.copy(),
+            joint_axis=d.xaxis.copy(),
+            projection=self._projection_view(sim, last, now),
             wbmc_on=sim.wbmc_on,
             serial=self._snapshot.serial + 1,
             resets=self._resets,
@@ -353,6 +399,36 @@ class SimLoop:
         )
         with self._lock:
             self._snapshot = snap
+
+    def _projection_view(
+        self, sim: Simulation, last: StepResult | None, now: float
+    ) -> ProjectionView | None:
+        """The asked-for attractor's projection view, recomputed every
+        :data:`PROJECTION_PERIOD_S` of wall time (a Python state and the attractor's force)."""
+        name = self.projection_of
+        if name is None or last is None:
+            return None
+        if now - self._projection_at < PROJECTION_PERIOD_S and self._projection is not None:
+            return self._projection
+        self._projection_at = now
+        found = [a for a in sim.attractors if a.name == name]
+        tau = last.out.tau_attractors.get(name) if found else None
+        if tau is None:
+            self._projection = None
+            return None
+        self._projection = projection_view(last.state, found[0], tau, last.state.time)
+        return self._projection
+
+    def _steps_due(self, now: float, dt: float) -> int:
+        """Real-time pacing: the steps of ``dt`` [s] that bring sim time to ``speed`` times the
+        wall time since the clock started (a debt beyond ``max_lag_s`` of sim time is dropped:
+        the real-time factor shows it)."""
+        speed = self.speed
+        behind = (now - self._wall0) * speed - (self.sim.time - self._sim0)
+        if behind > self.max_lag_s:
+            self._wall0 = now - (self.sim.time - self._sim0 + self.max_lag_s) / speed
+            behind = self.max_lag_s
+        return max(0, int(behind / dt + 1e-6))  # (rounding of the wall clock difference)
 
     def _attractor_views(self, sim: Simulation) -> tuple[AttractorView, ...]:
         """:func:`attractor_views`, rebuilt only when an attractor was assigned to (its
@@ -387,14 +463,7 @@ class SimLoop:
             now = time.perf_counter()
             stepping = not self.paused and self.sim.status.ok
             if stepping:
-                if self.pacing == "fast":
-                    n = 10
-                else:
-                    behind = (now - self._wall0) - (self.sim.time - self._sim0)
-                    if behind > self.max_lag_s:  # cannot keep up: drop the debt, report RTF < 1
-                        self._wall0 = now - (self.sim.time - self._sim0) - self.max_lag_s
-                        behind = self.max_lag_s
-                    n = int(behind / dt)
+                n = 10 if self.pacing == "fast" else self._steps_due(now, dt)
                 for _ in range(n):
                     res = self._one_step()
                     if res is None:

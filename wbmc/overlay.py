@@ -27,6 +27,7 @@ class OverlayData:
         cop: the centre of pressure on the floor (None without contact force).
         contact_points: (m, 3) foot-floor contact points.
         contact_forces: (m, 3) [N] the floor's force on the foot at each of them (MuJoCo's).
+        contact_feet: (m,) the sole of each (its index in ``SOLE_SITES``).
         sites: world position of each model site, by name.
     """
 
@@ -35,6 +36,7 @@ class OverlayData:
     cop: np.ndarray | None
     contact_points: np.ndarray
     contact_forces: np.ndarray
+    contact_feet: np.ndarray
     sites: dict[str, np.ndarray]
 
 
@@ -106,12 +108,13 @@ def overlay_data(
             rot = geom_xmat[gid].reshape(3, 3)
             corners.append(geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
     hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
-    points, forces = estimator.forces(model, data)
+    points, forces, feet = estimator.foot_forces(model, data)
     return OverlayData(
         com_world=data.subtree_com[facts.root].copy(),
         support_polygon=hull,
         cop=centre_of_pressure(points, forces),
         contact_points=points,
         contact_forces=forces,
+        contact_feet=feet,
         sites=dict(zip(facts.site_names, data.site_xpos.copy(), strict=True)),
     )

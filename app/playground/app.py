@@ -25,19 +25,22 @@ from typing import Any, Literal
 import numpy as np
 import viser
 
+from app.playground.board import BOARD_TITLE
 from app.playground.commands import PUSH_DIRECTIONS, Commands, Notices, in_range
-from app.playground.panels import AttractorPanels, GuiSync
-from app.playground.render import Gizmos, Renderer
+from app.playground.explain import WHAT_AM_I_SEEING
+from app.playground.panels import DETAILS_FOLDER, AttractorPanels, GuiSync
+from app.playground.render import CLICK_MODES, TORQUE_MODES, Gizmos, Renderer
 from app.playground.security import check_port_free, serve_viser
 from app.scene_view import Overlays, RobotView, setup_stage
 from wbmc.attractors import site_class
-from wbmc.loop import SimLoop, Snapshot, attractor_views
-from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_scene
+from wbmc.loop import SPEED_RANGE, SimLoop, Snapshot, attractor_views
+from wbmc.scene import SCENES_DIR, list_presets, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, StepResult
 
 log = logging.getLogger(__name__)
 
 RerunMode = Literal["embedded", "external", "off"]
+PLOT_PERIOD_S = 0.05  # [s] the in-page plots and bars update at 20 Hz
 
 
 @dataclass
@@ -220,8 +223,13 @@ class Playground:
             self.push(PUSH_DIRECTIONS[label], *settings)
 
     def _on_robot_click(self, body: str, ray_direction: tuple[float, float, float]) -> None:
-        """A click on the robot pushes the clicked body away from the viewer, horizontally."""
-        if not self.gui_click_push.value:
+        """A click on the robot: pushes the clicked body away from the viewer, horizontally, or
+        plots the joint that moves it (the click mode)."""
+        mode = self.gui_click.value
+        if mode == CLICK_MODES[1]:
+            self.renderer.select_joint_of_body(body)
+            return
+        if mode != CLICK_MODES[0]:
             return
         settings = self._push_settings()
         if settings is None:
@@ -229,6 +237,22 @@ class Playground:
         d = np.array(ray_direction, dtype=float)
         d[2] = 0.0
         self.push_body(body, d, *settings)
+
+    def _on_preset(self, label: Any) -> None:
+        presets = dict(list_presets(self.cfg.scenes_dir))
+        if label not in presets:
+            self.notify("Preset refused", f"{label!r} is not one of {list(presets)}")
+            return
+        self.load_scene(presets[label].stem)
+
+    def _on_upload(self, handle: Any) -> None:
+        uploaded = handle.value
+        self.commands.load_scene_file(uploaded.name, uploaded.content)
+
+    def _on_speed(self, value: Any) -> None:
+        if not self.commands.set_speed(value):
+            speed = self.loop.snapshot().speed
+            self.sync.write(lambda: setattr(self.gui_speed, "value", speed))
 
     # ------------------------------------------------------------------ GUI
     @property
@@ -248,41 +272,68 @@ class Playground:
         gui, on = self.server.gui, self.sync.on_update
         self.gui_status = gui.add_markdown("starting ...")
         loop = self.loop
+        snap = self.loop.snapshot()
+        board = gui.add_folder(BOARD_TITLE)
+        with gui.add_folder("Presets and scene files"):
+            labels = tuple(label for label, _ in list_presets(self.cfg.scenes_dir))
+            if labels:
+                self.gui_presets = gui.add_button_group("presets", labels)
+                self.gui_presets.on_click(lambda _: self._on_preset(self.gui_presets.value))
+            self.gui_save = gui.add_button(
+                "Save as scene",
+                icon=viser.Icon.DOWNLOAD,
+                hint="the current weights, "
+                "parameters and targets as a scene file (for wbmc run and the scene list)",
+            )
+            self.gui_save.on_click(lambda event: self.commands.save_scene(event.client))
+            self.gui_upload = gui.add_upload_button(
+                "Load scene file", icon=viser.Icon.UPLOAD, mime_type=".toml"
+            )
+            self.gui_upload.on_upload(lambda _: self._on_upload(self.gui_upload))
         with gui.add_folder("Simulation"):
             names = self.commands.scene_names()
             self.gui_scene = gui.add_dropdown("scene", names, initial_value=self.scene_path.stem)
             on(self.gui_scene, self.load_scene)
+            lo, hi = SPEED_RANGE
+            self.gui_speed = gui.add_slider(
+                "speed [x real time]", lo, hi, 0.05, 1.0,
+                marks=((lo, f"{lo:g}"), (0.25, "0.25"), (0.5, "0.5"), (hi, f"{hi:g}")),
+                hint="slow motion: the control still runs every 1 ms of simulated time",
+            )  # fmt: skip
+            on(self.gui_speed, self._on_speed)
             self.gui_pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             self.gui_resume = gui.add_button("Resume", icon=viser.Icon.PLAYER_PLAY)
+            self.gui_step1 = gui.add_button("Step 1 ms", icon=viser.Icon.PLAYER_TRACK_NEXT)
             self.gui_step = gui.add_button("Step 10 ms", icon=viser.Icon.PLAYER_SKIP_FORWARD)
             self.gui_reset = gui.add_button("Reset scene", icon=viser.Icon.REFRESH, color="red")
             self.gui_pause.on_click(lambda _: loop.pause())
             self.gui_resume.on_click(lambda _: loop.resume())
+            self.gui_step1.on_click(lambda _: loop.step_once(1))
             self.gui_step.on_click(lambda _: loop.step_once(10))
             self.gui_reset.on_click(lambda _: loop.reset())
         with gui.add_folder("Push the torso"):
             self.gui_push_mag = gui.add_slider("force [N]", 0.0, 200.0, 1.0, 40.0)
             self.gui_push_dur = gui.add_slider("duration [s]", 0.01, 1.0, 0.01, 0.1)
             self.gui_push = gui.add_button_group("push", tuple(PUSH_DIRECTIONS))
-
             self.gui_push.on_click(lambda _: self._on_push_button(self.gui_push.value))
-
-            self.gui_click_push = gui.add_checkbox(
-                "click the robot to push it", True, hint="pushes the clicked link, away from you"
+            self.gui_click = gui.add_dropdown(
+                "clicking the robot", CLICK_MODES, initial_value=CLICK_MODES[0]
             )
-        snap = self.loop.snapshot()
-        self.panels = AttractorPanels(self.server, self.loop, self.commands, self.sync)
-        self.panels.build(snap.attractors)
-        with gui.add_folder("Hand targets") as targets:
-            gui.add_markdown("Drag a gizmo to switch that hand's EEff on; release it here.")
-        self.gizmos = Gizmos(self.server, self.commands, self.panels, self.sync, targets)
-        if snap.overlay is not None:
-            self.gizmos.build(snap.attractors, snap.overlay.sites)
-        self.renderer = Renderer(self.server, self.robot, self.overlays, self.gizmos, self.commands)
-        self.renderer.status = self.gui_status
-        self.renderer.status_extra = self._recorder_status  # type: ignore[method-assign]
-        with gui.add_folder("Live plots"):
-            self.gui_plot = gui.add_uplot(
+        with gui.add_folder("Torque view") as torque_folder:
+            self.gui_torque = gui.add_dropdown(
+                "torque on the body", TORQUE_MODES, initial_value="dominant",
+                hint="a ring at each joint: its size and arrow show the torque; 'dominant' "
+                "colours each joint by the attractor acting most there",
+            )  # fmt: skip
+            self.gui_contact_forces = gui.add_checkbox("contact forces", True)
+            self.gui_legend = gui.add_html("")
+        with gui.add_folder("Plots") as plots_folder:
+            self.gui_joint = gui.add_dropdown(
+                "joint", self.joint_names, initial_value="RKneeSag",
+                hint="its torque contributions below; or click the robot with "
+                "'clicking the robot: plots its joint'",
+            )  # fmt: skip
+            self.gui_measures_plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
                 series=(
                     {"label": "t [s]"},
@@ -293,10 +344,50 @@ class Playground:
                 ),
                 title="effort and momenta (last 10 s)",
                 aspect=1.6,
+                order=100.0,
             )
+            self.gui_projection_of = gui.add_dropdown(
+                "projection of", ("none",), initial_value="none", order=101.0,
+                hint="an attractor's request f beside the torque P f it becomes",
+            )  # fmt: skip
+            self.gui_projection = gui.add_html("", order=102.0)
+        details = gui.add_folder(DETAILS_FOLDER, expand_by_default=False)
+        self.panels = AttractorPanels(
+            self.server, self.loop, self.commands, self.sync, board, details
+        )
+        self.panels.build(snap.attractors)
+        with gui.add_folder("Hand targets") as targets:
+            gui.add_markdown("Drag a gizmo to switch that hand's EEff on; release it here.")
+        self.gizmos = Gizmos(self.server, self.commands, self.panels, self.sync, targets)
+        if snap.overlay is not None:
+            self.gizmos.build(snap.attractors, snap.overlay.sites)
+        self.renderer = Renderer(self.server, self.robot, self.overlays, self.gizmos, self.commands)
+        self.renderer.status = self.gui_status
+        self.renderer.status_extra = self._recorder_status  # type: ignore[method-assign]
+        self.renderer.setup_teaching(
+            panels=self.panels,
+            joint_names=self.joint_names,
+            model=self._robot_model,
+            torque_mode=self.gui_torque,
+            contact_forces=self.gui_contact_forces,
+            legend=self.gui_legend,
+            plots_folder=plots_folder,
+            joint=self.gui_joint,
+            projection_of=self.gui_projection_of,
+            projection=self.gui_projection,
+            loop=self.loop,
+        )
+        self.renderer.plot = self.gui_measures_plot
+        self.renderer.rebuild_for(snap.attractors)
+        del torque_folder
+        with gui.add_folder("Overlays"):
+            self.renderer.show_overlays = gui.add_checkbox("CoM, support polygon, CoP", True)
+            self.renderer.show_contacts = gui.add_checkbox("contact points", True)
+        with gui.add_folder("Rerun: the full history", expand_by_default=False):
             if self.rerun_urls is not None:
                 gui.add_markdown(
-                    f"Per-attractor torques in Rerun: [open full size]({self.rerun_urls.web})"
+                    f"Every torque of every joint since the start: [open full size]"
+                    f"({self.rerun_urls.web})"
                 )
                 self.gui_rerun = gui.add_html(
                     f'<iframe src="{self.rerun_urls.web}" '
@@ -304,10 +395,10 @@ class Playground:
                 )
             elif self.cfg.rerun == "external":
                 gui.add_markdown(f"Streaming to the Rerun viewer at `{self.cfg.rerun_url}`.")
-        self.renderer.plot = self.gui_plot
-        with gui.add_folder("Overlays"):
-            self.renderer.show_overlays = gui.add_checkbox("CoM, support polygon, CoP", True)
-            self.renderer.show_contacts = gui.add_checkbox("contact points", True)
+            else:
+                gui.add_markdown("Rerun is off (`--rerun off`).")
+        with gui.add_folder("What am I seeing?", expand_by_default=False):
+            gui.add_markdown(WHAT_AM_I_SEEING)
         self._last_resets = snap.resets
 
     # ------------------------------------------------------------------ the render thread
@@ -318,6 +409,7 @@ class Playground:
             t0 = time.perf_counter()
             try:
                 self._deliver_notices()
+                self._deliver_downloads()
                 snap = self.loop.snapshot()
                 if snap.resets != self._last_resets:
                     self._after_reset(snap)
@@ -325,8 +417,8 @@ class Playground:
                 if snap.serial != self._last_serial:
                     self._last_serial = snap.serial
                     self.renderer.draw(snap)
-                    if t0 - last_plot > 0.2:
-                        self.renderer.update_plot()
+                    if t0 - last_plot >= PLOT_PERIOD_S:
+                        self.renderer.update_plots(snap)
                         last_plot = t0
             except Exception as exc:  # the page must keep updating
                 log.exception("render: %s", exc)
@@ -347,6 +439,7 @@ class Playground:
         names = tuple(a.name for a in views)
         if names != self.panels.names:
             self.panels.build(views)
+            self.renderer.rebuild_for(views)
             if snap.overlay is not None:
                 self.gizmos.build(views, snap.overlay.sites)
         else:
@@ -354,6 +447,9 @@ class Playground:
         self.gizmos.put_all_back()
         self.renderer.clear_plot()
         stem = self.scene_path.stem
+        names = tuple(self.commands.scene_names())  # with the scenes loaded from the page
+        if tuple(self.gui_scene.options) != names:
+            self.sync.write(lambda: setattr(self.gui_scene, "options", names))
         if self.gui_scene.value != stem:
             self.sync.write(lambda: setattr(self.gui_scene, "value", stem))
 
@@ -373,6 +469,18 @@ class Playground:
             return []
         state = "down or behind" if stalled else "catching up"
         return [f"⚠ Rerun stream {state}: {dropped} rows dropped (the simulation runs on)"]
+
+    def _deliver_downloads(self) -> None:
+        """Send the files the loop wrote for a browser (Save as scene) to that browser."""
+        while True:
+            try:
+                client, name, content = self.commands.downloads.get_nowait()
+            except Exception:  # queue.Empty
+                return
+            try:
+                client.send_file_download(name, content, save_immediately=True)
+            except Exception as exc:  # a client that just left
+                log.warning("download %s: %s", name, exc)
 
     def _deliver_notices(self) -> None:
         pending = self.notices.take()

@@ -19,8 +19,17 @@ from typing import Any
 import numpy as np
 
 from wbmc.attractors import Param
-from wbmc.loop import SimLoop
-from wbmc.scene import SceneError, list_scenes, load_scene, resolve_scene, simulation_from_scene
+from wbmc.loop import SPEED_RANGE, SimLoop
+from wbmc.scene import (
+    Scene,
+    SceneError,
+    list_scenes,
+    load_scene,
+    parse_scene_text,
+    resolve_scene,
+    scene_text,
+    simulation_from_scene,
+)
 from wbmc.sim import PUSH_MAX_DURATION_S, PUSH_MAX_FORCE_N, Simulation
 
 log = logging.getLogger(__name__)
@@ -40,6 +49,7 @@ PUSH_FORCE_RANGE_N = (0.0, PUSH_MAX_FORCE_N)
 PUSH_DURATION_RANGE_S = (0.0, PUSH_MAX_DURATION_S)  # open at 0
 TARGET_RADIUS_M = 3.0  # a target must lie this close to the robot's start
 TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
+SCENE_FILE_MAX_BYTES = 64 * 1024  # an uploaded scene file larger than this is refused
 
 
 def finite(value: Any) -> bool:
@@ -154,6 +164,10 @@ class Commands:
         self.scenes_dir = scenes_dir
         self._lock = threading.Lock()
         self._scene_path = scene_path
+        self._uploaded: dict[str, Scene] = {}  # scenes loaded from the page, by name
+        # files for a browser to download: (client, file name, content), sent by the render
+        # thread (the loop thread writes them; no thread but the UI's calls viser)
+        self.downloads: queue.SimpleQueue[tuple[Any, str, bytes]] = queue.SimpleQueue()
 
     @property
     def scene_path(self) -> Path:
@@ -161,6 +175,12 @@ class Commands:
             return self._scene_path
 
     def scene_names(self) -> list[str]:
+        """The scene dropdown: the scene folder's files, then the scenes loaded from the page."""
+        with self._lock:
+            uploaded = [n for n in self._uploaded if n not in self._file_names()]
+        return self._file_names() + uploaded
+
+    def _file_names(self) -> list[str]:
         return [p.stem for p in list_scenes(self.scenes_dir)]
 
     def notify(self, title: str, body: str) -> None:
@@ -273,13 +293,73 @@ class Commands:
         if not isinstance(name, str) or name not in self.scene_names():
             self.notify("Scene refused", f"{name!r} is not one of {self.scene_names()}")
             return False
+        with self._lock:
+            uploaded = self._uploaded.get(name) if name not in self._file_names() else None
         try:
-            path = resolve_scene(name, self.scenes_dir)
-            sim = simulation_from_scene(load_scene(path))
+            if uploaded is not None:
+                path, sim = Path(f"{name}.toml"), simulation_from_scene(uploaded)
+            else:
+                path = resolve_scene(name, self.scenes_dir)
+                sim = simulation_from_scene(load_scene(path))
         except (SceneError, FileNotFoundError, ValueError) as exc:
             self.notify("Scene refused", str(exc))
             return False
         with self._lock:
             self._scene_path = path
         self.loop.replace_simulation(sim)
+        return True
+
+    def load_scene_file(self, file_name: str, content: bytes) -> bool:
+        """A scene file sent from the page: validated like any scene (a bad one gets the
+        loader's message, and the running scene goes on), then run and offered in the
+        dropdown under its ``name``."""
+        source = f"uploaded file {file_name!r}"
+        if len(content) > SCENE_FILE_MAX_BYTES:
+            self.notify(
+                "Scene file refused",
+                f"{source}: {len(content)} bytes; a scene file must be at most "
+                f"{SCENE_FILE_MAX_BYTES} bytes",
+            )
+            return False
+        try:
+            text = content.decode("utf-8")
+            scene = parse_scene_text(text, source)
+            sim = simulation_from_scene(scene)
+        except UnicodeDecodeError as exc:
+            self.notify("Scene file refused", f"{source}: not UTF-8 text ({exc.reason})")
+            return False
+        except (SceneError, ValueError) as exc:
+            self.notify("Scene file refused", str(exc))
+            return False
+        name = scene.name
+        if name in self._file_names():  # never shadow a file of the folder
+            name = f"{name} (uploaded)"
+        with self._lock:
+            self._uploaded[name] = scene
+            self._scene_path = Path(f"{name}.toml")
+        self.loop.replace_simulation(sim)
+        return True
+
+    def save_scene(self, client: Any) -> None:
+        """Queue a scene file of the running simulation (its weights, parameters and targets)
+        for ``client`` to download (written in the loop thread, sent by the render thread)."""
+        stem = self.scene_path.stem
+        downloads = self.downloads
+
+        def write(sim: Simulation) -> None:
+            name = f"{stem}_saved"
+            text = scene_text(
+                sim, name=name, description=f"saved from the playground (scene {stem})"
+            )
+            downloads.put((client, f"{name}.toml", text.encode("utf-8")))
+
+        self.submit(write, "save as scene")
+
+    def set_speed(self, speed: Any) -> bool:
+        """Slow motion: sim time per wall time, in :data:`~wbmc.loop.SPEED_RANGE`."""
+        problem = in_range(speed, *SPEED_RANGE)
+        if problem is not None:
+            self.notify("Speed refused", f"speed: {problem}, got {speed!r}")
+            return False
+        self.loop.set_speed(float(speed))
         return True

@@ -1,11 +1,13 @@
-"""The attractor panels, generated from each attractor class's parameter metadata.
+"""The attractor controls, generated from each attractor class's parameter metadata.
 
-One folder per attractor of the running scene, titled with the class's ``label``: its enable
-switch, its weight (a log10 slider) and a control per GUI parameter (slider, number, dropdown,
-checkbox or 3-vector, from :class:`wbmc.attractors.Param`). A changed value is checked against
-what the control offers, then queued for the loop (:class:`~app.playground.commands.Commands`);
-a refused one gets a notice and the control shows the value in use again, read from the latest
-snapshot (never by waiting on the loop). A scene switch rebuilds the panels for the new scene's
+For each attractor of the running scene: a row of the weights board (its enable switch, its
+weight on a log slider, its share bar; see :mod:`app.playground.board`) and a folder of
+details titled with the class's ``label``: its equation and one plain sentence of what it does,
+then a control per other GUI parameter (slider, number, dropdown, checkbox or 3-vector, from
+:class:`wbmc.attractors.Param`). A changed value is checked against what the control offers,
+then queued for the loop (:class:`~app.playground.commands.Commands`); a refused one gets a
+notice and the control shows the value in use again, read from the latest snapshot (never by
+waiting on the loop). A scene switch rebuilds the rows and folders for the new scene's
 attractors.
 """
 
@@ -18,16 +20,23 @@ from typing import Any
 
 import viser
 
+from app.playground.board import (
+    BOARD_TITLE,
+    ShareBars,
+    enable_label,
+    hide_number_boxes_css,
+    rgb,
+    site_name,
+    weight_label,
+    weight_marks,
+)
 from app.playground.commands import Commands, from_gui, gui_problem, to_gui
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import AttractorView, SimLoop
 
-ATTRACTORS_FOLDER = "Attractors (Eq. 1: tau = tau_GC + sum w_k tau_k)"
-SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
+DETAILS_FOLDER = "Attractor details: equations and parameters"
 
-
-def site_name(site: str) -> str:
-    return SITE_NAMES.get(site, site)
+__all__ = ["BOARD_TITLE", "DETAILS_FOLDER", "AttractorPanels", "GuiSync", "site_name"]
 
 
 class GuiSync:
@@ -66,10 +75,17 @@ def panel_title(view: AttractorView) -> str:
 
 
 class AttractorPanels:
-    """The attractor folders (see the module docstring); built and rebuilt by the render thread."""
+    """The weights board's rows and the details folders (see the module docstring); built and
+    rebuilt by the render thread. ``board`` and ``details`` are the GUI folders they go in."""
 
     def __init__(
-        self, server: viser.ViserServer, loop: SimLoop, commands: Commands, sync: GuiSync
+        self,
+        server: viser.ViserServer,
+        loop: SimLoop,
+        commands: Commands,
+        sync: GuiSync,
+        board: Any,
+        details: Any,
     ) -> None:
         self.server = server
         self.loop = loop
@@ -78,47 +94,77 @@ class AttractorPanels:
         self.weight: dict[str, Any] = {}
         self.enabled: dict[str, Any] = {}
         self.params: dict[tuple[str, str], Any] = {}
-        self._folders: list[Any] = []
+        self.shares = ShareBars()
+        self._built: list[Any] = []
         self._names: tuple[str, ...] = ()
         self._lock = threading.Lock()
-        self.root = server.gui.add_folder(ATTRACTORS_FOLDER)
+        self.board = board
+        self.details = details
 
     @property
     def names(self) -> tuple[str, ...]:
         return self._names
 
     def build(self, views: tuple[AttractorView, ...]) -> None:
-        """(Re)build one folder per attractor of ``views`` (a snapshot's attractors)."""
-        for folder in self._folders:
-            folder.remove()
-        self._folders.clear()
+        """(Re)build a board row and a details folder per attractor of ``views`` (a
+        snapshot's attractors)."""
+        for handle in self._built:
+            handle.remove()
+        self._built.clear()
+        gui = self.server.gui
         weight: dict[str, Any] = {}
         enabled: dict[str, Any] = {}
         params: dict[tuple[str, str], Any] = {}
-        with self.root:
+        rows: dict[str, tuple[Any, Any, Any]] = {}
+        with self.board:
             for view in views:
                 cls = attractor_class(view.kind)
-                folder = self.server.gui.add_folder(panel_title(view), expand_by_default=False)
-                self._folders.append(folder)
+                by_name = {p.name: p for p in cls.params()}
+                hint = f"{cls.summary} {cls.equation}".strip() or None
+                switch = gui.add_checkbox(
+                    enable_label(view, None), bool(view.values["enabled"]), hint=hint
+                )
+                self._bind(switch, view.name, by_name["enabled"])
+                p_w = by_name["weight"]
+                slider = gui.add_slider(
+                    weight_label(float(view.values["weight"])),
+                    *[math.log10(x) for x in p_w.gui_range or (1e-3, 10.0)],
+                    p_w.step or 0.05,
+                    to_gui(p_w, view.values["weight"]),
+                    marks=weight_marks(p_w),
+                    hint=f"the weight w of {view.name} in Eq. 1 (log scale)",
+                )
+                self._bind(slider, view.name, p_w)
+                bar = gui.add_progress_bar(0.0, animated=False, color=rgb(cls.color or "#777777"))
+                self._built += [switch, slider, bar]
+                weight[view.name], enabled[view.name] = slider, switch
+                rows[view.name] = (switch, slider, bar)
+            style = gui.add_html(hide_number_boxes_css([s._impl.uuid for s in weight.values()]))
+            self._built.append(style)
+        with self.details:
+            for view in views:
+                cls = attractor_class(view.kind)
+                folder = gui.add_folder(panel_title(view), expand_by_default=False)
+                self._built.append(folder)
                 with folder:
+                    if cls.equation or cls.summary:
+                        gui.add_markdown(f"{cls.summary}  \n`{cls.equation}`".strip())
                     for p in cls.params():
                         if not p.gui or p.kind in ("joint_map", "string"):
                             continue
+                        if p.name in ("weight", "enabled"):
+                            continue
                         handle = self._control(p, view.values[p.name])
                         self._bind(handle, view.name, p)
-                        if p.name == "weight":
-                            weight[view.name] = handle
-                        elif p.name == "enabled":
-                            enabled[view.name] = handle
-                        else:
-                            params[(view.name, p.name)] = handle
+                        params[(view.name, p.name)] = handle
+        self.shares.set_rows(rows)
         with self._lock:  # callbacks on viser's threads look handles up
             self.weight, self.enabled, self.params = weight, enabled, params
             self._names = tuple(v.name for v in views)
 
     def _control(self, p: Param, value: Any) -> Any:
         gui = self.server.gui
-        label = "weight (log10)" if p.name == "weight" else p.gui_label
+        label = p.gui_label
         shown = to_gui(p, value)
         if p.kind == "bool":
             return gui.add_checkbox(label, bool(shown))

@@ -8,6 +8,7 @@ on viser's threads: they queue commands and share two small tables with the rend
 
 from __future__ import annotations
 
+import html
 import re
 import threading
 import time
@@ -17,12 +18,30 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.playground.board import row_name
 from app.playground.commands import Commands
 from app.playground.panels import AttractorPanels, GuiSync, site_name
+from app.playground.plots import TorqueHistory, group_color, group_label, projection_svg
+from app.playground.torque_view import (
+    TorqueView,
+    arrow_segments,
+    dominant,
+    hex_to_rgb,
+    sole_forces,
+    torque_arcs,
+)
 from app.scene_view import Overlays, RobotView
-from wbmc.loop import AttractorView, Snapshot
+from wbmc.loop import AttractorView, SimLoop, Snapshot
 
 DRAG_HOLD_S = 1.0  # a gizmo dragged this recently is the user's, not the scene's
+CLICK_MODES = ("pushes the link", "plots its joint", "nothing")
+TORQUE_MODES = ("off", "total", "GC", "dominant")  # and each attractor, per scene
+RING_FULL_TURN_NM = 20.0  # [N m] a torque ring's full turn
+RING_RADIUS_M = 0.085  # [m] (outside the limbs, ~0.04 m thick)
+RING_PERIOD_S = 0.05  # [s] the rings and contact arrows are redrawn at 20 Hz
+CONTACT_M_PER_N = 0.0015  # [m/N] contact-force arrow length
+CONTACT_OFFSET_M = 0.1  # [m] each sole's arrow stands this far outside its foot (else hidden
+# in the leg), joined to its centre of pressure by a line on the floor
 
 
 _MARKDOWN = re.compile(r"([\\`*_{}\[\]()#+\-.!|<>~$])")
@@ -178,6 +197,201 @@ class Renderer:
         self.plot: Any = None
         self.show_overlays: Any = None
         self.show_contacts: Any = None
+        self.history = TorqueHistory()
+        self._teaching = False
+        self._last_rings = 0.0
+        self._selected_body: str | None = None
+        self._views: tuple[AttractorView, ...] = ()
+        self._mode_keys: dict[str, str] = {}
+
+    # ---------------------------------------------------------------- the teaching views
+    def setup_teaching(
+        self,
+        *,
+        panels: AttractorPanels,
+        joint_names: tuple[str, ...],
+        model: Any,
+        torque_mode: Any,
+        contact_forces: Any,
+        legend: Any,
+        plots_folder: Any,
+        joint: Any,
+        projection_of: Any,
+        projection: Any,
+        loop: SimLoop,
+    ) -> None:
+        """The torque rings, contact arrows, share bars, joint plot and projection bars."""
+        self.panels = panels
+        self.joint_names = joint_names
+        self.torque_mode, self.contact_forces, self.legend = torque_mode, contact_forces, legend
+        self.plots_folder, self.joint, self.loop = plots_folder, joint, loop
+        self.projection_of, self.projection = projection_of, projection
+        self.torque_view = TorqueView(self.server, thickness=0.007, arrow_thickness=0.01)
+        self.joint_ids = np.array([model.joint(n).id for n in joint_names])
+        index = {n: i for i, n in enumerate(joint_names)}
+        self.body_joint: dict[str, str] = {}  # body -> the joint that turns it
+        for b in range(model.nbody):
+            j = int(model.body_jntadr[b])
+            if j >= 0 and model.jnt_type[j] == 3 and model.joint(j).name in index:  # hinge
+                self.body_joint[model.body(b).name] = model.joint(j).name
+        self.joint_plot: Any = None
+        self._teaching = True
+
+        @projection_of.on_update
+        def _(_event: Any) -> None:
+            name = projection_of.value
+            keys = {v.name for v in self._views}
+            self.loop.show_projection(name if name in keys else None)
+
+        @torque_mode.on_update
+        def _(_event: Any) -> None:
+            self._last_rings = 0.0  # redraw now, with the new legend
+
+    def rebuild_for(self, views: tuple[AttractorView, ...]) -> None:
+        """A scene with another attractor set: the selectors' choices and the joint plot."""
+        self._views = views
+        names = [v.name for v in views]
+        self.history.set_groups(names)
+        labels = {row_name(v): v.name for v in views}
+        self._mode_keys = {"total": "total", "GC": "gc", "dominant": "dominant", **labels}
+        modes = ("off", "total", "GC", *labels, "dominant")
+        mode = self.torque_mode.value if self.torque_mode.value in modes else "dominant"
+        self.torque_mode.options = modes
+        self.torque_mode.value = mode
+        self.projection_of.options = ("none", *names)
+        self.projection_of.value = "none"
+        self.loop.show_projection(None)
+        if self.joint_plot is not None:
+            self.joint_plot.remove()
+        by_name = {v.name: v for v in views}
+        series = [{"label": "t [s]"}] + [
+            {"label": group_label(by_name.get(g), g), "stroke": group_color(by_name.get(g), g)}
+            for g in self.history.groups
+        ]
+        with self.plots_folder:
+            self.joint_plot = self.server.gui.add_uplot(
+                data=tuple(np.zeros(2) for _ in series),
+                series=tuple(series),
+                title=f"{self.joint.value}: torque contributions [N m] (last 10 s)",
+                aspect=1.4,
+                order=50.0,
+            )
+        self._plot_joint = self.joint.value
+        self._last_rings = 0.0
+
+    def select_joint_of_body(self, body: str) -> None:
+        """Plot the joint that turns ``body`` (a click on the robot; any thread: the render
+        thread applies it)."""
+        self._selected_body = body
+
+    def _draw_teaching(self, snap: Snapshot) -> None:
+        if not self._teaching:
+            return
+        body, self._selected_body = self._selected_body, None
+        if body is not None and body in self.body_joint:
+            self.joint.value = self.body_joint[body]
+        self.history.append(snap)
+        self.panels.shares.update(snap)
+        now = time.monotonic()
+        if now - self._last_rings < RING_PERIOD_S:
+            return
+        self._last_rings = now
+        self._rings(snap)
+        self._contact_arrows(snap)
+
+    def _rings(self, snap: Snapshot) -> None:
+        last, mode = snap.last, self.torque_mode.value
+        key = self._mode_keys.get(mode)
+        if last is None or key is None or not len(snap.joint_anchor):
+            self.torque_view.hide_arcs()
+            self.legend.content = ""
+            return
+        by_name = {v.name: v for v in self._views}
+        names = [v.name for v in self._views if v.name in last.tau_attractors]
+        if key == "dominant":
+            winner = dominant(last.tau_attractors, names)
+            tau = np.array(
+                [last.tau_attractors[names[w]][j] if w >= 0 else 0.0 for j, w in enumerate(winner)]
+            )
+            palette = np.array(
+                [hex_to_rgb(group_color(by_name[n], n)) for n in names] or [[0, 0, 0]]
+            )
+            colors = palette[np.maximum(winner, 0)]
+            chips = "".join(
+                f'<span style="color:{group_color(by_name[n], n)}">&#9632;</span> '
+                f"{html.escape(group_label(by_name[n], n))} &nbsp;"
+                for n in names
+            )
+            legend = f"each joint in the colour of the attractor acting most there:<br>{chips}"
+        else:
+            if key == "total":
+                tau, color, what = last.tau_total, "#444444", "the total torque (Eq. 1)"
+            elif key == "gc":
+                tau, color, what = last.tau_gc, "#000000", "gravity compensation"
+            else:
+                tau = last.tau_attractors.get(key, np.zeros_like(last.tau_gc))
+                color = group_color(by_name.get(key), key)
+                what = f"{html.escape(mode)}'s weighted torque"
+            colors = np.tile(np.array(hex_to_rgb(color)), (len(tau), 1))
+            legend = f'<span style="color:{color}">&#9632;</span> {what}'
+        anchors = snap.joint_anchor[self.joint_ids]
+        axes = snap.joint_axis[self.joint_ids]
+        segments, joint = torque_arcs(
+            anchors, axes, np.asarray(tau), tau_full_circle=RING_FULL_TURN_NM, radius=RING_RADIUS_M
+        )
+        self.torque_view.draw(segments, colors[joint].astype(np.uint8))
+        content = (
+            f'<div style="font-size:0.75em">{legend}<br>a full turn = {RING_FULL_TURN_NM:g} N m; '
+            "the arrow shows the sense (right-hand rule)</div>"
+        )
+        if self.legend.content != content:
+            self.legend.content = content
+
+    def _contact_arrows(self, snap: Snapshot) -> None:
+        ov = snap.overlay
+        if ov is None or not self.contact_forces.value or not len(ov.contact_points):
+            self.torque_view.hide_arrows()
+            return
+        found = sole_forces(ov.contact_points, ov.contact_forces, ov.contact_feet)
+        if not found:
+            self.torque_view.hide_arrows()
+            return
+        cops = np.array([cop for _, cop, _ in found])
+        forces = np.array([f for _, _, f in found])
+        centre = cops.mean(axis=0)
+        segments = []
+        for (foot, cop, _), force in zip(found, forces, strict=True):
+            out = cop - centre
+            out[2] = 0.0
+            norm = float(np.linalg.norm(out))
+            out = out / norm if norm > 1e-3 else np.array([0.0, 1.0 if foot == 0 else -1.0, 0.0])
+            base = cop + CONTACT_OFFSET_M * out
+            segments.append(np.array([[cop, base]]))
+            segments.append(arrow_segments(base[None], force[None] * CONTACT_M_PER_N))
+        self.torque_view.draw_arrows(np.concatenate(segments), (220, 30, 30))
+
+    def update_plots(self, snap: Snapshot) -> None:
+        """The measures plot, the chosen joint's contributions and the projection bars."""
+        self.update_plot()
+        if not self._teaching or self.joint_plot is None:
+            return
+        joint = self.joint.value
+        if joint != self._plot_joint:
+            self._plot_joint = joint
+            self.joint_plot.title = f"{joint}: torque contributions [N m] (last 10 s)"
+        if len(self.history) >= 2 and joint in self.joint_names:
+            self.joint_plot.data = self.history.series(self.joint_names.index(joint))
+        view = snap.projection
+        name = self.projection_of.value
+        if view is None or view.name != name:
+            content = "" if name == "none" else "<i>waiting for the next tick ...</i>"
+        else:
+            v = snap.attractor(name)
+            content = projection_svg(
+                view, self.joint_names, group_color(v, name), group_label(v, name)
+            )
+        if self.projection.content != content:
+            self.projection.content = content
 
     def draw(self, snap: Snapshot) -> None:
         with self.server.atomic():
@@ -185,6 +399,7 @@ class Renderer:
                 self.robot.update(snap.xpos, snap.xquat)
             self._overlays(snap)
             self.gizmos.draw(snap, self.overlays)
+            self._draw_teaching(snap)
             now = time.monotonic()
             if now - self._last_status > 0.25 or not snap.status.ok or snap.paused:
                 self._last_status = now
@@ -251,7 +466,8 @@ class Renderer:
         wbmc = "WBMC on" if snap.wbmc_on else "held (WBMC not started)"
         parts = [
             f"**{plain(self.commands.scene_path.stem)}** {state}, {wbmc}  \n"
-            f"t = {snap.sim_time:6.2f} s, real-time factor {snap.realtime_factor:4.2f}, "
+            f"t = {snap.sim_time:6.2f} s, speed {snap.speed:g}x, "
+            f"real-time factor {snap.realtime_factor:4.2f}, "
             f"tick {snap.tick_us:5.0f} us ({plain(snap.tick_name) or '?'}), "
             f"step {snap.step_us:5.0f} us, contacts: {contacts}"
         ]

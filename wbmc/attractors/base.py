@@ -260,6 +260,8 @@ class Attractor(ABC):
     color: ClassVar[str] = ""
     order: ClassVar[float] = 100.0
     per_site: ClassVar[bool] = False
+    equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")
+    summary: ClassVar[str] = ""  # one plain sentence of what it does, for the GUI
 
     weight: float = param(1.0, lo=0.0, log=True, slider=(1e-3, 10.0), label="weight")
     enabled: bool = param(True, label="enabled")

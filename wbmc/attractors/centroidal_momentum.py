@@ -52,6 +52,12 @@ class LinearMomentum(Attractor):
     kind: ClassVar[str] = "lin_mom_com"
     label: ClassVar[str] = "LMomCOM: linear CoM momentum (Eq. 11)"
     short: ClassVar[str] = "LMomCOM"
+    equation: ClassVar[str] = (
+        "f = -k A_lin^T (h_lin - h_ref) / |h_lin - h_ref|  (Eq. 11);  tau = P f"
+    )
+    summary: ClassVar[str] = (
+        "Opposes the centre of mass's velocity: the whole body resists being carried away."
+    )
     color: ClassVar[str] = "#ffd700"
     order: ClassVar[float] = 3.0
     gain: float = param(1.0, lo=0.0, label="gain k_LMC", slider=(0.0, 10.0), step=0.1)
@@ -87,6 +93,13 @@ class AngularMomentum(Attractor):
     kind: ClassVar[str] = "ang_mom_com"
     label: ClassVar[str] = "AMomCOM: angular CoM momentum (Eq. 12)"
     short: ClassVar[str] = "AMomCOM"
+    equation: ClassVar[str] = (
+        "f = -k A_ang^T (h_ang - l_ref) / |h_ang - l_ref|  (Eq. 12);  tau = P f"
+    )
+    summary: ClassVar[str] = (
+        "Opposes the body's spin about its centre of mass: it keeps the robot from twisting or "
+        "tipping."
+    )
     color: ClassVar[str] = "#ffa500"
     order: ClassVar[float] = 4.0
     gain: float = param(0.5, lo=0.0, label="gain k_AMC", slider=(0.0, 10.0), step=0.1)

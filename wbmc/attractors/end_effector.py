@@ -35,6 +35,13 @@ class EndEffector(Attractor):
     kind: ClassVar[str] = "ee"
     label: ClassVar[str] = "EEff: end effector (Eq. 16)"
     short: ClassVar[str] = "EEff"
+    equation: ClassVar[str] = (
+        "F = k_s (x_ref - x) - k_d xd  (or F = F_ref);  tau = P J^T F  (Eq. 16)"
+    )
+    summary: ClassVar[str] = (
+        "Pulls a hand toward its target (the red ball) with a spring and a damper, or presses "
+        "with a set force."
+    )
     color: ClassVar[str] = "#9467bd"
     order: ClassVar[float] = 10.0
     per_site: ClassVar[bool] = True

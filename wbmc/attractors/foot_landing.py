@@ -46,6 +46,10 @@ class FootLanding(Attractor):
     kind: ClassVar[str] = "foot_land"
     label: ClassVar[str] = "FootLanding: a lifted sole back to its place"
     short: ClassVar[str] = "FootLanding"
+    equation: ClassVar[str] = (
+        "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
+    )
+    summary: ClassVar[str] = "Brings a sole that a push lifted back down to where it stood."
     color: ClassVar[str] = "#8c564b"
     order: ClassVar[float] = 6.0
     k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 8000.0), step=50.0)

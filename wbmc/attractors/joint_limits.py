@@ -64,6 +64,12 @@ class JointLimits(Attractor):
     kind: ClassVar[str] = "jlim"
     label: ClassVar[str] = "JLim: joint-limit repulsion (Eqs. 13-15)"
     short: ClassVar[str] = "JLim"
+    equation: ClassVar[str] = (
+        "tau_i = k_s (Delta - d_i) - k_d qd_i  within Delta of a limit  (Eqs. 13-15)"
+    )
+    summary: ClassVar[str] = (
+        "Pushes a joint back, like a spring with a damper, once it comes within Delta of its limit."
+    )
     color: ClassVar[str] = "#00bfff"
     order: ClassVar[float] = 5.0
     margin: float = param(0.174, lo=0.0, hi=0.5, label="margin Delta", step=0.005)

@@ -28,6 +28,11 @@ class JointMomentum(Attractor):
     kind: ClassVar[str] = "mom_j"
     label: ClassVar[str] = "MomJ: joint momentum (Eq. 8)"
     short: ClassVar[str] = "MomJ"
+    equation: ClassVar[str] = "f = -k M(q) v  (Eq. 8);  tau = P f"
+    summary: ClassVar[str] = (
+        "Brakes every joint in proportion to the inertia it moves: a damper that makes motions "
+        "settle."
+    )
     color: ClassVar[str] = "#2ca02c"
     order: ClassVar[float] = 2.0
     gain: float = param(10.0, lo=0.0, unit="1/s", label="gain k_MJ", slider=(0.0, 50.0), step=0.5)

@@ -57,6 +57,11 @@ class MinEffort(Attractor):
     kind: ClassVar[str] = "min_eff"
     label: ClassVar[str] = "MinEff: minimum effort (Eqs. 4-6)"
     short: ClassVar[str] = "MinEff"
+    equation: ClassVar[str] = "f = -k grad E,  E = tau_GC^T tau_GC  (Eqs. 4-6);  tau = P f"
+    summary: ClassVar[str] = (
+        "Pulls the posture toward the one where gravity costs the motors least: it straightens "
+        "the legs and the trunk."
+    )
     color: ClassVar[str] = "#1f77b4"
     order: ClassVar[float] = 1.0
     reading: MinEffReading = param("gradient", choices=MIN_EFF_READINGS, label="Eq. 6 reading")

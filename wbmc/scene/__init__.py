@@ -7,6 +7,10 @@
 - :mod:`wbmc.scene.loader`: the file format (see its docstring for an example) and
   :func:`load_scene`.
 - :mod:`wbmc.scene.build`: :func:`simulation_from_scene`.
+- :mod:`wbmc.scene.writer`: :func:`scene_text`, a running simulation's settings as a scene
+  file.
+
+Scenes with a ``preset`` label are the preset buttons (:func:`list_presets`).
 
 This package imports neither viser nor rerun.
 """
@@ -25,8 +29,10 @@ from wbmc.scene.events import (
 )
 from wbmc.scene.loader import (
     DEFAULT_SCENE,
+    PRESET_MAX_CHARS,
     SCENES_DIR,
     Scene,
+    list_presets,
     list_scenes,
     load_scene,
     parse_scene,
@@ -41,10 +47,12 @@ from wbmc.scene.schema import (
     default_model_info,
     format_path,
 )
+from wbmc.scene.writer import scene_text
 
 __all__ = [
     "DEFAULT_SCENE",
     "EVENT_TYPES",
+    "PRESET_MAX_CHARS",
     "SCENES_DIR",
     "AttractorConfig",
     "HoldEvent",
@@ -62,11 +70,13 @@ __all__ = [
     "coman_for",
     "default_model_info",
     "format_path",
+    "list_presets",
     "list_scenes",
     "load_scene",
     "parse_scene",
     "parse_scene_text",
     "resolve_scene",
+    "scene_text",
     "simulation_from_scene",
     "site_positions",
 ]

@@ -6,6 +6,7 @@ events (pushes, target moves, weight changes, switches, holds). Example::
 
     name = "bent_knees"
     description = "Paper Sec. III: from bent knees to the minimum-effort stance"
+    preset = "Eq. 17 (Sec. III)"  # optional: a preset button's label, <= 40 characters
     keyframe = "bent_knees"       # one of the model's keyframes
     duration = 6.0                # [s] in (0, 3600]
     wbmc_start = 2.0              # [s]; before it the joint PD (+ gravity comp.) holds all joints
@@ -31,6 +32,9 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     force = [40.0, 0.0, 0.0]      # world [N], |force| <= 500
     duration = 0.1                # [s] in (0, 5]
 
+A scene with a ``preset`` label is one of the playground's preset buttons
+(:func:`list_presets`).
+
 Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 ``scenes/x.toml: attractors.min_eff.gain: must be a finite number >= 0, got nan; allowed:
 [0, inf)``. This module imports neither viser nor rerun.
@@ -38,6 +42,7 @@ Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -102,6 +107,7 @@ class Scene:
 
     Attributes:
         name, description: as in the file.
+        preset: the label of the scene's preset button (None: not a preset).
         keyframe: the start keyframe.
         duration: [s].
         wbmc_start: [s] when the WBMC takes over ``wbmc_joints``: the file's ``wbmc_start``,
@@ -122,6 +128,7 @@ class Scene:
     keyframe: str
     duration: float
     description: str = ""
+    preset: str | None = None
     wbmc_start: float = 0.0
     wbmc_joints: tuple[str, ...] = ()
     effort_limit: float = DEFAULT_EFFORT_LIMIT
@@ -167,6 +174,7 @@ class Scene:
 _TOP_KEYS = (
     "name",
     "description",
+    "preset",
     "keyframe",
     "duration",
     "wbmc_start",
@@ -179,6 +187,25 @@ _TOP_KEYS = (
     "events",
 )
 _REQUIRED = ("name", "keyframe", "duration")
+PRESET_MAX_CHARS = 40  # a preset button's label
+
+
+def _preset(ctx: Ctx, value: Any) -> str:
+    """The ``preset`` label: a non-empty one-line string of at most 40 characters."""
+    allowed = f"a non-empty one-line string of at most {PRESET_MAX_CHARS} characters"
+    if not isinstance(value, str) or not value.strip():
+        raise ctx.fail(("preset",), f"must be a non-empty string, got {show(value)}", allowed)
+    if len(value) > PRESET_MAX_CHARS:
+        raise ctx.fail(
+            ("preset",),
+            f"must be at most {PRESET_MAX_CHARS} characters, got {len(value)}: {show(value)}",
+            allowed,
+        )
+    if any(ord(c) < 0x20 or 0x7F <= ord(c) < 0xA0 or c in "\u2028\u2029" for c in value):
+        raise ctx.fail(
+            ("preset",), f"must be one line without control characters, got {show(value)}", allowed
+        )
+    return value
 
 
 def parse_scene(
@@ -198,6 +225,7 @@ def parse_scene(
 
     name = string(ctx, ("name",), top["name"], allow_empty=False)
     description = string(ctx, ("description",), top.get("description", ""))
+    preset = _preset(ctx, top["preset"]) if "preset" in top else None
     keyframe = name_of(ctx, ("keyframe",), top["keyframe"], info.keyframes, "keyframe")
     duration = Num(0.0, MAX_DURATION_S, lo_open=True, unit="s").check(
         ctx, ("duration",), top["duration"]
@@ -282,6 +310,7 @@ def parse_scene(
         keyframe=keyframe,
         duration=duration,
         description=description,
+        preset=preset,
         wbmc_start=wbmc_start,
         wbmc_joints=wbmc_joints,
         effort_limit=effort_limit,
@@ -326,6 +355,33 @@ def load_scene(path: Path | str, model_info: ModelInfo | None = None) -> Scene:
 def list_scenes(directory: Path | str = SCENES_DIR) -> list[Path]:
     """The ``*.toml`` scene files of ``directory``, sorted by name."""
     return sorted(Path(directory).glob("*.toml"))
+
+
+def _preset_order(label: str, path: Path) -> tuple[int, float, str, str]:
+    """The paper's equations first (``"Eq. 17 ..."`` by number), then the others by file name."""
+    match = re.match(r"Eq\.\s*(\d+(?:\.\d+)?)", label)
+    if match:
+        return (0, float(match.group(1)), path.name, label)
+    return (1, 0.0, path.name, label)
+
+
+def list_presets(directory: Path | str = SCENES_DIR) -> list[tuple[str, Path]]:
+    """The preset scenes of ``directory``: ``(label, path)`` of every scene file with a
+    ``preset`` key, the paper's equations first (``Eq. 17``, ``Eq. 18``, by equation number),
+    then the others by file name. A file that does not load is no preset (it is still in the
+    scene list, where choosing it shows the loader's message): a broken file in the folder
+    never keeps the playground from starting.
+    """
+    found = []
+    for path in list_scenes(directory):
+        try:
+            scene = load_scene(path)
+        except SceneError:
+            continue
+        if scene.preset is not None:
+            found.append((scene.preset, path))
+    found.sort(key=lambda item: _preset_order(*item))
+    return found
 
 
 def resolve_scene(name_or_path: str | Path, directory: Path | str = SCENES_DIR) -> Path:

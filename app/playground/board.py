@@ -1,0 +1,118 @@
+"""The weights board: Eq. 1's weights, every one visible at once, with each attractor's share.
+
+One row per attractor of the running scene (open on load): its enable switch (labelled with
+its name and its share of the attractors' torque right now), a log-scale weight slider whose
+label shows the weight itself (``w 0.10``; the slider's own number box, which would show the
+log10 exponent, is hidden by a page style scoped to these sliders) and a bar of the share in
+the attractor's colour. The controls are made and bound by
+:class:`~app.playground.panels.AttractorPanels`; this module holds the board's looks and its
+live update (:class:`ShareBars`, from snapshots, in the render thread).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from wbmc.attractors import Param, attractor_class
+from wbmc.loop import AttractorView, Snapshot
+from wbmc.teaching import torque_shares
+
+BOARD_TITLE = "Weights (Eq. 1: tau = tau_GC + sum_k w_k tau_k)"
+SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
+BOARD_SITE_NAMES = {"l_wrist": "L", "r_wrist": "R"}  # and the board, short
+SHARE_STEP = 0.01  # a share shown changes by at least this much before the page is updated
+
+
+def site_name(site: str) -> str:
+    return SITE_NAMES.get(site, site)
+
+
+def row_name(view: AttractorView) -> str:
+    """The attractor's short name on the board (per-site attractors: with their site)."""
+    cls = attractor_class(view.kind)
+    short = cls.short or view.kind
+    site = view.values.get("site")
+    return f"{short} {BOARD_SITE_NAMES.get(site, site)}" if cls.per_site and site else short
+
+
+def enable_label(view: AttractorView, share: float | None) -> str:
+    """The enable switch's label: the name, and the share of the torque when known."""
+    name = row_name(view)
+    return name if share is None else f"{name} {100.0 * share:3.0f} %"
+
+
+def weight_label(weight: float) -> str:
+    """The weight slider's label: the weight itself (the slider moves in log10 w)."""
+    return f"w {weight:.3g}"
+
+
+def weight_marks(p: Param) -> tuple[tuple[float, str], ...]:
+    """Decade marks of a log weight slider, labelled with the weights (0.001 ... 10)."""
+    rng = p.gui_range
+    assert rng is not None
+    lo, hi = math.log10(rng[0]), math.log10(rng[1])
+    return tuple((float(e), f"{10.0**e:g}") for e in range(math.ceil(lo), int(hi) + 1))
+
+
+def hide_number_boxes_css(slider_ids: list[str]) -> str:
+    """A page style hiding the number box beside each of these sliders (viser draws a slider
+    as ``<Slider id=uuid>`` followed by its number box in one row)."""
+    rules = ",".join(f'[id="{uid}"] ~ *' for uid in slider_ids)
+    return f"<style>{rules} {{ display: none !important; }}</style>" if rules else ""
+
+
+def rgb(color: str) -> tuple[int, int, int]:
+    """``"#rrggbb"`` -> (r, g, b)."""
+    return (int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16))
+
+
+class ShareBars:
+    """Keeps the board's share bars, switch labels and weight labels in step with the
+    snapshots (render thread only); writes a control only when what it shows changed."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, tuple[Any, Any, Any]] = {}  # name -> (switch, slider, bar)
+        self._shown: dict[str, tuple[float, float]] = {}  # name -> (share, weight) on the page
+
+    def set_rows(self, rows: dict[str, tuple[Any, Any, Any]]) -> None:
+        self.rows = rows
+        self._shown = {}
+
+    def update(self, snap: Snapshot) -> None:
+        names = [n for n in self.rows if snap.last is None or n in snap.last.tau_attractors]
+        if snap.last is not None and names:
+            shares = torque_shares(snap.last.tau_attractors, names)
+        else:
+            shares = np.zeros(len(names))
+        for name, share in zip(names, shares, strict=True):
+            view = snap.attractor(name)
+            if view is None:
+                continue
+            switch, slider, bar = self.rows[name]
+            weight = float(view.values["weight"])
+            old_share, old_weight = self._shown.get(name, (math.nan, math.nan))
+            if not abs(share - old_share) < SHARE_STEP:
+                bar.value = float(100.0 * share)
+                switch.label = enable_label(view, float(share))
+            if weight != old_weight:
+                slider.label = weight_label(weight)
+            self._shown[name] = (
+                float(share) if not abs(share - old_share) < SHARE_STEP else old_share,
+                weight,
+            )
+
+
+__all__ = [
+    "BOARD_TITLE",
+    "ShareBars",
+    "enable_label",
+    "hide_number_boxes_css",
+    "rgb",
+    "row_name",
+    "site_name",
+    "weight_label",
+    "weight_marks",
+]
