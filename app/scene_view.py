@@ -498,6 +498,9 @@ class Overlays:
         return node
 
 
+SHADOW_OPACITY = 0.35  # of the floor's received shadows
+
+
 @dataclass
 class Stage:
     """Handles of the static scene: floor grid and lights."""
@@ -547,7 +550,7 @@ def setup_stage(
         section_thickness=1.0,
         plane_color=(228, 229, 232),
         plane_opacity=1.0,
-        shadow_opacity=0.35 if shadows else 0.0,
+        shadow_opacity=SHADOW_OPACITY if shadows else 0.0,
         fade_distance=3.0 * floor_size,
         position=(0.0, 0.0, -0.0005),
     )

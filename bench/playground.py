@@ -15,8 +15,13 @@ for good, so ``1 - rtf_overall`` is about ``dropped_fraction``), and the CPU use
 this process, per child process (Chromium, the rerun server) and by everything else on the
 machine. ``--max-lag`` and ``--switch-interval`` try two remedies without editing the app.
 
+With the page, the teaching views run as a user would see them (torque rings in the
+"dominant" mode, contact arrows, the joint plot, MinEff's projection bars): their update rates
+are counted in the render thread (``*_per_s``) and, for the projection bars, in the page itself
+(``page_projection_updates_per_s``, a MutationObserver).
+
     python bench/playground.py [--seconds 30] [--no-browser] [--no-rerun] [--rerun-page]
-        [--max-lag S] [--switch-interval S] [--json]
+        [--no-teaching] [--no-shadows] [--max-lag S] [--switch-interval S] [--json]
 
 ``--json`` prints one JSON object as the last line.
 """
@@ -254,6 +259,36 @@ def browser_pages(app: Playground, rerun_page: bool, width: int, height: int) ->
         yield page
 
 
+def watch_projection(app: Playground, page: Any) -> None:
+    """Show MinEff's projection bars (as a user choosing it would) and count, in the page, how
+    often their SVG changes (a MutationObserver on its container): the teaching views' update
+    rate as the browser sees it."""
+    app.gui_projection_of.value = "min_eff"
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('svg')].some("
+        "s => s.textContent.includes('requested w S f'))",
+        timeout=60_000,
+    )
+    page.evaluate(
+        """() => {
+        const svg = [...document.querySelectorAll('svg')].find(
+            s => s.textContent.includes('requested w S f'));
+        window.__wbmcUpdates = 0;
+        new MutationObserver(() => { window.__wbmcUpdates += 1; }).observe(
+            svg.parentElement, {childList: true, subtree: true, characterData: true});
+    }"""
+    )
+
+
+def page_updates(page: Any) -> int:
+    return int(page.evaluate("() => window.__wbmcUpdates || 0"))
+
+
+def page_frames(page: Any) -> int:
+    """Frames the page drew (requestAnimationFrame callbacks) so far."""
+    return int(page.evaluate("() => window.__wbmcFrames || 0"))
+
+
 def sample(app: Playground, seconds: float) -> list[Sample]:
     """Snapshot every :data:`SAMPLE_PERIOD_S` for ``seconds``."""
     out: list[Sample] = []
@@ -304,8 +339,16 @@ def main(argv: list[str] | None = None) -> int:
         "--rerun-page", action="store_true", help="also open the Rerun web viewer in a tab"
     )
     parser.add_argument("--warmup", type=float, default=3.0, help="before sampling [s]")
-    parser.add_argument("--width", type=int, default=1280)
-    parser.add_argument("--height", type=int, default=800)
+    parser.add_argument("--width", type=int, default=1400)
+    parser.add_argument("--height", type=int, default=900)
+    parser.add_argument(
+        "--no-shadows", action="store_true", help="switch the page's shadows off (its checkbox)"
+    )
+    parser.add_argument(
+        "--no-teaching",
+        action="store_true",
+        help="leave the projection bars off (they are on by default, counted in the page)",
+    )
     parser.add_argument(
         "--max-lag",
         type=float,
@@ -359,17 +402,42 @@ def main(argv: list[str] | None = None) -> int:
         t_start = time.perf_counter()
         app.start()
         stack.callback(app.stop)
+        page = None
         if variant["browser"]:
-            stack.enter_context(browser_pages(app, variant["rerun_page"], args.width, args.height))
+            page = stack.enter_context(
+                browser_pages(app, variant["rerun_page"], args.width, args.height)
+            )
             print(f"page drawn after {time.perf_counter() - t_start:.1f} s", flush=True)
+            if not args.no_teaching:
+                watch_projection(app, page)
+            if args.no_shadows:
+                app.gui_shadows.value = False  # as the page's checkbox does
+            page.evaluate(
+                "() => { window.__wbmcFrames = 0; const f = () => { window.__wbmcFrames += 1;"
+                " requestAnimationFrame(f); }; requestAnimationFrame(f); }"
+            )
         profile = LoopProfile(app.loop)
         time.sleep(args.warmup)
         meter.start()
         profile.start()
+        counts0 = dict(app.renderer.updates)
+        serial0 = app.loop.snapshot().serial
+        page0 = page_updates(page) if page is not None and not args.no_teaching else 0
+        frames0 = page_frames(page) if page is not None else 0
+        wall0 = time.perf_counter()
         load0 = os.getloadavg()[0]
         samples = sample(app, args.seconds)
         parts = profile.stop()
         cpu = meter.stop()
+        wall = time.perf_counter() - wall0
+        rates = {
+            f"{k}_per_s": (v - counts0.get(k, 0)) / wall for k, v in app.renderer.updates.items()
+        }
+        rates["snapshots_per_s"] = (app.loop.snapshot().serial - serial0) / wall
+        if page is not None and not args.no_teaching:
+            rates["page_projection_updates_per_s"] = (page_updates(page) - page0) / wall
+        if page is not None:
+            rates["page_frames_per_s"] = (page_frames(page) - frames0) / wall
         load1 = os.getloadavg()[0]
         status = app.loop.snapshot().status
 
@@ -377,6 +445,7 @@ def main(argv: list[str] | None = None) -> int:
     for s in samples:
         print(f"{s.wall:8.1f} {s.sim_time:9.2f} {s.rtf:6.3f} {s.tick_us:9.0f} {s.step_us:9.0f}")
     fig = summarize(samples, base)
+    fig.update(rates)
     print("\nsummary")
     width = max(len(k) for k in fig)
     for k, v in fig.items():

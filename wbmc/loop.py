@@ -48,7 +48,7 @@ log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
-PROJECTION_PERIOD_S = 0.1  # [s] wall time between two projection views (Python, ~0.3 ms)
+PROJECTION_PERIOD_S = 0.03  # [s] wall time between two projection views (Python, ~0.3 ms)
 Request = Callable[[Simulation], object]
 
 

@@ -31,7 +31,7 @@ from app.playground.explain import WHAT_AM_I_SEEING
 from app.playground.panels import DETAILS_FOLDER, AttractorPanels, GuiSync
 from app.playground.render import CLICK_MODES, TORQUE_MODES, Gizmos, Renderer
 from app.playground.security import check_port_free, serve_viser
-from app.scene_view import Overlays, RobotView, setup_stage
+from app.scene_view import SHADOW_OPACITY, Overlays, RobotView, setup_stage
 from wbmc.attractors import site_class
 from wbmc.loop import SPEED_RANGE, SimLoop, Snapshot, attractor_views
 from wbmc.scene import SCENES_DIR, list_presets, load_scene, resolve_scene, simulation_from_scene
@@ -40,7 +40,7 @@ from wbmc.sim import Simulation, StepResult
 log = logging.getLogger(__name__)
 
 RerunMode = Literal["embedded", "external", "off"]
-PLOT_PERIOD_S = 0.05  # [s] the in-page plots and bars update at 20 Hz
+PLOT_PERIOD_S = 0.045  # [s] the in-page plots and bars: every other 40 Hz frame (20 Hz)
 
 
 @dataclass
@@ -94,7 +94,7 @@ class Playground:
         self._start_rerun()
         self.server = serve_viser(self.cfg.host, self.cfg.port, self.cfg.allowed_origins)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
-        setup_stage(self.server)
+        self.stage = setup_stage(self.server)
         self.robot = RobotView(self.server, self._robot_model)
         self.overlays = Overlays(self.server)
         self._build_gui()
@@ -249,6 +249,11 @@ class Playground:
         uploaded = handle.value
         self.commands.load_scene_file(uploaded.name, uploaded.content)
 
+    def _on_shadows(self, on: Any) -> None:
+        on = bool(on)
+        self.stage.sun.cast_shadow = on
+        self.stage.floor.shadow_opacity = SHADOW_OPACITY if on else 0.0
+
     def _on_speed(self, value: Any) -> None:
         if not self.commands.set_speed(value):
             speed = self.loop.snapshot().speed
@@ -343,6 +348,7 @@ class Playground:
                     {"label": "|h_ang|", "stroke": "#ff7f0e"},
                 ),
                 title="effort and momenta (last 10 s)",
+                scales={"x": {"time": False}},  # sim time [s], not a date
                 aspect=1.6,
                 order=100.0,
             )
@@ -383,6 +389,10 @@ class Playground:
         with gui.add_folder("Overlays"):
             self.renderer.show_overlays = gui.add_checkbox("CoM, support polygon, CoP", True)
             self.renderer.show_contacts = gui.add_checkbox("contact points", True)
+            self.gui_shadows = gui.add_checkbox(
+                "shadows", True, hint="off: about twice the frame rate in a browser without a GPU"
+            )
+            self.sync.on_update(self.gui_shadows, self._on_shadows)
         with gui.add_folder("Rerun: the full history", expand_by_default=False):
             if self.rerun_urls is not None:
                 gui.add_markdown(
@@ -403,10 +413,14 @@ class Playground:
 
     # ------------------------------------------------------------------ the render thread
     def _render(self) -> None:
+        """The render thread: frames on a fixed schedule of ``render_hz`` (deadlines, so the
+        views drawn every other frame really update at half of it)."""
         period = 1.0 / self.cfg.render_hz
         last_plot = 0.0
+        next_frame = time.perf_counter()
         while not self._stop.is_set():
             t0 = time.perf_counter()
+            next_frame += period
             try:
                 self._deliver_notices()
                 self._deliver_downloads()
@@ -422,7 +436,10 @@ class Playground:
                         last_plot = t0
             except Exception as exc:  # the page must keep updating
                 log.exception("render: %s", exc)
-            time.sleep(max(0.0, period - (time.perf_counter() - t0)))
+            delay = next_frame - time.perf_counter()
+            if delay < -period:  # fell behind (a slow frame): start the schedule again
+                next_frame = time.perf_counter()
+            time.sleep(max(0.0, delay))
 
     def _after_reset(self, snap: Snapshot) -> None:
         """A reset or a scene switch: rebuild the panels and gizmos when the attractor set

@@ -41,7 +41,7 @@ def row_name(view: AttractorView) -> str:
 def enable_label(view: AttractorView, share: float | None) -> str:
     """The enable switch's label: the name, and the share of the torque when known."""
     name = row_name(view)
-    return name if share is None else f"{name} {100.0 * share:3.0f} %"
+    return name if share is None else f"{name} {100.0 * share:.0f}%"
 
 
 def weight_label(weight: float) -> str:

@@ -12,7 +12,7 @@ import html
 import re
 import threading
 import time
-from collections import deque
+from collections import Counter, deque
 from typing import Any
 
 import numpy as np
@@ -38,7 +38,9 @@ CLICK_MODES = ("pushes the link", "plots its joint", "nothing")
 TORQUE_MODES = ("off", "total", "GC", "dominant")  # and each attractor, per scene
 RING_FULL_TURN_NM = 20.0  # [N m] a torque ring's full turn
 RING_RADIUS_M = 0.085  # [m] (outside the limbs, ~0.04 m thick)
-RING_PERIOD_S = 0.05  # [s] the rings and contact arrows are redrawn at 20 Hz
+RING_OFFSET_M = 0.06  # [m] along the joint axis, out of the limb (the ring stays in a plane of
+# the joint's rotation)
+RING_PERIOD_S = 0.045  # [s] the rings and contact arrows: every other 40 Hz frame (20 Hz)
 CONTACT_M_PER_N = 0.0015  # [m/N] contact-force arrow length
 CONTACT_OFFSET_M = 0.1  # [m] each sole's arrow stands this far outside its foot (else hidden
 # in the leg), joined to its centre of pressure by a line on the floor
@@ -198,6 +200,7 @@ class Renderer:
         self.show_overlays: Any = None
         self.show_contacts: Any = None
         self.history = TorqueHistory()
+        self.updates: Counter[str] = Counter()  # what was sent to the page, for benchmarks
         self._teaching = False
         self._last_rings = 0.0
         self._selected_body: str | None = None
@@ -226,7 +229,7 @@ class Renderer:
         self.torque_mode, self.contact_forces, self.legend = torque_mode, contact_forces, legend
         self.plots_folder, self.joint, self.loop = plots_folder, joint, loop
         self.projection_of, self.projection = projection_of, projection
-        self.torque_view = TorqueView(self.server, thickness=0.007, arrow_thickness=0.01)
+        self.torque_view = TorqueView(self.server, thickness=0.011, arrow_thickness=0.012)
         self.joint_ids = np.array([model.joint(n).id for n in joint_names])
         index = {n: i for i, n in enumerate(joint_names)}
         self.body_joint: dict[str, str] = {}  # body -> the joint that turns it
@@ -273,6 +276,7 @@ class Renderer:
                 data=tuple(np.zeros(2) for _ in series),
                 series=tuple(series),
                 title=f"{self.joint.value}: torque contributions [N m] (last 10 s)",
+                scales={"x": {"time": False}},  # sim time [s], not a date
                 aspect=1.4,
                 order=50.0,
             )
@@ -334,12 +338,16 @@ class Renderer:
                 what = f"{html.escape(mode)}'s weighted torque"
             colors = np.tile(np.array(hex_to_rgb(color)), (len(tau), 1))
             legend = f'<span style="color:{color}">&#9632;</span> {what}'
-        anchors = snap.joint_anchor[self.joint_ids]
         axes = snap.joint_axis[self.joint_ids]
+        anchors = snap.joint_anchor[self.joint_ids]
+        if snap.overlay is not None:  # each ring beside its limb, on the side away from the CoM
+            side = np.einsum("ij,ij->i", anchors - snap.overlay.com_world, axes)
+            anchors = anchors + (np.where(side < -0.01, -1.0, 1.0) * RING_OFFSET_M)[:, None] * axes
         segments, joint = torque_arcs(
             anchors, axes, np.asarray(tau), tau_full_circle=RING_FULL_TURN_NM, radius=RING_RADIUS_M
         )
         self.torque_view.draw(segments, colors[joint].astype(np.uint8))
+        self.updates["rings"] += 1
         content = (
             f'<div style="font-size:0.75em">{legend}<br>a full turn = {RING_FULL_TURN_NM:g} N m; '
             "the arrow shows the sense (right-hand rule)</div>"
@@ -369,6 +377,7 @@ class Renderer:
             segments.append(np.array([[cop, base]]))
             segments.append(arrow_segments(base[None], force[None] * CONTACT_M_PER_N))
         self.torque_view.draw_arrows(np.concatenate(segments), (220, 30, 30))
+        self.updates["contact_arrows"] += 1
 
     def update_plots(self, snap: Snapshot) -> None:
         """The measures plot, the chosen joint's contributions and the projection bars."""
@@ -381,6 +390,7 @@ class Renderer:
             self.joint_plot.title = f"{joint}: torque contributions [N m] (last 10 s)"
         if len(self.history) >= 2 and joint in self.joint_names:
             self.joint_plot.data = self.history.series(self.joint_names.index(joint))
+            self.updates["joint_plot"] += 1
         view = snap.projection
         name = self.projection_of.value
         if view is None or view.name != name:
@@ -392,6 +402,7 @@ class Renderer:
             )
         if self.projection.content != content:
             self.projection.content = content
+            self.updates["projection"] += 1
 
     def draw(self, snap: Snapshot) -> None:
         with self.server.atomic():
