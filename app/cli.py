@@ -130,6 +130,21 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         return _internal_error("playground", exc, None)
 
 
+def _cmd_figure(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"wbmc figure: error: --out {out} is a file, not a directory", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        from app.fig4 import write_fig4
+
+        write_fig4(out)
+    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
+        return _internal_error("figure", exc, out if out.is_dir() else None)
+    print(f"wrote {out / 'fig4.png'} and {out / 'fig4.json'}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="wbmc",
@@ -156,6 +171,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    figure = sub.add_parser("figure", help="draw one of the paper's figures (fig4)")
+    figure.add_argument("which", choices=("fig4",), help="fig4: MinEff on the 1-link robot")
+    figure.add_argument("--out", required=True, help="output directory")
+    figure.set_defaults(func=_cmd_figure)
 
     pg = sub.add_parser(
         "playground", help="start the browser playground (viser + Rerun)", parents=[tick]

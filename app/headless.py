@@ -43,10 +43,11 @@ def prepare_out_dir(out_dir: Path) -> Path:
 
 def focus_joint(scene: Scene, joint_names: tuple[str, ...]) -> str:
     """The joint a run's figure studies: the right knee, or the first joint under WBMC when
-    the WBMC drives only part of the body (the waist in the paper's robot test)."""
+    the WBMC drives only part of the body (the waist in the paper's robot test); on a robot
+    without a right knee, its first joint."""
     if len(scene.wbmc_joints) < len(joint_names) and scene.wbmc_joints:
         return "WaistSag" if "WaistSag" in scene.wbmc_joints else scene.wbmc_joints[0]
-    return "RKneeSag"
+    return "RKneeSag" if "RKneeSag" in joint_names else joint_names[0]
 
 
 def run_metrics(

@@ -196,7 +196,11 @@ def test_every_scene_loads(path: Path) -> None:
     assert all(0.0 <= e.t < scene.duration for e in scene.events)
     assert [e.t for e in scene.events] == sorted(e.t for e in scene.events)
     attractors = scene.build_attractors()
-    assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
+    if scene.model is None:  # COMAN: every attractor, both hands
+        assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
+    else:  # another robot: the attractors its sites allow (no soles: no foot landing)
+        assert [a.name for a in attractors][: len(FIVE)] == list(FIVE)
+        assert "foot_land" not in {a.name for a in attractors}
     assert tuple(a.name for a in attractors) == scene.attractor_names
 
 

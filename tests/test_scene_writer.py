@@ -145,7 +145,10 @@ def test_every_scene_round_trips_unchanged(path: Path) -> None:
     assert_same_attractors(sim, simulation_from_scene(scene))
 
 
-@pytest.mark.parametrize("path", list_scenes(), ids=lambda p: p.stem)
+COMAN_SCENES = [p for p in list_scenes() if load_scene(p).model is None]  # (COMAN's names)
+
+
+@pytest.mark.parametrize("path", COMAN_SCENES, ids=lambda p: p.stem)
 def test_every_scene_round_trips_changed_values(path: Path) -> None:
     sim = simulation_from_scene(path)
     modify(sim)
@@ -160,6 +163,19 @@ def test_every_scene_round_trips_changed_values(path: Path) -> None:
     assert tuple(rebuilt.attractor("ee_r_wrist").target) == (0.1 + 0.2, -1 / 7, 0.8)
     assert rebuilt.attractor("jlim").margins == {"LKneeSag": 0.123456789012345678}
     assert not rebuilt.attractor("mom_j").enabled
+
+
+def test_another_robots_scene_keeps_its_model() -> None:
+    """A scene of another robot than COMAN writes its ``model`` (repository-relative) and
+    loads back onto that robot."""
+    sim = simulation_from_scene(SCENES_DIR / "one_link.toml")
+    sim.attractor("min_eff").gain = 0.1 + 0.2
+    text = scene_text(sim, name="variant")
+    assert 'model = "assets/one_link/one_link.xml"' in text
+    rebuilt = simulation_from_scene(parse_scene_text(text, "<written>"))
+    assert rebuilt.coman.joint_names == ("shoulder",)
+    assert rebuilt.attractor("min_eff").gain == 0.30000000000000004
+    assert_same_attractors(sim, rebuilt)
 
 
 def test_every_feature_round_trips() -> None:

@@ -259,12 +259,13 @@ class CompiledTick:
             raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
         self.robot = CompiledRobot(coman)
         self.cpp = self.robot.build()
-        self.cpp.set_mujoco_map(
-            [int(i) for i in coman.mj_qpos_idx],
-            [int(i) for i in coman.mj_dof_idx],
-            coman.mj.nq,
-            coman.mj.nv,
-        )
+        if coman.floating:  # (a fixed base's state is converted in Python: no free joint)
+            self.cpp.set_mujoco_map(
+                [int(i) for i in coman.mj_qpos_idx],
+                [int(i) for i in coman.mj_dof_idx],
+                coman.mj.nq,
+                coman.mj.nv,
+            )
         nq, nv = coman.pin.nq, coman.nv
         self._state_size = nq + nv + 9 + nv * nv
         self.kinds = set(compiled_kinds())

@@ -134,3 +134,35 @@ _NO_POINTS = np.zeros((0, 3))
 _NO_POINTS.setflags(write=False)
 _NO_FEET = np.zeros(0, dtype=int)
 _NO_FEET.setflags(write=False)
+
+
+class FixedBaseContacts:
+    """A fixed-base robot's contacts: its base, always (the permanent 6D contact of
+    :func:`wbmc.model.load_robot`); the same interface as :class:`SoleContacts`."""
+
+    def __init__(self, sites: tuple[str, ...]) -> None:
+        self.sites = tuple(sites)
+
+    def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
+        return self.sites
+
+    def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
+        return self.sites
+
+    def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        return self.sites, self.sites
+
+    def forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        return _NO_POINTS, _NO_POINTS
+
+    def foot_forces(
+        self, model: mujoco.MjModel, data: mujoco.MjData
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _NO_POINTS, _NO_POINTS, _NO_FEET
+
+
+def contact_estimator(robot: object, model: mujoco.MjModel) -> SoleContacts | FixedBaseContacts:
+    """The contact estimator of a robot: its soles' (COMAN), or its fixed base."""
+    if not getattr(robot, "floating", True):
+        return FixedBaseContacts(robot.contact_sites)  # type: ignore[attr-defined]
+    return SoleContacts(model)

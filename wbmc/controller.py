@@ -237,7 +237,7 @@ class WbmcController:
     ) -> ControlOutput:
         """The tick from MuJoCo's ``qpos``, ``qvel`` (converted in C++ by the compiled tick,
         by :meth:`Coman.q_from_mj` / :meth:`Coman.v_from_mj` by the Python one)."""
-        if self.compiled is None:
+        if self.compiled is None or not self.robot.floating:  # (C++ converts a free base only)
             q, v = self.robot.q_from_mj(qpos), self.robot.v_from_mj(qpos, qvel)
             return self._tick(q, v, False, contacts, t, touching)
         return self._tick(qpos, qvel, True, contacts, t, touching)

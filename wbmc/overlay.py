@@ -54,17 +54,24 @@ class _ModelFacts:
 _FACTS: dict[int, tuple[mujoco.MjModel, _ModelFacts]] = {}
 
 
+def _has_body(model: mujoco.MjModel, name: str) -> bool:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
+
+
 def _facts(model: mujoco.MjModel) -> _ModelFacts:
     found = _FACTS.get(id(model))
     if found is not None and found[0] is model:
         return found[1]
     corners, ids = {}, {}
+    names = {model.geom(i).name for i in range(model.ngeom)}
     for g in FOOT_GEOMS:
+        if g not in names:  # a robot without COMAN's soles (a fixed base): no polygon
+            continue
         hx, hy, hz = model.geom(g).size
         corners[g] = np.array([[hx, hy, -hz], [-hx, hy, -hz], [-hx, -hy, -hz], [hx, -hy, -hz]])
         ids[g] = model.geom(g).id
     facts = _ModelFacts(
-        root=model.body(ROOT_BODY).id,
+        root=model.body(ROOT_BODY).id if _has_body(model, ROOT_BODY) else 0,
         site_names=tuple(model.site(i).name for i in range(model.nsite)),
         sole_corners_local=corners,
         foot_geom_ids=ids,
@@ -103,7 +110,7 @@ def overlay_data(
     corners = []
     geom_xmat, geom_xpos = data.geom_xmat, data.geom_xpos
     for g, s in zip(FOOT_GEOMS, SOLE_SITES, strict=True):
-        if s in contacts:
+        if s in contacts and g in facts.foot_geom_ids:
             gid = facts.foot_geom_ids[g]
             rot = geom_xmat[gid].reshape(3, 3)
             corners.append(geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)

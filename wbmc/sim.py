@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors.base import Attractor
-from wbmc.contacts import SoleContacts
+from wbmc.contacts import contact_estimator
 from wbmc.controller import ControlOutput, Hold, HoldGains, WbmcController
 from wbmc.gravity import GcMethod
 from wbmc.model import Coman
@@ -135,7 +135,7 @@ class Simulation:
             hold=hold or HoldGains(),
             gc_method=gc_method,
         )
-        self.contacts = SoleContacts(self.model)
+        self.contacts = contact_estimator(coman, self.model)
         self.attractor_factory = attractor_factory
         self.events = sorted(events, key=lambda e: e.t)
         self.pending: list[TimedEvent] = []
@@ -289,6 +289,16 @@ class Simulation:
             views = self._health_views = (d, d.warning.number, d.qpos, d.qvel)
         return views
 
+    def _check_fixed_base(self, t: float, vv: float, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        if vv <= 1e6 and _finite(qpos):
+            return
+        if not (_finite(qvel) and _finite(qpos)):
+            why = "non-finite"
+        else:
+            why = "|qvel| > 1e3"
+        message = f"simulation diverged at t = {t:.3f} s ({why})"
+        self.status = SimStatus(diverged=True, message=message)
+
     def check_health(self) -> None:
         """Fall and divergence detection, however a divergence shows: a non-finite or huge
         state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
@@ -316,6 +326,9 @@ class Simulation:
             return
         self._last_time = t
         vv = float(qvel @ qvel)  # nan if any is; <= 1e6 means every |qvel| <= 1e3
+        if not self.coman.floating:  # a fixed base: no fall, only a divergence
+            self._check_fixed_base(t, vv, qpos, qvel)
+            return
         z, w, x, y, zq = qpos[2:7].tolist()
         if not (vv <= 1e6 and math.isfinite(z + w + x + y + zq)):
             qvel_max = float(np.abs(qvel).max())
@@ -339,16 +352,25 @@ class Simulation:
             )
 
 
-def default_attractors() -> list[Attractor]:
+def _finite(x: np.ndarray) -> bool:
+    return bool(np.isfinite(x).all())
+
+
+def default_attractors(robot: Coman | None = None) -> list[Attractor]:
     """Every registered attractor with its defaults, one end effector per hand (off): Eq. 17's
-    attractors (Sec. III gains) and foot landing, in registry order."""
+    attractors (Sec. III gains) and foot landing, in registry order. With ``robot``, only the
+    attractors its model has the sites for (no foot landing without soles), an end effector
+    per hand it has."""
     from wbmc.attractors import attractor_classes
     from wbmc.model import HAND_SITES
 
+    sites = HAND_SITES if robot is None else robot.hand_sites
     out: list[Attractor] = []
     for cls in attractor_classes():
+        if robot is not None and not set(cls.requires_sites) <= set(robot.sites):
+            continue
         if cls.per_site:
-            out += [cls(site=site) for site in HAND_SITES]  # type: ignore[call-arg]
+            out += [cls(site=site) for site in sites]  # type: ignore[call-arg]
         else:
             out.append(cls())
     return out

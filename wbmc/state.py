@@ -28,7 +28,7 @@ class Workspace:
             f.name: i for i, f in enumerate(coman.pin.frames) if f.type == pin.FrameType.OP_FRAME
         }
         self.lower_idx = np.tril_indices(coman.nv, -1)
-        for name in SOLE_SITES:
+        for name in coman.contact_sites:
             if name not in self.frame_ids:
                 raise ValueError(f"model has no frame {name!r}")
 

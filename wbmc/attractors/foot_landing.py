@@ -46,6 +46,7 @@ class FootLanding(Attractor):
     kind: ClassVar[str] = "foot_land"
     label: ClassVar[str] = "FootLanding: a lifted sole back to its place"
     short: ClassVar[str] = "FootLanding"
+    requires_sites: ClassVar[tuple[str, ...]] = SOLE_SITES
     equation: ClassVar[str] = (
         "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
     )

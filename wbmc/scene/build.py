@@ -9,15 +9,20 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors import Attractor
-from wbmc.model import HAND_SITES, Coman, load_coman
+from wbmc.model import COMAN_XML, HAND_SITES, Coman, load_robot
 from wbmc.scene.loader import Scene, load_scene
 from wbmc.sim import Simulation
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=8)
+def robot_for(xml_path: Path, effort_limit: float) -> Coman:
+    """A robot with a given effort limit, loaded once per file and limit."""
+    return load_robot(xml_path, effort_limit=effort_limit)
+
+
 def coman_for(effort_limit: float) -> Coman:
-    """The model with a given effort limit, loaded once per limit."""
-    return load_coman(effort_limit=effort_limit)
+    """COMAN with a given effort limit, loaded once per limit."""
+    return robot_for(COMAN_XML, effort_limit)
 
 
 def site_positions(coman: Coman, keyframe: str, sites=HAND_SITES) -> dict[str, np.ndarray]:
@@ -32,7 +37,7 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
     """Build the simulation a scene describes (loading the file if given a path)."""
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    coman = coman_for(float(scene.effort_limit))
+    coman = robot_for(scene.model or COMAN_XML, float(scene.effort_limit))
     targets = site_positions(coman, scene.keyframe, tuple(scene.end_effectors))
 
     def attractors() -> list[Attractor]:

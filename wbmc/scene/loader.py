@@ -6,6 +6,8 @@ events (pushes, target moves, weight changes, switches, holds). Example::
 
     name = "bent_knees"
     description = "Paper Sec. III: from bent knees to the minimum-effort stance"
+    model = "assets/coman/coman.xml"  # optional: any MJCF robot (repository-relative or next
+                                      # to the scene file); a fixed base needs no contacts
     preset = "Eq. 17 (Sec. III)"  # optional: a preset button's label, <= 40 characters
     keyframe = "bent_knees"       # one of the model's keyframes
     duration = 6.0                # [s] in (0, 3600]
@@ -70,6 +72,7 @@ from wbmc.scene.schema import (
     choices,
     default_model_info,
     joint_list,
+    model_info_for,
     name_of,
     show,
     string,
@@ -122,6 +125,7 @@ class Scene:
         events: sorted by t (file order among equal t).
         path: the file it came from (None for in-memory data); source: the name in errors.
         model_joints: every actuated joint of the model it was checked against.
+        model: the robot's MJCF file (None: the project's COMAN).
     """
 
     name: str
@@ -138,6 +142,7 @@ class Scene:
     end_effectors: dict[str, AttractorConfig] = field(default_factory=dict)
     events: tuple[SceneEvent, ...] = ()
     path: Path | None = None
+    model: Path | None = None
     source: str = "<scene>"
     model_joints: tuple[str, ...] = ()
 
@@ -174,6 +179,7 @@ class Scene:
 _TOP_KEYS = (
     "name",
     "description",
+    "model",
     "preset",
     "keyframe",
     "duration",
@@ -219,6 +225,10 @@ def parse_scene(
     Raises:
         SceneError: on anything invalid, naming ``source`` and the dotted field.
     """
+    model_path = None
+    if isinstance(data, dict) and "model" in data:
+        model_path = _model_path(Ctx(source, default_model_info()), data["model"], path)
+        model_info = model_info_for(model_path)
     ctx = Ctx(source, model_info or default_model_info())
     info = ctx.info
     top = table(ctx, (), data, _TOP_KEYS, required=_REQUIRED)
@@ -260,7 +270,9 @@ def parse_scene(
         kd=Num(0.0, unit="N m s/rad").check(ctx, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
     )
 
-    scene_kinds = kinds()
+    scene_kinds = tuple(  # the attractors the model has the sites for (no soles: no landing)
+        k for k in kinds() if set(attractor_class(k).requires_sites) <= set(info.sites)
+    )
     att_table = table(
         ctx, ("attractors",), top.get("attractors", {}), scene_kinds, what="attractor"
     )
@@ -322,6 +334,25 @@ def parse_scene(
         path=path,
         source=source,
         model_joints=info.joints,
+        model=model_path,
+    )
+
+
+def _model_path(ctx: Ctx, value: Any, scene_path: Path | None) -> Path:
+    """The ``model`` field: an MJCF file, relative to the repository or to the scene's folder."""
+    text = string(ctx, ("model",), value, allow_empty=False)
+    candidates = [REPO_ROOT / text]
+    if scene_path is not None:
+        candidates.insert(0, Path(scene_path).parent / text)
+    if Path(text).is_absolute():
+        candidates = [Path(text)]
+    for candidate in candidates:
+        if candidate.is_file() and candidate.suffix == ".xml":
+            return candidate.resolve()
+    raise ctx.fail(
+        ("model",),
+        f"no MJCF file {text!r} (looked in {', '.join(str(c.parent) for c in candidates)})",
+        "the path of an .xml MJCF file, relative to the repository or the scene file",
     )
 
 

@@ -4,6 +4,7 @@ each attractor's table generated from its class's parameter metadata
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import numbers
@@ -12,6 +13,7 @@ import reprlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -103,14 +105,16 @@ class ModelInfo:
     joints: tuple[str, ...]
     bodies: tuple[str, ...]
     sites: tuple[str, ...]
+    contacts: tuple[str, ...] = SOLE_SITES  # the supports' sites (a fixed base: its base)
 
     @classmethod
-    def from_mujoco(cls, model: Any) -> ModelInfo:
+    def from_mujoco(cls, model: Any, contacts: tuple[str, ...] = SOLE_SITES) -> ModelInfo:
         """Names from a ``mujoco.MjModel``."""
         import mujoco
 
         hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         return cls(
+            contacts=contacts,
             keyframes=tuple(model.key(i).name for i in range(model.nkey)),
             joints=tuple(
                 model.joint(i).name for i in range(model.njnt) if int(model.jnt_type[i]) in hinge
@@ -121,8 +125,24 @@ class ModelInfo:
 
     @property
     def ee_sites(self) -> tuple[str, ...]:
-        """Sites that may carry an end effector: every site but the soles (the contacts)."""
-        return tuple(s for s in self.sites if s not in SOLE_SITES)
+        """Sites that may carry an end effector: every site but the contacts."""
+        return tuple(s for s in self.sites if s not in self.contacts and s not in SOLE_SITES)
+
+
+@lru_cache(maxsize=16)
+def model_info_for(xml_path: Path) -> ModelInfo:
+    """Names of any MJCF robot (loaded once per file); its contacts as
+    :func:`wbmc.model.load_robot` sets them."""
+    from wbmc.model import BASE_SITE, load_mujoco
+
+    model = load_mujoco(xml_path)
+    import mujoco
+
+    floating = bool(model.njnt) and int(model.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+    info = ModelInfo.from_mujoco(model, SOLE_SITES if floating else (BASE_SITE,))
+    if not floating:  # the base contact is pinocchio's frame, not a MuJoCo site
+        info = dataclasses.replace(info, sites=tuple(s for s in info.sites if s != BASE_SITE))
+    return info
 
 
 @lru_cache(maxsize=1)

@@ -16,13 +16,14 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import fields
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from wbmc.attractors import Attractor, Param, kinds
 from wbmc.controller import HoldGains
-from wbmc.model import DEFAULT_EFFORT_LIMIT
+from wbmc.model import DEFAULT_EFFORT_LIMIT, REPO_ROOT
 from wbmc.scene.events import SceneEvent
 
 if TYPE_CHECKING:
@@ -233,6 +234,13 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
     lines.append("# Written by wbmc.scene.scene_text.")
     lines.append(_line("name", toml_string(name)))
     lines.append(_line("description", toml_string(description)))
+    model = getattr(sim.scene, "model", None)
+    if model is not None:  # another robot than COMAN: its MJCF, repository-relative if inside
+        try:
+            shown = Path(model).resolve().relative_to(REPO_ROOT)
+        except ValueError:
+            shown = Path(model)
+        lines.append(_line("model", toml_string(shown.as_posix())))
     lines.append(_line("keyframe", toml_string(sim.keyframe)))
     lines.append(_line("duration", toml_float(duration, "duration"), "[s]"))
     lines.append(_line("wbmc_start", toml_float(wbmc_start, "wbmc_start"), "[s]"))
