@@ -18,7 +18,7 @@
   </asset>
 
   <default>
-    <joint type="hinge" armature="0.001" damping="0.1" limited="true"/>
+    <joint type="hinge" armature="0.001" damping="0.4" limited="true"/>
     <geom contype="0" conaffinity="0" material="shell"/>
     <motor ctrllimited="true" ctrlrange="-20 20"/>
     <site size="0.012" rgba="1 0.3 0.2 0.6" group="4"/>
@@ -48,6 +48,8 @@
   <keyframe>
     <key name="start" qpos="0.3 0.4"/>
     <key name="horizontal" qpos="0.0 0.0"/>
+    <key name="spin_joint1" qpos="0.8 0.3" qvel="-1.5 0"/>   <!-- Fig. 3c: w1 < 0 -->
+    <key name="spin_joint2" qpos="0.8 0.3" qvel="0 1.5"/>    <!-- Fig. 3d-e: w2 > 0 -->
   </keyframe>
 
   <actuator>
