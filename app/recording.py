@@ -510,17 +510,25 @@ class Recorder:
                 )
             )
 
-    def set_attractors(self, attractor_names: Sequence[str]) -> None:
-        """Switch to another attractor set (a scene switch): the rows logged so far are sent,
-        the channels of the new set get their series names and colours, and the blueprint
-        shows them. Call it from the thread that calls :meth:`log_tick`."""
+    def set_attractors(
+        self, attractor_names: Sequence[str], joint_names: Sequence[str] | None = None
+    ) -> None:
+        """Switch to another attractor set, or robot (a scene switch): the rows logged so far
+        are sent, the channels of the new set get their series names and colours, and the
+        blueprint shows them (its studied joint: the same, or the new robot's first). Call it
+        from the thread that calls :meth:`log_tick`."""
         names = _check_names("attractor", attractor_names)
         clash = set(names) & set(TORQUE_EXTRA_GROUPS)
         if clash:
             raise ValueError(f"attractor names clash with the torque groups: {sorted(clash)}")
-        if names == self.attractor_names:
+        joints = self.joint_names if joint_names is None else _check_names("joint", joint_names)
+        if names == self.attractor_names and joints == self.joint_names:
             return
         self._dispatch()
+        if joints != self.joint_names:
+            self.joint_names = joints
+            if self.focus_joint not in joints:
+                self.focus_joint = joints[0]
         self._set_layout(names)
         if self._sinks:
             self._run_on_sender(self._send_static)

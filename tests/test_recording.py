@@ -445,3 +445,37 @@ def test_log_tick_sends_whole_batches_not_ticks(tmp_path: Path, background: bool
         assert all(thread == ticker for _, _, thread in calls)
     temporal, _, _ = read_rrd(tmp_path / "batched.rrd")
     assert len(temporal[SATURATION_PATH][SIM_TIMELINE]) == rows
+
+
+def test_switching_to_another_robot_records_its_joints(tmp_path: Path) -> None:
+    """A scene switch to another robot (the 1-link): the channels follow its joints, the
+    studied joint becomes its first, and rows of both robots are in the file."""
+    rec = Recorder(JOINT_NAMES, ATTRACTORS, rate_hz=100.0, background=False, flush_every=0.05)
+    try:
+        rec.save(tmp_path / "r.rrd")
+        for k in range(100):
+            rec.log_tick(*tick_inputs(k))
+        rec.set_attractors(("min_eff",), ("shoulder",))
+        assert rec.joint_names == ("shoulder",) and rec.focus_joint == "shoulder"
+        for k in range(100, 200):
+            t = k / CONTROL_HZ
+            out = ControlOutput(
+                tau_gc=np.array([1.0 + t]),
+                tau_attractors={"min_eff": np.array([2.0 + t])},
+                tau_total=np.array([3.0 + t]),
+                tau_cmd=np.array([3.0 + t]),
+                saturated=np.zeros(1, dtype=bool),
+            )
+            meas = Measures(1.0, 2.0, 3.0, 4.0, np.zeros(3))
+            rec.log_tick(t, out, np.array([0.5 + t]), meas)
+        rec.flush()
+    finally:
+        rec.close()
+    temporal, _, _ = read_rrd(tmp_path / "r.rrd")
+    cols = temporal[tau_path("min_eff")]
+    t = seconds(cols)
+    widths = [len(r) for r in cols["Scalars:scalars"]]
+    assert set(widths) == {N, 1}  # COMAN's rows, then the 1-link's
+    late = [(ti, r) for ti, r in zip(t, cols["Scalars:scalars"], strict=True) if ti >= 0.1 - 1e-9]
+    assert late and all(len(r) == 1 for _, r in late)
+    np.testing.assert_allclose([r[0] for _, r in late], [2.0 + ti for ti, _ in late])

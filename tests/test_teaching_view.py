@@ -251,3 +251,32 @@ def test_downloads_queue_is_drained_by_the_render_thread(app) -> None:
     assert wait_until(lambda: client.files == [("x.toml", b"x")])
     with pytest.raises(queue.Empty):
         app.commands.downloads.get_nowait()
+
+
+def test_the_scene_list_switches_robots(app) -> None:
+    """A scene of another robot (the 1-link): its 3D view, joints, board and Rerun-free plots
+    are rebuilt; a push goes to its link; back to COMAN, everything is COMAN's again."""
+    settled(app)
+    resets = app.loop.snapshot().resets
+    assert app.load_scene("one_link")
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    settled(app)
+    assert app.joint_names == ("shoulder",)
+    assert app.gui_joint.options == ("shoulder",) and app.gui_joint.value == "shoulder"
+    assert set(app.gui_weight) == {"min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim"}
+    assert {info.body for info in app.robot.geom_info} >= {"base", "link"}
+    assert wait_until(lambda: len(app.renderer.history) > 5)  # the plot fills for its joint
+    assert wait_until(lambda: abs(app.loop.snapshot().sim_time) > 0.2)
+    pushed: list[str] = []
+    app.push(0.0, 20.0, 0.1)  # the push buttons: its last link (no torso here)
+    assert wait_until(
+        lambda: (sim_value(app, lambda s: pushed.extend(p.body for p in s.pushes)), pushed)[1]
+    )
+    assert pushed[0] == "link"
+    assert app.loop.snapshot().status.ok
+    resets = app.loop.snapshot().resets
+    app.load_scene("stand")
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    settled(app)
+    assert len(app.joint_names) == 23 and "RKneeSag" in app.gui_joint.options
+    assert "foot_land" in app.gui_weight

@@ -156,6 +156,7 @@ class Snapshot:
     joint_anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [m], world
     joint_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # unit, world
     projection: ProjectionView | None = None  # of the attractor the UI asked for
+    robot: str = ""  # the robot's MJCF file (a scene switch may change it)
 
     def attractor(self, name: str) -> AttractorView | None:
         return next((a for a in self.attractors if a.name == name), None)
@@ -389,6 +390,7 @@ class SimLoop:
             joint_anchor=d.xanchor.copy(),
             joint_axis=d.xaxis.copy(),
             projection=self._projection_view(sim, last, now),
+            robot=str(sim.coman.xml_path),
             wbmc_on=sim.wbmc_on,
             serial=self._snapshot.serial + 1,
             resets=self._resets,

@@ -72,6 +72,7 @@ class Playground:
         sim = simulation_from_scene(load_scene(scene_path))
         self.joint_names = sim.coman.joint_names
         self._robot_model = sim.model
+        self._robot_path = str(sim.coman.xml_path)
         self._start_names = tuple(a.name for a in sim.attractors)
         self.recorder: Any = None
         self.rerun_urls: Any = None
@@ -95,14 +96,14 @@ class Playground:
         self.server = serve_viser(self.cfg.host, self.cfg.port, self.cfg.allowed_origins)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.stage = setup_stage(self.server)
+        if not str(self._robot_path).endswith("coman.xml"):  # another robot: frame it
+            look_at, position = camera_for(self.loop.snapshot().xpos)
+            self.server.initial_camera.look_at = look_at
+            self.server.initial_camera.position = position
         self.robot = RobotView(self.server, self._robot_model)
         self.overlays = Overlays(self.server)
         self._build_gui()
-        for info in self.robot.geom_info:  # click a link to push it
-
-            @self.robot.geoms[info.node].on_click
-            def _(event: Any, body: str = info.body) -> None:
-                self._on_robot_click(body, event.ray_direction)
+        self._connect_clicks()
 
         self.loop.start()
         self._render_thread = threading.Thread(target=self._render, name="wbmc-render", daemon=True)
@@ -162,8 +163,9 @@ class Playground:
         rec = self.recorder
         if rec is None:
             return
-        if tuple(res.out.tau_attractors) != rec.attractor_names:
-            rec.set_attractors(tuple(res.out.tau_attractors))
+        joints = sim.coman.joint_names
+        if tuple(res.out.tau_attractors) != rec.attractor_names or joints != rec.joint_names:
+            rec.set_attractors(tuple(res.out.tau_attractors), joints)
         if rec.wants(res.state.time):
             from wbmc.measures import measures
 
@@ -333,8 +335,9 @@ class Playground:
             self.gui_contact_forces = gui.add_checkbox("contact forces", True)
             self.gui_legend = gui.add_html("")
         with gui.add_folder("Plots") as plots_folder:
+            first = "RKneeSag" if "RKneeSag" in self.joint_names else self.joint_names[0]
             self.gui_joint = gui.add_dropdown(
-                "joint", self.joint_names, initial_value="RKneeSag",
+                "joint", self.joint_names, initial_value=first,
                 hint="its torque contributions below; or click the robot with "
                 "'clicking the robot: plots its joint'",
             )  # fmt: skip
@@ -453,6 +456,8 @@ class Playground:
         except Exception:  # the loop did not answer: the snapshot's values
             views = snap.attractors
         assert isinstance(views, tuple)
+        if snap.robot != self._robot_path:  # another robot: its view, joints and clicks
+            self._switch_robot(snap)
         names = tuple(a.name for a in views)
         if names != self.panels.names:
             self.panels.build(views)
@@ -469,6 +474,43 @@ class Playground:
             self.sync.write(lambda: setattr(self.gui_scene, "options", names))
         if self.gui_scene.value != stem:
             self.sync.write(lambda: setattr(self.gui_scene, "value", stem))
+
+    def _switch_robot(self, snap: Snapshot) -> None:
+        """Draw the robot of a new scene (another MJCF model): the 3D view, its click
+        handlers, the joint list, the torque view's joints (render thread)."""
+        try:
+            robot = self.loop.submit(lambda sim: sim.coman, wait=True, timeout=2.0)
+        except Exception as exc:  # the loop did not answer: try again at the next reset
+            log.warning("robot switch: %s", exc)
+            return
+        self.robot.root.remove()
+        self.robot = RobotView(self.server, robot.mj)  # (the model is read-only data)
+        self.renderer.robot = self.robot
+        self._robot_model = robot.mj
+        self._robot_path = snap.robot
+        self.joint_names = robot.joint_names
+        self._connect_clicks()
+        self.renderer.set_robot(robot.mj, robot.joint_names)
+        self._frame_cameras(snap)
+
+    def _frame_cameras(self, snap: Snapshot) -> None:
+        """Point every browser's camera, and the one new browsers start with, at the robot (a
+        new robot may be elsewhere, smaller or larger than COMAN)."""
+        if self.server is None or not len(snap.xpos):
+            return
+        look_at, position = camera_for(snap.xpos)
+        self.server.initial_camera.look_at = look_at
+        self.server.initial_camera.position = position
+        for client in self.server.get_clients().values():
+            client.camera.look_at = look_at
+            client.camera.position = position
+
+    def _connect_clicks(self) -> None:
+        for info in self.robot.geom_info:  # click a link to push it (or plot its joint)
+
+            @self.robot.geoms[info.node].on_click
+            def _(event: Any, body: str = info.body) -> None:
+                self._on_robot_click(body, event.ray_direction)
 
     def _recorder_status(self) -> list[str]:
         """The Rerun stream's health for the status line; a notice when it goes down."""
@@ -509,6 +551,16 @@ class Playground:
                     client.add_notification(title, body, auto_close_seconds=6.0, color="red")
                 except Exception:  # a client that just left
                     pass
+
+
+def camera_for(xpos: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(look_at, position) of a camera framing the bodies at ``xpos`` (world body 0 left out)
+    from the front right, as the default view frames COMAN."""
+    pts = xpos[1:]
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    size = max(0.6, float(np.ptp(pts, axis=0).max()))
+    position = centre + size * np.array([1.7, -1.3, 0.5])
+    return tuple(float(x) for x in centre), tuple(float(x) for x in position)
 
 
 def _say(text: str) -> None:

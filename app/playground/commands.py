@@ -52,6 +52,12 @@ TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
 SCENE_FILE_MAX_BYTES = 64 * 1024  # an uploaded scene file larger than this is refused
 
 
+def _has_body(sim: Simulation, name: str) -> bool:
+    import mujoco
+
+    return mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
+
+
 def finite(value: Any) -> bool:
     try:
         return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
@@ -256,7 +262,14 @@ class Commands:
             self.notify("Push refused", "the direction must not be zero")
             return False
         force = magnitude_n * d / norm
-        self.submit(lambda sim: sim.add_push(body, force, duration_s), f"push {body}")
+
+        def apply(sim: Simulation) -> None:
+            target = body
+            if body == PUSH_BODY and not _has_body(sim, body):  # another robot: its last link
+                target = sim.model.body(sim.model.nbody - 1).name
+            sim.add_push(target, force, duration_s)
+
+        self.submit(apply, f"push {body}")
         return True
 
     # --- end-effector targets -----------------------------------------------------------

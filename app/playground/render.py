@@ -200,6 +200,8 @@ class Renderer:
         self.show_overlays: Any = None
         self.show_contacts: Any = None
         self.history = TorqueHistory()
+        self.fig4_plot: Any = None  # the 1-link robot's Fig. 4, live
+        self._fig4: dict[str, np.ndarray] = {}
         self.updates: Counter[str] = Counter()  # what was sent to the page, for benchmarks
         self._teaching = False
         self._last_rings = 0.0
@@ -230,13 +232,7 @@ class Renderer:
         self.plots_folder, self.joint, self.loop = plots_folder, joint, loop
         self.projection_of, self.projection = projection_of, projection
         self.torque_view = TorqueView(self.server, thickness=0.011, arrow_thickness=0.012)
-        self.joint_ids = np.array([model.joint(n).id for n in joint_names])
-        index = {n: i for i, n in enumerate(joint_names)}
-        self.body_joint: dict[str, str] = {}  # body -> the joint that turns it
-        for b in range(model.nbody):
-            j = int(model.body_jntadr[b])
-            if j >= 0 and model.jnt_type[j] == 3 and model.joint(j).name in index:  # hinge
-                self.body_joint[model.body(b).name] = model.joint(j).name
+        self.set_robot(model, joint_names)
         self.joint_plot: Any = None
         self._teaching = True
 
@@ -249,6 +245,48 @@ class Renderer:
         @torque_mode.on_update
         def _(_event: Any) -> None:
             self._last_rings = 0.0  # redraw now, with the new legend
+
+    def set_robot(self, model: Any, joint_names: tuple[str, ...]) -> None:
+        """The robot's joints: the torque rings' MuJoCo ids, the body -> joint map of clicks,
+        the joint list (a scene switch to another robot calls it again)."""
+        self.joint_names = joint_names
+        self.joint_ids = np.array([model.joint(n).id for n in joint_names])
+        index = {n: i for i, n in enumerate(joint_names)}
+        self.body_joint: dict[str, str] = {}  # body -> the joint that turns it
+        for b in range(model.nbody):
+            j = int(model.body_jntadr[b])
+            if j >= 0 and model.jnt_type[j] == 3 and model.joint(j).name in index:  # hinge
+                self.body_joint[model.body(b).name] = model.joint(j).name
+        if tuple(self.joint.options) != joint_names:
+            self.joint.options = joint_names
+            if self.joint.value not in joint_names:
+                self.joint.value = "RKneeSag" if "RKneeSag" in joint_names else joint_names[0]
+        self.history.clear()
+        if self.fig4_plot is not None:
+            self.fig4_plot.remove()
+            self.fig4_plot = None
+        if model.names.startswith(b"one_link"):  # Fig. 4 live: the curves, the angle now
+            from app.fig4 import fig4_data
+
+            data = fig4_data(361)
+            self._fig4 = {k: np.array(v) for k, v in data.items()}
+            with self.plots_folder:
+                self.fig4_plot = self.server.gui.add_uplot(
+                    data=(self._fig4["theta_rad"], self._fig4["tau_gradient"],
+                          self._fig4["tau_effort_direction"],
+                          np.full_like(self._fig4["theta_rad"], np.nan)),
+                    series=(
+                        {"label": "q [rad]"},
+                        {"label": "gradient", "stroke": "#1f77b4"},
+                        {"label": "effort_direction", "stroke": "#d62728"},
+                        {"label": "now", "stroke": "#000000", "width": 0,
+                         "points": {"show": True, "size": 9, "fill": "#000000"}},
+                    ),
+                    title="Fig. 4: MinEff's torque (normalised) against the link angle",
+                    scales={"x": {"time": False}},
+                    aspect=1.4,
+                    order=60.0,
+                )  # fmt: skip
 
     def rebuild_for(self, views: tuple[AttractorView, ...]) -> None:
         """A scene with another attractor set: the selectors' choices and the joint plot."""
@@ -391,6 +429,15 @@ class Renderer:
         if len(self.history) >= 2 and joint in self.joint_names:
             self.joint_plot.data = self.history.series(self.joint_names.index(joint))
             self.updates["joint_plot"] += 1
+        if self.fig4_plot is not None and snap.last is not None and len(snap.last.q_joints):
+            theta = self._fig4["theta_rad"]
+            q = float((snap.last.q_joints[0] + np.pi) % (2 * np.pi) - np.pi)
+            i = int(np.argmin(np.abs(theta - q)))
+            marker = np.full_like(theta, np.nan)
+            marker[i] = self._fig4["tau_gradient"][i]
+            self.fig4_plot.data = (theta, self._fig4["tau_gradient"],
+                                   self._fig4["tau_effort_direction"], marker)  # fmt: skip
+            self.updates["fig4"] += 1
         view = snap.projection
         name = self.projection_of.value
         if view is None or view.name != name:
@@ -472,7 +519,8 @@ class Renderer:
         return []
 
     def _status_text(self, snap: Snapshot) -> str:
-        contacts = " ".join("L" if c == "l_sole" else "R" for c in snap.contacts) or "none"
+        short = {"l_sole": "L", "r_sole": "R"}
+        contacts = " ".join(short.get(c, c) for c in snap.contacts) or "none"
         state = "paused" if snap.paused else "running"
         wbmc = "WBMC on" if snap.wbmc_on else "held (WBMC not started)"
         parts = [
