@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from wbmc.attractors import MinEffort, color_of  # noqa: E402
+from wbmc.attractors import MinEffort  # noqa: E402
 from wbmc.model import REPO_ROOT, load_robot  # noqa: E402
 from wbmc.state import RobotState, Workspace  # noqa: E402
 
@@ -56,7 +56,7 @@ def write_fig4(out_dir: Path, samples: int = 721) -> dict[str, list[float]]:
     (out_dir / "fig4.json").write_text(json.dumps(data))
     theta = np.array(data["theta_rad"])
     fig, axes = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
-    colors = {"gradient": color_of("min_eff"), "effort_direction": "#d62728"}
+    colors = {"gradient": MinEffort.color, "effort_direction": "#d62728"}
     titles = {
         "gradient": r"$\tau_{ME} = -k\,\nabla E$ (reading 'gradient')",
         "effort_direction": r"$\tau_{ME} = -k\,E\,\nabla E / |\nabla E|$ (reading "
