@@ -1,10 +1,12 @@
-"""The largest torso push COMAN survives in `stand`, per direction, against the physical limit.
+"""The largest trunk push a robot survives (COMAN in `stand`; `--scene quadruped`), per direction,
+against the physical limit.
 
 For each horizontal direction (``--directions``: 8 by default, every 45 degrees) and push
 duration (``--push-durations``, default 0.1 s), bisection finds the largest impulse [N s] of
-a push on the torso that the controller survives: no
-fall, no stepping foot (a sole more than 5 cm from where it stood at any time, or more than
-2 cm at the end: a foot may lift and land back), at rest in double support 3 s later.
+a push on the torso (COMAN's DWYTorso, another robot's root body) that the controller
+survives: no fall, no stepping foot (a sole or point foot more than 5 cm from where it stood at
+any time, or more than 2 cm at the end: a foot may lift and land back), at rest on every foot
+3 s later.
 Beside it: the capture-point limit for feet in place, the impulse that puts the
 instantaneous capture point on the support polygon's edge, ``J = m * omega * d``,
 ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge in that direction.
@@ -23,7 +25,7 @@ import time
 
 import numpy as np
 
-from wbmc.scene import simulation_from_scene
+from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation
 from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
 
@@ -36,17 +38,31 @@ FOOT_BACK_M = 0.02  # and must end within this of it
 
 
 def settled(scene: str) -> Simulation:
-    sim = simulation_from_scene(scene)
+    sim = simulation_from_scene(resolve_scene(scene))
     while sim.time < SETTLE_S:
         sim.step()
     return sim
 
 
+def has_body(sim: Simulation, name: str) -> bool:
+    import mujoco
+
+    return mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
+
+
+def push_body(sim: Simulation) -> str:
+    """COMAN's torso, or another robot's root body (its trunk)."""
+    return "DWYTorso" if has_body(sim, "DWYTorso") else sim.coman.root_body
+
+
 def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     m, d = sim.model, sim.data
-    corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
+    if sim.coman.point_contacts:  # point feet: the polygon of the feet
+        corners = np.array([d.site(s).xpos for s in sim.coman.contact_sites])
+    else:
+        corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
     hull = convex_hull(corners)
-    com = d.subtree_com[m.body("Waist").id]
+    com = d.subtree_com[m.body(sim.coman.root_body).id]
     a = math.radians(direction_deg)
     dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
     omega = math.sqrt(G / com[2])
@@ -56,10 +72,10 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
 
 def survives(scene: str, direction_deg: float, impulse: float, push_s: float) -> bool:
     sim = settled(scene)
-    soles = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
+    soles = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
     a = math.radians(direction_deg)
     force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
-    sim.add_push("DWYTorso", force, push_s)
+    sim.add_push(push_body(sim), force, push_s)
     t_end = sim.time + push_s + AFTER_S
     while sim.time < t_end:
         if sim.step() is None:
@@ -70,7 +86,7 @@ def survives(scene: str, direction_deg: float, impulse: float, push_s: float) ->
     state = sim.read_state()
     at_rest = float(np.abs(sim.data.qvel).max()) < 0.2
     back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in soles.items())
-    return at_rest and back and len(state.contacts) == 2
+    return at_rest and back and len(state.contacts) == len(soles)
 
 
 def bisect(args: tuple[str, float, float, int, float]) -> dict[str, float]:

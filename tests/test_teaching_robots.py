@@ -234,3 +234,99 @@ def test_what_a_model_lacks_is_named(tmp_path: Path) -> None:
     bad_site = text + "\n[end_effectors.no_such_site]\nenabled = true\n"
     with pytest.raises(SceneError, match="end_effectors"):
         parse_scene_text(bad_site, "x")
+
+
+# ------------------------------------------------------------------------------ quadruped
+
+QUADRUPED = REPO_ROOT / "assets" / "quadruped" / "quadruped.xml"
+FEET = ("fl_foot", "fr_foot", "hl_foot", "hr_foot")
+
+
+@pytest.fixture(scope="module")
+def quadruped():
+    robot = load_robot(QUADRUPED, 30.0, contact_sites=FEET)
+    assert robot.floating and robot.n == 12 and robot.point_contacts == FEET
+    return robot
+
+
+def quadruped_state(robot, rng, contacts=FEET) -> RobotState:
+    data = mujoco.MjData(robot.mj)
+    mujoco.mj_resetDataKeyframe(robot.mj, data, robot.mj.key("stand").id)
+    qpos = data.qpos.copy()
+    qpos[7:] += rng.normal(scale=0.1, size=robot.n)
+    qpos[3:7] = [0.99, 0.05, -0.04, 0.02]
+    qpos[3:7] /= np.linalg.norm(qpos[3:7])
+    q = robot.q_from_mj(qpos)
+    v = robot.v_from_mj(qpos, rng.normal(scale=0.3, size=robot.mj.nv))
+    return RobotState.compute(Workspace(robot), q, v, contacts)
+
+
+def test_point_feet_are_3d_contacts_and_eq3_holds(quadruped) -> None:
+    """Each point foot adds 3 rows (its velocity), and the gravity compensation is
+    consistent with them: S^T tau_GC - h is a force the feet can take (in range(Jc^T))."""
+    rng = np.random.default_rng(11)
+    for contacts in (FEET, FEET[:3]):
+        state = quadruped_state(quadruped, rng, contacts)
+        assert state.jc.shape == (3 * len(contacts), quadruped.nv)
+        f_c = np.concatenate([np.zeros(6), state.tau_gc]) - state.h
+        lam, *_ = np.linalg.lstsq(state.jc.T, f_c, rcond=None)
+        np.testing.assert_allclose(state.jc.T @ lam, f_c, atol=1e-9)
+        # and the feet's velocities are what Jc says: the site Jacobian's linear rows
+        for i, c in enumerate(contacts):
+            world = state.frame_jacobian(c)[:3]  # LOCAL_WORLD_ALIGNED linear rows
+            rot = state.ws.data.oMf[state.ws.frame_id(c)].rotation
+            np.testing.assert_allclose(rot @ state.jc[3 * i : 3 * i + 3], world, atol=1e-12)
+
+
+def test_the_effort_gradient_is_exact_with_point_feet(quadruped) -> None:
+    """grad E (Eq. 5, the KKT adjoint with 3D contacts) against central differences."""
+    import pinocchio as pin
+
+    from wbmc.effort import effort, effort_gradient
+
+    rng = np.random.default_rng(5)
+    state = quadruped_state(quadruped, rng)
+    ws = Workspace(quadruped)
+
+    def e_at(q):
+        return effort(RobotState.compute(ws, q, state.v, FEET))
+
+    grad = effort_gradient(state)
+    eps = 1e-6
+    fd = np.empty(quadruped.nv)
+    for k in range(quadruped.nv):
+        dq = np.zeros(quadruped.nv)
+        dq[k] = eps
+        fd[k] = (
+            e_at(pin.integrate(quadruped.pin, state.q, dq))
+            - e_at(pin.integrate(quadruped.pin, state.q, -dq))
+        ) / (2 * eps)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max())
+
+
+def test_the_quadruped_stands_under_eq17(quadruped) -> None:
+    sim = simulation_from_scene(SCENES_DIR / "quadruped.toml")
+    assert "point feet" in sim.controller.tick_name  # the Python tick, and it says why
+    feet = [sim.model.site(s).id for s in FEET]
+    results = run(sim, 1.0)
+    start = sim.data.site_xpos[feet].copy()
+    results += run(sim, sim.scene.duration - 1.0)
+    assert sim.status.ok, sim.status.message
+    assert results[-1].state.contacts == FEET  # all four feet down
+    moved = np.abs(sim.data.site_xpos[feet][:, :2] - start[:, :2]).max()
+    assert moved < 0.01  # no foot slides
+    e0, e1 = measures(results[100].state).effort, measures(results[-1].state).effort
+    assert e1 < 0.5 * e0  # MinEff straightens the legs: less effort
+
+
+def test_the_quadruped_survives_its_pushes() -> None:
+    sim = simulation_from_scene(SCENES_DIR / "quadruped_push.toml")
+    pushes = [e for e in sim.scene.events if type(e).__name__ == "PushEvent"]
+    assert len(pushes) == 3
+    feet = [sim.model.site(s).id for s in FEET]
+    run(sim, 1.5)
+    start = sim.data.site_xpos[feet].copy()
+    results = run(sim, sim.scene.duration - 1.5)
+    assert sim.status.ok, sim.status.message  # no fall
+    assert all(r is not None and r.state.contacts == FEET for r in results)
+    assert np.abs(sim.data.site_xpos[feet][:, :2] - start[:, :2]).max() < 0.02

@@ -34,37 +34,47 @@ class SoleContacts:
         persist_s: float = 0.5,
         persist_height: float = 0.05,
         flat_height: float = 0.005,
+        sites: tuple[str, ...] = SOLE_SITES,
     ) -> None:
+        """``sites``: the feet (COMAN's soles by default). Each foot is the geom named like
+        its site (COMAN: ``FOOT_OF_SOLE``) with a touch sensor ``<site>_touch``; a foot is
+        "flat" on the floor when its site is within ``flat_height`` [m] of it (a point foot's
+        site is its centre: pass about its radius)."""
+        self.sites = tuple(sites)
         self.flat_height = float(flat_height)
         self.persist_s = float(persist_s)
         self.persist_height = float(persist_height)
-        self.sole_site = [model.site(s).id for s in SOLE_SITES]
-        self._last_touch = [-np.inf, -np.inf]  # sim time each sole last pressed [s]
-        self._touch_z = [0.0, 0.0]  # its height then [m]
+        self.sole_site = [model.site(s).id for s in self.sites]
+        k = len(self.sites)
+        self._last_touch = [-np.inf] * k  # sim time each foot last pressed [s]
+        self._touch_z = [0.0] * k  # its height then [m]
         self.floor = model.geom(floor).id
-        self.foot_geoms = {model.geom(FOOT_OF_SOLE[s]).id: s for s in SOLE_SITES}
+        self.foot_geoms = {model.geom(FOOT_OF_SOLE.get(s, s)).id: s for s in self.sites}
         self.min_force = float(min_force)
         self.sensor_adr = [
-            int(model.sensor_adr[model.sensor(TOUCH_OF_SOLE[s]).id]) for s in SOLE_SITES
+            int(model.sensor_adr[model.sensor(TOUCH_OF_SOLE.get(s, f"{s}_touch")).id])
+            for s in self.sites
         ]
         self._views: tuple = ()  # (data, sensordata, site_xpos): views made once per MjData
-        self._sets = {
-            (a, b): tuple(s for s, on in zip(SOLE_SITES, (a, b), strict=True) if on)
-            for a in (False, True)
-            for b in (False, True)
-        }
+        self._sets: dict[tuple[bool, ...], tuple[str, ...]] = {}
+
+    def _set(self, on: tuple[bool, ...]) -> tuple[str, ...]:
+        found = self._sets.get(on)
+        if found is None:
+            found = self._sets[on] = tuple(s for s, x in zip(self.sites, on, strict=True) if x)
+        return found
 
     def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
         """Soles pressing on the floor now and flat on it (centre within ``flat_height`` of
         the floor: a foot rolled onto an edge presses, but is not standing flat)."""
         sensordata, site_xpos = data.sensordata, data.site_xpos
-        flat = [
+        flat = tuple(
             self._flat_press(
                 float(sensordata[self.sensor_adr[i]]), float(site_xpos[self.sole_site[i], 2])
             )
-            for i in range(2)
-        ]
-        return self._sets[(flat[0], flat[1])]
+            for i in range(len(self.sites))
+        )
+        return self._set(flat)
 
     def _flat_press(self, force: float, z: float) -> bool:
         """A sole presses on the floor (> ``min_force``) and lies flat on it."""
@@ -80,9 +90,10 @@ class SoleContacts:
             views = self._views = (data, data.sensordata, data.site_xpos)
         _, sensordata, site_xpos = views
         t = data.time
-        support = [False, False]
-        touch = [False, False]
-        for i in range(2):
+        k = len(self.sites)
+        support = [False] * k
+        touch = [False] * k
+        for i in range(k):
             force = float(sensordata[self.sensor_adr[i]])
             z = float(site_xpos[self.sole_site[i], 2])
             if t < self._last_touch[i]:  # time went back: a reset
@@ -97,7 +108,7 @@ class SoleContacts:
                     t - self._last_touch[i] < self.persist_s
                     and z - self._touch_z[i] < self.persist_height
                 )
-        return self._sets[(support[0], support[1])], self._sets[(touch[0], touch[1])]
+        return self._set(tuple(support)), self._set(tuple(touch))
 
     def forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(points (m, 3) [m], world forces on the feet (m, 3) [N]) of the foot-floor contacts."""
@@ -119,7 +130,7 @@ class SoleContacts:
             if (g1 == floor and g2 in feet) or (g2 == floor and g1 in feet):
                 keep.append(i)
                 sign.append(1.0 if g1 == floor else -1.0)  # the normal points from geom1 to 2
-                sole.append(SOLE_SITES.index(feet[g2 if g1 == floor else g1]))
+                sole.append(self.sites.index(feet[g2 if g1 == floor else g1]))
         if not keep:
             return _NO_POINTS, _NO_POINTS, _NO_FEET
         wrench = np.empty((len(keep), 6))  # in the contact frame, on geom2
@@ -161,8 +172,15 @@ class FixedBaseContacts:
         return _NO_POINTS, _NO_POINTS, _NO_FEET
 
 
+POINT_FOOT_FLAT_M = 0.03  # [m] a point foot's centre this close to the floor: it stands on it
+
+
 def contact_estimator(robot: object, model: mujoco.MjModel) -> SoleContacts | FixedBaseContacts:
-    """The contact estimator of a robot: its soles' (COMAN), or its fixed base."""
+    """The contact estimator of a robot: its feet's (COMAN's soles, a quadruped's points), or
+    its fixed base."""
     if not getattr(robot, "floating", True):
         return FixedBaseContacts(robot.contact_sites)  # type: ignore[attr-defined]
-    return SoleContacts(model)
+    sites = tuple(robot.contact_sites)  # type: ignore[attr-defined]
+    if sites == SOLE_SITES:
+        return SoleContacts(model)
+    return SoleContacts(model, sites=sites, flat_height=POINT_FOOT_FLAT_M)

@@ -27,13 +27,18 @@ def effort(state: RobotState, w_diag: np.ndarray | None = None) -> float:
 
 
 def _contact_velocity_derivative(state: RobotState, b: np.ndarray) -> np.ndarray:
-    """d(Jc(q) b)/dq (6k x nv): derivative of the stacked LOCAL sole velocities for velocity b."""
+    """d(Jc(q) b)/dq (rows of Jc x nv): derivative of the stacked LOCAL contact velocities for
+    velocity b (a sole's 6D twist, a point foot's linear velocity)."""
     model, data = state.coman.pin, state.ws.data
     pin.computeForwardKinematicsDerivatives(model, data, state.q, b, np.zeros(model.nv))
     ids = state.ws.frame_ids
-    out = np.empty((6 * len(state.contacts), model.nv))
-    for i, c in enumerate(state.contacts):
-        out[6 * i : 6 * i + 6] = pin.getFrameVelocityDerivatives(model, data, ids[c], pin.LOCAL)[0]
+    out = np.empty((state.jc.shape[0], model.nv))
+    start = 0
+    for c in state.contacts:
+        k = state.coman.contact_rows(c)
+        dv_dq = pin.getFrameVelocityDerivatives(model, data, ids[c], pin.LOCAL)[0]
+        out[start : start + k] = dv_dq[:k]
+        start += k
     return out
 
 

@@ -114,6 +114,7 @@ class Coman:
     floating: bool = True  # False: a fixed base, held by the permanent contact ``base``
     base_q: np.ndarray = field(default_factory=lambda: np.zeros(0))  # fixed: pinocchio's base q
     contact_sites: tuple[str, ...] = SOLE_SITES  # the sites that may be supports
+    point_contacts: tuple[str, ...] = ()  # of those, the point feet (3D contacts, not 6D)
     root_body: str = ROOT_BODY  # MuJoCo's root body (the free one, or the fixed base)
 
     @property
@@ -125,6 +126,10 @@ class Coman:
     def sites(self) -> tuple[str, ...]:
         """Every site of the MuJoCo model, by name."""
         return tuple(self.mj.site(i).name for i in range(self.mj.nsite))
+
+    def contact_rows(self, site: str) -> int:
+        """Rows of a contact's constraint: 3 for a point foot (its velocity), 6 for a sole."""
+        return 3 if site in self.point_contacts else 6
 
     @property
     def hand_sites(self) -> tuple[str, ...]:
@@ -299,6 +304,10 @@ def load_robot(
         raise ValueError(
             f"{xml_path}: unknown contact site(s) {unknown}; the model's sites are {sorted(frames)}"
         )
+    geom_types = {mj.geom(i).name: int(mj.geom_type[i]) for i in range(mj.ngeom)}
+    point = tuple(  # a contact site with a sphere of its name: a point foot
+        s for s in contacts if geom_types.get(s) == int(mujoco.mjtGeom.mjGEOM_SPHERE)
+    )
     act = np.array(act_idx)
     return Coman(
         mj=mj,
@@ -314,6 +323,7 @@ def load_robot(
         floating=floating,
         base_q=base_q,
         contact_sites=contacts,
+        point_contacts=point,
         root_body=root_body,
     )
 

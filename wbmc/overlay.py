@@ -114,6 +114,12 @@ def overlay_data(
             gid = facts.foot_geom_ids[g]
             rot = geom_xmat[gid].reshape(3, 3)
             corners.append(geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
+    if not corners:  # point feet: the polygon of the supporting feet's sites
+        sites = [
+            s for s in getattr(estimator, "sites", ()) if s in contacts and s not in SOLE_SITES
+        ]
+        if len(sites) >= 3:
+            corners = [np.array([data.site(s).xpos for s in sites])]
     hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
     points, forces, feet = estimator.foot_forces(model, data)
     return OverlayData(

@@ -136,6 +136,7 @@ class Simulation:
             gc_method=gc_method,
         )
         self.contacts = contact_estimator(coman, self.model)
+        self.fall_height = FALL_HEIGHT_M  # [m] the root body below this is a fall (set at reset)
         self.attractor_factory = attractor_factory
         self.events = sorted(events, key=lambda e: e.t)
         self.pending: list[TimedEvent] = []
@@ -183,6 +184,8 @@ class Simulation:
         self.status = SimStatus()
         self.last_contacts = ()
         self._last_time = float(self.data.time)
+        if self.coman.root_body != "Waist" and self.coman.floating:  # another robot than COMAN:
+            self.fall_height = 0.6 * float(self.data.qpos[2])  # 60 % of its start height
         fresh = self.attractor_factory() if self.attractor_factory is not None else None
         self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
         self.pending = list(self.events)
@@ -344,7 +347,7 @@ class Simulation:
                 return
         up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # Waist z . world z
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
-        if z < FALL_HEIGHT_M or tilt > FALL_TILT_DEG:
+        if z < self.fall_height or tilt > FALL_TILT_DEG:
             self.status = SimStatus(
                 fell=True,
                 fell_at=t,

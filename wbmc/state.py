@@ -118,9 +118,13 @@ class RobotState:
         g = pin.computeGeneralizedGravity(model, data, q).copy()
         h = g if h_ext is None else g + h_ext
         contacts = tuple(contacts)
-        jc = np.empty((6 * len(contacts), model.nv))
-        for i, c in enumerate(contacts):
-            jc[6 * i : 6 * i + 6] = pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL)
+        rows = [ws.coman.contact_rows(c) for c in contacts]  # 6: a sole, 3: a point foot
+        jc = np.empty((sum(rows), model.nv))
+        start = 0
+        for c, k in zip(contacts, rows, strict=True):
+            j6 = pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL)
+            jc[start : start + k] = j6[:k]  # (a point's velocity: the linear rows)
+            start += k
         solver = None
         if gc_method == "eq3" and contacts:
             solver = ContactProjection(jc, ws.coman.n)  # Eq. 3, also the gradient's solver

@@ -15,9 +15,11 @@ from wbmc.sim import Simulation
 
 
 @lru_cache(maxsize=8)
-def robot_for(xml_path: Path, effort_limit: float) -> Coman:
-    """A robot with a given effort limit, loaded once per file and limit."""
-    return load_robot(xml_path, effort_limit=effort_limit)
+def robot_for(
+    xml_path: Path, effort_limit: float, contacts: tuple[str, ...] | None = None
+) -> Coman:
+    """A robot with a given effort limit (and contact sites), loaded once per combination."""
+    return load_robot(xml_path, effort_limit=effort_limit, contact_sites=contacts)
 
 
 def coman_for(effort_limit: float) -> Coman:
@@ -37,7 +39,7 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
     """Build the simulation a scene describes (loading the file if given a path)."""
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    coman = robot_for(scene.model or COMAN_XML, float(scene.effort_limit))
+    coman = robot_for(scene.model or COMAN_XML, float(scene.effort_limit), scene.contacts)
     targets = site_positions(coman, scene.keyframe, tuple(scene.end_effectors))
 
     def attractors() -> list[Attractor]:

@@ -8,6 +8,8 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     description = "Paper Sec. III: from bent knees to the minimum-effort stance"
     model = "assets/coman/coman.xml"  # optional: any MJCF robot (repository-relative or next
                                       # to the scene file); a fixed base needs no contacts
+    contacts = ["l_sole", "r_sole"]   # optional: the sites that may be supports (a floating
+                                      # base; COMAN's soles by default)
     preset = "Eq. 17 (Sec. III)"  # optional: a preset button's label, <= 40 characters
     keyframe = "bent_knees"       # one of the model's keyframes
     duration = 6.0                # [s] in (0, 3600]
@@ -44,6 +46,7 @@ Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -126,6 +129,7 @@ class Scene:
         path: the file it came from (None for in-memory data); source: the name in errors.
         model_joints: every actuated joint of the model it was checked against.
         model: the robot's MJCF file (None: the project's COMAN).
+        contacts: the sites that may be supports (None: the model's default).
     """
 
     name: str
@@ -143,6 +147,7 @@ class Scene:
     events: tuple[SceneEvent, ...] = ()
     path: Path | None = None
     model: Path | None = None
+    contacts: tuple[str, ...] | None = None
     source: str = "<scene>"
     model_joints: tuple[str, ...] = ()
 
@@ -180,6 +185,7 @@ _TOP_KEYS = (
     "name",
     "description",
     "model",
+    "contacts",
     "preset",
     "keyframe",
     "duration",
@@ -229,6 +235,11 @@ def parse_scene(
     if isinstance(data, dict) and "model" in data:
         model_path = _model_path(Ctx(source, default_model_info()), data["model"], path)
         model_info = model_info_for(model_path)
+    contacts = None
+    if isinstance(data, dict) and "contacts" in data:
+        pre = Ctx(source, model_info or default_model_info())
+        contacts = _contacts(pre, data["contacts"])
+        model_info = dataclasses.replace(pre.info, contacts=contacts)
     ctx = Ctx(source, model_info or default_model_info())
     info = ctx.info
     top = table(ctx, (), data, _TOP_KEYS, required=_REQUIRED)
@@ -335,7 +346,25 @@ def parse_scene(
         source=source,
         model_joints=info.joints,
         model=model_path,
+        contacts=contacts,
     )
+
+
+def _contacts(ctx: Ctx, value: Any) -> tuple[str, ...]:
+    """The ``contacts`` field: a non-empty list of the model's sites (no repeats)."""
+    sites = ctx.info.sites
+    if not isinstance(value, list) or not value:
+        raise ctx.fail(
+            ("contacts",), f"must be a non-empty list of site names, got {show(value)}",
+            choices(sites),
+        )  # fmt: skip
+    out: list[str] = []
+    for i, item in enumerate(value):
+        name = name_of(ctx, ("contacts", i), item, sites, "site")
+        if name in out:
+            raise ctx.fail(("contacts", i), f"{name!r} is listed twice", choices(sites))
+        out.append(name)
+    return tuple(out)
 
 
 def _model_path(ctx: Ctx, value: Any, scene_path: Path | None) -> Path:

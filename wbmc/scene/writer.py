@@ -241,6 +241,9 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
         except ValueError:
             shown = Path(model)
         lines.append(_line("model", toml_string(shown.as_posix())))
+    contacts = getattr(sim.scene, "contacts", None)
+    if contacts is not None:
+        lines.append(_line("contacts", "[" + ", ".join(toml_string(c) for c in contacts) + "]"))
     lines.append(_line("keyframe", toml_string(sim.keyframe)))
     lines.append(_line("duration", toml_float(duration, "duration"), "[s]"))
     lines.append(_line("wbmc_start", toml_float(wbmc_start, "wbmc_start"), "[s]"))
