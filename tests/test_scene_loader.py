@@ -332,7 +332,9 @@ def test_params_match_the_dataclasses() -> None:
         assert ATTRACTOR_CLASSES[kind].kind == kind
     names = {f.name for f in dataclasses.fields(EndEffector) if f.init} - common - {"site"}
     assert names == set(END_EFFECTOR_PARAMS)
-    assert set(EVENT_TYPES) == {"push", "move_target", "set_weight", "switch", "start_wbmc", "hold"}
+    assert set(EVENT_TYPES) == {
+        "push", "known_force", "move_target", "set_weight", "switch", "start_wbmc", "hold"
+    }  # fmt: skip
 
 
 def test_model_info_injected() -> None:

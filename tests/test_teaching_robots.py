@@ -330,3 +330,33 @@ def test_the_quadruped_survives_its_pushes() -> None:
     assert sim.status.ok, sim.status.message  # no fall
     assert all(r is not None and r.state.contacts == FEET for r in results)
     assert np.abs(sim.data.site_xpos[feet][:, :2] - start[:, :2]).max() < 0.02
+
+
+def test_fig3b_mineff_minimises_every_known_disturbance() -> None:
+    """With a known 1.5 N backward pull at the tip, MinEff leans the arm to the posture where
+    gravity and the pull cancel at both joints (the closed form below), not to vertical."""
+    sim = simulation_from_scene(SCENES_DIR / "two_link_force.toml")
+    (known,) = [e for e in sim.scene.events if type(e).__name__ == "KnownForceEvent"]
+    f = -known.force[0]  # [N] backward
+    m1 = m2 = 1.0
+    l1, l1c, l2, l2c, g = 0.4, 0.2, 0.4, 0.2, 9.81
+    q1 = math.atan((m1 * l1c + m2 * l1) * g / (f * l1))
+    phi2 = math.atan(m2 * g * l2c / (f * l2))
+    results = run(sim, sim.scene.duration)
+    np.testing.assert_allclose(sim.data.qpos, [q1, phi2 - q1], atol=0.01)
+    assert measures(results[-1].state).effort < 1e-3  # every disturbance cancelled
+    vertical = RobotState.compute(
+        Workspace(sim.coman),
+        sim.coman.q_from_mj(np.array([math.pi / 2, 0.0])),
+        np.zeros(sim.coman.nv),
+        sim.coman.contact_sites,
+        external=[("tip", np.array(known.force))],
+    )
+    assert measures(vertical).effort > 0.05  # Fig. 3a's optimum is no optimum here
+    # the gravity compensation compensates the pull too: tau_GC = g - J_tip^T F at the start,
+    # against MuJoCo's gravity torque and tip Jacobian (the other engine)
+    data = mj_at(sim.model, [0.3, 0.4])  # the keyframe "start", at rest
+    jacp = np.zeros((3, sim.model.nv))
+    mujoco.mj_jacSite(sim.model, data, jacp, None, sim.model.site("tip").id)
+    expected = data.qfrc_bias - jacp.T @ np.array(known.force)
+    np.testing.assert_allclose(results[0].out.tau_gc, expected, atol=1e-9)

@@ -241,12 +241,15 @@ class WbmcController:
         t: float = 0.0,
         *,
         touching: Sequence[str] | None = None,
+        external: Sequence[tuple[str, np.ndarray]] = (),
     ) -> ControlOutput:
         """The tick from MuJoCo's ``qpos``, ``qvel`` (converted in C++ by the compiled tick,
-        by :meth:`Coman.q_from_mj` / :meth:`Coman.v_from_mj` by the Python one)."""
-        if self.compiled is None or not self.robot.floating:  # (C++ converts a free base only)
+        by :meth:`Coman.q_from_mj` / :meth:`Coman.v_from_mj` by the Python one). ``external``:
+        known external forces (site, world force [N]); a tick with one runs the Python
+        reference (the compiled tick has no external forces)."""
+        if self.compiled is None or not self.robot.floating or external:
             q, v = self.robot.q_from_mj(qpos), self.robot.v_from_mj(qpos, qvel)
-            return self._tick(q, v, False, contacts, t, touching)
+            return self._tick(q, v, False, contacts, t, touching, external)
         return self._tick(qpos, qvel, True, contacts, t, touching)
 
     def _tick(
@@ -257,13 +260,14 @@ class WbmcController:
         contacts: Sequence[str],
         t: float,
         touching: Sequence[str] | None,
+        external: Sequence[tuple[str, np.ndarray]] = (),
     ) -> ControlOutput:
         if not self.wbmc_on and t >= self.wbmc_start:
             self.wbmc_on = True
         held, target = self.held_mask_and_targets(t)
         partial = held is not None and self.wbmc_on and not held.all()
         locked = held if partial else None
-        if self.compiled is not None:
+        if self.compiled is not None and not external:
             out, finite = self._compiled_tick(x, xd, mujoco, contacts, t, touching, locked)
         else:
             state = RobotState.compute(
@@ -275,6 +279,7 @@ class WbmcController:
                 time=t,
                 locked=locked,
                 touching=touching,
+                external=external,
             )
             out = compute_torques(state, self.attractors, active=self.wbmc_on)
             finite = None

@@ -46,6 +46,21 @@ _RESET_WARNINGS = tuple(
 
 
 @dataclass
+class KnownForce:
+    """A constant force at a site (world frame) from ``start`` for ``duration`` that the
+    controller knows (:meth:`Simulation.add_known_force`)."""
+
+    site: str
+    force_world: np.ndarray
+    start: float
+    duration: float
+    site_id: int = -1
+
+    def active(self, t: float) -> bool:
+        return self.start - 1e-9 <= t < self.start + self.duration
+
+
+@dataclass
 class Push:
     """An external force on a body for a duration: ``xfrc_applied`` at the body's CoM.
 
@@ -144,6 +159,7 @@ class Simulation:
         self.keyframe = keyframe
         self.scene = scene
         self.pushes: list[Push] = []
+        self.known_forces: list[KnownForce] = []
         self.status = SimStatus()
         self.last_contacts: tuple[str, ...] = ()
         self.reset()
@@ -179,6 +195,7 @@ class Simulation:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(self.keyframe).id)
         mujoco.mj_forward(self.model, self.data)
         self.pushes.clear()
+        self.known_forces.clear()
         self.data.xfrc_applied[:] = 0.0
         self._pushed_last_tick = False
         self.status = SimStatus()
@@ -210,6 +227,19 @@ class Simulation:
         push.body_id = self.model.body(body).id
         self.pushes.append(push)
         return push
+
+    def add_known_force(self, site: str, force_world: np.ndarray, duration: float) -> KnownForce:
+        """A constant force [N] at a site for ``duration`` [s] that the controller knows (its
+        gravity compensation and MinEff count it; Eq. 4)."""
+        force = np.asarray(force_world, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(force)) and np.linalg.norm(force) <= PUSH_MAX_FORCE_N):
+            raise ValueError(f"a known force must be finite and at most {PUSH_MAX_FORCE_N:g} N")
+        if not (0.0 < float(duration) <= MAX_DURATION_S):
+            raise ValueError(f"a known force's duration must be in (0, {MAX_DURATION_S:g}] s")
+        known = KnownForce(site, force, self.time, float(duration))
+        known.site_id = self.model.site(site).id
+        self.known_forces.append(known)
+        return known
 
     def hold_joints(self, names: Sequence[str], duration: float) -> None:
         """PD-hold ``names`` at their current angles for ``duration`` [s]."""
@@ -254,7 +284,10 @@ class Simulation:
         d, _, qpos, qvel = self._views()
         contacts, touching = self.contacts.update(d)
         self.last_contacts = contacts
-        out = self.controller.from_mujoco(qpos, qvel, contacts, d.time, touching=touching)
+        external = self._known_forces_now()
+        out = self.controller.from_mujoco(
+            qpos, qvel, contacts, d.time, touching=touching, external=external
+        )
         if out.fault is not None:
             self.check_health()  # a state made non-finite from outside says so first
             if self.status.ok:
@@ -268,8 +301,15 @@ class Simulation:
         assert out.state is not None
         return StepResult(state=out.state, out=out, pushes=applied)
 
+    def _known_forces_now(self) -> list[tuple[str, np.ndarray]]:
+        if not self.known_forces:
+            return []
+        t = self.time
+        self.known_forces = [k for k in self.known_forces if t < k.start + k.duration]
+        return [(k.site, k.force_world) for k in self.known_forces if k.active(t)]
+
     def apply_pushes(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        if not self.pushes and not self._pushed_last_tick:
+        if not self.pushes and not self._pushed_last_tick and not self.known_forces:
             return []
         self.data.xfrc_applied[:] = 0.0
         self._pushed_last_tick = bool(self.pushes)
@@ -281,6 +321,13 @@ class Simulation:
                 self.data.xfrc_applied[bid, :3] += p.force_world
                 applied.append((self.data.xipos[bid].copy(), p.force_world.copy()))
         self.pushes = [p for p in self.pushes if t < p.start + p.duration]
+        for k in self.known_forces:  # at the site: the force and its moment about the CoM
+            if k.active(t):
+                bid = int(self.model.site_bodyid[k.site_id])
+                arm = self.data.site_xpos[k.site_id] - self.data.xipos[bid]
+                self.data.xfrc_applied[bid, :3] += k.force_world
+                self.data.xfrc_applied[bid, 3:] += np.cross(arm, k.force_world)
+                self._pushed_last_tick = True
         return applied
 
     def _views(self) -> tuple[mujoco.MjData, np.ndarray, np.ndarray, np.ndarray]:

@@ -95,8 +95,13 @@ class RobotState:
         time: float = 0.0,
         locked: np.ndarray | None = None,
         touching: Sequence[str] | None = None,
+        external: Sequence[tuple[str, np.ndarray]] = (),
     ) -> RobotState:
         """Run pinocchio once for (q, v) and derive every term the attractors need.
+
+        ``external``: known external forces, (site, force [N] in world axes): the disturbance
+        ``h`` then includes ``-J_site^T F`` (Eq. 4's "gravity plus external forces"), so the
+        gravity compensation compensates them and MinEff's effort counts them.
 
         ``locked`` (bool, n) marks joints held rigid by another controller (a position loop):
         the attractors are then projected onto the motions that keep the contacts AND the
@@ -117,6 +122,9 @@ class RobotState:
         mass_matrix[ws.lower_idx] = mass_matrix.T[ws.lower_idx]
         g = pin.computeGeneralizedGravity(model, data, q).copy()
         h = g if h_ext is None else g + h_ext
+        for site, force in external:  # M vdot + h = S^T tau + Jc^T lambda + J^T F
+            j = pin.getFrameJacobian(model, data, ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED)
+            h = h - j[:3].T @ np.asarray(force, dtype=float)
         contacts = tuple(contacts)
         rows = [ws.coman.contact_rows(c) for c in contacts]  # 6: a sole, 3: a point foot
         jc = np.empty((sum(rows), model.nv))

@@ -20,6 +20,7 @@ from wbmc.scene.build import coman_for, simulation_from_scene, site_positions
 from wbmc.scene.events import (
     EVENT_TYPES,
     HoldEvent,
+    KnownForceEvent,
     MoveTargetEvent,
     PushEvent,
     SceneEvent,
@@ -57,6 +58,7 @@ __all__ = [
     "AttractorConfig",
     "HoldEvent",
     "HoldGains",
+    "KnownForceEvent",
     "ModelInfo",
     "MoveTargetEvent",
     "PushEvent",

@@ -112,6 +112,49 @@ class PushEvent(SceneEvent):
 
 
 @dataclass(frozen=True)
+class KnownForceEvent(SceneEvent):
+    """A constant external force at a site, world frame, from ``t`` for ``duration``, that the
+    controller knows: the gravity compensation compensates it and MinEff's effort counts it
+    (the paper's "gravity (plus external forces) compensation", Eq. 4; Fig. 3b)."""
+
+    type: ClassVar[str] = "known_force"
+    keys: ClassVar[tuple[str, ...]] = ("site", "force", "duration")
+    site: str
+    force: tuple[float, float, float]  # [N], world
+    duration: float  # [s]
+
+    @property
+    def end(self) -> float:
+        return self.t + self.duration
+
+    @classmethod
+    def parse(cls, ec: EventContext, path: FieldPath, t: float, table: dict) -> KnownForceEvent:
+        c = ec.ctx
+        force = Vec3("N", _PUSH_COMPONENT).check(c, (*path, "force"), table["force"])
+        norm = float(np.linalg.norm(force))
+        if norm > PUSH_MAX_FORCE_N:
+            raise c.fail(
+                (*path, "force"),
+                f"must be at most {PUSH_MAX_FORCE_N:g} N in magnitude, got {norm:.4g} N",
+                f"|force| <= {PUSH_MAX_FORCE_N:g} N",
+            )
+        sites = tuple(s for s in c.info.sites if s not in c.info.contacts)
+        return cls(
+            t=t,
+            site=name_of(c, (*path, "site"), table["site"], sites, "site"),
+            force=force,
+            duration=_DURATION.check(c, (*path, "duration"), table["duration"]),
+        )
+
+    def apply(self, sim: Simulation) -> None:
+        sim.add_known_force(self.site, np.array(self.force), self.duration)
+
+    @property
+    def label(self) -> str:
+        return f"known force at {self.site} {self.force} N for {self.duration} s"
+
+
+@dataclass(frozen=True)
 class MoveTargetEvent(SceneEvent):
     """Sets the end effector on ``site`` to a new position target (world, [m])."""
 

@@ -30,7 +30,8 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     target = [0.40, -0.16, 0.80]  # world [m]
 
     [[events]]
-    type = "push"                 # push | move_target | set_weight | switch | start_wbmc | hold
+    type = "push"                 # push | known_force | move_target | set_weight | switch |
+                                  # start_wbmc | hold
     t = 3.0
     body = "DWYTorso"
     force = [40.0, 0.0, 0.0]      # world [N], |force| <= 500
