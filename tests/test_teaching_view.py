@@ -280,3 +280,28 @@ def test_the_scene_list_switches_robots(app) -> None:
     settled(app)
     assert len(app.joint_names) == 23 and "RKneeSag" in app.gui_joint.options
     assert "foot_land" in app.gui_weight
+
+
+def test_the_quadruped_runs_in_the_playground(app) -> None:
+    """The quadruped's scene from the list: its 12 joints, its four feet as supports, the
+    support polygon of its feet, its pushes on the trunk; then back to COMAN."""
+    settled(app)
+    resets = app.loop.snapshot().resets
+    assert app.load_scene("quadruped")
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    settled(app)
+    assert len(app.joint_names) == 12 and "fl_knee" in app.gui_joint.options
+    feet = ("fl_foot", "fr_foot", "hl_foot", "hr_foot")
+    assert wait_until(lambda: app.loop.snapshot().contacts == feet)
+    snap = app.loop.snapshot()
+    assert snap.overlay is not None and len(snap.overlay.support_polygon) == 4
+    assert "point feet" in snap.tick_name
+    t0 = snap.sim_time
+    app.push(90.0, 30.0, 0.1)
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 1.0, timeout=60)
+    assert app.loop.snapshot().status.ok
+    resets = app.loop.snapshot().resets
+    app.load_scene("stand")
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    settled(app)
+    assert len(app.joint_names) == 23
