@@ -130,6 +130,62 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         return _internal_error("playground", exc, None)
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    import time
+
+    from app.tune.runner import HOW_TO_INSTALL, ray_available
+    from app.tune.spec import SpecError, load_spec
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"wbmc tune: error: --out {out} is a file, not a directory", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.trials is not None and not 1 <= args.trials <= 10_000:
+        print(
+            f"wbmc tune: error: --trials must be in [1, 10000], got {args.trials}", file=sys.stderr
+        )
+        return EXIT_BAD_INPUT
+    try:
+        spec = load_spec(args.spec)  # every check before any trial starts
+    except SpecError as exc:
+        print(f"wbmc tune: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not ray_available():
+        print(f"wbmc tune: Ray Tune is not installed: {HOW_TO_INSTALL}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        from app.tune.report import write_report
+        from app.tune.runner import run_search
+        from app.tune.trial import run_trial
+
+        if args.trials is not None:
+            from dataclasses import replace
+
+            spec = replace(spec, trials=args.trials)
+        t0 = time.perf_counter()
+        try:  # the scene's own setting, scored in the same run
+            default = run_trial(spec, {})
+        except Exception as exc:  # recorded, not fatal (as a failed trial)
+            default = {"objective": float("nan"), "error": f"{type(exc).__name__}: {exc}"}
+            default.update({s: None for s in spec.scores})
+        rows = run_search(spec, out, address=args.address, progress=not args.quiet)
+        summary = write_report(out, spec, rows, default, time.perf_counter() - t0, args.address)
+    except KeyboardInterrupt:
+        print("wbmc tune: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
+        return _internal_error("tune", exc, out if out.is_dir() else None)
+    best = summary["best_objective"]
+    print(
+        f"{spec.name}: {summary['trials']} trials ({summary['failed_trials']} failed) in "
+        f"{summary['wall_time_s']:.0f} s; best objective "
+        f"{'none' if best is None else f'{best:.5g}'} (the scene's own: "
+        f"{summary['default_objective']}); wrote {out}/results.csv, summary.json"
+        + (", best.toml" if best is not None else "")
+    )
+    return EXIT_OK
+
+
 def _cmd_figure(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -171,6 +227,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    tune = sub.add_parser(
+        "tune", help="tune the attractors' weights on Ray Tune (a spec: tune/quick.toml)"
+    )
+    tune.add_argument("spec", help="a tuning spec (TOML), e.g. tune/quick.toml")
+    tune.add_argument("--out", required=True, help="output directory")
+    tune.add_argument("--trials", type=int, default=None, help="override the spec's trials")
+    tune.add_argument(
+        "--address", default=None, help="join a running Ray cluster (default: a local Ray)"
+    )
+    tune.add_argument("--quiet", action="store_true", help="no progress bar")
+    tune.set_defaults(func=_cmd_tune)
 
     figure = sub.add_parser("figure", help="draw one of the paper's figures (fig4)")
     figure.add_argument("which", choices=("fig4",), help="fig4: MinEff on the 1-link robot")

@@ -19,90 +19,29 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing as mp
 import time
 
-import numpy as np
-
+from wbmc.push import capture_limit, max_impulse, settle, survives_push
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation
-from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
 
 DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward +y (left)
-G = 9.81
-SETTLE_S = 1.0
-AFTER_S = 3.0
-FOOT_STEP_M = 0.05  # a sole this far from where it stood has stepped
-FOOT_BACK_M = 0.02  # and must end within this of it
 
 
 def settled(scene: str) -> Simulation:
-    sim = simulation_from_scene(resolve_scene(scene))
-    while sim.time < SETTLE_S:
-        sim.step()
-    return sim
-
-
-def has_body(sim: Simulation, name: str) -> bool:
-    import mujoco
-
-    return mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
-
-
-def push_body(sim: Simulation) -> str:
-    """COMAN's torso, or another robot's root body (its trunk)."""
-    return "DWYTorso" if has_body(sim, "DWYTorso") else sim.coman.root_body
-
-
-def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
-    m, d = sim.model, sim.data
-    if sim.coman.point_contacts:  # point feet: the polygon of the feet
-        corners = np.array([d.site(s).xpos for s in sim.coman.contact_sites])
-    else:
-        corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
-    hull = convex_hull(corners)
-    com = d.subtree_com[m.body(sim.coman.root_body).id]
-    a = math.radians(direction_deg)
-    dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
-    omega = math.sqrt(G / com[2])
-    mass = sim.coman.total_mass
-    return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
+    return settle(simulation_from_scene(resolve_scene(scene)))
 
 
 def survives(scene: str, direction_deg: float, impulse: float, push_s: float) -> bool:
-    sim = settled(scene)
-    soles = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
-    a = math.radians(direction_deg)
-    force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
-    sim.add_push(push_body(sim), force, push_s)
-    t_end = sim.time + push_s + AFTER_S
-    while sim.time < t_end:
-        if sim.step() is None:
-            return False  # fell or diverged
-        for s, p0 in soles.items():
-            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_STEP_M:
-                return False  # a foot stepped (or slid far)
-    state = sim.read_state()
-    at_rest = float(np.abs(sim.data.qvel).max()) < 0.2
-    back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in soles.items())
-    return at_rest and back and len(state.contacts) == len(soles)
+    return survives_push(settled(scene), direction_deg, impulse, push_s)
 
 
 def bisect(args: tuple[str, float, float, int, float]) -> dict[str, float]:
     scene, direction, hi, iters, push_s = args
-    lo = 0.0
-    if survives(scene, direction, hi, push_s):  # grow the bracket if the guess was too low
-        lo = hi
-        hi *= 2.0
-        while survives(scene, direction, hi, push_s) and hi < 200:
-            lo, hi = hi, hi * 2.0
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        if survives(scene, direction, mid, push_s):
-            lo = mid
-        else:
-            hi = mid
+    lo, hi = max_impulse(
+        lambda: simulation_from_scene(resolve_scene(scene)), direction, hi, iters, push_s
+    )
     return {"direction_deg": direction, "max_impulse_Ns": lo, "bracket_hi_Ns": hi}
 
 

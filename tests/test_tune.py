@@ -1,0 +1,197 @@
+"""Issue 14: ``wbmc tune`` on Ray Tune: specs checked before any trial, the scores, failed trials
+recorded, an end-to-end run on a local Ray (reproducible), and the message without Ray."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import main as wbmc_main
+from app.tune.report import pareto_front
+from app.tune.runner import _trainable
+from app.tune.spec import SpecError, load_spec, parse_spec
+from app.tune.trial import factory
+from wbmc.push import capture_limit, settle, survives_push
+from wbmc.scene import SCENES_DIR, parse_scene_text, simulation_from_scene
+from wbmc.scores import SCORES, EpisodeSettings, ScoreContext, evaluate
+
+REPO = Path(__file__).resolve().parents[1]
+TINY_EPISODES = {"push_directions": [0.0], "bisection_iters": 2, "horizon_s": 1.0}
+
+
+def spec_data(**changes) -> dict:
+    data = {
+        "name": "t",
+        "scene": "stand",
+        "trials": 2,
+        "search": "random",
+        "seed": 3,
+        "vary": [{"field": "mom_j.weight", "lo": 0.3, "hi": 3.0}],
+        "objective": {"resting_effort": -0.01, "peak_torque": -0.01, "fell": -10.0},
+        "episodes": TINY_EPISODES,
+    }
+    data.update(changes)
+    return data
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "problem"),
+    [
+        (
+            {"vary": [{"field": "nope.weight", "lo": 0.3, "hi": 3.0}]},
+            "vary[0].field",
+            "unknown attractor",
+        ),
+        (
+            {"vary": [{"field": "mom_j.nope", "lo": 0.3, "hi": 3.0}]},
+            "vary[0].field",
+            "no number parameter",
+        ),
+        ({"vary": [{"field": "mom_j.weight", "lo": 2.0, "hi": 2.0}]}, "vary[0]", "empty range"),
+        ({"vary": [{"field": "mom_j.weight", "lo": -1.0, "hi": 2.0}]}, "vary[0].lo", "outside"),
+        ({"vary": []}, "vary", "non-empty"),
+        ({"trials": 0}, "trials", "[1, 10000]"),
+        ({"search": "magic"}, "search", "random | grid | optuna"),
+        ({"objective": {"happiness": 1.0}}, "objective.happiness", "unknown score"),
+        ({"objective": {"fell": 0.0}}, "objective", "nothing to optimise"),
+        ({"scene": "no_such_scene"}, "scene", "no such scene"),
+        ({"episodes": {"push_s": -1.0}}, "episodes.push_s", "> 0"),
+        ({"colour": "red"}, "colour", "unknown key"),
+    ],
+)
+def test_a_bad_spec_names_the_field(changes: dict, field: str, problem: str) -> None:
+    with pytest.raises(SpecError) as info:
+        parse_spec(spec_data(**changes), "spec.toml")
+    assert str(info.value).startswith(f"spec.toml: {field}: "), info.value
+    assert problem in str(info.value)
+
+
+def test_the_shipped_specs_are_valid() -> None:
+    quick = load_spec(REPO / "tune" / "quick.toml")
+    assert quick.trials == 8 and quick.search == "random" and quick.pareto is not None
+    real = load_spec(REPO / "tune" / "push_recovery.toml")
+    assert real.search == "optuna" and "push_survival" in real.objective
+    assert len(real.episodes.push_directions) == 8
+
+
+def test_the_cli_refuses_a_bad_spec_before_any_trial(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text((REPO / "tune" / "quick.toml").read_text().replace("trials = 8", "trials = 0"))
+    out = tmp_path / "out"
+    assert wbmc_main(["tune", str(bad), "--out", str(out)]) == 2
+    assert "trials: must be an integer in [1, 10000], got 0" in capsys.readouterr().err
+    assert not out.exists()  # nothing ran
+
+
+def test_without_ray_it_says_how_to_install(tmp_path: Path, capsys, monkeypatch) -> None:
+    import app.tune.runner as runner
+
+    monkeypatch.setattr(runner, "ray_available", lambda: False)
+    assert wbmc_main(["tune", str(REPO / "tune" / "quick.toml"), "--out", str(tmp_path)]) == 2
+    assert 'pip install -e ".[tune]"' in capsys.readouterr().err
+
+
+def test_push_survival_is_the_bisection_bracket() -> None:
+    """The score is a survived impulse (checked: survived) below a failed one (checked: falls
+    or steps), over the capture-point limit."""
+    settings = EpisodeSettings(push_directions=(0.0,), bisection_iters=2)
+    make = factory(SCENES_DIR / "stand.toml", {})
+    ctx = ScoreContext(stand=make, settings=settings)
+    ratio = evaluate(ctx, ["push_survival"])["push_survival"]
+    limit = capture_limit(settle(make()), 0.0)["limit_Ns"]
+    assert 0.3 < ratio < 1.5
+    assert survives_push(settle(make()), 0.0, ratio * limit, settings.push_s, after_s=2.0)
+    assert not survives_push(settle(make()), 0.0, 2.0 * limit, settings.push_s, after_s=2.0)
+
+
+def test_the_scores_of_a_setting_are_measured_in_its_episodes() -> None:
+    settings = EpisodeSettings(horizon_s=1.0)
+    weak = ScoreContext(stand=factory(SCENES_DIR / "stand.toml", {}), settings=settings)
+    scores = evaluate(weak, ["peak_torque", "joint_limit_margin", "settling_time", "fell"])
+    sim = simulation_from_scene(SCENES_DIR / "stand.toml")
+    assert 0.0 < scores["peak_torque"] <= float(sim.coman.tau_limit.max()) + 1e-9
+    assert 0.0 < scores["joint_limit_margin"] < 1.0 and scores["fell"] == 0.0
+    assert 0.0 <= scores["settling_time"] <= settings.push_s + settings.horizon_s
+    assert set(SCORES) >= {"push_survival", "resting_effort", "straighten_time", "fell"}
+
+
+def test_a_trial_that_raises_is_recorded_as_failed() -> None:
+    """push_survival on a robot without soles raises inside the trial: a failed row."""
+    spec = parse_spec(
+        spec_data(
+            scene=str(SCENES_DIR / "one_link.toml"),
+            vary=[{"field": "min_eff.gain", "lo": 0.1, "hi": 1.0}],
+            objective={"push_survival": 1.0},
+        )
+    )
+    row = _trainable({"min_eff.gain": 0.5}, spec)
+    assert row["failed"] == 1 and row["error"] and row["objective"] < -1e8
+
+
+def test_pareto_front_against_brute_force() -> None:
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(size=40), rng.normal(size=40)
+    front = set(pareto_front(x, y, True, False).tolist())
+    for i in range(40):
+        beaten = any(
+            x[j] >= x[i] and y[j] <= y[i] and (x[j] > x[i] or y[j] < y[i]) for j in range(40)
+        )
+        assert (i in front) == (not beaten)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> tuple[Path, Path]:
+    spec = tmp_path_factory.mktemp("spec") / "tiny.toml"
+    spec.write_text(
+        'name = "tiny"\nscene = "stand"\ntrials = 2\nsearch = "random"\nseed = 7\n'
+        'pareto = ["resting_effort", "peak_torque"]\n'
+        '[[vary]]\nfield = "mom_j.weight"\nlo = 0.3\nhi = 3.0\n'
+        "[objective]\nresting_effort = -0.01\npeak_torque = -0.01\nfell = -10.0\n"
+        "[episodes]\npush_directions = [0.0]\nbisection_iters = 1\nhorizon_s = 1.0\n"
+    )
+    runs = []
+    for k in range(2):  # twice: the same seed gives the same trials
+        out = tmp_path_factory.mktemp(f"run{k}")
+        assert wbmc_main(["tune", str(spec), "--out", str(out), "--quiet"]) == 0
+        runs.append(out)
+    return runs[0], runs[1]
+
+
+def rows_of(out: Path) -> list[dict[str, str]]:
+    with (out / "results.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_local_ray_run_writes_every_file(tiny_run) -> None:
+    out, _ = tiny_run
+    rows = rows_of(out)
+    assert len(rows) == 2 and all(r["failed"] == "0" for r in rows)
+    assert {"mom_j.weight", "resting_effort", "peak_torque", "fell", "objective"} <= set(rows[0])
+    for r in rows:
+        w = float(r["mom_j.weight"])
+        assert 0.3 <= w <= 3.0
+        expected = -0.01 * float(r["resting_effort"]) - 0.01 * float(r["peak_torque"])
+        assert float(r["objective"]) == pytest.approx(expected - 10.0 * float(r["fell"]))
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["backend"] == "ray" and summary["trials"] == 2
+    assert summary["best_objective"] == pytest.approx(max(float(r["objective"]) for r in rows))
+    assert summary["default_objective"] is not None and summary["wall_time_s"] > 0
+    best = parse_scene_text((out / "best.toml").read_text(), "best.toml")
+    w_best = summary["best_values"]["mom_j.weight"]
+    assert simulation_from_scene(best).attractor("mom_j").weight == pytest.approx(w_best)
+    assert (out / "objective_vs_values.png").stat().st_size > 5000
+    assert (out / "pareto.png").stat().st_size > 5000
+    assert wbmc_main(["run", str(out / "best.toml"), "--out", str(out / "run"), "--quiet",
+                      "--duration", "0.05"]) == 0  # fmt: skip
+
+
+def test_the_run_is_reproducible(tiny_run) -> None:
+    a, b = (rows_of(out) for out in tiny_run)
+    key = lambda r: float(r["mom_j.weight"])  # noqa: E731
+    for ra, rb in zip(sorted(a, key=key), sorted(b, key=key), strict=True):
+        for column in ("mom_j.weight", "resting_effort", "peak_torque", "objective"):
+            assert float(ra[column]) == float(rb[column]), column

@@ -1,0 +1,120 @@
+"""Push recovery: the capture-point limit of a push and whether a robot survives one.
+
+The capture-point limit for feet in place is the impulse that puts the instantaneous capture
+point on the support polygon's edge, ``J = m * omega * d``, ``omega = sqrt(g / z_com)``, d the
+CoM's distance to the edge in the push's direction. A push is survived when the robot does not
+fall, no foot steps (a sole or point foot more than ``FOOT_STEP_M`` from where it stood at any
+time, or more than ``FOOT_BACK_M`` at the end: a foot may lift and land back) and it is at rest
+on every foot ``after_s`` later. ``bench/push_recovery.py`` and the weight tuning use these.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from wbmc.sim import Simulation
+from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
+
+G = 9.81  # [m/s^2]
+SETTLE_S = 1.0  # [s] standing before the push
+AFTER_S = 3.0  # [s] after it, to be at rest
+FOOT_STEP_M = 0.05  # a foot this far from where it stood has stepped
+FOOT_BACK_M = 0.02  # and must end within this of it
+REST_QVEL = 0.2  # [rad/s, m/s] at rest: every |qvel| below this
+
+
+def push_body(sim: Simulation) -> str:
+    """COMAN's torso, or another robot's root body (its trunk)."""
+    has = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, "DWYTorso") >= 0
+    return "DWYTorso" if has else sim.coman.root_body
+
+
+def settle(sim: Simulation, seconds: float = SETTLE_S) -> Simulation:
+    while sim.time < seconds:
+        if sim.step() is None:
+            break
+    return sim
+
+
+def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
+    """The capture-point limit [N s] of a push in ``direction_deg`` (from +x toward +y) and
+    its parts: the CoM's distance to the support polygon's edge [m] and omega [1/s]."""
+    m, d = sim.model, sim.data
+    if sim.coman.point_contacts:  # point feet: the polygon of the feet
+        corners = np.array([d.site(s).xpos for s in sim.coman.contact_sites])
+    else:
+        corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
+    hull = convex_hull(corners)
+    com = d.subtree_com[m.body(sim.coman.root_body).id]
+    a = math.radians(direction_deg)
+    dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
+    omega = math.sqrt(G / com[2])
+    mass = sim.coman.total_mass
+    return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
+
+
+def survives_push(
+    sim: Simulation, direction_deg: float, impulse: float, push_s: float, after_s: float = AFTER_S
+) -> bool:
+    """Push a settled ``sim`` (impulse [N s] over ``push_s`` [s]) and tell whether it
+    survives (see the module docstring). Consumes the simulation."""
+    feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
+    a = math.radians(direction_deg)
+    force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
+    sim.add_push(push_body(sim), force, push_s)
+    t_end = sim.time + push_s + after_s
+    while sim.time < t_end:
+        if sim.step() is None:
+            return False  # fell or diverged
+        for s, p0 in feet.items():
+            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_STEP_M:
+                return False  # a foot stepped (or slid far)
+    state = sim.read_state()
+    at_rest = float(np.abs(sim.data.qvel).max()) < REST_QVEL
+    back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in feet.items())
+    return at_rest and back and len(state.contacts) == len(feet)
+
+
+def max_impulse(
+    make_sim: Callable[[], Simulation],
+    direction_deg: float,
+    guess: float,
+    iters: int,
+    push_s: float,
+    after_s: float = AFTER_S,
+) -> tuple[float, float]:
+    """The largest impulse [N s] survived in a direction, by bisection (``iters`` steps from a
+    bracket grown from ``guess``): (survived, first failed)."""
+
+    def ok(impulse: float) -> bool:
+        return survives_push(settle(make_sim()), direction_deg, impulse, push_s, after_s)
+
+    lo, hi = 0.0, guess
+    if ok(hi):  # grow the bracket if the guess was too low
+        lo, hi = hi, hi * 2.0
+        while ok(hi) and hi < 200:
+            lo, hi = hi, hi * 2.0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
+__all__ = [
+    "AFTER_S",
+    "FOOT_BACK_M",
+    "FOOT_STEP_M",
+    "SETTLE_S",
+    "capture_limit",
+    "max_impulse",
+    "push_body",
+    "settle",
+    "survives_push",
+]
