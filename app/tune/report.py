@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -71,6 +72,8 @@ def write_plots(out_dir: Path, spec: Spec, rows: list[dict[str, Any]], default: 
         ax.axhline(default, color="0.4", ls="--", lw=1, label="the scene's own setting")
         if v.log:
             ax.set_xscale("log")
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel(v.field)
         ax.set_ylabel("objective")
         ax.legend(fontsize=7)
