@@ -195,3 +195,27 @@ def test_the_run_is_reproducible(tiny_run) -> None:
     for ra, rb in zip(sorted(a, key=key), sorted(b, key=key), strict=True):
         for column in ("mom_j.weight", "resting_effort", "peak_torque", "objective"):
             assert float(ra[column]) == float(rb[column]), column
+
+
+@pytest.mark.parametrize("search", ["grid", "optuna"])
+def test_grid_and_the_model_based_searcher_run_on_ray(search: str, tmp_path: Path) -> None:
+    """The grid runs its product of points (here 2: the range's ends); Optuna's TPE (Ray
+    Tune's searcher) runs the spec's trials; both write the same files."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        f'name = "s"\nscene = "stand"\ntrials = 2\nsearch = "{search}"\nseed = 1\n'
+        '[[vary]]\nfield = "mom_j.weight"\nlo = 0.5\nhi = 2.0\npoints = 2\n'
+        "[objective]\nresting_effort = -1.0\n"
+        "[episodes]\npush_directions = [0.0]\nbisection_iters = 1\nhorizon_s = 0.5\n"
+    )
+    out = tmp_path / "out"
+    assert wbmc_main(["tune", str(spec), "--out", str(out), "--quiet"]) == 0
+    rows = rows_of(out)
+    assert len(rows) == 2 and all(r["failed"] == "0" for r in rows)
+    weights = sorted(float(r["mom_j.weight"]) for r in rows)
+    if search == "grid":
+        assert weights == pytest.approx([0.5, 2.0])
+    else:
+        assert all(0.5 <= w <= 2.0 for w in weights)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["search"] == search and (out / "best.toml").exists()
