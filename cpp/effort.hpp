@@ -24,7 +24,7 @@ struct EffortGradient {
   void contact_velocity_derivative(RobotState & s, const VectorXd & b) {
     zero_a.setZero(s.nv);
     pinocchio::computeForwardKinematicsDerivatives(*s.model, *s.data, s.q, b, zero_a);
-    dvel.resize(6 * (Eigen::Index)s.contacts.size(), s.nv);
+    dvel.resize(s.jc.rows(), s.nv);
     v_dq.setZero(6, s.nv);
     v_dv.setZero(6, s.nv);
     for (size_t i = 0; i < s.contacts.size(); ++i) {
@@ -32,7 +32,8 @@ struct EffortGradient {
       v_dv.setZero();
       pinocchio::getFrameVelocityDerivatives(*s.model, *s.data, s.site_frames[s.contacts[i]],
                                              pinocchio::LOCAL, v_dq, v_dv);
-      dvel.middleRows(6 * i, 6) = v_dq;
+      const int k = s.rows(s.contacts[i]);
+      dvel.middleRows(s.contact_row[i], k) = v_dq.topRows(k);
     }
   }
 
@@ -59,7 +60,10 @@ struct EffortGradient {
     fext.assign(s.model->njoints, pinocchio::Force::Zero());
     for (size_t i = 0; i < s.contacts.size(); ++i) {
       const pinocchio::Frame & frame = s.model->frames[s.site_frames[s.contacts[i]]];
-      const pinocchio::Force wrench(lam.segment<3>(6 * i), lam.segment<3>(6 * i + 3));
+      const Eigen::Index r = s.contact_row[i];  // a point foot takes a force, no moment
+      const Vector3d moment =
+          s.rows(s.contacts[i]) == 6 ? Vector3d(lam.segment<3>(r + 3)) : Vector3d::Zero();
+      const pinocchio::Force wrench(lam.segment<3>(r), moment);
       fext[frame.parentJoint] += frame.placement.act(wrench);
     }
     static_dq.setZero(s.nv, s.nv);

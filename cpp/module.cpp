@@ -241,6 +241,16 @@ NB_MODULE(_wbmc_tick, m) {
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)
       .def("set_mujoco_map", &PyController::set_mujoco_map)
+      .def("set_point_sites",
+           [](PyController & p, const std::vector<int> & sites) {
+             auto & point = p.c->state.site_point;
+             std::fill(point.begin(), point.end(), 0);
+             for (int s : sites) {
+               check(s >= 0 && (size_t)s < point.size(), "set_point_sites: no such site");
+               point[s] = 1;
+             }
+           },
+           "The sites that are point feet (3D contacts); every other site is a sole (6D).")
       .def("profile", &PyController::profile);
   nb::register_exception_translator([](const std::exception_ptr & p, void *) {
     try {

@@ -17,6 +17,7 @@ struct RobotState {
   Data * data = nullptr;
   Eigen::Index n = 0, nv = 0;
   std::vector<pinocchio::FrameIndex> site_frames;  // site index -> pinocchio frame
+  std::vector<char> site_point;  // per site: a point foot (a 3D contact), else a sole (6D)
 
   // per tick (buffers sized once)
   VectorXd q, v;
@@ -35,6 +36,12 @@ struct RobotState {
   Vector3d com_world;
 
   Matrix6x j6;  // one contact's Jacobian (buffer)
+  std::vector<Eigen::Index> contact_row;  // first row of each contact in jc
+
+  // Rows of a contact's constraint: 3 for a point foot (its velocity), 6 for a sole.
+  int rows(int site) const {
+    return (size_t)site < site_point.size() && site_point[site] ? 3 : 6;
+  }
 
   // frame Jacobians (LOCAL_WORLD_ALIGNED), computed on first use per tick
   std::vector<Matrix6x> frame_jac;
@@ -46,6 +53,7 @@ struct RobotState {
     nv = m.nv;
     n = m.nv - 6;
     site_frames = std::move(frames);
+    site_point.assign(site_frames.size(), 0);
     q.resize(m.nq);
     v.resize(nv);
     mass_matrix.resize(nv, nv);
@@ -89,12 +97,19 @@ struct RobotState {
     contacts.clear();
     for (int s = 0; s < (int)site_frames.size(); ++s)
       if ((contacts_bits >> s) & 1ULL) contacts.push_back(s);
-    jc.resize(6 * (Eigen::Index)contacts.size(), nv);
+    Eigen::Index total = 0;
+    for (int c : contacts) total += rows(c);
+    jc.resize(total, nv);
     j6.resize(6, nv);
+    contact_row.resize(contacts.size());
+    Eigen::Index r = 0;
     for (size_t i = 0; i < contacts.size(); ++i) {
       j6.setZero();
       pinocchio::getFrameJacobian(m, d, site_frames[contacts[i]], pinocchio::LOCAL, j6);
-      jc.middleRows(6 * i, 6) = j6;
+      const int k = rows(contacts[i]);
+      jc.middleRows(r, k) = j6.topRows(k);  // (a point's velocity: the linear rows)
+      contact_row[i] = r;
+      r += k;
     }
     solver.compute(jc, n);
     has_locked = false;

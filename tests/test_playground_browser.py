@@ -182,9 +182,14 @@ def test_push_button_moves_robot(app: Playground, page: Any) -> None:
     app.loop.pause()
     paused = wait_for(app.loop.snapshot, lambda s: s.paused, 20.0, "paused")
     shift = float(paused.xpos[torso][0] - x0)
-    time.sleep(0.3)  # a render period or two
-    _, after = screenshot(page)
-    changed = region_difference(before, after, ROBOT_BOX)
+    # the page draws a few frames per second in software WebGL (fewer on a loaded machine):
+    # wait until it shows the moved robot
+    changed = 0.0
+    deadline = time.monotonic() + 20.0
+    while changed <= 0.08 and time.monotonic() < deadline:
+        time.sleep(0.3)
+        _, after = screenshot(page)
+        changed = region_difference(before, after, ROBOT_BOX)
     assert changed > 0.08, f"robot pixels changed by {changed:.1%} (torso {1e3 * shift:.0f} mm)"
 
     # Resume in the page: the simulation goes on and the robot recovers.

@@ -295,7 +295,6 @@ def test_the_quadruped_runs_in_the_playground(app) -> None:
     assert wait_until(lambda: app.loop.snapshot().contacts == feet)
     snap = app.loop.snapshot()
     assert snap.overlay is not None and len(snap.overlay.support_polygon) == 4
-    assert "point feet" in snap.tick_name
     t0 = snap.sim_time
     app.push(90.0, 30.0, 0.1)
     assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 1.0, timeout=60)

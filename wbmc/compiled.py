@@ -259,6 +259,8 @@ class CompiledTick:
             raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
         self.robot = CompiledRobot(coman)
         self.cpp = self.robot.build()
+        point = [self.robot.site_index(s) for s in coman.point_contacts]
+        self.cpp.set_point_sites(point)  # 3D contacts (point feet); the others are 6D soles
         if coman.floating:  # (a fixed base's state is converted in Python: no free joint)
             self.cpp.set_mujoco_map(
                 [int(i) for i in coman.mj_qpos_idx],

@@ -138,13 +138,6 @@ class WbmcController:
         self.attractors = list(self.attractors)
         self.ws = Workspace(self.robot)
         use_compiled, self.tick_reason = tick_choice(self.tick, self.gc_method)
-        if use_compiled and self.robot.point_contacts:  # the C++ tick knows 6D soles only
-            if self.tick == "compiled":
-                raise ValueError(
-                    "the compiled tick has 6D sole contacts only; this robot has "
-                    f"point feet {self.robot.point_contacts}: use the Python tick"
-                )
-            use_compiled, self.tick_reason = False, "point feet: the compiled tick has soles only"
         self.compiled = CompiledTick(self.robot) if use_compiled else None
         # the Python state of a compiled tick, when analysis code asks for it (loop thread)
         self._analysis_ws = Workspace(self.robot) if use_compiled else None
