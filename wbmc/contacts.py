@@ -181,6 +181,6 @@ def contact_estimator(robot: object, model: mujoco.MjModel) -> SoleContacts | Fi
     if not getattr(robot, "floating", True):
         return FixedBaseContacts(robot.contact_sites)  # type: ignore[attr-defined]
     sites = tuple(robot.contact_sites)  # type: ignore[attr-defined]
-    if sites == SOLE_SITES:
-        return SoleContacts(model)
-    return SoleContacts(model, sites=sites, flat_height=POINT_FOOT_FLAT_M)
+    if getattr(robot, "point_contacts", ()):
+        return SoleContacts(model, sites=sites, flat_height=POINT_FOOT_FLAT_M)
+    return SoleContacts(model, sites=sites)

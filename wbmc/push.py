@@ -27,10 +27,17 @@ FOOT_BACK_M = 0.02  # and must end within this of it
 REST_QVEL = 0.2  # [rad/s, m/s] at rest: every |qvel| below this
 
 
+TORSO_BODY = "DWYTorso"  # where COMAN is pushed
+
+
 def push_body(sim: Simulation) -> str:
-    """COMAN's torso, or another robot's root body (its trunk)."""
-    has = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, "DWYTorso") >= 0
-    return "DWYTorso" if has else sim.coman.root_body
+    """Where a robot is pushed: COMAN's torso; another floating robot's root body (its
+    trunk); a fixed-base robot's last body (the base itself cannot move)."""
+    if mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY) >= 0:
+        return TORSO_BODY
+    if sim.coman.floating:
+        return sim.coman.root_body
+    return sim.model.body(sim.model.nbody - 1).name
 
 
 def settle(sim: Simulation, seconds: float = SETTLE_S) -> Simulation:

@@ -20,6 +20,7 @@ import numpy as np
 
 from wbmc.attractors import Param
 from wbmc.loop import SPEED_RANGE, SimLoop
+from wbmc.push import TORSO_BODY, push_body
 from wbmc.scene import (
     Scene,
     SceneError,
@@ -44,18 +45,12 @@ PUSH_DIRECTIONS = {  # label -> angle from +x (front) toward +y (left) [deg]
     "right": 270,
     "front-right": 315,
 }
-PUSH_BODY = "DWYTorso"
+PUSH_BODY = TORSO_BODY
 PUSH_FORCE_RANGE_N = (0.0, PUSH_MAX_FORCE_N)
 PUSH_DURATION_RANGE_S = (0.0, PUSH_MAX_DURATION_S)  # open at 0
 TARGET_RADIUS_M = 3.0  # a target must lie this close to the robot's start
 TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
 SCENE_FILE_MAX_BYTES = 64 * 1024  # an uploaded scene file larger than this is refused
-
-
-def _has_body(sim: Simulation, name: str) -> bool:
-    import mujoco
-
-    return mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
 
 
 def finite(value: Any) -> bool:
@@ -263,11 +258,8 @@ class Commands:
             return False
         force = magnitude_n * d / norm
 
-        def apply(sim: Simulation) -> None:
-            target = body
-            if body == PUSH_BODY and not _has_body(sim, body):  # another robot: its last link
-                target = sim.model.body(sim.model.nbody - 1).name
-            sim.add_push(target, force, duration_s)
+        def apply(sim: Simulation) -> None:  # the torso buttons: where this robot is pushed
+            sim.add_push(push_body(sim) if body == PUSH_BODY else body, force, duration_s)
 
         self.submit(apply, f"push {body}")
         return True

@@ -71,6 +71,19 @@ class SceneEvent:
         return self.type
 
 
+def _bounded_force(c: Ctx, path: FieldPath, value: Any) -> tuple[float, float, float]:
+    """A world force [N] of finite components and magnitude at most ``PUSH_MAX_FORCE_N``."""
+    force = Vec3("N", _PUSH_COMPONENT).check(c, path, value)
+    norm = float(np.linalg.norm(force))
+    if norm > PUSH_MAX_FORCE_N:
+        raise c.fail(
+            path,
+            f"must be at most {PUSH_MAX_FORCE_N:g} N in magnitude, got {norm:.4g} N",
+            f"|force| <= {PUSH_MAX_FORCE_N:g} N",
+        )
+    return force
+
+
 @dataclass(frozen=True)
 class PushEvent(SceneEvent):
     """An external force on a body's CoM, world frame, from ``t`` for ``duration``."""
@@ -88,14 +101,7 @@ class PushEvent(SceneEvent):
     @classmethod
     def parse(cls, ec: EventContext, path: FieldPath, t: float, table: dict) -> PushEvent:
         c = ec.ctx
-        force = Vec3("N", _PUSH_COMPONENT).check(c, (*path, "force"), table["force"])
-        norm = float(np.linalg.norm(force))
-        if norm > PUSH_MAX_FORCE_N:
-            raise c.fail(
-                (*path, "force"),
-                f"must be at most {PUSH_MAX_FORCE_N:g} N in magnitude, got {norm:.4g} N",
-                f"|force| <= {PUSH_MAX_FORCE_N:g} N",
-            )
+        force = _bounded_force(c, (*path, "force"), table["force"])
         return cls(
             t=t,
             body=name_of(c, (*path, "body"), table["body"], c.info.bodies, "body"),
@@ -130,14 +136,7 @@ class KnownForceEvent(SceneEvent):
     @classmethod
     def parse(cls, ec: EventContext, path: FieldPath, t: float, table: dict) -> KnownForceEvent:
         c = ec.ctx
-        force = Vec3("N", _PUSH_COMPONENT).check(c, (*path, "force"), table["force"])
-        norm = float(np.linalg.norm(force))
-        if norm > PUSH_MAX_FORCE_N:
-            raise c.fail(
-                (*path, "force"),
-                f"must be at most {PUSH_MAX_FORCE_N:g} N in magnitude, got {norm:.4g} N",
-                f"|force| <= {PUSH_MAX_FORCE_N:g} N",
-            )
+        force = _bounded_force(c, (*path, "force"), table["force"])
         sites = tuple(s for s in c.info.sites if s not in c.info.contacts)
         return cls(
             t=t,
