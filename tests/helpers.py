@@ -52,11 +52,46 @@ def nullspace(jc: np.ndarray) -> np.ndarray:
     return vt[int(np.sum(sv > 1e-9 * sv[0])) :].T
 
 
-def wait_until(pred: Callable[[], object], timeout: float = 60.0) -> bool:
-    """Poll ``pred`` until it is true; ``timeout`` [s] is only when to give up (a deadline)."""
+def wait_until(pred: Callable[[], object], timeout: float = 60.0, period: float = 0.01) -> object:
+    """Poll ``pred`` until it is true and return its value (False at the deadline);
+    ``timeout`` [s] is only when to give up."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.01)
+        value = pred()
+        if value:
+            return value
+        time.sleep(period)
     return False
+
+
+def wait_for(fn: Callable[[], object], ok: Callable[[object], bool], timeout: float, what: str):  # noqa: ANN201
+    """Poll ``fn()`` every 50 ms until ``ok(value)``; return the value. Raises TimeoutError
+    naming ``what`` at the deadline (``timeout`` [s] is only when to give up)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = fn()
+        if ok(value):
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{what}: still {value!r} after {timeout} s")
+        time.sleep(0.05)
+
+
+def paced_steps(loop, wall_s: float) -> int:  # noqa: ANN001 - a wbmc.loop.SimLoop
+    """The control steps the loop's real-time pacing grants for the next ``wall_s`` of its
+    clock: ``speed * wall_s / dt`` when it follows the speed. The loop is paused for the
+    count (a paused loop restarts its clock each turn: nothing is due yet) and resumed
+    after; read in the loop thread. A count from the loop's own rule, not a timing."""
+    dt = loop.sim.model.opt.timestep
+    loop.pause()
+
+    def count(sim) -> int:  # noqa: ANN001
+        assert loop.paused and sim.time == loop._sim0  # the clock starts at the sim's time
+        return loop._steps_due(loop._wall0 + wall_s, dt)
+
+    loop.submit(lambda sim: None, wait=True)  # one turn paused: the clock restarted
+    loop.submit(lambda sim: None, wait=True)
+    try:
+        return int(loop.submit(count, wait=True))
+    finally:
+        loop.resume()

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ from browser import (
     wait_for_canvas,
     wait_for_http,
 )
+from helpers import wait_for
 
 from app.playground import Playground, PlaygroundConfig
 from app.playground.board import BOARD_TITLE
@@ -42,18 +43,6 @@ ROBOT_BOX = (0.42, 0.2, 0.6, 0.75)
 FLOOR_BOX = (0.02, 0.55, 0.2, 0.85)
 PUSH_N = 120.0  # [N] for the default 0.1 s: 12 N s, below the 13 N s the robot survives
 MIN_PUSH_MOVE_M = 0.015  # [m]
-
-
-def wait_for(fn: Callable[[], Any], ok: Callable[[Any], bool], timeout: float, what: str) -> Any:
-    """Poll ``fn()`` every 50 ms until ``ok(value)``; return the value. Raises TimeoutError."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = fn()
-        if ok(value):
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"{what}: still {value!r} after {timeout} s")
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")

@@ -4,25 +4,16 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 
 import numpy as np
 import pytest
+from helpers import wait_until
 
 from wbmc.attractors import EndEffector
 from wbmc.attractors.base import assignments
 from wbmc.loop import SPEED_RANGE, SimLoop
 from wbmc.sim import Simulation, default_attractors
 from wbmc.teaching import projection_view, torque_shares
-
-
-def wait_until(pred, timeout: float = 20.0) -> bool:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 @pytest.fixture

@@ -8,7 +8,6 @@ slow-motion check bounds sim time from above: a slow machine only makes it small
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -16,23 +15,13 @@ from typing import Any
 import numpy as np
 import pytest
 from browser import chromium_page, free_port, wait_for_canvas, wait_for_http
+from helpers import paced_steps, wait_for
 
 from app.playground import Playground, PlaygroundConfig
 from app.playground.board import BOARD_TITLE
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
 WIDTH, HEIGHT = 1400, 900
-
-
-def wait_for(fn: Callable[[], Any], ok: Callable[[Any], bool], timeout: float, what: str) -> Any:
-    deadline = time.monotonic() + timeout
-    while True:
-        value = fn()
-        if ok(value):
-            return value
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"{what}: still {value!r} after {timeout} s")
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
@@ -152,13 +141,15 @@ def test_slow_motion_slows_sim_time(app: Playground, page: Any) -> None:
     speed.press("Home")  # 0.05x
     wait_for(lambda: app.loop.snapshot().speed, lambda s: s == 0.05, 20, "speed")
     page.get_by_text("speed 0.05x", exact=False).first.wait_for(timeout=20_000)  # the status
-    t0, w0 = app.loop.snapshot().sim_time, time.monotonic()
-    time.sleep(2.0)
-    advanced = app.loop.snapshot().sim_time - t0
-    wall = time.monotonic() - w0
-    assert 0.0 < advanced <= 0.05 * wall + 0.03, (advanced, wall)  # sim time, bounded above
+    # the pacing grants 0.05 s of sim time (50 steps) per second of its clock: counted in
+    # the loop, from its clock's origin (simulated time, not a wall-clock measurement)
+    dt = app.loop.sim.model.opt.timestep
+    assert abs(paced_steps(app.loop, 0.2) - round(0.05 * 0.2 / dt)) <= 1
+    t0 = app.loop.snapshot().sim_time
+    wait_for(lambda: app.loop.snapshot().sim_time, lambda t: t > t0, 20, "sim time")  # runs
     speed.press("End")  # 1x
     wait_for(lambda: app.loop.snapshot().speed, lambda s: s == 1.0, 20, "speed")
+    assert abs(paced_steps(app.loop, 0.2) - round(0.2 / dt)) <= 1
 
 
 def test_choosing_a_joint_changes_the_plots_series(app: Playground, page: Any) -> None:

@@ -5,25 +5,15 @@ from __future__ import annotations
 
 import math
 import queue
-import time
 
 import numpy as np
 import pytest
 from browser import free_port
+from helpers import paced_steps, wait_until
 
 from app.playground import Playground, PlaygroundConfig
 from app.playground.render import CLICK_MODES, RING_FULL_TURN_NM, RING_RADIUS_M
 from wbmc.scene import list_presets, parse_scene_text, simulation_from_scene
-
-
-def wait_until(pred, timeout=30.0, period=0.02):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        value = pred()
-        if value:
-            return value
-        time.sleep(period)
-    return False
 
 
 @pytest.fixture(scope="module")
@@ -164,14 +154,14 @@ def test_speed_is_validated_and_shown(app) -> None:
     app._on_speed(0.25)
     assert wait_until(lambda: app.loop.snapshot().speed == 0.25)
     assert wait_until(lambda: "speed 0.25x" in app.gui_status.content)
-    # slow motion: sim time advances at most ~0.25 s per wall second (an upper bound only:
-    # a slow machine makes it smaller, never larger)
-    t0, w0 = app.loop.snapshot().sim_time, time.monotonic()
-    time.sleep(1.0)
-    advanced = app.loop.snapshot().sim_time - t0
-    assert 0.0 < advanced <= 0.25 * (time.monotonic() - w0) + 0.05
+    # slow motion: the pacing grants 0.25 s of sim time (250 steps) per second of its clock
+    dt = app.loop.sim.model.opt.timestep
+    assert abs(paced_steps(app.loop, 0.2) - round(0.25 * 0.2 / dt)) <= 1
+    t0 = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > t0)  # and it runs
     app._on_speed(1.0)
     assert wait_until(lambda: app.loop.snapshot().speed == 1.0)
+    assert abs(paced_steps(app.loop, 0.2) - round(0.2 / dt)) <= 1
 
 
 def test_torque_rings_follow_the_selector(app) -> None:
