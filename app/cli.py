@@ -15,16 +15,18 @@ from pathlib import Path
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from wbmc.compiled import tick_status
-    from wbmc.model import load_coman
+    from wbmc.model import load_robot
 
-    coman = load_coman()
+    robot = load_robot()  # the default model
     print(f"controller tick: {tick_status()}")
-    print(f"COMAN model: {coman.xml_path}")
-    print(f"  nq {coman.pin.nq}, nv {coman.nv}, actuated joints {coman.n}")
-    print(f"  total mass {coman.total_mass:.3f} kg")
-    keys = [coman.mj.key(i).name for i in range(coman.mj.nkey)]
+    print(f"{robot.name.upper()} model: {robot.xml_path}")
+    print(f"  nq {robot.pin.nq}, nv {robot.nv}, actuated joints {robot.n}")
+    print(f"  total mass {robot.total_mass:.3f} kg")
+    keys = [robot.mj.key(i).name for i in range(robot.mj.nkey)]
     print(f"  keyframes: {', '.join(keys)}")
-    for name, lo, hi in zip(coman.joint_names, coman.q_lower, coman.q_upper, strict=True):
+    print(f"  feet: {', '.join(robot.feet) or 'none'}; hands: {', '.join(robot.hands) or 'none'}")
+    print(f"  studied joints: {', '.join(robot.studied_joints)}; pushed at: {robot.push_body}")
+    for name, lo, hi in zip(robot.joint_names, robot.q_lower, robot.q_upper, strict=True):
         print(f"  {name:9s} [{lo:+.4f}, {hi:+.4f}] rad")
     return 0
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
+from wbmc.model import Robot
 from wbmc.scene import Scene, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import MAX_DURATION_S, Simulation
 from wbmc.trace import Trace
@@ -41,13 +42,16 @@ def prepare_out_dir(out_dir: Path) -> Path:
     return out_dir
 
 
-def focus_joint(scene: Scene, joint_names: tuple[str, ...]) -> str:
-    """The joint a run's figure studies: the right knee, or the first joint under WBMC when
-    the WBMC drives only part of the body (the waist in the paper's robot test); on a robot
-    without a right knee, its first joint."""
-    if len(scene.wbmc_joints) < len(joint_names) and scene.wbmc_joints:
-        return "WaistSag" if "WaistSag" in scene.wbmc_joints else scene.wbmc_joints[0]
-    return "RKneeSag" if "RKneeSag" in joint_names else joint_names[0]
+def focus_joint(scene: Scene, robot: Robot) -> str:
+    """The joint a run's figure studies: the scene's ``studied_joint`` if it names one, else
+    the first of the model's ``wbmc:studied_joints`` that the WBMC drives (COMAN: the right
+    knee; the waist when the WBMC drives only the waist, the paper's robot test), else the
+    first joint under the WBMC."""
+    chosen = getattr(scene, "studied_joint", None)  # a scene's own choice, when it has one
+    if chosen:
+        return str(chosen)
+    partial = bool(scene.wbmc_joints) and len(scene.wbmc_joints) < len(robot.joint_names)
+    return robot.studied_joint_among(scene.wbmc_joints if partial else robot.joint_names)
 
 
 def run_metrics(
@@ -132,7 +136,7 @@ def run_scene(
         )
     names = sim.coman.joint_names
     out_dir = prepare_out_dir(Path(out_dir))
-    joint = focus_joint(scene, names)
+    joint = focus_joint(scene, sim.coman)
     recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
     recorder.save(out_dir / "recording.rrd")
     trace = Trace(names, rate_hz=200.0)

@@ -263,7 +263,7 @@ def watch_projection(app: Playground, page: Any) -> None:
     """Show MinEff's projection bars (as a user choosing it would) and count, in the page, how
     often their SVG changes (a MutationObserver on its container): the teaching views' update
     rate as the browser sees it."""
-    app.gui_projection_of.value = "min_eff"
+    app.gui.projection_of.value = "min_eff"
     page.wait_for_function(
         "() => [...document.querySelectorAll('svg')].some("
         "s => s.textContent.includes('requested w S f'))",
@@ -411,7 +411,7 @@ def main(argv: list[str] | None = None) -> int:
             if not args.no_teaching:
                 watch_projection(app, page)
             if args.no_shadows:
-                app.gui_shadows.value = False  # as the page's checkbox does
+                app.gui.shadows.value = False  # as the page's checkbox does
             page.evaluate(
                 "() => { window.__wbmcFrames = 0; const f = () => { window.__wbmcFrames += 1;"
                 " requestAnimationFrame(f); }; requestAnimationFrame(f); }"
@@ -420,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
         time.sleep(args.warmup)
         meter.start()
         profile.start()
-        counts0 = dict(app.renderer.updates)
+        counts0 = dict(app.page.updates)
         serial0 = app.loop.snapshot().serial
         page0 = page_updates(page) if page is not None and not args.no_teaching else 0
         frames0 = page_frames(page) if page is not None else 0
@@ -430,9 +430,7 @@ def main(argv: list[str] | None = None) -> int:
         parts = profile.stop()
         cpu = meter.stop()
         wall = time.perf_counter() - wall0
-        rates = {
-            f"{k}_per_s": (v - counts0.get(k, 0)) / wall for k, v in app.renderer.updates.items()
-        }
+        rates = {f"{k}_per_s": (v - counts0.get(k, 0)) / wall for k, v in app.page.updates.items()}
         rates["snapshots_per_s"] = (app.loop.snapshot().serial - serial0) / wall
         if page is not None and not args.no_teaching:
             rates["page_projection_updates_per_s"] = (page_updates(page) - page0) / wall

@@ -447,10 +447,10 @@ class Client(threading.Thread):
         if not shared.bad_kinds:
             p[kinds.index("bad")] = 0.0
         self.kinds, self.p = kinds, p / p.sum()
-        self.weights = list(self.app.gui_weight)
-        self.numbers = [k for k, h in self.app.gui_params.items() if isinstance(h.value, float)]
-        self.choices = [k for k, h in self.app.gui_params.items() if isinstance(h.value, str)]
-        self.vectors = [k for k, h in self.app.gui_params.items() if isinstance(h.value, tuple)]
+        self.weights = list(self.app.gui.weight)
+        self.numbers = [k for k, h in self.app.gui.params.items() if isinstance(h.value, float)]
+        self.choices = [k for k, h in self.app.gui.params.items() if isinstance(h.value, str)]
+        self.vectors = [k for k, h in self.app.gui.params.items() if isinstance(h.value, tuple)]
 
     # --- the loop ----------------------------------------------------------------
     def run(self) -> None:
@@ -483,7 +483,7 @@ class Client(threading.Thread):
                 self._notok_delay = float(self.rng.uniform(0.5, 2.0))
             elif now - self._notok_since > self._notok_delay:
                 self._notok_since = None
-                self.click(self.app.gui_reset)
+                self.click(self.app.gui.reset)
                 self.sh.stats.add("resets")
                 self.sh.stats.add("fall_resets")
         else:
@@ -496,9 +496,9 @@ class Client(threading.Thread):
             elif now - self._paused_since > 1.5:
                 self._paused_since = None
                 if snap.error.startswith("step failed"):
-                    self.click(self.app.gui_reset)
+                    self.click(self.app.gui.reset)
                     self.sh.stats.add("resets")
-                self.click(self.app.gui_resume)
+                self.click(self.app.gui.resume)
                 self.sh.stats.add("stuck_pause_recoveries")
                 self.sh.stats.note(
                     f"resumed the loop, paused by: {snap.error[:60] or '(no error shown)'}",
@@ -565,7 +565,7 @@ class Client(threading.Thread):
     def do_weight(self) -> None:
         """A weight slider moved (mostly a small step, sometimes back to weight 1)."""
         name = self.weights[int(self.rng.integers(len(self.weights)))]
-        h = self.app.gui_weight[name]
+        h = self.app.gui.weight[name]
         if self.rng.random() < 0.25:
             v = 0.0  # back to weight 1
         else:
@@ -575,8 +575,8 @@ class Client(threading.Thread):
 
     def do_enabled(self) -> None:
         """An attractor's checkbox (switched back on more often than off)."""
-        name = list(self.app.gui_enabled)[int(self.rng.integers(len(self.app.gui_enabled)))]
-        h = self.app.gui_enabled[name]
+        name = list(self.app.gui.enabled)[int(self.rng.integers(len(self.app.gui.enabled)))]
+        h = self.app.gui.enabled[name]
         on = bool(h.value)
         self.set_value(h, (self.rng.random() < 0.7) if on else (self.rng.random() < 0.8))
         self.sh.stats.action("enabled")
@@ -584,7 +584,7 @@ class Client(threading.Thread):
     def do_param(self) -> None:
         """A gain / bound slider moved (mostly near its value, sometimes anywhere)."""
         key = self.numbers[int(self.rng.integers(len(self.numbers)))]
-        h = self.app.gui_params[key]
+        h = self.app.gui.params[key]
         lo, hi = float(h.min), float(h.max)
         if self.rng.random() < 0.15:
             v = self.rng.uniform(lo, hi)
@@ -596,14 +596,14 @@ class Client(threading.Thread):
     def do_choice(self) -> None:
         """A dropdown (MinEff reading, momentum form) set to one of its options."""
         key = self.choices[int(self.rng.integers(len(self.choices)))]
-        h = self.app.gui_params[key]
+        h = self.app.gui.params[key]
         self.set_value(h, str(self.rng.choice(list(h.options))))
         self.sh.stats.action("choice")
 
     def do_vector(self) -> None:
         """v_ref / l_ref: zero or a small random vector."""
         key = self.vectors[int(self.rng.integers(len(self.vectors)))]
-        h = self.app.gui_params[key]
+        h = self.app.gui.params[key]
         if self.rng.random() < 0.5:
             v = (0.0, 0.0, 0.0)
         else:
@@ -628,7 +628,7 @@ class Client(threading.Thread):
         assert app.server is not None
         scene, loop = app.server.scene, app.server._event_loop
         name = f"/targets/{site}"
-        start = np.asarray(app.gizmos.handles[f"ee_{site}"].position, dtype=float)
+        start = np.asarray(app.view("targets").handles[f"ee_{site}"].position, dtype=float)
         if not np.all(np.isfinite(start)) or np.linalg.norm(start) > 3.0:
             start = self.hand(site)  # the gizmo was left somewhere odd: grab it at the hand
 
@@ -677,10 +677,10 @@ class Client(threading.Thread):
         label = str(self.rng.choice(list(PUSH_DIRECTIONS)))
         with self.sh.push_lock:
             mag = float(round(self.rng.uniform(10.0, 100.0)))
-            self.set_value(app.gui_push_mag, mag, track=False)
+            self.set_value(app.gui.push_mag, mag, track=False)
             dur = float(round(self.rng.uniform(0.05, 0.15), 2))
-            self.set_value(app.gui_push_dur, dur, track=False)
-            app.gui_push.value = label
+            self.set_value(app.gui.push_dur, dur, track=False)
+            app.gui.push.value = label
         self.sh.stats.action("push")
 
     def do_pause_step(self) -> None:
@@ -688,12 +688,12 @@ class Client(threading.Thread):
         with self.sh.pauses_lock:
             self.sh.pauses_active += 1
         try:
-            self.click(self.app.gui_pause)
+            self.click(self.app.gui.pause)
             time.sleep(0.15)
             for _ in range(int(self.rng.integers(1, 4))):
-                self.click(self.app.gui_step)
+                self.click(self.app.gui.step)
                 time.sleep(0.05)
-            self.click(self.app.gui_resume)
+            self.click(self.app.gui.resume)
         finally:
             with self.sh.pauses_lock:
                 self.sh.pauses_active -= 1
@@ -702,14 +702,14 @@ class Client(threading.Thread):
     def scene_or_reset(self) -> None:
         """Another scene from the dropdown, or the reset button (half each)."""
         if self.rng.random() < 0.5:
-            current = self.app.gui_scene.value
+            current = self.app.gui.scene.value
             others = [s for s in self.sh.scenes if s != current]
             name = str(self.rng.choice(others))
-            self.set_value(self.app.gui_scene, name, allow_msg=False, track=False)
+            self.set_value(self.app.gui.scene, name, allow_msg=False, track=False)
             self.sh.stats.add("scene_switches")
             self.sh.stats.action("scene")
         else:
-            self.click(self.app.gui_reset)
+            self.click(self.app.gui.reset)
             self.sh.stats.add("resets")
             self.sh.stats.action("reset")
 
@@ -745,7 +745,7 @@ class Client(threading.Thread):
         app, rng = self.app, self.rng
         pick = lambda xs: xs[int(rng.integers(len(xs)))]  # noqa: E731
         if kind.startswith("weight_"):
-            h = app.gui_weight[pick(self.weights)]
+            h = app.gui.weight[pick(self.weights)]
             value = {
                 "weight_nan": NAN,
                 "weight_inf": INF,
@@ -754,7 +754,7 @@ class Client(threading.Thread):
             }[kind]
             return self.set_value(h, value, allow_msg=False)
         elif kind.startswith("param_"):
-            h = app.gui_params[pick(self.numbers)]
+            h = app.gui.params[pick(self.numbers)]
             lo, hi = float(h.min), float(h.max)
             if kind == "param_nan":
                 value = NAN
@@ -764,28 +764,28 @@ class Client(threading.Thread):
                 value = hi + 0.5 * (hi - lo) + 1.0 if rng.random() < 0.5 else lo - 1.0
             return self.set_value(h, value, allow_msg=False)
         elif kind.startswith("vector_"):
-            h = app.gui_params[pick(self.vectors)]
+            h = app.gui.params[pick(self.vectors)]
             value = (NAN, 0.0, 0.0) if kind == "vector_nan" else (0.0, 50.0, 0.0)
             return self.set_value(h, value, allow_msg=False)
         elif kind == "choice_bogus":
-            return self.set_value(app.gui_params[pick(self.choices)], "bogus", allow_msg=False)
+            return self.set_value(app.gui.params[pick(self.choices)], "bogus", allow_msg=False)
         elif kind.startswith("push_"):
             with self.sh.push_lock:
-                mag0, dur0 = app.gui_push_mag.value, app.gui_push_dur.value
+                mag0, dur0 = app.gui.push_mag.value, app.gui.push_dur.value
                 if kind == "push_nan":
                     mag, dur = (NAN, 0.1) if rng.random() < 0.5 else (40.0, INF)
                 else:
                     mag, dur = pick([(1e4, 0.1), (40.0, 0.0), (40.0, 10.0)])
                 try:
-                    self.set_value(app.gui_push_mag, mag, allow_msg=False, track=False)
-                    self.set_value(app.gui_push_dur, dur, allow_msg=False, track=False)
-                    app.gui_push.value = str(rng.choice(list(PUSH_DIRECTIONS)))
+                    self.set_value(app.gui.push_mag, mag, allow_msg=False, track=False)
+                    self.set_value(app.gui.push_dur, dur, allow_msg=False, track=False)
+                    app.gui.push.value = str(rng.choice(list(PUSH_DIRECTIONS)))
                 finally:  # as a user would: put sane values back
-                    app.gui_push_mag.value = mag0
-                    app.gui_push_dur.value = dur0
+                    app.gui.push_mag.value = mag0
+                    app.gui.push_dur.value = dur0
             return True  # a button click always runs its callback
         elif kind == "scene_bogus":
-            return self.set_value(app.gui_scene, "no_such_scene", allow_msg=False, track=False)
+            return self.set_value(app.gui.scene, "no_such_scene", allow_msg=False, track=False)
         raise ValueError(f"unknown bad kind {kind!r}")
 
 
@@ -930,7 +930,7 @@ def gui_mismatches(app: Playground) -> list[str]:
     def read(sim: Any) -> dict[str, dict[str, Any]]:
         out = {}
         for a in sim.attractors:
-            fields = {f: getattr(a, f) for (n, f) in app.gui_params if n == a.name}
+            fields = {f: getattr(a, f) for (n, f) in app.gui.params if n == a.name}
             fields = {f: v.copy() if isinstance(v, np.ndarray) else v for f, v in fields.items()}
             target = getattr(a, "target", None)
             out[a.name] = {
@@ -944,18 +944,18 @@ def gui_mismatches(app: Playground) -> list[str]:
     sim_values = app.loop.submit(read, wait=True)
     assert isinstance(sim_values, dict)
     problems = []
-    if app.gui_scene.value != app.scene_path.stem:
-        problems.append(f"scene dropdown {app.gui_scene.value!r}, scene {app.scene_path.stem!r}")
+    if app.gui.scene.value != app.scene_path.stem:
+        problems.append(f"scene dropdown {app.gui.scene.value!r}, scene {app.scene_path.stem!r}")
     for name, values in sim_values.items():
-        if name in app.gui_enabled and bool(app.gui_enabled[name].value) != values["enabled"]:
-            problems.append(f"{name}.enabled: GUI {app.gui_enabled[name].value}, sim {values}")
-        if name in app.gui_weight:
-            shown = float(app.gui_weight[name].value)
+        if name in app.gui.enabled and bool(app.gui.enabled[name].value) != values["enabled"]:
+            problems.append(f"{name}.enabled: GUI {app.gui.enabled[name].value}, sim {values}")
+        if name in app.gui.weight:
+            shown = float(app.gui.weight[name].value)
             w = values["weight"]
             used = math.log10(w) if w > 0 and math.isfinite(w) else lo
             if not (abs(shown - used) < 1e-6 or abs(shown - float(np.clip(used, lo, hi))) < 1e-6):
                 problems.append(f"{name}.weight: GUI log10 {shown}, sim weight {w}")
-        for (n, f), h in app.gui_params.items():
+        for (n, f), h in app.gui.params.items():
             if n != name:
                 continue
             shown, used = h.value, values[f]
@@ -968,8 +968,8 @@ def gui_mismatches(app: Playground) -> list[str]:
                 ok = shown == used
             if not ok:
                 problems.append(f"{name}.{f}: GUI {shown!r}, sim {used!r}")
-    for name, gizmo in app.gizmos.handles.items():
-        site = app.gizmos.sites[name]
+    for name, gizmo in app.view("targets").handles.items():
+        site = app.view("targets").sites[name]
         values = sim_values.get(name)
         pos = np.array(gizmo.position, dtype=float)
         if not np.all(np.isfinite(pos)):

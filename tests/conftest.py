@@ -1,16 +1,38 @@
 from __future__ import annotations
 
+from collections.abc import Iterator
+from typing import Any
+
 import numpy as np
 import pytest
+from browser import free_port, wait_for_http
+from helpers import wait_until
 
-from wbmc.model import Coman, load_coman
+from wbmc.model import Robot, load_coman
 
 
 @pytest.fixture(scope="session")
-def coman() -> Coman:
+def coman() -> Robot:
     return load_coman()
 
 
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="module")
+def app() -> Iterator[Any]:
+    """The playground on its default scene (stand), Rerun off, on a free loopback port:
+    serving its page and stepping. One per test module (its GUI state is shared by the
+    module's tests, as browsers share one robot), stopped after the module."""
+    from app.playground import Playground, PlaygroundConfig
+
+    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
+    playground.start()
+    try:
+        wait_for_http(playground.url)
+        assert wait_until(lambda: playground.loop.snapshot().sim_time > 0.2, timeout=60.0)
+        yield playground
+    finally:
+        playground.stop()

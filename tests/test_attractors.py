@@ -151,7 +151,12 @@ def test_end_effector_force_and_position_modes(ws) -> None:
 
 def test_controller_sums_weighted_torques_and_reports_saturation(ws, rng) -> None:
     s = state_at(ws, random_posture(ws.coman, rng), rng.normal(size=29))
-    atts = [MinEffort(weight=0.5), JointMomentum(weight=2.0), JointLimits(), EndEffector()]
+    atts = [
+        MinEffort(weight=0.5),
+        JointMomentum(weight=2.0),
+        JointLimits(),
+        EndEffector(site="r_wrist"),
+    ]
     out = compute_torques(s, atts)
     expected = s.tau_gc + 0.5 * atts[0].torque(s) + 2.0 * atts[1].torque(s) + atts[2].torque(s)
     np.testing.assert_allclose(out.tau_total, expected, atol=1e-10)

@@ -47,19 +47,31 @@ def test_nan_reaching_an_attractor_stops_before_the_plant(coman) -> None:
 
 @pytest.mark.parametrize("weight", [1e6, 1e-9])
 def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
+    """1e6: the torques are clipped to the actuator limits and the saturation is reported. 1e-9:
+    the attractors' weighted torques are negligible, nothing saturates, the total is gravity
+    compensation's, and gravity compensation alone holds the standing robot for 0.5 s."""
     sim = Simulation(coman, default_attractors())
     for a in sim.attractors:
         a.weight = weight
-    peak_sat = 0
+    peak_sat, peak_attractor_nm, steps = 0, 0.0, 0
     for _ in range(500):
         res = sim.step()
         if res is None:
             break
+        steps += 1
         assert np.all(np.abs(res.out.tau_cmd) <= coman.tau_limit + 1e-12)
         peak_sat = max(peak_sat, res.out.n_saturated)
+        for tau in res.out.tau_attractors.values():
+            peak_attractor_nm = max(peak_attractor_nm, float(np.abs(tau).max()))
+        if weight < 1:
+            np.testing.assert_allclose(res.out.tau_total, res.out.tau_gc, atol=1e-6)
     if weight > 1:
         assert peak_sat > 0  # the limits engaged and were reported
-    assert sim.status.ok or sim.status.message  # fell or diverged: said so
+        assert sim.status.ok or sim.status.message  # fell or diverged: said so
+    else:
+        assert steps == 500 and sim.status.ok, sim.status.message  # it stands, it did not fall
+        assert peak_sat == 0
+        assert 0.0 < peak_attractor_nm < 1e-6  # [N m] the attractors still act, negligibly
 
 
 def test_flight_and_landing(coman) -> None:
@@ -116,7 +128,7 @@ def test_loop_pauses_on_fault_and_server_keeps_serving(tmp_path) -> None:
         assert wait_until(lambda: app.loop.snapshot().sim_time > 0.1)
         app.loop.submit(lambda sim: sim.data.qvel.__setitem__(3, np.nan))
         assert wait_until(lambda: app.loop.snapshot().status.diverged)
-        assert wait_until(lambda: "diverged" in app.gui_status.content)
+        assert wait_until(lambda: "diverged" in app.gui.status.content)
         t = app.loop.snapshot().sim_time
         time.sleep(0.2)
         assert app.loop.snapshot().sim_time == t  # stopped stepping

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from wbmc.model import SOLE_SITES, Coman
+from wbmc.contacts import foot_geom
+from wbmc.model import Robot
 from wbmc.support import (
-    FOOT_GEOMS,
     box_sole_corners,
     convex_hull,
     distance_to_edge_along,
@@ -18,7 +18,7 @@ from wbmc.support import (
 KEYFRAMES = ("stand", "bent_knees")
 
 
-def at_keyframe(coman: Coman, key: str) -> mujoco.MjData:
+def at_keyframe(coman: Robot, key: str) -> mujoco.MjData:
     data = mujoco.MjData(coman.mj)
     mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(key).id)
     mujoco.mj_forward(coman.mj, data)
@@ -35,13 +35,15 @@ def test_support_polygon_helpers() -> None:
 
 
 @pytest.mark.parametrize("key", KEYFRAMES)
-def test_keyframe_feet_flat_and_com_inside(coman: Coman, key: str) -> None:
+def test_keyframe_feet_flat_and_com_inside(coman: Robot, key: str) -> None:
     data = at_keyframe(coman, key)
-    for site in SOLE_SITES:
+    for site in coman.feet:
         assert abs(data.site(site).xpos[2]) < 2e-3, site
         tilt = np.degrees(np.arccos(np.clip(data.site(site).xmat.reshape(3, 3)[2, 2], -1, 1)))
         assert tilt < 1.0, (site, tilt)
-    corners = np.vstack([box_sole_corners(coman.mj, data, g) for g in FOOT_GEOMS])
+    soles = [foot_geom(coman.mj, s) for s in coman.feet]
+    assert soles == ["l_foot", "r_foot"]
+    corners = np.vstack([box_sole_corners(coman.mj, data, g) for g in soles])
     assert np.all(np.abs(corners[:, 2]) < 2e-3)
     hull = convex_hull(corners)
     com = data.subtree_com[coman.mj.body("Waist").id]
@@ -49,14 +51,14 @@ def test_keyframe_feet_flat_and_com_inside(coman: Coman, key: str) -> None:
 
 
 @pytest.mark.parametrize("key", KEYFRAMES)
-def test_keyframe_held_by_joint_pd(coman: Coman, key: str) -> None:
+def test_keyframe_held_by_joint_pd(coman: Robot, key: str) -> None:
     """A stiff joint PD holds the keyframe 2 s: no sole slides 2 mm, no foot lifts."""
     model = coman.mj
     data = at_keyframe(coman, key)
     q_ref = data.qpos[coman.mj_qpos_idx].copy()
-    sole_start = {s: data.site(s).xpos.copy() for s in SOLE_SITES}
+    sole_start = {s: data.site(s).xpos.copy() for s in coman.feet}
     floor = model.geom("floor").id
-    foot_ids = {model.geom(g).id for g in FOOT_GEOMS}
+    foot_ids = {model.geom(foot_geom(model, s)).id for s in coman.feet}
     kp, kd = 400.0, 4.0  # [N m/rad], [N m s/rad]
     for _ in range(int(2.0 / model.opt.timestep)):
         tau = kp * (q_ref - data.qpos[coman.mj_qpos_idx]) - kd * data.qvel[coman.mj_dof_idx]
@@ -69,9 +71,9 @@ def test_keyframe_held_by_joint_pd(coman: Coman, key: str) -> None:
         }
         if data.time > 0.02:  # the feet start exactly on the floor, contact forms in a tick
             assert foot_ids <= touching, f"a foot lifted at t={data.time:.3f}s"
-        for s in SOLE_SITES:
+        for s in coman.feet:
             assert data.site(s).xpos[2] < 1e-3, f"{s} rose at t={data.time:.3f}s"
-    for s in SOLE_SITES:
+    for s in coman.feet:
         slide = np.linalg.norm(data.site(s).xpos[:2] - sole_start[s][:2])
         assert slide < 2e-3, (s, slide)
         assert abs(data.site(s).xpos[2]) < 2e-3

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -68,54 +69,83 @@ def test_pause_single_step_resume_reset(loop) -> None:
     assert wait_until(lambda: loop.snapshot().sim_time > 0.05)
 
 
-def test_realtime_pacing_never_runs_ahead_of_wall_time(coman) -> None:
-    """Paced in real time, the sim advances but never ahead of the wall clock.
+class StepClock:
+    """A wall clock the test sets: the loop's real-time pacing follows it, so the steps it
+    grants are counted, not timed."""
 
-    Only upper bounds on sim time: a loaded machine runs the loop slower than real time (see
-    the next test), never faster. (Real-time factors under load: bench/playground.py.)
-    """
-    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime")
+    def __init__(self) -> None:
+        self.now = 100.0
+        self._lock = threading.Lock()
+
+    def __call__(self) -> float:
+        with self._lock:
+            return self.now
+
+    def advance(self, dt: float) -> None:
+        with self._lock:
+            self.now += dt
+
+
+def sim_time(lp: SimLoop) -> float:
+    return float(lp.submit(lambda sim: sim.time, wait=True, timeout=60.0))
+
+
+def settle(lp: SimLoop, steps: int) -> float:
+    """Wait until the loop has taken ``steps`` steps and no more are due (two quiet turns)."""
+    assert wait_until(lambda: lp.steps >= steps, timeout=120.0), lp.steps
+    lp.submit(lambda sim: None, wait=True, timeout=60.0)
+    lp.submit(lambda sim: None, wait=True, timeout=60.0)
+    return sim_time(lp)
+
+
+def test_realtime_pacing_follows_its_clock_and_never_runs_ahead(coman) -> None:
+    """Paced in real time, the loop steps exactly as much sim time as its clock advanced
+    (times the speed), never more: with the clock stopped, nothing is stepped."""
+    clock = StepClock()
+    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", clock=clock)
     dt = lp.sim.model.opt.timestep
-    sim0, wall0 = lp.sim.time, time.perf_counter()
     lp.start()
     try:
-
-        def on_time() -> bool:
-            snap = lp.snapshot()
-            elapsed = time.perf_counter() - wall0  # read after the snapshot: an upper bound
-            assert snap.sim_time - sim0 <= elapsed + dt, (snap.sim_time - sim0, elapsed)
-            return snap.sim_time - sim0 >= 0.5
-
-        assert wait_until(on_time, timeout=120.0)
-        snap = lp.snapshot()
-        assert snap.status.ok and lp.steps >= 500  # 0.5 s of 1 ms steps, counted
+        t0 = settle(lp, 0)
+        steps = lp.steps
+        for _ in range(5):
+            lp.submit(lambda sim: None, wait=True)  # the clock stands still: no step is due
+        assert lp.steps == steps and sim_time(lp) == t0
+        clock.advance(0.2)  # 200 steps of 1 ms are due, and no more
+        t1 = settle(lp, steps + 200)
+        assert t1 - t0 == pytest.approx(0.2, abs=dt / 2) and lp.steps == steps + 200
+        lp.set_speed(0.25)  # slow motion: a quarter of the clock's advance
+        lp.submit(lambda sim: None, wait=True)
+        t1, steps = sim_time(lp), lp.steps
+        clock.advance(0.4)
+        t2 = settle(lp, steps + 100)
+        assert t2 - t1 == pytest.approx(0.1, abs=dt / 2) and lp.steps == steps + 100
+        assert lp.snapshot().status.ok
     finally:
         lp.stop()
 
 
 def test_realtime_pacing_drops_a_stall_instead_of_catching_up(coman) -> None:
-    """A stall of the loop thread longer than ``max_lag_s`` is lost, not made up in a burst:
-    afterwards the sim is at most ``max_lag_s`` ahead of the wall time since the stall ended."""
-    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", max_lag_s=0.1)
+    """A stall longer than ``max_lag_s`` (the clock jumps 1 s while nothing steps) is lost,
+    not made up in a burst: the loop steps ``max_lag_s`` of sim time, then follows the clock."""
+    clock = StepClock()
+    lp = SimLoop(
+        Simulation(coman, default_attractors()), pacing="realtime", max_lag_s=0.1, clock=clock
+    )
     dt = lp.sim.model.opt.timestep
     lp.start()
     try:
-        assert wait_until(lambda: lp.snapshot().sim_time > 0.05, timeout=120.0)
+        t0 = settle(lp, 0)
 
-        def stall(sim: Simulation) -> tuple[float, float]:  # in the loop thread: no stepping
-            t = sim.time
-            time.sleep(1.0)  # 10 x max_lag_s of debt
-            return t, time.perf_counter()
+        def stall(sim: Simulation) -> None:  # in the loop thread: 10 x max_lag_s of debt
+            clock.advance(1.0)
 
-        sim_stalled, wall_resumed = lp.submit(stall, wait=True, timeout=60.0)
-
-        def no_burst() -> bool:
-            ahead = lp.snapshot().sim_time - sim_stalled
-            since = time.perf_counter() - wall_resumed  # read after the snapshot
-            assert ahead <= since + lp.max_lag_s + dt, (ahead, since)
-            return ahead >= 0.5
-
-        assert wait_until(no_burst, timeout=120.0)
+        lp.submit(stall, wait=True)
+        t1 = settle(lp, round(0.1 / dt))
+        assert t1 - t0 == pytest.approx(lp.max_lag_s, abs=dt / 2)  # the debt beyond it dropped
+        clock.advance(0.05)
+        t2 = settle(lp, round(0.15 / dt))
+        assert t2 - t1 == pytest.approx(0.05, abs=dt / 2)  # then on the clock again
     finally:
         lp.stop()
 

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wbmc.model import HAND_SITES, JOINT_NAMES, SOLE_SITES, TORSO_SITE, Coman, load_coman
+from wbmc.model import Robot, load_robot
 
 # The reference COMAN description's figures (public URDF, BSD-3-Clause), re-typed here so the
 # test checks the MJCF against them independently of how the MJCF was written.
@@ -24,7 +24,7 @@ REFERENCE_LIMITS = {
 }  # fmt: skip
 
 
-def random_state(coman: Coman, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def random_state(coman: Robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random pinocchio (q, v): tilted base anywhere in a 1 m box, joints within limits."""
     q = np.empty(coman.pin.nq)
     q[0:3] = rng.uniform(-1, 1, 3)
@@ -35,7 +35,7 @@ def random_state(coman: Coman, rng: np.random.Generator) -> tuple[np.ndarray, np
     return q, v
 
 
-def mj_data_at(coman: Coman, q: np.ndarray, v: np.ndarray) -> mujoco.MjData:
+def mj_data_at(coman: Robot, q: np.ndarray, v: np.ndarray) -> mujoco.MjData:
     data = mujoco.MjData(coman.mj)
     data.qpos[:] = coman.qpos_from_pin(q)
     data.qvel[:] = coman.qvel_from_pin(q, v)
@@ -48,9 +48,15 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-12))
 
 
-def test_joint_names_limits_and_order(coman: Coman) -> None:
+def test_joint_names_limits_and_order(coman: Robot) -> None:
     assert coman.n == 23 and coman.nv == 29 and coman.pin.nq == 30
-    assert set(coman.joint_names) == set(JOINT_NAMES)
+    assert set(coman.joint_names) == set(REFERENCE_LIMITS)
+    hinges = [  # pinocchio's joint order is MuJoCo's (the MJCF's tree order)
+        coman.mj.joint(i).name
+        for i in range(coman.mj.njnt)
+        if coman.mj.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
+    ]
+    assert list(coman.joint_names) == hinges
     for i, name in enumerate(coman.joint_names):
         jid = coman.mj.joint(name).id
         assert coman.mj.jnt_type[jid] == mujoco.mjtJoint.mjJNT_HINGE
@@ -63,17 +69,18 @@ def test_joint_names_limits_and_order(coman: Coman) -> None:
     assert coman.mj.body(coman.mj.jnt_bodyid[0]).name == "Waist"
 
 
-def test_total_mass_matches_reference(coman: Coman) -> None:
+def test_total_mass_matches_reference(coman: Robot) -> None:
     assert coman.total_mass == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
     assert float(np.sum(coman.mj.body_mass)) == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
 
 
-def test_sites_present(coman: Coman) -> None:
-    for site in (*SOLE_SITES, *HAND_SITES, TORSO_SITE):
+def test_sites_present(coman: Robot) -> None:
+    assert coman.feet == ("l_sole", "r_sole") and coman.hands == ("l_wrist", "r_wrist")
+    for site in (*coman.feet, *coman.hands, "torso"):
         assert mujoco.mj_name2id(coman.mj, mujoco.mjtObj.mjOBJ_SITE, site) >= 0, site
 
 
-def test_reference_frames_at_zero_posture(coman: Coman) -> None:
+def test_reference_frames_at_zero_posture(coman: Robot) -> None:
     """Soles at z = -0.5168 m, y = +-0.0726 m below the Waist at q = 0 (reference's figures)."""
     data = mujoco.MjData(coman.mj)
     data.qpos[:] = 0.0
@@ -84,14 +91,14 @@ def test_reference_frames_at_zero_posture(coman: Coman) -> None:
 
 
 def test_effort_limit_configurable() -> None:
-    weak = load_coman(effort_limit=20.0)
+    weak = load_robot(effort_limit=20.0)
     np.testing.assert_allclose(weak.tau_limit, 20.0)
     np.testing.assert_allclose(weak.mj.actuator_ctrlrange[:, 1], 20.0)
     with pytest.raises(ValueError, match="effort_limit"):
-        load_coman(effort_limit=-1.0)
+        load_robot(effort_limit=-1.0)
 
 
-def test_mass_matrix_gravity_and_bias_agree(coman: Coman, rng: np.random.Generator) -> None:
+def test_mass_matrix_gravity_and_bias_agree(coman: Robot, rng: np.random.Generator) -> None:
     """M, g(q) and h(q, v) of pinocchio equal MuJoCo's at 12 random states (1e-8 relative).
 
     MuJoCo's base linear velocity is in the world frame: v_mj = T(q) v_pin, T = diag(R, I, I).
@@ -122,7 +129,7 @@ def test_mass_matrix_gravity_and_bias_agree(coman: Coman, rng: np.random.Generat
 
 
 def test_centroidal_momentum_agrees_with_subtree_momentum(
-    coman: Coman, rng: np.random.Generator
+    coman: Robot, rng: np.random.Generator
 ) -> None:
     pdata = coman.pin.createData()
     waist = coman.mj.body("Waist").id
@@ -137,7 +144,7 @@ def test_centroidal_momentum_agrees_with_subtree_momentum(
         np.testing.assert_allclose(pdata.com[0], data.subtree_com[waist], atol=1e-12)
 
 
-def test_state_conversion_roundtrip(coman: Coman, rng: np.random.Generator) -> None:
+def test_state_conversion_roundtrip(coman: Robot, rng: np.random.Generator) -> None:
     q, v = random_state(coman, rng)
     qpos = coman.qpos_from_pin(q)
     qvel = coman.qvel_from_pin(q, v)

@@ -178,10 +178,10 @@ def test_the_playground_gives_it_a_panel_and_rebuilds_panels_per_scene(probe, tm
     app = Playground(cfg)
     app.start()
     try:
-        gain = app.gui_params[("probe", "gain")]
+        gain = app.gui.params[("probe", "gain")]
         assert (gain.min, gain.max, gain.value) == (0.0, 10.0, 2.0)
-        assert app.gui_weight["probe"].value == pytest.approx(math.log10(0.5))
-        assert app.gui_enabled["probe"].value is True
+        assert app.gui.weight["probe"].value == pytest.approx(math.log10(0.5))
+        assert app.gui.enabled["probe"].value is True
 
         def sim_gain() -> float:
             return app.loop.submit(lambda s: s.attractor("probe").gain, wait=True)
@@ -195,10 +195,10 @@ def test_the_playground_gives_it_a_panel_and_rebuilds_panels_per_scene(probe, tm
         assert gain.value == 5.0 and sim_gain() == 5.0
         assert wait_until(lambda: "probe" in (app.recorder.attractor_names if app.recorder else ()))
 
-        app.gui_scene.value = "torso"  # another attractor set: panels and channels rebuilt
-        assert wait_until(lambda: "ee_torso" in app.gui_weight)
+        app.gui.scene.value = "torso"  # another attractor set: panels and channels rebuilt
+        assert wait_until(lambda: "ee_torso" in app.gui.weight)
         assert wait_until(lambda: "ee_torso" in app.recorder.attractor_names)
-        assert app.gui_params[("probe", "gain")].value == 1.0  # the new scene's default
+        assert wait_until(lambda: app.gui.params[("probe", "gain")].value == 1.0)  # its default
         assert app.loop.exceptions == 0
     finally:
         app.stop()

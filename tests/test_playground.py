@@ -23,22 +23,13 @@ def wait_until(pred, timeout=30.0, period=0.02):
     return False
 
 
-@pytest.fixture(scope="module")
-def app():
-    pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    pg.start()
-    assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.1)
-    yield pg
-    pg.stop()
-
-
 def sim_value(app, fn):
     return app.loop.submit(fn, wait=True)
 
 
 def reset_and_wait(app):
     resets = app.loop.snapshot().resets
-    app.gui_reset.value = True  # a click
+    app.gui.reset.value = True  # a click
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     assert wait_until(lambda: app._last_resets == app.loop.snapshot().resets)  # GUI refreshed
 
@@ -50,28 +41,28 @@ def test_server_binds_loopback_only(app) -> None:
 
 
 def test_weight_slider_reaches_the_controller(app) -> None:
-    app.gui_weight["mom_j"].value = math.log10(3.0)
+    app.gui.weight["mom_j"].value = math.log10(3.0)
     assert wait_until(
         lambda: abs(sim_value(app, lambda s: s.attractor("mom_j").weight) - 3.0) < 1e-9
     )
-    app.gui_enabled["lin_mom_com"].value = False
+    app.gui.enabled["lin_mom_com"].value = False
     assert wait_until(lambda: not sim_value(app, lambda s: s.attractor("lin_mom_com").enabled))
-    app.gui_params[("min_eff", "reading")].value = "effort_direction"
+    app.gui.params[("min_eff", "reading")].value = "effort_direction"
     assert wait_until(
         lambda: sim_value(app, lambda s: s.attractor("min_eff").reading) == "effort_direction"
     )
     reset_and_wait(app)
     assert sim_value(app, lambda s: s.attractor("mom_j").weight) == 1.0
-    assert app.gui_weight["mom_j"].value == pytest.approx(0.0)  # the GUI shows the scene again
-    assert app.gui_enabled["lin_mom_com"].value is True
+    assert app.gui.weight["mom_j"].value == pytest.approx(0.0)  # the GUI shows the scene again
+    assert app.gui.enabled["lin_mom_com"].value is True
 
 
 def test_push_button_changes_the_base_velocity(app) -> None:
     reset_and_wait(app)
     assert wait_until(lambda: app.loop.snapshot().sim_time > 0.3)
-    app.gui_push_mag.value = 80.0
-    app.gui_push_dur.value = 0.1
-    app.gui_push.value = "left"  # +y
+    app.gui.push_mag.value = 80.0
+    app.gui.push_dur.value = 0.1
+    app.gui.push.value = "left"  # +y
     peak = 0.0
     t0 = app.loop.snapshot().sim_time
     wall0 = time.time()
@@ -102,7 +93,7 @@ def test_hand_target_moves_the_hand_and_release(app) -> None:
     target = hand0 + np.array([0.06, 0.0, 0.06])
     drag_gizmo(app, "r_wrist", target)
     assert wait_until(lambda: sim_value(app, lambda s: s.attractor("ee_r_wrist").enabled))
-    assert app.gui_enabled["ee_r_wrist"].value is True
+    assert app.gui.enabled["ee_r_wrist"].value is True
     t0 = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 3.0, timeout=120.0)
     hand = sim_value(app, lambda s: s.data.site("r_wrist").xpos.copy())
@@ -113,20 +104,23 @@ def test_hand_target_moves_the_hand_and_release(app) -> None:
     left = sim_value(app, lambda s: s.data.site("l_wrist").xpos.copy()) + [0.05, 0.0, 0.05]
     assert app.set_target("l_wrist", left)
     assert wait_until(
-        lambda: np.linalg.norm(np.array(app.gizmos.handles["ee_l_wrist"].position) - left) < 1e-6
+        lambda: (
+            np.linalg.norm(np.array(app.view("targets").handles["ee_l_wrist"].position) - left)
+            < 1e-6
+        )
     )
     app.release_target("l_wrist")
 
 
 def test_pause_step_resume_buttons(app) -> None:
-    app.gui_pause.value = True
+    app.gui.pause.value = True
     assert wait_until(lambda: app.loop.snapshot().paused)
     t = sim_value(app, lambda s: s.time)
     time.sleep(0.1)
     assert sim_value(app, lambda s: s.time) == t
-    app.gui_step.value = True
+    app.gui.step.value = True
     assert wait_until(lambda: sim_value(app, lambda s: s.time) >= t + 0.0099)
-    app.gui_resume.value = True
+    app.gui.resume.value = True
     assert wait_until(lambda: sim_value(app, lambda s: s.time) > t + 0.1)
 
 
@@ -136,15 +130,15 @@ def test_bad_values_refused_with_a_notice_and_the_loop_keeps_running(app) -> Non
     assert not app.set_target("l_wrist", np.array([np.nan, 0.0, 0.5]))
     assert not app.set_target("l_wrist", np.array([50.0, 0.0, 0.5]))  # unreachable, far away
     assert not app.push(0.0, float("inf"), 0.1)
-    app.gui_params[("jlim", "margin")].value = 0.9  # outside [0, 0.5]
-    app.gui_params[("lin_mom_com", "v_ref")].value = (float("nan"), 0.0, 0.0)
+    app.gui.params[("jlim", "margin")].value = 0.9  # outside [0, 0.5]
+    app.gui.params[("lin_mom_com", "v_ref")].value = (float("nan"), 0.0, 0.0)
     assert len(app.notices) >= n0 + 6
     assert any("v_ref" in n for n in list(app.notices)[n0:])
     v_ref = sim_value(app, lambda s: s.attractor("lin_mom_com").v_ref.copy())
     np.testing.assert_array_equal(v_ref, 0.0)
     assert any("margin" in n for n in list(app.notices)[n0:])
     assert sim_value(app, lambda s: s.attractor("jlim").margin) == pytest.approx(0.174)
-    assert app.gui_params[("jlim", "margin")].value == pytest.approx(0.174)  # GUI reverted
+    assert app.gui.params[("jlim", "margin")].value == pytest.approx(0.174)  # GUI reverted
     t = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
     assert app.loop.snapshot().status.ok
@@ -152,13 +146,13 @@ def test_bad_values_refused_with_a_notice_and_the_loop_keeps_running(app) -> Non
 
 
 def test_scene_dropdown_switches_scene(app) -> None:
-    app.gui_scene.value = "bent_knees"
+    app.gui.scene.value = "bent_knees"
     knee = app.joint_names.index("RKneeSag")
     assert wait_until(
         lambda: abs(sim_value(app, lambda s: float(s.read_state().q_joints[knee])) - 1.0) < 0.05
     )
     assert sim_value(app, lambda s: s.keyframe) == "bent_knees"
-    app.gui_scene.value = "stand"
+    app.gui.scene.value = "stand"
     assert wait_until(lambda: sim_value(app, lambda s: s.keyframe) == "stand")
 
 
@@ -166,11 +160,11 @@ def test_a_fall_is_reported_and_reset_recovers(app) -> None:
     reset_and_wait(app)
     assert app.push(0.0, 400.0, 0.6)
     assert wait_until(lambda: app.loop.snapshot().status.fell, timeout=10.0)
-    assert wait_until(lambda: "fell" in app.gui_status.content)
+    assert wait_until(lambda: "fell" in app.gui.status.content)
     reset_and_wait(app)
     assert wait_until(lambda: app.loop.snapshot().status.ok and app.loop.snapshot().sim_time > 0.1)
-    assert "fell" not in app.gui_status.content or wait_until(
-        lambda: "fell" not in app.gui_status.content
+    assert "fell" not in app.gui.status.content or wait_until(
+        lambda: "fell" not in app.gui.status.content
     )
 
 
@@ -197,20 +191,22 @@ def test_soak_findings_are_refused_and_reverted(app) -> None:
     """Inputs the soak found: each is refused, the GUI shows the value in use again."""
     reset_and_wait(app)
     n0 = len(app.notices)
-    app.gui_weight["mom_j"].value = 400.0  # log10 weight far out of range (10^400 overflows)
-    app.gui_params[("min_eff", "reading")].value = "bogus"
-    app.gui_params[("ang_mom_com", "l_ref")].value = (0.0, 50.0, 0.0)
-    app.gui_scene.value = "no_such_scene"
+    app.gui.weight["mom_j"].value = 400.0  # log10 weight far out of range (10^400 overflows)
+    app.gui.params[("min_eff", "reading")].value = "bogus"
+    app.gui.params[("ang_mom_com", "l_ref")].value = (0.0, 50.0, 0.0)
+    app.gui.scene.value = "no_such_scene"
     assert len(app.notices) >= n0 + 4
-    assert wait_until(lambda: app.gui_weight["mom_j"].value == pytest.approx(0.0))
-    assert app.gui_params[("min_eff", "reading")].value == "gradient"
-    assert tuple(app.gui_params[("ang_mom_com", "l_ref")].value) == (0.0, 0.0, 0.0)
-    assert app.gui_scene.value == "stand"
+    assert wait_until(lambda: app.gui.weight["mom_j"].value == pytest.approx(0.0))
+    assert app.gui.params[("min_eff", "reading")].value == "gradient"
+    assert tuple(app.gui.params[("ang_mom_com", "l_ref")].value) == (0.0, 0.0, 0.0)
+    assert app.gui.scene.value == "stand"
     assert sim_value(app, lambda s: s.attractor("mom_j").weight) == 1.0
     assert sim_value(app, lambda s: s.attractor("min_eff").reading) == "gradient"
     # a refused drag puts the gizmo back
     drag_gizmo(app, "l_wrist", np.array([np.nan, 0.0, 0.5]))
-    assert wait_until(lambda: np.all(np.isfinite(app.gizmos.handles["ee_l_wrist"].position)))
+    assert wait_until(
+        lambda: np.all(np.isfinite(app.view("targets").handles["ee_l_wrist"].position))
+    )
     t = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
     assert app.loop.exceptions == 0
@@ -221,7 +217,7 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
     app.loop.submit(lambda s: setattr(s.attractor("mom_j"), "gain", "bad"), wait=True)
     assert wait_until(lambda: app.loop.snapshot().paused)
     n = app.loop.exceptions
-    app.gui_step.value = True  # 10 steps asked: the first fails, the rest are dropped
+    app.gui.step.value = True  # 10 steps asked: the first fails, the rest are dropped
     assert wait_until(lambda: app.loop.exceptions >= n + 1)
     for _ in range(2):  # two requests answered: the loop went round after the steps
         app.loop.submit(lambda s: None, wait=True)
@@ -234,21 +230,21 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
 
 def test_clicking_a_link_pushes_that_link(app) -> None:
     """Every drawn geom is clickable; a click pushes its body away from the viewer."""
-    assert all(h._impl.click_cb for h in app.robot.geoms.values())
+    assert all(h._impl.click_cb for h in app.page.robot_view.geoms.values())
     reset_and_wait(app)
-    app.gui_push_mag.value = 30.0
-    app.gui_push_dur.value = 0.5
+    app.gui.push_mag.value = 30.0
+    app.gui.push_dur.value = 0.5
     pushed = []
 
     def spy(sim):
         pushed.extend((p.body, p.force_world.copy()) for p in sim.pushes)
 
-    app._on_robot_click("RElb", (0.0, 1.0, -0.5))  # as the click handler of a forearm geom
+    app.page.click("RElb", (0.0, 1.0, -0.5))  # as the click handler of a forearm geom
     assert wait_until(lambda: (app.loop.submit(spy, wait=True), pushed)[1])
     body, force = pushed[0]
     assert body == "RElb"
     np.testing.assert_allclose(force, [0.0, 30.0, 0.0], atol=1e-9)  # horizontal, 30 N
-    app.gui_click.value = "nothing"
+    app.gui.click.value = "nothing"
     n = len(app.notices)
-    app._on_robot_click("RElb", (0.0, 1.0, 0.0))
+    app.page.click("RElb", (0.0, 1.0, 0.0))
     assert len(app.notices) == n

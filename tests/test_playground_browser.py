@@ -20,17 +20,15 @@ import pytest
 from browser import (
     chromium_page,
     crop,
-    free_port,
     hide_notifications,
     image_stats,
     region_difference,
     screenshot,
     wait_for_canvas,
-    wait_for_http,
 )
 from helpers import wait_for
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 from app.playground.board import BOARD_TITLE
 
 SCREENSHOT = "/tmp/playground.png"
@@ -43,17 +41,6 @@ ROBOT_BOX = (0.42, 0.2, 0.6, 0.75)
 FLOOR_BOX = (0.02, 0.55, 0.2, 0.85)
 PUSH_N = 120.0  # [N] for the default 0.1 s: 12 N s, below the 13 N s the robot survives
 MIN_PUSH_MOVE_M = 0.015  # [m]
-
-
-@pytest.fixture(scope="module")
-def app() -> Iterator[Playground]:
-    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
-        yield playground
-    finally:
-        playground.stop()
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +110,7 @@ def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
         return float(app.loop.submit(lambda sim: sim.attractor("mom_j").weight, wait=True))
 
     w0 = server_weight()  # the scene's weight (1 in stand): the slider moves in log10 w0
-    slider0 = app.gui_weight["mom_j"].value
+    slider0 = app.gui.weight["mom_j"].value
     assert slider0 == pytest.approx(math.log10(w0)) and slider0 < 1.0
     thumb = board_slider(app, page, "mom_j")
     thumb.wait_for(state="visible", timeout=20_000)  # no folder to open: the board is open
@@ -135,42 +122,54 @@ def test_weight_slider_sets_server_weight(app: Playground, page: Any) -> None:
     assert math.log10(w) == pytest.approx(math.log10(w0) + 0.05, abs=0.026)
     thumb.press("End")
     wait_for(server_weight, lambda w: w == pytest.approx(10.0), 20.0, "MomJ weight")
-    assert app.gui_weight["mom_j"].value == pytest.approx(1.0)
+    assert app.gui.weight["mom_j"].value == pytest.approx(1.0)
     assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
     # the row shows the weight itself, not its exponent
     folder(page, BOARD_TITLE).get_by_text("w 10", exact=True).wait_for(timeout=20_000)
 
-    app.gui_weight["mom_j"].value = slider0  # the scene's weight again, set from the server
+    app.gui.weight["mom_j"].value = slider0  # the scene's weight again, set from the server
     wait_for(server_weight, lambda w: w == pytest.approx(w0), 20.0, "MomJ weight")
 
 
 def test_push_button_moves_robot(app: Playground, page: Any) -> None:
     assert app.loop.snapshot().status.ok
-    app.gui_push_mag.value = PUSH_N
+    app.gui.push_mag.value = PUSH_N
     front = folder(page, "Push the torso").get_by_role("button", name="front", exact=True)
     front.wait_for(state="visible", timeout=20_000)
     _, before = screenshot(page)
 
     torso = app.loop.sim.model.body(TORSO_BODY).id
     x0 = float(app.loop.snapshot().xpos[torso][0])
-    t_click = app.loop.snapshot().sim_time
-    front.click()
     # The torso moves forward (+x) by centimetres within ~0.3 s of sim time (76 mm at most
-    # in a headless run; the pelvis moves ~3 mm: the feet hold it).
-    moved = wait_for(
-        app.loop.snapshot,
-        lambda s: s.xpos[torso][0] - x0 > MIN_PUSH_MOVE_M or s.sim_time > t_click + 2.0,
-        20.0,
-        "torso x",
-    )
-    shift = float(moved.xpos[torso][0] - x0)
-    assert shift > MIN_PUSH_MOVE_M, f"torso moved {1e3 * shift:.1f} mm forward in 2 s"
+    # in a headless run; the pelvis moves ~3 mm: the feet hold it). Watched in the loop thread
+    # (a starved browser may take seconds to return from the click, by when the robot is back):
+    # there the loop is held (its pause) as soon as the torso has moved.
+    # (a starved page takes seconds to send the click: the push's own start is the reference)
+    moved_at: list[float] = []
+    pushed_at: list[float] = []
+    previous = app.loop.on_step
 
-    # Hold the robot there (the loop's pause, as the Pause button does): the page shows it
-    # moved. Two frames of the standing robot differ in ~3 % of the box (sway, antialiasing).
-    app.loop.pause()
-    paused = wait_for(app.loop.snapshot, lambda s: s.paused, 20.0, "paused")
+    def watch(sim: Any, res: Any) -> None:  # in the loop thread, after each step
+        if previous is not None:
+            previous(sim, res)
+        if not pushed_at and sim.pushes:
+            pushed_at.append(sim.pushes[0].start)
+        if pushed_at and not moved_at and sim.data.xpos[torso][0] - x0 > MIN_PUSH_MOVE_M:
+            moved_at.append(sim.time)
+            app.loop.paused = True  # the loop thread's own flag: held where it moved
+
+    app.loop.on_step = watch
+    try:
+        front.click()
+        paused = wait_for(app.loop.snapshot, lambda s: s.paused and moved_at, 60.0, "pushed")
+    finally:
+        app.loop.on_step = previous
+    assert moved_at[0] - pushed_at[0] < 2.0, f"moved {moved_at[0] - pushed_at[0]:.2f} s after"
     shift = float(paused.xpos[torso][0] - x0)
+    assert shift > MIN_PUSH_MOVE_M, f"torso moved {1e3 * shift:.1f} mm forward"
+
+    # Held there, the page shows it moved. Two frames of the standing robot differ in ~3 % of
+    # the box (sway, antialiasing).
     # the page draws a few frames per second in software WebGL (fewer on a loaded machine):
     # wait until it shows the moved robot
     changed = 0.0
@@ -190,15 +189,24 @@ def test_push_button_moves_robot(app: Playground, page: Any) -> None:
 
 
 def test_clicking_the_robot_pushes_the_clicked_link(app: Playground, page: Any) -> None:
-    """A click on the robot in the page pushes the link under the cursor (a real 3D pick)."""
+    """A click on the robot in the page pushes the link under the cursor (a real 3D pick): the
+    push that reaches the simulation acts on the clicked body, away from the viewer."""
     hits: list[str] = []
-    original = app._on_robot_click
+    pushed: list[tuple[str, np.ndarray]] = []
+    original = app.page.click
+    sim = app.loop.sim
+    add_push = sim.add_push
 
     def spy(body: str, ray: tuple[float, float, float]) -> None:
         hits.append(body)
         original(body, ray)
 
-    app._on_robot_click = spy  # type: ignore[method-assign]
+    def spy_push(body: str, force: Any, duration: float, *args: Any, **kwargs: Any) -> Any:
+        pushed.append((body, np.asarray(force, dtype=float).copy()))
+        return add_push(body, force, duration, *args, **kwargs)
+
+    app.page.click = spy  # type: ignore[method-assign]
+    sim.add_push = spy_push  # type: ignore[method-assign]
     try:
         width, height = 1280, 800
         for fx, fy in ((0.507, 0.337), (0.49, 0.31), (0.51, 0.42), (0.47, 0.27)):
@@ -208,11 +216,22 @@ def test_clicking_the_robot_pushes_the_clicked_link(app: Playground, page: Any) 
             time.sleep(0.05)
             page.mouse.up()
             deadline = time.time() + 5.0
-            while not hits and time.time() < deadline:
+            while not pushed and time.time() < deadline:
                 time.sleep(0.1)
-            if hits:
+            if pushed:
                 break
     finally:
-        app._on_robot_click = original  # type: ignore[method-assign]
+        app.page.click = original  # type: ignore[method-assign]
+        sim.add_push = add_push  # type: ignore[method-assign]
     assert hits, "no click on the robot reached the app"
-    assert hits[0] in {app.loop.sim.model.body(i).name for i in range(app.loop.sim.model.nbody)}
+    assert pushed, f"clicks on {hits} pushed nothing"
+    body, force = pushed[0]
+    assert body == hits[0]  # the clicked link, not the torso default or another link
+    # the upper body is what lies under those pixels (the page frames the standing robot)
+    model = app.loop.sim.model
+    trunk = {model.body(i).name for i in range(model.nbody) if model.body_parentid[i] != 0}
+    assert body in trunk
+    camera = next(iter(app.server.get_clients().values())).camera
+    away = np.asarray(camera.look_at) - np.asarray(camera.position)
+    away[2] = 0.0
+    assert force[2] == 0.0 and float(force @ away) > 0.0  # horizontal, away from the viewer

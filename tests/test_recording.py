@@ -6,13 +6,16 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import urllib.request
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import pytest
+from helpers import wait_until
 
 from app.recording import (
     COM_PATH,
@@ -24,6 +27,9 @@ from app.recording import (
     SIM_TIMELINE,
     TORQUE_EXTRA_GROUPS,
     Recorder,
+    RerunServer,
+    Sender,
+    TickLogger,
     blueprint,
     channel_paths,
     channels,
@@ -48,7 +54,7 @@ ATTRACTORS = (
     "ee_r_wrist",
 )
 GROUPS = (*ATTRACTORS, *TORQUE_EXTRA_GROUPS)
-FOCUS = "RKneeSag"  # the recorder's default focus joint
+FOCUS = "RKneeSag"  # COMAN's studied joint, passed to the recorder as the app does
 N = len(JOINT_NAMES)
 J = np.arange(N, dtype=float)
 CONTROL_HZ = 1000
@@ -118,6 +124,7 @@ def record(path: Path, *, background: bool) -> int:
         rate_hz=RATE_HZ,
         push_scale=PUSH_SCALE,
         background=background,
+        focus_joint=FOCUS,
     ) as rec:
         rec.save(path)
         for k in range(int(DURATION * CONTROL_HZ)):
@@ -479,3 +486,199 @@ def test_switching_to_another_robot_records_its_joints(tmp_path: Path) -> None:
     late = [(ti, r) for ti, r in zip(t, cols["Scalars:scalars"], strict=True) if ti >= 0.1 - 1e-9]
     assert late and all(len(r) == 1 for _, r in late)
     np.testing.assert_allclose([r[0] for _, r in late], [2.0 + ti for ti, _ in late])
+
+
+# ------------------------------------------------------------------ the studied joint is data
+
+
+def test_focus_joint_defaults_to_the_first_joint(tmp_path: Path) -> None:
+    """No COMAN default: without ``focus_joint`` the paper-figure view studies the first joint,
+    and a robot whose joints are not COMAN's needs no focus argument."""
+    import rerun.blueprint as rrb
+
+    first = JOINT_NAMES[0]
+    assert first != FOCUS
+    with Recorder(JOINT_NAMES, ATTRACTORS, background=False) as rec:
+        assert rec.focus_joint == first
+        rec.save(tmp_path / "r.rrd")
+        for k in range(50):
+            rec.log_tick(*tick_inputs(k))
+    temporal, _, _ = read_rrd(tmp_path / "r.rrd")
+    _, focus = scalar_rows(temporal, FOCUS_PATH)
+    for g, group in enumerate(GROUPS):
+        _, rows = scalar_rows(temporal, tau_path(group))
+        np.testing.assert_array_equal(focus[:, g], rows[:, 0])
+
+    def view_names(node) -> list[str]:
+        if hasattr(node, "origin"):
+            return [str(node.name)]
+        return [n for child in node.contents for n in view_names(child)]
+
+    names = view_names(blueprint(JOINT_NAMES, ATTRACTORS).root_container)
+    assert f"{first}: torque contributions [N m]" in names
+    names = view_names(blueprint(JOINT_NAMES, ATTRACTORS, FOCUS).root_container)
+    assert f"{FOCUS}: torque contributions [N m]" in names
+    assert isinstance(blueprint(("shoulder",), ("min_eff",)), rrb.Blueprint)
+    Recorder(("shoulder",), ("min_eff",), background=False).close()
+    with pytest.raises(ValueError, match="focus joint 'Nope' is not one of"):
+        Recorder(("shoulder",), ("min_eff",), focus_joint="Nope")
+
+
+# ------------------------------------------------------------------ each part alone
+
+
+def test_sender_drops_rows_when_every_buffer_waits_and_counts_them() -> None:
+    """The sender with plain callables (no Rerun): two buffers held by a stuck send, further
+    rows are dropped and counted, the stall shows, flush and stop give up in time, and once the
+    sink lets go everything is sent in order and the buffers come back."""
+    release = threading.Event()
+    sent: list[str] = []
+    flushed: list[float] = []
+    disconnected: list[bool] = []
+
+    def stuck_send(buffer: str) -> None:
+        release.wait()
+        sent.append(buffer)
+
+    sender: Sender[str] = Sender(
+        flushed.append, lambda: disconnected.append(True), background=True, n_buffers=2
+    )
+    sender.start()
+    sender.new_pool(["a", "b"])
+    sender.stall_s = 0.0
+    try:
+        for _ in range(2):
+            buffer = sender.acquire(0.0)
+            assert buffer is not None
+            sender.send(stuck_send, buffer)
+        assert sender.acquire(0.0) is None  # both buffers wait on the sink
+        assert sender.acquire(0.01) is None
+        assert sender.rows_dropped == 2
+        assert wait_until(lambda: sender.stalled)
+        assert not sender.flush(timeout=0.05)  # the sink is stuck: flush gives up
+        assert flushed == []
+    finally:
+        release.set()
+    assert sender.flush(timeout=30.0)
+    assert sent == ["a", "b"] and len(flushed) == 1
+    assert not sender.stalled
+    assert {sender.acquire(0.0), sender.acquire(0.0)} == {"a", "b"}  # back in the pool
+    assert sender.rows_dropped == 2
+    assert sender.stop(time.monotonic() + 30.0)
+    assert disconnected == [True]
+
+
+def test_sender_reports_a_failed_send_and_stops_in_time() -> None:
+    def failing(buffer: int) -> None:
+        raise OSError(f"sink gone ({buffer})")
+
+    sender: Sender[int] = Sender(lambda _: None, lambda: None, background=True, n_buffers=1)
+    sender.start()
+    sender.new_pool([7])
+    sender.send(failing, sender.acquire(0.0))
+    with pytest.raises(RuntimeError, match="recorder's thread") as err:
+        sender.flush(timeout=30.0)
+    assert isinstance(err.value.__cause__, OSError)
+    assert sender.acquire(0.0) == 7  # the buffer came back though the send failed
+
+    release = threading.Event()
+    sender.run(release.wait)  # a job stuck on the worker
+    assert not sender.stop(time.monotonic() + 0.1)  # gave up waiting for the worker
+    release.set()
+
+    inline: Sender[int] = Sender(lambda _: None, lambda: None, background=False)
+    assert inline.n_buffers == 1
+    inline.new_pool([1])
+    ran_in: list[int] = []
+    inline.send(lambda b: ran_in.append(threading.get_ident()), inline.acquire(0.0))
+    assert ran_in == [threading.get_ident()]  # inline: in the caller
+    assert inline.acquire(0.0) == 1
+
+
+class _CapturingSender(Sender):
+    """An inline sender that keeps a copy of every batch's rows instead of sending them."""
+
+    def __init__(self) -> None:
+        super().__init__(lambda _: None, lambda: None, background=False, n_buffers=2)
+        self.batches: list[tuple[np.ndarray, np.ndarray, list]] = []
+
+    def send(self, send, batch) -> None:  # noqa: ANN001
+        n = batch.n
+        self.batches.append((batch.times[:n].copy(), batch.values[:n].copy(), batch.layout))
+        self.release(batch)
+
+
+def test_tick_logger_alone_decimates_and_lays_out_rows() -> None:
+    """The per-tick logger without a stream or a thread: rows decimated to rate_hz, batched by
+    flush_every, each entity's columns holding what was logged (a missing attractor: NaN)."""
+    sender = _CapturingSender()
+    logger = TickLogger(
+        None,  # type: ignore[arg-type]  # never used: nothing is sent, no static rows
+        sender,
+        JOINT_NAMES,
+        ATTRACTORS,
+        rate_hz=RATE_HZ,
+        flush_every=FLUSH_EVERY,
+        max_wall_latency=None,
+        focus_joint=FOCUS,
+    )
+    logger.sinks_attached = True
+    ticks = 600  # 0.6 s: 60 rows, two full batches of 25 and 10 pending
+    for k in range(ticks):
+        t, out, q, meas, pushes = tick_inputs(k)
+        if k >= 300:  # an attractor the scene no longer has: its columns go NaN
+            del out.tau_attractors["jlim"]
+        assert logger.wants(t) == logger.log_tick(t, out, q, meas, pushes)
+    assert [len(b[0]) for b in sender.batches] == [25, 25]
+    assert logger.has_rows
+    logger.dispatch()
+    times = np.concatenate([b[0] for b in sender.batches])
+    values = np.concatenate([b[1] for b in sender.batches])
+    np.testing.assert_allclose(times, np.arange(60) / RATE_HZ, atol=1e-12)
+    layout = {path: cols for path, cols, _ in sender.batches[0][2]}
+    knee = JOINT_NAMES.index(FOCUS)
+    jlim = GROUPS.index("jlim")
+    for g, group in enumerate(GROUPS):
+        expected = group_value(g, 0.0)[None, :] + times[:, None]
+        if group == "jlim":
+            expected[times >= 0.3 - 1e-12] = np.nan
+        np.testing.assert_array_equal(values[:, layout[tau_path(group)]], expected)
+    focus = values[:, layout[FOCUS_PATH]]
+    assert focus.shape == (60, len(GROUPS))
+    np.testing.assert_array_equal(focus[:, 0], 1000.0 + knee + times)
+    assert np.isnan(focus[times >= 0.3 - 1e-12, jlim]).all()
+    np.testing.assert_allclose(values[:, layout[Q_PATH]], 0.01 * J[None, :] + times[:, None])
+    np.testing.assert_array_equal(values[:, layout[measure_path("effort")]][:, 0], 10.0 + times)
+    ticks_logged = np.rint(times * CONTROL_HZ).astype(int)
+    np.testing.assert_array_equal(
+        values[:, layout[SATURATION_PATH]][:, 0], [n_saturated(k) for k in ticks_logged]
+    )
+
+
+def test_rerun_server_alone_serves_on_loopback_and_cleans_up() -> None:
+    server = RerunServer()
+    with pytest.raises(ValueError, match="must differ"):
+        server.start(grpc_port=5555, web_port=5555)
+    assert server.pid is None
+    ours = f"wbmc-rerun-{os.getpid()}-*"
+    before = set(Path(tempfile.gettempdir()).glob(ours))
+    urls = server.start(grpc_port=None, web_port=None)  # free ports
+    pid = server.pid
+    try:
+        assert pid is not None
+        grpc, web = urlsplit(urls.grpc), urlsplit(urls.web)
+        assert grpc.hostname == web.hostname == "127.0.0.1"
+        listening = _listen_sockets(pid)
+        assert {port for _, port in listening} == {grpc.port, web.port}
+        assert all(addr == "0100007F" for addr, _ in listening), listening
+        tmpdirs = set(Path(tempfile.gettempdir()).glob(ours)) - before
+        assert len(tmpdirs) == 1 and (next(iter(tmpdirs)) / "config").is_dir()
+    finally:
+        server.stop()
+    assert server.pid is None
+    deadline = time.monotonic() + 5.0
+    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text()
+    assert not any(p.exists() for p in tmpdirs)
+    server.stop()  # idempotent

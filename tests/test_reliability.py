@@ -92,7 +92,7 @@ def test_playground_keeps_simulating_with_rerun_stuck(tmp_path) -> None:
         assert wait_until(lambda: app.loop.snapshot().sim_time > t0 + 3.0, 120.0)
         assert app.loop.snapshot().status.ok and app.loop.exceptions == 0
         assert app.recorder.rows_dropped > 0
-        assert wait_until(lambda: "rows dropped" in app.gui_status.content)
+        assert wait_until(lambda: "rows dropped" in app.gui.status.content)
         assert any("Rerun stream down" in n for n in app.notices)
     finally:
         release.set()
@@ -164,17 +164,6 @@ def test_a_taken_port_is_an_error_naming_it(capsys) -> None:
 
 
 # ----------------------------------------------------------------------------- 3. clients
-@pytest.fixture(scope="module")
-def app():
-    from app.playground import Playground, PlaygroundConfig
-
-    pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    pg.start()
-    assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.1)
-    yield pg
-    pg.stop()
-
-
 def _connect(app, origin: str | None):
     import viser
 
@@ -206,7 +195,7 @@ def test_cross_origin_websockets_are_refused(app) -> None:
 def test_raw_client_cannot_load_a_file_through_the_scene_dropdown(app) -> None:
     secret = Path(tempfile.mkdtemp()) / "secret.toml"
     secret.write_text(STAND.replace('name = "stand"', 'name = "secret"'))
-    uuid = app.gui_scene._impl.uuid
+    uuid = app.gui.scene._impl.uuid
     n = len(app.notices)
     resets = app.loop.snapshot().resets
 
@@ -236,7 +225,7 @@ def test_raw_client_cannot_load_a_file_through_the_scene_dropdown(app) -> None:
     refused = [x for x in list(app.notices)[n:] if x.startswith("Scene refused")]
     assert len(refused) >= 4 and all("is not one of" in x for x in refused)
     assert app.scene_path.stem == "stand" and app.loop.snapshot().resets == resets
-    assert app.gui_scene.value == "stand"
+    assert app.gui.scene.value == "stand"
 
 
 # ----------------------------------------------------------------------------- 4. divergence
@@ -388,11 +377,11 @@ def test_push_values_beyond_the_sliders_are_refused(app) -> None:
     """A raw client can send any slider value; the push uses only what the sliders offer."""
     pushed: list[int] = []
     n = len(app.notices)
-    app.gui_push_mag.value = 450.0  # the slider offers [0, 200] N
-    app.gui_push.value = "left"
-    app._on_robot_click("DWYTorso", (0.0, 1.0, 0.0))
-    app.gui_push_mag.value = 40.0
-    app._on_push_button("sideways")  # not a button of the group
+    app.gui.push_mag.value = 450.0  # the slider offers [0, 200] N
+    app.gui.push.value = "left"
+    app.page.click("DWYTorso", (0.0, 1.0, 0.0))
+    app.gui.push_mag.value = 40.0
+    app.view("push").on_button("sideways")  # not a button of the group
     assert wait_until(lambda: len(app.notices) >= n + 3)
     assert all(x.startswith("Push refused") for x in list(app.notices)[n:])
     app.loop.submit(lambda s: pushed.append(len(s.pushes)), wait=True)

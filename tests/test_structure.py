@@ -172,21 +172,21 @@ def test_no_gui_callback_waits_on_the_loop(app, monkeypatch) -> None:
         return submit(fn, wait=wait, timeout=timeout)
 
     monkeypatch.setattr(app.loop, "submit", spy)
-    app.gui_weight["mom_j"].value = 0.2
-    app.gui_weight["mom_j"].value = 99.0  # refused: reverted from the snapshot
-    app.gui_params[("jlim", "margin")].value = 0.9  # refused
-    app.gui_params[("min_eff", "reading")].value = "bogus"  # refused
-    app.gui_params[("lin_mom_com", "v_ref")].value = (0.1, 0.0, 0.0)
-    app.gui_enabled["ang_mom_com"].value = False
-    app.gui_push.value = "left"
+    app.gui.weight["mom_j"].value = 0.2
+    app.gui.weight["mom_j"].value = 99.0  # refused: reverted from the snapshot
+    app.gui.params[("jlim", "margin")].value = 0.9  # refused
+    app.gui.params[("min_eff", "reading")].value = "bogus"  # refused
+    app.gui.params[("lin_mom_com", "v_ref")].value = (0.1, 0.0, 0.0)
+    app.gui.enabled["ang_mom_com"].value = False
+    app.gui.push.value = "left"
     assert app.set_target("r_wrist", np.array([0.3, -0.2, 0.8]))
     assert not app.set_target("r_wrist", np.array([np.nan, 0.0, 0.0]))
     app.release_target("r_wrist")
-    app.gui_scene.value = "no_such_scene"  # refused
-    app.gui_pause.value = True
-    app.gui_step.value = True
-    app.gui_resume.value = True
-    app.gui_reset.value = True
+    app.gui.scene.value = "no_such_scene"  # refused
+    app.gui.pause.value = True
+    app.gui.step.value = True
+    app.gui.resume.value = True
+    app.gui.reset.value = True
     assert waits == []
 
 
@@ -214,7 +214,7 @@ def test_the_loop_thread_never_calls_the_ui(app, monkeypatch) -> None:
 
 def test_weight_change_reaches_the_tick(app) -> None:
     """Plain values in, a changed attractor out: the snapshot shows what the tick used."""
-    app.gui_weight["mom_j"].value = float(np.log10(0.5))
+    app.gui.weight["mom_j"].value = float(np.log10(0.5))
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
         view = app.loop.snapshot().attractor("mom_j")
@@ -223,3 +223,23 @@ def test_weight_change_reaches_the_tick(app) -> None:
         time.sleep(0.01)
     assert app.loop.snapshot().attractor("mom_j").values["weight"] == pytest.approx(0.5)
     assert isinstance(app.loop.submit(lambda s: s.attractor("mom_j"), wait=True), JointMomentum)
+
+
+def test_no_class_over_350_lines_and_no_module_over_600_in_wbmc_and_app() -> None:
+    """Issue 19's size limits (a god class or module is a sign a job wants its own file)."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    too_big = []
+    for path in sorted([*root.glob("wbmc/**/*.py"), *root.glob("app/**/*.py")]):
+        source = path.read_text()
+        lines = source.count("\n")
+        if lines > 600:
+            too_big.append(f"{path.relative_to(root)}: module of {lines} lines")
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.ClassDef) and node.end_lineno is not None:
+                size = node.end_lineno - node.lineno + 1
+                if size > 350:
+                    too_big.append(f"{path.relative_to(root)}: class {node.name} of {size} lines")
+    assert not too_big, too_big

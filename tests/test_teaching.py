@@ -115,19 +115,38 @@ def test_set_speed_is_validated_and_published(coman) -> None:
 
 
 def test_the_loop_publishes_the_asked_for_projection(coman) -> None:
+    """The projection view's producer runs in the loop thread; its output is in the snapshot
+    under its name, a producer that raises is dropped (the loop goes on), None stops it."""
+    from app.playground.views.projection import ProjectionProducer
+
     loop = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
     loop.start()
+
+    def produced():
+        return loop.snapshot().extra.get("projection")
+
     try:
         assert wait_until(lambda: loop.snapshot().last is not None)
-        assert loop.snapshot().projection is None  # none asked for
-        loop.show_projection("mom_j")
-        assert wait_until(
-            lambda: (p := loop.snapshot().projection) is not None and p.name == "mom_j"
-        )
-        view = loop.snapshot().projection
+        assert "projection" not in loop.snapshot().extra  # none asked for
+        loop.set_producer("projection", ProjectionProducer("mom_j"))
+        assert wait_until(lambda: (p := produced()) is not None and p.name == "mom_j")
+        view = produced()
         assert view is not None and view.f_joints.shape == (coman.n,)
-        loop.show_projection("no_such_attractor")
-        assert wait_until(lambda: loop.snapshot().projection is None)
-        loop.show_projection(None)
+        loop.set_producer("projection", ProjectionProducer("no_such_attractor"))
+        assert wait_until(lambda: "projection" in loop.snapshot().extra and produced() is None)
+
+        class Broken:
+            period_s = 0.0
+
+            def __call__(self, sim, last):
+                raise RuntimeError("boom")
+
+        steps = loop.steps
+        loop.set_producer("broken", Broken())
+        assert wait_until(lambda: "broken failed: RuntimeError: boom" in loop.snapshot().error)
+        assert wait_until(lambda: loop.steps > steps + 100)  # the loop went on
+        assert wait_until(lambda: "broken" not in loop.snapshot().extra)  # and dropped it
+        loop.set_producer("projection", None)
+        assert wait_until(lambda: "projection" not in loop.snapshot().extra)
     finally:
         loop.stop()

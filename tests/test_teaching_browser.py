@@ -14,25 +14,14 @@ from typing import Any
 
 import numpy as np
 import pytest
-from browser import chromium_page, free_port, wait_for_canvas, wait_for_http
+from browser import chromium_page, wait_for_canvas
 from helpers import paced_steps, wait_for
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 from app.playground.board import BOARD_TITLE
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
 WIDTH, HEIGHT = 1400, 900
-
-
-@pytest.fixture(scope="module")
-def app() -> Iterator[Playground]:
-    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
-        yield playground
-    finally:
-        playground.stop()
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +91,7 @@ def test_save_as_scene_downloads_a_file_the_loader_accepts(
     app: Playground, page: Any, tmp_path: Path
 ) -> None:
     settled(app)
-    app.gui_weight["lin_mom_com"].value = math.log10(0.5)
+    app.gui.weight["lin_mom_com"].value = math.log10(0.5)
     wait_for(
         lambda: server(app, lambda s: s.attractor("lin_mom_com").weight),
         lambda w: w == pytest.approx(0.5),
@@ -154,13 +143,13 @@ def test_slow_motion_slows_sim_time(app: Playground, page: Any) -> None:
 
 def test_choosing_a_joint_changes_the_plots_series(app: Playground, page: Any) -> None:
     settled(app)
-    renderer = app.renderer
-    wait_for(lambda: len(renderer.joint_plot.data[0]), lambda n: n > 10, 30, "plot rows")
-    before = renderer.joint_plot.data
+    renderer = app.view("joint_plot")
+    wait_for(lambda: len(renderer.plot.data[0]), lambda n: n > 10, 30, "plot rows")
+    before = renderer.plot.data
     box = folder(page, "Plots")
     labelled(box, "joint").click()
     page.get_by_role("option", name="LHipSag", exact=True).click()
-    wait_for(lambda: app.gui_joint.value, lambda v: v == "LHipSag", 20, "joint")
+    wait_for(lambda: app.gui.joint.value, lambda v: v == "LHipSag", 20, "joint")
     page.get_by_text("LHipSag: torque contributions", exact=False).first.wait_for(timeout=20_000)
     i = app.joint_names.index("LHipSag")
 
@@ -168,5 +157,5 @@ def test_choosing_a_joint_changes_the_plots_series(app: Playground, page: Any) -
         ref = renderer.history.series(i)
         return len(data[0]) > 10 and np.allclose(data[1][-3:], ref[1][-len(data[0]) :][-3:])
 
-    wait_for(lambda: renderer.joint_plot.data, shows_hip, 20, "hip series")
-    assert not np.allclose(renderer.joint_plot.data[1][-3:], before[1][-3:])
+    wait_for(lambda: renderer.plot.data, shows_hip, 20, "hip series")
+    assert not np.allclose(renderer.plot.data[1][-3:], before[1][-3:])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import mujoco
@@ -39,7 +40,7 @@ def mj_at(model: mujoco.MjModel, qpos, qvel=None) -> mujoco.MjData:
 
 
 @pytest.mark.parametrize("xml", [ONE_LINK, TWO_LINK], ids=["one_link", "two_link"])
-def test_a_fixed_base_is_mujocos_fixed_base(xml: Path) -> None:
+def test_a_fixed_base_is_mujocos_fixed_base(xml: Path, tmp_path: Path) -> None:
     """P = S, the gravity compensation is MuJoCo's gravity torque, M's joint block and the
     sites are MuJoCo's: on random states."""
     robot = load_robot(xml)
@@ -59,15 +60,37 @@ def test_a_fixed_base_is_mujocos_fixed_base(xml: Path) -> None:
         m_mj = np.zeros((robot.mj.nv, robot.mj.nv))
         mujoco.mj_fullM(robot.mj, data, m_mj)
         np.testing.assert_allclose(state.mass_matrix[6:, 6:], m_mj, atol=1e-12)
-        for i in range(robot.mj.nsite):
-            name = robot.mj.site(i).name
-            pos = (
-                state.frame_placement(name).translation
-                if hasattr(state, "frame_placement")
-                else None
-            )
-            if pos is not None:
-                np.testing.assert_allclose(pos, data.site_xpos[i], atol=1e-12, err_msg=name)
+        assert site_error(robot.mj, state, data) < 1e-12  # every site: position, orientation
+    # the comparison sees a site 0.1 m off: pinocchio's sites from a copy with one shifted
+    moved = load_robot(shifted_copy(xml, tmp_path / xml.name, "tip", 0.1))
+    data = mj_at(robot.mj, rng.uniform(robot.q_lower, robot.q_upper))
+    state = RobotState.compute(
+        Workspace(moved), moved.q_from_mj(data.qpos), np.zeros(moved.nv), moved.contact_sites
+    )
+    assert site_error(robot.mj, state, data) == pytest.approx(0.1, abs=1e-9)
+
+
+def shifted_copy(xml: Path, out: Path, site: str, dx_m: float) -> Path:
+    """A copy of a model with one site moved ``dx_m`` [m] along its body's x."""
+    pattern = rf'(<site name="{site}" pos=")([-+\d.eE]+)'
+    text, count = re.subn(pattern, lambda m: f"{m[1]}{float(m[2]) + dx_m:.12g}", xml.read_text())
+    assert count == 1, f"{xml}: no site {site!r} with a pos"
+    out.write_text(text)
+    return out
+
+
+def site_error(model: mujoco.MjModel, state: RobotState, data: mujoco.MjData) -> float:
+    """The largest disagreement between pinocchio's site frames and MuJoCo's: position [m],
+    and orientation (the largest entry of R_pin - R_mj, as metres at 1 m)."""
+    worst = 0.0
+    for i in range(model.nsite):
+        placement = state.ws.data.oMf[state.ws.frame_id(model.site(i).name)]
+        worst = max(
+            worst,
+            float(np.linalg.norm(placement.translation - data.site_xpos[i])),
+            float(np.abs(placement.rotation - data.site_xmat[i].reshape(3, 3)).max()),
+        )
+    return worst
 
 
 @pytest.mark.skipif(not available(), reason="the compiled tick is not built here")

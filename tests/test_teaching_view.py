@@ -8,21 +8,11 @@ import queue
 
 import numpy as np
 import pytest
-from browser import free_port
 from helpers import paced_steps, wait_until
 
-from app.playground import Playground, PlaygroundConfig
-from app.playground.render import CLICK_MODES, RING_FULL_TURN_NM, RING_RADIUS_M
+from app.playground.views.push import CLICK_MODES
+from app.playground.views.torque_rings import RING_FULL_TURN_NM, RING_RADIUS_M
 from wbmc.scene import list_presets, parse_scene_text, simulation_from_scene
-
-
-@pytest.fixture(scope="module")
-def app():
-    pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    pg.start()
-    assert wait_until(lambda: pg.loop.snapshot().sim_time > 0.2)
-    yield pg
-    pg.stop()
 
 
 def settled(app) -> None:
@@ -47,12 +37,12 @@ class FakeClient:
 def test_the_board_has_a_row_per_attractor_with_its_share(app) -> None:
     settled(app)
     names = [a.name for a in app.loop.snapshot().attractors]
-    assert set(app.gui_weight) == set(app.gui_enabled) == set(names)
-    for name, slider in app.gui_weight.items():
+    assert set(app.gui.weight) == set(app.gui.enabled) == set(names)
+    for name, slider in app.gui.weight.items():
         w = app.loop.snapshot().attractor(name).values["weight"]
         assert slider.value == pytest.approx(math.log10(w))  # the slider moves in log10 w
         assert slider.label == f"w {w:.3g}"  # and shows the weight itself
-    rows = app.panels.shares.rows
+    rows = app.view("board").shares.rows
 
     def shares_shown():
         values = [float(bar.value) for _, _, bar in rows.values()]
@@ -66,10 +56,10 @@ def test_the_board_has_a_row_per_attractor_with_its_share(app) -> None:
 
 def test_a_weight_change_relabels_its_slider(app) -> None:
     settled(app)
-    app.gui_weight["mom_j"].value = math.log10(3.2)
-    assert wait_until(lambda: app.gui_weight["mom_j"].label == "w 3.2")
-    app.gui_weight["mom_j"].value = 0.0
-    assert wait_until(lambda: app.gui_weight["mom_j"].label == "w 1")
+    app.gui.weight["mom_j"].value = math.log10(3.2)
+    assert wait_until(lambda: app.gui.weight["mom_j"].label == "w 3.2")
+    app.gui.weight["mom_j"].value = 0.0
+    assert wait_until(lambda: app.gui.weight["mom_j"].label == "w 1")
 
 
 def test_presets_load_their_scene(app) -> None:
@@ -78,17 +68,17 @@ def test_presets_load_their_scene(app) -> None:
         presets
     )
     resets = app.loop.snapshot().resets
-    app._on_preset("GC only")
+    app.view("presets").choose("GC only")
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
     assert app.scene_path.stem == presets["GC only"].stem
-    assert app.gui_scene.value == presets["GC only"].stem
+    assert app.gui.scene.value == presets["GC only"].stem
     weights = sim_value(app, lambda sim: {a.name: (a.weight, a.enabled) for a in sim.attractors})
     for name, (w, on) in weights.items():
         assert not on or w == 0.0, name  # gravity compensation alone
-        assert app.gui_enabled[name].value is on
+        assert app.gui.enabled[name].value is on
     n = len(app.notices)
-    app._on_preset("no such preset")
+    app.view("presets").choose("no such preset")
     assert len(app.notices) == n + 1 and "Preset refused" in list(app.notices)[-1]
     app.load_scene("stand")
     settled(app)
@@ -96,8 +86,8 @@ def test_presets_load_their_scene(app) -> None:
 
 def test_save_as_scene_gives_a_file_the_loader_accepts(app) -> None:
     settled(app)
-    app.gui_weight["mom_j"].value = math.log10(2.5)
-    app.gui_params[("jlim", "margin")].value = 0.2
+    app.gui.weight["mom_j"].value = math.log10(2.5)
+    app.gui.params[("jlim", "margin")].value = 0.2
     assert wait_until(
         lambda: sim_value(app, lambda sim: sim.attractor("jlim").margin) == pytest.approx(0.2)
     )
@@ -139,7 +129,7 @@ def test_a_bad_scene_file_gets_the_loaders_message_and_a_good_one_runs(app) -> N
     assert app.commands.load_scene_file("mine.toml", good.encode())
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
-    assert "my_stand" in app.gui_scene.options and app.gui_scene.value == "my_stand"
+    assert "my_stand" in app.gui.scene.options and app.gui.scene.value == "my_stand"
     assert app.load_scene("my_stand")  # and it can be chosen again from the list
     settled(app)
     app.load_scene("stand")
@@ -149,17 +139,17 @@ def test_a_bad_scene_file_gets_the_loaders_message_and_a_good_one_runs(app) -> N
 def test_speed_is_validated_and_shown(app) -> None:
     settled(app)
     n = len(app.notices)
-    app._on_speed(0.01)
+    app.view("simulation").set_speed(0.01)
     assert len(app.notices) == n + 1 and "Speed refused" in list(app.notices)[-1]
-    app._on_speed(0.25)
+    app.view("simulation").set_speed(0.25)
     assert wait_until(lambda: app.loop.snapshot().speed == 0.25)
-    assert wait_until(lambda: "speed 0.25x" in app.gui_status.content)
+    assert wait_until(lambda: "speed 0.25x" in app.gui.status.content)
     # slow motion: the pacing grants 0.25 s of sim time (250 steps) per second of its clock
     dt = app.loop.sim.model.opt.timestep
     assert abs(paced_steps(app.loop, 0.2) - round(0.25 * 0.2 / dt)) <= 1
     t0 = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t0)  # and it runs
-    app._on_speed(1.0)
+    app.view("simulation").set_speed(1.0)
     assert wait_until(lambda: app.loop.snapshot().speed == 1.0)
     assert abs(paced_steps(app.loop, 0.2) - round(0.2 / dt)) <= 1
 
@@ -167,7 +157,7 @@ def test_speed_is_validated_and_shown(app) -> None:
 def test_torque_rings_follow_the_selector(app) -> None:
     settled(app)
     drawn: list[tuple[np.ndarray, np.ndarray]] = []
-    view = app.renderer.torque_view
+    view = app.view("torque_rings").torque_view
     original = view.draw
 
     def spy(segments, colors):
@@ -176,63 +166,63 @@ def test_torque_rings_follow_the_selector(app) -> None:
 
     view.draw = spy
     try:
-        app.gui_torque.value = "GC"
-        assert wait_until(lambda: drawn and "gravity compensation" in app.gui_legend.content)
+        app.gui.torque.value = "GC"
+        assert wait_until(lambda: drawn and "gravity compensation" in app.gui.legend.content)
         drawn.clear()
         assert wait_until(lambda: drawn)
         segments, colors = drawn[-1]
         assert len(segments) > 0 and np.all(colors == 0)  # GC is black
         # every arc point lies on its ring: RING_RADIUS_M from some joint anchor
         snap = app.loop.snapshot()
-        anchors = snap.joint_anchor[app.renderer.joint_ids]
+        anchors = snap.joint_anchor[app.view("torque_rings").joint_ids]
         d = np.linalg.norm(segments[:, 0, None, :] - anchors[None], axis=2).min(axis=1)
         assert np.mean(np.abs(d - RING_RADIUS_M) < 0.02) > 0.5  # arcs (arrowheads aside)
-        app.gui_torque.value = "dominant"
-        assert wait_until(lambda: "MinEff" in app.gui_legend.content)
-        assert f"{RING_FULL_TURN_NM:g} N m" in app.gui_legend.content
-        app.gui_torque.value = "off"
-        assert wait_until(lambda: app.gui_legend.content == "")
+        app.gui.torque.value = "dominant"
+        assert wait_until(lambda: "MinEff" in app.gui.legend.content)
+        assert f"{RING_FULL_TURN_NM:g} N m" in app.gui.legend.content
+        app.gui.torque.value = "off"
+        assert wait_until(lambda: app.gui.legend.content == "")
     finally:
         view.draw = original
-        app.gui_torque.value = "dominant"
+        app.gui.torque.value = "dominant"
 
 
 def test_the_joint_plot_follows_the_joint_selector_and_clicks(app) -> None:
     settled(app)
-    renderer = app.renderer
-    app.gui_joint.value = "RKneeSag"
-    assert wait_until(lambda: renderer.joint_plot.title.startswith("RKneeSag"))
-    assert wait_until(lambda: len(renderer.joint_plot.data[0]) > 10)
-    labels = [s["label"] for s in renderer.joint_plot.series]
+    renderer = app.view("joint_plot")
+    app.gui.joint.value = "RKneeSag"
+    assert wait_until(lambda: renderer.plot.title.startswith("RKneeSag"))
+    assert wait_until(lambda: len(renderer.plot.data[0]) > 10)
+    labels = [s["label"] for s in renderer.plot.series]
     assert labels[0] == "t [s]" and "MinEff" in labels and "GC" in labels and "total" in labels
-    knee = renderer.joint_plot.data
-    app.gui_click.value = CLICK_MODES[1]  # clicking the robot plots its joint
+    knee = renderer.plot.data
+    app.gui.click.value = CLICK_MODES[1]  # clicking the robot plots its joint
     try:
-        app._on_robot_click("LLowLeg", (0.0, 1.0, 0.0))  # the left shin: the left knee
-        assert wait_until(lambda: app.gui_joint.value == "LKneeSag")
-        assert wait_until(lambda: renderer.joint_plot.title.startswith("LKneeSag"))
+        app.page.click("LLowLeg", (0.0, 1.0, 0.0))  # the left shin: the left knee
+        assert wait_until(lambda: app.gui.joint.value == "LKneeSag")
+        assert wait_until(lambda: renderer.plot.title.startswith("LKneeSag"))
         i = app.joint_names.index("LKneeSag")
         gc = [k for k, g in enumerate(renderer.history.groups) if g == "gc"][0]
 
         def shows_left_knee():
-            t, *series = renderer.joint_plot.data
+            t, *series = renderer.plot.data
             ref = renderer.history.series(i)
             return len(t) > 10 and np.allclose(series[gc][-5:], ref[1 + gc][-len(t) :][-5:])
 
         assert wait_until(shows_left_knee)
-        assert not np.array_equal(renderer.joint_plot.data[1 + gc], knee[1 + gc])
+        assert not np.array_equal(renderer.plot.data[1 + gc], knee[1 + gc])
     finally:
-        app.gui_click.value = CLICK_MODES[0]
+        app.gui.click.value = CLICK_MODES[0]
 
 
 def test_projection_bars_show_an_attractors_request_and_its_torque(app) -> None:
     settled(app)
-    app.gui_projection_of.value = "mom_j"
-    assert wait_until(lambda: "<svg" in app.gui_projection.content, timeout=30)
-    content = app.gui_projection.content
+    app.gui.projection_of.value = "mom_j"
+    assert wait_until(lambda: "<svg" in app.gui.projection.content, timeout=30)
+    content = app.gui.projection.content
     assert "MomJ" in content and "RKneeSag" in content and "base part" in content
-    app.gui_projection_of.value = "none"
-    assert wait_until(lambda: app.gui_projection.content == "")
+    app.gui.projection_of.value = "none"
+    assert wait_until(lambda: app.gui.projection.content == "")
 
 
 def test_downloads_queue_is_drained_by_the_render_thread(app) -> None:
@@ -252,10 +242,12 @@ def test_the_scene_list_switches_robots(app) -> None:
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
     assert app.joint_names == ("shoulder",)
-    assert app.gui_joint.options == ("shoulder",) and app.gui_joint.value == "shoulder"
-    assert set(app.gui_weight) == {"min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim"}
-    assert {info.body for info in app.robot.geom_info} >= {"base", "link"}
-    assert wait_until(lambda: len(app.renderer.history) > 5)  # the plot fills for its joint
+    assert app.gui.joint.options == ("shoulder",) and app.gui.joint.value == "shoulder"
+    assert set(app.gui.weight) == {"min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim"}
+    assert {info.body for info in app.page.robot_view.geom_info} >= {"base", "link"}
+    assert wait_until(
+        lambda: len(app.view("joint_plot").history) > 5
+    )  # the plot fills for its joint
     assert wait_until(lambda: abs(app.loop.snapshot().sim_time) > 0.2)
     pushed: list[str] = []
     app.push(0.0, 20.0, 0.1)  # the push buttons: its last link (no torso here)
@@ -268,8 +260,8 @@ def test_the_scene_list_switches_robots(app) -> None:
     app.load_scene("stand")
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
-    assert len(app.joint_names) == 23 and "RKneeSag" in app.gui_joint.options
-    assert "foot_land" in app.gui_weight
+    assert len(app.joint_names) == 23 and "RKneeSag" in app.gui.joint.options
+    assert "foot_land" in app.gui.weight
 
 
 def test_the_quadruped_runs_in_the_playground(app) -> None:
@@ -280,7 +272,7 @@ def test_the_quadruped_runs_in_the_playground(app) -> None:
     assert app.load_scene("quadruped")
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
-    assert len(app.joint_names) == 12 and "fl_knee" in app.gui_joint.options
+    assert len(app.joint_names) == 12 and "fl_knee" in app.gui.joint.options
     feet = ("fl_foot", "fr_foot", "hl_foot", "hr_foot")
     assert wait_until(lambda: app.loop.snapshot().contacts == feet)
     snap = app.loop.snapshot()

@@ -55,7 +55,7 @@ def spec_data(**changes) -> dict:
         ({"vary": [{"field": "mom_j.weight", "lo": -1.0, "hi": 2.0}]}, "vary[0].lo", "outside"),
         ({"vary": []}, "vary", "non-empty"),
         ({"trials": 0}, "trials", "[1, 10000]"),
-        ({"search": "magic"}, "search", "random | grid | optuna"),
+        ({"search": "magic"}, "search", '"random", "grid", "optuna"'),
         ({"objective": {"happiness": 1.0}}, "objective.happiness", "unknown score"),
         ({"objective": {"fell": 0.0}}, "objective", "nothing to optimise"),
         ({"scene": "no_such_scene"}, "scene", "no such scene"),
@@ -120,16 +120,17 @@ def test_the_scores_of_a_setting_are_measured_in_its_episodes() -> None:
 
 
 def test_a_trial_that_raises_is_recorded_as_failed() -> None:
-    """push_survival on a robot without soles raises inside the trial: a failed row."""
+    """A value the attractor refuses (a NaN from a searcher) raises inside the trial, in its
+    ``Attractor.update``: a failed row naming the field, not a crash."""
     spec = parse_spec(
         spec_data(
-            scene=str(SCENES_DIR / "one_link.toml"),
             vary=[{"field": "min_eff.gain", "lo": 0.1, "hi": 1.0}],
-            objective={"push_survival": 1.0},
+            objective={"resting_effort": -1.0},
         )
     )
-    row = _trainable({"min_eff.gain": 0.5}, spec)
-    assert row["failed"] == 1 and row["error"] and row["objective"] < -1e8
+    row = _trainable({"min_eff.gain": float("nan")}, spec)
+    assert row["failed"] == 1 and row["objective"] < -1e8
+    assert row["error"].startswith("ValidationError: min_eff.gain: must be a finite number")
 
 
 def test_pareto_front_against_brute_force() -> None:

@@ -1,17 +1,50 @@
-"""Which soles touch the floor, read from the MuJoCo simulation every tick."""
+"""Which feet touch the floor, read from the MuJoCo simulation every tick."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-from wbmc.model import SOLE_SITES
+from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
 
-FOOT_OF_SOLE = {"l_sole": "l_foot", "r_sole": "r_foot"}
-
-
-TOUCH_OF_SOLE = {"l_sole": "l_foot_touch", "r_sole": "r_foot_touch"}
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
+
+
+def foot_geom(mj: mujoco.MjModel, site: str) -> str:
+    """The geom of a foot that touches the floor: ``wbmc:foot_geom:<site>``, else the geom
+    named like the site (a point foot's sphere)."""
+    name = foot_geom_name(mj, site)
+    if mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, name) < 0:
+        raise ValueError(
+            f"foot {site!r}: no geom {name!r}; name the foot's geom in the model with "
+            f'<custom><text name="{KEY_PREFIX}foot_geom:{site}" data="GEOM"/></custom>'
+        )
+    return name
+
+
+def touch_sensor(mj: mujoco.MjModel, site: str) -> str:
+    """The touch sensor of a foot: ``wbmc:touch_sensor:<site>``, else the sensor
+    ``<site>_touch``, else the one touch sensor on a site of the foot's body."""
+    sensors = [mj.sensor(i).name for i in range(mj.nsensor)]
+    named = custom_text(mj, f"{KEY_PREFIX}touch_sensor:{site}")
+    if named is None and f"{site}_touch" in sensors:
+        named = f"{site}_touch"
+    if named is None:
+        body = int(mj.site_bodyid[mj.site(site).id])
+        on_body = [
+            sensors[i]
+            for i in range(mj.nsensor)
+            if int(mj.sensor_type[i]) == int(mujoco.mjtSensor.mjSENS_TOUCH)
+            and int(mj.site_bodyid[mj.sensor_objid[i]]) == body
+        ]
+        named = on_body[0] if len(on_body) == 1 else None
+    if named is None or named not in sensors:
+        raise ValueError(
+            f"foot {site!r}: no touch sensor {named or f'{site}_touch'!r} (nor exactly one on "
+            f'its body); name it with <custom><text name="{KEY_PREFIX}touch_sensor:{site}" '
+            'data="SENSOR"/></custom>'
+        )
+    return named
 
 
 class SoleContacts:
@@ -34,13 +67,13 @@ class SoleContacts:
         persist_s: float = 0.5,
         persist_height: float = 0.05,
         flat_height: float = 0.005,
-        sites: tuple[str, ...] = SOLE_SITES,
+        sites: tuple[str, ...] | None = None,
     ) -> None:
-        """``sites``: the feet (COMAN's soles by default). Each foot is the geom named like
-        its site (COMAN: ``FOOT_OF_SOLE``) with a touch sensor ``<site>_touch``; a foot is
-        "flat" on the floor when its site is within ``flat_height`` [m] of it (a point foot's
-        site is its centre: pass about its radius)."""
-        self.sites = tuple(sites)
+        """``sites``: the feet (None: the model's ``wbmc:feet``). Each foot's geom and touch
+        sensor are the model's (:func:`foot_geom`, :func:`touch_sensor`);
+        a foot is "flat" on the floor when its site is within ``flat_height`` [m] of it (a
+        point foot's site is its centre: pass about its radius)."""
+        self.sites = model_data(model).feet if sites is None else tuple(sites)
         self.flat_height = float(flat_height)
         self.persist_s = float(persist_s)
         self.persist_height = float(persist_height)
@@ -49,11 +82,10 @@ class SoleContacts:
         self._last_touch = [-np.inf] * k  # sim time each foot last pressed [s]
         self._touch_z = [0.0] * k  # its height then [m]
         self.floor = model.geom(floor).id
-        self.foot_geoms = {model.geom(FOOT_OF_SOLE.get(s, s)).id: s for s in self.sites}
+        self.foot_geoms = {model.geom(foot_geom(model, s)).id: s for s in self.sites}
         self.min_force = float(min_force)
         self.sensor_adr = [
-            int(model.sensor_adr[model.sensor(TOUCH_OF_SOLE.get(s, f"{s}_touch")).id])
-            for s in self.sites
+            int(model.sensor_adr[model.sensor(touch_sensor(model, s)).id]) for s in self.sites
         ]
         self._views: tuple = ()  # (data, sensordata, site_xpos): views made once per MjData
         self._sets: dict[tuple[bool, ...], tuple[str, ...]] = {}
@@ -118,7 +150,7 @@ class SoleContacts:
     def foot_forces(
         self, model: mujoco.MjModel, data: mujoco.MjData
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`forces` and, per contact, the index of its sole in ``SOLE_SITES`` (m,)."""
+        """:meth:`forces` and, per contact, the index of its foot in :attr:`sites` (m,)."""
         n = data.ncon
         if n == 0:
             return _NO_POINTS, _NO_POINTS, _NO_FEET
@@ -153,6 +185,7 @@ class FixedBaseContacts:
 
     def __init__(self, sites: tuple[str, ...]) -> None:
         self.sites = tuple(sites)
+        self.foot_geoms: dict[int, str] = {}  # no feet: the base is held
 
     def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
         return self.sites
@@ -176,8 +209,8 @@ POINT_FOOT_FLAT_M = 0.03  # [m] a point foot's centre this close to the floor: i
 
 
 def contact_estimator(robot: object, model: mujoco.MjModel) -> SoleContacts | FixedBaseContacts:
-    """The contact estimator of a robot: its feet's (COMAN's soles, a quadruped's points), or
-    its fixed base."""
+    """The contact estimator of a robot: its feet's (soles, or point feet), or its fixed
+    base."""
     if not getattr(robot, "floating", True):
         return FixedBaseContacts(robot.contact_sites)  # type: ignore[attr-defined]
     sites = tuple(robot.contact_sites)  # type: ignore[attr-defined]

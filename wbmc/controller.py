@@ -17,7 +17,7 @@ import numpy as np
 from wbmc.attractors.base import Attractor
 from wbmc.compiled import CompiledState, CompiledTick, TorqueRows, tick_choice
 from wbmc.gravity import GcMethod
-from wbmc.model import SOLE_SITES, Coman
+from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
 
@@ -126,7 +126,7 @@ class WbmcController:
             reference). :attr:`tick_name` says which runs.
     """
 
-    robot: Coman
+    robot: Robot
     attractors: list[Attractor] = field(default_factory=list)
     wbmc_joints: Sequence[str] | None = None
     wbmc_start: float = 0.0
@@ -210,7 +210,7 @@ class WbmcController:
         self,
         q: np.ndarray,
         v: np.ndarray,
-        contacts: Sequence[str] = SOLE_SITES,
+        contacts: Sequence[str] | None = None,
         t: float = 0.0,
         *,
         touching: Sequence[str] | None = None,
@@ -220,7 +220,8 @@ class WbmcController:
 
         Args:
             q, v: pinocchio configuration (nq) and velocity (nv, base part in the base frame).
-            contacts: the contact sites the controller treats as supports.
+            contacts: the contact sites the controller treats as supports (None: the robot's
+                ``contact_sites``).
             t: time [s] (the WBMC start and timed holds are in this time).
             touching: the sites pressing on the floor right now (default ``contacts``).
         """
@@ -230,14 +231,14 @@ class WbmcController:
         self,
         qpos: np.ndarray,
         qvel: np.ndarray,
-        contacts: Sequence[str] = SOLE_SITES,
+        contacts: Sequence[str] | None = None,
         t: float = 0.0,
         *,
         touching: Sequence[str] | None = None,
         external: Sequence[tuple[str, np.ndarray]] = (),
     ) -> ControlOutput:
         """The tick from MuJoCo's ``qpos``, ``qvel`` (converted in C++ by the compiled tick,
-        by :meth:`Coman.q_from_mj` / :meth:`Coman.v_from_mj` by the Python one). ``external``:
+        by :meth:`Robot.q_from_mj` / :meth:`Robot.v_from_mj` by the Python one). ``external``:
         known external forces (site, world force [N]); a tick with one runs the Python
         reference (the compiled tick has no external forces)."""
         if self.compiled is None or not self.robot.floating or external:
@@ -250,11 +251,13 @@ class WbmcController:
         x: np.ndarray,
         xd: np.ndarray,
         mujoco: bool,
-        contacts: Sequence[str],
+        contacts: Sequence[str] | None,
         t: float,
         touching: Sequence[str] | None,
         external: Sequence[tuple[str, np.ndarray]] = (),
     ) -> ControlOutput:
+        if contacts is None:
+            contacts = self.robot.contact_sites
         if not self.wbmc_on and t >= self.wbmc_start:
             self.wbmc_on = True
         held, target = self.held_mask_and_targets(t)

@@ -35,21 +35,33 @@ import traceback
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
 from wbmc.measures import Measures, measures
 from wbmc.overlay import OverlayData, overlay_data
 from wbmc.sim import SimStatus, Simulation, StepResult
-from wbmc.teaching import ProjectionView, projection_view
 
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
-PROJECTION_PERIOD_S = 0.03  # [s] wall time between two projection views (Python, ~0.3 ms)
 Request = Callable[[Simulation], object]
+
+
+class Producer(Protocol):
+    """Data a front end needs beyond the common :class:`Snapshot`, computed in the loop thread.
+
+    The loop calls it at most every ``period_s`` of wall time, when it publishes, with the
+    simulation and the last step's result (None before the first step or after a reset), and
+    publishes what it returns in ``Snapshot.extra[name]``; it must return copies (plain Python,
+    numpy copies, frozen dataclasses), never a live MuJoCo or pinocchio object. The last value
+    is kept between two calls; a reset clears it."""
+
+    period_s: float
+
+    def __call__(self, sim: Simulation, last: StepResult | None) -> Any: ...
 
 
 class RecentMedian:
@@ -118,16 +130,23 @@ class TickView:
 
 @dataclass(frozen=True)
 class AttractorView:
-    """An attractor's identity and current parameter values (plain Python, a copy)."""
+    """An attractor's identity and current parameter values (plain Python, a copy), and what
+    the page calls its site (a per-site attractor: the model's label of it, else "")."""
 
     name: str
     kind: str
     values: dict[str, Any]
+    site_label: str = ""
 
 
 def attractor_views(sim: Simulation) -> tuple[AttractorView, ...]:
     """Copies of the simulation's attractors' identities and values (in the loop thread)."""
-    return tuple(AttractorView(a.name, a.kind, a.values()) for a in sim.attractors)
+
+    def label(a: Any) -> str:
+        site = getattr(a, "site", None)
+        return sim.coman.site_label(site) if isinstance(site, str) and site else ""
+
+    return tuple(AttractorView(a.name, a.kind, a.values(), label(a)) for a in sim.attractors)
 
 
 @dataclass
@@ -155,7 +174,7 @@ class Snapshot:
     speed: float = 1.0  # sim time per wall time asked for (real-time pacing)
     joint_anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [m], world
     joint_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # unit, world
-    projection: ProjectionView | None = None  # of the attractor the UI asked for
+    extra: dict[str, Any] = field(default_factory=dict)  # each producer's output, by name
     robot: str = ""  # the robot's MJCF file (a scene switch may change it)
 
     def attractor(self, name: str) -> AttractorView | None:
@@ -172,6 +191,8 @@ class SimLoop:
         publish_hz: how often the snapshot is refreshed.
         max_lag_s: in real time, how far behind wall time the loop may fall and still catch
             up (a stall of the thread longer than this is dropped: the RTF shows it).
+        clock: the wall clock [s] the pacing follows (``time.perf_counter``; tests drive the
+            pacing with a clock of their own, so they count steps instead of timing them).
     """
 
     def __init__(
@@ -182,7 +203,9 @@ class SimLoop:
         on_step: Callable[[Simulation, StepResult], None] | None = None,
         publish_hz: float = 60.0,
         max_lag_s: float = 0.25,
+        clock: Callable[[], float] = time.perf_counter,
     ) -> None:
+        self._clock = clock
         self.sim = sim
         self.pacing = pacing
         self.on_step = on_step
@@ -203,14 +226,13 @@ class SimLoop:
         self._error = ""
         self.exceptions = 0
         self.steps = 0
-        self._wall0 = time.perf_counter()
+        self._wall0 = self._clock()
         self._sim0 = sim.time
         self._views_key: tuple = ()
         self._views: tuple[AttractorView, ...] = ()
         self.speed = 1.0
-        self.projection_of: str | None = None  # the attractor whose ProjectionView to publish
-        self._projection: ProjectionView | None = None
-        self._projection_at = -math.inf
+        self._producers: dict[str, Producer] = {}
+        self._produced: dict[str, tuple[float, Any]] = {}  # name -> (wall time, output)
         self._publish(None)  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
@@ -275,14 +297,16 @@ class SimLoop:
 
         self.submit(_set)
 
-    def show_projection(self, name: str | None) -> None:
-        """Publish the :class:`~wbmc.teaching.ProjectionView` of attractor ``name`` (None: of
-        none) in the snapshots, every :data:`PROJECTION_PERIOD_S`."""
+    def set_producer(self, name: str, producer: Producer | None) -> None:
+        """Publish ``producer``'s output as ``Snapshot.extra[name]`` (None: stop). Queued like
+        any request: the producer runs in the loop thread only."""
 
         def _set(sim: Simulation) -> None:
-            self.projection_of = name
-            self._projection = None
-            self._projection_at = -math.inf
+            self._produced.pop(name, None)
+            if producer is None:
+                self._producers.pop(name, None)
+            else:
+                self._producers[name] = producer
 
         self.submit(_set)
 
@@ -312,14 +336,14 @@ class SimLoop:
         self._resets += 1
         self._error = ""
         self._auto_paused = False
-        self._projection = None
+        self._produced.clear()
         self._restart_clock()
         self._publish(None)
 
     def _restart_clock(self) -> None:
         """Real-time pacing counts from now (after a reset, a pause or a speed change)."""
         self._rtf_window.clear()
-        self._wall0 = time.perf_counter()
+        self._wall0 = self._clock()
         self._sim0 = self.sim.time
 
     def _drain_requests(self) -> None:
@@ -365,7 +389,7 @@ class SimLoop:
     def _publish(self, last: StepResult | None) -> None:
         sim = self.sim
         d = sim.data
-        now = time.perf_counter()
+        now = self._clock()
         self._rtf_window.append((now, self.sim.time))
         rtf = 0.0
         if len(self._rtf_window) >= 2:
@@ -389,7 +413,7 @@ class SimLoop:
             speed=self.speed,
             joint_anchor=d.xanchor.copy(),
             joint_axis=d.xaxis.copy(),
-            projection=self._projection_view(sim, last, now),
+            extra=self._produce(sim, last, now),
             robot=str(sim.coman.xml_path),
             wbmc_on=sim.wbmc_on,
             serial=self._snapshot.serial + 1,
@@ -402,24 +426,24 @@ class SimLoop:
         with self._lock:
             self._snapshot = snap
 
-    def _projection_view(
-        self, sim: Simulation, last: StepResult | None, now: float
-    ) -> ProjectionView | None:
-        """The asked-for attractor's projection view, recomputed every
-        :data:`PROJECTION_PERIOD_S` of wall time (a Python state and the attractor's force)."""
-        name = self.projection_of
-        if name is None or last is None:
-            return None
-        if now - self._projection_at < PROJECTION_PERIOD_S and self._projection is not None:
-            return self._projection
-        self._projection_at = now
-        found = [a for a in sim.attractors if a.name == name]
-        tau = last.out.tau_attractors.get(name) if found else None
-        if tau is None:
-            self._projection = None
-            return None
-        self._projection = projection_view(last.state, found[0], tau, last.state.time)
-        return self._projection
+    def _produce(self, sim: Simulation, last: StepResult | None, now: float) -> dict[str, Any]:
+        """Every producer's output, each recomputed when its period has passed (a producer
+        that raises publishes None and the error, and is dropped; the loop goes on)."""
+        out: dict[str, Any] = {}
+        for name, producer in list(self._producers.items()):
+            at, value = self._produced.get(name, (-math.inf, None))
+            if now - at >= producer.period_s:
+                try:
+                    value = producer(sim, last)
+                except Exception as exc:  # a view's producer must not end the loop
+                    self.exceptions += 1
+                    self._error = f"{name} failed: {type(exc).__name__}: {exc}"
+                    log.error("%s\n%s", self._error, traceback.format_exc())
+                    del self._producers[name]
+                    value = None
+                self._produced[name] = (now, value)
+            out[name] = value
+        return out
 
     def _steps_due(self, now: float, dt: float) -> int:
         """Real-time pacing: the steps of ``dt`` [s] that bring sim time to ``speed`` times the
@@ -455,14 +479,14 @@ class SimLoop:
     def _run(self) -> None:
         self._raise_priority()
         dt = self.sim.model.opt.timestep
-        self._wall0 = time.perf_counter()
+        self._wall0 = self._clock()
         self._sim0 = self.sim.time
         last_publish = 0.0
         last: StepResult | None = None
         self._publish(None)
         while not self._stop.is_set():
             self._drain_requests()
-            now = time.perf_counter()
+            now = self._clock()
             stepping = not self.paused and self.sim.status.ok
             if stepping:
                 n = 10 if self.pacing == "fast" else self._steps_due(now, dt)
@@ -471,7 +495,7 @@ class SimLoop:
                     if res is None:
                         break
                     last = res
-                    if time.perf_counter() - now > 0.02:  # stay responsive to requests
+                    if self._clock() - now > 0.02:  # stay responsive to requests
                         break
             elif self._single_steps > 0:
                 while self._single_steps > 0 and self.sim.status.ok:
@@ -483,10 +507,10 @@ class SimLoop:
                     last = res
             if not stepping:
                 # paused or stopped: wall clock restarts on resume, no RTF across the pause
-                self._wall0 = time.perf_counter()
+                self._wall0 = self._clock()
                 self._sim0 = self.sim.time
                 self._rtf_window.clear()
-            now = time.perf_counter()
+            now = self._clock()
             if now - last_publish >= self.publish_period or not stepping:
                 try:
                     self._publish(last)

@@ -1,4 +1,4 @@
-"""The COMAN model in both engines, and state conversion between them.
+"""A robot (COMAN by default) in both engines, and state conversion between them.
 
 One MJCF (``assets/coman/coman.xml``) is loaded by MuJoCo (the plant) and by pinocchio (the
 controller's dynamics). Joints are matched by name. The two engines differ in how they write
@@ -22,13 +22,22 @@ pinocchio all the same, held by a permanent 6D contact at the frame ``base`` of 
 Eq. 3 with that contact is ``P = S`` and the gravity compensation ``g`` of the joints, exactly
 a fixed base, and every attractor, the compiled tick included, runs unchanged. MuJoCo's
 ``qpos`` then holds the joints only; the base pose is the root body's placement.
+
+**Model data**: what the code needs to know about a robot beyond its dynamics (which sites
+are feet, which are hands, the joint a figure studies, where a push lands, when it has
+fallen) is the model's own, in its MJCF's ``<custom>`` elements (keys ``wbmc:...``, read by
+:func:`model_data`; generic defaults where a model says nothing). No robot's names are
+written in the code: COMAN's are in ``assets/coman/coman.xml``.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import mujoco
@@ -36,24 +45,183 @@ import numpy as np
 import pinocchio as pin
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-COMAN_XML = REPO_ROOT / "assets" / "coman" / "coman.xml"
-
-ROOT_BODY = "Waist"
-SOLE_SITES = ("l_sole", "r_sole")
-HAND_SITES = ("l_wrist", "r_wrist")
-TORSO_SITE = "torso"
-
-# The 23 actuated joints of the paper's COMAN (legs 2x6, waist 3, arms 2x4), in model order.
-JOINT_NAMES: tuple[str, ...] = (
-    "WaistLat", "WaistSag", "WaistYaw",
-    "RShSag", "RShLat", "RShYaw", "RElbj",
-    "LShSag", "LShLat", "LShYaw", "LElbj",
-    "RHipSag", "RHipLat", "RHipYaw", "RKneeSag", "RAnkLat", "RAnkSag",
-    "LHipSag", "LHipLat", "LHipYaw", "LKneeSag", "LAnkLat", "LAnkSag",
-)  # fmt: skip
+COMAN_XML = REPO_ROOT / "assets" / "coman" / "coman.xml"  # the project's robot: the default
 
 DEFAULT_EFFORT_LIMIT = 50.0  # [N m] the reference's placeholder; configurable per joint
 BASE_SITE = "base"  # a fixed-base robot's permanent contact: its root body's frame
+KEY_PREFIX = "wbmc:"  # the model data this project reads from an MJCF's <custom> elements
+
+
+@dataclass(frozen=True)
+class FallRule:
+    """When a floating robot has fallen: its root body (the free joint's) lower than
+    ``height_m`` [m] (absolute; None: ``height_fraction`` of its height at the start), or its
+    z axis tilted more than ``tilt_deg`` [deg] from the world's."""
+
+    height_m: float | None = None
+    height_fraction: float = 0.6
+    tilt_deg: float = 50.0
+
+    def height_threshold(self, start_height_m: float) -> float:
+        """The root body's height [m] below which the robot has fallen."""
+        if self.height_m is not None:
+            return self.height_m
+        return self.height_fraction * float(start_height_m)
+
+
+@dataclass(frozen=True)
+class ModelData:
+    """What an MJCF states about its robot in ``<custom>`` (keys :data:`KEY_PREFIX` ...), with
+    the generic defaults where it says nothing (see :func:`model_data`)."""
+
+    studied_joints: tuple[str, ...]  # the joints a run's figure studies, preferred first
+    feet: tuple[str, ...]  # the sites that may be supports (a floating base)
+    hands: tuple[str, ...]  # the sites that carry an end effector by default
+    push_body: str  # the body a push acts on
+    fall_rule: FallRule
+
+
+_TEXT_KEYS = ("studied_joints", "feet", "hands", "push_body")
+_NUMERIC_KEYS = {  # key: (lowest excluded, highest included, unit)
+    "fall_height_m": (0.0, math.inf, "m"),
+    "fall_height_fraction": (0.0, 1.0, ""),
+    "fall_tilt_deg": (0.0, 180.0, "deg"),
+}
+_PER_SITE_KEYS = ("foot_geom:", "touch_sensor:", "label:")  # wbmc:foot_geom:<site>, ...
+
+
+def _names(mj: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(mj, obj, i) or "" for i in range(count)]
+
+
+def custom_text(mj: mujoco.MjModel, key: str) -> str | None:
+    """The ``<custom><text name=key data=.../>`` of a model (None when absent)."""
+    i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_TEXT, key)
+    if i < 0:
+        return None
+    adr, size = int(mj.text_adr[i]), int(mj.text_size[i])
+    return bytes(mj.text_data[adr : adr + size]).split(b"\0", 1)[0].decode()
+
+
+def _custom_number(mj: mujoco.MjModel, key: str, where: str) -> float | None:
+    i = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_NUMERIC, key)
+    if i < 0:
+        return None
+    adr, size = int(mj.numeric_adr[i]), int(mj.numeric_size[i])
+    lo, hi, unit = _NUMERIC_KEYS[key.removeprefix(KEY_PREFIX)]
+    value = float(mj.numeric_data[adr]) if size == 1 else math.nan
+    if not (size == 1 and math.isfinite(value) and lo < value and value <= hi):
+        shown = mj.numeric_data[adr : adr + size].tolist()
+        raise ValueError(
+            f"{where}: <custom> {key} must be one number in ({lo:g}, {hi:g}] {unit}".rstrip()
+            + f", got {shown}"
+        )
+    return value
+
+
+def _key_allowed(kind: str, key: str) -> bool:
+    if kind == "numeric":
+        return key in _NUMERIC_KEYS
+    return key in _TEXT_KEYS or any(key.startswith(k) and len(key) > len(k) for k in _PER_SITE_KEYS)
+
+
+def _check_keys(mj: mujoco.MjModel, where: str) -> None:
+    """Every ``wbmc:`` key of the model is one this project reads, of the right element."""
+    allowed = [f"{KEY_PREFIX}{k}" for k in (*_TEXT_KEYS, *_NUMERIC_KEYS)]
+    allowed += [f"{KEY_PREFIX}{k}<site>" for k in _PER_SITE_KEYS]
+    for kind, obj, count in (
+        ("text", mujoco.mjtObj.mjOBJ_TEXT, mj.ntext),
+        ("numeric", mujoco.mjtObj.mjOBJ_NUMERIC, mj.nnumeric),
+    ):
+        for name in _names(mj, obj, count):
+            if name.startswith(KEY_PREFIX) and not _key_allowed(kind, name[len(KEY_PREFIX) :]):
+                raise ValueError(
+                    f"{where}: unknown <custom> {kind} {name!r}; allowed: {', '.join(allowed)} "
+                    "(numbers as <numeric>, names as <text>)"
+                )
+
+
+def _listed(
+    mj: mujoco.MjModel, key: str, known: Sequence[str], what: str, where: str
+) -> tuple[str, ...] | None:
+    """The names a text key lists (None when absent), each checked against ``known``."""
+    text = custom_text(mj, f"{KEY_PREFIX}{key}")
+    if text is None:
+        return None
+    names = tuple(text.split())
+    unknown = [n for n in names if n not in known]
+    if unknown or not names:
+        raise ValueError(
+            f"{where}: <custom> {KEY_PREFIX}{key}: unknown {what}(s) {unknown or [text]}; the "
+            f"model's {what}s are {sorted(known)}"
+        )
+    return names
+
+
+def model_data(mj: mujoco.MjModel, where: str = "model") -> ModelData:
+    """A model's data (its ``<custom>`` keys), generic defaults for what it does not state:
+
+    ======================================  =============================================
+    key (``<text>`` names, ``<numeric>``)   default
+    ======================================  =============================================
+    ``wbmc:studied_joints`` (joints)        the first hinge joint
+    ``wbmc:feet`` (sites)                   none (a fixed base: its base contact)
+    ``wbmc:hands`` (sites)                  none
+    ``wbmc:push_body`` (a body)             the free joint's body; a fixed base: the last
+    ``wbmc:fall_height_m`` (numeric)        unset: relative, ``wbmc:fall_height_fraction``
+    ``wbmc:fall_height_fraction``           0.6 of the root body's start height
+    ``wbmc:fall_tilt_deg``                  50 deg
+    ``wbmc:foot_geom:<site>`` (a geom)      the geom named like the foot's site
+    ``wbmc:touch_sensor:<site>``            ``<site>_touch``, else the touch sensor on the
+                                            site's body
+    ``wbmc:label:<site>`` (any text)        the site's name: what a page calls the site
+    ======================================  =============================================
+
+    Raises:
+        ValueError: naming the key, what it names that the model lacks, or the allowed range.
+    """
+    _check_keys(mj, where)
+    hinges = [
+        mj.joint(i).name
+        for i in range(mj.njnt)
+        if int(mj.jnt_type[i]) == int(mujoco.mjtJoint.mjJNT_HINGE)
+    ]
+    sites = _names(mj, mujoco.mjtObj.mjOBJ_SITE, mj.nsite)
+    bodies = _names(mj, mujoco.mjtObj.mjOBJ_BODY, mj.nbody)
+    floating = bool(mj.njnt) and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+    studied = _listed(mj, "studied_joints", hinges, "hinge joint", where)
+    push = _listed(mj, "push_body", bodies, "body", where)
+    if push is not None and len(push) != 1:
+        raise ValueError(f"{where}: <custom> {KEY_PREFIX}push_body names one body, got {push}")
+    if push is None:  # a floating robot: its trunk; a fixed base: its last body
+        push = (bodies[int(mj.jnt_bodyid[0])] if floating else bodies[-1],)
+    height_m = _custom_number(mj, f"{KEY_PREFIX}fall_height_m", where)
+    fraction = _custom_number(mj, f"{KEY_PREFIX}fall_height_fraction", where)
+    if height_m is not None and fraction is not None:
+        raise ValueError(
+            f"{where}: <custom> give {KEY_PREFIX}fall_height_m (absolute) or "
+            f"{KEY_PREFIX}fall_height_fraction (of the start height), not both"
+        )
+    tilt = _custom_number(mj, f"{KEY_PREFIX}fall_tilt_deg", where)
+    generic = FallRule()
+    rule = FallRule(
+        height_m=height_m,
+        height_fraction=generic.height_fraction if fraction is None else fraction,
+        tilt_deg=generic.tilt_deg if tilt is None else tilt,
+    )
+    return ModelData(
+        studied_joints=studied or tuple(hinges[:1]),
+        feet=_listed(mj, "feet", sites, "site", where) or (),
+        hands=_listed(mj, "hands", sites, "site", where) or (),
+        push_body=push[0],
+        fall_rule=rule,
+    )
+
+
+def foot_geom_name(mj: mujoco.MjModel, site: str) -> str:
+    """The name of a foot's geom: ``wbmc:foot_geom:<site>``, else the site's own name (a
+    point foot's sphere); :func:`wbmc.contacts.foot_geom` checks that it exists."""
+    return custom_text(mj, f"{KEY_PREFIX}foot_geom:{site}") or site
 
 
 def load_mujoco(
@@ -88,8 +256,9 @@ def load_pinocchio_fixed_base(xml_path: Path | str) -> pin.Model:
 
 
 @dataclass
-class Coman:
-    """Both engines' models of a robot (COMAN by default) and the index maps between them.
+class Robot:
+    """Both engines' models of one robot (COMAN is one), the index maps between them, and
+    what its model states about it (:class:`ModelData`).
 
     Attributes:
         mj: MuJoCo model (the plant).
@@ -99,6 +268,10 @@ class Coman:
         mj_act_idx: MuJoCo actuator driving each joint of ``joint_names``.
         q_lower / q_upper: joint limits [rad], in ``joint_names`` order.
         tau_limit: actuator effort limit [N m] per joint.
+        contact_sites: the sites that may be supports (the model's feet, a scene's choice, or
+            a fixed base's :data:`BASE_SITE`); point_contacts: of those, the point feet.
+        root_body: MuJoCo's root body (the free joint's, or the fixed base).
+        feet, hands, studied_joints, push_body, fall_rule: the model's data (:func:`model_data`).
     """
 
     mj: mujoco.MjModel
@@ -113,9 +286,14 @@ class Coman:
     xml_path: Path = field(default=COMAN_XML)
     floating: bool = True  # False: a fixed base, held by the permanent contact ``base``
     base_q: np.ndarray = field(default_factory=lambda: np.zeros(0))  # fixed: pinocchio's base q
-    contact_sites: tuple[str, ...] = SOLE_SITES  # the sites that may be supports
+    contact_sites: tuple[str, ...] = ()  # the sites that may be supports
     point_contacts: tuple[str, ...] = ()  # of those, the point feet (3D contacts, not 6D)
-    root_body: str = ROOT_BODY  # MuJoCo's root body (the free one, or the fixed base)
+    root_body: str = ""  # MuJoCo's root body (the free one, or the fixed base)
+    feet: tuple[str, ...] = ()  # the model's feet (its default supports)
+    hands: tuple[str, ...] = ()  # the sites that carry an end effector by default
+    studied_joints: tuple[str, ...] = ()  # the joints a run's figure studies, preferred first
+    push_body: str = ""  # where the robot is pushed
+    fall_rule: FallRule = field(default_factory=FallRule)
 
     @property
     def name(self) -> str:
@@ -133,8 +311,22 @@ class Coman:
 
     @property
     def hand_sites(self) -> tuple[str, ...]:
-        """The sites that carry an end effector by default: COMAN's wrists (when present)."""
-        return tuple(s for s in HAND_SITES if s in self.sites)
+        """The sites that carry an end effector by default (``wbmc:hands``)."""
+        return self.hands
+
+    @property
+    def studied_joint(self) -> str:
+        """The joint a run's figure studies (``wbmc:studied_joints``' first)."""
+        return self.studied_joints[0]
+
+    def site_label(self, site: str) -> str:
+        """What a page calls a site: ``wbmc:label:<site>`` (COMAN: "left hand"), else its name."""
+        return custom_text(self.mj, f"{KEY_PREFIX}label:{site}") or site
+
+    def studied_joint_among(self, joints: Sequence[str]) -> str:
+        """The first of ``studied_joints`` among ``joints`` (e.g. those under the WBMC), else
+        the first of ``joints``."""
+        return next((j for j in self.studied_joints if j in joints), joints[0])
 
     @property
     def n(self) -> int:
@@ -238,8 +430,8 @@ def base_rotation_from_mj(qpos: np.ndarray) -> np.ndarray:
 
 def load_coman(
     xml_path: Path | str = COMAN_XML, effort_limit: float | np.ndarray = DEFAULT_EFFORT_LIMIT
-) -> Coman:
-    """Load COMAN (or another floating-base MJCF with its sole sites) into both engines."""
+) -> Robot:
+    """Deprecated: :func:`load_robot` (COMAN by default)."""
     return load_robot(xml_path, effort_limit)
 
 
@@ -247,20 +439,22 @@ def load_robot(
     xml_path: Path | str = COMAN_XML,
     effort_limit: float | np.ndarray = DEFAULT_EFFORT_LIMIT,
     contact_sites: tuple[str, ...] | None = None,
-) -> Coman:
+) -> Robot:
     """Load any MJCF robot into both engines and build the name maps between them.
 
-    A model with a free joint is a floating base (its supports: ``contact_sites``, COMAN's
-    soles by default); one without is a fixed base held by the permanent contact
-    :data:`BASE_SITE` (see the module docstring). Every hinge joint must have exactly one
-    motor.
+    A model with a free joint is a floating base (its supports: ``contact_sites``, the
+    model's ``wbmc:feet`` by default); one without is a fixed base held by the permanent
+    contact :data:`BASE_SITE` (see the module docstring). Every hinge joint must have exactly
+    one motor. The model's data (studied joints, feet, hands, push body, fall rule) is read by
+    :func:`model_data`.
 
     Raises:
         ValueError: naming what the model lacks (no actuated joint, a joint without a motor,
-            an unknown contact site).
+            an unknown contact site, a bad ``<custom>`` key).
     """
     xml_path = Path(xml_path)
     mj = load_mujoco(xml_path, effort_limit)
+    facts = model_data(mj, str(xml_path))
     floating = bool(mj.njnt) and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
     if floating:
         pm = load_pinocchio(xml_path)
@@ -269,7 +463,7 @@ def load_robot(
                 f"{xml_path}: the root joint must be free, got {pm.joints[1].shortname()}"
             )
         root_body = mj.body(int(mj.jnt_bodyid[0])).name
-        contacts = SOLE_SITES if contact_sites is None else tuple(contact_sites)
+        contacts = facts.feet if contact_sites is None else tuple(contact_sites)
         base_q = np.zeros(0)
     else:
         if mj.nu == 0:
@@ -282,6 +476,12 @@ def load_robot(
     joint_names = tuple(pm.names[2:])
     if not joint_names:
         raise ValueError(f"{xml_path}: the model has no actuated joints")
+    unstudied = [j for j in facts.studied_joints if j not in joint_names]
+    if unstudied:
+        raise ValueError(
+            f"{xml_path}: <custom> {KEY_PREFIX}studied_joints: {unstudied} are not actuated "
+            f"joints; the actuated joints are {list(joint_names)}"
+        )
     qpos_idx, dof_idx, act_idx = [], [], []
     lower, upper = [], []
     for name in joint_names:
@@ -304,12 +504,9 @@ def load_robot(
         raise ValueError(
             f"{xml_path}: unknown contact site(s) {unknown}; the model's sites are {sorted(frames)}"
         )
-    geom_types = {mj.geom(i).name: int(mj.geom_type[i]) for i in range(mj.ngeom)}
-    point = tuple(  # a contact site with a sphere of its name: a point foot
-        s for s in contacts if geom_types.get(s) == int(mujoco.mjtGeom.mjGEOM_SPHERE)
-    )
+    point = tuple(s for s in contacts if floating and _is_point_foot(mj, s))
     act = np.array(act_idx)
-    return Coman(
+    return Robot(
         mj=mj,
         pin=pm,
         joint_names=joint_names,
@@ -325,7 +522,43 @@ def load_robot(
         contact_sites=contacts,
         point_contacts=point,
         root_body=root_body,
+        feet=facts.feet,
+        hands=facts.hands,
+        studied_joints=facts.studied_joints,
+        push_body=facts.push_body,
+        fall_rule=facts.fall_rule,
     )
 
 
-Robot = Coman  # any robot loaded by :func:`load_robot` (COMAN is one)
+def _is_point_foot(mj: mujoco.MjModel, site: str) -> bool:
+    """A contact site whose foot geom is a sphere: a point foot (a 3D contact)."""
+    gid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, foot_geom_name(mj, site))
+    return gid >= 0 and int(mj.geom_type[gid]) == int(mujoco.mjtGeom.mjGEOM_SPHERE)
+
+
+Coman = Robot  # deprecated: the class is :class:`Robot` (COMAN is one robot)
+
+
+@lru_cache(maxsize=1)
+def _default_model() -> tuple[ModelData, tuple[str, ...]]:
+    mj = mujoco.MjModel.from_xml_path(str(COMAN_XML))
+    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
+    joints = tuple(mj.joint(i).name for i in range(mj.njnt) if int(mj.jnt_type[i]) == hinge)
+    return model_data(mj, str(COMAN_XML)), joints
+
+
+def default_model_data() -> ModelData:
+    """The default model's (:data:`COMAN_XML`'s) data, read once."""
+    return _default_model()[0]
+
+
+def __getattr__(name: str) -> tuple[str, ...]:
+    """Deprecated names, read from the default model (COMAN): ``SOLE_SITES`` (its feet),
+    ``HAND_SITES`` (its hands), ``JOINT_NAMES`` (its hinge joints, in model order)."""
+    if name == "SOLE_SITES":
+        return _default_model()[0].feet
+    if name == "HAND_SITES":
+        return _default_model()[0].hands
+    if name == "JOINT_NAMES":
+        return _default_model()[1]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -13,8 +13,7 @@ import mujoco
 import numpy as np
 
 from wbmc.contacts import SoleContacts
-from wbmc.model import ROOT_BODY, SOLE_SITES
-from wbmc.support import FOOT_GEOMS, centre_of_pressure, convex_hull
+from wbmc.support import centre_of_pressure, convex_hull
 
 
 @dataclass(frozen=True)
@@ -22,12 +21,13 @@ class OverlayData:
     """What the viewer draws over the robot [m], world frame (copies).
 
     Attributes:
-        com_world: the centre of mass.
-        support_polygon: (k, 2), CCW, from the soles the controller counts as supports.
+        com_world: the centre of mass (of every body: the robot's).
+        support_polygon: (k, 2), CCW, from the feet the controller counts as supports (a
+            box foot's bottom corners, a point foot's site).
         cop: the centre of pressure on the floor (None without contact force).
         contact_points: (m, 3) foot-floor contact points.
         contact_forces: (m, 3) [N] the floor's force on the foot at each of them (MuJoCo's).
-        contact_feet: (m,) the sole of each (its index in ``SOLE_SITES``).
+        contact_feet: (m,) the foot of each (its index in the estimator's ``sites``).
         sites: world position of each model site, by name.
     """
 
@@ -45,36 +45,30 @@ class _ModelFacts:
     """Names and ids the overlay needs, looked up once per model (MuJoCo's named accessors
     cost microseconds each)."""
 
-    root: int
     site_names: tuple[str, ...]
-    sole_corners_local: dict[str, np.ndarray]  # foot geom -> (4, 3) bottom corners, geom frame
-    foot_geom_ids: dict[str, int]
+    site_ids: dict[str, int]
+    box_corners_local: dict[int, np.ndarray]  # box geom id -> (4, 3) bottom corners, geom frame
 
 
 _FACTS: dict[int, tuple[mujoco.MjModel, _ModelFacts]] = {}
-
-
-def _has_body(model: mujoco.MjModel, name: str) -> bool:
-    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
 
 
 def _facts(model: mujoco.MjModel) -> _ModelFacts:
     found = _FACTS.get(id(model))
     if found is not None and found[0] is model:
         return found[1]
-    corners, ids = {}, {}
-    names = {model.geom(i).name for i in range(model.ngeom)}
-    for g in FOOT_GEOMS:
-        if g not in names:  # a robot without COMAN's soles (a fixed base): no polygon
-            continue
-        hx, hy, hz = model.geom(g).size
-        corners[g] = np.array([[hx, hy, -hz], [-hx, hy, -hz], [-hx, -hy, -hz], [hx, -hy, -hz]])
-        ids[g] = model.geom(g).id
+    corners = {}
+    for gid in range(model.ngeom):
+        if int(model.geom_type[gid]) == int(mujoco.mjtGeom.mjGEOM_BOX):
+            hx, hy, hz = model.geom_size[gid]
+            corners[gid] = np.array(
+                [[hx, hy, -hz], [-hx, hy, -hz], [-hx, -hy, -hz], [hx, -hy, -hz]]
+            )
+    names = tuple(model.site(i).name for i in range(model.nsite))
     facts = _ModelFacts(
-        root=model.body(ROOT_BODY).id if _has_body(model, ROOT_BODY) else 0,
-        site_names=tuple(model.site(i).name for i in range(model.nsite)),
-        sole_corners_local=corners,
-        foot_geom_ids=ids,
+        site_names=names,
+        site_ids={n: i for i, n in enumerate(names)},
+        box_corners_local=corners,
     )
     if len(_FACTS) > 16:
         _FACTS.clear()
@@ -108,22 +102,23 @@ def overlay_data(
     """The overlay of ``data``, with ``contacts`` (the tick's supports) for the polygon."""
     facts = _facts(model)
     corners = []
-    geom_xmat, geom_xpos = data.geom_xmat, data.geom_xpos
-    for g, s in zip(FOOT_GEOMS, SOLE_SITES, strict=True):
-        if s in contacts and g in facts.foot_geom_ids:
-            gid = facts.foot_geom_ids[g]
+    foot_points = []
+    geom_xmat, geom_xpos, site_xpos = data.geom_xmat, data.geom_xpos, data.site_xpos
+    for gid, s in getattr(estimator, "foot_geoms", {}).items():
+        if s not in contacts:
+            continue
+        local = facts.box_corners_local.get(gid)
+        if local is not None:  # a sole: its bottom face's corners
             rot = geom_xmat[gid].reshape(3, 3)
-            corners.append(geom_xpos[gid] + facts.sole_corners_local[g] @ rot.T)
-    if not corners:  # point feet: the polygon of the supporting feet's sites
-        sites = [
-            s for s in getattr(estimator, "sites", ()) if s in contacts and s not in SOLE_SITES
-        ]
-        if len(sites) >= 3:
-            corners = [np.array([data.site(s).xpos for s in sites])]
+            corners.append(geom_xpos[gid] + local @ rot.T)
+        else:  # a point foot: its site
+            foot_points.append(site_xpos[facts.site_ids[s]])
+    if not corners and len(foot_points) >= 3:  # point feet: the polygon of their sites
+        corners = [np.array(foot_points)]
     hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
     points, forces, feet = estimator.foot_forces(model, data)
     return OverlayData(
-        com_world=data.subtree_com[facts.root].copy(),
+        com_world=data.subtree_com[0].copy(),  # the world body's subtree: every body
         support_polygon=hull,
         cop=centre_of_pressure(points, forces),
         contact_points=points,

@@ -13,11 +13,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import mujoco
 import numpy as np
 
+from wbmc.contacts import foot_geom
 from wbmc.sim import Simulation
-from wbmc.support import FOOT_GEOMS, box_sole_corners, convex_hull, distance_to_edge_along
+from wbmc.support import box_sole_corners, convex_hull, distance_to_edge_along
 
 G = 9.81  # [m/s^2]
 SETTLE_S = 1.0  # [s] standing before the push
@@ -27,17 +27,20 @@ FOOT_BACK_M = 0.02  # and must end within this of it
 REST_QVEL = 0.2  # [rad/s, m/s] at rest: every |qvel| below this
 
 
-TORSO_BODY = "DWYTorso"  # where COMAN is pushed
-
-
 def push_body(sim: Simulation) -> str:
-    """Where a robot is pushed: COMAN's torso; another floating robot's root body (its
-    trunk); a fixed-base robot's last body (the base itself cannot move)."""
-    if mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY) >= 0:
-        return TORSO_BODY
-    if sim.coman.floating:
-        return sim.coman.root_body
-    return sim.model.body(sim.model.nbody - 1).name
+    """Where a robot is pushed: its model's ``wbmc:push_body`` (COMAN's torso), by default a
+    floating robot's root body (its trunk), a fixed-base robot's last body (the base itself
+    cannot move)."""
+    return sim.coman.push_body
+
+
+def __getattr__(name: str) -> str:
+    """Deprecated: ``TORSO_BODY``, the default model's (COMAN's) push body."""
+    if name == "TORSO_BODY":
+        from wbmc.model import default_model_data
+
+        return default_model_data().push_body
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def settle(sim: Simulation, seconds: float = SETTLE_S) -> Simulation:
@@ -54,7 +57,8 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     if sim.coman.point_contacts:  # point feet: the polygon of the feet
         corners = np.array([d.site(s).xpos for s in sim.coman.contact_sites])
     else:
-        corners = np.vstack([box_sole_corners(m, d, g) for g in FOOT_GEOMS])
+        soles = [foot_geom(m, s) for s in sim.coman.contact_sites]
+        corners = np.vstack([box_sole_corners(m, d, g) for g in soles])
     hull = convex_hull(corners)
     com = d.subtree_com[m.body(sim.coman.root_body).id]
     a = math.radians(direction_deg)

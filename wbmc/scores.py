@@ -127,7 +127,7 @@ def straighten_time(ctx: ScoreContext) -> float:
     if ctx.bent_knees is None:
         raise ValueError("straighten_time needs the bent_knees scene")
     sim = ctx.bent_knees()
-    knee = sim.coman.joint_names.index("RKneeSag")
+    knee = sim.coman.joint_names.index(sim.coman.studied_joint)  # COMAN: the right knee
     start, horizon = sim.wbmc_start, sim.wbmc_start + ctx.settings.horizon_s
     q: list[float] = []
     t: list[float] = []

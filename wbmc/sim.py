@@ -23,14 +23,12 @@ from wbmc.attractors.base import Attractor
 from wbmc.contacts import contact_estimator
 from wbmc.controller import ControlOutput, Hold, HoldGains, WbmcController
 from wbmc.gravity import GcMethod
-from wbmc.model import Coman
+from wbmc.model import Robot
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.scene import Scene
 
-FALL_HEIGHT_M = 0.30  # Waist below this height [m] is a fall (stand: 0.51, bent knees: 0.46)
-FALL_TILT_DEG = 50.0  # Waist tilted further than this from upright is a fall
 PUSH_MAX_FORCE_N = 500.0  # a push the simulation meets (17 g on COMAN): scenes and GUI bounds
 PUSH_MAX_DURATION_S = 5.0
 MAX_DURATION_S = 3600.0  # the longest scene or headless run [s]
@@ -108,10 +106,11 @@ class SimStatus:
 
 
 class Simulation:
-    """COMAN in MuJoCo under WBMC (see module docstring).
+    """A robot in MuJoCo under WBMC (see module docstring).
 
     Args:
-        coman: both engines' models.
+        coman: both engines' models (a :class:`~wbmc.model.Robot`; its ``fall_rule`` says
+            when it has fallen).
         attractors: the attractor objects (or pass ``controller``); mutated in place by the
             loop thread between steps (weights, targets, switches), read by the next step.
         keyframe: the start posture.
@@ -125,7 +124,7 @@ class Simulation:
 
     def __init__(
         self,
-        coman: Coman,
+        coman: Robot,
         attractors: Sequence[Attractor] = (),
         *,
         keyframe: str = "stand",
@@ -151,7 +150,8 @@ class Simulation:
             gc_method=gc_method,
         )
         self.contacts = contact_estimator(coman, self.model)
-        self.fall_height = FALL_HEIGHT_M  # [m] the root body below this is a fall (set at reset)
+        self.fall_rule = coman.fall_rule
+        self.fall_height = 0.0  # [m] the root body below this is a fall (set at reset)
         self.attractor_factory = attractor_factory
         self.events = sorted(events, key=lambda e: e.t)
         self.pending: list[TimedEvent] = []
@@ -201,8 +201,8 @@ class Simulation:
         self.status = SimStatus()
         self.last_contacts = ()
         self._last_time = float(self.data.time)
-        if self.coman.root_body != "Waist" and self.coman.floating:  # another robot than COMAN:
-            self.fall_height = 0.6 * float(self.data.qpos[2])  # 60 % of its start height
+        if self.coman.floating:  # absolute, or relative to the start height (its model's)
+            self.fall_height = self.fall_rule.height_threshold(float(self.data.qpos[2]))
         fresh = self.attractor_factory() if self.attractor_factory is not None else None
         self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
         self.pending = list(self.events)
@@ -392,13 +392,14 @@ class Simulation:
                     diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
                 )
                 return
-        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # Waist z . world z
+        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # root z . world z
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
-        if z < self.fall_height or tilt > FALL_TILT_DEG:
+        if z < self.fall_height or tilt > self.fall_rule.tilt_deg:
+            root = self.coman.root_body
             self.status = SimStatus(
                 fell=True,
                 fell_at=t,
-                message=f"robot fell at t = {t:.3f} s (Waist z {z:.2f} m, tilt {tilt:.0f} deg)",
+                message=f"robot fell at t = {t:.3f} s ({root} z {z:.2f} m, tilt {tilt:.0f} deg)",
             )
 
 
@@ -406,15 +407,15 @@ def _finite(x: np.ndarray) -> bool:
     return bool(np.isfinite(x).all())
 
 
-def default_attractors(robot: Coman | None = None) -> list[Attractor]:
+def default_attractors(robot: Robot | None = None) -> list[Attractor]:
     """Every registered attractor with its defaults, one end effector per hand (off): Eq. 17's
     attractors (Sec. III gains) and foot landing, in registry order. With ``robot``, only the
     attractors its model has the sites for (no foot landing without soles), an end effector
-    per hand it has."""
+    per hand it has (``wbmc:hands``); without, the default model's (COMAN's) hands."""
     from wbmc.attractors import attractor_classes
-    from wbmc.model import HAND_SITES
+    from wbmc.model import default_model_data
 
-    sites = HAND_SITES if robot is None else robot.hand_sites
+    sites = default_model_data().hands if robot is None else robot.hand_sites
     out: list[Attractor] = []
     for cls in attractor_classes():
         if robot is not None and not set(cls.requires_sites) <= set(robot.sites):

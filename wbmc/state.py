@@ -1,4 +1,4 @@
-"""One tick's kinematics and dynamics of COMAN, computed once and shared by every attractor."""
+"""One tick's kinematics and dynamics of a robot, computed once and shared by every attractor."""
 
 from __future__ import annotations
 
@@ -15,13 +15,13 @@ from wbmc.gravity import (
     projector,
     projector_eq3_basis,
 )
-from wbmc.model import SOLE_SITES, Coman
+from wbmc.model import Robot
 
 
 class Workspace:
     """A pinocchio Data and frame ids for one thread's ticks (not thread-safe: one per loop)."""
 
-    def __init__(self, coman: Coman) -> None:
+    def __init__(self, coman: Robot) -> None:
         self.coman = coman
         self.data = coman.pin.createData()
         self.frame_ids = {
@@ -46,9 +46,9 @@ class RobotState:
     """Robot state and the dynamics terms of one control tick (pinocchio coordinates).
 
     Attributes:
-        q, v: configuration (nq) and velocity (nv); v's base part in the Waist frame.
-        contacts: sole sites the controller treats as supports, e.g. ``("l_sole", "r_sole")``.
-        touching: sole sites pressing on the floor this tick (a subset of, or equal to, contacts).
+        q, v: configuration (nq) and velocity (nv); v's base part in the root body's frame.
+        contacts: the sites the controller treats as supports (a robot's feet, e.g. its soles).
+        touching: the sites pressing on the floor this tick (a subset of, or equal to, contacts).
         mass_matrix: M(q) (nv x nv).
         h: the generalized force gravity compensation cancels: g(q) + h_ext (nv).
         jc: stacked 6D contact Jacobians, LOCAL sole frames (6k x nv).
@@ -63,7 +63,7 @@ class RobotState:
         time: simulation time [s].
     """
 
-    coman: Coman
+    coman: Robot
     ws: Workspace
     q: np.ndarray
     v: np.ndarray
@@ -89,7 +89,7 @@ class RobotState:
         ws: Workspace,
         q: np.ndarray,
         v: np.ndarray,
-        contacts: Sequence[str] = SOLE_SITES,
+        contacts: Sequence[str] | None = None,
         h_ext: np.ndarray | None = None,
         gc_method: GcMethod = "eq3",
         time: float = 0.0,
@@ -109,9 +109,9 @@ class RobotState:
         torque that acts on their own motions as the attractor's generalized force would.
         Gravity compensation always uses the contacts alone.
 
-        ``touching``: the soles pressing on the floor right now (default: ``contacts``); the
-        controller's ``contacts`` may keep a briefly lifted sole (see
-        :class:`wbmc.contacts.SoleContacts`).
+        ``contacts``: None is the robot's ``contact_sites``. ``touching``: the feet pressing on
+        the floor right now (default: ``contacts``); the controller's ``contacts`` may keep a
+        briefly lifted sole (see :class:`wbmc.contacts.SoleContacts`).
         """
         model, data = ws.coman.pin, ws.data
         q = np.asarray(q, dtype=float)
@@ -125,7 +125,7 @@ class RobotState:
         for site, force in external:  # M vdot + h = S^T tau + Jc^T lambda + J^T F
             j = pin.getFrameJacobian(model, data, ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED)
             h = h - j[:3].T @ np.asarray(force, dtype=float)
-        contacts = tuple(contacts)
+        contacts = ws.coman.contact_sites if contacts is None else tuple(contacts)
         rows = [ws.coman.contact_rows(c) for c in contacts]  # 6: a sole, 3: a point foot
         jc = np.empty((sum(rows), model.nv))
         start = 0

@@ -5,8 +5,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-FOOT_GEOMS = ("l_foot", "r_foot")
-
 
 def box_sole_corners(model: mujoco.MjModel, data: mujoco.MjData, geom: str) -> np.ndarray:
     """World positions (4 x 3) of the bottom-face corners of a box geom (the sole)."""

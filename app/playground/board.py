@@ -21,13 +21,18 @@ from wbmc.loop import AttractorView, Snapshot
 from wbmc.teaching import torque_shares
 
 BOARD_TITLE = "Weights (Eq. 1: tau = tau_GC + sum_k w_k tau_k)"
-SITE_NAMES = {"l_wrist": "left hand", "r_wrist": "right hand"}  # how the GUI names a site
-BOARD_SITE_NAMES = {"l_wrist": "L", "r_wrist": "R"}  # and the board, short
 SHARE_STEP = 0.01  # a share shown changes by at least this much before the page is updated
 
 
-def site_name(site: str) -> str:
-    return SITE_NAMES.get(site, site)
+def site_name(view: AttractorView) -> str:
+    """What the page calls a per-site attractor's site: the model's label (``wbmc:label:<site>``,
+    e.g. "left hand"), else the site's name."""
+    return view.site_label or str(view.values.get("site") or "")
+
+
+def short_site_name(view: AttractorView) -> str:
+    """The board's short form: a label's first letter ("left hand" -> "L"), else the site."""
+    return view.site_label[:1].upper() if view.site_label else site_name(view)
 
 
 def row_name(view: AttractorView) -> str:
@@ -35,7 +40,7 @@ def row_name(view: AttractorView) -> str:
     cls = attractor_class(view.kind)
     short = cls.short or view.kind
     site = view.values.get("site")
-    return f"{short} {BOARD_SITE_NAMES.get(site, site)}" if cls.per_site and site else short
+    return f"{short} {short_site_name(view)}" if cls.per_site and site else short
 
 
 def enable_label(view: AttractorView, share: float | None) -> str:
@@ -112,6 +117,7 @@ __all__ = [
     "hide_number_boxes_css",
     "rgb",
     "row_name",
+    "short_site_name",
     "site_name",
     "weight_label",
     "weight_marks",

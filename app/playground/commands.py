@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from wbmc.attractors import Param
+from wbmc.attractors import Param, attractor_class
 from wbmc.loop import SPEED_RANGE, SimLoop
 from wbmc.push import TORSO_BODY, push_body
 from wbmc.scene import (
@@ -31,7 +31,9 @@ from wbmc.scene import (
     scene_text,
     simulation_from_scene,
 )
+from wbmc.scene.events.push import PUSH_DURATION
 from wbmc.sim import PUSH_MAX_DURATION_S, PUSH_MAX_FORCE_N, Simulation
+from wbmc.validation import FieldPath, Number, Rule, ValidationError, Vector, choices, real
 
 log = logging.getLogger(__name__)
 
@@ -48,51 +50,79 @@ PUSH_DIRECTIONS = {  # label -> angle from +x (front) toward +y (left) [deg]
 PUSH_BODY = TORSO_BODY
 PUSH_FORCE_RANGE_N = (0.0, PUSH_MAX_FORCE_N)
 PUSH_DURATION_RANGE_S = (0.0, PUSH_MAX_DURATION_S)  # open at 0
+PUSH_FORCE = Number(*PUSH_FORCE_RANGE_N, unit="N")
+PUSH_DIRECTION = Number(unit="deg")  # any finite angle
 TARGET_RADIUS_M = 3.0  # a target must lie this close to the robot's start
 TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
 SCENE_FILE_MAX_BYTES = 64 * 1024  # an uploaded scene file larger than this is refused
 
 
-def finite(value: Any) -> bool:
-    try:
-        return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
-    except (TypeError, ValueError):
-        return False
+def _text(exc: ValidationError) -> str:
+    """The engine's message without the caller's field: ``<problem>; allowed: <allowed>`` (a
+    vector component's index first: ``[1]: ...``)."""
+    return f"{exc.field}: {exc.detail}" if exc.path else exc.detail
 
 
-def in_range(value: Any, lo: float, hi: float) -> str | None:
-    """None if ``lo <= value <= hi`` (finite), else what is wrong."""
+def problem(rule: Rule, value: Any) -> str | None:
+    """None if ``rule`` allows ``value``, else the engine's text of what is wrong and allowed."""
     try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return "must be a number"
-    return None if math.isfinite(v) and lo <= v <= hi else f"must be in [{lo:g}, {hi:g}]"
+        rule.check(value)
+    except ValidationError as exc:
+        return _text(exc)
+    return None
+
+
+def in_range(value: Any, lo: float, hi: float, unit: str = "") -> str | None:
+    """None if ``value`` is a finite number with ``lo <= value <= hi``, else what is wrong:
+    ``must be a finite number in [0, 2], got 5.0; allowed: [0, 2]``."""
+    return problem(Number(lo, hi, unit=unit), value)
+
+
+def _pow10(x: float) -> float:
+    try:
+        return 10.0**x
+    except OverflowError:
+        return math.inf
+
+
+def gui_value(p: Param, raw: Any, path: FieldPath = ()) -> Any:
+    """The value of parameter ``p`` a raw GUI value stands for (``10 ** raw`` on a log slider),
+    checked by the validation engine: first by the parameter's own rule (:attr:`Param.rule`,
+    the message the scene loader, :meth:`Attractor.validate` and ``wbmc tune`` give), then by
+    what the control offers (the slider's range, when it is narrower).
+
+    Raises:
+        ValidationError: naming ``path`` (e.g. ``("probe", "gain")``).
+    """
+    if p.kind == "number" and p.log and real(raw) is not None:
+        raw = _pow10(float(raw))
+    value = p.rule.check(raw, path)
+    rng = p.gui_range
+    if rng is not None and p.kind == "number":
+        Number(rng[0], rng[1], unit=p.unit).check(value, path)
+    elif rng is not None and p.kind == "vector":
+        Vector(len(value), rng[0], rng[1], unit=p.unit).check(value, path)
+    return p.kept(value)
 
 
 def gui_problem(p: Param, raw: Any) -> str | None:
-    """Whether a raw GUI value of parameter ``p`` is one the GUI offers (None: it is)."""
-    if p.kind == "choice":
-        return None if isinstance(raw, str) and raw in p.choices else f"must be one of {p.choices}"
-    if p.kind == "bool":
-        return None if isinstance(raw, (bool, np.bool_)) else "must be true or false"
-    rng = p.gui_range
-    if p.kind == "vector":
-        try:
-            arr = np.asarray(raw, dtype=float)
-        except (TypeError, ValueError):
-            return "must be 3 finite numbers"
-        if arr.shape != (3,) or not finite(arr):
-            return "each component must be finite"
-        if rng is not None and not np.all((arr >= rng[0]) & (arr <= rng[1])):
-            return f"each component must be within [{rng[0]:g}, {rng[1]:g}] {p.unit}".rstrip()
-        return p.check(arr)
-    if not finite(raw) or isinstance(raw, (bool, np.bool_, str)):
-        return "must be a finite number"
-    if p.log and rng is not None:
-        return in_range(raw, math.log10(rng[0]), math.log10(rng[1]))
-    if rng is not None:
-        return in_range(raw, *rng)
-    return p.check(float(raw))
+    """Whether a raw GUI value of parameter ``p`` is one the GUI offers (None: it is), else the
+    engine's text of what is wrong and allowed (the caller names the field)."""
+    try:
+        gui_value(p, raw)
+    except ValidationError as exc:
+        return _text(exc)
+    return None
+
+
+def gui_refusal(name: str, p: Param, raw: Any) -> str | None:
+    """None if the GUI offers ``raw`` for attractor ``name``'s parameter ``p``, else the whole
+    message: ``mom_j.gain: must be a finite number >= 0, got -1.0; allowed: [0, inf) 1/s``."""
+    try:
+        gui_value(p, raw, (name, p.name))
+    except ValidationError as exc:
+        return str(exc)
+    return None
 
 
 def from_gui(p: Param, raw: Any) -> Any:
@@ -203,35 +233,50 @@ class Commands:
 
     # --- attractor parameters -----------------------------------------------------------
     def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> bool:
-        """Validate (``check(value)`` -> problem or None), then queue ``attractor.field = value``
-        for the next control tick; the attractor's own :meth:`validate` runs in the loop and
-        restores the old value if the new one is out of its declared range."""
+        """Validate (``check(value)`` -> problem or None, then the field's own rule when the
+        latest snapshot knows the attractor), then queue ``attractor.update(field=value)`` for
+        the next control tick: the update checks again in the loop and changes nothing if the
+        value is refused there."""
         if check is not None:
             problem = check(value)
             if problem:
                 self.notify("Value refused", f"{name}.{field}: {problem}, got {value!r}")
                 return False
-
-        def apply(sim: Simulation) -> None:
-            attractor = sim.attractor(name)
-            old = getattr(attractor, field)
-            setattr(attractor, field, value)
-            try:
-                attractor.validate()
-            except ValueError:
-                setattr(attractor, field, old)
-                raise
-
-        self.submit(apply, f"{name}.{field}")
+        refusal = self._refusal(name, field, value)
+        if refusal is not None:
+            self.notify("Value refused", refusal)
+            return False
+        self.submit(lambda sim: sim.attractor(name).update(**{field: value}), f"{name}.{field}")
         return True
+
+    def _refusal(self, name: str, field: str, value: Any) -> str | None:
+        """The engine's message if the attractor ``name`` (as of the latest snapshot) has no
+        parameter ``field`` or its rule refuses ``value``; None when it is allowed or the
+        attractor is not known yet (the loop's update decides)."""
+        view = self.loop.snapshot().attractor(name)
+        try:
+            params = {p.name: p for p in attractor_class(view.kind).params()} if view else {}
+        except KeyError:
+            return None
+        if not params:
+            return None
+        p = params.get(field)
+        try:
+            if p is None:
+                raise ValidationError((name, field), "unknown field", choices(params))
+            p.rule.check(value, (name, field))
+        except ValidationError as exc:
+            return str(exc)
+        return None
 
     # --- pushes -------------------------------------------------------------------------
     def push(self, direction_deg: float, magnitude_n: float, duration_s: float) -> bool:
         """Push the torso horizontally, ``direction_deg`` from the front (+x) toward the left."""
-        if not finite(direction_deg):
-            self.notify("Push refused", "the direction must be finite")
+        try:
+            a = math.radians(PUSH_DIRECTION.check(direction_deg, ("direction",)))
+        except ValidationError as exc:
+            self.notify("Push refused", str(exc))
             return False
-        a = math.radians(direction_deg)
         return self.push_body(
             PUSH_BODY, np.array([math.cos(a), math.sin(a), 0.0]), magnitude_n, duration_s
         )
@@ -240,35 +285,31 @@ class Commands:
         self, body: str, direction: np.ndarray, magnitude_n: float, duration_s: float
     ) -> bool:
         """Push ``body`` (at its CoM) along ``direction`` (world) with ``magnitude_n`` [N]."""
-        d = np.asarray(direction, dtype=float).reshape(3)
-        if not (finite(d) and finite(magnitude_n) and finite(duration_s)):
-            self.notify("Push refused", "direction, magnitude and duration must be finite")
-            return False
-        f_lo, f_hi = PUSH_FORCE_RANGE_N
-        d_lo, d_hi = PUSH_DURATION_RANGE_S
-        if not (d_lo < duration_s <= d_hi and f_lo <= magnitude_n <= f_hi):
-            self.notify(
-                "Push refused",
-                f"duration in ({d_lo:g}, {d_hi:g}] s and magnitude in [{f_lo:g}, {f_hi:g}] N",
-            )
+        try:
+            d = np.array(Vector(3).check(direction, ("direction",)))
+            magnitude = PUSH_FORCE.check(magnitude_n, ("magnitude",))
+            duration = PUSH_DURATION.check(duration_s, ("duration",))
+        except ValidationError as exc:
+            self.notify("Push refused", str(exc))
             return False
         norm = float(np.linalg.norm(d))
         if norm < 1e-9:
             self.notify("Push refused", "the direction must not be zero")
             return False
-        force = magnitude_n * d / norm
+        force = magnitude * d / norm
 
         def apply(sim: Simulation) -> None:  # the torso buttons: where this robot is pushed
-            sim.add_push(push_body(sim) if body == PUSH_BODY else body, force, duration_s)
+            sim.add_push(push_body(sim) if body == PUSH_BODY else body, force, duration)
 
         self.submit(apply, f"push {body}")
         return True
 
     # --- end-effector targets -----------------------------------------------------------
     def target_problem(self, position: Any) -> str | None:
-        pos = np.asarray(position, dtype=float) if finite(position) else None
-        if pos is None or pos.shape != (3,):
-            return "target must be 3 finite numbers"
+        try:
+            pos = np.array(Vector(3, unit="m").check(position, ("target",)))
+        except ValidationError as exc:
+            return str(exc)
         if np.linalg.norm(pos - TARGET_CENTRE) > TARGET_RADIUS_M:
             return f"target must lie within {TARGET_RADIUS_M:g} m of the robot"
         return None
@@ -281,16 +322,12 @@ class Commands:
             return False
         pos = np.asarray(position, dtype=float).copy()
 
-        def apply(sim: Simulation) -> None:
-            ee = sim.attractor(attractor)
-            ee.target = pos
-            ee.enabled = True
-
-        self.submit(apply, f"{attractor} target")
+        self.submit(lambda sim: sim.attractor(attractor).update(target=pos, enabled=True),
+                    f"{attractor} target")  # fmt: skip
         return True
 
     def release_target(self, attractor: str) -> None:
-        self.submit(lambda sim: setattr(sim.attractor(attractor), "enabled", False), "release")
+        self.submit(lambda sim: sim.attractor(attractor).update(enabled=False), "release")
 
     # --- simulation ---------------------------------------------------------------------
     def load_scene(self, name: str) -> bool:
@@ -364,7 +401,7 @@ class Commands:
         """Slow motion: sim time per wall time, in :data:`~wbmc.loop.SPEED_RANGE`."""
         problem = in_range(speed, *SPEED_RANGE)
         if problem is not None:
-            self.notify("Speed refused", f"speed: {problem}, got {speed!r}")
+            self.notify("Speed refused", f"speed: {problem}")
             return False
         self.loop.set_speed(float(speed))
         return True

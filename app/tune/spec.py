@@ -27,7 +27,6 @@ Example (``tune/quick.toml``)::
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -40,10 +39,28 @@ except ModuleNotFoundError:  # Python 3.10
 from wbmc.attractors import attractor_class
 from wbmc.scene import SceneError, load_scene, resolve_scene
 from wbmc.scores import SCORES, EpisodeSettings
+from wbmc.validation import (
+    Choice,
+    FieldPath,
+    Flag,
+    Number,
+    Rule,
+    ValidationError,
+    choices,
+    format_path,
+    show,
+)
 
 SEARCHES = ("random", "grid", "optuna")
 MAX_TRIALS = 10_000
 _TOP = ("name", "scene", "trials", "search", "seed", "pareto", "vary", "objective", "episodes")
+_VARY_KEYS = ("field", "lo", "hi", "log", "points")
+_REAL = Number()  # any finite number
+_TRIALS = Number(1, MAX_TRIALS, integer=True)
+_SEED = Number(0, integer=True)
+_POINTS = Number(2, 100, integer=True)
+_BISECTION_ITERS = Number(1, 20, integer=True)
+_POSITIVE = Number(0.0, lo_open=True)
 
 
 class SpecError(ValueError):
@@ -87,140 +104,131 @@ class Spec:
         return (*self.objective, *extra)
 
 
-def _fail(source: str, field: str, problem: str, allowed: str = "") -> SpecError:
+def _fail(source: str, path: FieldPath, problem: str, allowed: str = "") -> SpecError:
     tail = f"; allowed: {allowed}" if allowed else ""
-    return SpecError(f"{source}: {field}: {problem}{tail}")
+    return SpecError(f"{source}: {format_path(path)}: {problem}{tail}")
 
 
-def _number(source: str, field: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _fail(source, field, f"must be a finite number, got {value!r}")
-    return float(value)
+def _check(source: str, rule: Rule, path: FieldPath, value: Any) -> Any:
+    """``rule.check(value)`` (the validation engine); its error becomes a :class:`SpecError`."""
+    try:
+        return rule.check(value, path)
+    except ValidationError as exc:
+        raise SpecError(f"{source}: {exc}") from None
+
+
+def _vary(source: str, i: int, item: Any, names: dict, scene_name: str) -> Vary:
+    """One ``[[vary]]`` table: a number parameter of an attractor of the scene, and a range
+    inside that parameter's own (checked by the parameter's rule, :attr:`Param.rule`)."""
+    where: FieldPath = ("vary", i)
+    if not isinstance(item, dict):
+        raise _fail(source, where, f"must be a table, got {show(item)}", choices(_VARY_KEYS))
+    extra = sorted(set(item) - set(_VARY_KEYS))
+    if extra:
+        raise _fail(source, (*where, extra[0]), "unknown key", choices(_VARY_KEYS))
+    fld = item.get("field")
+    if not isinstance(fld, str) or fld.count(".") != 1:
+        raise _fail(source, (*where, "field"), f"must be '<attractor>.<parameter>', got {fld!r}")
+    att, par = fld.split(".")
+    if att not in names:
+        raise _fail(source, (*where, "field"), f"unknown attractor {att!r} in scene "
+                    f"{scene_name!r}", ", ".join(names))  # fmt: skip
+    params = {p.name: p for p in attractor_class(names[att].kind).params() if p.kind == "number"}
+    if par not in params:
+        raise _fail(source, (*where, "field"), f"{att!r} has no number parameter {par!r}",
+                    ", ".join(params))  # fmt: skip
+    lo = _check(source, _REAL, (*where, "lo"), item.get("lo"))
+    hi = _check(source, _REAL, (*where, "hi"), item.get("hi"))
+    if not lo < hi:
+        raise _fail(source, where, f"empty range: lo = {lo:g} must be below hi = {hi:g}")
+    rule = params[par].rule
+    for key, x in (("lo", lo), ("hi", hi)):
+        try:
+            rule.check(x, (att, par))
+        except ValidationError as exc:
+            raise _fail(source, (*where, key), f"outside the range of {fld}: {exc.problem}",
+                        exc.allowed) from None  # fmt: skip
+    log = _check(source, Flag(), (*where, "log"), item.get("log", par == "weight"))
+    if log and lo <= 0:
+        raise _fail(source, (*where, "lo"), f"a log range needs lo > 0, got {lo:g}", "(0, inf)")
+    points = _check(source, _POINTS, (*where, "points"), item.get("points", 3))
+    return Vary(fld, lo, hi, log, points)
+
+
+def _episodes(source: str, ep: Any) -> EpisodeSettings:
+    if not isinstance(ep, dict):
+        raise _fail(source, ("episodes",), f"must be a table, got {show(ep)}")
+    known = {f.name: f for f in fields(EpisodeSettings)}
+    kw: dict[str, Any] = {}
+    for key, value in ep.items():
+        path: FieldPath = ("episodes", key)
+        if key not in known:
+            raise _fail(source, path, "unknown key", ", ".join(known))
+        if key == "push_directions":
+            if not isinstance(value, list) or not value:
+                raise _fail(source, path, f"must be a non-empty list [deg], got {show(value)}")
+            kw[key] = tuple(_check(source, Number(unit="deg"), (*path, i), v)
+                            for i, v in enumerate(value))  # fmt: skip
+        elif key == "bisection_iters":
+            kw[key] = _check(source, _BISECTION_ITERS, path, value)
+        else:
+            kw[key] = _check(source, _POSITIVE, path, value)
+    return EpisodeSettings(**kw)
 
 
 def parse_spec(data: dict, source: str = "<spec>") -> Spec:
     unknown = sorted(set(data) - set(_TOP))
     if unknown:
-        raise _fail(source, unknown[0], "unknown key", ", ".join(_TOP))
+        raise _fail(source, (unknown[0],), "unknown key", ", ".join(_TOP))
     for key in ("name", "scene", "vary", "objective"):
         if key not in data:
-            raise _fail(source, key, "missing required key")
+            raise _fail(source, (key,), "missing required key")
     name = data["name"]
     if not isinstance(name, str) or not name or not all(c.isalnum() or c in "_-" for c in name):
-        raise _fail(source, "name", f"must be a name of [A-Za-z0-9_-], got {name!r}")
+        raise _fail(source, ("name",), f"must be a name of [A-Za-z0-9_-], got {name!r}")
     try:
         scene_path = resolve_scene(str(data["scene"]))
         scene = load_scene(scene_path)
     except SceneError as exc:
-        raise _fail(source, "scene", str(exc)) from None
-    search = data.get("search", "random")
-    if search not in SEARCHES:
-        raise _fail(source, "search", f"got {search!r}", " | ".join(SEARCHES))
-    trials = data.get("trials", 8)
-    if isinstance(trials, bool) or not isinstance(trials, int) or not 1 <= trials <= MAX_TRIALS:
-        raise _fail(source, "trials", f"must be an integer in [1, {MAX_TRIALS}], got {trials!r}")
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise _fail(source, "seed", f"must be an integer >= 0, got {seed!r}")
+        raise _fail(source, ("scene",), str(exc)) from None
+    search = _check(source, Choice(SEARCHES), ("search",), data.get("search", "random"))
+    trials = _check(source, _TRIALS, ("trials",), data.get("trials", 8))
+    seed = _check(source, _SEED, ("seed",), data.get("seed", 0))
 
     names = {a.name: a for a in scene.build_attractors()}
     raw = data["vary"]
     if not isinstance(raw, list) or not raw:
-        raise _fail(source, "vary", "must be a non-empty list of tables ([[vary]])")
-    vary, seen = [], set()
+        raise _fail(source, ("vary",), "must be a non-empty list of tables ([[vary]])")
+    vary: list[Vary] = []
     for i, item in enumerate(raw):
-        where = f"vary[{i}]"
-        if not isinstance(item, dict):
-            raise _fail(source, where, "must be a table")
-        extra = sorted(set(item) - {"field", "lo", "hi", "log", "points"})
-        if extra:
-            raise _fail(source, f"{where}.{extra[0]}", "unknown key", "field, lo, hi, log, points")
-        fld = item.get("field")
-        if not isinstance(fld, str) or fld.count(".") != 1:
-            raise _fail(source, f"{where}.field", f"must be '<attractor>.<parameter>', got {fld!r}")
-        att, par = fld.split(".")
-        if att not in names:
-            raise _fail(source, f"{where}.field", f"unknown attractor {att!r} in scene "
-                        f"{scene.name!r}", ", ".join(names))  # fmt: skip
-        params = {
-            p.name: p for p in attractor_class(names[att].kind).params() if p.kind == "number"
-        }
-        if par not in params:
-            raise _fail(source, f"{where}.field", f"{att!r} has no number parameter {par!r}",
-                        ", ".join(params))  # fmt: skip
-        if fld in seen:
-            raise _fail(source, f"{where}.field", f"{fld!r} is varied twice")
-        seen.add(fld)
-        p = params[par]
-        lo = _number(source, f"{where}.lo", item.get("lo"))
-        hi = _number(source, f"{where}.hi", item.get("hi"))
-        if not lo < hi:
-            raise _fail(source, f"{where}", f"empty range: lo = {lo:g} must be below hi = {hi:g}")
-        for key, x in (("lo", lo), ("hi", hi)):
-            if not p.in_range(x):
-                lo_s = "-inf" if p.lo is None else f"{p.lo:g}"
-                hi_s = "inf" if p.hi is None else f"{p.hi:g}"
-                raise _fail(
-                    source, f"{where}.{key}", f"{x:g} is outside {fld}'s range", f"[{lo_s}, {hi_s}]"
-                )
-        log = item.get("log", par == "weight")
-        if not isinstance(log, bool):
-            raise _fail(source, f"{where}.log", f"must be true or false, got {log!r}")
-        if log and lo <= 0:
-            raise _fail(source, f"{where}.lo", f"a log range needs lo > 0, got {lo:g}")
-        points = item.get("points", 3)
-        if isinstance(points, bool) or not isinstance(points, int) or not 2 <= points <= 100:
-            raise _fail(
-                source, f"{where}.points", f"must be an integer in [2, 100], got {points!r}"
-            )
-        vary.append(Vary(fld, lo, hi, log, points))
+        v = _vary(source, i, item, names, scene.name)
+        if any(v.field == seen.field for seen in vary):
+            raise _fail(source, ("vary", i, "field"), f"{v.field!r} is varied twice")
+        vary.append(v)
 
     obj = data["objective"]
     if not isinstance(obj, dict) or not obj:
-        raise _fail(source, "objective", "must be a non-empty table of score weights",
+        raise _fail(source, ("objective",), "must be a non-empty table of score weights",
                     ", ".join(SCORES))  # fmt: skip
     objective = {}
     for score, weight in obj.items():
         if score not in SCORES:
-            raise _fail(source, f"objective.{score}", "unknown score", ", ".join(SCORES))
-        objective[score] = _number(source, f"objective.{score}", weight)
+            raise _fail(source, ("objective", score), "unknown score", ", ".join(SCORES))
+        objective[score] = _check(source, _REAL, ("objective", score), weight)
     if all(w == 0 for w in objective.values()):
-        raise _fail(source, "objective", "every weight is 0: nothing to optimise")
+        raise _fail(source, ("objective",), "every weight is 0: nothing to optimise")
 
     pareto = data.get("pareto")
     if pareto is not None:
         if not (isinstance(pareto, list) and len(pareto) == 2 and all(s in SCORES for s in pareto)):
-            raise _fail(source, "pareto", f"must be two score names, got {pareto!r}",
+            raise _fail(source, ("pareto",), f"must be two score names, got {pareto!r}",
                         ", ".join(SCORES))  # fmt: skip
         pareto = (pareto[0], pareto[1])
 
-    ep = data.get("episodes", {})
-    if not isinstance(ep, dict):
-        raise _fail(source, "episodes", "must be a table")
-    known = {f.name: f for f in fields(EpisodeSettings)}
-    kw: dict[str, Any] = {}
-    for key, value in ep.items():
-        if key not in known:
-            raise _fail(source, f"episodes.{key}", "unknown key", ", ".join(known))
-        if key == "push_directions":
-            if not isinstance(value, list) or not value:
-                raise _fail(source, "episodes.push_directions", "must be a non-empty list [deg]")
-            kw[key] = tuple(_number(source, f"episodes.push_directions[{i}]", v)
-                            for i, v in enumerate(value))  # fmt: skip
-        elif key == "bisection_iters":
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 20:
-                raise _fail(
-                    source, "episodes.bisection_iters", f"must be in [1, 20], got {value!r}"
-                )
-            kw[key] = value
-        else:
-            x = _number(source, f"episodes.{key}", value)
-            if x <= 0:
-                raise _fail(source, f"episodes.{key}", f"must be > 0, got {x:g}")
-            kw[key] = x
     return Spec(
         name=name, scene=scene_path, trials=trials, search=search, seed=seed, vary=tuple(vary),
-        objective=objective, episodes=EpisodeSettings(**kw), pareto=pareto, source=source,
+        objective=objective, episodes=_episodes(source, data.get("episodes", {})),
+        pareto=pareto, source=source,
     )  # fmt: skip
 
 

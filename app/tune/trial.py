@@ -14,15 +14,17 @@ from wbmc.sim import Simulation
 
 def factory(scene: Path, values: Mapping[str, float]):  # noqa: ANN201 - a Simulation factory
     """A factory of fresh simulations of ``scene`` with ``values`` ({"mom_j.weight": 2.0})
-    applied and validated against each parameter's declared range."""
+    applied, each attractor's by one :meth:`~wbmc.attractors.Attractor.update` (checked
+    against each parameter's declared range: a refused value raises and changes nothing)."""
+    by_attractor: dict[str, dict[str, float]] = {}
+    for key, value in values.items():
+        name, parameter = key.split(".", 1)
+        by_attractor.setdefault(name, {})[parameter] = float(value)
 
     def make() -> Simulation:
         sim = simulation_from_scene(scene)
-        for key, value in values.items():
-            name, parameter = key.split(".", 1)
-            attractor = sim.attractor(name)
-            setattr(attractor, parameter, float(value))
-            attractor.validate()
+        for name, fields in by_attractor.items():
+            sim.attractor(name).update(**fields)
         return sim
 
     return make

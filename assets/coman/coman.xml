@@ -235,6 +235,25 @@
     </body>
   </worldbody>
 
+  <!-- What the code knows about COMAN beyond its dynamics (wbmc.model.model_data): the
+       joints the figures study (the right knee, Sec. III; the waist when only it is under
+       the WBMC, Sec. IV), the soles that may be supports and each sole's foot geom, the
+       hands that carry end effectors and what a page calls them, the body a push acts on,
+       and the fall rule (the Waist below 0.30 m, stand: 0.51, bent knees: 0.46; or tilted
+       more than 50 deg). -->
+  <custom>
+    <text name="wbmc:studied_joints" data="RKneeSag WaistSag"/>
+    <text name="wbmc:feet" data="l_sole r_sole"/>
+    <text name="wbmc:foot_geom:l_sole" data="l_foot"/>
+    <text name="wbmc:foot_geom:r_sole" data="r_foot"/>
+    <text name="wbmc:hands" data="l_wrist r_wrist"/>
+    <text name="wbmc:label:l_wrist" data="left hand"/>
+    <text name="wbmc:label:r_wrist" data="right hand"/>
+    <text name="wbmc:push_body" data="DWYTorso"/>
+    <numeric name="wbmc:fall_height_m" data="0.30"/>
+    <numeric name="wbmc:fall_tilt_deg" data="50"/>
+  </custom>
+
   <!-- qpos: Waist position, quaternion (w x y z), then joints in tree order:
        WaistLat WaistSag WaistYaw | RShSag RShLat RShYaw RElbj | LShSag LShLat LShYaw LElbj |
        RHipSag RHipLat RHipYaw RKneeSag RAnkLat RAnkSag | LHipSag ... LAnkSag.

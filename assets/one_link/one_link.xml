@@ -40,6 +40,14 @@
     </body>
   </worldbody>
 
+  <!-- What the code knows about the robot beyond its dynamics (wbmc.model.model_data): the
+       joint a run's figure studies and the body a push acts on (a fixed base: no feet, no
+       fall). -->
+  <custom>
+    <text name="wbmc:studied_joints" data="shoulder"/>
+    <text name="wbmc:push_body" data="link"/>
+  </custom>
+
   <keyframe>
     <key name="start" qpos="0.3"/>
     <key name="horizontal" qpos="0.0"/>

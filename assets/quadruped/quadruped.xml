@@ -114,6 +114,17 @@
     </body>
   </worldbody>
 
+  <!-- What the code knows about the robot beyond its dynamics (wbmc.model.model_data): the
+       point feet that may be supports (each foot's geom and touch sensor are named after
+       it), the body a push acts on, and the fall rule (the trunk below 60 % of its start
+       height, or tilted more than 50 deg). -->
+  <custom>
+    <text name="wbmc:feet" data="fl_foot fr_foot hl_foot hr_foot"/>
+    <text name="wbmc:push_body" data="trunk"/>
+    <numeric name="wbmc:fall_height_fraction" data="0.6"/>
+    <numeric name="wbmc:fall_tilt_deg" data="50"/>
+  </custom>
+
   <keyframe>
     <key name="stand" qpos="0 0 0.3086 1 0 0 0 0.0 0.65 -1.3 0.0 0.65 -1.3 0.0 0.65 -1.3 0.0 0.65 -1.3"/>
   </keyframe>

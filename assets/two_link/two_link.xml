@@ -45,6 +45,14 @@
     </body>
   </worldbody>
 
+  <!-- What the code knows about the robot beyond its dynamics (wbmc.model.model_data): the
+       joints a run's figure studies and the body a push acts on (a fixed base: no feet, no
+       fall). -->
+  <custom>
+    <text name="wbmc:studied_joints" data="joint1 joint2"/>
+    <text name="wbmc:push_body" data="link2"/>
+  </custom>
+
   <keyframe>
     <key name="start" qpos="0.3 0.4"/>
     <key name="horizontal" qpos="0.0 0.0"/>

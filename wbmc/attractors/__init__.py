@@ -21,6 +21,7 @@ from wbmc.attractors.base import (
     param,
     registered,
     runtime,
+    site_attractor_name,
     site_class,
 )
 
@@ -43,6 +44,7 @@ __all__ = [  # noqa: PLE0604 - the attractor classes are added from the registry
     "param",
     "registered",
     "runtime",
+    "site_attractor_name",
     "site_class",
     *(c.__name__ for c in attractor_classes() if c.__module__.startswith(f"{__name__}.")),
 ]

@@ -21,9 +21,9 @@ from the class and its fields' metadata (:class:`Param`), the one place those fa
 metadata key    meaning
 ==============  =========================================================================
 ``lo``, ``hi``  the allowed range of a number (or of each vector component, of each value
-                of a joint table); None = unbounded. Checked by the scene loader and by
-                :meth:`Attractor.validate`. Default: ``lo = 0``, ``hi`` unbounded.
-``lo_open``     ``lo`` itself is not allowed (``x > lo``)
+                of a joint table); None = unbounded. Default: ``lo = 0``, ``hi`` unbounded.
+``lo_open``     ``lo`` itself is not allowed (``x > lo``); ``hi_open`` likewise for ``hi``
+``integer``     only whole numbers (ints)
 ``unit``        the unit, e.g. ``"N m"`` (shown in errors and GUI labels)
 ``label``       the GUI label (default: the field name)
 ``log``         the GUI slider is logarithmic
@@ -36,6 +36,9 @@ metadata key    meaning
 
 Field types come from the default: float (a number), bool, str (``choices``), a 3-vector
 (``default_factory`` returning a length-3 array) or a ``{joint: number}`` table (a dict).
+Each parameter's rule (:attr:`Param.rule`, a :mod:`wbmc.validation` rule) is derived from its
+type and metadata here, in one place; the scene loader, :meth:`Attractor.validate` and
+:meth:`Attractor.update`, the playground and ``wbmc tune`` all check values with it.
 Fields declared with :func:`runtime` are the attractor's memory between ticks (caches, a
 touchdown pose): not parameters, cleared by :meth:`Attractor.reset`.
 """
@@ -43,14 +46,26 @@ touchdown pose): not parameters, cleared by :meth:`Attractor.reset`.
 from __future__ import annotations
 
 import dataclasses
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
+
+from wbmc.validation import (
+    Choice,
+    Flag,
+    JointTable,
+    Number,
+    Rule,
+    Text,
+    ValidationError,
+    Vector,
+    choices,
+)
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
@@ -96,6 +111,8 @@ class Param:
         "lo",
         "hi",
         "lo_open",
+        "hi_open",
+        "integer",
         "unit",
         "label",
         "log",
@@ -111,6 +128,8 @@ class Param:
     lo: float | None = 0.0
     hi: float | None = None
     lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
     unit: str = ""
     label: str = ""
     log: bool = False
@@ -133,60 +152,42 @@ class Param:
             return (float(self.lo), float(self.hi))
         return None
 
-    def in_range(self, x: float) -> bool:
-        if not math.isfinite(x):
-            return False
-        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
-            return False
-        return self.hi is None or x <= self.hi
+    @property
+    def number(self) -> Number:
+        """The range of a number (of each vector component, of each joint table value)."""
+        return Number(self.lo, self.hi, self.lo_open, self.hi_open, self.unit, self.integer)
+
+    @cached_property
+    def rule(self) -> Rule:
+        """What the parameter may be (:mod:`wbmc.validation`), from its type and metadata: the
+        one place every check of an attractor's value comes from."""
+        if self.kind == "number":
+            return self.number
+        if self.kind == "bool":
+            return Flag()
+        if self.kind == "choice":
+            return Choice(self.choices)
+        if self.kind == "string":
+            return Text()
+        if self.kind == "vector":
+            return Vector.of(self.number, n=len(self.default))
+        return JointTable(self.number)
 
     def interval(self) -> str:
         """``[0, 10] 1/s`` style text of the allowed range."""
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        left = "(" if self.lo is None or self.lo_open else "["
-        right = ")" if self.hi is None else "]"
-        return f"{left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
+        return self.number.interval()
 
     def check(self, value: Any) -> str | None:
-        """None when ``value`` is allowed, else what is wrong (for :meth:`Attractor.validate`)."""
-        if self.kind == "bool":
-            return None if isinstance(value, (bool, np.bool_)) else "must be a boolean"
-        if self.kind == "choice":
-            return None if value in self.choices else f"must be one of {list(self.choices)}"
-        if self.kind == "string":
-            return None if isinstance(value, str) else "must be a string"
-        if self.kind == "number":
-            ok = _real(value) and self.in_range(float(value))
-            return None if ok else f"must be a finite number in {self.interval()}"
-        if self.kind == "vector":
-            arr = np.asarray(value, dtype=float) if _array_like(value) else None
-            ok = arr is not None and arr.shape == (3,) and all(self.in_range(x) for x in arr)
-            return None if ok else f"must be 3 finite numbers in {self.interval()}"
-        if not isinstance(value, Mapping):  # joint_map
-            return "must be a table {joint: number}"
-        for key, x in value.items():
-            if not (isinstance(key, str) and _real(x) and self.in_range(float(x))):
-                return f"{key!r} must be a finite number in {self.interval()}"
+        """None when ``value`` is allowed, else what is wrong and what is allowed."""
+        try:
+            self.rule.check(value, (self.name,))
+        except ValidationError as exc:
+            return exc.detail
         return None
 
-
-def _real(value: Any) -> bool:
-    if isinstance(value, (bool, np.bool_)):
-        return False
-    try:
-        float(value)
-    except (TypeError, ValueError, OverflowError):
-        return False
-    return np.ndim(value) == 0
-
-
-def _array_like(value: Any) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return False
-    return True
+    def kept(self, checked: Any) -> Any:
+        """A checked value as the attractor keeps it (a vector: a float array)."""
+        return np.array(checked, dtype=float) if self.kind == "vector" else checked
 
 
 def _param_of(f: dataclasses.Field) -> Param:
@@ -282,7 +283,10 @@ class Attractor(ABC):
     # --- identity -----------------------------------------------------------------------
     @property
     def name(self) -> str:
-        """Stable identifier, used in plots and Rerun paths (``/tau/<name>/<joint>``)."""
+        """Stable identifier, used in plots and Rerun paths (``/tau/<name>/<joint>``): the
+        kind, or ``<kind>_<site>`` for a per-site attractor (:func:`site_attractor_name`)."""
+        if self.per_site:
+            return site_attractor_name(str(getattr(self, "site", "")), type(self))
         return self.kind
 
     @classmethod
@@ -329,18 +333,42 @@ class Attractor(ABC):
     def __setattr__(self, name: str, value: Any) -> None:
         """Every assignment bumps :attr:`version` (the compiled tick repacks an attractor's
         parameters only when it changed). Vector parameters are stored as read-only copies:
-        change them by assignment (``ee.target = x``), never in place."""
+        change them by assignment (``ee.target = x``) or :meth:`update`, never in place."""
+        self._keep(name, value)
+        self._bump()
+
+    def _keep(self, name: str, value: Any) -> None:
         if isinstance(value, np.ndarray) and not name.startswith("_"):
             value = np.array(value, dtype=float)
             value.setflags(write=False)
         object.__setattr__(self, name, value)
+
+    def _bump(self) -> None:
         object.__setattr__(self, "_version", self.__dict__.get("_version", 0) + 1)
         _EPOCH[0] += 1
 
     @property
     def version(self) -> int:
-        """A counter of assignments to this attractor's fields."""
+        """A counter of changes to this attractor's fields (assignments and updates)."""
         return self.__dict__.get("_version", 0)
+
+    def update(self, **fields: Any) -> None:
+        """Set parameters, all or none: every field is checked first (a name that is not a
+        parameter, or a value its rule refuses, raises :class:`~wbmc.validation.
+        ValidationError` naming ``<name>.<field>`` and what is allowed, and nothing changes),
+        then all are assigned and :attr:`version` moves once, e.g.
+        ``sim.attractor("probe").update(gain=5.0, weight=2.0)``."""
+        params = {p.name: p for p in self.params()}
+        kept: dict[str, Any] = {}
+        for key, value in fields.items():
+            p = params.get(key)
+            if p is None:
+                raise ValidationError((self.name, key), "unknown field", choices(params))
+            kept[key] = p.kept(p.rule.check(value, (self.name, key)))
+        for key, value in kept.items():
+            self._keep(key, value)
+        if kept:
+            self._bump()
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray | None:
         """The parameters packed for the C++ twin of this attractor (``cpp/attractors/``), or
@@ -350,11 +378,11 @@ class Attractor(ABC):
 
     # --- lifecycle ----------------------------------------------------------------------
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first parameter outside its declared range."""
+        """Raise :class:`~wbmc.validation.ValidationError` (a ``ValueError``) naming the first
+        parameter its rule refuses, e.g. ``mom_j.gain: must be a finite number >= 0, got -1.0;
+        allowed: [0, inf) 1/s``."""
         for p in self.params():
-            problem = p.check(getattr(self, p.name))
-            if problem:
-                raise ValueError(f"{self.name}.{p.name}: {problem}, got {getattr(self, p.name)!r}")
+            p.rule.check(getattr(self, p.name), (self.name, p.name))
 
     def reset(self) -> None:
         """Forget the memory between ticks (every :func:`runtime` field back to its default)."""
@@ -400,6 +428,12 @@ def site_class() -> type[Attractor]:
     if len(found) != 1:
         raise TypeError(f"expected one per-site attractor class, have {found}")
     return found[0]
+
+
+def site_attractor_name(site: str, cls: type[Attractor] | None = None) -> str:
+    """The name of the per-site attractor on ``site``: ``<kind>_<site>`` (``ee_r_wrist``),
+    the kind being ``cls``'s (default: :func:`site_class`'s). The one place the name is made."""
+    return f"{(cls or site_class()).kind}_{site}"
 
 
 def color_of(name: str) -> str:

@@ -46,7 +46,7 @@ class EndEffector(Attractor):
     order: ClassVar[float] = 10.0
     per_site: ClassVar[bool] = True
     enabled: bool = param(False, label="enabled")
-    site: str = "r_wrist"
+    site: str = ""  # the site it acts on (required: the scene or the caller names it)
     mode: EeMode = param("position", choices=EE_MODES, gui=False)
     target: np.ndarray = param(default_factory=lambda: np.zeros(3), lo=None, unit="m", gui=False)
     target_velocity: np.ndarray = param(
@@ -62,10 +62,6 @@ class EndEffector(Attractor):
     max_force: float = param(
         40.0, lo=0.0, unit="N", label="force bound", slider=(0.0, 100.0), step=1.0
     )
-
-    @property
-    def name(self) -> str:
-        return f"ee_{self.site}"
 
     def task_force(self, state: RobotState) -> np.ndarray:
         """The end-effector force F [N], world frame."""

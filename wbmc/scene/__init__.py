@@ -1,9 +1,11 @@
 """Scene files: one TOML file per experiment, validated into a :class:`Scene`, built into a
 :class:`~wbmc.sim.Simulation`.
 
-- :mod:`wbmc.scene.schema`: errors naming the field, the model's names, field checkers, the
-  attractor tables generated from the attractor classes' parameter metadata.
-- :mod:`wbmc.scene.events`: the timed events, each a class that parses and applies itself.
+- :mod:`wbmc.scene.schema`: errors naming the field, the model's names, the attractor tables
+  generated from the attractor classes' parameter metadata; every value is checked by a rule
+  of :mod:`wbmc.validation`.
+- :mod:`wbmc.scene.events`: the timed events, each type one module of the package with a
+  class that parses and applies itself, registered by being defined (:func:`event_types`).
 - :mod:`wbmc.scene.loader`: the file format (see its docstring for an example) and
   :func:`load_scene`.
 - :mod:`wbmc.scene.build`: :func:`simulation_from_scene`.
@@ -27,6 +29,7 @@ from wbmc.scene.events import (
     SetWeightEvent,
     StartWbmcEvent,
     SwitchEvent,
+    event_types,
 )
 from wbmc.scene.loader import (
     DEFAULT_SCENE,
@@ -71,6 +74,7 @@ __all__ = [
     "attractor_checkers",
     "coman_for",
     "default_model_info",
+    "event_types",
     "format_path",
     "list_presets",
     "list_scenes",

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors import Attractor
-from wbmc.model import COMAN_XML, HAND_SITES, Coman, load_robot
+from wbmc.model import COMAN_XML, Robot, load_robot
 from wbmc.scene.loader import Scene, load_scene
 from wbmc.sim import Simulation
 
@@ -17,18 +17,22 @@ from wbmc.sim import Simulation
 @lru_cache(maxsize=8)
 def robot_for(
     xml_path: Path, effort_limit: float, contacts: tuple[str, ...] | None = None
-) -> Coman:
+) -> Robot:
     """A robot with a given effort limit (and contact sites), loaded once per combination."""
     return load_robot(xml_path, effort_limit=effort_limit, contact_sites=contacts)
 
 
-def coman_for(effort_limit: float) -> Coman:
-    """COMAN with a given effort limit, loaded once per limit."""
+def coman_for(effort_limit: float) -> Robot:
+    """The default robot (COMAN) with a given effort limit, loaded once per limit."""
     return robot_for(COMAN_XML, effort_limit)
 
 
-def site_positions(coman: Coman, keyframe: str, sites=HAND_SITES) -> dict[str, np.ndarray]:
-    """World positions [m] of sites at a keyframe (the hands' rest targets)."""
+def site_positions(
+    coman: Robot, keyframe: str, sites: tuple[str, ...] | None = None
+) -> dict[str, np.ndarray]:
+    """World positions [m] of sites at a keyframe (None: the robot's hands, their rest
+    targets)."""
+    sites = coman.hand_sites if sites is None else sites
     data = mujoco.MjData(coman.mj)
     mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(keyframe).id)
     mujoco.mj_kinematics(coman.mj, data)

@@ -59,18 +59,16 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from wbmc.attractors import Attractor, attractor_class, kinds, site_class
+from wbmc.attractors import Attractor, attractor_class, kinds, site_attractor_name, site_class
 from wbmc.controller import HoldGains
 from wbmc.gravity import GC_METHODS
 from wbmc.model import DEFAULT_EFFORT_LIMIT, HAND_SITES, REPO_ROOT
-from wbmc.scene.events import EVENT_TYPES, EventContext, SceneEvent, StartWbmcEvent
+from wbmc.scene.events import EventContext, SceneEvent, StartWbmcEvent, event_types
 from wbmc.scene.schema import (
     AttractorConfig,
     Ctx,
-    Enum,
     FieldPath,
     ModelInfo,
-    Num,
     SceneError,
     attractor_config,
     choices,
@@ -83,22 +81,24 @@ from wbmc.scene.schema import (
     table,
 )
 from wbmc.sim import MAX_DURATION_S
+from wbmc.validation import Choice, Number
 
 SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
 
 
 def _event(ec: EventContext, path: FieldPath, value: Any, duration: float) -> SceneEvent:
-    """One ``[[events]]`` table: its type's class parses the rest."""
+    """One ``[[events]]`` table: its type's class (from the registry) parses the rest."""
     ctx = ec.ctx
+    types = event_types()
     if not isinstance(value, Mapping):
         raise ctx.fail(path, f"must be a table, got {show(value)}", "a table with type and t")
     if "type" not in value:
-        raise ctx.fail((*path, "type"), "missing required key", choices(EVENT_TYPES))
-    cls = EVENT_TYPES[Enum(tuple(EVENT_TYPES)).check(ctx, (*path, "type"), value["type"])]
+        raise ctx.fail((*path, "type"), "missing required key", choices(types))
+    cls = types[ctx.check(Choice(tuple(types)), (*path, "type"), value["type"])]
     keys = ("type", "t", *cls.keys)
     tbl = table(ctx, path, value, keys, required=keys)
-    t = Num(0.0, unit="s").check(ctx, (*path, "t"), tbl["t"])
+    t = ctx.check(Number(0.0, unit="s"), (*path, "t"), tbl["t"])
     if t >= duration:
         raise ctx.fail(
             (*path, "t"),
@@ -249,13 +249,13 @@ def parse_scene(
     description = string(ctx, ("description",), top.get("description", ""))
     preset = _preset(ctx, top["preset"]) if "preset" in top else None
     keyframe = name_of(ctx, ("keyframe",), top["keyframe"], info.keyframes, "keyframe")
-    duration = Num(0.0, MAX_DURATION_S, lo_open=True, unit="s").check(
-        ctx, ("duration",), top["duration"]
+    duration = ctx.check(
+        Number(0.0, MAX_DURATION_S, lo_open=True, unit="s"), ("duration",), top["duration"]
     )
     wbmc_start_given = "wbmc_start" in top
     wbmc_start = 0.0
     if wbmc_start_given:
-        wbmc_start = Num(0.0, duration, unit="s").check(ctx, ("wbmc_start",), top["wbmc_start"])
+        wbmc_start = ctx.check(Number(0.0, duration, unit="s"), ("wbmc_start",), top["wbmc_start"])
 
     joints_value = top.get("wbmc_joints", "all")
     if isinstance(joints_value, str):
@@ -270,16 +270,19 @@ def parse_scene(
         chosen = set(joint_list(ctx, ("wbmc_joints",), joints_value))
         wbmc_joints = tuple(j for j in info.joints if j in chosen)
 
-    effort_limit = Num(0.0, lo_open=True, unit="N m").check(
-        ctx, ("effort_limit",), top.get("effort_limit", DEFAULT_EFFORT_LIMIT)
+    effort_limit = ctx.check(
+        Number(0.0, lo_open=True, unit="N m"),
+        ("effort_limit",),
+        top.get("effort_limit", DEFAULT_EFFORT_LIMIT),
     )
-    gc_method = Enum(GC_METHODS).check(ctx, ("gc_method",), top.get("gc_method", "eq3"))
+    gc_method = ctx.check(Choice(GC_METHODS), ("gc_method",), top.get("gc_method", "eq3"))
 
     hold_table = table(ctx, ("hold",), top.get("hold", {}), ("kp", "kd"))
     defaults = HoldGains()
+    kp, kd = Number(0.0, unit="N m/rad"), Number(0.0, unit="N m s/rad")
     hold = HoldGains(
-        kp=Num(0.0, unit="N m/rad").check(ctx, ("hold", "kp"), hold_table.get("kp", defaults.kp)),
-        kd=Num(0.0, unit="N m s/rad").check(ctx, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
+        kp=ctx.check(kp, ("hold", "kp"), hold_table.get("kp", defaults.kp)),
+        kd=ctx.check(kd, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
     )
 
     scene_kinds = tuple(  # the attractors the model has the sites for (no soles: no landing)
@@ -306,7 +309,7 @@ def parse_scene(
     ee_cls = site_class()
     end_effectors: dict[str, AttractorConfig] = {}
     for site in sites:
-        ee_name = f"{ee_cls.kind}_{site}"
+        ee_name = site_attractor_name(site, ee_cls)
         if site in ee_table:
             end_effectors[site] = attractor_config(
                 ctx, ("end_effectors", site), ee_table[site], ee_name, ee_cls, site

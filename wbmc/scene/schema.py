@@ -1,16 +1,14 @@
-"""The scene file's schema: errors that name the field, the model's names, field checkers, and
-each attractor's table generated from its class's parameter metadata
-(:class:`wbmc.attractors.Param`). This module imports neither viser nor rerun."""
+"""The scene file's schema: errors that name the field, the model's names, and each
+attractor's table generated from its class's parameter metadata
+(:class:`wbmc.attractors.Param`). Every value is checked by a rule of the one validation
+engine, :mod:`wbmc.validation`; :meth:`Ctx.check` turns its error into a :class:`SceneError`
+naming the file. This module imports neither viser nor rerun."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
-import numbers
-import re
-import reprlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -20,45 +18,23 @@ import numpy as np
 
 from wbmc.attractors import Attractor, Param
 from wbmc.model import SOLE_SITES
+from wbmc.validation import (
+    FieldPath,
+    JointTable,
+    Number,
+    Rule,
+    Text,
+    ValidationError,
+    choices,
+    format_path,
+    show,
+)
 
-FieldPath = tuple[str | int, ...]  # a field's path: table keys and list indices
-
+Num = Number  # the name the scene code used for a number's rule
 
 # --------------------------------------------------------------------------------------
 # Errors
 # --------------------------------------------------------------------------------------
-
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-_short_repr = reprlib.Repr()
-_short_repr.maxstring = 40
-_short_repr.maxother = 40
-_short_repr.maxlist = 4
-_short_repr.maxdict = 4
-_short_repr.maxlevel = 2
-
-
-def show(value: Any) -> str:
-    """A short, safe repr of a (possibly huge or odd) value for an error message."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**15:
-        return f"{'-' if value < 0 else ''}<{value.bit_length()}-bit integer>"
-    try:
-        return _short_repr.repr(value)
-    except Exception:  # noqa: BLE001 - a repr must never mask the real error
-        return f"<{type(value).__name__}>"
-
-
-def format_path(path: Sequence[str | int]) -> str:
-    """``("events", 2, "force")`` -> ``events[2].force``; odd keys quoted as in TOML."""
-    if not path:
-        return "(top level)"
-    out = ""
-    for part in path:
-        if isinstance(part, int):
-            out += f"[{part}]"
-            continue
-        key = part if _BARE_KEY.match(part) else json.dumps(part)
-        out += key if not out else f".{key}"
-    return out
 
 
 class SceneError(ValueError):
@@ -154,7 +130,7 @@ def default_model_info() -> ModelInfo:
 
 
 # --------------------------------------------------------------------------------------
-# Field checkers
+# Checking a file's fields
 # --------------------------------------------------------------------------------------
 
 
@@ -168,136 +144,13 @@ class Ctx:
     def fail(self, path: Sequence[str | int], problem: str, allowed: str = "") -> SceneError:
         return SceneError(self.source, format_path(path), problem, allowed)
 
-
-def choices(names: Iterable[str]) -> str:
-    return ", ".join(json.dumps(n) for n in names)
-
-
-def _fmt_num(x: float) -> str:
-    return f"{x:g}"
-
-
-@dataclass(frozen=True)
-class Num:
-    """A finite real number in a range (TOML ints accepted, booleans rejected)."""
-
-    lo: float | None = 0.0
-    hi: float | None = None
-    lo_open: bool = False
-    unit: str = ""
-
-    def describe(self) -> tuple[str, str]:
-        """(requirement for the problem text, interval for "allowed")."""
-        lo = "-inf" if self.lo is None else _fmt_num(self.lo)
-        hi = "inf" if self.hi is None else _fmt_num(self.hi)
-        left = "(" if self.lo is None or self.lo_open else "["
-        right = ")" if self.hi is None else "]"
-        interval = f"{left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
-        if self.lo is not None and self.hi is not None:
-            need = f"> {lo} and <= {hi}" if self.lo_open else f"in {left}{lo}, {hi}{right}"
-        elif self.lo is not None:
-            need = f"{'>' if self.lo_open else '>='} {lo}"
-        elif self.hi is not None:
-            need = f"<= {hi}"
-        else:
-            need = ""
-        return need, interval
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> float:
-        x = _as_float(value)
-        ok = x is not None and math.isfinite(x)
-        if ok and self.lo is not None:
-            ok = x > self.lo if self.lo_open else x >= self.lo
-        if ok and self.hi is not None:
-            ok = x <= self.hi
-        if not ok:
-            need, interval = self.describe()
-            what = f"must be a finite number {need}".rstrip()
-            raise ctx.fail(path, f"{what}, got {show(value)}", interval)
-        return float(x)  # type: ignore[arg-type]
-
-
-def _as_float(value: Any) -> float | None:
-    """``value`` as a float if it is a real number (not a bool), else None; huge ints -> inf."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        return None
-    try:
-        return float(value)
-    except (OverflowError, ValueError, TypeError):
-        return math.inf
-
-
-@dataclass(frozen=True)
-class Vec3:
-    """Exactly three finite numbers (a list, tuple or numpy array), each checked by
-    ``component`` when given (a range)."""
-
-    unit: str = ""
-    component: Num | None = None
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> tuple[float, float, float]:
-        allowed = "[x, y, z] of finite numbers" + (
-            f", world frame [{self.unit}]" if self.unit else ""
-        )
-        items = list(value) if isinstance(value, np.ndarray) and value.ndim == 1 else value
-        if not isinstance(items, (list, tuple)) or len(items) != 3:
-            raise ctx.fail(path, f"must be a list of 3 finite numbers, got {show(value)}", allowed)
-        out = []
-        for i, item in enumerate(items):
-            x = _as_float(item)
-            if x is None or not math.isfinite(x):
-                raise ctx.fail((*path, i), f"must be a finite number, got {show(item)}", allowed)
-            if self.component is not None:
-                x = self.component.check(ctx, (*path, i), item)
-            out.append(x)
-        return (out[0], out[1], out[2])
-
-
-@dataclass(frozen=True)
-class Enum:
-    """One string of ``choices``."""
-
-    choices: tuple[str, ...]
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> str:
-        if not isinstance(value, str) or value not in self.choices:
-            raise ctx.fail(
-                path, f"must be one of the choices, got {show(value)}", choices(self.choices)
-            )
-        return value
-
-
-@dataclass(frozen=True)
-class Text:
-    """Any string."""
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> str:
-        return string(ctx, path, value)
-
-
-@dataclass(frozen=True)
-class Bool:
-    """``true`` or ``false``."""
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> bool:
-        if not isinstance(value, (bool, np.bool_)):
-            raise ctx.fail(path, f"must be a boolean, got {show(value)}", "true, false")
-        return bool(value)
-
-
-@dataclass(frozen=True)
-class JointMap:
-    """A table ``{ <joint name> = <number> }``."""
-
-    num: Num
-
-    def check(self, ctx: Ctx, path: FieldPath, value: Any) -> dict[str, float]:
-        joints = ctx.info.joints
-        tbl = table(ctx, path, value, joints, what="joint")
-        return {name: self.num.check(ctx, (*path, name), x) for name, x in tbl.items()}
-
-
-Checker = Num | Vec3 | Enum | Bool | JointMap | Text
+    def check(self, rule: Rule, path: FieldPath, value: Any) -> Any:
+        """``rule.check(value)``; its :class:`~wbmc.validation.ValidationError` becomes a
+        :class:`SceneError` of this file (same field, problem and allowed text)."""
+        try:
+            return rule.check(value, path)
+        except ValidationError as exc:
+            raise SceneError(self.source, exc.field, exc.problem, exc.allowed) from None
 
 
 def table(
@@ -323,10 +176,7 @@ def table(
 
 
 def string(ctx: Ctx, path: FieldPath, value: Any, allow_empty: bool = True) -> str:
-    if not isinstance(value, str) or (not allow_empty and not value.strip()):
-        need = "a string" if allow_empty else "a non-empty string"
-        raise ctx.fail(path, f"must be {need}, got {show(value)}", need)
-    return value
+    return ctx.check(Text(allow_empty), path, value)
 
 
 def name_of(ctx: Ctx, path: FieldPath, value: Any, names: Sequence[str], what: str) -> str:
@@ -356,22 +206,21 @@ def joint_list(ctx: Ctx, path: FieldPath, value: Any) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------------
 
 
-def checker(p: Param) -> Checker:
-    """The scene checker of one attractor parameter."""
-    if p.kind == "number":
-        return Num(p.lo, p.hi, lo_open=p.lo_open, unit=p.unit)
-    if p.kind == "bool":
-        return Bool()
-    if p.kind in ("choice", "string"):
-        return Enum(p.choices) if p.choices else Text()
-    if p.kind == "vector":
-        return Vec3(p.unit, Num(p.lo, p.hi, lo_open=p.lo_open, unit=p.unit))
-    return JointMap(Num(p.lo, p.hi, lo_open=p.lo_open, unit=p.unit))
+def scene_rule(p: Param, joints: Sequence[str] | None = None) -> Rule:
+    """The rule of one attractor parameter in a scene: :attr:`Param.rule`, a joint table's
+    keys restricted to the model's ``joints`` (when given)."""
+    rule = p.rule
+    if joints is not None and isinstance(rule, JointTable):
+        rule = dataclasses.replace(rule, joints=tuple(joints))
+    return rule
 
 
-def attractor_checkers(cls: type[Attractor]) -> dict[str, Checker]:
-    """Every key of a ``[attractors.<kind>]`` (or ``[end_effectors.<site>]``) table."""
-    return {p.name: checker(p) for p in cls.params()}
+def attractor_checkers(
+    cls: type[Attractor], joints: Sequence[str] | None = None
+) -> dict[str, Rule]:
+    """The rule of every key of a ``[attractors.<kind>]`` (or ``[end_effectors.<site>]``)
+    table."""
+    return {p.name: scene_rule(p, joints) for p in cls.params()}
 
 
 @dataclass
@@ -421,8 +270,8 @@ def attractor_config(
     ctx: Ctx, path: FieldPath, value: Any, name: str, cls: type[Attractor], site: str | None
 ) -> AttractorConfig:
     """Validate one attractor table against its class's parameters."""
-    checkers = attractor_checkers(cls)
-    tbl = table(ctx, path, value, tuple(checkers))
-    out = {key: checkers[key].check(ctx, (*path, key), tbl[key]) for key in checkers if key in tbl}
+    rules = attractor_checkers(cls, ctx.info.joints)
+    tbl = table(ctx, path, value, tuple(rules))
+    out = {key: ctx.check(rules[key], (*path, key), tbl[key]) for key in rules if key in tbl}
     enabled = out.pop("enabled", True)
     return AttractorConfig(name=name, enabled=enabled, params=out, listed=True, site=site, cls=cls)

@@ -1,0 +1,105 @@
+"""The weights board (open on load): Eq. 1's weights, every one visible at once. One row per
+attractor of the running scene: its enable switch (labelled with its share of the attractors'
+torque right now), a log-scale weight slider whose label shows the weight, and a share bar in
+the attractor's colour (looks and live update: :mod:`app.playground.board`)."""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+from app.playground.board import (
+    BOARD_TITLE,
+    ShareBars,
+    enable_label,
+    hide_number_boxes_css,
+    rgb,
+    weight_label,
+    weight_marks,
+)
+from app.playground.commands import to_gui
+from app.playground.panels import bind, show_values
+from app.playground.views.base import View
+from wbmc.attractors import attractor_class
+from wbmc.loop import AttractorView, Snapshot
+
+
+class Board(View):
+    name = "board"
+    order = 10.0
+
+    def build(self) -> None:
+        self.folder = self.page.folder(BOARD_TITLE)
+        self.shares = ShareBars()
+        self._built: list[Any] = []
+        self._lock = threading.Lock()  # viser's callback threads look handles up
+        self.weight: dict[str, Any] = {}
+        self.enabled: dict[str, Any] = {}
+        self._publish()
+
+    def _publish(self) -> None:
+        self.page.gui.weight, self.page.gui.enabled = self.weight, self.enabled
+
+    def on_reset(
+        self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
+    ) -> None:
+        if changed:
+            self._rebuild(attractors)
+        else:
+            show_values(self.page, attractors, self.handle)
+
+    def _rebuild(self, views: tuple[AttractorView, ...]) -> None:
+        for handle in self._built:
+            handle.remove()
+        self._built.clear()
+        gui = self.page.server.gui
+        weight: dict[str, Any] = {}
+        enabled: dict[str, Any] = {}
+        rows: dict[str, tuple[Any, Any, Any]] = {}
+        with self.folder:
+            for view in views:
+                cls = attractor_class(view.kind)
+                by_name = {p.name: p for p in cls.params()}
+                hint = f"{cls.summary} {cls.equation}".strip() or None
+                switch = gui.add_checkbox(
+                    enable_label(view, None), bool(view.values["enabled"]), hint=hint
+                )
+                bind(self.page, switch, view.name, by_name["enabled"])
+                p_w = by_name["weight"]
+                slider = gui.add_slider(
+                    weight_label(float(view.values["weight"])),
+                    *[math.log10(x) for x in p_w.gui_range or (1e-3, 10.0)],
+                    p_w.step or 0.05,
+                    to_gui(p_w, view.values["weight"]),
+                    marks=weight_marks(p_w),
+                    hint=f"the weight w of {view.name} in Eq. 1 (log scale)",
+                )
+                bind(self.page, slider, view.name, p_w)
+                bar = gui.add_progress_bar(0.0, animated=False, color=rgb(cls.color or "#777777"))
+                self._built += [switch, slider, bar]
+                weight[view.name], enabled[view.name] = slider, switch
+                rows[view.name] = (switch, slider, bar)
+            style = gui.add_html(hide_number_boxes_css([s._impl.uuid for s in weight.values()]))
+            self._built.append(style)
+        self.shares.set_rows(rows)
+        with self._lock:
+            self.weight, self.enabled = weight, enabled
+        self._publish()
+
+    def handle(self, name: str, field: str) -> Any:
+        with self._lock:
+            if field == "weight":
+                return self.weight.get(name)
+            if field == "enabled":
+                return self.enabled.get(name)
+        return None
+
+    def show_enabled(self, name: str, on: bool) -> None:
+        """Show an attractor switched on or off (any thread)."""
+        handle = self.handle(name, "enabled")
+        if handle is not None:
+            self.page.sync.write(lambda: setattr(handle, "value", bool(on)))
+
+    def observe(self, snap: Snapshot) -> None:
+        self.shares.update(snap)

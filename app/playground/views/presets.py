@@ -1,0 +1,49 @@
+"""Presets and scene files: a button per preset scene, *Save as scene* (the running scene with
+the current weights, parameters and targets, downloaded as a scene file) and *Load scene file*
+(checked like any scene; the running scene goes on if it is refused)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import viser
+
+from app.playground.views.base import View
+from wbmc.scene import list_presets
+
+
+class Presets(View):
+    name = "presets"
+    order = 20.0
+
+    def build(self) -> None:
+        gui, page = self.page.server.gui, self.page
+        with page.folder("Presets and scene files"):
+            labels = tuple(label for label, _ in list_presets(page.cfg.scenes_dir))
+            if labels:
+                buttons = gui.add_button_group("presets", labels)
+                buttons.on_click(lambda _: self.choose(buttons.value))
+                page.gui.presets = buttons
+            save = gui.add_button(
+                "Save as scene",
+                icon=viser.Icon.DOWNLOAD,
+                hint="the current weights, "
+                "parameters and targets as a scene file (for wbmc run and the scene list)",
+            )
+            save.on_click(lambda event: page.commands.save_scene(event.client))
+            upload = gui.add_upload_button(
+                "Load scene file", icon=viser.Icon.UPLOAD, mime_type=".toml"
+            )
+            upload.on_upload(lambda _: self.upload(upload.value))
+            page.gui.save, page.gui.upload = save, upload
+
+    def choose(self, label: Any) -> None:
+        """Run the preset scene labelled ``label`` (a raw client may send anything)."""
+        presets = dict(list_presets(self.page.cfg.scenes_dir))
+        if label not in presets:
+            self.page.notify("Preset refused", f"{label!r} is not one of {list(presets)}")
+            return
+        self.page.view("simulation").load_scene(presets[label].stem)
+
+    def upload(self, uploaded: Any) -> None:
+        self.page.commands.load_scene_file(uploaded.name, uploaded.content)

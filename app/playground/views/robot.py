@@ -1,0 +1,68 @@
+"""The robot in the 3D view: drawn from each snapshot's body poses, clickable (a click goes to
+every view's ``on_click``: push the link, plot its joint), and the cameras framing it when a
+scene brings another robot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from app.playground.page import RobotInfo
+from app.playground.views.base import View
+from app.scene_view import RobotView
+from wbmc.loop import Snapshot
+from wbmc.model import COMAN_XML as DEFAULT_MODEL_XML  # the stage's default camera frames it
+
+
+def camera_for(xpos: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(look_at, position) of a camera framing the bodies at ``xpos`` (world body 0 left out)
+    from the front right, as the default view frames the default robot."""
+    pts = xpos[1:]
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    size = max(0.6, float(np.ptp(pts, axis=0).max()))
+    position = centre + size * np.array([1.7, -1.3, 0.5])
+    return tuple(float(x) for x in centre), tuple(float(x) for x in position)
+
+
+class Robot(View):
+    name = "robot"
+    order = -10.0
+
+    def build(self) -> None:
+        self.view: RobotView | None = None
+        self._shown_path = ""
+
+    def on_robot(self, robot: RobotInfo) -> None:
+        first = self.view is None
+        if self.view is not None:
+            self.view.root.remove()
+        self.view = RobotView(self.page.server, robot.model)
+        self.page.robot_view = self.view
+        for info in self.view.geom_info:
+
+            @self.view.geoms[info.node].on_click
+            def _(event: Any, body: str = info.body) -> None:
+                self.page.click(body, event.ray_direction)
+
+        snap = self.page.loop.snapshot()
+        if not first or robot.path != str(DEFAULT_MODEL_XML):
+            self._frame_cameras(snap.xpos, every_client=not first)
+
+    def _frame_cameras(self, xpos: np.ndarray, *, every_client: bool) -> None:
+        """Point the camera new browsers start with (and every connected one) at the robot:
+        another robot may be elsewhere, smaller or larger."""
+        server = self.page.server
+        if not len(xpos):
+            return
+        look_at, position = camera_for(xpos)
+        server.initial_camera.look_at = look_at
+        server.initial_camera.position = position
+        if every_client:
+            for client in server.get_clients().values():
+                client.camera.look_at = look_at
+                client.camera.position = position
+
+    def draw(self, snap: Snapshot) -> None:
+        if self.view is not None and snap.xpos.shape[0]:
+            self.view.update(snap.xpos, snap.xquat)

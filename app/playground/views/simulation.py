@@ -1,0 +1,70 @@
+"""Simulation: the scene list (every file in ``scenes/`` and the scenes loaded from the page),
+*speed* (slow motion), Pause, Resume, Step 1 ms, Step 10 ms and Reset scene."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import viser
+
+from app.playground.views.base import View
+from wbmc.loop import SPEED_RANGE, AttractorView, Snapshot
+
+
+class Simulation(View):
+    name = "simulation"
+    order = 30.0
+
+    def build(self) -> None:
+        gui, page, loop = self.page.server.gui, self.page, self.page.loop
+        on = page.sync.on_update
+        with page.folder("Simulation"):
+            names = page.commands.scene_names()
+            stem = page.commands.scene_path.stem
+            scene = gui.add_dropdown("scene", names, initial_value=stem)
+            on(scene, self.load_scene)
+            lo, hi = SPEED_RANGE
+            speed = gui.add_slider(
+                "speed [x real time]", lo, hi, 0.05, 1.0,
+                marks=((lo, f"{lo:g}"), (0.25, "0.25"), (0.5, "0.5"), (hi, f"{hi:g}")),
+                hint="slow motion: the control still runs every 1 ms of simulated time",
+            )  # fmt: skip
+            on(speed, self.set_speed)
+            pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            resume = gui.add_button("Resume", icon=viser.Icon.PLAYER_PLAY)
+            step1 = gui.add_button("Step 1 ms", icon=viser.Icon.PLAYER_TRACK_NEXT)
+            step = gui.add_button("Step 10 ms", icon=viser.Icon.PLAYER_SKIP_FORWARD)
+            reset = gui.add_button("Reset scene", icon=viser.Icon.REFRESH, color="red")
+        pause.on_click(lambda _: loop.pause())
+        resume.on_click(lambda _: loop.resume())
+        step1.on_click(lambda _: loop.step_once(1))
+        step.on_click(lambda _: loop.step_once(10))
+        reset.on_click(lambda _: loop.reset())
+        g = page.gui
+        g.scene, g.speed, g.pause, g.resume = scene, speed, pause, resume
+        g.step1, g.step, g.reset = step1, step, reset
+
+    def load_scene(self, name: str) -> bool:
+        """Switch to scene ``name``; a refused one shows the scene still running again."""
+        if self.page.commands.load_scene(name):
+            return True
+        stem = self.page.commands.scene_path.stem
+        self.page.sync.write(lambda: setattr(self.page.gui.scene, "value", stem))
+        return False
+
+    def set_speed(self, value: Any) -> None:
+        if not self.page.commands.set_speed(value):
+            speed = self.page.loop.snapshot().speed
+            self.page.sync.write(lambda: setattr(self.page.gui.speed, "value", speed))
+
+    def on_reset(
+        self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
+    ) -> None:
+        """Show the scene running, with the scenes loaded from the page in the list."""
+        stem = self.page.commands.scene_path.stem
+        names = tuple(self.page.commands.scene_names())
+        scene = self.page.gui.scene
+        if tuple(scene.options) != names:
+            self.page.sync.write(lambda: setattr(scene, "options", names))
+        if scene.value != stem:
+            self.page.sync.write(lambda: setattr(scene, "value", stem))
