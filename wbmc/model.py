@@ -319,6 +319,13 @@ class Robot:
         """The joint a run's figure studies (``wbmc:studied_joints``' first)."""
         return self.studied_joints[0]
 
+    @property
+    def soles(self) -> tuple[str, ...]:
+        """The supports that are soles (6D contacts of a floating base; not point feet)."""
+        if not self.floating:
+            return ()
+        return tuple(s for s in self.contact_sites if s not in self.point_contacts)
+
     def site_label(self, site: str) -> str:
         """What a page calls a site: ``wbmc:label:<site>`` (COMAN: "left hand"), else its name."""
         return custom_text(self.mj, f"{KEY_PREFIX}label:{site}") or site
@@ -504,7 +511,7 @@ def load_robot(
         raise ValueError(
             f"{xml_path}: unknown contact site(s) {unknown}; the model's sites are {sorted(frames)}"
         )
-    point = tuple(s for s in contacts if floating and _is_point_foot(mj, s))
+    point = tuple(s for s in contacts if floating and is_point_foot(mj, s))
     act = np.array(act_idx)
     return Robot(
         mj=mj,
@@ -530,7 +537,7 @@ def load_robot(
     )
 
 
-def _is_point_foot(mj: mujoco.MjModel, site: str) -> bool:
+def is_point_foot(mj: mujoco.MjModel, site: str) -> bool:
     """A contact site whose foot geom is a sphere: a point foot (a 3D contact)."""
     gid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, foot_geom_name(mj, site))
     return gid >= 0 and int(mj.geom_type[gid]) == int(mujoco.mjtGeom.mjGEOM_SPHERE)

@@ -418,7 +418,7 @@ def default_attractors(robot: Robot | None = None) -> list[Attractor]:
     sites = default_model_data().hands if robot is None else robot.hand_sites
     out: list[Attractor] = []
     for cls in attractor_classes():
-        if robot is not None and not set(cls.requires_sites) <= set(robot.sites):
+        if robot is not None and cls.requires_soles and not robot.soles:
             continue
         if cls.per_site:
             out += [cls(site=site) for site in sites]  # type: ignore[call-arg]

@@ -20,7 +20,7 @@ import numpy as np
 
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import SPEED_RANGE, SimLoop
-from wbmc.push import TORSO_BODY, push_body
+from wbmc.push import push_body
 from wbmc.scene import (
     Scene,
     SceneError,
@@ -47,7 +47,7 @@ PUSH_DIRECTIONS = {  # label -> angle from +x (front) toward +y (left) [deg]
     "right": 270,
     "front-right": 315,
 }
-PUSH_BODY = TORSO_BODY
+PUSH_BODY = ""  # the push buttons: wherever the robot is pushed (its model's wbmc:push_body)
 PUSH_FORCE_RANGE_N = (0.0, PUSH_MAX_FORCE_N)
 PUSH_DURATION_RANGE_S = (0.0, PUSH_MAX_DURATION_S)  # open at 0
 PUSH_FORCE = Number(*PUSH_FORCE_RANGE_N, unit="N")
@@ -301,7 +301,7 @@ class Commands:
         def apply(sim: Simulation) -> None:  # the torso buttons: where this robot is pushed
             sim.add_push(push_body(sim) if body == PUSH_BODY else body, force, duration)
 
-        self.submit(apply, f"push {body}")
+        self.submit(apply, f"push {body or 'the robot'}")
         return True
 
     # --- end-effector targets -----------------------------------------------------------

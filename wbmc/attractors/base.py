@@ -261,7 +261,7 @@ class Attractor(ABC):
     color: ClassVar[str] = ""
     order: ClassVar[float] = 100.0
     per_site: ClassVar[bool] = False
-    requires_sites: ClassVar[tuple[str, ...]] = ()  # sites a model must have for it (scenes)
+    requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")
     summary: ClassVar[str] = ""  # one plain sentence of what it does, for the GUI
 

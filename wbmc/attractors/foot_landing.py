@@ -28,7 +28,6 @@ import numpy as np
 import pinocchio as pin
 
 from wbmc.attractors.base import Attractor, param, runtime
-from wbmc.model import SOLE_SITES
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
@@ -46,7 +45,7 @@ class FootLanding(Attractor):
     kind: ClassVar[str] = "foot_land"
     label: ClassVar[str] = "FootLanding: a lifted sole back to its place"
     short: ClassVar[str] = "FootLanding"
-    requires_sites: ClassVar[tuple[str, ...]] = SOLE_SITES
+    requires_soles: ClassVar[bool] = True  # the robot's soles (``Robot.soles``)
     equation: ClassVar[str] = (
         "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
     )
@@ -64,7 +63,8 @@ class FootLanding(Attractor):
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, soles...]."""
         gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
-        return np.array(gains + [robot.site_index(s) for s in SOLE_SITES], dtype=float)
+        soles = [robot.site_index(s) for s in robot.coman.soles]
+        return np.array(gains + soles, dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
@@ -77,7 +77,7 @@ class FootLanding(Attractor):
         out: dict[str, np.ndarray] = {}
         memory = self.touchdown
         data = state.ws.data
-        for site in SOLE_SITES:
+        for site in state.ws.coman.soles:
             placement = data.oMf[state.ws.frame_id(site)]
             if site in state.touching:
                 memory[site] = (placement.translation.copy(), placement.rotation.copy())

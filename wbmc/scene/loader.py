@@ -62,7 +62,7 @@ except ModuleNotFoundError:  # Python 3.10
 from wbmc.attractors import Attractor, attractor_class, kinds, site_attractor_name, site_class
 from wbmc.controller import HoldGains
 from wbmc.gravity import GC_METHODS
-from wbmc.model import DEFAULT_EFFORT_LIMIT, HAND_SITES, REPO_ROOT
+from wbmc.model import DEFAULT_EFFORT_LIMIT, REPO_ROOT
 from wbmc.scene.events import EventContext, SceneEvent, StartWbmcEvent, event_types
 from wbmc.scene.schema import (
     AttractorConfig,
@@ -285,8 +285,8 @@ def parse_scene(
         kd=ctx.check(kd, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
     )
 
-    scene_kinds = tuple(  # the attractors the model has the sites for (no soles: no landing)
-        k for k in kinds() if set(attractor_class(k).requires_sites) <= set(info.sites)
+    scene_kinds = tuple(  # the attractors the model can have (no soles: no foot landing)
+        k for k in kinds() if info.soles or not attractor_class(k).requires_soles
     )
     att_table = table(
         ctx, ("attractors",), top.get("attractors", {}), scene_kinds, what="attractor"
@@ -304,7 +304,7 @@ def parse_scene(
     ee_table = table(
         ctx, ("end_effectors",), top.get("end_effectors", {}), info.ee_sites, what="site"
     )
-    sites = [s for s in HAND_SITES if s in info.sites]
+    sites = [s for s in info.hands if s in info.sites]
     sites += [s for s in info.ee_sites if s in ee_table and s not in sites]
     ee_cls = site_class()
     end_effectors: dict[str, AttractorConfig] = {}

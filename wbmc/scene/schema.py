@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from wbmc.attractors import Attractor, Param
-from wbmc.model import SOLE_SITES
 from wbmc.validation import (
     FieldPath,
     JointTable,
@@ -81,16 +80,30 @@ class ModelInfo:
     joints: tuple[str, ...]
     bodies: tuple[str, ...]
     sites: tuple[str, ...]
-    contacts: tuple[str, ...] = SOLE_SITES  # the supports' sites (a fixed base: its base)
+    contacts: tuple[str, ...] = ()  # the supports' sites (the model's feet; a fixed base: its base)
+    feet: tuple[str, ...] = ()  # the model's feet (``wbmc:feet``): no end effector on them
+    hands: tuple[str, ...] = ()  # the sites with an end effector by default (``wbmc:hands``)
+    floating: bool = True  # a free root (else a fixed base)
+    point_feet: tuple[str, ...] = ()  # the sites that would be point feet (a sphere foot geom)
 
     @classmethod
-    def from_mujoco(cls, model: Any, contacts: tuple[str, ...] = SOLE_SITES) -> ModelInfo:
-        """Names from a ``mujoco.MjModel``."""
+    def from_mujoco(cls, model: Any, contacts: tuple[str, ...] | None = None) -> ModelInfo:
+        """Names from a ``mujoco.MjModel``; its feet and hands from the model's data
+        (:func:`wbmc.model.model_data`); ``contacts`` default to the feet."""
         import mujoco
 
+        from wbmc.model import is_point_foot, model_data
+
+        data = model_data(model)
         hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        floating = bool(model.njnt) and int(model.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+        sites = [model.site(i).name for i in range(model.nsite)]
         return cls(
-            contacts=contacts,
+            contacts=data.feet if contacts is None else tuple(contacts),
+            floating=floating,
+            point_feet=tuple(s for s in sites if is_point_foot(model, s)),
+            feet=data.feet,
+            hands=data.hands,
             keyframes=tuple(model.key(i).name for i in range(model.nkey)),
             joints=tuple(
                 model.joint(i).name for i in range(model.njnt) if int(model.jnt_type[i]) in hinge
@@ -100,9 +113,14 @@ class ModelInfo:
         )
 
     @property
+    def soles(self) -> tuple[str, ...]:
+        """Of the contacts, the soles (6D feet of a floating base: not point feet)."""
+        return tuple(s for s in self.contacts if self.floating and s not in self.point_feet)
+
+    @property
     def ee_sites(self) -> tuple[str, ...]:
         """Sites that may carry an end effector: every site but the contacts."""
-        return tuple(s for s in self.sites if s not in self.contacts and s not in SOLE_SITES)
+        return tuple(s for s in self.sites if s not in self.contacts and s not in self.feet)
 
 
 @lru_cache(maxsize=16)
@@ -115,7 +133,7 @@ def model_info_for(xml_path: Path) -> ModelInfo:
     import mujoco
 
     floating = bool(model.njnt) and int(model.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
-    info = ModelInfo.from_mujoco(model, SOLE_SITES if floating else (BASE_SITE,))
+    info = ModelInfo.from_mujoco(model, None if floating else (BASE_SITE,))
     if not floating:  # the base contact is pinocchio's frame, not a MuJoCo site
         info = dataclasses.replace(info, sites=tuple(s for s in info.sites if s != BASE_SITE))
     return info
