@@ -5,6 +5,9 @@
 #
 # Pinocchio is used header-only (its templates compiled here; no link to libpinocchio): the
 # model comes from Python as arrays, so no object crosses between this module and `pin`.
+# Its algorithms are compiled for the five joint types a model can have (cpp/types.hpp's joint
+# collection, not pinocchio's 25): the one translation unit then peaks at ~2.8 GB of compiler
+# memory instead of ~4.4 GB, and builds in two thirds of the time.
 cmake_minimum_required(VERSION 3.18)
 project(wbmc_tick LANGUAGES NONE)
 

@@ -3,6 +3,7 @@
 // WBMC start and the choice of attractors stay in Python, which calls run() once per tick.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -17,19 +18,44 @@
 
 namespace wbmc {
 
-inline std::unique_ptr<Attractor> make_attractor(const std::string & kind) {
-  if (kind == "min_eff") return std::make_unique<MinEffort>();
-  if (kind == "mom_j") return std::make_unique<JointMomentum>();
-  if (kind == "lin_mom_com") return std::make_unique<CentroidalMomentum>(0);
-  if (kind == "ang_mom_com") return std::make_unique<CentroidalMomentum>(3);
-  if (kind == "jlim") return std::make_unique<JointLimits>();
-  if (kind == "foot_land") return std::make_unique<FootLanding>();
-  if (kind == "ee") return std::make_unique<EndEffector>();
-  throw std::invalid_argument("no compiled attractor of kind '" + kind + "'");
+// The compiled attractor kinds: this table is the only place the C++ side names a kind.
+// make_attractor() builds from it and compiled_kinds() (Python: _wbmc_tick.kinds(), which
+// wbmc.compiled reads to decide what runs here) lists it, so the two cannot disagree.
+// tests/test_compiled.py checks the kinds are exactly the Python attractor classes that
+// declare a compiled form (override Attractor.compiled_params).
+struct CompiledKind {
+  const char * kind;  // the Python class's `kind` (wbmc/attractors/)
+  std::unique_ptr<Attractor> (*make)();
+};
+
+template <typename T, auto... args>
+std::unique_ptr<Attractor> make_of() {
+  return std::make_unique<T>(args...);
 }
 
+inline constexpr CompiledKind kCompiledKinds[] = {
+    {"min_eff", &make_of<MinEffort>},
+    {"mom_j", &make_of<JointMomentum>},
+    {"lin_mom_com", &make_of<CentroidalMomentum, 0>},  // rows 0-2 of A_g (linear)
+    {"ang_mom_com", &make_of<CentroidalMomentum, 3>},  // rows 3-5 (angular)
+    {"jlim", &make_of<JointLimits>},
+    {"foot_land", &make_of<FootLanding>},
+    {"ee", &make_of<EndEffector>},
+};
+
 inline std::vector<std::string> compiled_kinds() {
-  return {"min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "foot_land", "ee"};
+  std::vector<std::string> out;
+  for (const CompiledKind & k : kCompiledKinds) out.emplace_back(k.kind);
+  return out;
+}
+
+inline std::unique_ptr<Attractor> make_attractor(const std::string & kind) {
+  for (const CompiledKind & k : kCompiledKinds)
+    if (kind == k.kind) return k.make();
+  std::string known;
+  for (const CompiledKind & k : kCompiledKinds)
+    known += (known.empty() ? "" : ", ") + std::string(k.kind);
+  throw std::invalid_argument("no compiled attractor of kind '" + kind + "'; compiled: " + known);
 }
 
 struct Controller {
@@ -38,6 +64,7 @@ struct Controller {
   RobotState state;
   VectorXd tau_limit;  // [N m] per joint
   std::vector<std::unique_ptr<Attractor>> attractors;
+  std::vector<std::string> kinds;  // per slot, for error messages
   VectorXd total, tau_k;  // per-tick buffers
 
   Controller(Model m, std::vector<pinocchio::FrameIndex> site_frames, VectorXd limit)
@@ -49,16 +76,35 @@ struct Controller {
 
   int add(const std::string & kind) {
     attractors.push_back(make_attractor(kind));
+    kinds.push_back(kind);
     return (int)attractors.size() - 1;
   }
 
+  void clear() {
+    attractors.clear();
+    kinds.clear();
+  }
+
+  // Every value of the slot's attractor, packed by Python (Attractor.compiled_params).
   void set(int slot, bool enabled, double weight, const VectorXd & params) {
     if (slot < 0 || slot >= (int)attractors.size())
       throw std::out_of_range("attractor slot " + std::to_string(slot) + " does not exist");
+    if (!std::isfinite(weight))
+      throw std::invalid_argument(kinds[slot] + ".weight: expected a finite number");
     Attractor & a = *attractors[slot];
-    a.set(params);
+    a.configured = false;  // a refused vector (set() throws) leaves the slot unable to run
+    a.set(params, state);
     a.enabled = enabled;
     a.weight = weight;
+    a.configured = true;
+  }
+
+  // Every slot has had its parameters (set()): an attractor runs on Python's values only.
+  void check_configured() const {
+    for (size_t k = 0; k < attractors.size(); ++k)
+      if (!attractors[k]->configured)
+        throw std::invalid_argument("attractor slot " + std::to_string(k) + " (" + kinds[k] +
+                                    ") has no parameters: set() it before run()");
   }
 
   void reset() {

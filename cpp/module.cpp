@@ -156,6 +156,7 @@ struct PyController {
     check(saturated.shape(0) == (size_t)s.n, "saturated: expected n");
     check(state_out.shape(0) == nq + nv + 9 + nv * nv, "state_out: nq + nv + 9 + nv^2");
     check(locked.shape(0) == 0 || locked.shape(0) == (size_t)s.n, "locked: expected 0 or n");
+    c->check_configured();
     Eigen::Map<RowMatrixXd> outm(out.data(), out.shape(0), out.shape(1));
     bool finite;
     {
@@ -183,6 +184,7 @@ struct PyController {
                                         unsigned long long touching, int repeat) {
     Eigen::Map<const VectorXd> qm(q.data(), c->model.nq), vm(v.data(), c->model.nv);
     Controller & ctl = *c;
+    ctl.check_configured();
     RobotState & s = ctl.state;
     std::map<std::string, double> out;
     auto median_us = [repeat](auto && fn) {
@@ -237,7 +239,7 @@ NB_MODULE(_wbmc_tick, m) {
         p.c->set(slot, enabled, weight, params);
       })
       .def("reset", [](PyController & p) { p.c->reset(); })
-      .def("clear", [](PyController & p) { p.c->attractors.clear(); })
+      .def("clear", [](PyController & p) { p.c->clear(); })
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)
       .def("set_mujoco_map", &PyController::set_mujoco_map)

@@ -1,11 +1,13 @@
 """The compiled tick (C++, ``cpp/``, :mod:`wbmc.compiled`) equals the Python tick (the readable
 reference: :mod:`wbmc.state` and :mod:`wbmc.attractors`), channel by channel, to 1e-9 N m:
 random states in every support, locked joints, FootLanding's memory, a pushed closed loop,
-parameter changes between ticks and an attractor defined only in Python."""
+parameter changes between ticks, an attractor defined only in Python, and the C++ side's one
+table of kinds with no parameter default of its own (every field packed at non-default values)."""
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import partial
@@ -27,6 +29,8 @@ from wbmc.attractors import (
     JointMomentum,
     LinearMomentum,
     MinEffort,
+    attractor_class,
+    attractor_classes,
     registered,
 )
 from wbmc.controller import ControlOutput, WbmcController, compute_torques
@@ -617,3 +621,202 @@ def test_info_and_the_status_line_name_the_tick(capsys, monkeypatch) -> None:
 
     sim = simulation_from_scene(REPO / "scenes" / "stand.toml")
     assert SimLoop(sim).snapshot().tick_name.startswith("python")
+
+
+# --- 8. the compiled kinds, and no parameter default on the C++ side ------------------------
+def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(coman, hands) -> None:
+    """cpp/controller.hpp's one table of kinds (``_wbmc_tick.kinds()``) against the registry:
+    a class overriding ``compiled_params`` has a C++ twin, and every twin has such a class."""
+    kinds = compiled.compiled_kinds()
+    assert len(set(kinds)) == len(kinds), kinds
+    declared = {c.kind for c in attractor_classes() if compiled.declares_compiled(c)}
+    assert set(kinds) == declared
+    tick = compiled.CompiledTick(coman)
+    for kind in declared:  # at its defaults (on a site of the model), each packs a vector
+        cls = attractor_class(kind)
+        packed = (cls(site="l_wrist") if cls.per_site else cls()).compiled_params(tick.robot)
+        assert isinstance(packed, np.ndarray) and packed.ndim == 1, kind
+        tick.cpp.clear()
+        tick.cpp.set(tick.cpp.add(kind), True, 1.0, packed)
+    assert set(non_default(hands)) == declared  # every compiled kind is in the drift test
+    assert not compiled.declares_compiled(DoubledMomJ)  # the torque is overridden in Python
+    with pytest.raises(ValueError, match="no compiled attractor of kind 'probe'; compiled: "):
+        tick.cpp.add("probe")
+
+
+def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object]]]:
+    """Per compiled kind, settings where every field (dataclass init field: weight, enabled,
+    the parameters, an end effector's site) takes a value other than its Python default,
+    spread over contexts where it acts (a bound that clips, a mode that reads it, on)."""
+    return {
+        "min_eff": [
+            {
+                "weight": 0.8,
+                "gain": 0.3,
+                "reading": "effort_direction",
+                "joint_weights": {"RKneeSag": 2.0, "LAnkSag": 0.5, "WaistSag": 0.0},
+                "tau_max": 2.0,  # clips (the default 10 N m does not, at this gain)
+            },
+            {"reading": "sign_effort", "gain": 0.02, "tau_max": 0.0},
+            {"enabled": False},
+        ],
+        "mom_j": [{"weight": 0.9, "gain": 4.0}, {"enabled": False}],
+        "lin_mom_com": [
+            {"weight": 1.1, "gain": 2.0, "v_ref": np.array([0.1, -0.05, 0.02]), "eps": 0.2},
+            {"gain": 2.0, "form": "squared", "v_ref": np.array([0.1, -0.05, 0.02])},
+            {"enabled": False},
+        ],
+        "ang_mom_com": [
+            {"weight": 1.2, "gain": 1.5, "l_ref": np.array([0.2, -0.1, 0.05]), "eps": 0.3},
+            {"gain": 1.5, "form": "squared", "l_ref": np.array([0.2, -0.1, 0.05])},
+            {"enabled": False},
+        ],
+        "jlim": [
+            {
+                "weight": 0.7,
+                "margin": 0.2,
+                "margins": {"RKneeSag": 0.25, "LElbj": 0.1, "WaistYaw": 0.0},
+                "k_spring": 1500.0,
+                "k_damper": 5.0,
+            },
+            {"enabled": False},
+        ],
+        "foot_land": [
+            {
+                "weight": 0.6,
+                "k_spring": 2500.0,
+                "k_damper": 60.0,
+                "k_rot": 80.0,
+                "k_rot_damper": 5.0,
+                "max_force": 0.0,  # unbounded (the default 300 N clips here)
+            },
+            {"k_spring": 2500.0, "max_force": 20.0},
+            {"enabled": False},
+        ],
+        "ee": [
+            {
+                "site": "l_wrist",
+                "enabled": True,
+                "weight": 1.3,
+                "target": hands["l_wrist"] + np.array([0.05, 0.02, 0.1]),
+                "target_velocity": np.array([0.1, 0.0, -0.05]),
+                "k_spring": 350.0,
+                "k_damper": 12.0,
+                "max_force": 0.0,  # unbounded (the default 40 N clips here)
+            },
+            {
+                "site": "l_wrist",
+                "enabled": True,
+                "mode": "force",
+                "force": np.array([5.0, -3.0, 10.0]),
+                "max_force": 8.0,  # clips |F| = 11.6 N
+            },
+        ],
+    }
+
+
+def _fields(cls: type[Attractor]) -> dict[str, object]:
+    """Every init field of an attractor class and its default."""
+    out: dict[str, object] = {}
+    for f in dataclasses.fields(cls):
+        if f.init and not f.metadata.get("runtime"):
+            has_default = f.default is not dataclasses.MISSING
+            out[f.name] = f.default if has_default else f.default_factory()  # type: ignore[misc]
+    return out
+
+
+def _one_attractor_torque(
+    coman: Coman, settled: tuple[np.ndarray, np.ndarray, np.ndarray], attractor: Attractor
+) -> np.ndarray:
+    """The weighted torque of one attractor alone on a lifted right sole (after a tick on both
+    soles, so FootLanding has somewhere to return it), compiled and Python asserted equal."""
+    q0, v0, q_hold = settled
+    ctrls = pair(coman, lambda: [copy.deepcopy(attractor)], q_hold)
+    assert ctrls[0].compiled.python_only == [], f"{attractor.kind} did not run compiled"
+    assert_same(*both(ctrls, q0, v0, BOTH, 0.0), f"{attractor!r}, both soles")
+    q, v = random_state(coman, q0, np.random.default_rng(19))
+    oc, op = both(ctrls, q, v, ("l_sole",), 0.001, ("l_sole",))
+    assert_same(oc, op, repr(attractor))
+    (tau,) = op.tau_attractors.values()
+    return tau
+
+
+@pytest.mark.parametrize(
+    "kind", [c.kind for c in attractor_classes() if compiled.declares_compiled(c)]
+)
+def test_every_packed_field_reaches_cpp_at_non_default_values(coman, settled, hands, kind) -> None:
+    """C++ keeps no default of its own (cpp/attractors/ members start NaN or -1): every value
+    comes from ``compiled_params``. Per field: the compiled tick equals the Python one with
+    the field at a non-default value and with it back at its default (an end effector's
+    required site: at another site), and the Python torque
+    differs between the two, so the field acts and C++ read it rather than a copy of the
+    default. Every field of the class must be covered: a new field needs an entry above."""
+    cls = attractor_class(kind)
+    defaults = _fields(cls)
+    covered: set[str] = set()
+    for context in non_default(hands)[kind]:
+        unknown = set(context) - set(defaults)
+        assert not unknown, f"{kind}: {unknown} are not fields of {cls.__name__}"
+        at_context = _one_attractor_torque(coman, settled, cls(**copy.deepcopy(context)))
+        for name, value in context.items():
+            assert not _equal(value, defaults[name]), f"{kind}.{name}: {value!r} is the default"
+            rest = {k: x for k, x in context.items() if k != name}
+            if name == "site":  # required (no usable default): another site of the model
+                rest["site"] = "r_wrist"
+            at_default = _one_attractor_torque(coman, settled, cls(**copy.deepcopy(rest)))
+            if np.abs(at_default - at_context).max() > 1e-6:
+                covered.add(name)
+    missed = set(defaults) - covered
+    assert not missed, f"{kind}: no context where {sorted(missed)} changes the torque"
+
+
+def _equal(a: object, b: object) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    return a == b
+
+
+def _run_raw(tick: compiled.CompiledTick, q: np.ndarray, v: np.ndarray, slots: int) -> bool:
+    c = tick.robot.coman
+    mask = tick.robot.mask(BOTH)
+    rows, saturated = np.empty((3 + slots, c.n)), np.empty(c.n, dtype=bool)
+    state = np.empty(tick._state_size)
+    lock = np.zeros(0, dtype=bool)
+    return tick.cpp.run(q, v, False, mask, mask, lock, True, rows, saturated, state)
+
+
+def test_an_unset_or_badly_packed_attractor_is_refused(coman, settled, hands) -> None:
+    """No parameter defaults on the C++ side: an attractor added but never set() does not
+    run, and a short vector or a choice or site out of range is refused, naming the field."""
+    q0, v0, _ = settled
+    tick = compiled.CompiledTick(coman)
+    for a in every_attractor(hands)[:7]:  # one of each compiled kind
+        packed = np.asarray(a.compiled_params(tick.robot), dtype=float)
+        tick.cpp.clear()
+        assert tick.cpp.add(a.kind) == 0
+        with pytest.raises(ValueError, match=rf"slot 0 \({a.kind}\) has no parameters"):
+            _run_raw(tick, q0, v0, 1)
+        short = packed[:4] if a.kind == "foot_land" else packed[:-1]  # (soles: any number)
+        for bad in (np.zeros(0), short):
+            with pytest.raises(ValueError, match=rf"{a.kind}: expected \d+ packed parameters"):
+                tick.cpp.set(0, True, 1.0, bad)
+        with pytest.raises(ValueError, match="slot 0"):  # a refused set() leaves it unset
+            _run_raw(tick, q0, v0, 1)
+        with pytest.raises(ValueError, match=rf"{a.kind}.weight"):
+            tick.cpp.set(0, True, float("nan"), packed)
+        tick.cpp.set(0, True, 1.0, packed)
+        assert _run_raw(tick, q0, v0, 1)
+    bad_choices = {  # (kind, packed index, value, message)
+        "ee": [(0, 99.0, r"ee\.site: expected a site index in \[0, "), (1, 2.0, r"ee\.mode")],
+        "min_eff": [(1, 3.0, r"min_eff\.reading: expected an index in \[0, 2\]")],
+        "lin_mom_com": [(1, 0.5, r"lin_mom_com\.form")],
+        "foot_land": [(5, -1.0, r"foot_land\.site")],
+    }
+    for a in every_attractor(hands)[:7]:
+        for index, value, message in bad_choices.get(a.kind, []):
+            packed = np.array(a.compiled_params(tick.robot), dtype=float)
+            packed[index] = value
+            tick.cpp.clear()
+            tick.cpp.add(a.kind)
+            with pytest.raises(ValueError, match=message):
+                tick.cpp.set(0, True, 1.0, packed)

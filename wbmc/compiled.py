@@ -52,6 +52,8 @@ def available() -> bool:
 
 
 def compiled_kinds() -> tuple[str, ...]:
+    """The attractor kinds with a C++ twin (cpp/controller.hpp's table), empty when the
+    compiled tick is not installed."""
     return tuple(_wbmc_tick.kinds()) if _wbmc_tick is not None else ()
 
 
@@ -282,11 +284,9 @@ class CompiledTick:
         self.row_index: dict[str, int] = {}  # name -> its row in run()'s output
 
     def is_compiled(self, a: Attractor) -> bool:
-        """Whether an attractor runs in C++: its kind has a twin there and its class (not a
-        subclass overriding the torque in Python) defines the packing."""
-        return type(a).kind in self.kinds and _defines_last(
-            type(a), "compiled_params", ("torque", "generalized_force")
-        )
+        """Whether an attractor runs in C++: its kind has a twin there (:func:`compiled_kinds`)
+        and its class declares a compiled form (:func:`declares_compiled`)."""
+        return type(a).kind in self.kinds and declares_compiled(type(a))
 
     def sync(self, attractors: list[Attractor]) -> None:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
@@ -372,6 +372,14 @@ class CompiledTick:
 
 
 _NO_LOCK = np.zeros(0, dtype=bool)
+
+
+def declares_compiled(cls: type[Attractor]) -> bool:
+    """Whether an attractor class declares a compiled form: it overrides
+    :meth:`Attractor.compiled_params` (the packing of its C++ twin's parameters), no lower in
+    its MRO than :meth:`~Attractor.torque` or :meth:`~Attractor.generalized_force` (a subclass
+    overriding the torque in Python but not the packing runs in Python)."""
+    return _defines_last(cls, "compiled_params", ("torque", "generalized_force"))
 
 
 def _defines_last(cls: type, name: str, rivals: tuple[str, ...]) -> bool:

@@ -10,19 +10,20 @@ namespace wbmc {
 
 struct CentroidalMomentum : Attractor {
   enum Form { kSmoothNorm = 0, kSquared = 1 };
-  int first_row = 0;  // 0: linear (LMomCOM), 3: angular (AMomCOM)
-  double gain = 1.0;
-  int form = kSmoothNorm;
-  double eps = 0.05;
-  Vector3d reference = Vector3d::Zero();  // h_ref: m v_ref [kg m/s] or l_ref [kg m^2/s]
+  const int first_row;  // 0: linear (LMomCOM), 3: angular (AMomCOM); the kind, not a parameter
+  double gain = kUnset;
+  int form = -1;
+  double eps = kUnset;
+  Vector3d reference = Vector3d::Constant(kUnset);  // h_ref: m v_ref [kg m/s] or l_ref [kg m^2/s]
   VectorXd f;
 
   explicit CentroidalMomentum(int row) : first_row(row) {}
 
-  void set(const VectorXd & p) override {  // [gain, form, eps, h_ref (3)]
-    expect_size(p, 6, first_row == 0 ? "lin_mom_com" : "ang_mom_com");
+  void set(const VectorXd & p, const RobotState &) override {  // [gain, form, eps, h_ref (3)]
+    const char * kind = first_row == 0 ? "lin_mom_com" : "ang_mom_com";
+    expect_size(p, 6, kind);
     gain = p(0);
-    form = (int)p(1);
+    form = choice_of(p(1), 2, kind, "form");
     eps = p(2);
     reference = p.segment<3>(3);
   }

@@ -8,18 +8,18 @@ namespace wbmc {
 
 struct EndEffector : Attractor {
   enum Mode { kPosition = 0, kForce = 1 };
-  int site = 0;
-  int mode = kPosition;
-  double k_spring = 200.0, k_damper = 20.0, max_force = 40.0;  // [N/m], [N s/m], [N]
-  Vector3d target = Vector3d::Zero(), target_velocity = Vector3d::Zero();
-  Vector3d force_ref = Vector3d::Zero();
+  int site = -1;
+  int mode = -1;
+  double k_spring = kUnset, k_damper = kUnset, max_force = kUnset;  // [N/m], [N s/m], [N]
+  Vector3d target = Vector3d::Constant(kUnset), target_velocity = Vector3d::Constant(kUnset);
+  Vector3d force_ref = Vector3d::Constant(kUnset);
   VectorXd f;
 
   // params: [site, mode, k_spring, k_damper, max_force, target (3), target_velocity (3), force (3)]
-  void set(const VectorXd & p) override {
+  void set(const VectorXd & p, const RobotState & s) override {
     expect_size(p, 14, "ee");
-    site = (int)p(0);
-    mode = (int)p(1);
+    site = site_of(p(0), s, "ee");
+    mode = choice_of(p(1), 2, "ee", "mode");
     k_spring = p(2);
     k_damper = p(3);
     max_force = p(4);

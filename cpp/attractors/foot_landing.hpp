@@ -12,10 +12,10 @@
 namespace wbmc {
 
 struct FootLanding : Attractor {
-  double k_spring = 4000.0, k_damper = 120.0;  // [N/m], [N s/m]
-  double k_rot = 100.0, k_rot_damper = 3.0;    // [N m/rad], [N m s/rad]
-  double max_force = 300.0;                    // [N]
-  std::vector<int> soles;                      // site indices
+  double k_spring = kUnset, k_damper = kUnset;  // [N/m], [N s/m]
+  double k_rot = kUnset, k_rot_damper = kUnset;  // [N m/rad], [N m s/rad]
+  double max_force = kUnset;                     // [N]
+  std::vector<int> soles;                        // site indices
   struct Touchdown {
     bool known = false;
     Vector3d position;
@@ -26,15 +26,15 @@ struct FootLanding : Attractor {
   VectorXd f_sole, tau_sole;
 
   // params: [k_spring, k_damper, k_rot, k_rot_damper, max_force, sole site indices...]
-  void set(const VectorXd & p) override {
+  void set(const VectorXd & p, const RobotState & s) override {
     if (p.size() < 5) expect_size(p, 5, "foot_land");
+    std::vector<int> new_soles;
+    for (Eigen::Index i = 5; i < p.size(); ++i) new_soles.push_back(site_of(p(i), s, "foot_land"));
     k_spring = p(0);
     k_damper = p(1);
     k_rot = p(2);
     k_rot_damper = p(3);
     max_force = p(4);
-    std::vector<int> new_soles;
-    for (Eigen::Index i = 5; i < p.size(); ++i) new_soles.push_back((int)p(i));
     if (new_soles != soles) {
       soles = new_soles;
       touchdown.assign(soles.size(), Touchdown());

@@ -9,14 +9,14 @@
 namespace wbmc {
 
 struct JointLimits : Attractor {
-  double k_spring = 3000.0;  // [N m]
-  double k_damper = 2.0;     // [N m s/rad]
+  double k_spring = kUnset;          // [N m]
+  double k_damper = kUnset;          // [N m s/rad]
   VectorXd q_lower, q_upper, delta;  // [rad], [rad], Delta per joint
 
   // params: [k_spring, k_damper, q_lower (n), q_upper (n), delta (n)]
-  void set(const VectorXd & p) override {
-    if ((p.size() - 2) % 3 != 0 || p.size() < 5) expect_size(p, 2 + 3 * q_lower.size(), "jlim");
-    const Eigen::Index n = (p.size() - 2) / 3;
+  void set(const VectorXd & p, const RobotState & s) override {
+    const Eigen::Index n = s.n;
+    expect_size(p, 2 + 3 * n, "jlim");
     k_spring = p(0);
     k_damper = p(1);
     q_lower = p.segment(2, n);

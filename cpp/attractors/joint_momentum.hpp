@@ -6,10 +6,10 @@
 namespace wbmc {
 
 struct JointMomentum : Attractor {
-  double gain = 10.0;  // [1/s]
+  double gain = kUnset;  // [1/s]
   VectorXd f;
 
-  void set(const VectorXd & p) override {  // [gain]
+  void set(const VectorXd & p, const RobotState &) override {  // [gain]
     expect_size(p, 1, "mom_j");
     gain = p(0);
   }

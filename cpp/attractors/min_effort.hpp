@@ -8,20 +8,22 @@ namespace wbmc {
 
 struct MinEffort : Attractor {
   enum Reading { kGradient = 0, kEffortDirection = 1, kSignEffort = 2 };
-  double gain = 0.1;
-  int reading = kGradient;
-  double tau_max = 10.0;  // [N m], 0 = unbounded
-  VectorXd w;             // W's diagonal (n), empty = identity
+  double gain = kUnset;
+  int reading = -1;
+  double tau_max = kUnset;  // [N m], 0 = unbounded
+  VectorXd w;               // W's diagonal (n), empty = identity
   EffortGradient gradient;
   VectorXd grad, f;
 
   // params: [gain, reading, tau_max, has_w, w (n if has_w)]
-  void set(const VectorXd & p) override {
+  void set(const VectorXd & p, const RobotState & s) override {
     if (p.size() < 4) expect_size(p, 4, "min_eff");
+    const bool has_w = choice_of(p(3), 2, "min_eff", "has_w") == 1;
+    expect_size(p, has_w ? 4 + s.n : 4, "min_eff");
     gain = p(0);
-    reading = (int)p(1);
+    reading = choice_of(p(1), 3, "min_eff", "reading");
     tau_max = p(2);
-    if (p(3) != 0.0) w = p.tail(p.size() - 4);
+    if (has_w) w = p.tail(s.n);
     else w.resize(0);
   }
 
