@@ -13,6 +13,12 @@ import sys
 from pathlib import Path
 
 
+def _cmd_check_model(args: argparse.Namespace) -> int:
+    from app.check_model import main_check_model
+
+    return main_check_model(args.file, args.json)
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     from wbmc.compiled import tick_status
     from wbmc.model import load_robot
@@ -32,6 +38,28 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 EXIT_OK, EXIT_FELL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def output_dir(value: str | Path, flag: str = "--out", create: bool = False) -> Path:
+    """An output folder the user named, for every command: a ``ValueError`` naming ``flag``
+    (exit 2) when a file is in the way (the path or any folder above it) or it cannot be
+    created; nothing is created unless ``create``."""
+    out = Path(value)
+    for part in (out, *out.parents):
+        if part.exists() and not part.is_dir():
+            raise ValueError(f"{flag}: {part} is a file, not a folder; name a folder")
+    if create:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"{flag}: cannot create {out}: {exc.strerror or exc}") from None
+    else:
+        import os
+
+        first = next((p for p in (out, *out.parents) if p.exists()), Path("."))
+        if not os.access(first, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag}: cannot create {out}: {first} is not writable")
+    return out
 
 
 def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
@@ -61,7 +89,11 @@ def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from wbmc.scene import SceneError
 
-    out = Path(args.out)
+    try:
+        out = output_dir(args.out)
+    except ValueError as exc:
+        print(f"wbmc run: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         from app.headless import run_scene
 
@@ -107,6 +139,9 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         ):
             if not 1 <= port <= 65535:
                 raise ValueError(f"{flag}: must be a port number in [1, 65535], got {port}")
+        for folder in args.model_dir:
+            if not Path(folder).is_dir():
+                raise ValueError(f"--model-dir {folder}: not a directory")
     except ValueError as exc:
         print(f"wbmc playground: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -122,6 +157,10 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         log_rate_hz=args.log_rate,
         rerun_memory_limit=args.rerun_memory_limit,
         allowed_origins=tuple(args.allow_origin),
+        token=args.token,
+        view_token=args.view_token,
+        rerun_host=args.rerun_host,
+        model_dirs=tuple(Path(folder) for folder in args.model_dir),
     )
     try:
         return main_playground(cfg)
@@ -133,70 +172,109 @@ def _cmd_playground(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    import time
-
     from app.tune.runner import HOW_TO_INSTALL, ray_available
-    from app.tune.spec import SpecError, load_spec
+    from app.tune.spec import MAX_TRIALS, SpecError, load_spec
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        print(f"wbmc tune: error: --out {out} is a file, not a directory", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.trials is not None and not 1 <= args.trials <= 10_000:
-        print(
-            f"wbmc tune: error: --trials must be in [1, 10000], got {args.trials}", file=sys.stderr
-        )
-        return EXIT_BAD_INPUT
     try:
+        out = output_dir(args.out)
+        if args.trials is not None and not 1 <= args.trials <= MAX_TRIALS:
+            raise ValueError(f"--trials: must be in [1, {MAX_TRIALS}], got {args.trials}")
         spec = load_spec(args.spec)  # every check before any trial starts
-    except SpecError as exc:
+    except (ValueError, SpecError) as exc:
         print(f"wbmc tune: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if not ray_available():
         print(f"wbmc tune: Ray Tune is not installed: {HOW_TO_INSTALL}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.trials is not None:
+        from dataclasses import replace
+
+        spec = replace(spec, trials=args.trials)
+    from app.tune.interrupt import Interrupts
+
+    interrupts = Interrupts()
+    interrupts.install()  # before Ray starts: a signal from here on stops the study cleanly
     try:
-        from app.tune.report import write_report
-        from app.tune.runner import run_search
-        from app.tune.trial import run_trial
+        return _tune(args, spec, out, interrupts)
+    finally:
+        interrupts.restore()
 
-        if args.trials is not None:
-            from dataclasses import replace
 
-            spec = replace(spec, trials=args.trials)
-        t0 = time.perf_counter()
-        try:  # the scene's own setting, scored in the same run
-            default = run_trial(spec, {})
-        except Exception as exc:  # recorded, not fatal (as a failed trial)
-            default = {"objective": float("nan"), "error": f"{type(exc).__name__}: {exc}"}
-            default.update({s: None for s in spec.scores})
-        rows = run_search(spec, out, address=args.address, progress=not args.quiet)
-        summary = write_report(out, spec, rows, default, time.perf_counter() - t0, args.address)
-    except KeyboardInterrupt:
-        print("wbmc tune: interrupted", file=sys.stderr)
-        return 130
+def _tune(args: argparse.Namespace, spec, out: Path, interrupts) -> int:  # noqa: ANN001
+    """``wbmc tune`` once the input is checked: Ray joined, the scene's own setting scored, the
+    study, the files; an interrupt (:mod:`app.tune.interrupt`) writes the trials that ran."""
+    import signal
+    import time
+
+    from app.tune.report import Interruption, write_report
+    from app.tune.runner import AddressError, Study, ray_session
+    from app.tune.trial import run_trial
+
+    t0 = time.perf_counter()
+    rows: list = []
+    default: dict = {"objective": float("nan"), "error": "interrupted before it was scored"}
+    default.update({s: None for s in spec.scores})
+    planned = Study.trials_planned(spec)
+    study = None
+    try:
+        try:
+            with ray_session(args.address, interrupts):
+                try:  # the scene's own setting, scored in the same run
+                    default = run_trial(spec, {})
+                except Exception as exc:  # recorded, not fatal (as a failed trial)
+                    default = {"objective": float("nan"), "error": f"{type(exc).__name__}: {exc}"}
+                    default.update({s: None for s in spec.scores})
+                study = Study(spec, out, interrupts, progress=not args.quiet)
+                rows = study.run()
+        except KeyboardInterrupt:  # a signal outside the search, or a second one
+            interrupts.note(interrupts.signum or signal.SIGINT)
+            rows = study.rows_so_far() if study is not None else []
+        stopped = None
+        if interrupts.interrupted:
+            stopped = Interruption(interrupts.signal_name, len(rows), planned)
+        summary = write_report(
+            out, spec, rows, default, time.perf_counter() - t0, args.address, stopped
+        )
+    except AddressError as exc:
+        print(f"wbmc tune: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # a signal while the files were written: they may be partial
+        print(f"wbmc tune: interrupted ({interrupts.signal_name})", file=sys.stderr)
+        return interrupts.exit_code
     except Exception as exc:  # a bug: no traceback on the terminal, exit 3
         return _internal_error("tune", exc, out if out.is_dir() else None)
     best = summary["best_objective"]
+    wrote = f"wrote {out}/results.csv, summary.json"
+    if stopped is not None:
+        print(
+            f"wbmc tune: interrupted ({stopped.signal}) after {stopped.ran} of "
+            f"{stopped.planned} trials; {wrote}" + (", best_so_far.toml" if best is not None
+                                                    else ""),
+            file=sys.stderr,
+        )  # fmt: skip
+        return interrupts.exit_code
     print(
         f"{spec.name}: {summary['trials']} trials ({summary['failed_trials']} failed) in "
         f"{summary['wall_time_s']:.0f} s; best objective "
         f"{'none' if best is None else f'{best:.5g}'} (the scene's own: "
-        f"{summary['default_objective']}); wrote {out}/results.csv, summary.json"
-        + (", best.toml" if best is not None else "")
+        f"{summary['default_objective']}); {wrote}" + (", best.toml" if best is not None else "")
     )
     return EXIT_OK
 
 
 def _cmd_figure(args: argparse.Namespace) -> int:
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        print(f"wbmc figure: error: --out {out} is a file, not a directory", file=sys.stderr)
+    try:
+        out = output_dir(args.out)
+    except ValueError as exc:
+        print(f"wbmc figure: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
         from app.fig4 import write_fig4
 
         write_fig4(out)
+    except ValueError as exc:  # --out cannot be created
+        print(f"wbmc figure: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as exc:  # a bug: no traceback on the terminal, exit 3
         return _internal_error("figure", exc, out if out.is_dir() else None)
     print(f"wrote {out / 'fig4.png'} and {out / 'fig4.json'}")
@@ -219,6 +297,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     info = sub.add_parser("info", help="print the COMAN model's facts", parents=[tick])
     info.set_defaults(func=_cmd_info)
+
+    check = sub.add_parser(
+        "check-model",
+        help="check an MJCF robot before running it: joints, motors (gear, torque limit), "
+        "mass, candidate feet, pinocchio against MuJoCo",
+    )
+    check.add_argument("file", help="an MJCF file")
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    check.set_defaults(func=_cmd_check_model)
 
     run = sub.add_parser(
         "run", help="run a scene headless: recording, metrics and figure", parents=[tick]
@@ -278,6 +365,32 @@ def build_parser() -> argparse.ArgumentParser:
         help="also accept websocket connections from pages of this origin (e.g. "
         "http://myhost:8080 behind a proxy); repeatable. The page's own origin is always "
         "accepted, every other one refused",
+    )
+    pg.add_argument(
+        "--token",
+        default=None,
+        help="require this token from every browser (as Jupyter does: open "
+        "http://HOST:PORT/?token=T); generated when --host is not loopback",
+    )
+    pg.add_argument(
+        "--view-token",
+        default=None,
+        help="a second token for a view-only link (everything shown, every change refused); "
+        "generated whenever a token is in use",
+    )
+    pg.add_argument(
+        "--rerun-host",
+        default="127.0.0.1",
+        help="where the embedded Rerun server listens (default loopback only, whatever --host "
+        "is; 0.0.0.0 shares it, without a token)",
+    )
+    pg.add_argument(
+        "--model-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="also offer the MJCF models in DIR to scenes uploaded from the browser (the "
+        "repository's assets/ always); repeatable",
     )
     pg.set_defaults(func=_cmd_playground)
     return parser

@@ -50,8 +50,11 @@ def fig4_data(samples: int = 721) -> dict[str, list[float]]:
 
 
 def write_fig4(out_dir: Path, samples: int = 721) -> dict[str, list[float]]:
-    """Write ``fig4.png`` and ``fig4.json`` into ``out_dir`` (created); returns the data."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    """Write ``fig4.png`` and ``fig4.json`` into ``out_dir`` (created: a ``ValueError`` naming
+    ``--out`` when it cannot be); returns the data."""
+    from app.cli import output_dir
+
+    out_dir = output_dir(out_dir, create=True)
     data = fig4_data(samples)
     (out_dir / "fig4.json").write_text(json.dumps(data))
     theta = np.array(data["theta_rad"])

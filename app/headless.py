@@ -30,18 +30,6 @@ def check_log_rate(rate_hz: float) -> None:
         )
 
 
-def prepare_out_dir(out_dir: Path) -> Path:
-    """The output folder, created; a clear error when it cannot be (a file is in the way)."""
-    for part in (out_dir, *out_dir.parents):
-        if part.exists() and not part.is_dir():
-            raise ValueError(f"--out: {part} is a file, not a folder; name a folder")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--out: cannot create {out_dir}: {exc.strerror or exc}") from None
-    return out_dir
-
-
 def focus_joint(scene: Scene, robot: Robot) -> str:
     """The joint a run's figure studies: the scene's ``studied_joint`` if it names one, else
     the first of the model's ``wbmc:studied_joints`` that the WBMC drives (COMAN: the right
@@ -115,6 +103,7 @@ def run_scene(
     rate_hz: float = 100.0,
 ) -> dict[str, Any]:
     """Run a scene headless; write recording, metrics and figure into ``out_dir``."""
+    from app.cli import output_dir
     from app.figure import paper_figure
     from app.recording import Recorder
 
@@ -135,7 +124,7 @@ def run_scene(
             f"allowed: [{dt:g}, {MAX_DURATION_S:g}] s"
         )
     names = sim.coman.joint_names
-    out_dir = prepare_out_dir(Path(out_dir))
+    out_dir = output_dir(out_dir, create=True)  # the CLI's one rule for --out
     joint = focus_joint(scene, sim.coman)
     recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
     recorder.save(out_dir / "recording.rrd")

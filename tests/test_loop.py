@@ -166,3 +166,45 @@ def test_step_exception_pauses_and_reports(coman) -> None:
         assert np.all(np.isfinite(lp.snapshot().xpos))
     finally:
         lp.stop()
+
+
+def test_queued_steps_are_capped_and_dropped_by_reset_pause_and_resume(coman) -> None:
+    """Issue 20: 20,000 "Step 10 ms" clicks queue at most MAX_QUEUED_STEPS steps; Reset drops
+    those waiting (the scene does not run on), and Resume is not overridden by them."""
+    from wbmc.loop import MAX_QUEUED_STEPS
+
+    clock = StepClock()  # frozen: only single steps advance the sim
+    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", clock=clock)
+    lp.start()
+    try:
+        settle(lp, 0)
+        gate = threading.Event()
+        lp.submit(lambda sim: gate.wait(60.0))  # the loop waits: every click queues behind
+        for _ in range(2000):
+            lp.step_once(10)  # 20,000 steps asked for
+        gate.set()
+        assert wait_until(lambda: lp.submit(lambda s: lp.queued_steps, wait=True) == 0, 120.0)
+        assert lp.steps == MAX_QUEUED_STEPS  # the rest were dropped, not run later
+        for _ in range(2000):
+            lp.step_once(10)
+        lp.reset()
+        t = settle(lp, 0)
+        assert t == 0.0 and lp.submit(lambda s: lp.queued_steps, wait=True) == 0
+        steps = lp.steps
+        for _ in range(5):
+            lp.submit(lambda sim: None, wait=True)
+        assert lp.steps == steps and sim_time(lp) == 0.0  # nothing left runs after the reset
+        lp.step_once(500)
+        lp.pause()  # drops what waits
+        lp.submit(lambda sim: None, wait=True)
+        assert lp.submit(lambda s: lp.queued_steps, wait=True) == 0
+        assert lp.steps < steps + 500  # some ran before the pause, not all
+        lp.step_once(500)
+        lp.resume()  # runs on the clock: the queued steps do not override it
+        lp.submit(lambda sim: None, wait=True)
+        t0, steps = sim_time(lp), lp.steps
+        clock.advance(0.1)
+        t1 = settle(lp, steps + 100)
+        assert lp.steps == steps + 100 and t1 - t0 == pytest.approx(0.1, abs=5e-4)
+    finally:
+        lp.stop()

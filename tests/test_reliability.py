@@ -12,6 +12,8 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
+from collections import Counter
 from pathlib import Path
 
 import msgspec
@@ -374,15 +376,262 @@ def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
 
 
 def test_push_values_beyond_the_sliders_are_refused(app) -> None:
-    """A raw client can send any slider value; the push uses only what the sliders offer."""
+    """A raw client can send any slider value; a value the slider does not offer is refused
+    and reverted (the push then uses the value in use), and so is a direction the buttons do
+    not offer."""
     pushed: list[int] = []
     n = len(app.notices)
-    app.gui.push_mag.value = 450.0  # the slider offers [0, 200] N
-    app.gui.push.value = "left"
-    app.page.click("DWYTorso", (0.0, 1.0, 0.0))
-    app.gui.push_mag.value = 40.0
+    app.gui.push_mag.value = 450.0  # the slider offers [0, 200] N: refused, reverted
+    assert wait_until(lambda: app.gui.push_mag.value == 40.0)
     app.view("push").on_button("sideways")  # not a button of the group
-    assert wait_until(lambda: len(app.notices) >= n + 3)
-    assert all(x.startswith("Push refused") for x in list(app.notices)[n:])
+    assert wait_until(lambda: len(app.notices) >= n + 2)
+    notices = list(app.notices)[n:]
+    assert notices[0].startswith("Value refused: force [N]") and "450" in notices[0]
+    assert notices[1].startswith("Push refused") and "sideways" in notices[1]
     app.loop.submit(lambda s: pushed.append(len(s.pushes)), wait=True)
     assert pushed == [0]
+
+
+# ----------------------------------------------------------------------------- 7. floods (issue 20)
+FLOOD_CLIENT = r"""
+# raw clients (hand-made frames, a thread each) flooding one slider
+import base64, json, os, socket, sys, threading, time
+import msgspec, viser
+
+port, uuid, n, seconds, lo, hi = sys.argv[1:7]
+port, n, seconds, lo, hi = int(port), int(n), float(seconds), float(lo), float(hi)
+camera = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (1.0, 1.0, 1.0),
+          "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 600, "image_width": 800,
+          "look_at": (0.0, 0.0, 0.0), "up_direction": (0.0, 0.0, 1.0)}
+
+def frame(payload):  # a client frame: binary, masked with a zero key (RFC 6455 allows any key)
+    n = len(payload)
+    head = bytes([0x82, 0x80 | n]) if n < 126 else bytes([0x82, 0x80 | 126]) + n.to_bytes(2, "big")
+    return head + b"\0\0\0\0" + payload
+
+values = [lo + (hi - lo) * k / 99 for k in range(100)]
+msgs = [{"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": v}} for v in values]
+BLOB = b"".join(frame(msgspec.msgpack.encode(m)) for m in msgs)  # 100 frames
+
+def connect():
+    s = socket.create_connection(("127.0.0.1", port), timeout=30)
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+               f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+               f"Sec-WebSocket-Protocol: viser-v{viser.__version__}\r\n"
+               f"Origin: http://127.0.0.1:{port}\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += s.recv(4096)
+    assert head.startswith(b"HTTP/1.1 101"), head[:100]
+    s.sendall(frame(msgspec.msgpack.encode(camera)))
+    return s
+
+conns = [connect() for _ in range(n)]
+out = [None] * n
+start = threading.Barrier(n + 1)
+
+def flood(i):
+    s, sent, cut = conns[i], 0, None
+    s.settimeout(0.5)
+    start.wait()
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        try:
+            s.sendall(BLOB)
+            sent += 100
+        except TimeoutError:
+            continue
+        except OSError:
+            cut = time.monotonic() - t0
+            break
+    out[i] = {"sent": sent, "cut_after_s": cut}
+
+threads = [threading.Thread(target=flood, args=(i,)) for i in range(n)]
+for t in threads:
+    t.start()
+print("connected", flush=True)
+start.wait()
+for t in threads:
+    t.join()
+for s in conns:
+    s.close()
+print(json.dumps(out), flush=True)
+"""
+
+CAMERA = {  # what a page sends first: the server then counts it as a client
+    "type": "ViewerCameraMessage",
+    "wxyz": (1.0, 0.0, 0.0, 0.0),
+    "position": (1.0, 1.0, 1.0),
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 600,
+    "image_width": 800,
+    "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}
+
+
+def _count_updates(handle) -> tuple[list[float], object]:
+    """Every value viser hands the app for ``handle`` (a callback of the test's own)."""
+    seen: list[float] = []
+
+    def cb(_event) -> None:
+        seen.append(float(handle.value))
+
+    handle.on_update(cb)
+    return seen, cb
+
+
+def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
+    """5 raw clients flooding valid slider changes (another process, as fast as the socket
+    takes them: ~44k/s like the issue's):
+    the loop keeps real time, memory stays bounded, the status line and new handshakes go
+    on, the app gets each client's values at most at the dispatch rate, and the flooders are
+    cut off after a sustained flood."""
+    from app.playground.security import DISPATCH_BURST, DISPATCH_RATE_HZ, FLOOD_CLOSE_S
+
+    handle, n, flood_s = app.gui.weight["mom_j"], 5, FLOOD_CLOSE_S + 2.0
+    seen, cb = _count_updates(handle)
+    proc = psutil.Process()
+    args = [str(app.server.get_port()), handle._impl.uuid, str(n), str(flood_s)]
+    flood = subprocess.Popen(
+        [sys.executable, "-c", FLOOD_CLIENT, *args, str(handle.min), str(handle.max)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    sim0, wall0 = app.loop.snapshot().sim_time, time.monotonic()
+    assert flood.stdout is not None and flood.stdout.readline() == "connected\n"
+    # the machine's pace without the flood (other programs share it): the window the flood
+    # client took to start
+    pace = min(1.0, (app.loop.snapshot().sim_time - sim0) / (time.monotonic() - wall0))
+    rss0, sim0, wall0 = proc.memory_info().rss, app.loop.snapshot().sim_time, time.monotonic()
+    statuses, peak, opened = set(), rss0, []
+
+    def handshake() -> None:  # a new client in the middle of the flood
+        time.sleep(2.0)
+
+        async def once() -> None:
+            async with _connect(app, None) as ws:
+                await ws.send(msgspec.msgpack.encode(CAMERA))
+                opened.append(True)
+
+        asyncio.run(once())
+
+    newcomer = threading.Thread(target=handshake)
+    newcomer.start()
+    try:
+        while time.monotonic() - wall0 < flood_s:
+            statuses.add(app.gui.status.content)
+            peak = max(peak, proc.memory_info().rss)
+            time.sleep(0.1)
+        wall_s, sim_s = time.monotonic() - wall0, app.loop.snapshot().sim_time - sim0
+        out = json.loads(flood.communicate(timeout=60.0)[0])
+    finally:
+        flood.kill()
+        handle._impl.update_cb.remove(cb)
+    newcomer.join(30.0)
+    sent = sum(c["sent"] for c in out)
+    print(f"flood: {sent} sent, {len(seen)} applied; sim {sim_s:.2f} s in {wall_s:.2f} s wall ")
+    print(f"(pace before {pace:.2f}); RSS {rss0 / 1e6:.0f} -> peak {peak / 1e6:.0f} MB")
+    assert sim_s >= 0.5 * pace * wall_s, (sim_s, wall_s, pace)
+    assert peak - rss0 < 100e6
+    assert len(statuses) >= 5  # the status line kept updating
+    assert opened == [True]
+    assert all(c["cut_after_s"] is not None for c in out), out  # sustained flood: cut off
+    assert sent > len(seen)  # coalesced: not every value reached the app
+    assert len(seen) <= n * (DISPATCH_BURST + DISPATCH_RATE_HZ * wall_s)
+    assert app.loop.exceptions == 0 and app.loop.snapshot().status.ok
+
+
+def test_the_latest_value_of_a_control_wins(app) -> None:
+    """Many queued values for one control: the app gets far fewer, and the last one."""
+    handle = app.gui.weight["mom_j"]
+    seen, cb = _count_updates(handle)
+    values = [handle.min + (handle.max - handle.min) * k / 1499 for k in range(1500)]
+    uuid = handle._impl.uuid
+
+    async def send() -> None:
+        async with _connect(app, None) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            for v in values:
+                msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": v}}
+                await ws.send(msgspec.msgpack.encode(msg))
+            assert wait_until(lambda: seen and seen[-1] == values[-1], 30.0)
+
+    try:
+        asyncio.run(send())
+    finally:
+        handle._impl.update_cb.remove(cb)
+    assert handle.value == values[-1]
+    assert len(seen) < len(values) / 3, len(seen)  # coalesced: not every queued value applied
+
+
+MALFORMED: dict[str, object] = {
+    "text frame": "hello",
+    "not msgpack": b"\xc1\xff\x00garbage",
+    "a list": msgspec.msgpack.encode([1, 2, 3]),
+    "no type": msgspec.msgpack.encode({"uuid": "x"}),
+    "unknown type": msgspec.msgpack.encode({"type": "NoSuchMessage"}),
+    "missing fields": msgspec.msgpack.encode({"type": "GuiUpdateMessage"}),
+    "camera, short tuple": msgspec.msgpack.encode({**CAMERA, "wxyz": (1.0, 0.0)}),
+    "share link": msgspec.msgpack.encode({"type": "ShareUrlRequest"}),
+}
+
+
+def test_malformed_frames_are_a_line_per_client_and_kind(app, caplog, capfd) -> None:
+    """A mixed flood of malformed frames from 3 clients: at most one log line per client and
+    kind of problem, no traceback anywhere, and the app still takes a valid change."""
+    import logging
+
+    handle = app.gui.weight["mom_j"]
+    uuid = handle._impl.uuid
+    frames = dict(MALFORMED)
+    frames["other field"] = msgspec.msgpack.encode(
+        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"update_cb": []}}
+    )
+    frames["uncastable value"] = msgspec.msgpack.encode(
+        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": {"a": 1}}}
+    )
+    frames["uuid not text"] = msgspec.msgpack.encode(
+        {"type": "GuiUpdateMessage", "uuid": 7, "updates": {"value": 1.0}}
+    )
+    caplog.set_level(logging.INFO)
+    exceptions0 = app.loop.exceptions
+
+    async def client() -> None:
+        async with _connect(app, None) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            for _ in range(60):
+                for frame in frames.values():
+                    await ws.send(frame)
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            await ws.ping()  # everything before it was read
+            await asyncio.sleep(0.5)
+
+    async def three() -> None:
+        await asyncio.gather(client(), client(), client())
+
+    asyncio.run(three())
+    ours = [r for r in caplog.records if r.name == "app.playground.security"]
+    err = capfd.readouterr().err
+    print("\n".join(r.getMessage() for r in ours))
+    assert "Traceback" not in err and "Traceback" not in caplog.text
+    assert not any(r.exc_info for r in caplog.records)
+    assert "Task exception" not in caplog.text
+    by_client = Counter(r.getMessage().split(" (")[0] for r in ours)
+    assert len(by_client) == 3 and all(k <= len(frames) for k in by_client.values()), by_client
+    assert all(k >= 3 for k in by_client.values())  # each client's problems were logged
+    target = float(handle.min + 0.37 * (handle.max - handle.min))
+
+    async def valid() -> None:
+        async with _connect(app, None) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": target}}
+            await ws.send(msgspec.msgpack.encode(msg))
+            assert wait_until(lambda: handle.value == target, 10.0)
+
+    asyncio.run(valid())
+    assert app.loop.exceptions == exceptions0

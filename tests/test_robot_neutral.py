@@ -242,6 +242,8 @@ def test_every_robot_in_assets_states_its_data() -> None:
     """Each model of the project says what it is (its custom data parses, and names what the
     model has); the quadruped's point feet are its data too."""
     for xml in sorted((REPO_ROOT / "assets").glob("*/*.xml")):
+        if xml.parent.name == "test_models":  # third-party style on purpose: no wbmc data
+            continue
         mj = mujoco.MjModel.from_xml_path(str(xml))
         assert any(n.startswith("wbmc:") for n in custom_of(xml)), xml
         model_data(mj, str(xml))

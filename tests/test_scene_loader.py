@@ -722,3 +722,100 @@ def test_pd_joints() -> None:
     waist = load_scene(SCENES_DIR / "waist_push.toml")
     assert len(waist.pd_joints) == 21 and "WaistSag" not in waist.pd_joints
     assert load_scene(SCENES_DIR / "stand.toml").pd_joints == ()
+
+
+# ----------------------------------------------------------------------------- issue 20
+def _wbmc_run(scene: str, out: Path) -> subprocess.CompletedProcess[str]:
+    """``wbmc run SCENE`` in a real process, its address space capped at 4 GiB (reading
+    /dev/zero to the end, as before, dies there instead of taking the machine)."""
+    import resource
+
+    def cap() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", "run", scene, "--out", str(out), "--quiet"],
+        cwd=REPO, capture_output=True, text=True, timeout=120, preexec_fn=cap,
+    )  # fmt: skip
+
+
+def test_wbmc_run_refuses_what_is_not_a_regular_file(tmp_path: Path) -> None:
+    """/dev/zero, a FIFO (no writer: an open that waited would hang), a directory: exit 2 at
+    once, the message naming the file and what it is, no traceback."""
+    import os
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    for path, what in (("/dev/zero", "a character device"), (str(fifo), "a FIFO"),
+                       (str(folder), "a directory")):  # fmt: skip
+        done = _wbmc_run(path, tmp_path / "out")
+        assert done.returncode == 2, (path, done.stderr)
+        assert f"{path}: is {what}" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_scene_files_are_read_with_a_size_cap(tmp_path: Path) -> None:
+    from wbmc.scene import SCENE_FILE_MAX_BYTES
+
+    big = tmp_path / "big.toml"
+    big.write_text(FULL + "#" * SCENE_FILE_MAX_BYTES)
+    size = big.stat().st_size
+    with pytest.raises(SceneError) as err:
+        load_scene(big)
+    assert (
+        str(err.value) == f"{big}: {size} bytes; a scene file must be at most 1048576 bytes (1 MiB)"
+    )
+    ok = tmp_path / "ok.toml"
+    ok.write_text(FULL + "#" * (SCENE_FILE_MAX_BYTES - len(FULL.encode()) - 1) + "\n")
+    assert ok.stat().st_size == SCENE_FILE_MAX_BYTES
+    assert load_scene(ok).name == parse_scene_text(FULL).name  # exactly the cap: read
+
+
+def test_the_users_own_scene_may_name_any_model_a_browsers_only_the_offered(
+    tmp_path: Path,
+) -> None:
+    """The trust parameter: a scene file of the user's (the default) runs a copy of
+    one_link.xml next to it; the same text from a browser (``ModelPolicy.offered()``) is
+    refused, listing the repository's models by their repository names."""
+    import shutil
+
+    from wbmc.scene import ModelPolicy
+
+    shutil.copy(REPO / "assets" / "one_link" / "one_link.xml", tmp_path / "arm.xml")
+    text = (SCENES_DIR / "one_link.toml").read_text()
+    text = text.replace("assets/one_link/one_link.xml", "arm.xml")
+    (tmp_path / "mine.toml").write_text(text)
+    assert load_scene(tmp_path / "mine.toml").model == (tmp_path / "arm.xml").resolve()
+    with pytest.raises(SceneError) as err:
+        parse_scene_text(text, "upload", models=ModelPolicy.offered())
+    assert err.value.field == "model" and str(tmp_path) not in str(err.value)
+    listed = err.value.allowed.split(", ")  # the robots, and the test models of issue 21
+    assert listed == sorted(listed) and all(m.startswith("assets/") for m in listed)
+    for m in ("coman", "one_link", "quadruped", "two_link"):
+        assert f"assets/{m}/{m}.xml" in listed
+    assert "assets/test_models/arm3_gear.xml" in listed
+    offered = parse_scene_text(text.replace("arm.xml", "assets/one_link/one_link.xml"),
+                               "upload", models=ModelPolicy.offered())  # fmt: skip
+    assert offered.model == REPO / "assets" / "one_link" / "one_link.xml"
+
+
+def test_a_symlink_out_of_the_offered_folders_is_not_offered(tmp_path: Path) -> None:
+    """A link inside a --model-dir to a model outside it is resolved, and refused."""
+    import shutil
+
+    from wbmc.scene import ModelPolicy
+
+    outside, folder = tmp_path / "outside", tmp_path / "models"
+    outside.mkdir()
+    folder.mkdir()
+    shutil.copy(REPO / "assets" / "one_link" / "one_link.xml", outside / "arm.xml")
+    (folder / "arm.xml").symlink_to(outside / "arm.xml")
+    text = (SCENES_DIR / "one_link.toml").read_text()
+    text = text.replace("assets/one_link/one_link.xml", "arm.xml")
+    with pytest.raises(SceneError, match="is not one of the models this server offers"):
+        parse_scene_text(text, "upload", models=ModelPolicy.offered([folder]))
+    shutil.copy(outside / "arm.xml", folder / "real.xml")
+    scene = parse_scene_text(text.replace("arm.xml", "real.xml"), "upload",
+                             models=ModelPolicy.offered([folder]))  # fmt: skip
+    assert scene.model == (folder / "real.xml").resolve()

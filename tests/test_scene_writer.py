@@ -178,6 +178,37 @@ def test_another_robots_scene_keeps_its_model() -> None:
     assert_same_attractors(sim, rebuilt)
 
 
+def test_the_start_posture_round_trips() -> None:
+    """initial_q and base_height (issue 21) are written exactly and load back: on top of a
+    keyframe (COMAN), and without one (the geared arm, whose file has no keyframe: no
+    ``keyframe`` line is written)."""
+    text = (
+        'name = "p"\nduration = 2.0\nkeyframe = "bent_knees"\nbase_height = 0.5123456789\n'
+        'initial_q = { RKneeSag = 0.1234567890123, "WaistYaw" = -0.2 }\n'
+    )
+    sim = simulation_from_scene(parse_scene_text(text))
+    written = scene_text(sim, name="variant")
+    scene = parse_scene_text(written, "<written>")
+    assert scene.keyframe == "bent_knees" and scene.base_height == 0.5123456789
+    assert scene.initial_q == {"RKneeSag": 0.1234567890123, "WaistYaw": -0.2}
+    rebuilt = simulation_from_scene(scene)
+    np.testing.assert_array_equal(rebuilt.data.qpos, sim.data.qpos)
+    assert "base_height = 0.5123456789  # [m]" in written.splitlines()
+
+    arm = (
+        'name = "a"\nduration = 2.0\nmodel = "assets/test_models/arm3_gear.xml"\n'
+        "initial_q = { shoulder = 0.8, elbow = -0.6 }\n"
+    )
+    sim = simulation_from_scene(parse_scene_text(arm))
+    written = scene_text(sim, name="variant")
+    assert "keyframe" not in written and "base_height" not in written
+    scene = parse_scene_text(written, "<written>")
+    assert (scene.keyframe, scene.initial_q) == (None, {"shoulder": 0.8, "elbow": -0.6})
+    np.testing.assert_array_equal(simulation_from_scene(scene).data.qpos, [0.8, -0.6, 0.0])
+    bare = parse_scene_text(written.replace("initial_q", "# initial_q"), "<written>")
+    assert (bare.keyframe, bare.initial_q) == (None, {})
+
+
 def test_every_feature_round_trips() -> None:
     original = parse_scene_text(EVERY_FEATURE, "<every feature>")
     sim = simulation_from_scene(original)

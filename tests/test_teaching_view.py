@@ -129,8 +129,9 @@ def test_a_bad_scene_file_gets_the_loaders_message_and_a_good_one_runs(app) -> N
     assert app.commands.load_scene_file("mine.toml", good.encode())
     assert wait_until(lambda: app.loop.snapshot().resets > resets)
     settled(app)
-    assert "my_stand" in app.gui.scene.options and app.gui.scene.value == "my_stand"
-    assert app.load_scene("my_stand")  # and it can be chosen again from the list
+    shown = "my_stand (uploaded)"  # marked as uploaded
+    assert shown in app.gui.scene.options and app.gui.scene.value == shown
+    assert app.load_scene(shown)  # and it can be chosen again from the list
     settled(app)
     app.load_scene("stand")
     settled(app)

@@ -1,14 +1,22 @@
 """Issue 14: ``wbmc tune`` on Ray Tune: specs checked before any trial, the scores, failed trials
-recorded, an end-to-end run on a local Ray (reproducible), and the message without Ray."""
+recorded, an end-to-end run on a local Ray (reproducible), and the message without Ray.
+Issue 20: the trial cap counts a grid's product; an interrupted study (SIGINT, SIGTERM) writes
+the trials that ran and exits 130 / 143 with no Ray process left."""
 
 from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
+from helpers import wait_until
 
 from app.cli import main as wbmc_main
 from app.tune.report import pareto_front
@@ -220,3 +228,104 @@ def test_grid_and_the_model_based_searcher_run_on_ray(search: str, tmp_path: Pat
         assert all(0.5 <= w <= 2.0 for w in weights)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["search"] == search and (out / "best.toml").exists()
+
+
+# ---------------------------------------------------------------------- issue 20: the trial cap
+def test_a_grid_over_the_trial_cap_is_refused_naming_the_field() -> None:
+    """100 points on each of 4 weights is 100^4 = 100,000,000 trials: refused (the cap, 10000,
+    counts the grid's product); 100 x 100 = 10000 is the largest product allowed."""
+    weights = ("mom_j", "lin_mom_com", "ang_mom_com", "min_eff")
+    vary = [{"field": f"{w}.weight", "lo": 0.5, "hi": 2.0, "points": 100} for w in weights]
+    with pytest.raises(SpecError) as info:
+        parse_spec(spec_data(search="grid", vary=vary), "spec.toml")
+    message = str(info.value)
+    assert message.startswith("spec.toml: vary[0].points: "), message
+    assert "100 x 100 x 100 x 100 = 100000000 trials" in message and "10000" in message
+    assert parse_spec(spec_data(search="grid", vary=vary[:2])).search == "grid"  # 10000: the cap
+    assert parse_spec(spec_data(search="random", vary=vary)).trials == 2  # points: grid only
+
+
+# ------------------------------------------------------------- issue 20: an interrupted study
+SLOW_SPEC = (
+    'name = "slow"\nscene = "stand"\ntrials = 20\nsearch = "random"\nseed = 1\n'
+    '[[vary]]\nfield = "mom_j.weight"\nlo = 0.5\nhi = 2.0\n'
+    "[objective]\nresting_effort = -1.0\n"
+    "[episodes]\npush_directions = [0.0]\nbisection_iters = 1\nhorizon_s = 3.0\n"
+)
+
+
+def _a_trial_completed(out: Path) -> bool:
+    return any(
+        '"objective"' in p.read_text(errors="replace")
+        for p in (out / "ray" / "slow").glob("*/result.json")
+    )
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_study_writes_the_trials_that_ran(sig: str, tmp_path: Path) -> None:
+    """A real ``wbmc tune`` process, signalled once its first trial has a result: SIGINT to
+    its process group (as a terminal's Ctrl-C reaches Ray's processes too), SIGTERM to it
+    alone (as ``kill`` does). It exits 128 + the signal, lists only the trials that ran (none
+    failed, fewer than planned), says ``interrupted`` in the summary, writes no ``best.toml``
+    but a ``best_so_far.toml`` saying so, and leaves no Ray process behind."""
+    spec = tmp_path / "slow.toml"
+    spec.write_text(SLOW_SPEC)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "tune", str(spec), "--out", str(out), "--quiet"],
+        cwd=REPO, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        start_new_session=True,
+    )  # fmt: skip
+    children: list = []
+    try:
+        assert wait_until(lambda: _a_trial_completed(out) or proc.poll() is not None, 300.0)
+        assert proc.poll() is None, proc.communicate()
+        children = psutil.Process(proc.pid).children(recursive=True)
+        assert children, "no Ray process was started"
+        signum = getattr(signal, sig)
+        if sig == "SIGINT":
+            os.killpg(proc.pid, signum)
+        else:
+            proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(30)
+    left = [p for p in children if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    for p in left:
+        p.kill()
+    assert proc.returncode == 128 + signum, stderr.decode()
+    assert not left, f"Ray processes left after {sig}: {left}"
+    assert b"Traceback" not in stderr and b"Traceback" not in stdout
+    assert f"interrupted ({sig}) after".encode() in stderr
+    rows = rows_of(out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["signal"] == sig
+    assert 1 <= len(rows) == summary["trials"] < summary["trials_planned"] == 20
+    assert summary["trials_not_run"] == 20 - len(rows)
+    assert all(r["failed"] == "0" for r in rows)  # never-run trials are not rows
+    assert summary["failed_trials"] == 0
+    assert sorted(int(r["trial"]) for r in rows) == sorted({int(r["trial"]) for r in rows})
+    assert not (out / "best.toml").exists()
+    text = (out / "best_so_far.toml").read_text()
+    assert text.startswith(f"# wbmc tune slow was INTERRUPTED ({sig}) after {len(rows)} of 20")
+    best = simulation_from_scene(parse_scene_text(text, "best_so_far.toml"))
+    best_row = max(rows, key=lambda r: float(r["objective"]))
+    assert best.attractor("mom_j").weight == pytest.approx(float(best_row["mom_j.weight"]))
+
+
+def test_a_study_interrupted_before_any_trial_writes_empty_results(tmp_path: Path) -> None:
+    """Ctrl-C while the scene's own setting is scored: a header-only results.csv, a summary
+    saying so, no best scene and no plot (nothing ran; the log-scale plot used to raise)."""
+    from app.tune.report import Interruption, write_report
+
+    spec = parse_spec(spec_data())
+    default = {"objective": float("nan"), "error": "interrupted before it was scored"}
+    summary = write_report(tmp_path, spec, [], default, 1.0, None, Interruption("SIGINT", 0, 2))
+    assert (tmp_path / "results.csv").read_text().splitlines() == [
+        "trial,mom_j.weight,resting_effort,peak_torque,fell,objective,failed,error"
+    ]
+    assert summary["interrupted"] and summary["trials"] == 0 and summary["trials_not_run"] == 2
+    assert json.loads((tmp_path / "summary.json").read_text()) == summary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv", "summary.json"]

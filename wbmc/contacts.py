@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from wbmc.check import ContactPoint
 from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
 
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
@@ -68,12 +69,18 @@ class SoleContacts:
         persist_height: float = 0.05,
         flat_height: float = 0.005,
         sites: tuple[str, ...] | None = None,
+        points: dict[str, ContactPoint] | None = None,
     ) -> None:
         """``sites``: the feet (None: the model's ``wbmc:feet``). Each foot's geom and touch
         sensor are the model's (:func:`foot_geom`, :func:`touch_sensor`);
         a foot is "flat" on the floor when its site is within ``flat_height`` [m] of it (a
-        point foot's site is its centre: pass about its radius)."""
+        point foot's site is its centre: pass about its radius). ``points``: the feet as
+        :class:`~wbmc.check.ContactPoint` (sites, geoms or bodies); a foot without a touch
+        sensor then presses by MuJoCo's contact list (its geoms on anything not the robot's)."""
         self.sites = model_data(model).feet if sites is None else tuple(sites)
+        if points is not None and not all(_has_sensor(model, s, points) for s in self.sites):
+            self._init_from_contacts(model, points, float(flat_height), min_force)
+            return
         self.flat_height = float(flat_height)
         self.persist_s = float(persist_s)
         self.persist_height = float(persist_height)
@@ -90,6 +97,48 @@ class SoleContacts:
         self._views: tuple = ()  # (data, sensordata, site_xpos): views made once per MjData
         self._sets: dict[tuple[bool, ...], tuple[str, ...]] = {}
 
+    def _init_from_contacts(
+        self, model: mujoco.MjModel, points: dict[str, ContactPoint], flat: float, min_force: float
+    ) -> None:
+        """Feet pressing by the contact list: per foot its geoms, its point, its flat height."""
+        self.points = [points[s] for s in self.sites]
+        self.foot_geoms = {g: p.name for p in self.points for g in p.geoms}
+        self.flat_heights = [0.005 if p.point else flat for p in self.points]  # above the surface
+        root = int(model.body_rootid[self.points[0].body]) if self.points else 0
+        self.robot_geoms = {
+            g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == root
+        }
+        self.floor = -1
+        self.min_force = float(min_force)
+        self.sensor_adr = []
+        self._views = ()
+        self._sets = {}
+        self._wrench = np.zeros(6)
+        self._model = model
+        k = len(self.sites)
+        self._last_touch, self._touch_z = [-np.inf] * k, [0.0] * k
+        self.persist_s, self.persist_height = 0.5, 0.05
+
+    def _contact_list(self, data: mujoco.MjData) -> tuple[list[float], list[float]]:
+        """(normal force [N], height [m]) of each foot from MuJoCo's contact list."""
+        force = [0.0] * len(self.sites)
+        index = {s: i for i, s in enumerate(self.sites)}
+        n = data.ncon
+        if n:
+            con = data.contact
+            for i, (g1, g2) in enumerate(
+                zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), strict=True)
+            ):
+                for mine, other in ((g1, g2), (g2, g1)):
+                    if mine in self.foot_geoms and other not in self.robot_geoms:
+                        mujoco.mj_contactForce(self._model, data, i, self._wrench)
+                        force[index[self.foot_geoms[mine]]] += abs(float(self._wrench[0]))
+        z = [
+            float((data.xpos[p.body] + data.xmat[p.body].reshape(3, 3) @ p.pos)[2]) - p.radius
+            for p in self.points
+        ]
+        return force, z
+
     def _set(self, on: tuple[bool, ...]) -> tuple[str, ...]:
         found = self._sets.get(on)
         if found is None:
@@ -99,6 +148,9 @@ class SoleContacts:
     def touching(self, data: mujoco.MjData) -> tuple[str, ...]:
         """Soles pressing on the floor now and flat on it (centre within ``flat_height`` of
         the floor: a foot rolled onto an edge presses, but is not standing flat)."""
+        if self.sensor_adr == [] and self.sites:  # no touch sensors: the contact list
+            force, z = self._contact_list(data)
+            return self._set(tuple(self._flat_at(i, force[i], z[i]) for i in range(len(z))))
         sensordata, site_xpos = data.sensordata, data.site_xpos
         flat = tuple(
             self._flat_press(
@@ -112,25 +164,35 @@ class SoleContacts:
         """A sole presses on the floor (> ``min_force``) and lies flat on it."""
         return force > self.min_force and z < self.flat_height
 
+    def _flat_at(self, i: int, force: float, z: float) -> bool:
+        return force > self.min_force and z < self.flat_heights[i]
+
     def __call__(self, data: mujoco.MjData) -> tuple[str, ...]:
         return self.update(data)[0]
 
     def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Advance the estimator one tick: (supports, soles touching now), one sensor read."""
-        views = self._views
-        if not views or views[0] is not data:  # each attribute read builds a view (~0.2 us)
-            views = self._views = (data, data.sensordata, data.site_xpos)
-        _, sensordata, site_xpos = views
+        listed = self.sensor_adr == [] and bool(self.sites)  # no touch sensors: contact list
+        if listed:
+            forces, heights = self._contact_list(data)
+        else:
+            views = self._views
+            if not views or views[0] is not data:  # each attribute read builds a view (~0.2 us)
+                views = self._views = (data, data.sensordata, data.site_xpos)
+            _, sensordata, site_xpos = views
         t = data.time
         k = len(self.sites)
         support = [False] * k
         touch = [False] * k
         for i in range(k):
-            force = float(sensordata[self.sensor_adr[i]])
-            z = float(site_xpos[self.sole_site[i], 2])
+            if listed:
+                force, z = forces[i], heights[i]
+            else:
+                force = float(sensordata[self.sensor_adr[i]])
+                z = float(site_xpos[self.sole_site[i], 2])
             if t < self._last_touch[i]:  # time went back: a reset
                 self._last_touch[i] = -np.inf
-            touch[i] = self._flat_press(force, z)
+            touch[i] = self._flat_at(i, force, z) if listed else self._flat_press(force, z)
             if force > self.min_force:
                 self._last_touch[i] = t
                 self._touch_z[i] = z
@@ -159,7 +221,14 @@ class SoleContacts:
         keep, sign, sole = [], [], []  # a Python loop: a handful of contacts, numpy costs more
         pairs = zip(con.geom1[:n].tolist(), con.geom2[:n].tolist(), strict=True)
         for i, (g1, g2) in enumerate(pairs):
-            if (g1 == floor and g2 in feet) or (g2 == floor and g1 in feet):
+            if floor < 0:  # the contact list's feet: on anything that is not the robot
+                mine = g1 if g1 in feet and g2 not in self.robot_geoms else g2
+                if mine not in feet or (g1 if mine == g2 else g2) in self.robot_geoms:
+                    continue
+                keep.append(i)
+                sign.append(-1.0 if mine == g1 else 1.0)
+                sole.append(self.sites.index(feet[mine]))
+            elif (g1 == floor and g2 in feet) or (g2 == floor and g1 in feet):
                 keep.append(i)
                 sign.append(1.0 if g1 == floor else -1.0)  # the normal points from geom1 to 2
                 sole.append(self.sites.index(feet[g2 if g1 == floor else g1]))
@@ -171,6 +240,18 @@ class SoleContacts:
         frames = con.frame[keep].reshape(-1, 3, 3)  # rows: the frame's axes in world
         f_on_foot = np.einsum("kji,kj,k->ki", frames, wrench[:, :3], np.array(sign))
         return con.pos[keep], f_on_foot, np.array(sole, dtype=int)
+
+
+def _has_sensor(model: mujoco.MjModel, site: str, points: dict[str, ContactPoint]) -> bool:
+    """Whether a foot is a site with a foot geom and a touch sensor (then read as before)."""
+    if points[site].kind != "site":
+        return False
+    try:
+        touch_sensor(model, site)
+        foot_geom(model, site)
+    except ValueError:
+        return False
+    return True
 
 
 _NO_POINTS = np.zeros((0, 3))
@@ -214,6 +295,7 @@ def contact_estimator(robot: object, model: mujoco.MjModel) -> SoleContacts | Fi
     if not getattr(robot, "floating", True):
         return FixedBaseContacts(robot.contact_sites)  # type: ignore[attr-defined]
     sites = tuple(robot.contact_sites)  # type: ignore[attr-defined]
+    points = getattr(robot, "contact_points", None) or None
     if getattr(robot, "point_contacts", ()):
-        return SoleContacts(model, sites=sites, flat_height=POINT_FOOT_FLAT_M)
-    return SoleContacts(model, sites=sites)
+        return SoleContacts(model, sites=sites, flat_height=POINT_FOOT_FLAT_M, points=points)
+    return SoleContacts(model, sites=sites, points=points)

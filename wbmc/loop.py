@@ -47,6 +47,8 @@ log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
+MAX_QUEUED_STEPS = 1000  # single steps waiting at most (1 s of 1 ms steps); more are dropped
+STEPS_PER_TURN = 20  # single steps run per turn of the loop (requests are served in between)
 Request = Callable[[Simulation], object]
 
 
@@ -181,6 +183,46 @@ class Snapshot:
         return next((a for a in self.attractors if a.name == name), None)
 
 
+class Producers:
+    """The producers a front end asked for and their last outputs (the loop thread only)."""
+
+    def __init__(self) -> None:
+        self._producers: dict[str, Producer] = {}
+        self._produced: dict[str, tuple[float, Any]] = {}  # name -> (wall time, output)
+
+    def set(self, name: str, producer: Producer | None) -> None:
+        self._produced.pop(name, None)
+        if producer is None:
+            self._producers.pop(name, None)
+        else:
+            self._producers[name] = producer
+
+    def forget_outputs(self) -> None:
+        """After a reset: every producer computes afresh."""
+        self._produced.clear()
+
+    def produce(
+        self, sim: Simulation, last: StepResult | None, now: float
+    ) -> tuple[dict[str, Any], str]:
+        """Every producer's output, each recomputed when its period has passed, and the error
+        of one that raised ("" if none did): it publishes None and is dropped."""
+        out: dict[str, Any] = {}
+        error = ""
+        for name, producer in list(self._producers.items()):
+            at, value = self._produced.get(name, (-math.inf, None))
+            if now - at >= producer.period_s:
+                try:
+                    value = producer(sim, last)
+                except Exception as exc:  # a view's producer must not end the loop
+                    error = f"{name} failed: {type(exc).__name__}: {exc}"
+                    log.error("%s\n%s", error, traceback.format_exc())
+                    del self._producers[name]
+                    value = None
+                self._produced[name] = (now, value)
+            out[name] = value
+        return out, error
+
+
 class SimLoop:
     """Runs ``sim.step()`` in a thread with the given pacing; see the module docstring.
 
@@ -231,8 +273,7 @@ class SimLoop:
         self._views_key: tuple = ()
         self._views: tuple[AttractorView, ...] = ()
         self.speed = 1.0
-        self._producers: dict[str, Producer] = {}
-        self._produced: dict[str, tuple[float, Any]] = {}  # name -> (wall time, output)
+        self._producers = Producers()
         self._publish(None)  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
@@ -265,22 +306,37 @@ class SimLoop:
         return box[0] if box else None
 
     def pause(self) -> None:
-        self.submit(lambda sim: setattr(self, "paused", True))
+        """Stop stepping; single steps still waiting are dropped."""
+
+        def _pause(sim: Simulation) -> None:
+            self.paused = True
+            self._single_steps = 0
+
+        self.submit(_pause)
 
     def resume(self) -> None:
+        """Step in real time again (single steps still waiting are dropped: it runs anyway)."""
+
         def _resume(sim: Simulation) -> None:
             self.paused = False
+            self._single_steps = 0
 
         self.submit(_resume)
 
     def step_once(self, n: int = 1) -> None:
-        """While paused, advance ``n`` steps."""
+        """Pause, and advance ``n`` steps. At most :data:`MAX_QUEUED_STEPS` wait at any time
+        (more are dropped); Pause, Resume and Reset drop those waiting."""
 
         def _step(sim: Simulation) -> None:
             self.paused = True
-            self._single_steps += n
+            self._single_steps = min(MAX_QUEUED_STEPS, self._single_steps + max(0, int(n)))
 
         self.submit(_step)
+
+    @property
+    def queued_steps(self) -> int:
+        """Single steps waiting (read by the loop thread; elsewhere a hint)."""
+        return self._single_steps
 
     def reset(self) -> None:
         self.submit(lambda sim: self._do_reset(sim))
@@ -300,15 +356,7 @@ class SimLoop:
     def set_producer(self, name: str, producer: Producer | None) -> None:
         """Publish ``producer``'s output as ``Snapshot.extra[name]`` (None: stop). Queued like
         any request: the producer runs in the loop thread only."""
-
-        def _set(sim: Simulation) -> None:
-            self._produced.pop(name, None)
-            if producer is None:
-                self._producers.pop(name, None)
-            else:
-                self._producers[name] = producer
-
-        self.submit(_set)
+        self.submit(lambda sim: self._producers.set(name, producer))
 
     def replace_simulation(self, new_sim: Simulation) -> None:
         """Swap in another simulation (a scene switch), in the loop thread."""
@@ -334,9 +382,10 @@ class SimLoop:
 
     def _after_reset(self) -> None:
         self._resets += 1
+        self._single_steps = 0  # a reset starts the scene again: no steps left from before
         self._error = ""
         self._auto_paused = False
-        self._produced.clear()
+        self._producers.forget_outputs()
         self._restart_clock()
         self._publish(None)
 
@@ -427,22 +476,10 @@ class SimLoop:
             self._snapshot = snap
 
     def _produce(self, sim: Simulation, last: StepResult | None, now: float) -> dict[str, Any]:
-        """Every producer's output, each recomputed when its period has passed (a producer
-        that raises publishes None and the error, and is dropped; the loop goes on)."""
-        out: dict[str, Any] = {}
-        for name, producer in list(self._producers.items()):
-            at, value = self._produced.get(name, (-math.inf, None))
-            if now - at >= producer.period_s:
-                try:
-                    value = producer(sim, last)
-                except Exception as exc:  # a view's producer must not end the loop
-                    self.exceptions += 1
-                    self._error = f"{name} failed: {type(exc).__name__}: {exc}"
-                    log.error("%s\n%s", self._error, traceback.format_exc())
-                    del self._producers[name]
-                    value = None
-                self._produced[name] = (now, value)
-            out[name] = value
+        out, error = self._producers.produce(sim, last, now)
+        if error:
+            self.exceptions += 1
+            self._error = error
         return out
 
     def _steps_due(self, now: float, dt: float) -> int:
@@ -498,7 +535,9 @@ class SimLoop:
                     if self._clock() - now > 0.02:  # stay responsive to requests
                         break
             elif self._single_steps > 0:
-                while self._single_steps > 0 and self.sim.status.ok:
+                for _ in range(min(self._single_steps, STEPS_PER_TURN)):
+                    if not self.sim.status.ok:
+                        break
                     self._single_steps -= 1
                     res = self._one_step()
                     if res is None:  # failed or stopped: the rest of the steps are dropped

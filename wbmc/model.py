@@ -44,6 +44,19 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from wbmc.check import (
+    Agreement,
+    ContactPoint,
+    ModelError,
+    Motor,
+    add_contact_frame,
+    contact_point,
+    copy_inertias,
+    motor_table,
+    torque_limits,
+    verify,
+)
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 COMAN_XML = REPO_ROOT / "assets" / "coman" / "coman.xml"  # the project's robot: the default
 
@@ -224,17 +237,9 @@ def foot_geom_name(mj: mujoco.MjModel, site: str) -> str:
     return custom_text(mj, f"{KEY_PREFIX}foot_geom:{site}") or site
 
 
-def load_mujoco(
-    xml_path: Path | str = COMAN_XML, effort_limit: float | np.ndarray = DEFAULT_EFFORT_LIMIT
-) -> mujoco.MjModel:
-    """Load the MJCF into MuJoCo, with every motor's ctrlrange set to +-``effort_limit`` [N m]."""
-    model = mujoco.MjModel.from_xml_path(str(xml_path))
-    limit = np.broadcast_to(np.asarray(effort_limit, dtype=float), (model.nu,))
-    if not np.all(np.isfinite(limit)) or np.any(limit <= 0):
-        raise ValueError(f"effort_limit must be finite and > 0 N m, got {effort_limit!r}")
-    model.actuator_ctrlrange[:, 0] = -limit
-    model.actuator_ctrlrange[:, 1] = limit
-    return model
+def load_mujoco(xml_path: Path | str = COMAN_XML) -> mujoco.MjModel:
+    """Load the MJCF into MuJoCo as written (:func:`load_robot` sets the motors' limits)."""
+    return mujoco.MjModel.from_xml_path(str(xml_path))
 
 
 def load_pinocchio(xml_path: Path | str = COMAN_XML) -> pin.Model:
@@ -267,7 +272,8 @@ class Robot:
         mj_qpos_idx / mj_dof_idx: MuJoCo qpos / qvel address of each joint of ``joint_names``.
         mj_act_idx: MuJoCo actuator driving each joint of ``joint_names``.
         q_lower / q_upper: joint limits [rad], in ``joint_names`` order.
-        tau_limit: actuator effort limit [N m] per joint.
+        tau_limit: torque limit [N m] per joint (:func:`load_robot`); torque_per_ctrl: its
+            ``tau / ctrl`` (the motor's gear); motors, contact_points, agreement: wbmc.check's.
         contact_sites: the sites that may be supports (the model's feet, a scene's choice, or
             a fixed base's :data:`BASE_SITE`); point_contacts: of those, the point feet.
         root_body: MuJoCo's root body (the free joint's, or the fixed base).
@@ -294,6 +300,12 @@ class Robot:
     studied_joints: tuple[str, ...] = ()  # the joints a run's figure studies, preferred first
     push_body: str = ""  # where the robot is pushed
     fall_rule: FallRule = field(default_factory=FallRule)
+    torque_per_ctrl: np.ndarray = field(default_factory=lambda: np.ones(0))
+    motors: tuple[Motor, ...] = ()
+    contact_points: dict[str, ContactPoint] = field(default_factory=dict)
+    agreement: Agreement = field(default_factory=Agreement)
+    taken_from_mujoco: tuple[str, ...] = ()
+    load_notes: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -416,9 +428,9 @@ class Robot:
         return t
 
     def ctrl_from_tau(self, tau: np.ndarray) -> np.ndarray:
-        """MuJoCo ctrl (nu) from joint torques in ``joint_names`` order."""
+        """MuJoCo ctrl (nu) from joint torques [N m] in ``joint_names`` order: ``tau / gear``."""
         ctrl = np.zeros(self.mj.nu)
-        ctrl[self.mj_act_idx] = tau
+        ctrl[self.mj_act_idx] = tau / self.torque_per_ctrl if self.torque_per_ctrl.size else tau
         return ctrl
 
 
@@ -436,7 +448,7 @@ def base_rotation_from_mj(qpos: np.ndarray) -> np.ndarray:
 
 
 def load_coman(
-    xml_path: Path | str = COMAN_XML, effort_limit: float | np.ndarray = DEFAULT_EFFORT_LIMIT
+    xml_path: Path | str = COMAN_XML, effort_limit: float | np.ndarray | None = DEFAULT_EFFORT_LIMIT
 ) -> Robot:
     """Deprecated: :func:`load_robot` (COMAN by default)."""
     return load_robot(xml_path, effort_limit)
@@ -444,37 +456,39 @@ def load_coman(
 
 def load_robot(
     xml_path: Path | str = COMAN_XML,
-    effort_limit: float | np.ndarray = DEFAULT_EFFORT_LIMIT,
+    effort_limit: float | np.ndarray | None = None,
     contact_sites: tuple[str, ...] | None = None,
 ) -> Robot:
     """Load any MJCF robot into both engines and build the name maps between them.
 
-    A model with a free joint is a floating base (its supports: ``contact_sites``, the
-    model's ``wbmc:feet`` by default); one without is a fixed base held by the permanent
-    contact :data:`BASE_SITE` (see the module docstring). Every hinge joint must have exactly
-    one motor. The model's data (studied joints, feet, hands, push body, fall rule) is read by
-    :func:`model_data`.
+    A free joint makes a floating base (supports: ``contact_sites``, sites, geoms or bodies,
+    the model's ``wbmc:feet`` by default); else a fixed base held by :data:`BASE_SITE`. Each
+    joint has one motor (``tau = gear * ctrl``), limited to ``ctrlrange * gear`` (or
+    ``forcerange * gear``) capped by ``effort_limit`` [N m] (None: no cap). pinocchio's
+    inertias are MuJoCo's compiled ones, checked to agree (:mod:`wbmc.check`).
 
     Raises:
-        ValueError: naming what the model lacks (no actuated joint, a joint without a motor,
-            an unknown contact site, a bad ``<custom>`` key).
+        ModelError: (a ValueError) the engines disagree (naming the body and the quantity), or
+            a joint is not driven by exactly one motor (naming it).
+        ValueError: naming what the model lacks (an actuated joint, a contact, a ``<custom>``).
     """
     xml_path = Path(xml_path)
-    mj = load_mujoco(xml_path, effort_limit)
-    facts = model_data(mj, str(xml_path))
+    where = str(xml_path)
+    mj = load_mujoco(xml_path)
+    facts = model_data(mj, where)
     floating = bool(mj.njnt) and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
     if floating:
         pm = load_pinocchio(xml_path)
         if pm.joints[1].shortname() != "JointModelFreeFlyer":
             raise ValueError(
-                f"{xml_path}: the root joint must be free, got {pm.joints[1].shortname()}"
+                f"{where}: the root joint must be free, got {pm.joints[1].shortname()}"
             )
         root_body = mj.body(int(mj.jnt_bodyid[0])).name
         contacts = facts.feet if contact_sites is None else tuple(contact_sites)
         base_q = np.zeros(0)
     else:
         if mj.nu == 0:
-            raise ValueError(f"{xml_path}: the model has no actuators (motors) to control")
+            raise ValueError(f"{where}: the model has no actuators (motors) to control")
         pm = load_pinocchio_fixed_base(xml_path)
         root_body = mj.body(1).name if mj.nbody > 1 else "world"
         contacts = (BASE_SITE,)
@@ -482,47 +496,51 @@ def load_robot(
         base_q = np.concatenate([pos, quat[1:], quat[:1]])  # pinocchio: x y z w
     joint_names = tuple(pm.names[2:])
     if not joint_names:
-        raise ValueError(f"{xml_path}: the model has no actuated joints")
+        raise ValueError(f"{where}: the model has no actuated joints")
     unstudied = [j for j in facts.studied_joints if j not in joint_names]
     if unstudied:
         raise ValueError(
-            f"{xml_path}: <custom> {KEY_PREFIX}studied_joints: {unstudied} are not actuated "
+            f"{where}: <custom> {KEY_PREFIX}studied_joints: {unstudied} are not actuated "
             f"joints; the actuated joints are {list(joint_names)}"
         )
-    qpos_idx, dof_idx, act_idx = [], [], []
-    lower, upper = [], []
-    for name in joint_names:
+    qpos_idx, dof_idx = [], []
+    for k, name in enumerate(joint_names):
         jid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
-            raise ValueError(f"{xml_path}: joint {name!r} is in pinocchio's model but not MuJoCo's")
+            raise ValueError(f"{where}: joint {name!r} is in pinocchio's model but not MuJoCo's")
+        if pm.joints[k + 2].nq != 1 or pm.joints[k + 2].nv != 1:
+            raise ModelError(f"{where}: joint {name!r}: wbmc supports hinge and slide joints")
         qpos_idx.append(mj.jnt_qposadr[jid])
         dof_idx.append(mj.jnt_dofadr[jid])
-        acts = np.flatnonzero(
-            (mj.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT) & (mj.actuator_trnid[:, 0] == jid)
-        )
-        if len(acts) != 1:
-            raise ValueError(f"{xml_path}: joint {name!r} needs exactly one motor, has {len(acts)}")
-        act_idx.append(acts[0])
-        lower.append(mj.jnt_range[jid, 0])
-        upper.append(mj.jnt_range[jid, 1])
-    frames = {f.name for f in pm.frames if f.type == pin.FrameType.OP_FRAME}
-    unknown = [s for s in contacts if s not in frames]
-    if unknown:
-        raise ValueError(
-            f"{xml_path}: unknown contact site(s) {unknown}; the model's sites are {sorted(frames)}"
-        )
-    point = tuple(s for s in contacts if floating and is_point_foot(mj, s))
-    act = np.array(act_idx)
-    return Robot(
+        if mj.jnt_limited[jid]:  # MuJoCo's compiled range [rad] (a degree model included)
+            pm.lowerPositionLimit[6 + k + 1] = mj.jnt_range[jid, 0]
+            pm.upperPositionLimit[6 + k + 1] = mj.jnt_range[jid, 1]
+    motors = motor_table(mj, joint_names, where)
+    tau_limit, notes = torque_limits(motors, effort_limit)
+    per_ctrl = np.array([m.torque_per_ctrl for m in motors])
+    act = np.array([m.actuator for m in motors], dtype=int)
+    mj.actuator_ctrllimited[act] = 1  # MuJoCo clamps ctrl at the same torque limit
+    mj.actuator_ctrlrange[act, 0] = -tau_limit / np.abs(per_ctrl)
+    mj.actuator_ctrlrange[act, 1] = tau_limit / np.abs(per_ctrl)
+    pm.gravity = pin.Motion(np.array(mj.opt.gravity, dtype=float), np.zeros(3))
+    taken = copy_inertias(mj, pm, where)
+    points: dict[str, ContactPoint] = {}
+    sites = {f.name for f in pm.frames if f.type == pin.FrameType.OP_FRAME}
+    for name in contacts if floating else ():
+        points[name] = contact_point(mj, name, foot_geom_name(mj, name))
+        if name not in sites:
+            add_contact_frame(pm, mj, points[name])
+    point = tuple(s for s in contacts if floating and points[s].point)
+    robot = Robot(
         mj=mj,
         pin=pm,
         joint_names=joint_names,
         mj_qpos_idx=np.array(qpos_idx),
         mj_dof_idx=np.array(dof_idx),
         mj_act_idx=act,
-        q_lower=np.array(lower),
-        q_upper=np.array(upper),
-        tau_limit=mj.actuator_ctrlrange[act, 1].copy(),
+        q_lower=mj.jnt_range[[mj.joint(n).id for n in joint_names], 0].copy(),
+        q_upper=mj.jnt_range[[mj.joint(n).id for n in joint_names], 1].copy(),
+        tau_limit=tau_limit,
         xml_path=xml_path,
         floating=floating,
         base_q=base_q,
@@ -534,7 +552,14 @@ def load_robot(
         studied_joints=facts.studied_joints,
         push_body=facts.push_body,
         fall_rule=facts.fall_rule,
+        torque_per_ctrl=per_ctrl,
+        motors=tuple(motors),
+        contact_points=points,
+        taken_from_mujoco=tuple(taken),
+        load_notes=tuple(notes),
     )
+    robot.agreement = verify(robot, where)
+    return robot
 
 
 def is_point_foot(mj: mujoco.MjModel, site: str) -> bool:

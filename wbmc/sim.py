@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -113,7 +113,9 @@ class Simulation:
             when it has fallen).
         attractors: the attractor objects (or pass ``controller``); mutated in place by the
             loop thread between steps (weights, targets, switches), read by the next step.
-        keyframe: the start posture.
+        keyframe, initial_q, base_height: the start posture (:func:`reset_posture`): the
+            keyframe (None: the model's ``qpos0``), then ``initial_q``'s joints ``{joint:
+            value}`` [rad], then a floating base's root height [m].
         wbmc_joints, wbmc_start, hold, gc_method: the controller's (see
             :class:`~wbmc.controller.WbmcController`).
         attractor_factory: fresh attractors for every :meth:`reset` (a scene's start values).
@@ -127,7 +129,9 @@ class Simulation:
         coman: Robot,
         attractors: Sequence[Attractor] = (),
         *,
-        keyframe: str = "stand",
+        keyframe: str | None = "stand",
+        initial_q: Mapping[str, float] | None = None,
+        base_height: float | None = None,
         wbmc_joints: Sequence[str] | None = None,
         wbmc_start: float = 0.0,
         hold: HoldGains | None = None,
@@ -139,6 +143,8 @@ class Simulation:
     ) -> None:
         self.coman = coman
         self.model = coman.mj
+        per_ctrl = np.asarray(coman.torque_per_ctrl, dtype=float)  # [N m per ctrl]: the gears
+        self._ctrl_per_nm = 1.0 / per_ctrl if per_ctrl.size else np.ones(coman.n)
         self.data = mujoco.MjData(self.model)
         self._health_views: tuple = ()
         self.controller = controller or WbmcController(
@@ -157,6 +163,8 @@ class Simulation:
         self.pending: list[TimedEvent] = []
         self.last_tick_ns = 0
         self.keyframe = keyframe
+        self.initial_q = dict(initial_q or {})
+        self.base_height = base_height
         self.scene = scene
         self.pushes: list[Push] = []
         self.known_forces: list[KnownForce] = []
@@ -190,10 +198,9 @@ class Simulation:
 
     # --- lifecycle ------------------------------------------------------------------
     def reset(self) -> None:
-        """Back to the keyframe, at rest, t = 0; pushes and holds cleared, status cleared, the
-        attractors back to the scene's (or their memory cleared)."""
-        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(self.keyframe).id)
-        mujoco.mj_forward(self.model, self.data)
+        """Back to the start posture, at rest, t = 0; pushes and holds cleared, status cleared,
+        the attractors back to the scene's (or their memory cleared)."""
+        reset_posture(self.model, self.data, self.keyframe, self.initial_q, self.base_height)
         self.pushes.clear()
         self.known_forces.clear()
         self.data.xfrc_applied[:] = 0.0
@@ -293,7 +300,7 @@ class Simulation:
             if self.status.ok:
                 self.status = SimStatus(diverged=True, message=f"simulation diverged: {out.fault}")
             return None
-        d.ctrl[c.mj_act_idx] = out.tau_cmd
+        d.ctrl[c.mj_act_idx] = out.tau_cmd * self._ctrl_per_nm  # ctrl = tau / gear
         self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()
         mujoco.mj_step(self.model, d)
@@ -403,6 +410,44 @@ class Simulation:
             )
 
 
+def reset_posture(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    keyframe: str | None = None,
+    initial_q: Mapping[str, float] | None = None,
+    base_height: float | None = None,
+) -> None:
+    """``data`` reset to a start posture, at rest, t = 0, kinematics computed: the keyframe
+    (None: the model's ``qpos0``), then each ``initial_q`` joint's value [rad] (a hinge or
+    slide joint), then the free root's height ``base_height`` [m] (a floating base).
+
+    Raises:
+        ValueError: an unknown keyframe or joint, a joint that is not a hinge or slide, a
+            non-finite value, a base height for a model without a free root.
+    """
+    if keyframe is None:
+        mujoco.mj_resetData(model, data)
+    else:
+        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+        if kid < 0:
+            raise ValueError(f"keyframe: unknown keyframe {keyframe!r}")
+        mujoco.mj_resetDataKeyframe(model, data, kid)
+    scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    for name, value in (initial_q or {}).items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0 or int(model.jnt_type[jid]) not in scalar or not math.isfinite(value):
+            raise ValueError(f"initial_q.{name}: must be a hinge or slide joint of the model "
+                             f"and a finite value, got {value!r}")  # fmt: skip
+        data.qpos[model.jnt_qposadr[jid]] = float(value)
+    if base_height is not None:
+        free = bool(model.njnt) and int(model.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+        if not (free and math.isfinite(base_height)):
+            raise ValueError(f"base_height: needs a free root joint and a finite height, got "
+                             f"{base_height!r}")  # fmt: skip
+        data.qpos[model.jnt_qposadr[0] + 2] = float(base_height)
+    mujoco.mj_forward(model, data)
+
+
 def _finite(x: np.ndarray) -> bool:
     return bool(np.isfinite(x).all())
 
@@ -436,4 +481,5 @@ __all__ = [
     "StepResult",
     "TimedEvent",
     "default_attractors",
+    "reset_posture",
 ]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import queue
+import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ import viser
 from app.playground.commands import Commands, Notices
 from app.playground.page import Page, RobotInfo
 from app.playground.panels import GuiSync
-from app.playground.security import check_port_free, serve_viser
+from app.playground.security import Access, check_port_free, is_wildcard, serve_viser
 from app.playground.stream import RerunStream
 from app.playground.views import view_classes
 from app.scene_view import setup_stage
@@ -41,6 +42,7 @@ from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_sc
 log = logging.getLogger(__name__)
 
 RerunMode = Literal["embedded", "external", "off"]
+RECORDER_CLOSE_S = 1.5  # [s] at most, to send the rows still queued to Rerun when stopping
 
 
 @dataclass
@@ -61,6 +63,10 @@ class PlaygroundConfig:
     pacing: Literal["realtime", "fast"] = "realtime"
     scenes_dir: Path = SCENES_DIR
     allowed_origins: tuple[str, ...] = ()  # besides the page's own (see app.playground.security)
+    token: str | None = None  # required from every client (generated beyond loopback)
+    view_token: str | None = None  # a view-only link (generated with a token)
+    rerun_host: str = "127.0.0.1"  # where the embedded Rerun server listens
+    model_dirs: tuple[Path, ...] = ()  # besides assets/: the models an uploaded scene may name
 
 
 class Playground:
@@ -69,6 +75,7 @@ class Playground:
 
     def __init__(self, config: PlaygroundConfig | None = None) -> None:
         self.cfg = config or PlaygroundConfig()
+        self.access = Access.resolve(self.cfg.host, self.cfg.token, self.cfg.view_token)
         scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)
         sim = simulation_from_scene(load_scene(scene_path))
         self._robot = RobotInfo.of(sim.coman)
@@ -83,7 +90,9 @@ class Playground:
         self.server: viser.ViserServer | None = None
         self.page: Page | None = None
         self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self.stream.on_step)
-        self.commands = Commands(self.loop, self.notices, scene_path, self.cfg.scenes_dir)
+        self.commands = Commands(
+            self.loop, self.notices, scene_path, self.cfg.scenes_dir, self.cfg.model_dirs
+        )
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -92,7 +101,9 @@ class Playground:
         check_port_free(self.cfg.host, self.cfg.port, "--port")
         robot = self._robot
         self.stream.start(robot.joint_names, self._start_names, robot.studied_joint)
-        self.server = serve_viser(self.cfg.host, self.cfg.port, self.cfg.allowed_origins)
+        self.server = serve_viser(
+            self.cfg.host, self.cfg.port, self.cfg.allowed_origins, access=self.access
+        )
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         page = Page(
             self.server, self.loop, self.commands, self.notices, self.sync, self.cfg, robot,
@@ -110,23 +121,40 @@ class Playground:
         self._render_thread = threading.Thread(target=self._render, name="wbmc-render", daemon=True)
         self._render_thread.start()
 
-    def stop(self) -> None:
+    def stop(self) -> bool:
+        """Stop the threads, the recorder (its Rerun server child and temp folder) and the web
+        server. Returns whether the Rerun stream took every row: False when it is down or
+        stuck (its rows are dropped after :data:`RECORDER_CLOSE_S`; the process should then
+        end without waiting on the Rerun SDK's own flush at exit)."""
         self._stop.set()
         self.loop.stop()
         if self._render_thread is not None:
             self._render_thread.join(2.0)
+        clean = True
         if self.recorder is not None:
             try:
-                self.recorder.close()
+                clean = bool(self.recorder.close(timeout=RECORDER_CLOSE_S))
             except Exception as exc:  # never hang the shutdown on the recorder
                 log.warning("closing the recorder: %s", exc)
+                clean = False
         if self.server is not None:
             self.server.stop()
+        return clean
 
     @property
     def url(self) -> str:
         assert self.server is not None
         return f"http://{self.cfg.host}:{self.server.get_port()}"
+
+    def links(self) -> list[tuple[str, str]]:
+        """(what, URL) to print: the page (with its token), and the view-only link."""
+        assert self.server is not None
+        host = socket.gethostname() if is_wildcard(self.cfg.host) else self.cfg.host
+        base = f"http://{f'[{host}]' if ':' in host else host}:{self.server.get_port()}"
+        if self.access.token is None:
+            return [("open", base)]
+        out = [("open", f"{base}/?token={self.access.token}")]
+        return out + [("view-only link", f"{base}/?token={self.access.view_token}")]
 
     @property
     def scene_path(self) -> Path:
@@ -284,14 +312,33 @@ def main_playground(cfg: PlaygroundConfig) -> int:
         app = Playground(cfg)
         if not stop.is_set():
             app.start()
-            _say(f"wbmc playground: open {app.url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+            (what, url), *more = app.links()
+            _say(f"wbmc playground: {what} {url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+            for what, url in more:
+                _say(f"  {what}: {url}")
             if app.rerun_urls is not None:
                 _say(f"  Rerun viewer: {app.rerun_urls.web}")
         while not stop.wait(0.5):
             pass
     finally:
-        if app is not None:
-            app.stop()
+        clean = app.stop() if app is not None else True
         for s, handler in previous.items():
             signal.signal(s, handler)
+    if not clean:  # a Rerun stream down: its SDK would wait for it at exit (and abort)
+        _end_now(0)
     return 0
+
+
+def _end_now(code: int) -> None:
+    """End the process at once (everything of ours is stopped and removed already), skipping
+    the interpreter's exit handlers: the Rerun SDK's flush of a dead gRPC stream waits 5 s and
+    then aborts the process."""
+    import os
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)

@@ -3,25 +3,35 @@
 Every command validates its input (finite, in the range the GUI offers, a known name), then
 submits a request to the loop thread and returns at once: it never waits for the loop. A
 refused value or a request that fails in the loop becomes a notice (:class:`Notices`).
+
+The scene dropdown (:class:`SceneList`): the scene folder's files, the user's own file given
+on the command line (``--scene FILE``, wherever it is), and the last 20 scenes loaded from the
+page, each marked ``(uploaded)`` under a name of the safe characters
+(:func:`~app.playground.uploads.safe_name`). An uploaded scene may name only the models the
+server offers (:class:`~wbmc.scene.ModelPolicy`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import queue
 import threading
-from collections import deque
-from collections.abc import Callable, Iterator
+from collections import OrderedDict, deque
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from app.playground.uploads import MAX_UPLOADED_SCENES, UPLOAD_MAX_BYTES, safe_name
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import SPEED_RANGE, SimLoop
 from wbmc.push import push_body
 from wbmc.scene import (
+    ModelPolicy,
     Scene,
     SceneError,
     list_scenes,
@@ -30,10 +40,20 @@ from wbmc.scene import (
     resolve_scene,
     scene_text,
     simulation_from_scene,
+    too_large,
 )
 from wbmc.scene.events.push import PUSH_DURATION
 from wbmc.sim import PUSH_MAX_DURATION_S, PUSH_MAX_FORCE_N, Simulation
-from wbmc.validation import FieldPath, Number, Rule, ValidationError, Vector, choices, real
+from wbmc.validation import (
+    FieldPath,
+    Number,
+    Rule,
+    ValidationError,
+    Vector,
+    choices,
+    real,
+    show,
+)
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +74,8 @@ PUSH_FORCE = Number(*PUSH_FORCE_RANGE_N, unit="N")
 PUSH_DIRECTION = Number(unit="deg")  # any finite angle
 TARGET_RADIUS_M = 3.0  # a target must lie this close to the robot's start
 TARGET_CENTRE = np.array([0.0, 0.0, 0.5])
-SCENE_FILE_MAX_BYTES = 64 * 1024  # an uploaded scene file larger than this is refused
+SCENE_FILE_MAX_BYTES = UPLOAD_MAX_BYTES  # an uploaded scene file larger than this is refused
+UPLOADED_MARK = " (uploaded)"  # after an uploaded scene's name in the dropdown and status line
 
 
 def _text(exc: ValidationError) -> str:
@@ -179,40 +200,124 @@ class Notices:
                 return out
 
 
+@dataclass(frozen=True)
+class SceneEntry:
+    """One entry of the scene dropdown.
+
+    Attributes:
+        label: the dropdown's text (an uploaded scene's ends in ``(uploaded)``).
+        path: the scene's file (an uploaded scene: ``<label>.toml``, no file).
+        stem: the saved file's name stem (the safe characters only).
+        scene: an uploaded scene, as validated when it came (None: a file).
+    """
+
+    label: str
+    path: Path
+    stem: str
+    scene: Scene | None = None
+
+
+class SceneList:
+    """The scene dropdown's entries (not thread-safe: :class:`Commands` locks): the folder's
+    files, the command line's own scene file when it lies elsewhere, then the scenes loaded
+    from the page, at most ``max_uploaded`` (the oldest dropped, but never the one running)."""
+
+    def __init__(
+        self, scenes_dir: Path, start: Path, max_uploaded: int = MAX_UPLOADED_SCENES
+    ) -> None:
+        self.scenes_dir = scenes_dir
+        self.max_uploaded = max_uploaded
+        self.own: SceneEntry | None = None  # the user's --scene FILE outside the folder
+        self.uploaded: OrderedDict[str, SceneEntry] = OrderedDict()
+        files = self._files()
+        if start.stem in files and _same_file(files[start.stem].path, start):
+            self.current = files[start.stem]
+        else:
+            label = start.stem if start.stem not in files else f"{start.stem} ({start.name})"
+            self.own = SceneEntry(label, start, safe_name(start.stem))
+            self.current = self.own
+
+    def _files(self) -> dict[str, SceneEntry]:
+        paths = list_scenes(self.scenes_dir)
+        return {p.stem: SceneEntry(p.stem, p, safe_name(p.stem)) for p in paths}
+
+    def entries(self) -> dict[str, SceneEntry]:
+        out = self._files()
+        for entry in (self.own, *self.uploaded.values()):
+            if entry is not None and entry.label not in out:
+                out[entry.label] = entry
+        return out
+
+    def add_upload(self, name: str, scene: Scene) -> SceneEntry:
+        """Offer ``scene`` as ``<safe name> (uploaded)`` (replacing one of that name) and
+        drop the oldest uploads past ``max_uploaded``."""
+        stem = safe_name(name)
+        label = stem + UPLOADED_MARK
+        entry = SceneEntry(label, Path(f"{label}.toml"), stem, scene)
+        self.uploaded.pop(label, None)
+        self.uploaded[label] = entry
+        while len(self.uploaded) > self.max_uploaded:
+            oldest = next(k for k in self.uploaded if self.uploaded[k] is not self.current)
+            del self.uploaded[oldest]
+        return entry
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
 class Commands:
     """The playground's commands (any thread; each returns whether it was accepted).
 
     Args:
         loop: the simulation loop the requests go to.
         notices: where refusals go.
-        scene_path: the scene running now.
-        scenes_dir: the scene dropdown's folder: the only scenes a client may load.
+        scene_path: the scene running now (the command line's; it is in the dropdown
+            wherever it lies).
+        scenes_dir: the scene dropdown's folder: with the start scene and the uploaded ones,
+            the only scenes a client may load.
+        model_dirs: besides the repository's ``assets/``, the folders whose models an
+            uploaded scene may name (``--model-dir``).
     """
 
-    def __init__(self, loop: SimLoop, notices: Notices, scene_path: Path, scenes_dir: Path) -> None:
+    def __init__(
+        self,
+        loop: SimLoop,
+        notices: Notices,
+        scene_path: Path,
+        scenes_dir: Path,
+        model_dirs: Sequence[Path] = (),
+    ) -> None:
         self.loop = loop
         self.notices = notices
         self.scenes_dir = scenes_dir
+        self.models = ModelPolicy.offered(model_dirs)  # what an uploaded scene may name
         self._lock = threading.Lock()
-        self._scene_path = scene_path
-        self._uploaded: dict[str, Scene] = {}  # scenes loaded from the page, by name
+        self._scenes = SceneList(scenes_dir, scene_path)
         # files for a browser to download: (client, file name, content), sent by the render
         # thread (the loop thread writes them; no thread but the UI's calls viser)
         self.downloads: queue.SimpleQueue[tuple[Any, str, bytes]] = queue.SimpleQueue()
 
     @property
     def scene_path(self) -> Path:
+        """The running scene's file (an uploaded one: ``<name> (uploaded).toml``, no file)."""
         with self._lock:
-            return self._scene_path
+            return self._scenes.current.path
+
+    @property
+    def scene_name(self) -> str:
+        """The running scene's entry in the dropdown."""
+        with self._lock:
+            return self._scenes.current.label
 
     def scene_names(self) -> list[str]:
-        """The scene dropdown: the scene folder's files, then the scenes loaded from the page."""
+        """The scene dropdown: the scene folder's files, the command line's own scene file,
+        then the scenes loaded from the page (at most 20, marked ``(uploaded)``)."""
         with self._lock:
-            uploaded = [n for n in self._uploaded if n not in self._file_names()]
-        return self._file_names() + uploaded
-
-    def _file_names(self) -> list[str]:
-        return [p.stem for p in list_scenes(self.scenes_dir)]
+            return list(self._scenes.entries())
 
     def notify(self, title: str, body: str) -> None:
         self.notices.add(title, body)
@@ -332,60 +437,63 @@ class Commands:
     # --- simulation ---------------------------------------------------------------------
     def load_scene(self, name: str) -> bool:
         """Switch to a scene of the dropdown (by name); any other name is refused."""
-        if not isinstance(name, str) or name not in self.scene_names():
-            self.notify("Scene refused", f"{name!r} is not one of {self.scene_names()}")
-            return False
         with self._lock:
-            uploaded = self._uploaded.get(name) if name not in self._file_names() else None
+            entries = self._scenes.entries()
+        entry = entries.get(name) if isinstance(name, str) else None
+        if entry is None:
+            self.notify("Scene refused", f"{show(name)} is not one of {list(entries)}")
+            return False
         try:
-            if uploaded is not None:
-                path, sim = Path(f"{name}.toml"), simulation_from_scene(uploaded)
-            else:
-                path = resolve_scene(name, self.scenes_dir)
+            if entry.scene is not None:
+                sim = simulation_from_scene(entry.scene)
+            else:  # the server's file, or the user's own (any model it names)
+                path = resolve_scene(entry.path, self.scenes_dir)
                 sim = simulation_from_scene(load_scene(path))
         except (SceneError, FileNotFoundError, ValueError) as exc:
             self.notify("Scene refused", str(exc))
             return False
         with self._lock:
-            self._scene_path = path
+            self._scenes.current = entry
         self.loop.replace_simulation(sim)
         return True
 
+    def refuse_upload(self, file_name: str, what: str) -> None:
+        """An upload refused before it was read (:mod:`app.playground.uploads`)."""
+        self.notify("Scene file refused", f"uploaded file {file_name!r}: {what}")
+
     def load_scene_file(self, file_name: str, content: bytes) -> bool:
-        """A scene file sent from the page: validated like any scene (a bad one gets the
-        loader's message, and the running scene goes on), then run and offered in the
-        dropdown under its ``name``."""
-        source = f"uploaded file {file_name!r}"
+        """A scene file sent from the page: validated like any scene, naming only the models
+        the server offers (a bad one gets the loader's message, naming no server path, and the
+        running scene goes on), then run and offered in the dropdown as ``<name> (uploaded)``
+        (the name in the safe characters; the oldest of 20 uploads dropped)."""
+        source = f"uploaded file {safe_name(file_name, 60)!r}"
         if len(content) > SCENE_FILE_MAX_BYTES:
             self.notify(
-                "Scene file refused",
-                f"{source}: {len(content)} bytes; a scene file must be at most "
-                f"{SCENE_FILE_MAX_BYTES} bytes",
+                "Scene file refused", f"{source}: {too_large(len(content), SCENE_FILE_MAX_BYTES)}"
             )
             return False
         try:
             text = content.decode("utf-8")
-            scene = parse_scene_text(text, source)
+            scene = parse_scene_text(text, source, models=self.models)
+            scene = dataclasses.replace(scene, name=safe_name(scene.name))
             sim = simulation_from_scene(scene)
         except UnicodeDecodeError as exc:
             self.notify("Scene file refused", f"{source}: not UTF-8 text ({exc.reason})")
             return False
         except (SceneError, ValueError) as exc:
-            self.notify("Scene file refused", str(exc))
+            self.notify("Scene file refused", self.models.redact(str(exc)))
             return False
-        name = scene.name
-        if name in self._file_names():  # never shadow a file of the folder
-            name = f"{name} (uploaded)"
         with self._lock:
-            self._uploaded[name] = scene
-            self._scene_path = Path(f"{name}.toml")
+            self._scenes.current = self._scenes.add_upload(scene.name, scene)
         self.loop.replace_simulation(sim)
         return True
 
     def save_scene(self, client: Any) -> None:
         """Queue a scene file of the running simulation (its weights, parameters and targets)
-        for ``client`` to download (written in the loop thread, sent by the render thread)."""
-        stem = self.scene_path.stem
+        for ``client`` to download (written in the loop thread, sent by the render thread),
+        named ``<scene>_saved.toml`` in the safe characters."""
+        with self._lock:
+            stem = self._scenes.current.stem
         downloads = self.downloads
 
         def write(sim: Simulation) -> None:

@@ -115,3 +115,40 @@ def show_values(page: Page, views: tuple[AttractorView, ...], handles: Callable)
                     handle.value = to_gui(p, view.values[p.name])
 
     page.sync.write(write)
+
+
+def offered(handle: Any, value: Any) -> str | None:
+    """None if ``value`` is one the control offers (a raw client can send any), else what is
+    wrong: a dropdown's value not among its options, a slider's or number's not a finite number
+    within its range, a checkbox's not true or false."""
+    from app.playground.commands import in_range
+
+    kind = type(handle).__name__  # viser's GuiDropdownHandle, GuiSliderHandle, ...
+    if "Dropdown" in kind:
+        options = tuple(handle.options)
+        return None if value in options else f"must be one of {list(options)}"
+    if "Checkbox" in kind:
+        return None if isinstance(value, bool) else "must be true or false"
+    if "Slider" in kind or "Number" in kind:
+        lo = -math.inf if handle.min is None else handle.min
+        hi = math.inf if handle.max is None else handle.max
+        return in_range(value, lo, hi)
+    return None
+
+
+def guard(page: Page, handle: Any, label: str) -> None:
+    """Revert a value ``handle`` does not offer (:func:`offered`) to the last one it did, with
+    one notice (the browsers then show the value in use, not the refused one)."""
+    last = [handle.value]
+
+    @handle.on_update
+    def _(_event: Any) -> None:
+        if page.sync.active:
+            return
+        value = handle.value
+        problem = offered(handle, value)
+        if problem is None:
+            last[0] = value
+            return
+        page.notify("Value refused", f"{label}: {problem}")
+        page.sync.write(lambda: setattr(handle, "value", last[0]))

@@ -1,29 +1,87 @@
-"""What a loopback web app still has to defend: taken ports and other pages' websockets.
+"""What the web app defends: taken ports, other pages' websockets, who may connect, and what a
+connected client may send.
 
 - :func:`check_port_free`: a taken port is an error naming the option (viser would otherwise
   move to the next free port and the user would open the wrong page).
-- :func:`serve_viser`: the viser server, refusing websocket handshakes whose ``Origin`` is not
-  the page's own (any page open in the user's browser could otherwise connect to the loopback
-  server and drive the robot: cross-site websocket hijacking). The page's own origin on the
-  bound host and port is allowed, as are clients that send no ``Origin`` (not a browser page);
-  ``allowed_origins`` adds more, like Jupyter's ``allow_origin`` and Bokeh's
-  ``--allow-websocket-origin``. The check is websockets' own ``origins`` option (a 403 at the
-  handshake), passed to the server viser starts.
+- :func:`serve_viser`: the viser server behind a gate at the websocket handshake (HTTP 403):
+
+  * **Origin.** A browser page of another origin may not connect (any page open in the user's
+    browser could otherwise drive the robot: cross-site websocket hijacking). Accepted: no
+    ``Origin`` (not a browser page), the page's own origins on the bound host and port, the
+    ``allowed_origins`` (like Jupyter's ``allow_origin``), and, when a token is required, an
+    ``Origin`` whose host:port is the request's ``Host`` (the page the browser opened, e.g. by
+    IP address; a DNS-rebinding page passes this but has no token).
+  * **Tokens, as Jupyter does it** (:class:`Access`). Beyond loopback a token is required from
+    every websocket, loopback clients included: given in the query (``?token=``) or in the
+    cookie ``wbmc_token_<port>`` the page request ``/?token=...`` sets (viser's page opens its
+    websocket without the page's query). Compared with :func:`hmac.compare_digest`. The view
+    token's clients see everything and change nothing.
+
+- :class:`ClientInput` (every websocket's reader, in viser's event loop): each client's input
+  is bounded. Frames are read at most ``READ_RATE_HZ`` (beyond it the client waits: TCP
+  back-pressure, no CPU or memory spent); a client held at that ceiling for ``FLOOD_CLOSE_S``
+  (never ``QUIET_S`` without frames waiting to be read) is cut off. What is read reaches the
+  app at most ``DISPATCH_RATE_HZ`` (burst ``DISPATCH_BURST``): GUI values, the camera and
+  gizmo drags coalesce per element (the latest value wins, delivered every
+  ``FLUSH_PERIOD_S``), anything else over the rate is dropped with one notice. Malformed input
+  (a text frame, undecodable bytes, a GUI update of anything but a value, a value the control
+  cannot take) is one log line per client and kind, never a traceback. A view-only client's
+  changes are dropped (one notice; a moved control shows the value in use again). No client
+  may ask for viser's public share link.
 """
 
 from __future__ import annotations
 
+import asyncio
+import hmac
+import http
+import ipaddress
+import logging
+import os
 import re
+import secrets
 import socket
 import threading
-from collections.abc import Iterator, Sequence
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
+from http.cookies import CookieError, SimpleCookie
 from typing import Any
+from urllib.parse import parse_qs, urlsplit
 
 import viser
+import viser.infra._infra as viser_infra
 import websockets.asyncio.server as ws_server
 
+log = logging.getLogger(__name__)
+
 _PATCH_LOCK = threading.Lock()
+FULL, VIEW = "full", "view"
+_ROLE_ATTR = "_wbmc_role"  # set on a websockets ServerConnection by the gate
+_GATE_ATTR = "_wbmc_gate"
+
+READ_RATE_HZ = 500.0  # frames read per client and second (beyond: TCP back-pressure)
+READ_BURST = 500.0
+FLOOD_CLOSE_S = 5.0  # a client held at the read ceiling this long is cut off
+QUIET_S = 0.5  # ... unless it had nothing waiting to be read for this long in between
+DISPATCH_RATE_HZ = 200.0  # messages handed to the app per client and second
+DISPATCH_BURST = 400.0
+FLUSH_PERIOD_S = 0.02  # coalesced values reach the app at most this often (50 Hz)
+MAX_PENDING = 64  # coalesced elements waiting per client (more: dropped)
+# what a view-only client may send: its own camera and answers to the server's requests
+VIEW_ALLOWED = frozenset(
+    {
+        "ViewerCameraMessage",
+        "GetRenderResponseMessage",
+        "LocalStorageGetItemResponseMessage",
+        "FileTransferPartAck",
+    }
+)
+# never from any client: the app offers no public share link (a tunnel to viser's servers)
+REFUSED = frozenset({"ShareUrlRequest", "ShareUrlDisconnect"})
+_TOKEN_RE = re.compile(r"[A-Za-z0-9_.~-]{8,256}")
 
 
 class PortInUse(OSError):
@@ -36,6 +94,8 @@ def check_port_free(host: str, port: int | None, option: str) -> None:
         return
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     with socket.socket(family, socket.SOCK_STREAM) as s:
+        if os.name == "posix":  # as the server binds (asyncio): a port in TIME-WAIT is free
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((host, int(port)))
         except OSError as exc:
@@ -45,13 +105,29 @@ def check_port_free(host: str, port: int | None, option: str) -> None:
             ) from None
 
 
+def is_loopback(host: str) -> bool:
+    """True for a loopback name or address (``localhost``, 127.x, ``::1``)."""
+    host = host.strip("[]").lower()
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def is_wildcard(host: str) -> bool:
+    """True for an every-interface bind address (``0.0.0.0``, ``::``)."""
+    return host.strip("[]") in ("0.0.0.0", "::", "")
+
+
 def page_origins(host: str, port: int) -> list[str | re.Pattern[str] | None]:
     """The origins of the playground's own page: its host and port under the names a browser
     may use for it (loopback: 127.0.0.1, localhost, [::1]); None: no Origin header."""
     names = {host}
-    if host in ("127.0.0.1", "localhost", "::1", "0.0.0.0", "::"):
+    if is_loopback(host) or is_wildcard(host):
         names |= {"127.0.0.1", "localhost", "::1"}
-    if host in ("0.0.0.0", "::"):  # exposed on purpose: the machine's own names too
+    if is_wildcard(host):  # exposed on purpose: the machine's own names too
         names |= {socket.gethostname(), socket.getfqdn()}
     out: list[str | re.Pattern[str] | None] = [None]
     for name in sorted(names):
@@ -60,13 +136,140 @@ def page_origins(host: str, port: int) -> list[str | re.Pattern[str] | None]:
     return out
 
 
+# ---------------------------------------------------------------------------------- tokens
+def check_token(value: str, option: str) -> str:
+    """``value`` if it can be a token (8 to 256 URL-safe characters), else a ValueError naming
+    ``option`` (the value itself is not echoed: it is a secret)."""
+    if not _TOKEN_RE.fullmatch(value):
+        raise ValueError(
+            f"{option}: a token is 8 to 256 characters among letters, digits and -_.~ "
+            f"(got {len(value)} characters)"
+        )
+    return value
+
+
+@dataclass(frozen=True)
+class Access:
+    """Who may connect. ``token`` None: everyone (loopback, as before tokens); else a client
+    must present ``token`` (may change things) or ``view_token`` (may only look)."""
+
+    token: str | None = None
+    view_token: str | None = None
+
+    @classmethod
+    def resolve(cls, host: str, token: str | None, view_token: str | None) -> Access:
+        """The tokens for a server bound to ``host``: ``--token`` / ``--view-token`` as given
+        (checked), a token generated beyond loopback (or when only a view token is given), and
+        a view token generated whenever a token is in use."""
+        if token is not None:
+            check_token(token, "--token")
+        if view_token is not None:
+            check_token(view_token, "--view-token")
+        if token is None and (view_token is not None or not is_loopback(host)):
+            token = secrets.token_urlsafe(24)
+        if token is not None and view_token is None:
+            view_token = secrets.token_urlsafe(24)
+        if token is not None and view_token is not None and _same(token, view_token):
+            raise ValueError("--view-token: must differ from --token")
+        return cls(token, view_token)
+
+    def role(self, presented: str | None) -> str | None:
+        """FULL, VIEW, or None (refused) for a client presenting ``presented``."""
+        if self.token is None:
+            return FULL
+        if presented is None:
+            return None
+        if _same(presented, self.token):
+            return FULL
+        if self.view_token is not None and _same(presented, self.view_token):
+            return VIEW
+        return None
+
+
+def _same(a: str, b: str) -> bool:
+    return hmac.compare_digest(a.encode(), b.encode())
+
+
+def browser_host(server: viser.ViserServer, client_id: int) -> str | None:
+    """The host name the browser of ``client_id`` used for the page (its websocket's ``Host``
+    header, without the port), or None if unknown."""
+    conn = server._websock_server._live_connections.get(client_id)  # noqa: SLF001
+    host_header = conn.request.headers.get("Host") if conn and conn.request else None
+    return urlsplit(f"//{host_header}").hostname if host_header else None
+
+
+# ------------------------------------------------------------------------------- the gate
+class Gate:
+    """The handshake check (viser's ``process_request``, wrapped) and the server's clients'
+    shared state (the viser server, set once it runs)."""
+
+    def __init__(self, host: str, port: int, access: Access, allowed: Sequence[str]) -> None:
+        self.access = access
+        self.cookie = f"wbmc_token_{port}"
+        self.origins = {o for o in page_origins(host, port) if isinstance(o, str)} | set(allowed)
+        self.viser: viser.ViserServer | None = None
+
+    def presented(self, path: str, cookie_header: str | None) -> str | None:
+        """The token a request carries: ``?token=`` first, else the cookie."""
+        query = parse_qs(urlsplit(path).query).get("token")
+        if query:
+            return query[-1]
+        cookies: SimpleCookie = SimpleCookie()
+        try:
+            cookies.load(cookie_header or "")
+        except CookieError:
+            return None
+        morsel = cookies.get(self.cookie)
+        return morsel.value if morsel is not None else None
+
+    def origin_ok(self, origin: str | None, host_header: str | None) -> bool:
+        if origin is None or origin in self.origins:
+            return True
+        if self.access.token is None or not host_header:
+            return False
+        return urlsplit(origin).netloc.lower() == host_header.lower()  # the page's own origin
+
+    def wrap(self, inner: Callable[..., Any] | None) -> Callable[..., Any]:
+        def process_request(connection: Any, request: Any) -> Any:
+            headers = request.headers
+            presented = self.presented(request.path, headers.get("Cookie"))
+            role = self.access.role(presented)
+            if headers.get("Upgrade", "").lower() == "websocket":
+                if not self.origin_ok(headers.get("Origin"), headers.get("Host")):
+                    return connection.respond(http.HTTPStatus.FORBIDDEN, "Forbidden origin\n")
+                if role is None:
+                    return connection.respond(
+                        http.HTTPStatus.FORBIDDEN,
+                        "A token is required: open the link wbmc playground printed\n",
+                    )
+                setattr(connection, _ROLE_ATTR, role)
+                setattr(connection, _GATE_ATTR, self)
+                return inner(connection, request) if inner is not None else None
+            if role is None and urlsplit(request.path).path in ("/", "/index.html"):
+                return connection.respond(
+                    http.HTTPStatus.FORBIDDEN,
+                    "This playground needs its token: open the link wbmc playground printed "
+                    "(http://HOST:PORT/?token=...)\n",
+                )
+            response = inner(connection, request) if inner is not None else None
+            in_query = parse_qs(urlsplit(request.path).query).get("token")
+            if response is not None and self.access.token is not None and role and in_query:
+                response.headers["Set-Cookie"] = (
+                    f"{self.cookie}={presented}; Path=/; HttpOnly; SameSite=Strict"
+                )
+            return response
+
+        return process_request
+
+
 @contextmanager
-def _origins_for_new_servers(origins: Sequence[str | re.Pattern[str] | None]) -> Iterator[None]:
-    """While inside, websockets servers started by this process check ``origins``."""
+def _gate_new_servers(gate: Gate) -> Iterator[None]:
+    """While inside, websockets servers started by this process check the handshake with
+    ``gate`` (around viser's own page server)."""
     original = ws_server.serve
 
     def serve(*args: Any, **kwargs: Any) -> Any:
-        kwargs.setdefault("origins", list(origins))
+        kwargs["process_request"] = gate.wrap(kwargs.get("process_request"))
         return original(*args, **kwargs)
 
     with _PATCH_LOCK:
@@ -78,17 +281,273 @@ def _origins_for_new_servers(origins: Sequence[str | re.Pattern[str] | None]) ->
 
 
 def serve_viser(
-    host: str, port: int, allowed_origins: Sequence[str] = (), verbose: bool = False
+    host: str,
+    port: int,
+    allowed_origins: Sequence[str] = (),
+    verbose: bool = False,
+    access: Access | None = None,
 ) -> viser.ViserServer:
-    """A viser server on exactly ``host:port`` that refuses cross-origin websockets.
+    """A viser server on exactly ``host:port`` behind the gate (origins, ``access``), whose
+    clients' input is bounded (:class:`ClientInput`).
 
     Raises:
         PortInUse: the port was taken (viser moved to another one: it is stopped again).
     """
-    origins = [*page_origins(host, port), *allowed_origins]
-    with _origins_for_new_servers(origins):
+    _install_consumer()
+    gate = Gate(host, port, access or Access(), allowed_origins)
+    with _gate_new_servers(gate):
         server = viser.ViserServer(host=host, port=port, verbose=verbose)  # starts serving
+    gate.viser = server
     if port and server.get_port() != port:
         server.stop()
         raise PortInUse(f"--port {port}: {host}:{port} is already in use; pass another --port")
     return server
+
+
+# -------------------------------------------------------------------------- client input
+class TokenBucket:
+    """``rate_hz`` tokens a second, at most ``burst`` saved up (starts full)."""
+
+    def __init__(self, rate_hz: float, burst: float) -> None:
+        self.rate_hz, self.burst = rate_hz, burst
+        self.level, self._t = burst, time.monotonic()
+
+    def _refill(self) -> None:
+        now = time.monotonic()
+        self.level = min(self.burst, self.level + (now - self._t) * self.rate_hz)
+        self._t = now
+
+    def take(self) -> bool:
+        self._refill()
+        if self.level < 1.0:
+            return False
+        self.level -= 1.0
+        return True
+
+    def wait_s(self) -> float:
+        """Seconds until a token is there (0: now)."""
+        self._refill()
+        return 0.0 if self.level >= 1.0 else (1.0 - self.level) / self.rate_hz
+
+
+def _coalesce_key(message: Any) -> tuple[str, ...] | None:
+    """Messages of which only the latest per key matters (a value, a pose), else None."""
+    kind = type(message).__name__
+    if kind == "GuiUpdateMessage":
+        return (kind, message.uuid)
+    if kind == "ViewerCameraMessage":
+        return (kind,)
+    if kind == "TransformControlsUpdateMessage":
+        return (kind, str(message.name), str(message.owner))
+    return None
+
+
+def _clip(exc: Exception) -> str:
+    """An exception's text for one log line: escaped (a client's bytes never start a line of
+    their own) and short."""
+    text = f"{type(exc).__name__}: {exc}"
+    return text.encode("unicode_escape").decode("ascii")[:160]
+
+
+def _closure_vars(fn: Callable[..., Any]) -> dict[str, Any]:
+    """The free variables of viser's per-connection ``handle_incoming`` (its server, client
+    id and connection), empty if it has none (another viser version)."""
+    code, cells = getattr(fn, "__code__", None), getattr(fn, "__closure__", None) or ()
+    names = code.co_freevars if code is not None else ()
+    try:
+        return {n: c.cell_contents for n, c in zip(names, cells, strict=True)}
+    except (ValueError, TypeError):
+        return {}
+
+
+class ClientInput:
+    """One websocket's reader (viser's ``_message_consumer``, replaced): read within the
+    rate, refuse what the client may not send, coalesce, hand the rest to viser's handlers."""
+
+    def __init__(self, websocket: Any, handle_message: Callable[[Any], None], cls: Any) -> None:
+        self.ws, self._handle, self._cls = websocket, handle_message, cls
+        found = _closure_vars(handle_message)
+        self._server, self._conn = found.get("self"), found.get("client_connection")
+        self.client_id = found.get("client_id")
+        self.gate: Gate = getattr(websocket, _GATE_ATTR)
+        self.view_only = getattr(websocket, _ROLE_ATTR, FULL) == VIEW
+        self.reads = TokenBucket(READ_RATE_HZ, READ_BURST)
+        self.dispatches = TokenBucket(DISPATCH_RATE_HZ, DISPATCH_BURST)
+        self.pending: dict[tuple[str, ...], Any] = {}
+        self.dropped = 0
+        self._logged: set[str] = set()
+        self._noticed: set[str] = set()
+        self._ceiling_since: float | None = None
+        self._quiet_since: float | None = None
+        self._next_flush = 0.0
+        peer = getattr(websocket, "remote_address", None)
+        self._who = f"client {self.client_id} ({peer[0] if peer else '?'})"
+
+    async def run(self) -> None:
+        while True:
+            wait = self.reads.wait_s()
+            if wait > 0.0:  # at the ceiling: leave the rest in the socket (back-pressure)
+                now = time.monotonic()
+                self._ceiling_since = self._ceiling_since or now
+                if now - self._ceiling_since >= FLOOD_CLOSE_S:
+                    self._close_flooder()
+                    await self.ws.recv()  # raises ConnectionClosed, which viser expects
+                await self._flush_due()
+                await asyncio.sleep(max(wait, 0.005))
+                continue
+            self._note_quiet()
+            timeout = max(0.0, self._next_flush - time.monotonic()) if self.pending else None
+            try:
+                async with asyncio.timeout(timeout):
+                    raw = await self.ws.recv()
+            except TimeoutError:
+                await self._flush_due()
+                continue
+            self.reads.take()
+            message = self._decode(raw)
+            if message is not None:
+                await self._accept(message)
+            await self._flush_due()
+
+    def _note_quiet(self) -> None:
+        """A client with nothing waiting to be read for ``QUIET_S`` is not flooding (any
+        more): its time at the ceiling starts again."""
+        now = time.monotonic()
+        if self._client_ahead():
+            self._quiet_since = None
+        elif self._quiet_since is None:
+            self._quiet_since = now
+        elif now - self._quiet_since >= QUIET_S:
+            self._ceiling_since = None
+
+    def _client_ahead(self) -> bool:
+        """Whether frames the client sent wait to be read (it sends faster than it is read);
+        without websockets' queue to look at: whether the burst has not refilled."""
+        queued = getattr(getattr(self.ws, "recv_messages", None), "frames", None)
+        if queued is None:
+            return self.reads.level < READ_BURST - 1.0
+        return len(queued) > 0
+
+    def _decode(self, raw: Any) -> Any:
+        if not isinstance(raw, bytes):
+            self._once("text frame", "sent a text frame (the page sends binary frames only)")
+            return None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # viser warns on a wrong tuple length
+                return self._cls.deserialize(raw)
+        except Exception as exc:
+            kind = f"undecodable {type(exc).__name__}"
+            self._once(kind, f"sent an undecodable frame: {_clip(exc)}")
+            return None
+
+    async def _accept(self, message: Any) -> None:
+        kind = type(message).__name__
+        if kind in REFUSED:
+            self._once(kind, f"sent {kind}, refused (this app offers no share link)")
+            return
+        if self.view_only and kind not in VIEW_ALLOWED:
+            self._refuse_view(message)
+            return
+        if kind == "GuiUpdateMessage" and not (
+            isinstance(message.uuid, str)
+            and isinstance(message.updates, dict)
+            and set(message.updates) == {"value"}
+        ):
+            self._once("gui fields", "sent a GUI update of something other than a value")
+            return
+        key = _coalesce_key(message)
+        if key is not None and (key in self.pending or len(self.pending) < MAX_PENDING):
+            self.pending[key] = message  # the latest value wins
+            return
+        if key is None:
+            await self._flush_due(now=True)  # what came before it first
+            if not self.pending and self.dispatches.take():
+                await self._dispatch(message)
+                return
+        self.dropped += 1
+        self._once("rate", f"over {DISPATCH_RATE_HZ:.0f} messages/s: the excess is dropped")
+        self._notify(
+            "rate",
+            "Too many messages",
+            f"this browser sends over {DISPATCH_RATE_HZ:.0f} messages/s; the excess is dropped",
+        )
+
+    async def _flush_due(self, now: bool = False) -> None:
+        """Dispatch the coalesced messages (each element's latest) when ``FLUSH_PERIOD_S`` has
+        passed since the last flush (or ``now``), as far as the rate allows."""
+        if not self.pending or (not now and time.monotonic() < self._next_flush):
+            return
+        self._next_flush = time.monotonic() + FLUSH_PERIOD_S
+        while self.pending and self.dispatches.take():
+            await self._dispatch(self.pending.pop(next(iter(self.pending))))
+
+    async def _dispatch(self, message: Any) -> None:
+        """viser's handlers for ``message`` (the server's, then the connection's), awaited
+        here: one client's messages are handled in order, never piling up as tasks."""
+        if self._server is None or self._conn is None:
+            self._handle(message)  # another viser version: its own dispatch
+            return
+        try:
+            await self._server._handle_incoming_message(self.client_id, message)  # noqa: SLF001
+            await self._conn._handle_incoming_message(self.client_id, message)  # noqa: SLF001
+        except Exception as exc:
+            kind = type(message).__name__
+            self._once(f"bad {kind} {type(exc).__name__}", f"sent a {kind} refused: {_clip(exc)}")
+
+    def _refuse_view(self, message: Any) -> None:
+        self._once("view-only", "view-only: its changes are refused")
+        self._notify(
+            "view-only", "View-only link", "this link shows the playground; changes are not applied"
+        )
+        if type(message).__name__ != "GuiUpdateMessage" or self._conn is None:
+            return
+        server = self.gate.viser
+        handle = server.gui._gui_input_handle_from_uuid.get(message.uuid) if server else None  # noqa: SLF001
+        if handle is None or handle._impl.is_button:  # noqa: SLF001
+            return
+        shown = type(message)(uuid=message.uuid, updates={"value": handle.value})
+        try:  # this browser shows the value in use again
+            self._conn.queue_message(shown)
+        except Exception as exc:  # a client that just left
+            log.debug("revert for %s: %s", self._who, exc)
+
+    def _close_flooder(self) -> None:
+        """Drop the connection at once (a closing handshake would keep reading the flood)."""
+        self._once("flood", f"over {READ_RATE_HZ:.0f} frames/s for {FLOOD_CLOSE_S:.0f} s: cut off")
+        self.ws.transport.abort()
+
+    def _once(self, kind: str, text: str) -> None:
+        """One log line per client and kind of problem."""
+        if kind not in self._logged and len(self._logged) < 32:
+            self._logged.add(kind)
+            log.warning("%s %s; further ones are not logged", self._who, text)
+
+    def _notify(self, kind: str, title: str, body: str) -> None:
+        """One notice per kind to this client's browser."""
+        server = self.gate.viser
+        client = server.get_clients().get(self.client_id) if server is not None else None
+        if client is None or kind in self._noticed:
+            return
+        self._noticed.add(kind)
+        try:
+            client.add_notification(title, body, auto_close_seconds=8.0, color="yellow")
+        except Exception as exc:  # a client that just left
+            log.debug("notice for %s: %s", self._who, exc)
+
+
+_ORIGINAL_CONSUMER = viser_infra._message_consumer  # noqa: SLF001
+
+
+async def _guarded_consumer(websocket: Any, handle_message: Any, message_class: Any) -> None:
+    if getattr(websocket, _GATE_ATTR, None) is None:  # a server serve_viser did not start
+        await _ORIGINAL_CONSUMER(websocket, handle_message, message_class)
+        return
+    await ClientInput(websocket, handle_message, message_class).run()
+
+
+def _install_consumer() -> None:
+    """Every viser websocket of this process is read by :class:`ClientInput` (connections
+    the gate did not see keep viser's reader)."""
+    with _PATCH_LOCK:
+        viser_infra._message_consumer = _guarded_consumer  # noqa: SLF001

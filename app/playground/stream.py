@@ -1,6 +1,7 @@
 """The playground's Rerun stream: the recorder started as ``--rerun`` asks (embedded server,
 an external viewer, off; optionally saved to a file) and fed from the loop thread, never
-waiting on it (a full buffer drops the row)."""
+waiting on it (a full buffer drops the row). The embedded server listens on ``--rerun-host``
+(loopback by default, whatever ``--host`` is)."""
 
 from __future__ import annotations
 
@@ -38,10 +39,12 @@ class RerunStream:
         if cfg.save_rrd is not None:
             self.recorder.save(cfg.save_rrd)
         if cfg.rerun == "embedded":
-            check_port_free(cfg.host, cfg.rerun_grpc_port, "--rerun-grpc-port")
-            check_port_free(cfg.host, cfg.rerun_web_port, "--rerun-web-port")
+            # loopback unless --rerun-host asks (not --host: the page's token does not cover
+            # the Rerun ports)
+            check_port_free(cfg.rerun_host, cfg.rerun_grpc_port, "--rerun-grpc-port")
+            check_port_free(cfg.rerun_host, cfg.rerun_web_port, "--rerun-web-port")
             self.urls = self.recorder.serve(
-                host=cfg.host,
+                host=cfg.rerun_host,
                 grpc_port=cfg.rerun_grpc_port,
                 web_port=cfg.rerun_web_port,
                 server_memory_limit=cfg.rerun_memory_limit,

@@ -20,7 +20,7 @@ import time
 import weakref
 from pathlib import Path
 from typing import Any, NamedTuple
-from urllib.parse import quote
+from urllib.parse import quote, urlsplit
 
 _SERVER_LOG = "rerun-server.log"
 _TMP_PREFIX = "wbmc-rerun-"
@@ -31,6 +31,29 @@ class ServeUrls(NamedTuple):
 
     web: str
     grpc: str
+
+    def at(self, host: str) -> ServeUrls:
+        """The same servers under another host name (the one a browser used for the page)."""
+        grpc_port = urlsplit(self.grpc).port
+        web_port = urlsplit(self.web).port
+        assert grpc_port is not None and web_port is not None
+        return serve_urls(host, grpc_port, web_port)
+
+
+def serve_urls(host: str, grpc_port: int, web_port: int) -> ServeUrls:
+    """The URLs of a server on ``host`` (a wildcard bind address: this machine's loopback)."""
+    h = _fmt_host(connect_host(host))
+    grpc_url = f"rerun+http://{h}:{grpc_port}/proxy"
+    return ServeUrls(web=f"http://{h}:{web_port}/?url={quote(grpc_url, safe='')}", grpc=grpc_url)
+
+
+def connect_host(host: str) -> str:
+    """Where to connect to a server bound to ``host``: a wildcard (every interface) is reached
+    on loopback, anything else as is."""
+    bare = host.strip("[]")
+    if bare in ("0.0.0.0", ""):
+        return "127.0.0.1"
+    return "::1" if bare == "::" else host
 
 
 def _fmt_host(host: str) -> str:
@@ -188,8 +211,9 @@ class RerunServer:
         web_port = web_port or _free_port(host)
         if grpc_port == web_port:
             raise ValueError("grpc_port and web_port must differ")
+        reach = connect_host(host)
         for port in (grpc_port, web_port):
-            if _port_open(host, port):
+            if _port_open(reach, port):
                 raise OSError(f"port {port} on {host} is already in use")
         if self._tmpdir is None:
             remove_stale_tmpdirs()
@@ -222,17 +246,14 @@ class RerunServer:
             )
         self._proc_box.append(proc)
         deadline = time.monotonic() + timeout
-        while not (_port_open(host, grpc_port) and _port_open(host, web_port)):
+        while not (_port_open(reach, grpc_port) and _port_open(reach, web_port)):
             if proc.poll() is not None or time.monotonic() > deadline:
                 _stop_process(proc)
                 self._proc_box.remove(proc)
                 tail = log_path.read_text(errors="replace")[-2000:]
                 raise RuntimeError(f"the rerun server did not start ({cmd}):\n{tail}")
             time.sleep(0.05)
-        h = _fmt_host(host)
-        grpc_url = f"rerun+http://{h}:{grpc_port}/proxy"
-        web_url = f"http://{h}:{web_port}/?url={quote(grpc_url, safe='')}"
-        return ServeUrls(web=web_url, grpc=grpc_url)
+        return serve_urls(host, grpc_port, web_port)
 
     def stop(self) -> None:
         """Stop the child (SIGTERM, then SIGKILL after 5 s) and remove its temp folder.

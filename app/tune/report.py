@@ -1,12 +1,17 @@
 """The tuning run's files: ``results.csv`` (a row per trial), ``summary.json``, ``best.toml``
 (a complete scene with the best setting) and the plots (the objective against each varied
-value; the Pareto front of two scores)."""
+value; the Pareto front of two scores).
+
+An interrupted study (:mod:`app.tune.interrupt`) writes the rows of the trials that ran,
+``interrupted: true`` in the summary and no ``best.toml``: the best of the trials that ran is
+``best_so_far.toml``, whose first lines say the study was interrupted after k of n trials."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,16 +42,31 @@ def write_csv(path: Path, spec: Spec, rows: list[dict[str, Any]]) -> None:
             writer.writerow({c: ("" if r.get(c) is None else r.get(c)) for c in columns})
 
 
-def write_best_scene(path: Path, spec: Spec, best: dict[str, Any]) -> None:
+def write_best_scene(
+    path: Path, spec: Spec, best: dict[str, Any], interrupted: Interruption | None = None
+) -> None:
+    """The best setting as a complete scene; interrupted, a comment header says so and the
+    scene is named ``<spec>_best_so_far``."""
     values = {v.field: float(best[v.field]) for v in spec.vary}
     sim = factory(spec.scene, values)()
+    if interrupted is None:
+        name, of = f"{spec.name}_best", f"the best of {spec.trials} trials"
+        header = ""
+    else:
+        name = f"{spec.name}_best_so_far"
+        of = f"the best so far, {interrupted.ran} of {interrupted.planned} trials run"
+        header = (
+            f"# wbmc tune {spec.name} was INTERRUPTED ({interrupted.signal}) after "
+            f"{interrupted.ran} of {interrupted.planned} trials:\n# this is the best of the "
+            "trials that ran, not the study's result.\n"
+        )
     text = scene_text(
         sim,
-        name=f"{spec.name}_best",
-        description=f"wbmc tune {spec.name}: the best of {spec.trials} trials (objective "
-        f"{best['objective']:.6g}): " + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()),
+        name=name,
+        description=f"wbmc tune {spec.name}: {of} (objective {best['objective']:.6g}): "
+        + ", ".join(f"{k} = {v:.6g}" for k, v in values.items()),
     )
-    path.write_text(text)
+    path.write_text(header + text)
 
 
 def pareto_front(x: np.ndarray, y: np.ndarray, x_high: bool, y_high: bool) -> np.ndarray:
@@ -63,6 +83,8 @@ def pareto_front(x: np.ndarray, y: np.ndarray, x_high: bool, y_high: bool) -> np
 
 def write_plots(out_dir: Path, spec: Spec, rows: list[dict[str, Any]], default: float) -> None:
     ok = [r for r in rows if not r["failed"] and r["objective"] is not None]
+    if not ok:  # nothing to draw (every trial failed, or none ran before an interrupt)
+        return
     obj = np.array([r["objective"] for r in ok], dtype=float)
     n = len(spec.vary)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.4), squeeze=False)
@@ -81,7 +103,7 @@ def write_plots(out_dir: Path, spec: Spec, rows: list[dict[str, Any]], default: 
     fig.tight_layout()
     fig.savefig(out_dir / "objective_vs_values.png", dpi=110)
     plt.close(fig)
-    if spec.pareto is None or not ok:
+    if spec.pareto is None:
         return
     a, b = spec.pareto
     x = np.array([r[a] for r in ok], dtype=float)
@@ -99,14 +121,24 @@ def write_plots(out_dir: Path, spec: Spec, rows: list[dict[str, Any]], default: 
     plt.close(fig)
 
 
+@dataclass(frozen=True)
+class Interruption:
+    """How a study ended early: the signal's name, the trials that ran and those planned."""
+
+    signal: str
+    ran: int
+    planned: int
+
+
 def write_report(
     out_dir: Path, spec: Spec, rows: list[dict[str, Any]], default: dict[str, float],
-    wall_s: float, address: str | None,
+    wall_s: float, address: str | None, interrupted: Interruption | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(out_dir / "results.csv", spec, rows)
     best = best_row(rows)
     summary: dict[str, Any] = {
+        "interrupted": interrupted is not None,
         "backend": "ray",
         "address": address or "local",
         "spec": spec.source,
@@ -125,13 +157,18 @@ def write_report(
         "default_error": default.get("error", ""),
         "wall_time_s": round(wall_s, 2),
     }
+    if interrupted is not None:
+        summary["signal"] = interrupted.signal
+        summary["trials_planned"] = interrupted.planned
+        summary["trials_not_run"] = interrupted.planned - len(rows)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     if best is not None:
-        write_best_scene(out_dir / "best.toml", spec, best)
+        name = "best.toml" if interrupted is None else "best_so_far.toml"
+        write_best_scene(out_dir / name, spec, best, interrupted)
     write_plots(
         out_dir, spec, rows, default["objective"] if math.isfinite(default["objective"]) else 0.0
     )
     return summary
 
 
-__all__ = ["best_row", "pareto_front", "write_report"]
+__all__ = ["Interruption", "best_row", "pareto_front", "write_report"]

@@ -4,7 +4,7 @@ Example (``tune/quick.toml``)::
 
     name = "quick"
     scene = "stand"                  # the base scene: a name in scenes/ or a file
-    trials = 8                       # >= 1 (grid: the grid's size instead)
+    trials = 8                       # [1, 10000] (grid: the product of points, same cap)
     search = "random"                # random | grid | optuna (a model-based searcher)
     seed = 0
     pareto = ["push_survival", "resting_effort"]   # two scores for the Pareto plot
@@ -155,6 +155,25 @@ def _vary(source: str, i: int, item: Any, names: dict, scene_name: str) -> Vary:
     return Vary(fld, lo, hi, log, points)
 
 
+def grid_size(vary: tuple[Vary, ...] | list[Vary]) -> int:
+    """A grid search's trials: the product of every varied field's ``points``."""
+    size = 1
+    for v in vary:
+        size *= v.points
+    return size
+
+
+def _check_grid_size(source: str, vary: list[Vary]) -> None:
+    """The trial cap holds for a grid too: its product of points is its trial count."""
+    size = grid_size(vary)
+    if size > MAX_TRIALS:
+        product = " x ".join(str(v.points) for v in vary)
+        big = max(range(len(vary)), key=lambda i: vary[i].points)
+        raise _fail(source, ("vary", big, "points"), f"the grid's product of points is "
+                    f"{product} = {size} trials, over the trial cap",
+                    f"a product of at most {MAX_TRIALS} trials")  # fmt: skip
+
+
 def _episodes(source: str, ep: Any) -> EpisodeSettings:
     if not isinstance(ep, dict):
         raise _fail(source, ("episodes",), f"must be a table, got {show(ep)}")
@@ -205,6 +224,8 @@ def parse_spec(data: dict, source: str = "<spec>") -> Spec:
         if any(v.field == seen.field for seen in vary):
             raise _fail(source, ("vary", i, "field"), f"{v.field!r} is varied twice")
         vary.append(v)
+    if search == "grid":
+        _check_grid_size(source, vary)
 
     obj = data["objective"]
     if not isinstance(obj, dict) or not obj:
@@ -243,4 +264,6 @@ def load_spec(path: Path | str) -> Spec:
     return parse_spec(data, str(path))
 
 
-__all__ = ["SEARCHES", "Spec", "SpecError", "Vary", "load_spec", "parse_spec"]
+__all__ = [
+    "MAX_TRIALS", "SEARCHES", "Spec", "SpecError", "Vary", "grid_size", "load_spec", "parse_spec",
+]  # fmt: skip

@@ -7,7 +7,11 @@
 - :mod:`wbmc.scene.events`: the timed events, each type one module of the package with a
   class that parses and applies itself, registered by being defined (:func:`event_types`).
 - :mod:`wbmc.scene.loader`: the file format (see its docstring for an example) and
-  :func:`load_scene`.
+  :func:`load_scene` (a regular file of at most 1 MiB; ``models``, a :class:`ModelPolicy`:
+  which MJCF files the scene may name: any for the user's own scenes, only the models the
+  server offers for one from a browser).
+- :mod:`wbmc.scene.posture`: the starting posture (``keyframe``, ``initial_q``,
+  ``base_height``; none of them: the model's ``qpos0``).
 - :mod:`wbmc.scene.build`: :func:`simulation_from_scene`.
 - :mod:`wbmc.scene.writer`: :func:`scene_text`, a running simulation's settings as a scene
   file.
@@ -34,6 +38,7 @@ from wbmc.scene.events import (
 from wbmc.scene.loader import (
     DEFAULT_SCENE,
     PRESET_MAX_CHARS,
+    SCENE_FILE_MAX_BYTES,
     SCENES_DIR,
     Scene,
     list_presets,
@@ -41,11 +46,14 @@ from wbmc.scene.loader import (
     load_scene,
     parse_scene,
     parse_scene_text,
+    read_scene_file,
     resolve_scene,
+    too_large,
 )
 from wbmc.scene.schema import (
     AttractorConfig,
     ModelInfo,
+    ModelPolicy,
     SceneError,
     attractor_checkers,
     default_model_info,
@@ -58,11 +66,13 @@ __all__ = [
     "EVENT_TYPES",
     "PRESET_MAX_CHARS",
     "SCENES_DIR",
+    "SCENE_FILE_MAX_BYTES",
     "AttractorConfig",
     "HoldEvent",
     "HoldGains",
     "KnownForceEvent",
     "ModelInfo",
+    "ModelPolicy",
     "MoveTargetEvent",
     "PushEvent",
     "Scene",
@@ -81,8 +91,10 @@ __all__ = [
     "load_scene",
     "parse_scene",
     "parse_scene_text",
+    "read_scene_file",
     "resolve_scene",
     "scene_text",
     "simulation_from_scene",
     "site_positions",
+    "too_large",
 ]

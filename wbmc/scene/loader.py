@@ -1,21 +1,25 @@
 """Scene files: one TOML file per experiment, loaded and validated into a :class:`Scene`.
 
-A scene names the start keyframe, how long it runs, when the WBMC takes over from the joint
+A scene names the starting posture, how long it runs, when the WBMC takes over from the joint
 PD and which joints it drives, the attractors' parameters, the end effectors, and timed
 events (pushes, target moves, weight changes, switches, holds). Example::
 
     name = "bent_knees"
     description = "Paper Sec. III: from bent knees to the minimum-effort stance"
     model = "assets/coman/coman.xml"  # optional: any MJCF robot (repository-relative or next
-                                      # to the scene file); a fixed base needs no contacts
-    contacts = ["l_sole", "r_sole"]   # optional: the sites that may be supports (a floating
-                                      # base; COMAN's soles by default)
+                                      # to the scene file; from a browser: only the models the
+                                      # server offers); a fixed base needs no contacts
+    contacts = ["l_sole", "r_sole"]   # optional: the supports (a floating base; COMAN's soles
+                                      # by default): sites, geoms or bodies of the model
     preset = "Eq. 17 (Sec. III)"  # optional: a preset button's label, <= 40 characters
-    keyframe = "bent_knees"       # one of the model's keyframes
+    keyframe = "bent_knees"       # optional: one of the model's keyframes (none: its qpos0)
+    initial_q = { LKneeSag = -0.5 }  # optional: [rad] joints set on top of the keyframe (or
+                                     # qpos0), each within its range
+    base_height = 0.55            # optional: [m] a floating base's root height, in (0, 10]
     duration = 6.0                # [s] in (0, 3600]
     wbmc_start = 2.0              # [s]; before it the joint PD (+ gravity comp.) holds all joints
     wbmc_joints = "all"           # or a list of joint names; the others stay held by the PD
-    effort_limit = 50.0           # [N m] > 0
+    effort_limit = 50.0           # optional [N m] > 0: a cap below the model's motor limits
     gc_method = "eq3"             # "eq2" | "eq3" | "kkt"
 
     [hold]                        # joint PD of the held joints
@@ -37,8 +41,18 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     force = [40.0, 0.0, 0.0]      # world [N], |force| <= 500
     duration = 0.1                # [s] in (0, 5]
 
+The starting posture (:mod:`wbmc.scene.posture`): the keyframe if given (else the model's
+``qpos0``), then ``initial_q``'s joints, then ``base_height``; a keyframe and ``initial_q``
+together are allowed: ``initial_q`` overrides those joints of the keyframe.
+
 A scene with a ``preset`` label is one of the playground's preset buttons
 (:func:`list_presets`).
+
+Which models a scene may name is the loader's explicit trust parameter, ``models``
+(:class:`~wbmc.scene.schema.ModelPolicy`): any file for the user's own scenes (the command
+line, the server's scene folder; the default), only the models the server offers for a scene
+that came from a browser. Scene files are read only if they are regular files of at most
+:data:`SCENE_FILE_MAX_BYTES`.
 
 Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 ``scenes/x.toml: attractors.min_eff.gain: must be a finite number >= 0, got nan; allowed:
@@ -48,7 +62,9 @@ Every error is a :class:`SceneError` naming the file and the dotted field, e.g.
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,20 +78,21 @@ except ModuleNotFoundError:  # Python 3.10
 from wbmc.attractors import Attractor, attractor_class, kinds, site_attractor_name, site_class
 from wbmc.controller import HoldGains
 from wbmc.gravity import GC_METHODS
-from wbmc.model import DEFAULT_EFFORT_LIMIT, REPO_ROOT
+from wbmc.model import REPO_ROOT
 from wbmc.scene.events import EventContext, SceneEvent, StartWbmcEvent, event_types
+from wbmc.scene.posture import parse_posture
 from wbmc.scene.schema import (
     AttractorConfig,
     Ctx,
     FieldPath,
     ModelInfo,
+    ModelPolicy,
     SceneError,
     attractor_config,
     choices,
     default_model_info,
     joint_list,
     model_info_for,
-    name_of,
     show,
     string,
     table,
@@ -85,6 +102,8 @@ from wbmc.validation import Choice, Number
 
 SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
+SCENE_FILE_MAX_BYTES = 1024 * 1024  # a scene file larger than this is refused (1 MiB)
+ANY_MODEL = ModelPolicy.anywhere()  # the user's own scenes: any MJCF file they name
 
 
 def _event(ec: EventContext, path: FieldPath, value: Any, duration: float) -> SceneEvent:
@@ -115,13 +134,17 @@ class Scene:
     Attributes:
         name, description: as in the file.
         preset: the label of the scene's preset button (None: not a preset).
-        keyframe: the start keyframe.
+        keyframe: the start keyframe (None: the model's ``qpos0``).
+        initial_q: ``{joint: value}`` [rad] set on top of the keyframe (or ``qpos0``).
+        base_height: [m] a floating base's root height at the start (None: as the keyframe
+            or ``qpos0`` has it).
         duration: [s].
         wbmc_start: [s] when the WBMC takes over ``wbmc_joints``: the file's ``wbmc_start``,
             or an earlier ``start_wbmc`` event's t (0 when neither is given). Before it every
             joint is held by the joint PD plus gravity compensation.
         wbmc_joints: the joints the WBMC drives, in the model's order (``"all"`` resolved).
-        effort_limit: [N m], every motor.
+        effort_limit: [N m] an optional cap on every motor's torque (None: the model's own
+            limits, ctrlrange or forcerange times gear).
         gc_method: the projection of Eqs. 2-3 (``"eq2"``, ``"eq3"``, ``"kkt"``).
         hold: the joint PD's gains.
         attractors: every registered attractor kind's config, in registry order.
@@ -130,17 +153,18 @@ class Scene:
         path: the file it came from (None for in-memory data); source: the name in errors.
         model_joints: every actuated joint of the model it was checked against.
         model: the robot's MJCF file (None: the project's COMAN).
-        contacts: the sites that may be supports (None: the model's default).
+        contacts: the supports: sites, geoms or bodies of the model, as the file names them
+            (None: the model's default).
     """
 
     name: str
-    keyframe: str
+    keyframe: str | None
     duration: float
     description: str = ""
     preset: str | None = None
     wbmc_start: float = 0.0
     wbmc_joints: tuple[str, ...] = ()
-    effort_limit: float = DEFAULT_EFFORT_LIMIT
+    effort_limit: float | None = None  # [N m] a cap; None: the model's limits
     gc_method: str = "eq3"
     hold: HoldGains = field(default_factory=HoldGains)
     attractors: dict[str, AttractorConfig] = field(default_factory=dict)
@@ -150,6 +174,8 @@ class Scene:
     model: Path | None = None
     contacts: tuple[str, ...] | None = None
     source: str = "<scene>"
+    initial_q: dict[str, float] = field(default_factory=dict)
+    base_height: float | None = None
     model_joints: tuple[str, ...] = ()
 
     @property
@@ -189,6 +215,8 @@ _TOP_KEYS = (
     "contacts",
     "preset",
     "keyframe",
+    "initial_q",
+    "base_height",
     "duration",
     "wbmc_start",
     "wbmc_joints",
@@ -199,7 +227,7 @@ _TOP_KEYS = (
     "end_effectors",
     "events",
 )
-_REQUIRED = ("name", "keyframe", "duration")
+_REQUIRED = ("name", "duration")
 PRESET_MAX_CHARS = 40  # a preset button's label
 
 
@@ -226,16 +254,28 @@ def parse_scene(
     source: str = "<scene>",
     model_info: ModelInfo | None = None,
     path: Path | None = None,
+    *,
+    models: ModelPolicy = ANY_MODEL,
 ) -> Scene:
     """Validate a scene's data (a TOML document as a dict) into a :class:`Scene`.
+
+    ``models``: which MJCF files the scene may name (:class:`ModelPolicy`): any (the user's
+    own scene, the default) or only the models the server offers (a scene from a browser;
+    nothing else is opened, and the messages name no server path).
 
     Raises:
         SceneError: on anything invalid, naming ``source`` and the dotted field.
     """
     model_path = None
     if isinstance(data, dict) and "model" in data:
-        model_path = _model_path(Ctx(source, default_model_info()), data["model"], path)
-        model_info = model_info_for(model_path)
+        pre = Ctx(source, default_model_info())
+        model_path = _model_path(pre, data["model"], path, models)
+        try:
+            model_info = model_info_for(model_path)
+        except ValueError as exc:  # MuJoCo's message (it names the file)
+            if models.trusted:
+                raise
+            raise pre.fail(("model",), f"does not load: {models.redact(str(exc))}") from None
     contacts = None
     if isinstance(data, dict) and "contacts" in data:
         pre = Ctx(source, model_info or default_model_info())
@@ -248,7 +288,7 @@ def parse_scene(
     name = string(ctx, ("name",), top["name"], allow_empty=False)
     description = string(ctx, ("description",), top.get("description", ""))
     preset = _preset(ctx, top["preset"]) if "preset" in top else None
-    keyframe = name_of(ctx, ("keyframe",), top["keyframe"], info.keyframes, "keyframe")
+    keyframe, initial_q, base_height = parse_posture(ctx, top)
     duration = ctx.check(
         Number(0.0, MAX_DURATION_S, lo_open=True, unit="s"), ("duration",), top["duration"]
     )
@@ -270,10 +310,12 @@ def parse_scene(
         chosen = set(joint_list(ctx, ("wbmc_joints",), joints_value))
         wbmc_joints = tuple(j for j in info.joints if j in chosen)
 
-    effort_limit = ctx.check(
-        Number(0.0, lo_open=True, unit="N m"),
-        ("effort_limit",),
-        top.get("effort_limit", DEFAULT_EFFORT_LIMIT),
+    effort_limit = (  # an optional cap below the model's own limits (ctrlrange x gear)
+        None
+        if "effort_limit" not in top
+        else ctx.check(
+            Number(0.0, lo_open=True, unit="N m"), ("effort_limit",), top["effort_limit"]
+        )
     )
     gc_method = ctx.check(Choice(GC_METHODS), ("gc_method",), top.get("gc_method", "eq3"))
 
@@ -351,29 +393,41 @@ def parse_scene(
         model_joints=info.joints,
         model=model_path,
         contacts=contacts,
+        initial_q=initial_q,
+        base_height=base_height,
     )
 
 
 def _contacts(ctx: Ctx, value: Any) -> tuple[str, ...]:
-    """The ``contacts`` field: a non-empty list of the model's sites (no repeats)."""
-    sites = ctx.info.sites
+    """The ``contacts`` field: a non-empty list of the model's sites, geoms or bodies (no
+    repeats), passed on as named (a name that is several is a site first, then a geom)."""
+    info = ctx.info
+    known = (*info.sites, *info.geoms, *info.bodies)
+    allowed = "a site, geom or body of the model; its sites: " + (choices(info.sites) or "none")
     if not isinstance(value, list) or not value:
         raise ctx.fail(
-            ("contacts",), f"must be a non-empty list of site names, got {show(value)}",
-            choices(sites),
+            ("contacts",), f"must be a non-empty list of site, geom or body names, got "
+            f"{show(value)}", allowed,
         )  # fmt: skip
     out: list[str] = []
     for i, item in enumerate(value):
-        name = name_of(ctx, ("contacts", i), item, sites, "site")
-        if name in out:
-            raise ctx.fail(("contacts", i), f"{name!r} is listed twice", choices(sites))
-        out.append(name)
+        if not isinstance(item, str) or item not in known:
+            raise ctx.fail(
+                ("contacts", i), f"no site, geom or body of the model is named {show(item)}",
+                allowed,
+            )  # fmt: skip
+        if item in out:
+            raise ctx.fail(("contacts", i), f"{item!r} is listed twice", "each contact once")
+        out.append(item)
     return tuple(out)
 
 
-def _model_path(ctx: Ctx, value: Any, scene_path: Path | None) -> Path:
-    """The ``model`` field: an MJCF file, relative to the repository or to the scene's folder."""
+def _model_path(ctx: Ctx, value: Any, scene_path: Path | None, models: ModelPolicy) -> Path:
+    """The ``model`` field: an MJCF file, relative to the repository or to the scene's folder
+    (an untrusted scene: one of the models ``models`` offers)."""
     text = string(ctx, ("model",), value, allow_empty=False)
+    if not models.trusted:
+        return models.resolve(ctx, text)
     candidates = [REPO_ROOT / text]
     if scene_path is not None:
         candidates.insert(0, Path(scene_path).parent / text)
@@ -394,26 +448,84 @@ def parse_scene_text(
     source: str = "<scene>",
     model_info: ModelInfo | None = None,
     path: Path | None = None,
+    *,
+    models: ModelPolicy = ANY_MODEL,
 ) -> Scene:
-    """Parse TOML text into a :class:`Scene` (syntax errors: "<file>: TOML syntax error: ...")."""
+    """Parse TOML text into a :class:`Scene` (syntax errors: "<file>: TOML syntax error: ...");
+    ``models`` as for :func:`parse_scene`."""
     try:
         data = tomllib.loads(text)
     except (ValueError, RecursionError) as exc:  # TOMLDecodeError is a ValueError
         raise SceneError(source, None, f"TOML syntax error: {exc}") from exc
-    return parse_scene(data, source, model_info, path)
+    return parse_scene(data, source, model_info, path, models=models)
 
 
-def load_scene(path: Path | str, model_info: ModelInfo | None = None) -> Scene:
-    """Load and validate a scene file."""
+_KINDS = (  # what a path that is not a regular file is, for the message
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def too_large(size: int, limit: int) -> str:
+    """The refusal of a scene file of ``size`` bytes: ``2000000 bytes; a scene file must be at
+    most 1048576 bytes (1 MiB)`` (the playground's uploads say it the same way)."""
+    shown = f"{limit // 1024 // 1024} MiB" if limit % (1024 * 1024) == 0 else f"{limit // 1024} KiB"
+    return f"{size} bytes; a scene file must be at most {limit} bytes ({shown})"
+
+
+def read_scene_file(path: Path | str, max_bytes: int = SCENE_FILE_MAX_BYTES) -> bytes:
+    """A scene file's bytes, read only if it is a regular file of at most ``max_bytes``: a
+    device (``/dev/zero``), a FIFO or a directory is refused before it is read (a FIFO's open
+    does not wait for a writer).
+
+    Raises:
+        SceneError: naming the file and what it is.
+    """
+    source = str(path)
+
+    def kind(mode: int) -> str | None:
+        if stat.S_ISREG(mode):
+            return None
+        return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+    def refuse(what: str) -> SceneError:
+        return SceneError(source, None, f"is {what}, not a scene file", "a regular .toml file")
+
+    try:
+        what = kind(os.stat(path).st_mode)  # before opening: a device is never opened
+        if what:
+            raise refuse(what)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as f:
+            info = os.fstat(f.fileno())
+            what = kind(info.st_mode)  # what was opened (it may have been swapped)
+            if what:
+                raise refuse(what)
+            if info.st_size > max_bytes:
+                raise SceneError(source, None, too_large(info.st_size, max_bytes))
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise SceneError(source, None, f"cannot read the file: {exc.strerror or exc}") from exc
+    if len(data) > max_bytes:  # it grew while being read
+        raise SceneError(source, None, too_large(len(data), max_bytes))
+    return data
+
+
+def load_scene(
+    path: Path | str, model_info: ModelInfo | None = None, *, models: ModelPolicy = ANY_MODEL
+) -> Scene:
+    """Load and validate a scene file (:func:`read_scene_file`: a regular file of at most
+    1 MiB); ``models`` as for :func:`parse_scene`."""
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise SceneError(source, None, f"cannot read the file: {exc.strerror or exc}") from exc
+        text = read_scene_file(path).decode("utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(source, None, f"TOML syntax error: not UTF-8 ({exc.reason})") from exc
-    return parse_scene_text(text, source, model_info, path)
+    return parse_scene_text(text, source, model_info, path, models=models)
 
 
 def list_scenes(directory: Path | str = SCENES_DIR) -> list[Path]:

@@ -176,13 +176,30 @@ def _event_lines(event: SceneEvent) -> list[str]:
     return lines
 
 
-def _effort_limit(sim: Simulation, scene: Scene | None) -> float:
+def _effort_limit(sim: Simulation, scene: Scene | None) -> float | None:
+    """The scene's cap (None: it had none, the model's limits apply)."""
     if scene is not None:
-        return float(scene.effort_limit)
+        return None if scene.effort_limit is None else float(scene.effort_limit)
     limits = np.asarray(getattr(sim.coman, "tau_limit", []), dtype=float)
     if limits.size and np.all(limits == limits.flat[0]) and limits.flat[0] > 0:
         return float(limits.flat[0])
     return DEFAULT_EFFORT_LIMIT
+
+
+def _posture_lines(sim: Simulation) -> list[str]:
+    """The start posture's lines: ``keyframe`` (when the simulation has one), ``initial_q``
+    (an inline table, exact floats), ``base_height``."""
+    lines = []
+    keyframe = getattr(sim, "keyframe", None)
+    if keyframe is not None:
+        lines.append(_line("keyframe", toml_string(keyframe)))
+    initial_q = dict(getattr(sim, "initial_q", None) or {})
+    if initial_q:
+        lines.append(_line("initial_q", toml_value(initial_q, "initial_q"), "[rad]"))
+    base_height = getattr(sim, "base_height", None)
+    if base_height is not None:
+        lines.append(_line("base_height", toml_float(base_height, "base_height"), "[m]"))
+    return lines
 
 
 def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
@@ -190,7 +207,8 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
 
     :func:`wbmc.scene.parse_scene_text` accepts it and :func:`wbmc.scene.simulation_from_scene`
     rebuilds from it the same attractors with the same values (every weight, enabled flag and
-    parameter, the end effectors' current targets and modes). The keyframe, the WBMC's start
+    parameter, the end effectors' current targets and modes). The start posture (keyframe,
+    ``initial_q``, ``base_height``; no ``keyframe`` line when it has none), the WBMC's start
     and joints, the hold gains and the projection method are the simulation's (its scene's
     unless changed since); the duration, the effort limit and the timed events are its base
     scene's (``sim.scene``; without one: the loader's defaults, the stand scene's 30 s, no
@@ -244,7 +262,7 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
     contacts = getattr(sim.scene, "contacts", None)
     if contacts is not None:
         lines.append(_line("contacts", "[" + ", ".join(toml_string(c) for c in contacts) + "]"))
-    lines.append(_line("keyframe", toml_string(sim.keyframe)))
+    lines.extend(_posture_lines(sim))
     lines.append(_line("duration", toml_float(duration, "duration"), "[s]"))
     lines.append(_line("wbmc_start", toml_float(wbmc_start, "wbmc_start"), "[s]"))
     if driven == joint_names:
@@ -252,7 +270,8 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
     else:
         lines.append(_line("wbmc_joints", toml_value(list(driven), "wbmc_joints")))
     limit = _effort_limit(sim, scene)
-    lines.append(_line("effort_limit", toml_float(limit, "effort_limit"), "[N m]"))
+    if limit is not None:
+        lines.append(_line("effort_limit", toml_float(limit, "effort_limit"), "[N m]"))
     lines.append(_line("gc_method", toml_string(str(controller.gc_method))))
     lines.append("")
     lines.append(_commented("[hold]", "joint PD of the joints not under the WBMC"))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.playground.panels import guard
 from app.playground.torque_view import TorqueView, arrow_segments, sole_forces
 from app.playground.views.base import View
 from app.playground.views.torque_rings import TORQUE_FOLDER
@@ -24,6 +25,7 @@ class ContactArrows(View):
         with self.page.folder(TORQUE_FOLDER):
             self.show = self.page.server.gui.add_checkbox("contact forces", True)
         self.page.gui.contact_forces = self.show
+        guard(self.page, self.show, "contact forces")
         self.arrows = TorqueView(self.page.server, "/contact_forces", arrow_thickness=0.012)
 
     def draw(self, snap: Snapshot) -> None:

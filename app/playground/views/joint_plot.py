@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.playground.page import RobotInfo
+from app.playground.panels import guard
 from app.playground.plots import TorqueHistory, group_color, group_label
 from app.playground.views.base import View
 from app.playground.views.push import CLICK_MODES
@@ -31,6 +32,7 @@ class JointPlot(View):
                 "'clicking the robot: plots its joint'",
             )  # fmt: skip
         page.gui.joint = self.joint
+        guard(page, self.joint, "joint")
         self.history = TorqueHistory()
         self.plot = None
         self._plot_joint = ""

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.playground.panels import guard
 from app.playground.views.base import View
 from app.scene_view import SHADOW_OPACITY
 from app.scene_view import Overlays as OverlayNodes
@@ -29,6 +30,8 @@ class Overlays(View):
         page.sync.on_update(shadows, self.set_shadows)
         page.gui.show_overlays, page.gui.show_contacts = self.show, self.show_contacts
         page.gui.shadows = shadows
+        for handle in (self.show, self.show_contacts, shadows):
+            guard(page, handle, handle.label)
 
     def set_shadows(self, on: object) -> None:
         on = bool(on)

@@ -1,15 +1,22 @@
 """Presets and scene files: a button per preset scene, *Save as scene* (the running scene with
 the current weights, parameters and targets, downloaded as a scene file) and *Load scene file*
-(checked like any scene; the running scene goes on if it is refused)."""
+(checked like any scene, naming only the models the server offers; the running scene goes on
+if it is refused). Uploads past 64 KiB are refused as they arrive
+(:func:`~app.playground.uploads.guard_uploads`, applied here, before the button exists): if
+viser's upload handling is not what the guard expects, the page has no upload button."""
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import viser
 
+from app.playground.uploads import UploadGuardError, guard_uploads
 from app.playground.views.base import View
 from wbmc.scene import list_presets
+
+log = logging.getLogger(__name__)
 
 
 class Presets(View):
@@ -31,11 +38,17 @@ class Presets(View):
                 "parameters and targets as a scene file (for wbmc run and the scene list)",
             )
             save.on_click(lambda event: page.commands.save_scene(event.client))
+            page.gui.save = save
+            try:
+                guard_uploads(page.server, page.commands.refuse_upload)
+            except UploadGuardError as exc:  # no upload without the guard
+                log.error("no Load scene file button: %s", exc)
+                return
             upload = gui.add_upload_button(
                 "Load scene file", icon=viser.Icon.UPLOAD, mime_type=".toml"
             )
             upload.on_upload(lambda _: self.upload(upload.value))
-            page.gui.save, page.gui.upload = save, upload
+            page.gui.upload = upload
 
     def choose(self, label: Any) -> None:
         """Run the preset scene labelled ``label`` (a raw client may send anything)."""

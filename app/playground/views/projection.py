@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from app.playground.panels import guard
 from app.playground.plots import group_color, group_label, projection_svg
 from app.playground.views.base import View
 from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
@@ -50,6 +51,7 @@ class Projection(View):
             )  # fmt: skip
             self.bars = gui.add_html("", order=102.0)
         self.page.gui.projection_of, self.page.gui.projection = self.of, self.bars
+        guard(self.page, self.of, "projection of")
         self._names: set[str] = set()
 
         @self.of.on_update

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from app.playground.commands import PUSH_DIRECTIONS, in_range
+from app.playground.panels import guard
 from app.playground.views.base import View
 
 CLICK_MODES = ("pushes the link", "plots its joint", "nothing")
@@ -30,6 +31,8 @@ class Push(View):
             )
         g = page.gui
         g.push_mag, g.push_dur, g.push, g.click = mag, dur, buttons, click
+        for handle, label in ((mag, "force [N]"), (dur, "duration [s]"), (click, "clicking")):
+            guard(page, handle, label)
 
     def settings(self) -> tuple[float, float] | None:
         """The sliders' force [N] and duration [s], if within what the sliders offer (a raw

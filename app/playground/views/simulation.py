@@ -1,4 +1,5 @@
-"""Simulation: the scene list (every file in ``scenes/`` and the scenes loaded from the page),
+"""Simulation: the scene list (every file in ``scenes/``, the command line's own scene file
+wherever it lies, and the last scenes loaded from the page, marked ``(uploaded)``),
 *speed* (slow motion), Pause, Resume, Step 1 ms, Step 10 ms and Reset scene."""
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ class Simulation(View):
         on = page.sync.on_update
         with page.folder("Simulation"):
             names = page.commands.scene_names()
-            stem = page.commands.scene_path.stem
-            scene = gui.add_dropdown("scene", names, initial_value=stem)
+            running = page.commands.scene_name
+            scene = gui.add_dropdown("scene", names, initial_value=running)
             on(scene, self.load_scene)
             lo, hi = SPEED_RANGE
             speed = gui.add_slider(
@@ -48,8 +49,8 @@ class Simulation(View):
         """Switch to scene ``name``; a refused one shows the scene still running again."""
         if self.page.commands.load_scene(name):
             return True
-        stem = self.page.commands.scene_path.stem
-        self.page.sync.write(lambda: setattr(self.page.gui.scene, "value", stem))
+        running = self.page.commands.scene_name
+        self.page.sync.write(lambda: setattr(self.page.gui.scene, "value", running))
         return False
 
     def set_speed(self, value: Any) -> None:
@@ -61,10 +62,10 @@ class Simulation(View):
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
     ) -> None:
         """Show the scene running, with the scenes loaded from the page in the list."""
-        stem = self.page.commands.scene_path.stem
+        running = self.page.commands.scene_name
         names = tuple(self.page.commands.scene_names())
         scene = self.page.gui.scene
         if tuple(scene.options) != names:
             self.page.sync.write(lambda: setattr(scene, "options", names))
-        if scene.value != stem:
-            self.page.sync.write(lambda: setattr(scene, "value", stem))
+        if scene.value != running:
+            self.page.sync.write(lambda: setattr(scene, "value", running))

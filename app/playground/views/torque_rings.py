@@ -12,6 +12,7 @@ import numpy as np
 
 from app.playground.board import row_name
 from app.playground.page import RobotInfo
+from app.playground.panels import guard
 from app.playground.plots import group_color, group_label
 from app.playground.torque_view import TorqueView, dominant, hex_to_rgb, torque_arcs
 from app.playground.views.base import View
@@ -40,6 +41,7 @@ class TorqueRings(View):
             )  # fmt: skip
             self.legend = gui.add_html("", order=self.mode.order + 0.5)
         page.gui.torque, page.gui.legend = self.mode, self.legend
+        guard(page, self.mode, "torque on the body")
         self.torque_view = TorqueView(page.server, thickness=0.011, arrow_thickness=0.012)
         self._views: tuple[AttractorView, ...] = ()
         self._mode_keys: dict[str, str] = {}

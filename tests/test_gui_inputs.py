@@ -1,0 +1,80 @@
+"""Issue 20: a raw client's values a control does not offer revert, in every browser, and leave
+the controls usable (a NaN push force does not block every later push)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import msgspec
+import viser
+import websockets
+from helpers import wait_until
+
+CAMERA = {  # what a page sends first: the server then counts it as a client
+    "type": "ViewerCameraMessage",
+    "wxyz": (1.0, 0.0, 0.0, 0.0),
+    "position": (1.0, 1.0, 1.0),
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 600,
+    "image_width": 800,
+    "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}
+
+
+def send_values(app, updates: list[tuple[object, object]]) -> None:
+    """A raw client (the page's own origin) sends GUI updates ``(handle, value)``."""
+    port = app.server.get_port()
+
+    async def run() -> None:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{port}",
+            additional_headers={"Origin": f"http://127.0.0.1:{port}"},
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+        ) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            for handle, value in updates:
+                msg = {
+                    "type": "GuiUpdateMessage",
+                    "uuid": handle._impl.uuid,
+                    "updates": {"value": value},
+                }
+                await ws.send(msgspec.msgpack.encode(msg))
+            await asyncio.sleep(0.5)
+
+    asyncio.run(run())
+
+
+def test_values_a_control_does_not_offer_revert_and_pushes_still_work(app) -> None:
+    g = app.gui
+    mag0, dur0 = g.push_mag.value, g.push_dur.value
+    n = len(app.notices)
+    send_values(
+        app,
+        [
+            (g.push_mag, math.nan),
+            (g.push_dur, 1e9),
+            (g.torque, "no such mode"),
+            (g.joint, "NoSuchJoint"),
+            (g.contact_forces, "yes"),
+            (g.click, 3),
+        ],
+    )
+    # (viser itself drops a checkbox value that is not a bool: no notice needed for that one)
+    assert wait_until(lambda: len(app.notices) >= n + 5)
+    refused = list(app.notices)[n:]
+    assert all(x.startswith("Value refused") for x in refused), refused
+    assert any("force [N]" in x for x in refused) and any("duration [s]" in x for x in refused)
+    # every browser shows the values in use again
+    assert g.push_mag.value == mag0 and g.push_dur.value == dur0
+    assert g.torque.value in g.torque.options and g.joint.value in g.joint.options
+    assert g.contact_forces.value is True and g.click.value in g.click.options
+    # and the next push is not refused
+    pushes: list[int] = []
+    app.view("push").on_button("front")
+    app.loop.submit(lambda s: pushes.append(len(s.pushes)), wait=True)
+    assert pushes == [1]

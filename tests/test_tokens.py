@@ -1,0 +1,305 @@
+"""Issue 20, network exposure: a token as Jupyter does it (every websocket, loopback clients
+included), a view-only link, the Origin check accepting the page's own address, and the Rerun
+ports on loopback unless asked, the embedded panel at the address the browser used.
+
+Every test talks to 127.0.0.1: a browser that opened the page as ``192.168.1.5`` is a
+connection to 127.0.0.1 whose handshake says ``Host: 192.168.1.5:PORT``."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import urllib.error
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import pytest
+import viser
+import websockets
+import zstandard
+from browser import free_port, listening_on
+from helpers import wait_until
+
+from app.cli import main as wbmc_main
+from app.playground import Playground, PlaygroundConfig
+from app.playground.security import Access, Gate
+from app.playground.views.rerun import rerun_host_for
+from app.recording.server import serve_urls
+
+REPO = Path(__file__).resolve().parent.parent
+FULL_T, VIEW_T = "full-token-0123", "view-token-4567"
+ELSEWHERE = "192.168.1.5"  # an address a browser may use for the page (never dialled)
+CAMERA = {
+    "type": "ViewerCameraMessage",
+    "wxyz": (1.0, 0.0, 0.0, 0.0),
+    "position": (1.0, 1.0, 1.0),
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 600,
+    "image_width": 800,
+    "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}
+
+
+@pytest.fixture(scope="module")
+def guarded() -> Any:
+    """The playground with a token and a view token, Rerun off, on loopback."""
+    app = Playground(
+        PlaygroundConfig(port=free_port(), rerun="off", token=FULL_T, view_token=VIEW_T)
+    )
+    app.start()
+    try:
+        assert wait_until(lambda: app.loop.snapshot().sim_time > 0.2, 60.0)
+        yield app
+    finally:
+        app.stop()
+
+
+def _ws(
+    port: int,
+    *,
+    token: str | None = None,
+    cookie: str | None = None,
+    origin: str | None = None,
+    host: str | None = None,
+) -> Any:
+    """A raw client to 127.0.0.1:``port`` whose handshake names ``host`` (default
+    127.0.0.1:port), with ``?token=``, a Cookie header and an Origin as given."""
+    sock = socket.create_connection(("127.0.0.1", port))
+    query = f"?token={token}" if token else ""
+    return websockets.connect(
+        f"ws://{host or f'127.0.0.1:{port}'}/{query}",
+        sock=sock,
+        origin=origin,  # type: ignore[arg-type]
+        additional_headers={"Cookie": cookie} if cookie else {},
+        subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+        max_size=None,
+        open_timeout=30,
+    )
+
+
+def _attempt(port: int, **kw: Any) -> str | int:
+    async def run() -> str | int:
+        try:
+            async with _ws(port, **kw):
+                return "open"
+        except websockets.InvalidStatus as exc:
+            return exc.response.status_code
+
+    return asyncio.run(run())
+
+
+def _messages(frame: bytes) -> list[dict]:
+    """The messages in one of the server's frames (zstd-compressed msgpack)."""
+    size, packed = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(frame[16 : 16 + packed], max_output_size=size)
+    return list(msgspec.msgpack.decode(inner)["messages"])
+
+
+async def _received(ws: Any, seconds: float) -> list[dict]:
+    out: list[dict] = []
+    try:
+        async with asyncio.timeout(seconds):
+            while True:
+                raw = await ws.recv()
+                if isinstance(raw, bytes):
+                    out += _messages(raw)
+    except TimeoutError:
+        pass
+    return out
+
+
+def _gui(uuid: str, value: Any) -> bytes:
+    return msgspec.msgpack.encode(
+        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
+    )
+
+
+# ------------------------------------------------------------------------------ tokens
+def test_every_websocket_needs_the_token_loopback_included(guarded) -> None:
+    port = guarded.server.get_port()
+    assert _attempt(port) == 403
+    assert _attempt(port, token="wrong-token-000") == 403
+    assert _attempt(port, token=FULL_T[:-1]) == 403  # a prefix is not the token
+    assert _attempt(port, cookie=f"wbmc_token_{port + 1}={FULL_T}") == 403  # another port's
+    assert _attempt(port, token=FULL_T) == "open"
+    assert _attempt(port, token=VIEW_T) == "open"
+    assert _attempt(port, cookie=f"wbmc_token_{port}={FULL_T}") == "open"  # what the page sets
+
+
+def test_the_page_asks_for_the_token_and_sets_the_cookie(guarded) -> None:
+    port = guarded.server.get_port()
+    with pytest.raises(urllib.error.HTTPError) as info:
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10)
+    assert info.value.code == 403 and b"token" in info.value.read()
+    with urllib.request.urlopen(f"http://127.0.0.1:{port}/?token={FULL_T}", timeout=10) as r:
+        assert r.status == 200 and b"<html" in r.read(2000).lower()
+        cookie = r.headers["Set-Cookie"]
+    assert cookie.startswith(f"wbmc_token_{port}={FULL_T};")
+    assert "HttpOnly" in cookie and "SameSite=Strict" in cookie
+
+
+def test_tokens_generated_beyond_loopback_and_checked(capsys) -> None:
+    exposed = Access.resolve("0.0.0.0", None, None)
+    assert exposed.token and exposed.view_token and exposed.token != exposed.view_token
+    assert len(exposed.token) >= 32 and exposed.role(exposed.token) == "full"
+    assert exposed.role(exposed.view_token) == "view" and exposed.role(None) is None
+    assert Access.resolve("127.0.0.1", None, None) == Access()  # loopback: as before
+    assert Access().role(None) == "full"
+    with_view = Access.resolve("127.0.0.1", None, VIEW_T)  # a view link needs a token
+    assert with_view.token and with_view.view_token == VIEW_T
+    with pytest.raises(ValueError, match="--view-token: must differ"):
+        Access.resolve("127.0.0.1", FULL_T, FULL_T)
+    for bad in ("short", "has space in it", "x" * 300):
+        code = wbmc_main(["playground", "--port", str(free_port()), "--token", bad])
+        err = capsys.readouterr().err
+        assert code == 2 and "--token" in err and "Traceback" not in err, err
+        assert bad not in err  # a secret is not echoed
+
+
+# ------------------------------------------------------------------------------ origin
+def test_the_page_opened_by_another_address_may_connect(guarded) -> None:
+    port = guarded.server.get_port()
+    page = f"{ELSEWHERE}:{port}"
+    assert _attempt(port, host=page, origin=f"http://{page}", token=FULL_T) == "open"
+    assert _attempt(port, host=page, origin="http://evil.example", token=FULL_T) == 403
+    assert _attempt(port, host=page, origin=f"http://{ELSEWHERE}:1", token=FULL_T) == 403
+    assert _attempt(port, host=page, origin=f"http://{page}") == 403  # still no token
+    # without a token (loopback), Origin == Host is no proof: a DNS-rebinding page has both
+    loopback = Gate("127.0.0.1", port, Access(), ())
+    assert not loopback.origin_ok(f"http://evil.example:{port}", f"evil.example:{port}")
+    assert loopback.origin_ok(f"http://localhost:{port}", f"localhost:{port}")
+
+
+# ------------------------------------------------------------------------------ view-only
+def test_a_view_only_client_sees_everything_and_changes_nothing(guarded) -> None:
+    app = guarded
+    port = app.server.get_port()
+    weight = app.gui.weight["mom_j"]
+    before, wanted = float(weight.value), float(weight.min + 0.3 * (weight.max - weight.min))
+    assert before != wanted
+    pushes: list[int] = []
+
+    async def view() -> list[dict]:
+        async with _ws(port, token=VIEW_T) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            await _received(ws, 1.0)  # the page's state
+            await ws.send(_gui(weight._impl.uuid, wanted))
+            await ws.send(_gui(app.gui.pause._impl.uuid, True))
+            await ws.send(_gui(app.gui.push._impl.uuid, "left"))
+            return await _received(ws, 1.5)
+
+    got = asyncio.run(view())
+    app.loop.submit(lambda s: pushes.append(len(s.pushes)), wait=True)
+    assert float(weight.value) == before and not app.loop.paused and pushes == [0]
+    shown = repr(got)
+    assert shown.count("View-only link") == 1  # one notice for three refused changes
+    reverted = [
+        m for m in got if m.get("type") == "GuiUpdateMessage" and m["uuid"] == weight._impl.uuid
+    ]
+    assert reverted and reverted[-1]["updates"]["value"] == pytest.approx(before)
+
+    async def full() -> None:  # the same change with the full token is applied
+        async with _ws(port, token=FULL_T) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            await ws.send(_gui(weight._impl.uuid, wanted))
+            assert wait_until(lambda: float(weight.value) == pytest.approx(wanted), 10.0)
+
+    asyncio.run(full())
+
+
+# ------------------------------------------------------------------------------ Rerun
+def test_rerun_urls_at_the_browsers_address() -> None:
+    assert rerun_host_for("0.0.0.0", ELSEWHERE) == ELSEWHERE
+    assert rerun_host_for("0.0.0.0", None) == "127.0.0.1"
+    assert rerun_host_for("127.0.0.1", "localhost") == "127.0.0.1"
+    assert rerun_host_for("127.0.0.1", ELSEWHERE) is None  # Rerun not reachable from there
+    assert rerun_host_for("10.0.0.7", ELSEWHERE) == "10.0.0.7"
+    urls = serve_urls("0.0.0.0", 9876, 9090)
+    assert urls.grpc == "rerun+http://127.0.0.1:9876/proxy"  # never 0.0.0.0
+    there = urls.at(ELSEWHERE)
+    assert (
+        there.web == f"http://{ELSEWHERE}:9090/?url=rerun%2Bhttp%3A%2F%2F{ELSEWHERE}%3A9876%2Fproxy"
+    )
+
+
+def test_the_embedded_panel_uses_the_address_the_browser_used(tmp_path, monkeypatch) -> None:
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    grpc, web = free_port(), free_port()
+    cfg = PlaygroundConfig(
+        port=free_port(), rerun_host="0.0.0.0", rerun_grpc_port=grpc, rerun_web_port=web
+    )
+    app = Playground(cfg)
+    app.start()
+    try:
+        port = app.server.get_port()
+        assert "0.0.0.0" not in app.rerun_urls.web  # the printed link
+
+        async def panel(host: str) -> str:
+            async with _ws(port, host=f"{host}:{port}") as ws:
+                await ws.send(msgspec.msgpack.encode(CAMERA))
+                return repr(await _received(ws, 2.0))
+
+        there, here = asyncio.run(panel(ELSEWHERE)), asyncio.run(panel("127.0.0.1"))
+        assert (
+            f'src="http://{ELSEWHERE}:{web}/?url=rerun%2Bhttp%3A%2F%2F{ELSEWHERE}%3A{grpc}' in there
+        )
+        assert f'src="http://127.0.0.1:{web}/' in here and ELSEWHERE not in here
+        assert "0.0.0.0" not in there + here
+    finally:
+        app.stop()
+
+
+def test_beyond_loopback_a_token_is_printed_and_rerun_stays_on_loopback(tmp_path) -> None:
+    """A real ``wbmc playground --host 0.0.0.0``: the printed URL has a token, a websocket
+    without it is refused (from loopback too), and the Rerun ports listen on 127.0.0.1."""
+    ports = {"--port": free_port(), "--rerun-grpc-port": free_port()}
+    ports["--rerun-web-port"] = free_port()
+    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp_path / "xdg"), TMPDIR=str(tmp_path))
+    args = [a for kv in ports.items() for a in (kv[0], str(kv[1]))]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "playground", "--host", "0.0.0.0", *args],
+        cwd=REPO,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines: list[str] = []
+
+    def read() -> None:
+        assert proc.stdout is not None
+        lines.extend(iter(proc.stdout.readline, ""))
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        assert wait_until(lambda: any("view-only link" in x for x in lines), 120.0), (
+            lines,
+            proc.poll(),
+        )
+        opened = next(x for x in lines if x.startswith("wbmc playground: open "))
+        token = opened.split("?token=")[1].split()[0]
+        port = ports["--port"]
+        assert listening_on(port) == ["0.0.0.0"]
+        for flag in ("--rerun-grpc-port", "--rerun-web-port"):
+            assert listening_on(ports[flag]) == ["127.0.0.1"], flag
+        assert _attempt(port) == 403
+        assert _attempt(port, token=token) == "open"
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
+    assert proc.stderr is not None and "Traceback" not in proc.stderr.read()
