@@ -428,6 +428,20 @@ def same(a: Any, b: Any) -> bool:
         return False
 
 
+def same_robot_scenes(start: str) -> list[str]:
+    """The scenes of ``scenes/`` on the start scene's robot with its attractor set: the clients
+    act on the controls that set has (a scene of another robot, e.g. the 1-link, rebuilds the
+    board with other controls)."""
+    from wbmc.scene import load_scene, resolve_scene
+
+    def key(path: Path) -> tuple[object, tuple[str, ...]]:
+        scene = load_scene(path)
+        return scene.model, tuple(sorted(scene.attractors)) + tuple(sorted(scene.end_effectors))
+
+    first = key(resolve_scene(start))
+    return [p.stem for p in list_scenes() if key(p) == first]
+
+
 class Client(threading.Thread):
     """One simulated user: random actions at 3-5 per second through the GUI handles."""
 
@@ -1014,7 +1028,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             stats=Stats(),
             logs=logs,
             stop=stop_clients,
-            scenes=[p.stem for p in list_scenes()],
+            scenes=same_robot_scenes(args.scene),
             msg_fraction=args.msg_fraction if args.browsers > 0 else 0.0,
             bad_kinds=bad_kinds,
             action_weights={**ACTIONS, **dict(args.action_weights)},
