@@ -9,20 +9,9 @@ import math
 import msgspec
 import viser
 import websockets
-from helpers import wait_until
+from helpers import CAMERA_MESSAGE, wait_until
 
-CAMERA = {  # what a page sends first: the server then counts it as a client
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (1.0, 1.0, 1.0),
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 600,
-    "image_width": 800,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}
+CAMERA = CAMERA_MESSAGE
 
 
 def send_values(app, updates: list[tuple[object, object]]) -> None:

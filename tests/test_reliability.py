@@ -22,7 +22,7 @@ import psutil
 import pytest
 import websockets
 from browser import free_port, listening_on
-from helpers import wait_until
+from helpers import CAMERA_MESSAGE, wait_until
 
 from app.cli import main as wbmc_main
 from app.recording import Recorder, remove_stale_tmpdirs
@@ -201,18 +201,7 @@ def test_raw_client_cannot_load_a_file_through_the_scene_dropdown(app) -> None:
     n = len(app.notices)
     resets = app.loop.snapshot().resets
 
-    camera = {  # what a page sends first: the server then counts it as a client
-        "type": "ViewerCameraMessage",
-        "wxyz": (1.0, 0.0, 0.0, 0.0),
-        "position": (1.0, 1.0, 1.0),
-        "fov": 1.0,
-        "near": 0.01,
-        "far": 100.0,
-        "image_height": 600,
-        "image_width": 800,
-        "look_at": (0.0, 0.0, 0.0),
-        "up_direction": (0.0, 0.0, 1.0),
-    }
+    camera = CAMERA_MESSAGE
 
     async def send(value):
         async with _connect(app, f"http://127.0.0.1:{app.server.get_port()}") as ws:
@@ -459,18 +448,7 @@ for s in conns:
 print(json.dumps(out), flush=True)
 """
 
-CAMERA = {  # what a page sends first: the server then counts it as a client
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (1.0, 1.0, 1.0),
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 600,
-    "image_width": 800,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}
+CAMERA = CAMERA_MESSAGE
 
 
 def _count_updates(handle) -> tuple[list[float], object]:

@@ -25,7 +25,7 @@ import viser
 import websockets
 import zstandard
 from browser import free_port, listening_on
-from helpers import wait_until
+from helpers import CAMERA_MESSAGE, wait_until
 
 from app.cli import main as wbmc_main
 from app.playground import Playground, PlaygroundConfig
@@ -36,18 +36,7 @@ from app.recording.server import serve_urls
 REPO = Path(__file__).resolve().parent.parent
 FULL_T, VIEW_T = "full-token-0123", "view-token-4567"
 ELSEWHERE = "192.168.1.5"  # an address a browser may use for the page (never dialled)
-CAMERA = {
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (1.0, 1.0, 1.0),
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 600,
-    "image_width": 800,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}
+CAMERA = CAMERA_MESSAGE
 
 
 @pytest.fixture(scope="module")
