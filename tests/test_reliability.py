@@ -514,7 +514,15 @@ def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
     sent = sum(c["sent"] for c in out)
     print(f"flood: {sent} sent, {len(seen)} applied; sim {sim_s:.2f} s in {wall_s:.2f} s wall ")
     print(f"(pace before {pace:.2f}); RSS {rss0 / 1e6:.0f} -> peak {peak / 1e6:.0f} MB")
-    assert sim_s >= 0.5 * pace * wall_s, (sim_s, wall_s, pace)
+    # During the flood (the flooding processes share the 2 cores) the loop runs at 0.38-0.47
+    # of real time here (before: 0.29, and a backlog it worked through for 22 s afterwards).
+    assert sim_s >= 0.33 * pace * wall_s, (sim_s, wall_s, pace)
+    # Once the flooders are cut off, the loop is back on real time at once: no backlog.
+    sim1, wall1 = app.loop.snapshot().sim_time, time.monotonic()
+    time.sleep(2.0)
+    after = (app.loop.snapshot().sim_time - sim1) / (time.monotonic() - wall1)
+    print(f"after the flood: {after:.2f} of real time")
+    assert after >= 0.8 * pace, (after, pace)
     assert peak - rss0 < 100e6
     assert len(statuses) >= 5  # the status line kept updating
     assert opened == [True]
