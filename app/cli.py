@@ -125,6 +125,54 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FELL if (metrics["fell"] or metrics["diverged"]) else EXIT_OK
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from wbmc.scene import SceneError
+
+    try:
+        out = output_dir(args.out)
+    except ValueError as exc:
+        print(f"wbmc compare: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        from app.compare import run_compare
+
+        result = run_compare(
+            args.scene,
+            out,
+            sets=args.set,
+            t_from=args.t_from,
+            duration=args.duration,
+            progress=not args.quiet,
+            rate_hz=args.log_rate,
+        )
+    except (SceneError, FileNotFoundError, ValueError) as exc:
+        print(f"wbmc compare: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("wbmc compare: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
+        return _internal_error("compare", exc, out if out.is_dir() else None)
+    first = result["first_difference_s"]
+    print(
+        f"{result['scene']}: B differs from A "
+        + ("never" if first is None else f"from {first:.3f} s")
+        + f" (max |q_A - q_B| {result['max_abs_q_diff_rad']:.4g} rad)"
+    )
+    failed = False
+    for key in ("a", "b"):
+        m = result[key]
+        status = "FELL" if m["fell"] else ("DIVERGED" if m["diverged"] else "ok")
+        failed = failed or status != "ok"
+        print(
+            f"  {key.upper()}: {status}, {m['sim_time_s']:.2f} s; effort "
+            f"{m['effort_start']:.1f} -> {m['effort_end']:.1f}"
+        )
+    for name in ("compare.json", "compare.png", "recording.rrd"):
+        print(f"  wrote {out / name}")
+    return EXIT_FELL if failed else EXIT_OK
+
+
 def _cmd_playground(args: argparse.Namespace) -> int:
     from app.headless import check_log_rate
     from app.playground import PlaygroundConfig, main_playground
@@ -316,6 +364,35 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="what-if, headless: the scene as written (A) against it with overrides from a "
+        "time on (B); compare.json, compare.png, one recording.rrd of both",
+        parents=[tick],
+    )
+    cmp_.add_argument("scene", help="a scene file, or a name in scenes/ (e.g. push_recovery)")
+    cmp_.add_argument("--out", required=True, help="output directory")
+    cmp_.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME.FIELD=VALUE",
+        help="an override of run B: an attractor of the scene, one of its fields, a TOML value "
+        "(mom_j.weight=0, mom_j.enabled=false, ee_r_wrist.target=[0.3,-0.2,0.9]); repeatable",
+    )
+    cmp_.add_argument(
+        "--from",
+        dest="t_from",
+        type=float,
+        default=0.0,
+        metavar="T",
+        help="[s] B takes the overrides at this sim time, A's trajectory until then (default 0)",
+    )
+    cmp_.add_argument("--duration", type=float, default=None, help="[s] override the scene's")
+    cmp_.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
+    cmp_.set_defaults(func=_cmd_compare)
 
     tune = sub.add_parser(
         "tune", help="tune the attractors' weights on Ray Tune (a spec: tune/quick.toml)"

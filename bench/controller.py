@@ -163,10 +163,10 @@ def main() -> None:
     def loop_step() -> None:
         """One full loop step: contacts, controller, mj_step, events, the recorder's
         decimation and (every 1/60 s of simulated time) the snapshot, amortized."""
-        res = loop._one_step()
+        loop._one_step()
         count[0] += 1
         if count[0] % publish_every == 0:
-            loop._publish(res)
+            loop._publish()
 
     loop_fig = interleaved_us({"mj_step": mj_step, "loop": loop_step}, args.repeat)
     fig["loop_step_us"] = loop_fig["loop"]

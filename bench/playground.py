@@ -10,7 +10,7 @@ one offline ``Simulation.step`` of the same scene.
 
 Where the time goes: the loop thread's wall time per part of its loop (:class:`LoopProfile`:
 step, Rerun logging, snapshot, requests, pacing sleep), the gaps between steps and the sim time
-the loop dropped (it never catches up more than ``SimLoop.max_lag_s``: a longer stall is lost
+the loop dropped (it never catches up more than ``SimLoop.pacer.max_lag_s``: a longer stall is lost
 for good, so ``1 - rtf_overall`` is about ``dropped_fraction``), and the CPU used per thread of
 this process, per child process (Chromium, the rerun server) and by everything else on the
 machine. ``--max-lag`` and ``--switch-interval`` try two remedies without editing the app.
@@ -150,7 +150,7 @@ class LoopProfile:
 
     Also: the gaps between consecutive step starts, and the debt the loop dropped: when it
     falls more than ``max_lag_s`` behind wall time it moves its wall-clock origin
-    (``SimLoop._wall0``) forward instead of catching up; those jumps are the sim time lost.
+    (``SimLoop.pacer.wall0``) forward instead of catching up; those jumps are the sim time lost.
     """
 
     def __init__(self, loop: Any) -> None:
@@ -165,7 +165,7 @@ class LoopProfile:
         self.dropped_s = 0.0
         self.gaps: list[float] = []
         self._last_start = 0.0
-        self._last_wall0 = loop._wall0 if hasattr(loop, "_wall0") else None
+        self._last_wall0 = loop.pacer.wall0
         step = self._timed("step", loop._one_step)
         drain = self._timed("requests", loop._drain_requests)
 
@@ -177,7 +177,7 @@ class LoopProfile:
             return step()
 
         def drain_requests() -> None:  # first thing in every iteration of the loop
-            wall0 = getattr(loop, "_wall0", None)
+            wall0 = loop.pacer.wall0
             if self.active and self._last_wall0 is not None and wall0 is not None:
                 if not loop.paused and wall0 > self._last_wall0:
                     self.dropped_s += wall0 - self._last_wall0
@@ -377,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     app = Playground(cfg)
     if args.max_lag is not None:
-        app.loop.max_lag_s = args.max_lag
+        app.loop.pacer.max_lag_s = args.max_lag
     # Baselines first, alone on the machine (well, with whatever else runs on it).
     base = {"mj_step_us": mj_step_us(app.loop.sim)}
     base["offline_step_us"], base["offline_tick_us"] = offline_step_us(args.scene)
@@ -386,7 +386,7 @@ def main(argv: list[str] | None = None) -> int:
         "rerun": not args.no_rerun,
         "rerun_page": bool(args.rerun_page and not args.no_rerun and not args.no_browser),
         "cpus": os.cpu_count() or 0,
-        "max_lag_s": app.loop.max_lag_s,
+        "max_lag_s": app.loop.pacer.max_lag_s,
         "switch_interval_s": sys.getswitchinterval(),
     }
     print(
@@ -456,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {k:<10} {100 * v:5.1f} %{rate}")
     print("  " + ", ".join(f"{k} {v:.3g}" for k, v in profile.stalls.items()))
     print(
-        f"  sim time dropped after stalls > {app.loop.max_lag_s * 1e3:.0f} ms: "
+        f"  sim time dropped after stalls > {app.loop.pacer.max_lag_s * 1e3:.0f} ms: "
         f"{100 * profile.stalls['dropped_fraction']:.1f} % of the wall time "
         f"(1 - rtf_overall = {100 * (1 - fig['rtf_overall']):.1f} %)"
     )

@@ -111,6 +111,30 @@ struct Controller {
     for (auto & a : attractors) a->reset();
   }
 
+  // Every slot's memory between ticks (Attractor::memory), in slot order.
+  std::vector<VectorXd> memory() const {
+    std::vector<VectorXd> out;
+    out.reserve(attractors.size());
+    for (const auto & a : attractors) out.push_back(a->memory());
+    return out;
+  }
+
+  // Restores memory() (one vector per slot); checks every size before changing any slot.
+  void set_memory(const std::vector<VectorXd> & mem) {
+    if (mem.size() != attractors.size())
+      throw std::invalid_argument("memory: expected one vector per slot (" +
+                                  std::to_string(attractors.size()) + "), got " +
+                                  std::to_string(mem.size()));
+    for (size_t k = 0; k < attractors.size(); ++k) {
+      const Eigen::Index expected = attractors[k]->memory().size();
+      if (mem[k].size() != expected)
+        throw std::invalid_argument("memory of slot " + std::to_string(k) + " (" + kinds[k] +
+                                    "): expected " + std::to_string(expected) + " values, got " +
+                                    std::to_string(mem[k].size()));
+    }
+    for (size_t k = 0; k < attractors.size(); ++k) attractors[k]->set_memory(mem[k]);
+  }
+
   // One tick. out rows: 0 tau_gc, 1 tau_total, 2 tau_cmd, 3 + k the weighted torque of slot k.
   // Returns whether tau_total is finite.
   template <typename Out>

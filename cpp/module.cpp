@@ -239,6 +239,11 @@ NB_MODULE(_wbmc_tick, m) {
         p.c->set(slot, enabled, weight, params);
       })
       .def("reset", [](PyController & p) { p.c->reset(); })
+      .def("memory", [](PyController & p) { return p.c->memory(); },
+           "Every slot's memory between ticks (a list of float64 vectors, slot order).")
+      .def("set_memory",
+           [](PyController & p, const std::vector<VectorXd> & mem) { p.c->set_memory(mem); },
+           "Restores memory(): one vector per slot, each of the size memory() gave.")
       .def("clear", [](PyController & p) { p.c->clear(); })
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)

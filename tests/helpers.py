@@ -86,8 +86,8 @@ def paced_steps(loop, wall_s: float) -> int:  # noqa: ANN001 - a wbmc.loop.SimLo
     loop.pause()
 
     def count(sim) -> int:  # noqa: ANN001
-        assert loop.paused and sim.time == loop._sim0  # the clock starts at the sim's time
-        return loop._steps_due(loop._wall0 + wall_s, dt)
+        assert loop.paused and sim.time == loop.pacer.sim0  # the clock starts at the sim's time
+        return loop.pacer.steps_due(loop.pacer.wall0 + wall_s, sim.time, dt)
 
     loop.submit(lambda sim: None, wait=True)  # one turn paused: the clock restarted
     loop.submit(lambda sim: None, wait=True)

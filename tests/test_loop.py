@@ -142,7 +142,9 @@ def test_realtime_pacing_drops_a_stall_instead_of_catching_up(coman) -> None:
 
         lp.submit(stall, wait=True)
         t1 = settle(lp, round(0.1 / dt))
-        assert t1 - t0 == pytest.approx(lp.max_lag_s, abs=dt / 2)  # the debt beyond it dropped
+        assert t1 - t0 == pytest.approx(
+            lp.pacer.max_lag_s, abs=dt / 2
+        )  # the debt beyond it dropped
         clock.advance(0.05)
         t2 = settle(lp, round(0.15 / dt))
         assert t2 - t1 == pytest.approx(0.05, abs=dt / 2)  # then on the clock again

@@ -361,7 +361,7 @@ def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
     finally:
         loop.stop()
     assert len(loop._tick_ns) == len(loop._step_ns) == 500  # full, and no bigger
-    assert len(loop._rtf_window) <= 400
+    assert len(loop.pacer.rtf_window) <= 400
 
 
 def test_push_values_beyond_the_sliders_are_refused(app) -> None:

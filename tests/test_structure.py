@@ -166,10 +166,10 @@ def test_no_gui_callback_waits_on_the_loop(app, monkeypatch) -> None:
     waits: list[str] = []
     submit = app.loop.submit
 
-    def spy(fn, wait=False, timeout=5.0):
+    def spy(fn, wait=False, timeout=5.0, robots="edited"):
         if wait and threading.current_thread().name != "wbmc-render":  # (it may, briefly)
             waits.append(threading.current_thread().name)
-        return submit(fn, wait=wait, timeout=timeout)
+        return submit(fn, wait=wait, timeout=timeout, robots=robots)
 
     monkeypatch.setattr(app.loop, "submit", spy)
     app.gui.weight["mom_j"].value = 0.2

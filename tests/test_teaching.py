@@ -86,18 +86,23 @@ def test_slow_motion_paces_sim_time_at_speed_times_wall_time(coman) -> None:
     seconds of sim time in 1 ms control steps."""
     loop = SimLoop(Simulation(coman, default_attractors()), pacing="realtime")
     dt = loop.sim.model.opt.timestep
+    pacer = loop.pacer
+
+    def due(wall: float) -> int:
+        return pacer.steps_due(wall, loop.sim.time, dt)
+
     for speed in (1.0, 0.25, 0.05):
-        loop.speed = speed
-        loop._restart_clock()
-        wall0 = loop._wall0
-        assert loop._steps_due(wall0 + 0.1, dt) == round(0.1 * speed / dt)
-        for _ in range(loop._steps_due(wall0 + 0.1, dt)):
+        pacer.speed = speed
+        pacer.restart(loop.sim.time)
+        wall0 = pacer.wall0
+        assert due(wall0 + 0.1) == round(0.1 * speed / dt)
+        for _ in range(due(wall0 + 0.1)):
             loop.sim.step()
-        assert loop._steps_due(wall0 + 0.1, dt) == 0  # caught up: nothing more to do
-        assert loop._steps_due(wall0 + 0.2, dt) == round(0.1 * speed / dt)
-    loop.speed = 1.0
-    loop._restart_clock()
-    assert loop._steps_due(loop._wall0 + 5.0, dt) == round(loop.max_lag_s / dt)  # debt dropped
+        assert due(wall0 + 0.1) == 0  # caught up: nothing more to do
+        assert due(wall0 + 0.2) == round(0.1 * speed / dt)
+    pacer.speed = 1.0
+    pacer.restart(loop.sim.time)
+    assert due(pacer.wall0 + 5.0) == round(pacer.max_lag_s / dt)  # debt dropped
 
 
 def test_set_speed_is_validated_and_published(coman) -> None:

@@ -338,6 +338,19 @@ class CompiledTick:
         """Forget every compiled attractor's memory (FootLanding's touchdown poses)."""
         self.cpp.reset()
 
+    def memory(self) -> tuple[np.ndarray, ...]:
+        """Every compiled slot's memory between ticks, in slot order (copies, float64): empty
+        for a memoryless attractor; FootLanding's is, per sole, [known (0/1), position (3)
+        [m, world], rotation (9, row-major)], zeros for a sole with no touchdown yet.
+        :meth:`set_memory` of it restores the next ticks bit for bit."""
+        return tuple(np.array(m, dtype=float) for m in self.cpp.memory())
+
+    def set_memory(self, mem: Sequence[np.ndarray]) -> None:
+        """Restore :meth:`memory`'s vectors (one per compiled slot, of the sizes it gave);
+        raises ValueError naming the slot on a wrong count or size, changing nothing."""
+        vectors = [np.ascontiguousarray(m, dtype=float).reshape(-1) for m in mem]
+        self.cpp.set_memory(vectors)
+
     def run(
         self,
         x: np.ndarray,

@@ -16,6 +16,12 @@ The thread contract (every front end follows it):
   (``status``, ``error``) or in a thread-safe queue of the UI's own (the playground's
   ``Notices``), which the UI drains in its own thread.
 - **A callback in the loop thread** (``on_step``) must not block (no network, no UI calls).
+- **History and comparison.** The loop keeps the last minute of each robot's moments
+  (:mod:`wbmc.history`); :meth:`SimLoop.scrub` shows one again (paused), and stepping on from
+  it is a branch. :meth:`SimLoop.compare` adds robot B, a copy of A stepped in the same loop
+  after A each tick; a request goes to the robot the board edits (``robots="edited"``), to
+  both (``"all"``: pushes and events) or to A (``"a"``); the snapshot carries B's fields in
+  ``Snapshot.b``.
 
 Pacing: ``"realtime"`` keeps sim time on wall time times :attr:`SimLoop.speed` (slow motion:
 0.05 to 1; the control still runs at the model's timestep of simulated time), sleeping
@@ -32,20 +38,38 @@ import queue
 import threading
 import time
 import traceback
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
-import numpy as np
+from wbmc.history import HISTORY_S, History, Twin
+from wbmc.pacing import Pacer
+from wbmc.sim import Simulation, StepResult
+from wbmc.snapshot import (
+    AttractorView,
+    AttractorViews,
+    RecentMedian,
+    Snapshot,
+    TickView,
+    attractor_views,
+    robot_fields,
+)
 
-from wbmc.measures import Measures, measures
-from wbmc.overlay import OverlayData, overlay_data
-from wbmc.sim import SimStatus, Simulation, StepResult
+__all__ = [
+    "MAX_QUEUED_STEPS",
+    "SPEED_RANGE",
+    "Robots",
+    "AttractorView",
+    "Producer",
+    "SimLoop",
+    "Snapshot",
+    "TickView",
+    "attractor_views",
+]
 
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
+Robots = Literal["edited", "all", "a"]  # which robots a request runs on
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
 MAX_QUEUED_STEPS = 1000  # single steps waiting at most (1 s of 1 ms steps); more are dropped
 STEPS_PER_TURN = 20  # single steps run per turn of the loop (requests are served in between)
@@ -64,123 +88,6 @@ class Producer(Protocol):
     period_s: float
 
     def __call__(self, sim: Simulation, last: StepResult | None) -> Any: ...
-
-
-class RecentMedian:
-    """The median of the last ``size`` samples, in a fixed ring buffer; recomputed after every
-    ``every`` new samples (the status line needs no more, and a median costs ~10 us)."""
-
-    def __init__(self, size: int = 500, every: int = 100) -> None:
-        self._ring = np.zeros(size, dtype=np.int64)
-        self._count = 0
-        self._every = every
-        self._median = 0.0
-        self._at = 0  # the count the median was computed at
-
-    def __len__(self) -> int:
-        return min(self._count, len(self._ring))
-
-    def add(self, x: int) -> None:
-        self._ring[self._count % len(self._ring)] = x
-        self._count += 1
-
-    def median(self) -> float:
-        if self._count and (self._at == 0 or self._count - self._at >= self._every):
-            self._median = float(np.median(self._ring[: len(self)]))
-            self._at = self._count
-        return self._median
-
-
-@dataclass(frozen=True)
-class TickView:
-    """One tick's controller signals, copied (n-vectors in the model's joint order).
-
-    Attributes:
-        time: sim time [s]; q_joints: joint angles [rad].
-        tau_gc, tau_total, tau_cmd: [N m] (see :class:`~wbmc.controller.ControlOutput`).
-        tau_attractors: each attractor's weighted torque [N m], by name.
-        n_saturated: joints at their torque limit.
-        measures: effort and momenta of the tick.
-        pushes: (application point [m], force [N]) of the pushes acting.
-    """
-
-    time: float
-    q_joints: np.ndarray
-    tau_gc: np.ndarray
-    tau_attractors: dict[str, np.ndarray]
-    tau_total: np.ndarray
-    tau_cmd: np.ndarray
-    n_saturated: int
-    measures: Measures
-    pushes: tuple[tuple[np.ndarray, np.ndarray], ...]
-
-    @classmethod
-    def of(cls, res: StepResult) -> TickView:
-        out, state = res.out, res.state
-        return cls(
-            time=float(state.time),
-            q_joints=state.q_joints.copy(),
-            tau_gc=out.tau_gc.copy(),
-            tau_attractors={k: v.copy() for k, v in out.tau_attractors.items()},
-            tau_total=out.tau_total.copy(),
-            tau_cmd=out.tau_cmd.copy(),
-            n_saturated=out.n_saturated,
-            measures=measures(state),
-            pushes=tuple((p.copy(), f.copy()) for p, f in res.pushes),
-        )
-
-
-@dataclass(frozen=True)
-class AttractorView:
-    """An attractor's identity and current parameter values (plain Python, a copy), and what
-    the page calls its site (a per-site attractor: the model's label of it, else "")."""
-
-    name: str
-    kind: str
-    values: dict[str, Any]
-    site_label: str = ""
-
-
-def attractor_views(sim: Simulation) -> tuple[AttractorView, ...]:
-    """Copies of the simulation's attractors' identities and values (in the loop thread)."""
-
-    def label(a: Any) -> str:
-        site = getattr(a, "site", None)
-        return sim.coman.site_label(site) if isinstance(site, str) and site else ""
-
-    return tuple(AttractorView(a.name, a.kind, a.values(), label(a)) for a in sim.attractors)
-
-
-@dataclass
-class Snapshot:
-    """A copy of what the UI shows, taken by the loop thread (safe to read anywhere)."""
-
-    sim_time: float = 0.0
-    xpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    xquat: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    status: SimStatus = field(default_factory=SimStatus)
-    paused: bool = False
-    realtime_factor: float = 0.0
-    tick_us: float = 0.0  # median controller tick (state + torques) [us]
-    tick_name: str = ""  # which tick runs: "compiled" or "python (<why>)"
-    step_us: float = 0.0  # median full step incl. mj_step [us]
-    contacts: tuple[str, ...] = ()
-    last: TickView | None = None
-    wbmc_on: bool = False
-    serial: int = 0  # increments on every publish
-    resets: int = 0  # increments on every reset / scene load
-    error: str = ""  # last request or tick error, shown to the user
-    overlay: OverlayData | None = None
-    attractors: tuple[AttractorView, ...] = ()
-    scene: str = ""
-    speed: float = 1.0  # sim time per wall time asked for (real-time pacing)
-    joint_anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [m], world
-    joint_axis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # unit, world
-    extra: dict[str, Any] = field(default_factory=dict)  # each producer's output, by name
-    robot: str = ""  # the robot's MJCF file (a scene switch may change it)
-
-    def attractor(self, name: str) -> AttractorView | None:
-        return next((a for a in self.attractors if a.name == name), None)
 
 
 class Producers:
@@ -223,18 +130,65 @@ class Producers:
         return out, error
 
 
+class Requests:
+    """Requests from other threads, served by the loop thread between two ticks."""
+
+    def __init__(self) -> None:
+        self._queue: queue.Queue[tuple[Request, threading.Event | None, list, Robots]] = (
+            queue.Queue()
+        )
+
+    def submit(self, fn: Request, wait: bool, timeout: float, robots: Robots) -> object:
+        """Queue ``fn``; with ``wait``, its result (its exception raised)."""
+        done = threading.Event() if wait else None
+        box: list = []
+        self._queue.put((fn, done, box, robots))
+        if done is None:
+            return None
+        if not done.wait(timeout):
+            raise TimeoutError("the simulation loop did not answer in time")
+        if box and isinstance(box[0], BaseException):
+            raise box[0]
+        return box[0] if box else None
+
+    def run(self, targets: Callable[[Robots], list[Simulation]]) -> str | None:
+        """Serve every request waiting on its robots (``targets``), in the loop thread: None
+        if none waited, else the last failure's message ("" if none failed)."""
+        error: str | None = None
+        while True:
+            try:
+                fn, done, box, robots = self._queue.get_nowait()
+            except queue.Empty:
+                return error
+            error = error or ""
+            try:
+                for i, sim in enumerate(targets(robots)):
+                    out = fn(sim)
+                    if i == 0:
+                        box.append(out)
+            except Exception as exc:  # a bad request must not kill the loop
+                box.append(exc)
+                error = f"{type(exc).__name__}: {exc}"
+                log.warning("request failed: %s", error)
+            finally:
+                if done is not None:
+                    done.set()
+
+
 class SimLoop:
     """Runs ``sim.step()`` in a thread with the given pacing; see the module docstring.
 
     Args:
         sim: the simulation (owned by the loop from now on).
         pacing: ``"realtime"`` or ``"fast"``.
-        on_step: called in the loop thread after each step with (sim, result), e.g. a logger.
+        on_step: called in the loop thread after each step of robot A with (sim, result),
+            e.g. a logger.
         publish_hz: how often the snapshot is refreshed.
         max_lag_s: in real time, how far behind wall time the loop may fall and still catch
             up (a stall of the thread longer than this is dropped: the RTF shows it).
         clock: the wall clock [s] the pacing follows (``time.perf_counter``; tests drive the
             pacing with a clock of their own, so they count steps instead of timing them).
+        history_s: simulated time the history keeps [s] (:mod:`wbmc.history`).
     """
 
     def __init__(
@@ -246,14 +200,14 @@ class SimLoop:
         publish_hz: float = 60.0,
         max_lag_s: float = 0.25,
         clock: Callable[[], float] = time.perf_counter,
+        history_s: float = HISTORY_S,
     ) -> None:
         self._clock = clock
         self.sim = sim
         self.pacing = pacing
         self.on_step = on_step
         self.publish_period = 1.0 / publish_hz
-        self.max_lag_s = max_lag_s
-        self._requests: queue.Queue[tuple[Request, threading.Event | None, list]] = queue.Queue()
+        self._requests = Requests()
         self._lock = threading.Lock()
         self._snapshot = Snapshot()
         self._stop = threading.Event()
@@ -264,17 +218,19 @@ class SimLoop:
         self._resets = 0
         self._tick_ns = RecentMedian()  # [ns]
         self._step_ns = RecentMedian()  # [ns]
-        self._rtf_window: deque[tuple[float, float]] = deque(maxlen=400)
         self._error = ""
         self.exceptions = 0
         self.steps = 0
-        self._wall0 = self._clock()
-        self._sim0 = sim.time
-        self._views_key: tuple = ()
-        self._views: tuple[AttractorView, ...] = ()
-        self.speed = 1.0
+        self.pacer = Pacer(clock, max_lag_s)
+        self.pacer.restart(sim.time)
         self._producers = Producers()
-        self._publish(None)  # a first snapshot (this thread owns the simulation until start)
+        self.history = History(history_s)  # robot A's (the loop thread only)
+        self.history.start(sim)
+        self.b: Twin | None = None  # robot B of a comparison
+        self.editing = "a"  # the robot the board's requests go to
+        self._views = AttractorViews()
+        self._last: StepResult | None = None
+        self._publish()  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
     def start(self) -> None:
@@ -291,47 +247,40 @@ class SimLoop:
         return self._thread is not None and self._thread.is_alive()
 
     # --- requests from other threads ------------------------------------------------
-    def submit(self, fn: Request, wait: bool = False, timeout: float = 5.0) -> object:
+    def submit(
+        self, fn: Request, wait: bool = False, timeout: float = 5.0, robots: Robots = "edited"
+    ) -> object:
         """Queue ``fn(sim)`` for the loop thread. With ``wait``, block and return its result
-        (re-raising its exception)."""
-        done = threading.Event() if wait else None
-        box: list = []
-        self._requests.put((fn, done, box))
-        if done is None:
-            return None
-        if not done.wait(timeout):
-            raise TimeoutError("the simulation loop did not answer in time")
-        if box and isinstance(box[0], BaseException):
-            raise box[0]
-        return box[0] if box else None
+        (re-raising its exception). ``robots``: ``"edited"`` runs it on the robot the board
+        edits (A unless a comparison edits B), ``"all"`` on A and then B (a push, an event),
+        ``"a"`` on A."""
+        return self._requests.submit(fn, wait, timeout, robots)
+
+    def _loop_request(self, fn: Callable[[], object]) -> None:
+        self.submit(lambda _: fn(), robots="a")
 
     def pause(self) -> None:
         """Stop stepping; single steps still waiting are dropped."""
-
-        def _pause(sim: Simulation) -> None:
-            self.paused = True
-            self._single_steps = 0
-
-        self.submit(_pause)
+        self._loop_request(lambda: self._set_paused(True))
 
     def resume(self) -> None:
-        """Step in real time again (single steps still waiting are dropped: it runs anyway)."""
+        """Step in real time again (single steps still waiting are dropped: it runs anyway).
+        From a moment of the history: a branch, with the settings now in force."""
+        self._loop_request(lambda: self._set_paused(False))
 
-        def _resume(sim: Simulation) -> None:
-            self.paused = False
-            self._single_steps = 0
-
-        self.submit(_resume)
+    def _set_paused(self, paused: bool) -> None:
+        self.paused = paused
+        self._single_steps = 0
 
     def step_once(self, n: int = 1) -> None:
         """Pause, and advance ``n`` steps. At most :data:`MAX_QUEUED_STEPS` wait at any time
         (more are dropped); Pause, Resume and Reset drop those waiting."""
 
-        def _step(sim: Simulation) -> None:
+        def _step() -> None:
             self.paused = True
             self._single_steps = min(MAX_QUEUED_STEPS, self._single_steps + max(0, int(n)))
 
-        self.submit(_step)
+        self._loop_request(_step)
 
     @property
     def queued_steps(self) -> int:
@@ -339,7 +288,8 @@ class SimLoop:
         return self._single_steps
 
     def reset(self) -> None:
-        self.submit(lambda sim: self._do_reset(sim))
+        """The scene from its start (a comparison ends: robot A is kept)."""
+        self._loop_request(self._do_reset)
 
     def set_speed(self, speed: float) -> None:
         """Slow motion: sim time per wall time in real-time pacing, in :data:`SPEED_RANGE`."""
@@ -347,35 +297,83 @@ class SimLoop:
         if not (isinstance(speed, (int, float)) and lo <= float(speed) <= hi):
             raise ValueError(f"speed must be in [{lo:g}, {hi:g}], got {speed!r}")
 
-        def _set(sim: Simulation) -> None:
-            self.speed = float(speed)
+        def _set() -> None:
+            self.pacer.speed = float(speed)
             self._restart_clock()
 
-        self.submit(_set)
+        self._loop_request(_set)
 
     def set_producer(self, name: str, producer: Producer | None) -> None:
         """Publish ``producer``'s output as ``Snapshot.extra[name]`` (None: stop). Queued like
         any request: the producer runs in the loop thread only."""
-        self.submit(lambda sim: self._producers.set(name, producer))
+        self._loop_request(lambda: self._producers.set(name, producer))
 
     def replace_simulation(self, new_sim: Simulation) -> None:
-        """Swap in another simulation (a scene switch), in the loop thread."""
+        """Swap in another simulation (a scene switch), in the loop thread (a comparison
+        ends)."""
 
-        def _swap(_: Simulation) -> None:
+        def _swap() -> None:
             self.sim = new_sim
             if self._auto_paused:  # paused by a failure, not by the user: run again
                 self.paused = False
             self._after_reset()
 
-        self.submit(_swap)
+        self._loop_request(_swap)
+
+    # --- the history and a comparison (issue 22) ------------------------------------
+    def scrub(self, t: float) -> None:
+        """Pause and show the moment of sim time ``t`` [s] (the nearest tick the history
+        keeps; both robots in a comparison): robot, torques, contacts, status. The newer
+        moments are kept until the simulation steps on from there (a branch)."""
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            raise ValueError(f"timeline: a time must be a finite number of seconds, got {t!r}")
+        self._loop_request(lambda: self._scrub(float(t)))
+
+    def _scrub(self, t: float) -> None:
+        self.paused = True
+        self._single_steps = 0
+        if self.b is not None:  # both robots: the moments both keep
+            t = max(t, self.b.history.span[0])
+        tick = self.history.nearest_tick(t, self.sim.model.opt.timestep)
+        self._last = self.history.seek(self.sim, tick, self.sim.step)
+        if self.b is not None:
+            self.b.seek(tick)
+        self._restart_clock()
+
+    def compare(self) -> None:
+        """Start a comparison: robot B, a copy of A in its moment now (shown or newest) with
+        a copy of its settings. The board then edits the robot :meth:`edit` names."""
+
+        self._loop_request(lambda: setattr(self, "b", Twin.of(self.sim, self.history, self._last)))
+
+    def end_compare(self, keep: str = "a") -> None:
+        """End the comparison, keeping robot ``keep`` (``"a"`` or ``"b"``) as the robot."""
+        if keep not in ("a", "b"):
+            raise ValueError(f"keep: must be 'a' or 'b', got {keep!r}")
+
+        def _end() -> None:
+            if self.b is not None and keep == "b":
+                self.sim, self.history, self._last = self.b.sim, self.b.history, self.b.last
+            self.b = None
+            self.editing = "a"
+
+        self._loop_request(_end)
+
+    def edit(self, robot: str) -> None:
+        """Which robot the board's requests go to: ``"a"`` or ``"b"`` (B only while
+        comparing)."""
+        if robot not in ("a", "b"):
+            raise ValueError(f"edit: must be 'a' or 'b', got {robot!r}")
+
+        self._loop_request(lambda: setattr(self, "editing", robot if self.b else "a"))
 
     def snapshot(self) -> Snapshot:
         with self._lock:
             return self._snapshot
 
     # --- the loop -------------------------------------------------------------------
-    def _do_reset(self, sim: Simulation) -> None:
-        sim.reset()
+    def _do_reset(self) -> None:
+        self.sim.reset()
         if self._auto_paused:  # paused by a failure, not by the user: run again
             self.paused = False
         self._after_reset()
@@ -386,35 +384,57 @@ class SimLoop:
         self._error = ""
         self._auto_paused = False
         self._producers.forget_outputs()
+        self.history.start(self.sim)
+        self.b = None
+        self.editing = "a"
+        self._last = None
         self._restart_clock()
-        self._publish(None)
+        self._publish()
 
     def _restart_clock(self) -> None:
         """Real-time pacing counts from now (after a reset, a pause or a speed change)."""
-        self._rtf_window.clear()
-        self._wall0 = self._clock()
-        self._sim0 = self.sim.time
+        self.pacer.restart(self.sim.time)
+
+    def _targets(self, robots: Robots) -> list[Simulation]:
+        return request_targets(self.sim, self.b, self.editing, robots)
 
     def _drain_requests(self) -> None:
-        while True:
-            try:
-                fn, done, box = self._requests.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                box.append(fn(self.sim))
-            except Exception as exc:  # a bad request must not kill the loop
-                box.append(exc)
-                self._error = f"{type(exc).__name__}: {exc}"
-                log.warning("request failed: %s", self._error)
-            finally:
-                if done is not None:
-                    done.set()
+        error = self._requests.run(self._targets)
+        if error is None:
+            return
+        if error:
+            self._error = error
+        # a change of settings between two ticks: a moment of the history
+        self.history.after_requests(self.sim)
+        if self.b is not None:
+            self.b.history.after_requests(self.b.sim)
 
-    def _one_step(self) -> StepResult | None:
-        t0 = time.perf_counter_ns()
+    def _one_step(self) -> bool:
+        """One tick of each robot that can step; whether one did."""
+        stepped = False
+        if self.sim.status.ok:
+            t0 = time.perf_counter_ns()
+            res = self._guarded(self.sim)
+            if res is not None:
+                self._step_ns.add(time.perf_counter_ns() - t0)
+                self._tick_ns.add(getattr(self.sim, "last_tick_ns", 0))
+                self.history.after_step(self.sim)
+                self._last = res
+                stepped = True
+                self._log(res)
+        b = self.b
+        if b is not None and b.sim.status.ok:
+            res = self._guarded(b.sim)
+            if res is not None:
+                b.history.after_step(b.sim)
+                b.last = res
+                stepped = True
+        self.steps += stepped
+        return stepped
+
+    def _guarded(self, sim: Simulation) -> StepResult | None:
         try:
-            res = self.sim.step()
+            return sim.step()
         except Exception as exc:  # a controller bug must not kill the server
             self.exceptions += 1
             self._error = f"step failed: {type(exc).__name__}: {exc}"
@@ -422,137 +442,79 @@ class SimLoop:
             self.paused = True
             self._auto_paused = True
             return None
-        self._step_ns.add(time.perf_counter_ns() - t0)
-        self.steps += 1
-        if res is not None:
-            self._tick_ns.add(getattr(self.sim, "last_tick_ns", 0))
-            if self.on_step is not None:
-                try:
-                    self.on_step(self.sim, res)
-                except Exception as exc:
-                    self.exceptions += 1
-                    self._error = f"logging failed: {type(exc).__name__}: {exc}"
-                    log.error("%s", self._error)
-        return res
 
-    def _publish(self, last: StepResult | None) -> None:
+    def _log(self, res: StepResult) -> None:
+        if self.on_step is not None:
+            try:
+                self.on_step(self.sim, res)
+            except Exception as exc:
+                self.exceptions += 1
+                self._error = f"logging failed: {type(exc).__name__}: {exc}"
+                log.error("%s", self._error)
+
+    def _publish(self) -> None:
         sim = self.sim
-        d = sim.data
         now = self._clock()
-        self._rtf_window.append((now, self.sim.time))
-        rtf = 0.0
-        if len(self._rtf_window) >= 2:
-            (w0, s0), (w1, s1) = self._rtf_window[0], self._rtf_window[-1]
-            while len(self._rtf_window) > 2 and w1 - self._rtf_window[0][0] > 2.0:
-                self._rtf_window.popleft()
-                w0, s0 = self._rtf_window[0]
-            rtf = (s1 - s0) / (w1 - w0) if w1 > w0 else 0.0
+        rtf = self.pacer.realtime_factor(now, sim.time)
+        extra, error = self._producers.produce(sim, self._last, now)
+        if error:
+            self.exceptions += 1
+            self._error = error
         snap = Snapshot(
-            sim_time=self.sim.time,
-            xpos=d.xpos.copy(),
-            xquat=d.xquat.copy(),
-            status=self.sim.status,
+            **robot_fields(sim, self._last, self._views),
             paused=self.paused,
             realtime_factor=rtf,
             tick_us=self._tick_ns.median() / 1e3,
-            tick_name=sim.controller.tick_name,
             step_us=self._step_ns.median() / 1e3,
-            contacts=last.state.contacts if last is not None else (),
-            last=TickView.of(last) if last is not None else None,
-            speed=self.speed,
-            joint_anchor=d.xanchor.copy(),
-            joint_axis=d.xaxis.copy(),
-            extra=self._produce(sim, last, now),
-            robot=str(sim.coman.xml_path),
-            wbmc_on=sim.wbmc_on,
+            speed=self.pacer.speed,
+            extra=extra,
             serial=self._snapshot.serial + 1,
             resets=self._resets,
             error=self._error,
-            overlay=overlay_data(sim.model, d, sim.last_contacts, sim.contacts),
-            attractors=self._attractor_views(sim),
-            scene=sim.scene.name if sim.scene is not None else "",
+            **history_fields(self.history, self.b),
+            editing=self.editing,
         )
         with self._lock:
             self._snapshot = snap
 
-    def _produce(self, sim: Simulation, last: StepResult | None, now: float) -> dict[str, Any]:
-        out, error = self._producers.produce(sim, last, now)
-        if error:
-            self.exceptions += 1
-            self._error = error
-        return out
+    @property
+    def speed(self) -> float:
+        """Sim time per wall time asked for (real-time pacing)."""
+        return self.pacer.speed
 
-    def _steps_due(self, now: float, dt: float) -> int:
-        """Real-time pacing: the steps of ``dt`` [s] that bring sim time to ``speed`` times the
-        wall time since the clock started (a debt beyond ``max_lag_s`` of sim time is dropped:
-        the real-time factor shows it)."""
-        speed = self.speed
-        behind = (now - self._wall0) * speed - (self.sim.time - self._sim0)
-        if behind > self.max_lag_s:
-            self._wall0 = now - (self.sim.time - self._sim0 + self.max_lag_s) / speed
-            behind = self.max_lag_s
-        return max(0, int(behind / dt + 1e-6))  # (rounding of the wall clock difference)
-
-    def _attractor_views(self, sim: Simulation) -> tuple[AttractorView, ...]:
-        """:func:`attractor_views`, rebuilt only when an attractor was assigned to (its
-        version) or the set changed."""
-        key = tuple((id(a), a.version) for a in sim.attractors)
-        if key != self._views_key:
-            self._views = attractor_views(sim)
-            self._views_key = key
-        return self._views
-
-    def _raise_priority(self) -> None:
-        """Ask the OS to favour this thread over the browser sharing the cores (nice -10).
-        Allowed for root or with CAP_SYS_NICE; otherwise a no-op. ``WBMC_LOOP_NICE=0`` in the
-        environment leaves the priority alone (what an ordinary user gets)."""
-        if not hasattr(os, "setpriority") or os.environ.get("WBMC_LOOP_NICE") == "0":
-            return
-        try:
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
-        except OSError:
-            pass
+    def _can_step(self) -> bool:
+        return self.sim.status.ok or (self.b is not None and self.b.sim.status.ok)
 
     def _run(self) -> None:
-        self._raise_priority()
+        raise_priority()
         dt = self.sim.model.opt.timestep
-        self._wall0 = self._clock()
-        self._sim0 = self.sim.time
+        self.pacer.restart(self.sim.time)
         last_publish = 0.0
-        last: StepResult | None = None
-        self._publish(None)
+        self._publish()
         while not self._stop.is_set():
             self._drain_requests()
             now = self._clock()
-            stepping = not self.paused and self.sim.status.ok
+            stepping = not self.paused and self._can_step()
             if stepping:
-                n = 10 if self.pacing == "fast" else self._steps_due(now, dt)
+                n = 10 if self.pacing == "fast" else self.pacer.steps_due(now, self.sim.time, dt)
                 for _ in range(n):
-                    res = self._one_step()
-                    if res is None:
+                    if not self._one_step():
                         break
-                    last = res
                     if self._clock() - now > 0.02:  # stay responsive to requests
                         break
             elif self._single_steps > 0:
                 for _ in range(min(self._single_steps, STEPS_PER_TURN)):
-                    if not self.sim.status.ok:
-                        break
                     self._single_steps -= 1
-                    res = self._one_step()
-                    if res is None:  # failed or stopped: the rest of the steps are dropped
+                    if not self._one_step():  # failed or stopped: the rest are dropped
                         self._single_steps = 0
                         break
-                    last = res
             if not stepping:
                 # paused or stopped: wall clock restarts on resume, no RTF across the pause
-                self._wall0 = self._clock()
-                self._sim0 = self.sim.time
-                self._rtf_window.clear()
+                self.pacer.restart(self.sim.time)
             now = self._clock()
             if now - last_publish >= self.publish_period or not stepping:
                 try:
-                    self._publish(last)
+                    self._publish()
                 except Exception as exc:  # a snapshot that fails must not end the loop
                     self.exceptions += 1
                     self._error = f"snapshot failed: {type(exc).__name__}: {exc}"
@@ -560,3 +522,41 @@ class SimLoop:
                 last_publish = now
             if self.pacing == "realtime" or not stepping:
                 time.sleep(0.002 if stepping else 0.01)
+
+
+def request_targets(
+    a: Simulation, b: Twin | None, editing: str, robots: Robots
+) -> list[Simulation]:
+    """The robots a request runs on (see :meth:`SimLoop.submit`)."""
+    if b is None or robots == "a":
+        return [a]
+    if robots == "all":
+        return [a, b.sim]
+    return [b.sim] if editing == "b" else [a]
+
+
+def history_fields(history: History, b: Twin | None) -> dict[str, Any]:
+    """The snapshot's history and comparison fields: the span both robots can show again,
+    the memory both histories hold, whether the past is on show, and B's own fields."""
+    span = history.span
+    if b is None:
+        return {"history_span": span, "history_bytes": history.nbytes,
+                "in_past": not history.at_end}  # fmt: skip
+    return {
+        "history_span": (max(span[0], b.history.span[0]), span[1]),
+        "history_bytes": history.nbytes + b.history.nbytes,
+        "in_past": not history.at_end,
+        "b": Snapshot(**robot_fields(b.sim, b.last, b.views)),
+    }
+
+
+def raise_priority() -> None:
+    """Ask the OS to favour this thread over the browser sharing the cores (nice -10).
+    Allowed for root or with CAP_SYS_NICE; otherwise a no-op. ``WBMC_LOOP_NICE=0`` in the
+    environment leaves the priority alone (what an ordinary user gets)."""
+    if not hasattr(os, "setpriority") or os.environ.get("WBMC_LOOP_NICE") == "0":
+        return
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
+    except OSError:
+        pass

@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 PUSH_MAX_FORCE_N = 500.0  # a push the simulation meets (17 g on COMAN): scenes and GUI bounds
 PUSH_MAX_DURATION_S = 5.0
 MAX_DURATION_S = 3600.0  # the longest scene or headless run [s]
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)  # all that mj_step depends on
 # MuJoCo resets the state itself on these (and counts them in data.warning): a divergence
 _RESET_WARNINGS = tuple(
     int(w)
@@ -170,6 +171,9 @@ class Simulation:
         self.known_forces: list[KnownForce] = []
         self.status = SimStatus()
         self.last_contacts: tuple[str, ...] = ()
+        # MuJoCo's integration state before the last step (wbmc.history restores a tick with it)
+        self._pre_buf = np.empty(mujoco.mj_stateSize(self.model, _INTEGRATION))
+        self.pre_step_state: np.ndarray | None = None
         self.reset()
 
     # --- the controller's settings, for callers that hold the simulation --------------------
@@ -213,6 +217,7 @@ class Simulation:
         fresh = self.attractor_factory() if self.attractor_factory is not None else None
         self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
         self.pending = list(self.events)
+        self.pre_step_state = None
 
     @property
     def time(self) -> float:
@@ -303,6 +308,8 @@ class Simulation:
         d.ctrl[c.mj_act_idx] = out.tau_cmd * self._ctrl_per_nm  # ctrl = tau / gear
         self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()
+        mujoco.mj_getState(self.model, d, self._pre_buf, _INTEGRATION)  # for the history
+        self.pre_step_state = self._pre_buf
         mujoco.mj_step(self.model, d)
         self.check_health()
         assert out.state is not None

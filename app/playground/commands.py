@@ -28,7 +28,7 @@ import numpy as np
 
 from app.playground.uploads import MAX_UPLOADED_SCENES, UPLOAD_MAX_BYTES, safe_name
 from wbmc.attractors import Param, attractor_class
-from wbmc.loop import SPEED_RANGE, SimLoop
+from wbmc.loop import SPEED_RANGE, Robots, SimLoop
 from wbmc.push import push_body
 from wbmc.scene import (
     ModelPolicy,
@@ -322,9 +322,11 @@ class Commands:
     def notify(self, title: str, body: str) -> None:
         self.notices.add(title, body)
 
-    def submit(self, fn: Callable[[Simulation], object], what: str) -> None:
-        """Queue a change for the loop; a failure there becomes a notice (queued, not sent from
-        the loop thread)."""
+    def submit(
+        self, fn: Callable[[Simulation], object], what: str, robots: Robots = "edited"
+    ) -> None:
+        """Queue a change for the loop (for the robot the board edits, or ``robots``); a
+        failure there becomes a notice (queued, not sent from the loop thread)."""
         notices = self.notices
 
         def guarded(sim: Simulation) -> object:
@@ -334,7 +336,7 @@ class Commands:
                 notices.add(f"{what} refused", str(exc))
                 raise
 
-        self.loop.submit(guarded)
+        self.loop.submit(guarded, robots=robots)
 
     # --- attractor parameters -----------------------------------------------------------
     def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> bool:
@@ -406,7 +408,7 @@ class Commands:
         def apply(sim: Simulation) -> None:  # the torso buttons: where this robot is pushed
             sim.add_push(push_body(sim) if body == PUSH_BODY else body, force, duration)
 
-        self.submit(apply, f"push {body or 'the robot'}")
+        self.submit(apply, f"push {body or 'the robot'}", robots="all")  # A and B alike
         return True
 
     # --- end-effector targets -----------------------------------------------------------

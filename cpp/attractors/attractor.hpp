@@ -31,6 +31,14 @@ struct Attractor {
   virtual void torque(RobotState & s, Eigen::Ref<VectorXd> tau) = 0;
   // Forget the memory between ticks (FootLanding's touchdown poses).
   virtual void reset() {}
+  // The memory between ticks as a flat vector (empty: none), and its restore: set_memory(
+  // memory()) leaves the next ticks bit for bit the same (the history's rewind).
+  virtual VectorXd memory() const { return VectorXd(); }
+  virtual void set_memory(const Eigen::Ref<const VectorXd> & m) {
+    if (m.size() != 0)
+      throw std::invalid_argument("memory: this attractor keeps none, got " +
+                                  std::to_string(m.size()) + " values (expected 0)");
+  }
 };
 
 inline void expect_size(const VectorXd & p, Eigen::Index size, const char * kind) {

@@ -43,6 +43,45 @@ struct FootLanding : Attractor {
 
   void reset() override { touchdown.assign(soles.size(), Touchdown()); }
 
+  // Per sole: [known (0/1), position (3) [m], rotation (9, row-major)], zeros when unknown.
+  static constexpr Eigen::Index kPerSole = 13;
+
+  VectorXd memory() const override {
+    VectorXd m = VectorXd::Zero(kPerSole * (Eigen::Index)touchdown.size());
+    for (size_t i = 0; i < touchdown.size(); ++i) {
+      const Touchdown & t = touchdown[i];
+      if (!t.known) continue;
+      double * row = m.data() + kPerSole * (Eigen::Index)i;
+      row[0] = 1.0;
+      for (int a = 0; a < 3; ++a) row[1 + a] = t.position(a);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) row[4 + 3 * a + b] = t.rotation(a, b);
+    }
+    return m;
+  }
+
+  void set_memory(const Eigen::Ref<const VectorXd> & m) override {
+    const Eigen::Index expected = kPerSole * (Eigen::Index)soles.size();
+    if (m.size() != expected)
+      throw std::invalid_argument(
+          "foot_land.memory: expected " + std::to_string(expected) + " values (" +
+          std::to_string(soles.size()) + " soles x [known, position 3, rotation 9]), got " +
+          std::to_string(m.size()));
+    for (Eigen::Index i = 0; i < (Eigen::Index)soles.size(); ++i)
+      if (m(kPerSole * i) != 0.0 && m(kPerSole * i) != 1.0)
+        throw std::invalid_argument("foot_land.memory: sole " + std::to_string(i) +
+                                    "'s known flag must be 0 or 1, got " +
+                                    std::to_string(m(kPerSole * i)));
+    for (size_t i = 0; i < soles.size(); ++i) {
+      const double * row = m.data() + kPerSole * (Eigen::Index)i;
+      Touchdown & t = touchdown[i];
+      t.known = row[0] == 1.0;
+      for (int a = 0; a < 3; ++a) t.position(a) = row[1 + a];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) t.rotation(a, b) = row[4 + 3 * a + b];
+    }
+  }
+
   void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override {
     tau.setZero();
     for (size_t i = 0; i < soles.size(); ++i) {

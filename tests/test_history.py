@@ -1,0 +1,154 @@
+"""The history (issue 22): any kept tick restored bit for bit, a branch with nothing changed
+repeats the original, a twin stays identical to its original, the memory stays bounded."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wbmc.history import EVERY_TICKS, History, capture, restore, twin
+from wbmc.scene import simulation_from_scene
+from wbmc.sim import Simulation
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+TICKS = 1300  # 1.3 s: the scene's first push (1.0 s, 0.1 s) and its recovery
+
+
+def _state(sim: Simulation) -> np.ndarray:
+    d = sim.data
+    pushes = [x for p in sim.pushes for x in (p.start, p.duration, *p.force_world)]
+    return np.concatenate([[d.time], d.qpos, d.qvel, d.ctrl, d.qacc_warmstart, pushes])
+
+
+def _inputs(sim: Simulation, history: History, tick: int) -> bool:
+    """What a user does between two ticks, at fixed ticks: a weight, a push, a target."""
+    if tick == 1100:
+        sim.attractor("mom_j").update(weight=0.4)
+    elif tick == 1203:
+        sim.add_push("DWYTorso", np.array([0.0, 30.0, 0.0]), 0.05)
+    else:
+        return False
+    history.after_requests(sim)
+    return True
+
+
+def _run(
+    sim: Simulation, history: History, ticks: int, start: int = 0, states: list | None = None
+) -> list[np.ndarray]:
+    """``ticks - start`` ticks; ``states`` (the state after each tick, the inputs made
+    between two ticks included) is appended to."""
+    states = [] if states is None else states
+    for k in range(start, ticks):
+        if _inputs(sim, history, k) and len(states) > k:
+            states[k] = _state(sim)  # (a push is part of the state after the input)
+        assert sim.step() is not None, sim.status.message
+        history.after_step(sim)
+        states.append(_state(sim))
+    return states
+
+
+@pytest.fixture(scope="module")
+def recorded() -> tuple[Simulation, History, list[np.ndarray]]:
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History()
+    history.start(sim)
+    states = _run(sim, history, TICKS, states=[_state(sim)])  # states[k]: after k ticks
+    return sim, history, states
+
+
+def test_the_loop_is_deterministic(recorded) -> None:
+    _, _, states = recorded
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    again = History()
+    again.start(sim)
+    states2 = _run(sim, again, TICKS, states=[_state(sim)])
+    assert all(np.array_equal(a, b) for a, b in zip(states, states2, strict=True))
+
+
+@pytest.mark.parametrize("tick", [0, 1, 9, 10, 537, 1050, 1100, 1101, 1203, 1250, TICKS])
+def test_any_kept_tick_is_restored_exactly(recorded, tick: int) -> None:
+    sim, history, states = recorded
+    history.seek(sim, tick, sim.step)
+    assert history.tick == tick
+    assert np.array_equal(_state(sim), states[tick])  # MuJoCo's state and the pushes
+    # the settings in force then: MomJ's weight changed at tick 1100, before its tick 1101
+    assert sim.attractor("mom_j").weight == (0.4 if tick >= 1100 else 1.0)
+
+
+def test_a_branch_with_nothing_changed_repeats_the_original(recorded) -> None:
+    sim, history, states = recorded
+    history.seek(sim, 1047, sim.step)  # in the middle of the scene's push
+    branch = _run(sim, history, TICKS, start=1047, states=[None] * 1048)  # the same inputs
+    assert all(np.array_equal(a, b) for a, b in zip(branch[1048:], states[1048:], strict=True))
+    assert history.moments[-1].tick == TICKS
+
+
+def test_a_branch_with_a_change_differs_and_drops_the_old_future() -> None:
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History()
+    history.start(sim)
+    states = _run(sim, history, 1200, states=[_state(sim)])
+    history.seek(sim, 1020, sim.step)
+    assert np.array_equal(_state(sim), states[1020])
+    sim.attractor("mom_j").update(enabled=False)  # "what if MomJ were off at this push?"
+    history.after_requests(sim)
+    assert history.moments[-1].tick == 1020  # the moments after it are gone: a branch
+    for _ in range(100):
+        sim.step()
+        history.after_step(sim)
+    assert not np.array_equal(_state(sim), states[1120])
+    assert history.moments[-1].tick == 1120
+    assert [m.tick for m in history.moments] == sorted(m.tick for m in history.moments)
+
+
+def test_a_twin_stays_identical_and_parts_on_a_change(recorded) -> None:
+    sim, history, states = recorded
+    history.seek(sim, 1030, sim.step)
+    b = twin(sim, history.tick)
+    assert b is not sim and b.attractors[0] is not sim.attractors[0]
+    assert np.array_equal(_state(b), states[1030])
+    for k in range(1030, 1100):
+        sim.step()
+        b.step()
+        assert np.array_equal(_state(b), _state(sim)), f"tick {k}"
+    b.attractor("mom_j").update(weight=0.0)  # B's settings only
+    assert sim.attractor("mom_j").weight == 1.0
+    for _ in range(50):
+        sim.step()
+        b.step()
+    assert not np.array_equal(_state(b), _state(sim))
+
+
+def test_restore_puts_back_a_captured_moment() -> None:
+    sim = simulation_from_scene(SCENES / "stand.toml")
+    for _ in range(25):
+        sim.step()
+    moment = capture(sim, 25)
+    after = [_state(sim)]
+    for _ in range(30):
+        sim.step()
+        after.append(_state(sim))
+    restore(sim, moment)
+    assert np.array_equal(_state(sim), after[0])
+    for i in range(30):
+        sim.step()
+        assert np.array_equal(_state(sim), after[i + 1])
+
+
+def test_the_history_keeps_its_span_and_bounds_its_memory() -> None:
+    sim = simulation_from_scene(SCENES / "stand.toml")
+    history = History(span_s=0.5)
+    history.start(sim)
+    for _ in range(2000):
+        sim.step()
+        history.after_step(sim)
+    t0, t1 = history.span
+    assert t1 == pytest.approx(2.0) and 0.5 <= t1 - t0 <= 0.5 + EVERY_TICKS * 1e-3 + 1e-9
+    assert len(history) <= 0.5 / 1e-3 / EVERY_TICKS + 2
+    per_moment = history.nbytes / len(history)
+    assert 1_000 < per_moment < 8_000  # the README's figure: ~3.5 KB per COMAN moment
+    with pytest.raises(AssertionError):  # (the past before the span is gone)
+        history.seek(sim, 0, sim.step)
+        assert history.tick == 0

@@ -1,0 +1,422 @@
+"""The loop's history: the last minute of simulated time, any tick restorable bit for bit.
+
+A :class:`Moment` is everything a :class:`~wbmc.sim.Simulation` needs to go on exactly as it
+did from one tick: MuJoCo's integration state (``mjSTATE_INTEGRATION``), the plant's memory
+(pushes and known forces in progress, scene events still to come, the contact estimator's
+touch memory, the status), the controller's (timed holds, whether the WBMC has started, each
+attractor's parameter values and :func:`~wbmc.attractors.base.runtime` memory, the compiled
+attractors' memory: FootLanding's touchdown poses) and the settings in force (the attractor
+objects and their values).
+
+MuJoCo's state is taken *before* the tick's ``mj_step`` and restored by stepping it again: a
+step leaves ``MjData``'s derived quantities (contacts, touch sensors, site poses) at the state
+it started from, and the next tick's contact estimate reads them, so re-running that
+``mj_step`` (a pure function of the integration state) rebuilds them exactly.
+
+:class:`History` keeps a moment every :data:`EVERY_TICKS` ticks and one after each change of
+the settings between two ticks (a request from the UI), for :data:`HISTORY_S` of simulated
+time. To show tick ``k`` it restores the last moment before ``k`` and steps on: no input
+arrives between two moments, so the steps repeat the original ones exactly (the loop is
+deterministic). Stepping on from a restored moment is a branch: the moments after it are
+dropped at the first new one.
+
+Memory: a COMAN moment is ~3.5 KB (the MuJoCo state 2.6 KB); 60 s at 1 kHz with a moment every
+10 ticks is 6 000 moments, ~21 MB (one robot), plus one moment per settings change.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from wbmc.attractors.base import Attractor
+from wbmc.controller import Hold
+from wbmc.snapshot import AttractorViews
+
+if TYPE_CHECKING:
+    from wbmc.sim import SimStatus, Simulation, StepResult
+
+HISTORY_S = 60.0  # [s] of simulated time kept (at least)
+EVERY_TICKS = 10  # a moment every this many ticks (10 ms at COMAN's 1 ms step)
+MAX_MOMENTS = 20_000  # a bound on memory whatever the request rate (~70 MB for COMAN)
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+
+_RUNTIME: dict[type, tuple[str, ...]] = {}  # each attractor class's runtime field names
+
+
+def _runtime_fields(cls: type) -> tuple[str, ...]:
+    found = _RUNTIME.get(cls)
+    if found is None:
+        found = tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("runtime"))
+        _RUNTIME[cls] = found
+    return found
+
+
+def _copied(value: Any) -> Any:
+    return dict(value) if isinstance(value, dict) else value  # a joint table is mutable
+
+
+@dataclass(frozen=True)
+class AttractorMemory:
+    """One attractor's parameters (as stored: floats, read-only arrays, copied joint tables)
+    and its runtime memory (deep copies)."""
+
+    fields: dict[str, Any]
+    runtime: dict[str, Any]
+
+    @classmethod
+    def of(cls, a: Attractor, cache: dict[tuple[int, int], dict[str, Any]]) -> AttractorMemory:
+        key = (id(a), a.version)
+        fields = cache.get(key)
+        if fields is None:  # values change rarely: shared between moments while unchanged
+            fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
+            if a.per_site:
+                fields["site"] = a.__dict__.get("site", "")
+            cache.clear()  # (only the last versions are worth keeping)
+            cache[key] = fields
+        runtime = {name: copy.deepcopy(a.__dict__[name]) for name in _runtime_fields(type(a))}
+        return cls(fields, runtime)
+
+    def apply(self, a: Attractor) -> None:
+        for name, value in self.fields.items():
+            a._keep(name, _copied(value))
+        for name, value in self.runtime.items():
+            a._keep(name, copy.deepcopy(value))
+        a._bump()  # the compiled tick repacks it
+
+
+@dataclass(frozen=True)
+class Moment:
+    """A simulation's full state after tick ``tick`` (see the module docstring).
+
+    Attributes:
+        tick: ticks since the reset; time: sim time [s].
+        mj_state: MuJoCo's integration state before the tick's step (``restep``), or now
+            (the start, before any step).
+        settings: the attractors' identity and parameter values, holds, known forces and
+            pushes (what a request can change), to tell a change of settings.
+    """
+
+    tick: int
+    time: float
+    mj_state: np.ndarray
+    restep: bool
+    pushes: tuple
+    known_forces: tuple
+    pushed_last_tick: bool
+    status: SimStatus
+    last_contacts: tuple[str, ...]
+    last_time: float
+    pending: tuple
+    touch: tuple[tuple[float, ...], tuple[float, ...]] | None
+    attractors: tuple[Attractor, ...]
+    attractor_memory: tuple[AttractorMemory, ...]
+    holds: tuple[Hold, ...]
+    q_hold: np.ndarray
+    wbmc_on: bool
+    wbmc_start: float
+    compiled: tuple[np.ndarray, ...] | None
+
+    @property
+    def nbytes(self) -> int:
+        """About what the moment holds [bytes] (arrays and a fixed share per object)."""
+        runtime = sum(len(m.runtime) for m in self.attractor_memory)
+        return int(self.mj_state.nbytes + self.q_hold.nbytes + 600 + 120 * runtime
+                   + sum(c.nbytes for c in self.compiled or ()))  # fmt: skip
+
+
+def settings_key(sim: Simulation) -> tuple:
+    """What a request may change, cheaply compared: the attractors (objects, versions, joint
+    tables), holds, pushes, known forces, the WBMC start and the status."""
+    ctrl = sim.controller
+    tables = tuple(
+        tuple(sorted(v.items())) for a in ctrl.attractors for v in a.__dict__.values()
+        if isinstance(v, dict) and v and all(isinstance(x, float) for x in v.values())
+    )  # fmt: skip
+    return (
+        tuple((id(a), a.version) for a in ctrl.attractors),
+        tables,
+        tuple(map(id, ctrl.holds)),
+        tuple(map(id, sim.pushes)),
+        tuple(map(id, sim.known_forces)),
+        ctrl.wbmc_start,
+        id(sim.status),
+    )
+
+
+def capture(
+    sim: Simulation,
+    tick: int,
+    cache: dict[tuple[int, int], dict[str, Any]] | None = None,
+) -> Moment:
+    """The simulation's moment now, after ``tick`` ticks (in the loop thread)."""
+    ctrl = sim.controller
+    pre = sim.pre_step_state
+    restep = tick > 0 and pre is not None
+    if restep:
+        state = pre.copy()
+    else:
+        state = np.empty(mujoco.mj_stateSize(sim.model, STATE_SPEC))
+        mujoco.mj_getState(sim.model, sim.data, state, STATE_SPEC)
+    est = sim.contacts
+    touch = None
+    if hasattr(est, "_last_touch"):
+        touch = (tuple(est._last_touch), tuple(est._touch_z))
+    cache = {} if cache is None else cache
+    return Moment(
+        tick=tick,
+        time=sim.time,
+        mj_state=state,
+        restep=restep,
+        pushes=tuple(sim.pushes),
+        known_forces=tuple(sim.known_forces),
+        pushed_last_tick=sim._pushed_last_tick,
+        status=sim.status,
+        last_contacts=sim.last_contacts,
+        last_time=sim._last_time,
+        pending=tuple(sim.pending),
+        touch=touch,
+        attractors=tuple(ctrl.attractors),
+        attractor_memory=tuple(AttractorMemory.of(a, cache) for a in ctrl.attractors),
+        holds=tuple(Hold(dict(h.angles), h.until) for h in ctrl.holds),
+        q_hold=ctrl.q_hold.copy(),
+        wbmc_on=ctrl.wbmc_on,
+        wbmc_start=ctrl.wbmc_start,
+        compiled=ctrl.compiled.memory() if ctrl.compiled is not None else None,
+    )
+
+
+def restore(sim: Simulation, m: Moment, attractors: list[Attractor] | None = None) -> None:
+    """Put ``sim`` in moment ``m`` exactly (in the loop thread). ``attractors``: the objects to
+    give ``m``'s values and memory to (a twin's own copies), default ``m``'s own."""
+    mujoco.mj_setState(sim.model, sim.data, m.mj_state, STATE_SPEC)
+    if m.restep:
+        mujoco.mj_step(sim.model, sim.data)
+    else:
+        mujoco.mj_forward(sim.model, sim.data)
+    restore_memory(sim, m, attractors)
+
+
+def restore_memory(sim: Simulation, m: Moment, attractors: list[Attractor] | None = None) -> None:
+    """``m``'s memory and settings, MuJoCo's state left alone (it is ``m``'s already)."""
+    sim.pre_step_state = m.mj_state.copy() if m.restep else None
+    sim.pushes = list(m.pushes)
+    sim.known_forces = list(m.known_forces)
+    sim._pushed_last_tick = m.pushed_last_tick
+    sim.status = m.status
+    sim.last_contacts = m.last_contacts
+    sim._last_time = m.last_time
+    sim.pending = list(m.pending)
+    if m.touch is not None:
+        sim.contacts._last_touch = list(m.touch[0])
+        sim.contacts._touch_z = list(m.touch[1])
+    ctrl = sim.controller
+    objects = list(m.attractors) if attractors is None else list(attractors)
+    for a, memory in zip(objects, m.attractor_memory, strict=True):
+        memory.apply(a)
+    ctrl.attractors = objects
+    ctrl.holds = [Hold(dict(h.angles), h.until) for h in m.holds]
+    ctrl.q_hold = m.q_hold.copy()
+    ctrl.wbmc_on = m.wbmc_on
+    ctrl.wbmc_start = m.wbmc_start
+    if ctrl.compiled is not None and m.compiled is not None:
+        ctrl.compiled.sync(ctrl.attractors)  # the slots first: packing keeps the memory
+        if m.compiled:
+            ctrl.compiled.set_memory(m.compiled)
+        else:  # taken before the slots were built (before the first tick): none yet
+            ctrl.compiled.reset()
+
+
+class History:
+    """The moments of one simulation since its reset, the last :data:`HISTORY_S` kept (see
+    the module docstring). The loop thread only.
+
+    Args:
+        span_s: simulated time kept [s]; every: ticks between two moments.
+    """
+
+    def __init__(self, span_s: float = HISTORY_S, every: int = EVERY_TICKS) -> None:
+        self.span_s = float(span_s)
+        self.every = int(every)
+        self.moments: deque[Moment] = deque()
+        self.tick = 0  # the simulation's tick now
+        self._key: tuple = ()
+        self._cache: dict[tuple[int, int], dict[str, Any]] = {}
+        self.nbytes = 0
+
+    def __len__(self) -> int:
+        return len(self.moments)
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """The sim times [s] of the first and last moments kept ((0, 0) when empty)."""
+        if not self.moments:
+            return (0.0, 0.0)
+        return (self.moments[0].time, self.moments[-1].time)
+
+    @property
+    def at_end(self) -> bool:
+        """Whether the simulation is at the newest moment (not showing the past)."""
+        return not self.moments or self.moments[-1].tick <= self.tick
+
+    def start(self, sim: Simulation) -> None:
+        """After a reset (or a new simulation): the history starts at this moment."""
+        self.moments.clear()
+        self.nbytes = 0
+        self.tick = 0
+        self._cache.clear()
+        self._append(capture(sim, 0, self._cache), sim)
+
+    def adopt(self, sim: Simulation, tick: int) -> None:
+        """A history starting at ``sim``'s moment now, counted from ``tick`` (a twin made from
+        another simulation's tick)."""
+        self.start(sim)
+        self.tick = tick
+        m = self.moments[0]
+        self.moments[0] = dataclasses.replace(m, tick=tick)
+
+    def after_step(self, sim: Simulation) -> None:
+        """One tick done: a moment every ``every`` ticks (a tick from a moment of the past
+        drops the moments after it: a branch)."""
+        self._branch()
+        self.tick += 1
+        if self.tick % self.every == 0:
+            self._append(capture(sim, self.tick, self._cache), sim)
+
+    def after_requests(self, sim: Simulation) -> None:
+        """Requests ran between two ticks: a moment if they changed the settings (the
+        moments after this tick, if the past was on show, are dropped: a branch)."""
+        key = settings_key(sim)
+        if key != self._key:
+            self._branch()
+            self._append(capture(sim, self.tick, self._cache), sim)
+
+    def _branch(self) -> None:
+        """Going on from tick ``tick``: the moments after it are another future, dropped."""
+        while self.moments and self.moments[-1].tick > self.tick:
+            self.nbytes -= self.moments.pop().nbytes
+
+    def _append(self, m: Moment, sim: Simulation) -> None:
+        self.moments.append(m)
+        self.nbytes += m.nbytes
+        self._key = settings_key(sim)
+        while len(self.moments) > 2 and (
+            m.time - self.moments[1].time >= self.span_s or len(self.moments) > MAX_MOMENTS
+        ):
+            self.nbytes -= self.moments.popleft().nbytes
+
+    def nearest_tick(self, t: float, dt: float) -> int:
+        """The kept tick nearest sim time ``t`` [s] (clamped to the span)."""
+        if not self.moments:
+            return 0
+        first, last = self.moments[0].tick, self.moments[-1].tick
+        base = self.moments[0].tick - round(self.moments[0].time / dt)
+        return int(min(last, max(first, base + round(t / dt))))
+
+    def seek(
+        self,
+        sim: Simulation,
+        tick: int,
+        step: Callable[[], StepResult | None],
+    ) -> StepResult | None:
+        """Put ``sim`` at tick ``tick`` (within the span): restore the last moment before it
+        and ``step`` on, taking each moment's settings at its tick. Returns the last tick's
+        result (None when ``tick`` is the first moment's). The moments are kept."""
+        moments = self.moments
+        if not moments:
+            return None
+        tick = int(min(moments[-1].tick, max(moments[0].tick, tick)))
+        i = self._last_index_before(tick)
+        restore(sim, moments[i])
+        at = moments[i].tick
+        result: StepResult | None = None
+        j = i + 1
+        while at < tick:
+            result = step()
+            at += 1
+            if result is None:
+                break
+            while j < len(moments) and moments[j].tick <= at:
+                if moments[j].tick == at:
+                    restore_memory(sim, moments[j])
+                j += 1
+        self.tick = at
+        self._key = settings_key(sim)
+        return result
+
+    def _last_index_before(self, tick: int) -> int:
+        """The index of the last moment with a tick before ``tick`` (the first moment's when
+        none is before it)."""
+        lo, hi = 0, len(self.moments)  # bisect on the ticks (a deque indexes in O(n/64))
+        ticks = self.moments
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if ticks[mid].tick < tick:
+                lo = mid + 1
+            else:
+                hi = mid
+        return max(0, lo - 1)
+
+
+class Twin:
+    """Robot B of a comparison: its simulation, history and last tick (the loop thread)."""
+
+    def __init__(self, sim: Simulation, tick: int, history_s: float) -> None:
+        self.sim = sim
+        self.history = History(history_s)
+        self.history.adopt(sim, tick)
+        self.last: StepResult | None = None
+        self.views = AttractorViews()  # its snapshot's attractor views
+
+    @classmethod
+    def of(cls, sim: Simulation, history: History, last: StepResult | None) -> Twin:
+        """B as a copy of ``sim`` in its moment now (tick ``history.tick``)."""
+        b = cls(twin(sim, history.tick), history.tick, history.span_s)
+        b.last = last
+        return b
+
+    def seek(self, tick: int) -> None:
+        """B at tick ``tick`` of its history (clamped to what it keeps)."""
+        self.last = self.history.seek(self.sim, tick, self.sim.step)
+
+
+def twin(sim: Simulation, tick: int = 0) -> Simulation:
+    """A second simulation of the same robot and scene in ``sim``'s moment now, with copies
+    of its attractors (their values and memory): it goes on exactly as ``sim`` would under
+    the same inputs (robot B of a comparison)."""
+    from wbmc.controller import WbmcController
+    from wbmc.sim import Simulation
+
+    ctrl = sim.controller
+    attractors = [copy.deepcopy(a) for a in ctrl.attractors]
+    controller = WbmcController(
+        sim.coman,
+        attractors,
+        wbmc_joints=ctrl.wbmc_joints,
+        wbmc_start=ctrl.wbmc_start,
+        hold=ctrl.hold,
+        gc_method=ctrl.gc_method,
+        tick=ctrl.tick,
+    )
+    controller.driven = ctrl.driven.copy()
+    controller.all_driven = ctrl.all_driven
+    other = Simulation(
+        sim.coman,
+        keyframe=sim.keyframe,
+        initial_q=sim.initial_q,
+        base_height=sim.base_height,
+        attractor_factory=sim.attractor_factory,
+        events=sim.events,
+        controller=controller,
+        scene=sim.scene,
+    )
+    other.fall_height = sim.fall_height
+    restore(other, capture(sim, tick), attractors)
+    return other
