@@ -92,6 +92,7 @@ def run_metrics(
         reached = np.flatnonzero(np.abs(q[i0:] - q[i0]) >= 0.9 * abs(travel))
         if reached.size:
             metrics["focus_90pct_travel_s"] = round(float(t[i0 + reached[0]] - start), 4)
+    metrics["realism"] = sim.realism.settings.as_table()  # the [realism] table (issue 23)
     return metrics
 
 

@@ -176,6 +176,8 @@ class RobotView:
         include_planes: bool = False,
         cast_shadow: bool = True,
         fast_path: bool = True,
+        opacity: float | None = None,
+        color: RGB | None = None,
     ) -> None:
         """Add the model's visible geoms to ``server``'s scene under ``root``.
 
@@ -191,7 +193,13 @@ class RobotView:
                 message queue (2-3x faster than the public setters, whose per-call
                 ``np.allclose`` dominates); falls back to the public setters when this viser
                 lacks the internals.
+            opacity: every geom see-through at most this opaque, in (0, 1] (None: the
+                materials' own alpha), e.g. 0.35 for robot B of a comparison.
+            color: every geom in this colour (None: the materials' colours).
         """
+        if opacity is not None and not (isinstance(opacity, (int, float)) and 0 < opacity <= 1):
+            raise ValueError(f"opacity must be in (0, 1], got {opacity!r}")
+        self.opacity, self.color = opacity, color
         self.server = server
         self.model = model
         self.root_name = root.rstrip("/") or "/robot"
@@ -240,14 +248,15 @@ class RobotView:
         scene = self.server.scene
         m = self.model
         size = m.geom_size[gid]
+        alpha = float(rgba[3]) if self.opacity is None else min(float(rgba[3]), self.opacity)
         common = {
             "wxyz": tuple(float(x) for x in m.geom_quat[gid]),
             "position": tuple(float(x) for x in m.geom_pos[gid]),
-            "opacity": None if rgba[3] >= 1.0 else float(rgba[3]),
+            "opacity": None if alpha >= 1.0 else alpha,
             "cast_shadow": cast_shadow,
             "receive_shadow": True,
         }
-        color = rgba_to_rgb255(rgba)
+        color = rgba_to_rgb255(rgba) if self.color is None else self.color
         if gtype == _BOX:
             return scene.add_box(
                 node, color=color, dimensions=tuple(2.0 * size), flat_shading=False, **common

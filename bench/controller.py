@@ -17,11 +17,13 @@ import json
 import os
 import shutil
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from timing import interleaved_us, median_us, mj_stepper  # bench/timing.py
+from timing import BLOCK, interleaved_us, median_us, mj_stepper  # bench/timing.py
 
 from app.recording import Recorder
 from wbmc.attractors import Attractor, EndEffector
@@ -50,6 +52,30 @@ def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
 
 
 HAND_OFFSET = np.array([0.1, 0.0, 0.05])  # [m] each hand's target from its wrist
+TRIM = 0.97  # the amortized figures: the mean of the samples below this quantile
+
+
+def interleaved_amortized_us(
+    fns: dict[str, Callable[[], object]], repeat: int
+) -> tuple[dict[str, float], dict[str, float]]:
+    """(medians, amortized means) [us] of each function, timed in interleaved blocks as
+    :func:`timing.interleaved_us` does. The median of a loop step misses what runs every Nth
+    step (the snapshot at 60 Hz, a history moment every 10 ticks, the recorder's rows); the
+    amortized figure is the mean of the samples below the ``TRIM`` quantile: those costs spread
+    over the steps, the rare slow spells of the shared machine left out."""
+    for fn in fns.values():
+        for _ in range(min(50, repeat)):
+            fn()
+    samples = {name: np.empty(repeat) for name in fns}
+    for start in range(0, repeat, BLOCK):
+        for name, fn in fns.items():
+            for i in range(start, min(start + BLOCK, repeat)):
+                t0 = time.perf_counter_ns()
+                fn()
+                samples[name][i] = time.perf_counter_ns() - t0
+    medians = {name: float(np.median(x) / 1e3) for name, x in samples.items()}
+    means = {name: float(x[x <= np.quantile(x, TRIM)].mean() / 1e3) for name, x in samples.items()}
+    return medians, means
 
 
 def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
@@ -168,18 +194,27 @@ def main() -> None:
         if count[0] % publish_every == 0:
             loop._publish()
 
-    loop_fig = interleaved_us({"mj_step": mj_step, "loop": loop_step}, args.repeat)
+    loop_fig, loop_mean = interleaved_amortized_us(
+        {"mj_step": mj_step, "loop": loop_step}, args.repeat
+    )
     fig["loop_step_us"] = loop_fig["loop"]
+    fig["loop_step_amortized_us"] = loop_mean["loop"]
     loop_over = loop_fig["loop"] / loop_fig["mj_step"]
+    amortized_over = loop_mean["loop"] / loop_mean["mj_step"]
     recorder.close()  # the same loop without Rerun: what the recorder's threads cost
     loop.on_step = None
-    loop_fig = interleaved_us({"mj_step": mj_step, "loop": loop_step}, args.repeat)
+    loop_fig, loop_mean = interleaved_amortized_us(
+        {"mj_step": mj_step, "loop": loop_step}, args.repeat
+    )
     fig["loop_step_no_rerun_us"] = loop_fig["loop"]
+    fig["loop_step_no_rerun_amortized_us"] = loop_mean["loop"]
     # each ratio from the mj_step timed interleaved with it
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
     fig["python_tick_over_mj_step"] = python_over
     fig["loop_step_over_mj_step"] = loop_over
     fig["loop_step_no_rerun_over_mj_step"] = loop_fig["loop"] / loop_fig["mj_step"]
+    fig["loop_step_amortized_over_mj_step"] = amortized_over
+    fig["loop_step_no_rerun_amortized_over_mj_step"] = loop_mean["loop"] / loop_mean["mj_step"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 
     shutil.rmtree(out_dir, ignore_errors=True)

@@ -21,7 +21,7 @@ are counted in the render thread (``*_per_s``) and, for the projection bars, in 
 (``page_projection_updates_per_s``, a MutationObserver).
 
     python bench/playground.py [--seconds 30] [--no-browser] [--no-rerun] [--rerun-page]
-        [--no-teaching] [--no-shadows] [--max-lag S] [--switch-interval S] [--json]
+        [--no-teaching] [--no-shadows] [--max-lag S] [--switch-interval S] [--compare] [--json]
 
 ``--json`` prints one JSON object as the last line.
 """
@@ -361,6 +361,11 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="sys.setswitchinterval [s] (Python default 0.005): GIL hand-over between threads",
     )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="two robots: start a comparison (robot B, a see-through copy of A) before sampling",
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     if args.no_priority:
@@ -388,10 +393,12 @@ def main(argv: list[str] | None = None) -> int:
         "cpus": os.cpu_count() or 0,
         "max_lag_s": app.loop.pacer.max_lag_s,
         "switch_interval_s": sys.getswitchinterval(),
+        "compare": bool(args.compare),
     }
     print(
         f"scene {args.scene}: browser {variant['browser']}, rerun {variant['rerun']}, "
-        f"rerun page {variant['rerun_page']}, {variant['cpus']} CPUs, "
+        f"rerun page {variant['rerun_page']}, compare {variant['compare']}, "
+        f"{variant['cpus']} CPUs, "
         f"max lag {variant['max_lag_s']} s, GIL switch {variant['switch_interval_s']} s; "
         f"mj_step {base['mj_step_us']:.0f} us, offline step {base['offline_step_us']:.0f} us "
         f"(tick {base['offline_tick_us']:.0f} us)",
@@ -417,6 +424,8 @@ def main(argv: list[str] | None = None) -> int:
                 " requestAnimationFrame(f); }; requestAnimationFrame(f); }"
             )
         profile = LoopProfile(app.loop)
+        if args.compare:  # robot B from the first moment: both robots stepped every tick
+            app.loop.compare()
         time.sleep(args.warmup)
         meter.start()
         profile.start()

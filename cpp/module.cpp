@@ -10,6 +10,7 @@
 #include <pinocchio/multibody/joint.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <map>
 
 #include "controller.hpp"
@@ -21,6 +22,8 @@ using CArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using OutMatrix = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using OutBool = nb::ndarray<bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using InBool = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using OutVector = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using InInts = nb::ndarray<const int, nb::ndim<1>, nb::device::cpu>;  // (any stride)
 
 namespace {
 
@@ -141,8 +144,7 @@ struct PyController {
   // [q (nq), v (nv), hg (6), com (3), M (nv x nv, row-major)]. Returns tau_total's finiteness.
   bool run(CArray x, CArray xd, bool mujoco, unsigned long long contacts,
            unsigned long long touching, InBool locked, bool active, OutMatrix out,
-           OutBool saturated, nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu> state_out) {
-    const RobotState & s = c->state;
+           OutBool saturated, OutVector state_out) {
     const size_t nq = c->model.nq, nv = c->model.nv;
     if (mujoco) {
       check(!mj_qpos_idx.empty(), "run: set_mujoco_map first");
@@ -151,24 +153,85 @@ struct PyController {
       check(x.size() == nq, "q: expected nq values");
       check(xd.size() == nv, "v: expected nv values");
     }
+    check(locked.shape(0) == 0 || locked.shape(0) == (size_t)c->state.n, "locked: expected 0 or n");
+    return run_on(x.data(), xd.data(), mujoco, contacts, touching,
+                  locked.shape(0) ? locked.data() : nullptr, active, out, saturated, state_out);
+  }
+
+  // The state arrays bound once (a simulation's MjData qpos and qvel, or a caller's q and v:
+  // the very arrays, no copy: noconvert), so that a tick passes no array in (run_bound); the
+  // handles keep them alive.
+  CArray bound_qpos, bound_qvel;
+  bool bound = false, bound_mujoco = false;
+
+  void bind(CArray x, CArray xd, bool mujoco) {
+    if (mujoco) {
+      check(!mj_qpos_idx.empty(), "bind: set_mujoco_map first");
+      check(x.ndim() == 1 && xd.ndim() == 1 && x.size() == mj_nq && xd.size() == mj_nv,
+            "bind: MuJoCo's qpos and qvel (nq, nv) expected");
+    } else {
+      check(x.ndim() == 1 && xd.ndim() == 1 && x.size() == (size_t)c->model.nq &&
+                xd.size() == (size_t)c->model.nv,
+            "bind: q and v (nq, nv) expected");
+    }
+    bound_qpos = x;
+    bound_qvel = xd;
+    bound_mujoco = mujoco;
+    bound = true;
+  }
+
+  // And the MjData's ctrl, with the actuator of each joint and its ctrl per N m (1 / gear):
+  // run_bound(write_ctrl=true) then sets ctrl[act[i]] = tau_cmd[i] * per_nm[i] on a finite tick.
+  OutVector bound_ctrl;
+  std::vector<int> ctrl_act;
+  std::vector<double> ctrl_per_nm;
+
+  void bind_ctrl(OutVector ctrl, const std::vector<int> & act, const std::vector<double> & per_nm) {
+    check(act.size() == (size_t)c->state.n && per_nm.size() == act.size(),
+          "bind_ctrl: one actuator and one ctrl per N m per joint expected");
+    for (int a : act) check(a >= 0 && (size_t)a < ctrl.shape(0), "bind_ctrl: no such actuator");
+    bound_ctrl = ctrl;
+    ctrl_act = act;
+    ctrl_per_nm = per_nm;
+  }
+
+  // run() on the bound arrays' current values, no locked joint; with write_ctrl (and
+  // bind_ctrl) a finite tick's tau_cmd goes to the bound ctrl. Returns the finiteness.
+  bool run_bound(unsigned long long contacts, unsigned long long touching, bool active,
+                 OutMatrix out, OutBool saturated, OutVector state_out, bool write_ctrl) {
+    check(bound, "run_bound: bind first");
+    check(!write_ctrl || !ctrl_act.empty(), "run_bound: bind_ctrl first");
+    const bool finite = run_on(bound_qpos.data(), bound_qvel.data(), bound_mujoco, contacts,
+                               touching, nullptr, active, out, saturated, state_out);
+    if (finite && write_ctrl) {
+      double * ctrl = bound_ctrl.data();
+      const double * cmd = out.data() + 2 * out.shape(1);
+      for (size_t i = 0; i < ctrl_act.size(); ++i) ctrl[ctrl_act[i]] = cmd[i] * ctrl_per_nm[i];
+    }
+    return finite;
+  }
+
+  bool run_on(const double * x, const double * xd, bool mujoco, unsigned long long contacts,
+              unsigned long long touching, const bool * locked, bool active, OutMatrix out,
+              OutBool saturated, OutVector state_out) {
+    const RobotState & s = c->state;
+    const size_t nq = c->model.nq, nv = c->model.nv;
     check(out.shape(0) == 3 + c->attractors.size() && out.shape(1) == (size_t)s.n,
           "out: expected (3 + attractors) x n");
     check(saturated.shape(0) == (size_t)s.n, "saturated: expected n");
     check(state_out.shape(0) == nq + nv + 9 + nv * nv, "state_out: nq + nv + 9 + nv^2");
-    check(locked.shape(0) == 0 || locked.shape(0) == (size_t)s.n, "locked: expected 0 or n");
     c->check_configured();
     Eigen::Map<RowMatrixXd> outm(out.data(), out.shape(0), out.shape(1));
     bool finite;
     {
       nb::gil_scoped_release release;
       if (mujoco) {
-        from_mujoco(x.data(), xd.data());
+        from_mujoco(x, xd);
       } else {
-        q_buf = Eigen::Map<const VectorXd>(x.data(), nq);
-        v_buf = Eigen::Map<const VectorXd>(xd.data(), nv);
+        q_buf = Eigen::Map<const VectorXd>(x, nq);
+        v_buf = Eigen::Map<const VectorXd>(xd, nv);
       }
-      finite = c->run(q_buf, v_buf, contacts, touching,
-                      locked.shape(0) ? locked.data() : nullptr, active, outm, saturated.data());
+      finite = c->run(q_buf, v_buf, contacts, touching, locked, active, outm, saturated.data());
       double * so = state_out.data();
       Eigen::Map<VectorXd>(so, nq) = q_buf;
       Eigen::Map<VectorXd>(so + nq, nv) = v_buf;
@@ -225,6 +288,114 @@ struct PyController {
   }
 };
 
+// The common case of wbmc.sim.Simulation.check_health in one call on an MjData's bound arrays:
+// true when the state is clearly healthy (no reset warning, time not gone back, |qvel|^2 below
+// 0.999e6, a finite state, a floating root clearly above the fall height and clearly less
+// tilted than the fall tilt), which is exactly when the Python check finds nothing; false
+// means "not clearly": the Python check then decides and words the message, as before.
+struct HealthCheck {
+  CArray qpos, qvel;
+  InInts warnings;  // MjData.warning.number (a strided view)
+  std::vector<int> reset_warnings;
+  bool floating = true;
+
+  HealthCheck(CArray qpos_, CArray qvel_, InInts warnings_, std::vector<int> reset,
+              bool floating_)
+  : qpos(qpos_), qvel(qvel_), warnings(warnings_), reset_warnings(std::move(reset)),
+    floating(floating_) {
+    check(qpos.ndim() == 1 && qvel.ndim() == 1, "health: qpos and qvel: vectors expected");
+    check(!floating || qpos.shape(0) >= 7, "health: a floating base has 7 root coordinates");
+    for (int w : reset_warnings)
+      check(w >= 0 && (size_t)w < warnings.shape(0), "health: no such warning index");
+  }
+
+  bool clearly_ok(double t, double last_time, double fall_height, double tilt_deg) const {
+    const int * counts = warnings.data();
+    const int64_t stride = warnings.stride(0);
+    for (int w : reset_warnings)
+      if (counts[w * stride] > 0) return false;
+    if (t < last_time - 1e-12) return false;
+    const double * v = qvel.data();
+    double vv = 0.0;
+    for (size_t i = 0; i < qvel.shape(0); ++i) vv += v[i] * v[i];
+    if (!(vv < 0.999e6)) return false;  // (NaN: false)
+    const double * q = qpos.data();
+    if (!floating) {
+      for (size_t i = 0; i < qpos.shape(0); ++i)
+        if (!std::isfinite(q[i])) return false;
+      return true;
+    }
+    const double z = q[2], w = q[3], x = q[4], y = q[5], zq = q[6];
+    if (!std::isfinite(z + w + x + y + zq)) return false;
+    const double up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq);
+    const double tilt = std::acos(std::max(-1.0, std::min(1.0, up))) * (180.0 / M_PI);
+    return z > fall_height + 1e-9 && tilt < tilt_deg - 1e-9;  // (margins: never a knife edge)
+  }
+};
+
+// wbmc.contacts.SoleContacts.update for feet with touch sensors, on an MjData's bound
+// sensordata and site_xpos: the same comparisons in the same order (IEEE doubles, as Python's
+// floats), so the same supports and touches; its memory (last_touch [s], touch_z [m] per foot)
+// lives here and Python reads and sets it whole (SoleContacts._last_touch, _touch_z).
+struct SoleSensors {
+  std::vector<int> sensor_adr, sole_site;
+  double min_force, flat_height, persist_s, persist_height;
+  std::vector<double> last_touch, touch_z;
+  CArray sensordata;
+  nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> site_xpos;
+  bool bound = false;
+
+  SoleSensors(std::vector<int> adr, std::vector<int> sites, double min_force_, double flat,
+              double persist_s_, double persist_height_)
+  : sensor_adr(std::move(adr)), sole_site(std::move(sites)), min_force(min_force_),
+    flat_height(flat), persist_s(persist_s_), persist_height(persist_height_) {
+    check(sensor_adr.size() == sole_site.size() && sensor_adr.size() <= 32,
+          "sole sensors: one sensor address and one site per foot (at most 32)");
+    last_touch.assign(sensor_adr.size(), -INFINITY);
+    touch_z.assign(sensor_adr.size(), 0.0);
+  }
+
+  void bind(CArray sensordata_, nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> xpos) {
+    check(sensordata_.ndim() == 1 && xpos.shape(1) == 3, "sole sensors: sensordata, site_xpos");
+    for (size_t i = 0; i < sensor_adr.size(); ++i)
+      check(sensor_adr[i] >= 0 && (size_t)sensor_adr[i] < sensordata_.shape(0) &&
+                sole_site[i] >= 0 && (size_t)sole_site[i] < xpos.shape(0),
+            "sole sensors: a sensor address or site out of range");
+    sensordata = sensordata_;
+    site_xpos = xpos;
+    bound = true;
+  }
+
+  // Bits 0..k-1: the supports; bits 32..32+k-1: the feet touching now.
+  unsigned long long update(double t) {
+    check(bound, "sole sensors: bind first");
+    const double * sd = sensordata.data();
+    const double * xpos = site_xpos.data();
+    unsigned long long support = 0, touch = 0;
+    for (size_t i = 0; i < sensor_adr.size(); ++i) {
+      const double force = sd[sensor_adr[i]];
+      const double z = xpos[3 * sole_site[i] + 2];
+      if (t < last_touch[i]) last_touch[i] = -INFINITY;  // time went back: a reset
+      if (force > min_force && z < flat_height) touch |= 1ULL << i;
+      bool on;
+      if (force > min_force) {
+        last_touch[i] = t;
+        touch_z[i] = z;
+        on = true;
+      } else {
+        on = t - last_touch[i] < persist_s && z - touch_z[i] < persist_height;
+      }
+      if (on) support |= 1ULL << i;
+    }
+    return support | (touch << 32);
+  }
+
+  void set_memory(std::vector<double> & target, const std::vector<double> & value, const char * what) {
+    check(value.size() == sensor_adr.size(), std::string("sole sensors: ") + what + ": one value per foot");
+    target = value;
+  }
+};
+
 }  // namespace
 
 NB_MODULE(_wbmc_tick, m) {
@@ -247,6 +418,15 @@ NB_MODULE(_wbmc_tick, m) {
       .def("clear", [](PyController & p) { p.c->clear(); })
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)
+      .def("bind", &PyController::bind, nb::arg("x").noconvert(), nb::arg("xd").noconvert(),
+           nb::arg("mujoco"),
+           "Bind (qpos, qvel) of an MjData or (q, v) of pinocchio (float64, contiguous: no "
+           "copy) for run_bound().")
+      .def("bind_ctrl", &PyController::bind_ctrl, nb::arg("ctrl").noconvert(), nb::arg("act"),
+           nb::arg("per_nm"), "Bind an MjData's ctrl for run_bound(write_ctrl=True).")
+      .def("run_bound", &PyController::run_bound,
+           "run() on the bound arrays, no locked joint; write_ctrl: "
+           "a finite tick's tau_cmd / gear into the bound ctrl.")
       .def("set_mujoco_map", &PyController::set_mujoco_map)
       .def("set_point_sites",
            [](PyController & p, const std::vector<int> & sites) {
@@ -259,6 +439,38 @@ NB_MODULE(_wbmc_tick, m) {
            },
            "The sites that are point feet (3D contacts); every other site is a sole (6D).")
       .def("profile", &PyController::profile);
+  nb::class_<HealthCheck>(m, "HealthCheck")
+      .def(nb::init<CArray, CArray, InInts, std::vector<int>, bool>(), nb::arg("qpos").noconvert(),
+           nb::arg("qvel").noconvert(), nb::arg("warnings").noconvert(), nb::arg("reset_warnings"),
+           nb::arg("floating"))
+      .def("clearly_ok", &HealthCheck::clearly_ok, nb::arg("t"), nb::arg("last_time"),
+           nb::arg("fall_height"), nb::arg("tilt_deg"),
+           "True when Simulation.check_health would find nothing (see cpp/module.cpp).");
+  nb::class_<SoleSensors>(m, "SoleSensors")
+      .def(nb::init<std::vector<int>, std::vector<int>, double, double, double, double>(),
+           nb::arg("sensor_adr"), nb::arg("sole_site"), nb::arg("min_force"),
+           nb::arg("flat_height"), nb::arg("persist_s"), nb::arg("persist_height"))
+      .def("bind", &SoleSensors::bind, nb::arg("sensordata").noconvert(),
+           nb::arg("site_xpos").noconvert(), "Bind an MjData's sensordata and site_xpos.")
+      .def("update", &SoleSensors::update, nb::arg("t"),
+           "One tick at time t [s]: support bits | touching bits << 32.")
+      .def("__copy__", [](const SoleSensors & s) { return SoleSensors(s); })
+      .def("__deepcopy__", [](const SoleSensors & s, nb::handle) { return SoleSensors(s); },
+           nb::arg("memo"), "A copy: the same feet, parameters and memory (and bound arrays).")
+      .def("__eq__",
+           [](const SoleSensors & a, const SoleSensors & b) {
+             return a.sensor_adr == b.sensor_adr && a.sole_site == b.sole_site &&
+                    a.min_force == b.min_force && a.flat_height == b.flat_height &&
+                    a.persist_s == b.persist_s && a.persist_height == b.persist_height &&
+                    a.last_touch == b.last_touch && a.touch_z == b.touch_z;
+           },
+           nb::is_operator(), "The same feet, parameters and memory.")
+      .def_prop_rw(
+          "last_touch", [](SoleSensors & s) { return s.last_touch; },
+          [](SoleSensors & s, const std::vector<double> & v) { s.set_memory(s.last_touch, v, "last_touch"); })
+      .def_prop_rw(
+          "touch_z", [](SoleSensors & s) { return s.touch_z; },
+          [](SoleSensors & s, const std::vector<double> & v) { s.set_memory(s.touch_z, v, "touch_z"); });
   nb::register_exception_translator([](const std::exception_ptr & p, void *) {
     try {
       std::rethrow_exception(p);

@@ -272,6 +272,11 @@ class CompiledTick:
             )
         nq, nv = coman.pin.nq, coman.nv
         self._state_size = nq + nv + 9 + nv * nv
+        self._n = coman.n
+        self._rows_shape = (3, coman.n)  # (3 + slots, n): set by _rebuild
+        self._bound: tuple[object, object, bool] = (None, None, False)  # (x, xd, mujoco)
+        self._ctrl_qpos: object = None  # the qpos of the MjData whose ctrl is bound
+        self.wrote_ctrl = False  # the last run_bound() set the bound ctrl
         self.kinds = set(compiled_kinds())
         self._listed: tuple[Attractor, ...] = ()
         self._ids: tuple[int, ...] = ()
@@ -318,6 +323,7 @@ class CompiledTick:
                 self.order.append((False, len(self.python_only)))
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
+        self._rows_shape = (3 + len(self.slots), self._n)
         self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
         self._tables = [  # (slot, attractor, field) of every {joint: value} table
             (i, slot.attractor, p.name)
@@ -383,8 +389,105 @@ class CompiledTick:
         )
         return rows, saturated, state, bool(finite)
 
+    def run_bound(
+        self,
+        x: np.ndarray,
+        xd: np.ndarray,
+        mujoco: bool,
+        contacts: tuple[str, ...],
+        touching: tuple[str, ...],
+        active: bool,
+        write_ctrl: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """:meth:`run` with no locked joint, the same results, no array converted per tick:
+        ``x``, ``xd`` are bound once (float64 and contiguous, as MjData's own arrays are: no
+        copy) and read in C++ at each call while they are the same objects; other arrays go
+        through :meth:`run`. ``write_ctrl``: also set the ctrl bound by :meth:`bind_ctrl`
+        (``tau_cmd / gear``) on a finite tick, when ``x`` is that MjData's qpos;
+        :attr:`wrote_ctrl` says whether it did."""
+        bound = self._bound
+        if x is not bound[0] or xd is not bound[1] or mujoco != bound[2]:
+            if not self._bind(x, xd, mujoco):
+                self.wrote_ctrl = False
+                return self.run(x, xd, contacts, touching, None, active, mujoco)
+        rows = np.empty(self._rows_shape)
+        saturated = np.empty(self._n, dtype=bool)
+        state = np.empty(self._state_size)
+        mask = self.robot.mask
+        write = write_ctrl and x is self._ctrl_qpos
+        finite = self.cpp.run_bound(
+            mask(contacts), mask(touching), bool(active), rows, saturated, state, write
+        )
+        self.wrote_ctrl = write and finite
+        return rows, saturated, state, finite
+
+    def _bind(self, x: np.ndarray, xd: np.ndarray, mujoco: bool) -> bool:
+        """Bind (x, xd) for :meth:`run_bound`; False when they cannot be read in place."""
+        if mujoco and not self.robot.coman.floating:
+            return False
+        try:
+            self.cpp.bind(x, xd, bool(mujoco))
+        except (TypeError, ValueError):  # another dtype, layout or size: run() converts it
+            return False
+        self._bound = (x, xd, bool(mujoco))
+        return True
+
+    def bind_ctrl(self, qpos: np.ndarray, ctrl: np.ndarray, per_nm: np.ndarray) -> bool:
+        """Let :meth:`run_bound` write ``ctrl`` (an MjData's, whose qpos is ``qpos``):
+        ``ctrl[mj_act_idx] = tau_cmd * per_nm`` (ctrl per N m: 1 / gear), what
+        :meth:`wbmc.sim.Simulation.step` does. False when ``ctrl`` cannot be written in place."""
+        c = self.robot.coman
+        try:
+            self.cpp.bind_ctrl(ctrl, [int(i) for i in c.mj_act_idx], [float(g) for g in per_nm])
+        except (TypeError, ValueError):
+            return False
+        self._ctrl_qpos = qpos
+        return True
+
 
 _NO_LOCK = np.zeros(0, dtype=bool)
+
+
+def sole_sensors(
+    sensor_adr: Sequence[int],
+    sole_site: Sequence[int],
+    min_force: float,
+    flat_height: float,
+    persist_s: float,
+    persist_height: float,
+) -> object | None:
+    """:class:`wbmc.contacts.SoleContacts`'s update for feet with touch sensors in C++ (the
+    same comparisons, the same memory); None when the compiled tick is not installed."""
+    if _wbmc_tick is None or len(sensor_adr) > 32:
+        return None
+    return _wbmc_tick.SoleSensors(
+        [int(a) for a in sensor_adr],
+        [int(s) for s in sole_site],
+        float(min_force),
+        float(flat_height),
+        float(persist_s),
+        float(persist_height),
+    )
+
+
+def health_check(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    warnings: np.ndarray,
+    reset_warnings: Sequence[int],
+    floating: bool,
+) -> object | None:
+    """The common case of :meth:`wbmc.sim.Simulation.check_health` in C++, bound to one
+    MjData's arrays (``qpos``, ``qvel``, ``warning.number``): its ``clearly_ok(t, last_time,
+    fall_height, tilt_deg)`` is True when the state is clearly healthy (the Python checks would
+    find nothing), else the Python checks decide and word the message. None when the compiled
+    tick is not installed or the arrays are not MjData's own (float64, contiguous)."""
+    if _wbmc_tick is None:
+        return None
+    try:
+        return _wbmc_tick.HealthCheck(qpos, qvel, warnings, list(reset_warnings), bool(floating))
+    except TypeError:  # (not float64 / int32 arrays: no view without a copy)
+        return None
 
 
 def declares_compiled(cls: type[Attractor]) -> bool:

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 
 from wbmc.check import ContactPoint
+from wbmc.compiled import sole_sensors
 from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
 
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
@@ -86,21 +87,59 @@ class SoleContacts:
         self.persist_height = float(persist_height)
         self.sole_site = [model.site(s).id for s in self.sites]
         k = len(self.sites)
-        self._last_touch = [-np.inf] * k  # sim time each foot last pressed [s]
-        self._touch_z = [0.0] * k  # its height then [m]
         self.floor = model.geom(floor).id
         self.foot_geoms = {model.geom(foot_geom(model, s)).id: s for s in self.sites}
         self.min_force = float(min_force)
         self.sensor_adr = [
             int(model.sensor_adr[model.sensor(touch_sensor(model, s)).id]) for s in self.sites
         ]
+        # update() in C++ (None: not installed); then the memory below lives there
+        self._fast = sole_sensors(
+            self.sensor_adr,
+            self.sole_site,
+            self.min_force,
+            self.flat_height,
+            self.persist_s,
+            self.persist_height,
+        )
+        self._last_touch = [-np.inf] * k  # sim time each foot last pressed [s]
+        self._touch_z = [0.0] * k  # its height then [m]
         self._views: tuple = ()  # (data, sensordata, site_xpos): views made once per MjData
         self._sets: dict[tuple[bool, ...], tuple[str, ...]] = {}
+        self._bit_sets: dict[int, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+
+    # The estimator's memory, per foot: read and set whole (a list of floats), wherever it lives.
+    @property
+    def _last_touch(self) -> list[float]:
+        """Sim time each foot last pressed [s] (-inf: not since the start)."""
+        fast = self._fast
+        return fast.last_touch if fast is not None else self._py_last_touch
+
+    @_last_touch.setter
+    def _last_touch(self, value: list[float]) -> None:
+        if self._fast is not None:
+            self._fast.last_touch = [float(x) for x in value]
+        else:
+            self._py_last_touch = list(value)
+
+    @property
+    def _touch_z(self) -> list[float]:
+        """Each foot's height when it last pressed [m]."""
+        fast = self._fast
+        return fast.touch_z if fast is not None else self._py_touch_z
+
+    @_touch_z.setter
+    def _touch_z(self, value: list[float]) -> None:
+        if self._fast is not None:
+            self._fast.touch_z = [float(x) for x in value]
+        else:
+            self._py_touch_z = list(value)
 
     def _init_from_contacts(
         self, model: mujoco.MjModel, points: dict[str, ContactPoint], flat: float, min_force: float
     ) -> None:
         """Feet pressing by the contact list: per foot its geoms, its point, its flat height."""
+        self._fast = None  # (the contact list is read in Python)
         self.points = [points[s] for s in self.sites]
         self.foot_geoms = {g: p.name for p in self.points for g in p.geoms}
         self.flat_heights = [0.005 if p.point else flat for p in self.points]  # above the surface
@@ -172,6 +211,26 @@ class SoleContacts:
 
     def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Advance the estimator one tick: (supports, soles touching now), one sensor read."""
+        fast = self._fast
+        if fast is not None:  # the same decisions in C++, on the data's arrays bound once
+            views = self._views
+            if not views or views[0] is not data:
+                views = self._views = (data, data.sensordata, data.site_xpos)
+                try:
+                    fast.bind(views[1], views[2])
+                except (TypeError, ValueError):  # not an MjData's own arrays: Python reads them
+                    self._py_last_touch, self._py_touch_z = fast.last_touch, fast.touch_z
+                    self._fast = None
+                    return self.update(data)
+            bits = fast.update(data.time)
+            found = self._bit_sets.get(bits)
+            if found is None:
+                k = range(len(self.sites))
+                found = self._bit_sets[bits] = (
+                    self._set(tuple(bool((bits >> i) & 1) for i in k)),
+                    self._set(tuple(bool((bits >> (32 + i)) & 1) for i in k)),
+                )
+            return found
         listed = self.sensor_adr == [] and bool(self.sites)  # no touch sensors: contact list
         if listed:
             forces, heights = self._contact_list(data)

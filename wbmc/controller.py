@@ -264,7 +264,9 @@ class WbmcController:
         partial = held is not None and self.wbmc_on and not held.all()
         locked = held if partial else None
         if self.compiled is not None and not external:
-            out, finite = self._compiled_tick(x, xd, mujoco, contacts, t, touching, locked)
+            out, finite = self._compiled_tick(
+                x, xd, mujoco, contacts, t, touching, locked, held is None
+            )
         else:
             state = RobotState.compute(
                 self.ws,
@@ -305,21 +307,31 @@ class WbmcController:
         t: float,
         touching: Sequence[str] | None,
         locked: np.ndarray | None,
+        plain: bool = False,
     ) -> tuple[ControlOutput, bool | None]:
         """Eq. 1 by the compiled tick; attractors with no C++ twin computed here and added.
+        ``plain``: no joint held (the compiled tau_cmd is final, so a ctrl bound by
+        :meth:`CompiledTick.bind_ctrl` may be written in C++).
         Returns the output and the finiteness of its total (None: to be checked)."""
         compiled = self.compiled
         assert compiled is not None
         compiled.sync(self.attractors)
         contacts = tuple(contacts)
         touching = contacts if touching is None else tuple(touching)
-        rows, saturated, st, finite = compiled.run(
-            x, xd, contacts, touching, locked, self.wbmc_on, mujoco
-        )
+        if locked is None:  # the same arrays tick after tick (a simulation's): read in place
+            write = plain and not compiled.python_only  # (tau_cmd final: the ctrl may be set)
+            rows, saturated, st, finite = compiled.run_bound(
+                x, xd, mujoco, contacts, touching, self.wbmc_on, write
+            )
+        else:
+            compiled.wrote_ctrl = False
+            rows, saturated, st, finite = compiled.run(
+                x, xd, contacts, touching, locked, self.wbmc_on, mujoco
+            )
+        tau_gc, tau_total, tau_cmd = rows[0], rows[1], rows[2]
         state: RobotState | CompiledState = CompiledState(
-            self.robot, st, contacts, touching, rows[0], t, locked, self._analysis_ws
+            self.robot, st, contacts, touching, tau_gc, t, locked, self._analysis_ws
         )
-        tau_total, tau_cmd = rows[1], rows[2]
         extra = False
         per: Mapping[str, np.ndarray]
         if not compiled.python_only:  # the common case: every attractor compiled
@@ -349,12 +361,5 @@ class WbmcController:
                 per[a.name] = tau_k
         if extra:
             tau_cmd, saturated = apply_limits(tau_total, self.robot.tau_limit)
-        out = ControlOutput(
-            tau_gc=rows[0],
-            tau_attractors=per,
-            tau_total=tau_total,
-            tau_cmd=tau_cmd,
-            saturated=saturated,
-            state=state,
-        )
+        out = ControlOutput(tau_gc, per, tau_total, tau_cmd, saturated, state)  # (positional)
         return out, (None if extra else finite)

@@ -72,15 +72,13 @@ class AttractorMemory:
     runtime: dict[str, Any]
 
     @classmethod
-    def of(cls, a: Attractor, cache: dict[tuple[int, int], dict[str, Any]]) -> AttractorMemory:
-        key = (id(a), a.version)
-        fields = cache.get(key)
-        if fields is None:  # values change rarely: shared between moments while unchanged
+    def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
+        held, version, fields = cache.get(id(a), (None, -1, {}))
+        if held is not a or version != a.version:  # shared between moments while unchanged
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
             if a.per_site:
                 fields["site"] = a.__dict__.get("site", "")
-            cache.clear()  # (only the last versions are worth keeping)
-            cache[key] = fields
+            cache[id(a)] = (a, a.version, fields)
         runtime = {name: copy.deepcopy(a.__dict__[name]) for name in _runtime_fields(type(a))}
         return cls(fields, runtime)
 
@@ -123,6 +121,7 @@ class Moment:
     wbmc_on: bool
     wbmc_start: float
     compiled: tuple[np.ndarray, ...] | None
+    realism: tuple = ()  # the actuator and sensor models' state (wbmc.realism)
 
     @property
     def nbytes(self) -> int:
@@ -154,7 +153,7 @@ def settings_key(sim: Simulation) -> tuple:
 def capture(
     sim: Simulation,
     tick: int,
-    cache: dict[tuple[int, int], dict[str, Any]] | None = None,
+    cache: dict[int, tuple] | None = None,
 ) -> Moment:
     """The simulation's moment now, after ``tick`` ticks (in the loop thread)."""
     ctrl = sim.controller
@@ -190,6 +189,7 @@ def capture(
         wbmc_on=ctrl.wbmc_on,
         wbmc_start=ctrl.wbmc_start,
         compiled=ctrl.compiled.memory() if ctrl.compiled is not None else None,
+        realism=sim.realism.memory(),
     )
 
 
@@ -217,6 +217,7 @@ def restore_memory(sim: Simulation, m: Moment, attractors: list[Attractor] | Non
     if m.touch is not None:
         sim.contacts._last_touch = list(m.touch[0])
         sim.contacts._touch_z = list(m.touch[1])
+    sim.realism.set_memory(m.realism)
     ctrl = sim.controller
     objects = list(m.attractors) if attractors is None else list(attractors)
     for a, memory in zip(objects, m.attractor_memory, strict=True):
@@ -248,7 +249,7 @@ class History:
         self.moments: deque[Moment] = deque()
         self.tick = 0  # the simulation's tick now
         self._key: tuple = ()
-        self._cache: dict[tuple[int, int], dict[str, Any]] = {}
+        self._cache: dict[int, tuple] = {}
         self.nbytes = 0
 
     def __len__(self) -> int:
@@ -397,7 +398,7 @@ def twin(sim: Simulation, tick: int = 0) -> Simulation:
     ctrl = sim.controller
     attractors = [copy.deepcopy(a) for a in ctrl.attractors]
     controller = WbmcController(
-        sim.coman,
+        ctrl.robot,  # (with realism's model error, the controller's own model)
         attractors,
         wbmc_joints=ctrl.wbmc_joints,
         wbmc_start=ctrl.wbmc_start,
@@ -416,6 +417,7 @@ def twin(sim: Simulation, tick: int = 0) -> Simulation:
         events=sim.events,
         controller=controller,
         scene=sim.scene,
+        realism=sim.realism.settings,
     )
     other.fall_height = sim.fall_height
     restore(other, capture(sim, tick), attractors)

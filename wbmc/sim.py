@@ -20,10 +20,12 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors.base import Attractor
+from wbmc.compiled import health_check
 from wbmc.contacts import contact_estimator
 from wbmc.controller import ControlOutput, Hold, HoldGains, WbmcController
 from wbmc.gravity import GcMethod
 from wbmc.model import Robot
+from wbmc.realism import Realism, RealismSettings, controller_robot, plant_model
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
@@ -141,15 +143,17 @@ class Simulation:
         events: Sequence[TimedEvent] = (),
         controller: WbmcController | None = None,
         scene: Scene | None = None,
+        realism: RealismSettings | None = None,
     ) -> None:
         self.coman = coman
-        self.model = coman.mj
+        knobs = realism or RealismSettings()
+        self.model = plant_model(coman, knobs)  # coman.mj, or a copy with a payload
         per_ctrl = np.asarray(coman.torque_per_ctrl, dtype=float)  # [N m per ctrl]: the gears
         self._ctrl_per_nm = 1.0 / per_ctrl if per_ctrl.size else np.ones(coman.n)
         self.data = mujoco.MjData(self.model)
         self._health_views: tuple = ()
         self.controller = controller or WbmcController(
-            coman,
+            controller_robot(coman, knobs),  # coman, or its model with the model error
             list(attractors),
             wbmc_joints=wbmc_joints,
             wbmc_start=float(wbmc_start),
@@ -174,6 +178,9 @@ class Simulation:
         # MuJoCo's integration state before the last step (wbmc.history restores a tick with it)
         self._pre_buf = np.empty(mujoco.mj_stateSize(self.model, _INTEGRATION))
         self.pre_step_state: np.ndarray | None = None
+        self.realism = Realism(knobs, coman.n, self.model.opt.timestep, coman.floating,
+                               coman.mj_qpos_idx, coman.mj_dof_idx)  # fmt: skip
+        self._model_knobs = knobs.model_knobs  # what the plant and controller models carry
         self.reset()
 
     # --- the controller's settings, for callers that hold the simulation --------------------
@@ -203,7 +210,10 @@ class Simulation:
     # --- lifecycle ------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the start posture, at rest, t = 0; pushes and holds cleared, status cleared,
-        the attractors back to the scene's (or their memory cleared)."""
+        the attractors back to the scene's (or their memory cleared); realism's model errors
+        changed since are built now."""
+        if self.realism.settings.model_knobs != self._model_knobs:
+            self._build_models(self.realism.settings)
         reset_posture(self.model, self.data, self.keyframe, self.initial_q, self.base_height)
         self.pushes.clear()
         self.known_forces.clear()
@@ -218,6 +228,24 @@ class Simulation:
         self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
         self.pending = list(self.events)
         self.pre_step_state = None
+        self.realism.reset()
+
+    def set_realism(self, settings: RealismSettings) -> None:
+        """New realism knobs (issue 23): the actuator and sensor ones from the next tick, the
+        model errors (mass, CoM, payload) at the next :meth:`reset`."""
+        self.realism.update(settings)
+
+    def _build_models(self, knobs: RealismSettings) -> None:
+        """The plant's and the controller's models for these model errors."""
+        old = self.controller
+        self.model = plant_model(self.coman, knobs)
+        self.controller = WbmcController(
+            controller_robot(self.coman, knobs), old.attractors, wbmc_joints=old.wbmc_joints,
+            wbmc_start=old.wbmc_start, hold=old.hold, gc_method=old.gc_method, tick=old.tick,
+        )  # fmt: skip
+        self.controller.driven, self.controller.all_driven = old.driven, old.all_driven
+        self._health_views = ()  # bound to the new controller at the next step
+        self._model_knobs = knobs.model_knobs
 
     @property
     def time(self) -> float:
@@ -297,6 +325,12 @@ class Simulation:
         contacts, touching = self.contacts.update(d)
         self.last_contacts = contacts
         external = self._known_forces_now()
+        tick = self._ctrl_tick
+        if tick is not None:
+            tick.wrote_ctrl = False
+        realism = self.realism
+        if realism.senses:  # what the controller reads (issue 23); the plant is untouched
+            qpos, qvel = realism.sense(qpos, qvel)
         out = self.controller.from_mujoco(
             qpos, qvel, contacts, d.time, touching=touching, external=external
         )
@@ -305,7 +339,10 @@ class Simulation:
             if self.status.ok:
                 self.status = SimStatus(diverged=True, message=f"simulation diverged: {out.fault}")
             return None
-        d.ctrl[c.mj_act_idx] = out.tau_cmd * self._ctrl_per_nm  # ctrl = tau / gear
+        if realism.acts:  # what the motors apply for the command (issue 23)
+            d.ctrl[c.mj_act_idx] = realism.actuate(out.tau_cmd) * self._ctrl_per_nm
+        elif tick is None or not tick.wrote_ctrl:  # (else the compiled tick set it, the same)
+            d.ctrl[c.mj_act_idx] = out.tau_cmd * self._ctrl_per_nm  # ctrl = tau / gear
         self.last_tick_ns = time.perf_counter_ns() - t0
         applied = self.apply_pushes()
         mujoco.mj_getState(self.model, d, self._pre_buf, _INTEGRATION)  # for the history
@@ -351,70 +388,93 @@ class Simulation:
         if not views or views[0] is not self.data:
             d = self.data
             views = self._health_views = (d, d.warning.number, d.qpos, d.qvel)
+            # the health check's common case in C++ on these arrays (None: not installed)
+            self._fast_health = health_check(
+                d.qpos, d.qvel, views[1], _RESET_WARNINGS, self.coman.floating
+            )
+            # the compiled tick sets this data's ctrl itself (tau_cmd / gear) when it can
+            tick = self.controller.compiled
+            bound = tick is not None and tick.bind_ctrl(views[2], d.ctrl, self._ctrl_per_nm)
+            self._ctrl_tick = tick if bound else None
         return views
-
-    def _check_fixed_base(self, t: float, vv: float, qpos: np.ndarray, qvel: np.ndarray) -> None:
-        if vv <= 1e6 and _finite(qpos):
-            return
-        if not (_finite(qvel) and _finite(qpos)):
-            why = "non-finite"
-        else:
-            why = "|qvel| > 1e3"
-        message = f"simulation diverged at t = {t:.3f} s ({why})"
-        self.status = SimStatus(diverged=True, message=message)
 
     def check_health(self) -> None:
         """Fall and divergence detection, however a divergence shows: a non-finite or huge
         state, MuJoCo resetting the state itself (its bad-acceleration/position/velocity
         warnings; a non-finite qpos is one), or time going backwards."""
         d, counts, qpos, qvel = self._views()
-        for w in _RESET_WARNINGS:
-            if counts[w] > 0:
-                self.status = SimStatus(
-                    diverged=True,
-                    message=(
-                        f"simulation diverged at t = {self._last_time:.3f} s (MuJoCo reset the "
-                        f"state: {mujoco.mjtWarning(w).name})"
-                    ),
-                )
-                return
-        t = d.time
-        if t < self._last_time - 1e-12:
-            self.status = SimStatus(
+        fast = self._fast_health  # clearly healthy: what the checks below would find, at once
+        if fast is not None and fast.clearly_ok(
+            d.time, self._last_time, self.fall_height, self.fall_rule.tilt_deg
+        ):
+            self._last_time = d.time
+            return
+        _check_health_slowly(self, d, counts, qpos, qvel)
+
+
+def _check_health_slowly(
+    sim: Simulation, d: mujoco.MjData, counts: np.ndarray, qpos: np.ndarray, qvel: np.ndarray
+) -> None:
+    """:meth:`Simulation.check_health` beyond its fast path (the messages)."""
+    for w in _RESET_WARNINGS:
+        if counts[w] > 0:
+            sim.status = SimStatus(
                 diverged=True,
                 message=(
-                    f"simulation diverged at t = {self._last_time:.3f} s (time went back to "
-                    f"{t:.3f} s)"
+                    f"simulation diverged at t = {sim._last_time:.3f} s (MuJoCo reset the "
+                    f"state: {mujoco.mjtWarning(w).name})"
                 ),
             )
             return
-        self._last_time = t
-        vv = float(qvel @ qvel)  # nan if any is; <= 1e6 means every |qvel| <= 1e3
-        if not self.coman.floating:  # a fixed base: no fall, only a divergence
-            self._check_fixed_base(t, vv, qpos, qvel)
-            return
-        z, w, x, y, zq = qpos[2:7].tolist()
-        if not (vv <= 1e6 and math.isfinite(z + w + x + y + zq)):
-            qvel_max = float(np.abs(qvel).max())
-            if not (math.isfinite(qvel_max) and math.isfinite(z + w + x + y + zq)):
-                self.status = SimStatus(
-                    diverged=True, message=f"simulation diverged at t = {t:.3f} s (non-finite)"
-                )
-                return
-            if qvel_max > 1e3:
-                self.status = SimStatus(
-                    diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
-                )
-                return
-        up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # root z . world z
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
-        if z < self.fall_height or tilt > self.fall_rule.tilt_deg:
-            root = self.coman.root_body
-            self.status = SimStatus(
-                fell=True,
-                fell_at=t,
-                message=f"robot fell at t = {t:.3f} s ({root} z {z:.2f} m, tilt {tilt:.0f} deg)",
+    t = d.time
+    if t < sim._last_time - 1e-12:
+        sim.status = SimStatus(
+            diverged=True,
+            message=(
+                f"simulation diverged at t = {sim._last_time:.3f} s (time went back to {t:.3f} s)"
+            ),
+        )
+        return
+    sim._last_time = t
+    vv = float(qvel @ qvel)  # nan if any is; <= 1e6 means every |qvel| <= 1e3
+    if not sim.coman.floating:  # a fixed base: no fall, only a divergence
+        _check_fixed_base(sim, t, vv, qpos, qvel)
+        return
+    z, w, x, y, zq = qpos[2:7].tolist()
+    if not (vv <= 1e6 and math.isfinite(z + w + x + y + zq)):
+        qvel_max = float(np.abs(qvel).max())
+        if not (math.isfinite(qvel_max) and math.isfinite(z + w + x + y + zq)):
+            sim.status = SimStatus(
+                diverged=True, message=f"simulation diverged at t = {t:.3f} s (non-finite)"
             )
+            return
+        if qvel_max > 1e3:
+            sim.status = SimStatus(
+                diverged=True, message=f"simulation diverged at t = {t:.3f} s (|qvel| > 1e3)"
+            )
+            return
+    up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # root z . world z
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
+    if z < sim.fall_height or tilt > sim.fall_rule.tilt_deg:
+        root = sim.coman.root_body
+        sim.status = SimStatus(
+            fell=True,
+            fell_at=t,
+            message=f"robot fell at t = {t:.3f} s ({root} z {z:.2f} m, tilt {tilt:.0f} deg)",
+        )
+
+
+def _check_fixed_base(
+    sim: Simulation, t: float, vv: float, qpos: np.ndarray, qvel: np.ndarray
+) -> None:
+    if vv <= 1e6 and _finite(qpos):
+        return
+    if not (_finite(qvel) and _finite(qpos)):
+        why = "non-finite"
+    else:
+        why = "|qvel| > 1e3"
+    message = f"simulation diverged at t = {t:.3f} s ({why})"
+    sim.status = SimStatus(diverged=True, message=message)
 
 
 def reset_posture(

@@ -13,6 +13,7 @@ import numpy as np
 
 from wbmc.measures import Measures, measures
 from wbmc.overlay import OverlayData, overlay_data
+from wbmc.realism import RealismSettings
 from wbmc.sim import SimStatus, Simulation, StepResult
 
 
@@ -134,6 +135,7 @@ class Snapshot:
     in_past: bool = False  # showing a moment of the history (the newer moments still kept)
     b: Snapshot | None = None  # robot B of a comparison (its own fields only), else None
     editing: str = "a"  # which robot the board edits: "a" or "b"
+    realism: RealismSettings = field(default_factory=RealismSettings)  # its knobs (issue 23)
 
     def attractor(self, name: str) -> AttractorView | None:
         return next((a for a in self.attractors if a.name == name), None)
@@ -174,4 +176,5 @@ def robot_fields(sim: Simulation, last: StepResult | None, views: AttractorViews
         "robot": str(sim.coman.xml_path),
         "scene": sim.scene.name if sim.scene is not None else "",
         "tick_name": sim.controller.tick_name,
+        "realism": sim.realism.settings,
     }

@@ -74,6 +74,45 @@ def rgb(color: str) -> tuple[int, int, int]:
     return (int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16))
 
 
+def edited(snap: Snapshot) -> Snapshot:
+    """The fields of the robot the board edits: ``snap.b`` while a comparison edits robot B,
+    else ``snap`` (robot A)."""
+    return snap.b if snap.editing == "b" and snap.b is not None else snap
+
+
+def editing_text(snap: Snapshot) -> str:
+    """The line above the board while comparing (markdown), "" without a comparison."""
+    if snap.b is None:
+        return ""
+    if snap.editing == "b":
+        return "**Board: editing B** (the see-through robot); pushes act on both"
+    return "**Board: editing A**; robot B keeps its settings; pushes act on both"
+
+
+class EditedRobot:
+    """When the board should show the edited robot's values again (issue 22): the robot it
+    edits changed (the A/B switch), a comparison started or ended, a kept moment is shown at
+    another time (a scrub) or the past is left (a scrub to the newest moment, a branch). Never
+    otherwise, so a control being dragged is not written over; a reset or scene switch is the
+    board's ``on_reset`` (only noted here)."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, bool, str, bool] | None = None  # resets, comparing, edits, past
+        self._time = math.nan  # [s] the sim time last seen
+
+    def rewrite(self, snap: Snapshot) -> tuple[AttractorView, ...] | None:
+        """The attractor values to show now (of :func:`edited`), or None: nothing to do."""
+        comparing = snap.b is not None
+        key = (snap.resets, comparing, snap.editing if comparing else "a", snap.in_past)
+        last_key, last_time = self._key, self._time
+        self._key, self._time = key, snap.sim_time
+        if last_key is None or key[0] != last_key[0]:
+            return None
+        if key != last_key or (snap.in_past and snap.sim_time != last_time):
+            return edited(snap).attractors
+        return None
+
+
 class ShareBars:
     """Keeps the board's share bars, switch labels and weight labels in step with the
     snapshots (render thread only); writes a control only when what it shows changed."""
@@ -112,7 +151,10 @@ class ShareBars:
 
 __all__ = [
     "BOARD_TITLE",
+    "EditedRobot",
     "ShareBars",
+    "edited",
+    "editing_text",
     "enable_label",
     "hide_number_boxes_css",
     "rgb",

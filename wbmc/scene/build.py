@@ -74,4 +74,5 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
         attractor_factory=attractors,
         events=scene.events,
         scene=scene,
+        realism=scene.realism,
     )

@@ -26,6 +26,12 @@ events (pushes, target moves, weight changes, switches, holds). Example::
     kp = 400.0                    # [N m/rad]
     kd = 4.0                      # [N m s/rad]
 
+    [realism]                     # optional, every key off (0) by default (wbmc/realism.py)
+    torque_bandwidth_hz = 50.0    # first-order torque tracking [Hz]; also torque_delay_ms,
+    seed = 1                      # torque_noise_nm, torque_bias_nm, encoder_resolution_rad,
+                                  # velocity_noise_rad_s, imu_orientation_noise_rad,
+                                  # imu_velocity_noise, mass_error, com_offset_m, payload_kg
+
     [attractors.min_eff]          # enabled, weight, then the dataclass's own parameters
     gain = 0.1
 
@@ -79,6 +85,7 @@ from wbmc.attractors import Attractor, attractor_class, kinds, site_attractor_na
 from wbmc.controller import HoldGains
 from wbmc.gravity import GC_METHODS
 from wbmc.model import REPO_ROOT
+from wbmc.realism import REALISM_RULES, RealismSettings
 from wbmc.scene.events import EventContext, SceneEvent, StartWbmcEvent, event_types
 from wbmc.scene.posture import parse_posture
 from wbmc.scene.schema import (
@@ -147,6 +154,8 @@ class Scene:
             limits, ctrlrange or forcerange times gear).
         gc_method: the projection of Eqs. 2-3 (``"eq2"``, ``"eq3"``, ``"kkt"``).
         hold: the joint PD's gains.
+        realism: the ``[realism]`` table: actuator, sensor and model errors (all off by
+            default; :mod:`wbmc.realism`).
         attractors: every registered attractor kind's config, in registry order.
         end_effectors: by site; both hands always, then any other configured site.
         events: sorted by t (file order among equal t).
@@ -167,6 +176,7 @@ class Scene:
     effort_limit: float | None = None  # [N m] a cap; None: the model's limits
     gc_method: str = "eq3"
     hold: HoldGains = field(default_factory=HoldGains)
+    realism: RealismSettings = field(default_factory=RealismSettings)
     attractors: dict[str, AttractorConfig] = field(default_factory=dict)
     end_effectors: dict[str, AttractorConfig] = field(default_factory=dict)
     events: tuple[SceneEvent, ...] = ()
@@ -223,6 +233,7 @@ _TOP_KEYS = (
     "effort_limit",
     "gc_method",
     "hold",
+    "realism",
     "attractors",
     "end_effectors",
     "events",
@@ -327,6 +338,11 @@ def parse_scene(
         kd=ctx.check(kd, ("hold", "kd"), hold_table.get("kd", defaults.kd)),
     )
 
+    realism_table = table(ctx, ("realism",), top.get("realism", {}), tuple(REALISM_RULES))
+    realism = RealismSettings(  # every knob off unless the file turns it on (issue 23)
+        **{k: ctx.check(REALISM_RULES[k], ("realism", k), v) for k, v in realism_table.items()}
+    )
+
     scene_kinds = tuple(  # the attractors the model can have (no soles: no foot landing)
         k for k in kinds() if info.soles or not attractor_class(k).requires_soles
     )
@@ -385,6 +401,7 @@ def parse_scene(
         effort_limit=effort_limit,
         gc_method=gc_method,
         hold=hold,
+        realism=realism,
         attractors=attractors,
         end_effectors=end_effectors,
         events=tuple(events),

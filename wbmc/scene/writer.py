@@ -277,6 +277,14 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
     lines.append(_commented("[hold]", "joint PD of the joints not under the WBMC"))
     lines.append(_line("kp", toml_float(hold.kp, "hold.kp"), "[N m/rad]"))
     lines.append(_line("kd", toml_float(hold.kd, "hold.kd"), "[N m s/rad]"))
+    realism = getattr(sim, "realism", None)
+    if realism is not None and realism.settings.active:  # the knobs on, and the seed
+        lines.append("")
+        lines.append(_commented("[realism]", "actuator, sensor and model errors (wbmc/realism.py)"))
+        for key, value in realism.settings.as_table().items():
+            if value or key == "seed":
+                text = str(int(value)) if key == "seed" else toml_float(value, f"realism.{key}")
+                lines.append(_line(key, text))
 
     scene_kinds = set(kinds())
     seen: set[str] = set()

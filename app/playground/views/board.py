@@ -1,7 +1,13 @@
 """The weights board (open on load): Eq. 1's weights, every one visible at once. One row per
 attractor of the running scene: its enable switch (labelled with its share of the attractors'
 torque right now), a log-scale weight slider whose label shows the weight, and a share bar in
-the attractor's colour (looks and live update: :mod:`app.playground.board`)."""
+the attractor's colour (looks and live update: :mod:`app.playground.board`).
+
+While a comparison runs (issue 22) the board edits robot A or B (the switch in the view
+``compare``): a line above the rows says which, the rows show that robot's values (written
+when the switch changes, the comparison starts or ends, or a scrub shows another moment:
+:class:`~app.playground.board.EditedRobot`) and its shares, and changes go to it
+(``commands.submit`` defaults to the robot edited)."""
 
 from __future__ import annotations
 
@@ -11,7 +17,10 @@ from typing import Any
 
 from app.playground.board import (
     BOARD_TITLE,
+    EditedRobot,
     ShareBars,
+    edited,
+    editing_text,
     enable_label,
     hide_number_boxes_css,
     rgb,
@@ -31,6 +40,10 @@ class Board(View):
 
     def build(self) -> None:
         self.folder = self.page.folder(BOARD_TITLE)
+        with self.folder:  # first in the folder: above the rows (made again on a new set)
+            self.editing_line = self.page.server.gui.add_markdown("", visible=False)
+        self.page.gui.board_editing = self.editing_line
+        self.edited_robot = EditedRobot()
         self.shares = ShareBars()
         self._built: list[Any] = []
         self._lock = threading.Lock()  # viser's callback threads look handles up
@@ -102,4 +115,12 @@ class Board(View):
             self.page.sync.write(lambda: setattr(handle, "value", bool(on)))
 
     def observe(self, snap: Snapshot) -> None:
-        self.shares.update(snap)
+        views = self.edited_robot.rewrite(snap)
+        if views is not None:  # the A/B switch, a comparison started or ended, a scrub
+            show_values(self.page, views, self.handle)
+        text = editing_text(snap)
+        line = self.editing_line
+        if line.content != text:
+            line.content = text
+            line.visible = bool(text)
+        self.shares.update(edited(snap))

@@ -8,6 +8,7 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+from app.playground.board import EditedRobot
 from app.playground.panels import add_control, bind, panel_title, show_values
 from app.playground.views.base import View
 from wbmc.attractors import attractor_class
@@ -26,6 +27,7 @@ class Details(View):
         self._lock = threading.Lock()
         self.params: dict[tuple[str, str], Any] = {}
         self.page.gui.params = self.params
+        self._edited = EditedRobot()  # the values of the robot the board edits (issue 22)
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
@@ -34,6 +36,13 @@ class Details(View):
             self._rebuild(attractors)
         else:
             show_values(self.page, attractors, self.handle)
+
+    def observe(self, snap: Snapshot) -> None:
+        """After an A/B switch, a comparison's start or end, or a scrub: the edited robot's
+        values."""
+        views = self._edited.rewrite(snap)
+        if views is not None:
+            show_values(self.page, views, self.handle)
 
     def _rebuild(self, views: tuple[AttractorView, ...]) -> None:
         for handle in self._built:

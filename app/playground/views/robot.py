@@ -1,6 +1,8 @@
 """The robot in the 3D view: drawn from each snapshot's body poses, clickable (a click goes to
 every view's ``on_click``: push the link, plot its joint), and the cameras framing it when a
-scene brings another robot."""
+scene brings another robot. While a comparison runs (issue 22), robot B beside it: see-through
+and tinted (:data:`B_OPACITY`, :data:`B_COLOR`) under ``/robot_b``, from ``snap.b``'s poses;
+made at the first comparison, hidden when it ends, made again for another robot."""
 
 from __future__ import annotations
 
@@ -13,6 +15,10 @@ from app.playground.views.base import View
 from app.scene_view import RobotView
 from wbmc.loop import Snapshot
 from wbmc.model import COMAN_XML as DEFAULT_MODEL_XML  # the stage's default camera frames it
+
+B_ROOT = "/robot_b"  # robot B's scene node
+B_OPACITY = 0.35  # robot B is see-through: A stays visible through it
+B_COLOR = (70, 130, 230)  # and tinted blue, one colour for every geom (8-bit RGB)
 
 
 def camera_for(xpos: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -31,12 +37,16 @@ class Robot(View):
 
     def build(self) -> None:
         self.view: RobotView | None = None
+        self.view_b: RobotView | None = None  # robot B of a comparison (made when needed)
         self._shown_path = ""
 
     def on_robot(self, robot: RobotInfo) -> None:
         first = self.view is None
         if self.view is not None:
             self.view.root.remove()
+        if self.view_b is not None:  # B is made again, of the new robot, when needed
+            self.view_b.root.remove()
+            self.view_b = None
         self.view = RobotView(self.page.server, robot.model)
         self.page.robot_view = self.view
         for info in self.view.geom_info:
@@ -66,3 +76,20 @@ class Robot(View):
     def draw(self, snap: Snapshot) -> None:
         if self.view is not None and snap.xpos.shape[0]:
             self.view.update(snap.xpos, snap.xquat)
+        self._draw_b(snap.b)
+
+    def _draw_b(self, b: Snapshot | None) -> None:
+        """Robot B: posed from ``b`` and shown, or hidden without a comparison (clicks on it
+        do nothing: A's handlers only)."""
+        if b is None or not b.xpos.shape[0]:
+            if self.view_b is not None and self.view_b.visible:
+                self.view_b.visible = False
+            return
+        if self.view_b is None:
+            self.view_b = RobotView(
+                self.page.server, self.page.robot.model, B_ROOT,
+                cast_shadow=False, opacity=B_OPACITY, color=B_COLOR,
+            )  # fmt: skip
+        self.view_b.update(b.xpos, b.xquat)
+        if not self.view_b.visible:
+            self.view_b.visible = True

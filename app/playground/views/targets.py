@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from app.playground.board import site_name
+from app.playground.board import edited, site_name
 from app.playground.views.base import View
 from wbmc.loop import AttractorView, Snapshot
 
@@ -109,13 +109,14 @@ class Targets(View):
                 self._snap[name] = True
 
     def draw(self, snap: Snapshot) -> None:
-        ov = snap.overlay
+        shown = edited(snap)  # the robot the board edits (A, or B while comparing)
+        ov = shown.overlay
         if ov is None:
             return
         now = time.monotonic()
         sync, overlays = self.page.sync, self.page.overlays
         for name, gizmo in self.handles.items():
-            view = snap.attractor(name)
+            view = shown.attractor(name)
             site_pos = ov.sites.get(self.sites[name])
             if view is None or site_pos is None:
                 continue
