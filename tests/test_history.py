@@ -148,7 +148,25 @@ def test_the_history_keeps_its_span_and_bounds_its_memory() -> None:
     assert t1 == pytest.approx(2.0) and 0.5 <= t1 - t0 <= 0.5 + EVERY_TICKS * 1e-3 + 1e-9
     assert len(history) <= 0.5 / 1e-3 / EVERY_TICKS + 2
     per_moment = history.nbytes / len(history)
-    assert 1_000 < per_moment < 8_000  # the README's figure: ~3.5 KB per COMAN moment
+    assert 3_000 < per_moment < 6_500  # the README's figure: ~4.7 KB per COMAN moment
     with pytest.raises(AssertionError):  # (the past before the span is gone)
         history.seek(sim, 0, sim.step)
         assert history.tick == 0
+
+
+def test_the_memory_figure_is_what_python_allocates() -> None:
+    import tracemalloc
+
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History()
+    tracemalloc.start()
+    try:
+        history.start(sim)
+        before = tracemalloc.get_traced_memory()[0]
+        for _ in range(3000):
+            sim.step()
+            history.after_step(sim)
+        traced = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert traced / history.nbytes == pytest.approx(1.0, abs=0.25)  # the estimate holds

@@ -20,8 +20,9 @@ arrives between two moments, so the steps repeat the original ones exactly (the 
 deterministic). Stepping on from a restored moment is a branch: the moments after it are
 dropped at the first new one.
 
-Memory: a COMAN moment is ~3.5 KB (the MuJoCo state 2.6 KB); 60 s at 1 kHz with a moment every
-10 ticks is 6 000 moments, ~21 MB (one robot), plus one moment per settings change.
+Memory: a COMAN moment is ~4.7 KB (the MuJoCo state 2.6 KB; measured with tracemalloc in
+tests/test_history.py); 60 s at 1 kHz with a moment every 10 ticks is 6 000 moments, ~28 MB
+(one robot), plus one moment per settings change.
 """
 
 from __future__ import annotations
@@ -54,7 +55,11 @@ _RUNTIME: dict[type, tuple[str, ...]] = {}  # each attractor class's runtime fie
 def _runtime_fields(cls: type) -> tuple[str, ...]:
     found = _RUNTIME.get(cls)
     if found is None:
-        found = tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("runtime"))
+        found = tuple(
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.metadata.get("runtime") and not f.metadata.get("cache")
+        )
         _RUNTIME[cls] = found
     return found
 
@@ -73,14 +78,17 @@ class AttractorMemory:
 
     @classmethod
     def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
-        held, version, fields = cache.get(id(a), (None, -1, {}))
+        held, version, shared = cache.get(id(a), (None, -1, None))
         if held is not a or version != a.version:  # shared between moments while unchanged
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
             if a.per_site:
                 fields["site"] = a.__dict__.get("site", "")
-            cache[id(a)] = (a, a.version, fields)
-        runtime = {name: copy.deepcopy(a.__dict__[name]) for name in _runtime_fields(type(a))}
-        return cls(fields, runtime)
+            shared = cls(fields, {})
+            cache[id(a)] = (a, a.version, shared)
+        names = _runtime_fields(type(a))
+        if not names:  # no memory between ticks: the one object serves every moment
+            return shared
+        return cls(shared.fields, {name: copy.deepcopy(a.__dict__[name]) for name in names})
 
     def apply(self, a: Attractor) -> None:
         for name, value in self.fields.items():
@@ -127,8 +135,16 @@ class Moment:
     def nbytes(self) -> int:
         """About what the moment holds [bytes] (arrays and a fixed share per object)."""
         runtime = sum(len(m.runtime) for m in self.attractor_memory)
-        return int(self.mj_state.nbytes + self.q_hold.nbytes + 600 + 120 * runtime
+        return int(self.mj_state.nbytes + self.q_hold.nbytes + 1800 + 120 * runtime
                    + sum(c.nbytes for c in self.compiled or ()))  # fmt: skip
+
+
+_EMPTY = np.zeros(0)
+
+
+def _shared_empty(vectors: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """The compiled slots' memories, one shared empty array for the memoryless ones."""
+    return tuple(v if v.size else _EMPTY for v in vectors)
 
 
 def settings_key(sim: Simulation) -> tuple:
@@ -188,7 +204,7 @@ def capture(
         q_hold=ctrl.q_hold.copy(),
         wbmc_on=ctrl.wbmc_on,
         wbmc_start=ctrl.wbmc_start,
-        compiled=ctrl.compiled.memory() if ctrl.compiled is not None else None,
+        compiled=_shared_empty(ctrl.compiled.memory()) if ctrl.compiled is not None else None,
         realism=sim.realism.memory(),
     )
 

@@ -145,6 +145,7 @@ class Realism:
         """New knobs (live, from the page); the state is kept where it still means something
         (a new seed or bias redraws)."""
         old, self.settings = self.settings, settings
+        self._memory = None
         if settings.seed != old.seed:
             self.reset()
             return
@@ -182,6 +183,7 @@ class Realism:
         self._delay_ticks = self.delay_ticks
         self._line: deque[np.ndarray] = deque()
         self._applied: np.ndarray | None = None
+        self._memory: tuple | None = None  # the last memory() while the models are off
 
     # --- the models ---------------------------------------------------------------------
     def actuate(self, tau_cmd: np.ndarray) -> np.ndarray:
@@ -223,14 +225,19 @@ class Realism:
 
     # --- the history ----------------------------------------------------------------------
     def memory(self) -> tuple:
-        """Everything the next ticks depend on (copies): restore with :meth:`set_memory`."""
+        """Everything the next ticks depend on (copies): restore with :meth:`set_memory`.
+        While the models are off nothing changes: the same tuple is given again."""
+        if self._memory is not None and not (self.acts or self.senses):
+            return self._memory
         applied = None if self._applied is None else self._applied.copy()
-        return (self.settings, self.rng.bit_generator.state, self.bias_sign.copy(),
-                tuple(x.copy() for x in self._line), applied)  # fmt: skip
+        self._memory = (self.settings, self.rng.bit_generator.state, self.bias_sign.copy(),
+                        tuple(x.copy() for x in self._line), applied)  # fmt: skip
+        return self._memory
 
     def set_memory(self, memory: tuple) -> None:
         settings, rng_state, bias_sign, line, applied = memory
         self.settings = settings
+        self._memory = None
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = rng_state
         self.bias_sign = bias_sign.copy()

@@ -1,18 +1,28 @@
 """Plots, the measures: the effort E (Eq. 4, / 100) and the momenta |M v|, |h_lin|, |h_ang|
-over the last 10 s of sim time."""
+over the last 10 s of sim time; while comparing, robot B's effort dashed beside A's.
+
+Like the joint plot, it keeps its samples while the timeline shows the past and draws a cursor
+at the moment shown; stepping on from there drops the samples after it (a branch)."""
 
 from __future__ import annotations
 
-from collections import deque
+from typing import Any
 
 import numpy as np
 
+from app.playground.plots import CURSOR_SERIES, PlotPool, TimedRows, plot_window, with_cursor
 from app.playground.views.base import View
-from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
+from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER, b_series, cursor_time
 from wbmc.loop import AttractorView, Snapshot
 
-KEYS = ("t", "effort", "momentum_joint", "momentum_linear", "momentum_angular")
-WINDOW_S = 10.0  # [s] of sim time shown
+SERIES = (
+    {"label": "t [s]"},
+    {"label": "E/100", "stroke": "#1f77b4"},
+    {"label": "|Mv|", "stroke": "#2ca02c"},
+    {"label": "|h_lin|", "stroke": "#d4a017"},
+    {"label": "|h_ang|", "stroke": "#ff7f0e"},
+)
+B_EFFORT_COLOR = "#7fb2e5"  # A's effort blue, lighter
 
 
 class MeasuresPlot(View):
@@ -21,42 +31,63 @@ class MeasuresPlot(View):
     period_s = PLOT_PERIOD_S
 
     def build(self) -> None:
+        self.history = TimedRows(maxlen=400)  # rows: E/100, |Mv|, |h_lin|, |h_ang|, B's E/100
+        self.plots = PlotPool(self._make_plot)  # by (comparing, cursor shown)
+        self.plot = self.plots.show((False, False))
+        self.page.gui.measures_plot = self.plot
+        self._sent: tuple = ()
+
+    def _make_plot(self, key: Any) -> Any:
+        """The plot for ``key`` = (comparing, cursor shown)."""
+        comparing, cursor = key
+        series: list[dict[str, Any]] = [dict(s) for s in SERIES]
+        if comparing:
+            series.append(b_series("E/100", B_EFFORT_COLOR))
+        if cursor:
+            series.append(dict(CURSOR_SERIES))
+        both = ", A (solid) and B (dashed)" if comparing else ""
         with self.page.folder(PLOTS_FOLDER):
-            self.plot = self.page.server.gui.add_uplot(
-                data=(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
-                series=(
-                    {"label": "t [s]"},
-                    {"label": "E/100", "stroke": "#1f77b4"},
-                    {"label": "|Mv|", "stroke": "#2ca02c"},
-                    {"label": "|h_lin|", "stroke": "#d4a017"},
-                    {"label": "|h_ang|", "stroke": "#ff7f0e"},
-                ),
-                title="effort and momenta (last 10 s)",
+            return self.page.server.gui.add_uplot(
+                data=tuple(np.zeros(2) for _ in series),
+                series=tuple(series),
+                title=f"effort and momenta (last 10 s){both}",
                 scales={"x": {"time": False}},  # sim time [s], not a date
                 aspect=1.6,
                 order=100.0,
             )
-        self.page.gui.measures_plot = self.plot
-        self.rows: dict[str, deque[float]] = {k: deque(maxlen=400) for k in KEYS}
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
     ) -> None:
-        for rows in self.rows.values():
-            rows.clear()
+        self.history.clear()
 
     def observe(self, snap: Snapshot) -> None:
         if snap.last is None or snap.overlay is None:
             return
+        if not self.history.admit(snap.last.time, snap.in_past):
+            return
         m = snap.last.measures
-        row = (snap.sim_time, m.effort / 100.0, m.momentum_joint)
-        row += (m.momentum_linear, m.momentum_angular)
-        for key, value in zip(KEYS, row, strict=True):
-            self.rows[key].append(value)
+        b = snap.b.last if snap.b is not None else None
+        if b is None or b.time != snap.last.time:
+            b = snap.last  # no B: A's (B is a copy of A sharing its past; uPlot needs no NaN)
+        effort_b = b.measures.effort / 100.0
+        row = (m.effort / 100.0, m.momentum_joint, m.momentum_linear, m.momentum_angular)
+        self.history.add(snap.last.time, (*row, effort_b))
 
     def draw(self, snap: Snapshot) -> None:
-        if len(self.rows["t"]) < 2:
+        comparing, cursor = snap.b is not None, cursor_time(snap)
+        self.plot = self.plots.show((comparing, cursor is not None))
+        self.page.gui.measures_plot = self.plot
+        if len(self.history) < 2:
             return
-        t = np.array(self.rows["t"])
-        keep = t >= t[-1] - WINDOW_S
-        self.plot.data = tuple(np.array(self.rows[k])[keep] for k in KEYS)
+        sent = (len(self.history), self.history.newest, cursor, id(self.plot))
+        if sent == self._sent:
+            return  # paused: the same data again
+        self._sent = sent
+        t = self.history.times()
+        keep = plot_window(t, cursor)
+        rows = np.array(self.history.rows())[keep]
+        columns = rows.shape[1] if comparing else rows.shape[1] - 1
+        data = (t[keep], *(rows[:, c] for c in range(columns)))
+        self.plot.data = data if cursor is None else with_cursor(data, cursor)
+        self.page.updates["measures_plot"] += 1
