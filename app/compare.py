@@ -59,7 +59,7 @@ PART_SUFFIX = ".part.rrd"  # each run's own file while it records (joined, then 
 
 
 def parse_overrides(items: Sequence[str]) -> Overrides:
-    """``["mom_j.weight=0", "ee_r_wrist.target=[0.3,-0.2,0.9]"]`` -> ``{"mom_j": {"weight":
+    """``["mom_j.weight=0", "ee_r_wrist.target=[0.3,-0.2,0.9]"]`` -> ``{mom_j: {"weight":
     0}, ...}``. VALUE is a TOML value (``0.5``, ``true``, ``[1, 2, 3]``, ``{knee = 0.1}``,
     ``"text"``); a bare word that is not one (``position``) is taken as a string. A
     ``ValueError`` naming ``--set`` for a malformed item or a field given twice."""

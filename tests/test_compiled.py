@@ -468,7 +468,9 @@ def test_parameter_changes_reach_cpp_and_only_changed_ones_are_repacked(
             change(c.attractor(name))
         oc, op = both(ctrls, q, v, contacts, 0.0)
         worst = max(worst, assert_same(oc, op, f"after {name}.{what}"))
-        assert packed == [name], f"{name}.{what}: repacked {packed}"
+        # MinEff packs JLim's zone (its push fades before it: the quiet rest)
+        expected = ["min_eff", name] if name == "jlim" else [name]
+        assert packed == expected, f"{name}.{what}: repacked {packed}"
         assert not np.array_equal(oc.tau_attractors[name], before.tau_attractors[name]), (
             f"{name}.{what} changed nothing"
         )
@@ -658,6 +660,7 @@ def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object
                 "tau_max": 2.0,  # clips (the default 10 N m does not, at this gain)
             },
             {"reading": "sign_effort", "gain": 0.02, "tau_max": 0.0},
+            {"limit_fade": 0.3},  # (beside JLim: _one_attractor_torque)
             {"enabled": False},
         ],
         "mom_j": [{"weight": 0.9, "gain": 4.0}, {"enabled": False}],
@@ -729,16 +732,17 @@ def _one_attractor_torque(
     coman: Coman, settled: tuple[np.ndarray, np.ndarray, np.ndarray], attractor: Attractor
 ) -> np.ndarray:
     """The weighted torque of one attractor alone on a lifted right sole (after a tick on both
-    soles, so FootLanding has somewhere to return it), compiled and Python asserted equal."""
+    soles, so FootLanding has somewhere to return it), compiled and Python asserted equal.
+    MinEff runs beside a JLim of wide zones (margin 0.3), whose zone its push respects."""
     q0, v0, q_hold = settled
-    ctrls = pair(coman, lambda: [copy.deepcopy(attractor)], q_hold)
+    beside = [JointLimits(margin=0.3)] if isinstance(attractor, MinEffort) else []
+    ctrls = pair(coman, lambda: [copy.deepcopy(attractor), *copy.deepcopy(beside)], q_hold)
     assert ctrls[0].compiled.python_only == [], f"{attractor.kind} did not run compiled"
     assert_same(*both(ctrls, q0, v0, BOTH, 0.0), f"{attractor!r}, both soles")
     q, v = random_state(coman, q0, np.random.default_rng(19))
     oc, op = both(ctrls, q, v, ("l_sole",), 0.001, ("l_sole",))
     assert_same(oc, op, repr(attractor))
-    (tau,) = op.tau_attractors.values()
-    return tau
+    return op.tau_attractors[attractor.name]
 
 
 @pytest.mark.parametrize(

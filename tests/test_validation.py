@@ -354,7 +354,7 @@ class FakeLoop:
     def __init__(self, sim: Any) -> None:
         self.sim = sim
 
-    def submit(self, fn: Any, wait: bool = False) -> Any:
+    def submit(self, fn: Any, wait: bool = False, robots: str = "edited") -> Any:
         return fn(self.sim)
 
     def snapshot(self) -> Any:

@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbmc.attractors.base import assignments
+from wbmc.attractors.min_effort import link_joint_limits
 from wbmc.model import Coman
 from wbmc.state import RobotState, Workspace
 
@@ -310,6 +311,7 @@ class CompiledTick:
                 self._pack(i, self.slots[i])
 
     def _rebuild(self, attractors: list[Attractor]) -> None:
+        link_joint_limits(attractors)  # before packing: MinEff packs JLim's zone (quiet rest)
         self.cpp.clear()
         self._listed = tuple(attractors)  # held, so the ids stay theirs
         self._ids = tuple(map(id, attractors))

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wbmc.attractors.base import Attractor
+from wbmc.attractors.min_effort import link_joint_limits
 from wbmc.compiled import CompiledState, CompiledTick, TorqueRows, tick_choice
 from wbmc.gravity import GcMethod
 from wbmc.model import Robot
@@ -69,6 +70,8 @@ def compute_torques(
     With ``active=False`` (WBMC not started yet) every attractor reports zeros: gravity
     compensation alone, with the same channels.
     """
+    attractors = list(attractors)
+    link_joint_limits(attractors)  # MinEff's push respects JLim's zone (the quiet rest)
     tau_total = state.tau_gc.copy()
     per: dict[str, np.ndarray] = {}
     for attractor in attractors:

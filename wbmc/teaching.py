@@ -77,4 +77,37 @@ def torque_shares(tau_by_name: Mapping[str, np.ndarray], names: Sequence[str]) -
     return norms / total if total > 0.0 else np.zeros(len(names))
 
 
-__all__ = ["ProjectionView", "projection_view", "torque_shares"]
+CANCEL_MIN_NM = 0.5  # [N m] a cancellation the board shows: opposed by more than this at a joint
+
+
+def torque_cancellations(
+    tau_by_name: Mapping[str, np.ndarray], names: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    """How much of each attractor's torque the others cancel right now: (fraction of
+    ``sum_i |w_k tau_k,i|`` cancelled, largest cancelled torque at one joint [N m]).
+
+    At joint i, the attractors pushing one way sum to ``P_i``, the others to ``N_i``;
+    ``min(P_i, N_i)`` of each side is cancelled, shared within a side in proportion to each
+    attractor's torque (a sole attractor, or all pushing one way: nothing cancelled). MinEff
+    -3.2 N m against JLim +3.2 N m at a knee: both fully cancelled there."""
+    tau = np.array([np.asarray(tau_by_name[n], dtype=float) for n in names]).reshape(len(names), -1)
+    pos, neg = np.maximum(tau, 0.0), np.maximum(-tau, 0.0)
+    side_pos, side_neg = pos.sum(axis=0), neg.sum(axis=0)
+    cancelled = np.minimum(side_pos, side_neg)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        part = np.where(side_pos > 0, pos * cancelled / side_pos, 0.0) + np.where(
+            side_neg > 0, neg * cancelled / side_neg, 0.0
+        )
+    total = np.abs(tau).sum(axis=1)
+    fraction = np.divide(part.sum(axis=1), total, out=np.zeros(len(names)), where=total > 0)
+    peak = part.max(axis=1) if tau.shape[1] else np.zeros(len(names))
+    return fraction, peak
+
+
+__all__ = [
+    "CANCEL_MIN_NM",
+    "ProjectionView",
+    "projection_view",
+    "torque_cancellations",
+    "torque_shares",
+]

@@ -18,7 +18,7 @@ import numpy as np
 
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import AttractorView, Snapshot
-from wbmc.teaching import torque_shares
+from wbmc.teaching import CANCEL_MIN_NM, torque_cancellations, torque_shares
 
 BOARD_TITLE = "Weights (Eq. 1: tau = tau_GC + sum_k w_k tau_k)"
 SHARE_STEP = 0.01  # a share shown changes by at least this much before the page is updated
@@ -43,10 +43,14 @@ def row_name(view: AttractorView) -> str:
     return f"{short} {short_site_name(view)}" if cls.per_site and site else short
 
 
-def enable_label(view: AttractorView, share: float | None) -> str:
-    """The enable switch's label: the name, and the share of the torque when known."""
+def enable_label(view: AttractorView, share: float | None, cancelled: float = 0.0) -> str:
+    """The enable switch's label: the name, and the share of the torque when known; with the
+    fraction the other attractors cancel when that is shown (``MinEff 49%, cancelled 98%``)."""
     name = row_name(view)
-    return name if share is None else f"{name} {100.0 * share:.0f}%"
+    if share is None:
+        return name
+    text = f"{name} {100.0 * share:.0f}%"
+    return f"{text}, cancelled {100.0 * cancelled:.0f}%" if cancelled > 0.0 else text
 
 
 def weight_label(weight: float) -> str:
@@ -119,7 +123,8 @@ class ShareBars:
 
     def __init__(self) -> None:
         self.rows: dict[str, tuple[Any, Any, Any]] = {}  # name -> (switch, slider, bar)
-        self._shown: dict[str, tuple[float, float]] = {}  # name -> (share, weight) on the page
+        # name -> (share, cancelled fraction, weight) on the page
+        self._shown: dict[str, tuple[float, float, float]] = {}
 
     def set_rows(self, rows: dict[str, tuple[Any, Any, Any]]) -> None:
         self.rows = rows
@@ -129,24 +134,29 @@ class ShareBars:
         names = [n for n in self.rows if snap.last is None or n in snap.last.tau_attractors]
         if snap.last is not None and names:
             shares = torque_shares(snap.last.tau_attractors, names)
+            fractions, peaks = torque_cancellations(snap.last.tau_attractors, names)
+            # a cancellation is shown where an attractor is held off by > CANCEL_MIN_NM
+            cancels = np.where(peaks > CANCEL_MIN_NM, fractions, 0.0)
         else:
-            shares = np.zeros(len(names))
-        for name, share in zip(names, shares, strict=True):
+            shares = cancels = np.zeros(len(names))
+        for name, share, cancel in zip(names, shares, cancels, strict=True):
             view = snap.attractor(name)
             if view is None:
                 continue
             switch, slider, bar = self.rows[name]
             weight = float(view.values["weight"])
-            old_share, old_weight = self._shown.get(name, (math.nan, math.nan))
+            old_share, old_cancel, old_weight = self._shown.get(name, (math.nan,) * 3)
             if not abs(share - old_share) < SHARE_STEP:
                 bar.value = float(100.0 * share)
-                switch.label = enable_label(view, float(share))
+            else:
+                share = old_share
+            if (cancel > 0.0) == (old_cancel > 0.0) and abs(cancel - old_cancel) < SHARE_STEP:
+                cancel = old_cancel  # (shown or hidden as before, within the step)
+            if (share, cancel) != (old_share, old_cancel):
+                switch.label = enable_label(view, float(share), float(cancel))
             if weight != old_weight:
                 slider.label = weight_label(weight)
-            self._shown[name] = (
-                float(share) if not abs(share - old_share) < SHARE_STEP else old_share,
-                weight,
-            )
+            self._shown[name] = (float(share), float(cancel), weight)
 
 
 __all__ = [

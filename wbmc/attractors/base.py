@@ -95,12 +95,14 @@ def param(
     return field(default=default, metadata=metadata)
 
 
-def runtime(factory: Callable[[], Any]) -> Any:
+def runtime(factory: Callable[[], Any], *, cache: bool = False) -> Any:
     """A field for the attractor's memory between ticks: not a parameter (no scene key, no GUI
-    control), reset to ``factory()`` by :meth:`Attractor.reset`."""
+    control), reset to ``factory()`` by :meth:`Attractor.reset`. ``cache``: only a cache of
+    values computed from the parameters (the history need not keep it)."""
     return field(
-        default_factory=factory, init=False, repr=False, compare=False, metadata={"runtime": True}
-    )
+        default_factory=factory, init=False, repr=False, compare=False,
+        metadata={"runtime": True, "cache": cache},
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.model import Robot
 
 
 def joint_limit_torque(
@@ -52,7 +53,9 @@ class JointLimits(Attractor):
 
     It is a local safety reflex: projecting it through P would let the contact redistribute
     it and could flip its sign at the joint, breaking the guarantee that it never pulls
-    toward a limit. Its generalized force is ``S^T tau``.
+    toward a limit. Its generalized force is ``S^T tau``. MinEff's push fades before its
+    thresholds (:meth:`zone_bounds`; the quiet rest, wbmc/attractors/min_effort.py), so at
+    rest JLim is zero and acts only against an overshoot: the paper's "small peak".
 
     Attributes:
         margin: Delta of Eqs. 13-15, 0 <= Delta <= 0.5, one for all joints.
@@ -81,7 +84,7 @@ class JointLimits(Attractor):
         2.0, lo=0.0, unit="N m s/rad", label="k_JL,D", slider=(0.0, 20.0), step=0.5
     )
     # (joint names, margin, margins) -> Delta per joint: rebuilt only when they change
-    margin_cache: dict = runtime(dict)
+    margin_cache: dict = runtime(dict, cache=True)
 
     def margin_vector(self, joint_names: tuple[str, ...]) -> np.ndarray:
         key = (joint_names, float(self.margin), tuple(sorted(self.margins.items())))
@@ -101,6 +104,18 @@ class JointLimits(Attractor):
         delta = self.margin_vector(c.joint_names)
         span = c.q_upper - c.q_lower
         return c.q_lower + delta * span, c.q_upper - delta * span
+
+    def zone_bounds(self, coman: Robot) -> tuple[np.ndarray, np.ndarray]:
+        """(theta-, theta+) [rad] of the joints JLim guards, -inf / +inf where it guards
+        nothing (Delta = 0, or a joint without limits): the zone MinEff's push respects
+        (:func:`wbmc.attractors.min_effort.fade_toward_limits`)."""
+        delta = self.margin_vector(coman.joint_names)
+        band = delta * (coman.q_upper - coman.q_lower)
+        guarded = band > 0
+        return (
+            np.where(guarded, coman.q_lower + band, -np.inf),
+            np.where(guarded, coman.q_upper - band, np.inf),
+        )
 
     def torque(self, state: RobotState) -> np.ndarray:
         c = state.coman
