@@ -181,7 +181,7 @@ def test_push_button_moves_robot(app: Playground, page: Any) -> None:
     assert changed > 0.08, f"robot pixels changed by {changed:.1%} (torso {1e3 * shift:.0f} mm)"
 
     # Resume in the page: the simulation goes on and the robot recovers.
-    page.get_by_role("button", name="Resume").click()
+    page.get_by_role("button", name="Resume", exact=True).click()
     t_resume = wait_for(app.loop.snapshot, lambda s: not s.paused, 20.0, "resumed").sim_time
     end = wait_for(app.loop.snapshot, lambda s: s.sim_time > t_resume + 1.5, 30.0, "sim time")
     assert end.status.ok, end.status.message
