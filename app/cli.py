@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 
 def _cmd_check_model(args: argparse.Namespace) -> int:
@@ -86,32 +88,41 @@ def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
     return EXIT_INTERNAL
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
+def _headless(command: str, args: argparse.Namespace, run: Callable[[Path], dict]) -> Any:
+    """``run(out)`` for a headless command (``wbmc run``, ``wbmc compare``): ``(out, its
+    result)``, or the exit code of bad input (2, one line), an interrupt (130) or a bug (3)."""
     from wbmc.scene import SceneError
 
     try:
         out = output_dir(args.out)
     except ValueError as exc:
-        print(f"wbmc run: error: {exc}", file=sys.stderr)
+        print(f"wbmc {command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        from app.headless import run_scene
-
-        metrics = run_scene(
-            args.scene,
-            out,
-            duration=args.duration,
-            progress=not args.quiet,
-            rate_hz=args.log_rate,
-        )
+        return out, run(out)
     except (SceneError, FileNotFoundError, ValueError) as exc:
-        print(f"wbmc run: error: {exc}", file=sys.stderr)
+        print(f"wbmc {command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("wbmc run: interrupted", file=sys.stderr)
+        print(f"wbmc {command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: no traceback on the terminal, exit 3
-        return _internal_error("run", exc, out if out.is_dir() else None)
+        return _internal_error(command, exc, out if out.is_dir() else None)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    def run(out: Path) -> dict:
+        from app.headless import run_scene
+
+        return run_scene(
+            args.scene, out, duration=args.duration, progress=not args.quiet,
+            rate_hz=args.log_rate,
+        )  # fmt: skip
+
+    done = _headless("run", args, run)
+    if isinstance(done, int):
+        return done
+    out, metrics = done
     status = "FELL" if metrics["fell"] else ("DIVERGED" if metrics["diverged"] else "ok")
     print(
         f"{metrics['scene']}: {status}, {metrics['sim_time_s']:.2f} s simulated in "
@@ -126,33 +137,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from wbmc.scene import SceneError
-
-    try:
-        out = output_dir(args.out)
-    except ValueError as exc:
-        print(f"wbmc compare: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    try:
+    def run(out: Path) -> dict:
         from app.compare import run_compare
 
-        result = run_compare(
-            args.scene,
-            out,
-            sets=args.set,
-            t_from=args.t_from,
-            duration=args.duration,
-            progress=not args.quiet,
-            rate_hz=args.log_rate,
-        )
-    except (SceneError, FileNotFoundError, ValueError) as exc:
-        print(f"wbmc compare: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("wbmc compare: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a bug: no traceback on the terminal, exit 3
-        return _internal_error("compare", exc, out if out.is_dir() else None)
+        return run_compare(
+            args.scene, out, sets=args.set, t_from=args.t_from, duration=args.duration,
+            progress=not args.quiet, rate_hz=args.log_rate,
+        )  # fmt: skip
+
+    done = _headless("compare", args, run)
+    if isinstance(done, int):
+        return done
+    out, result = done
     first = result["first_difference_s"]
     print(
         f"{result['scene']}: B differs from A "

@@ -39,11 +39,11 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from app.headless import check_log_rate, focus_joint, run_metrics
+from app.headless import check_log_rate, focus_joint, run_metrics, run_steps
 from wbmc.attractors import Attractor
 from wbmc.measures import measures
 from wbmc.scene import Scene, attractor_checkers, load_scene, resolve_scene, simulation_from_scene
-from wbmc.sim import MAX_DURATION_S, Simulation
+from wbmc.sim import Simulation
 from wbmc.trace import Trace
 from wbmc.validation import ValidationError, choices
 
@@ -113,24 +113,6 @@ def apply_overrides(
             for key, value in fields.items()
         }
         attractor.update(**checked)
-
-
-def run_steps(scene: Scene, duration: float | None, dt: float) -> tuple[float, int]:
-    """(the run's length [s], its ticks): the scene's duration or ``--duration``, checked as
-    ``wbmc run`` checks them."""
-    total = float(scene.duration if duration is None else duration)
-    if duration is not None and not (np.isfinite(total) and 0 < total <= MAX_DURATION_S):
-        raise ValueError(
-            f"--duration: must be a finite number in (0, {MAX_DURATION_S:g}] s, got {duration}"
-        )
-    n_steps = int(round(total / dt))
-    if n_steps < 1:
-        what = "--duration" if duration is not None else f"{scene.source}: duration"
-        raise ValueError(
-            f"{what}: must be at least one timestep ({dt:g} s), got {total:g} s; "
-            f"allowed: [{dt:g}, {MAX_DURATION_S:g}] s"
-        )
-    return total, n_steps
 
 
 def from_tick(t_from: float, total: float, dt: float) -> int:
@@ -243,10 +225,9 @@ def read_runs(path: str | Path) -> dict[str, dict[str, dict[str, list]]]:
     """The temporal rows of each recording of an .rrd, by recording name (``A``, ``B``; a
     recording without one: its id), each as :func:`app.recording.read_rrd`'s first result
     (``{entity path: {column: values}}``, sorted by sim time)."""
-    import pyarrow as pa
     from rerun.chunk import RrdReader
 
-    from app.recording import SIM_TIMELINE
+    from app.recording.reader import add_columns, sort_by_time
 
     runs: dict[str, dict[str, dict[str, list]]] = {}
     reader = RrdReader(Path(path))
@@ -259,18 +240,8 @@ def read_runs(path: str | Path) -> dict[str, dict[str, dict[str, list]]]:
                 if "RecordingInfo:name" in batch.schema.names:
                     name = str(batch.column("RecordingInfo:name").to_pylist()[-1][0])
                 continue
-            cols = temporal.setdefault(chunk.entity_path, {})
-            for fld in batch.schema:
-                if fld.name.startswith("rerun.controls"):
-                    continue
-                column = batch.column(fld.name)
-                if pa.types.is_duration(fld.type):  # exact integer nanoseconds
-                    column = column.cast(pa.int64())
-                cols.setdefault(fld.name, []).extend(column.to_pylist())
-        for cols in temporal.values():
-            order = np.argsort(cols[SIM_TIMELINE], kind="stable")
-            for key in cols:
-                cols[key] = [cols[key][i] for i in order]
+            add_columns(temporal.setdefault(chunk.entity_path, {}), batch)
+        sort_by_time(temporal)
         runs[name] = temporal
     return runs
 

@@ -42,6 +42,24 @@ def focus_joint(scene: Scene, robot: Robot) -> str:
     return robot.studied_joint_among(scene.wbmc_joints if partial else robot.joint_names)
 
 
+def run_steps(scene: Scene, duration: float | None, dt: float) -> tuple[float, int]:
+    """(the run's length [s], its ticks): the scene's duration or ``--duration``, checked
+    (``wbmc run`` and ``wbmc compare``)."""
+    total = float(scene.duration if duration is None else duration)
+    if duration is not None and not (np.isfinite(total) and 0 < total <= MAX_DURATION_S):
+        raise ValueError(
+            f"--duration: must be a finite number in (0, {MAX_DURATION_S:g}] s, got {duration}"
+        )
+    n_steps = int(round(total / dt))
+    if n_steps < 1:
+        what = "--duration" if duration is not None else f"{scene.source}: duration"
+        raise ValueError(
+            f"{what}: must be at least one timestep ({dt:g} s), got {total:g} s; "
+            f"allowed: [{dt:g}, {MAX_DURATION_S:g}] s"
+        )
+    return total, n_steps
+
+
 def run_metrics(
     sim: Simulation, arrays: dict[str, np.ndarray], wall_s: float, joint: str
 ) -> dict[str, Any]:
@@ -112,18 +130,7 @@ def run_scene(
     scene = load_scene(resolve_scene(scene_arg))
     sim = simulation_from_scene(scene)
     dt = float(sim.model.opt.timestep)
-    total = float(scene.duration if duration is None else duration)
-    if duration is not None and not (np.isfinite(total) and 0 < total <= MAX_DURATION_S):
-        raise ValueError(
-            f"--duration: must be a finite number in (0, {MAX_DURATION_S:g}] s, got {duration}"
-        )
-    n_steps = int(round(total / dt))
-    if n_steps < 1:
-        what = "--duration" if duration is not None else f"{scene.source}: duration"
-        raise ValueError(
-            f"{what}: must be at least one timestep ({dt:g} s), got {total:g} s; "
-            f"allowed: [{dt:g}, {MAX_DURATION_S:g}] s"
-        )
+    total, n_steps = run_steps(scene, duration, dt)
     names = sim.coman.joint_names
     out_dir = output_dir(out_dir, create=True)  # the CLI's one rule for --out
     joint = focus_joint(scene, sim.coman)

@@ -289,7 +289,7 @@ class History:
         self.nbytes = 0
         self.tick = 0
         self._cache.clear()
-        self._append(capture(sim, 0, self._cache), sim)
+        self._append(capture(sim, 0, self._cache), settings_key(sim))
 
     def adopt(self, sim: Simulation, tick: int) -> None:
         """A history starting at ``sim``'s moment now, counted from ``tick`` (a twin made from
@@ -305,7 +305,7 @@ class History:
         self._branch()
         self.tick += 1
         if self.tick % self.every == 0:
-            self._append(capture(sim, self.tick, self._cache), sim)
+            self._append(capture(sim, self.tick, self._cache), settings_key(sim))
 
     def after_requests(self, sim: Simulation) -> None:
         """Requests ran between two ticks: a moment if they changed the settings (the
@@ -313,17 +313,18 @@ class History:
         key = settings_key(sim)
         if key != self._key:
             self._branch()
-            self._append(capture(sim, self.tick, self._cache), sim)
+            self._append(capture(sim, self.tick, self._cache), key)
 
     def _branch(self) -> None:
         """Going on from tick ``tick``: the moments after it are another future, dropped."""
         while self.moments and self.moments[-1].tick > self.tick:
             self.nbytes -= self.moments.pop().nbytes
 
-    def _append(self, m: Moment, sim: Simulation) -> None:
+    def _append(self, m: Moment, key: tuple) -> None:
+        """Keep ``m`` (``key``: the settings it holds, :func:`settings_key`)."""
         self.moments.append(m)
         self.nbytes += m.nbytes
-        self._key = settings_key(sim)
+        self._key = key
         while len(self.moments) > 2 and (
             m.time - self.moments[1].time >= self.span_s or len(self.moments) > MAX_MOMENTS
         ):

@@ -164,16 +164,18 @@ class Realism:
         return 1.0 if f <= 0 else 1.0 - math.exp(-2.0 * math.pi * f * self.dt)
 
     @property
-    def acts(self) -> bool:
-        s = self.settings
-        return bool(s.torque_bandwidth_hz or s.torque_delay_ms or s.torque_noise_nm
-                    or s.torque_bias_nm)  # fmt: skip
+    def settings(self) -> RealismSettings:
+        """The knobs (assigning them also tells the tick which models are on)."""
+        return self._settings
 
-    @property
-    def senses(self) -> bool:
-        s = self.settings
-        return bool(s.encoder_resolution_rad or s.velocity_noise_rad_s
-                    or s.imu_orientation_noise_rad or s.imu_velocity_noise)  # fmt: skip
+    @settings.setter
+    def settings(self, settings: RealismSettings) -> None:
+        s = self._settings = settings
+        # read every tick (Simulation.step): worked out once per change of the knobs
+        self.acts = bool(s.torque_bandwidth_hz or s.torque_delay_ms or s.torque_noise_nm
+                         or s.torque_bias_nm)  # fmt: skip
+        self.senses = bool(s.encoder_resolution_rad or s.velocity_noise_rad_s
+                           or s.imu_orientation_noise_rad or s.imu_velocity_noise)  # fmt: skip
 
     def reset(self) -> None:
         """The state of a fresh start: no command seen yet, the generator at its seed, the

@@ -10,10 +10,31 @@ import numpy as np
 from app.recording.entities import SIM_TIMELINE
 
 
+def add_columns(cols: dict[str, list], batch: object) -> None:
+    """Append a temporal chunk's record batch to ``cols`` (``{column: values}``; durations as
+    exact integer nanoseconds, Rerun's control columns left out)."""
+    import pyarrow as pa
+
+    for field in batch.schema:  # type: ignore[attr-defined]
+        if field.name.startswith("rerun.controls"):
+            continue
+        column = batch.column(field.name)  # type: ignore[attr-defined]
+        if pa.types.is_duration(field.type):
+            column = column.cast(pa.int64())
+        cols.setdefault(field.name, []).extend(column.to_pylist())
+
+
+def sort_by_time(temporal: dict[str, dict[str, list]]) -> None:
+    """Every entity's rows in sim-time order (stable), in place."""
+    for cols in temporal.values():
+        order = np.argsort(cols[SIM_TIMELINE], kind="stable")
+        for name in cols:
+            cols[name] = [cols[name][i] for i in order]
+
+
 def read_rrd(path: str | os.PathLike[str]) -> tuple[dict[str, dict[str, list]], set[str], list]:
     """Temporal rows per entity (``{path: {column: values}}``, sorted by sim_time), the static
     entity paths, and the file's blueprint stores."""
-    import pyarrow as pa
     from rerun.chunk import RrdReader
 
     path = Path(path)
@@ -25,19 +46,8 @@ def read_rrd(path: str | os.PathLike[str]) -> tuple[dict[str, dict[str, list]], 
         if chunk.is_static:
             static.add(chunk.entity_path)
             continue
-        batch = chunk.to_record_batch()
-        cols = temporal.setdefault(chunk.entity_path, {})
-        for field in batch.schema:
-            if field.name.startswith("rerun.controls"):
-                continue
-            column = batch.column(field.name)
-            if pa.types.is_duration(field.type):  # exact integer nanoseconds
-                column = column.cast(pa.int64())
-            cols.setdefault(field.name, []).extend(column.to_pylist())
-    for cols in temporal.values():
-        order = np.argsort(cols[SIM_TIMELINE], kind="stable")
-        for name in cols:
-            cols[name] = [cols[name][i] for i in order]
+        add_columns(temporal.setdefault(chunk.entity_path, {}), chunk.to_record_batch())
+    sort_by_time(temporal)
     return temporal, static, reader.blueprints()
 
 
