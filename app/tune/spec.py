@@ -23,11 +23,21 @@ Example (``tune/quick.toml``)::
     [episodes]                       # wbmc.scores.EpisodeSettings
     push_directions = [0.0, 180.0]
     bisection_iters = 3
+
+Robust tuning (``tune/robust.toml``): with an ``[episodes.impairments]`` table every trial's
+scores are the means over ``samples`` copies of the scene with realism knobs
+(:mod:`wbmc.realism`) drawn per sample, the same draws for every trial::
+
+    [episodes.impairments]
+    samples = 3                      # [1, 100]
+    seed = 0                         # sample i: knobs drawn from (seed, i), realism seed + i
+    torque_bandwidth_hz = [30.0, 200.0]   # uniform in [lo, hi] (each in the knob's range)
+    mass_error = 0.2                      # or one number: every sample the same
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +46,10 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+import numpy as np
+
 from wbmc.attractors import attractor_class
+from wbmc.realism import REALISM_RULES, RealismSettings
 from wbmc.scene import SceneError, load_scene, resolve_scene
 from wbmc.scores import SCORES, EpisodeSettings
 from wbmc.validation import (
@@ -61,6 +74,8 @@ _SEED = Number(0, integer=True)
 _POINTS = Number(2, 100, integer=True)
 _BISECTION_ITERS = Number(1, 20, integer=True)
 _POSITIVE = Number(0.0, lo_open=True)
+_SAMPLES = Number(1, 100, integer=True)
+_KNOBS = tuple(k for k in REALISM_RULES if k != "seed")  # what [episodes.impairments] draws
 
 
 class SpecError(ValueError):
@@ -85,6 +100,31 @@ class Vary:
 
 
 @dataclass(frozen=True)
+class Impairments:
+    """``[episodes.impairments]``: the realism knobs a trial is scored under, drawn per sample.
+
+    Sample ``i`` draws each knob uniform in its ``(lo, hi)`` (``lo == hi``: that value) from a
+    generator seeded with ``(seed, i)``, and seeds its realism (the noise) with ``seed + i``:
+    every trial is scored under the same samples (common random numbers), reproducibly."""
+
+    samples: int
+    seed: int
+    ranges: tuple[tuple[str, float, float], ...]  # (knob, lo, hi), in the spec's order
+
+    def draw(self, i: int) -> dict[str, float]:
+        """Sample ``i``'s knobs ({"torque_bandwidth_hz": 87.3, ...})."""
+        rng = np.random.default_rng([self.seed, i])
+        return {k: lo if lo == hi else float(rng.uniform(lo, hi)) for k, lo, hi in self.ranges}
+
+    def settings(self, base: RealismSettings) -> tuple[RealismSettings, ...]:
+        """Every sample's realism: ``base`` (the scene's own ``[realism]``) with the drawn knobs
+        and the sample's seed."""
+        seed_hi = int(REALISM_RULES["seed"].hi or 0)
+        return tuple(replace(base, **self.draw(i), seed=(self.seed + i) % (seed_hi + 1))
+                     for i in range(self.samples))  # fmt: skip
+
+
+@dataclass(frozen=True)
 class Spec:
     name: str
     scene: Path
@@ -96,6 +136,7 @@ class Spec:
     episodes: EpisodeSettings
     pareto: tuple[str, str] | None
     source: str
+    impairments: Impairments | None = None  # robust tuning: scores averaged over samples
 
     @property
     def scores(self) -> tuple[str, ...]:
@@ -174,6 +215,40 @@ def _check_grid_size(source: str, vary: list[Vary]) -> None:
                     f"a product of at most {MAX_TRIALS} trials")  # fmt: skip
 
 
+def _impairments(source: str, table: Any) -> Impairments:
+    """``[episodes.impairments]``: ``samples``, ``seed`` and, per realism knob, one value or a
+    ``[lo, hi]`` range, each checked by the knob's own rule (``wbmc.realism.REALISM_RULES``)."""
+    where: FieldPath = ("episodes", "impairments")
+    allowed = ", ".join(("samples", "seed", *_KNOBS))
+    if not isinstance(table, dict):
+        raise _fail(source, where, f"must be a table, got {show(table)}", allowed)
+    ranges: list[tuple[str, float, float]] = []
+    for key, value in table.items():
+        path: FieldPath = (*where, key)
+        if key in ("samples", "seed"):
+            continue
+        if key not in _KNOBS:
+            raise _fail(source, path, "unknown key", allowed)
+        rule = REALISM_RULES[key]
+        if isinstance(value, list):
+            if len(value) != 2:
+                raise _fail(source, path, f"a range is [lo, hi], got {show(value)}")
+            lo, hi = (float(_check(source, rule, (*path, j), x)) for j, x in enumerate(value))
+            if lo > hi:
+                raise _fail(source, path, f"empty range: lo = {lo:g} is above hi = {hi:g}")
+            if key == "torque_bandwidth_hz" and lo == 0 < hi:
+                raise _fail(source, (*path, 0), "a bandwidth range needs lo > 0 (0 means "
+                            "ideal tracking, not the slowest motor)", "(0, 10000] Hz")  # fmt: skip
+        else:
+            lo = hi = float(_check(source, rule, path, value))
+        ranges.append((key, lo, hi))
+    if not ranges:
+        raise _fail(source, where, "no realism knob to draw", ", ".join(_KNOBS))
+    samples = _check(source, _SAMPLES, (*where, "samples"), table.get("samples", 4))
+    seed = _check(source, REALISM_RULES["seed"], (*where, "seed"), table.get("seed", 0))
+    return Impairments(samples=int(samples), seed=int(seed), ranges=tuple(ranges))
+
+
 def _episodes(source: str, ep: Any) -> EpisodeSettings:
     if not isinstance(ep, dict):
         raise _fail(source, ("episodes",), f"must be a table, got {show(ep)}")
@@ -181,8 +256,10 @@ def _episodes(source: str, ep: Any) -> EpisodeSettings:
     kw: dict[str, Any] = {}
     for key, value in ep.items():
         path: FieldPath = ("episodes", key)
+        if key == "impairments":
+            continue  # parsed by _impairments
         if key not in known:
-            raise _fail(source, path, "unknown key", ", ".join(known))
+            raise _fail(source, path, "unknown key", ", ".join((*known, "impairments")))
         if key == "push_directions":
             if not isinstance(value, list) or not value:
                 raise _fail(source, path, f"must be a non-empty list [deg], got {show(value)}")
@@ -246,10 +323,13 @@ def parse_spec(data: dict, source: str = "<spec>") -> Spec:
                         ", ".join(SCORES))  # fmt: skip
         pareto = (pareto[0], pareto[1])
 
+    episodes = _episodes(source, data.get("episodes", {}))
+    raw_impairments = data.get("episodes", {}).get("impairments")
+    impairments = None if raw_impairments is None else _impairments(source, raw_impairments)
     return Spec(
         name=name, scene=scene_path, trials=trials, search=search, seed=seed, vary=tuple(vary),
-        objective=objective, episodes=_episodes(source, data.get("episodes", {})),
-        pareto=pareto, source=source,
+        objective=objective, episodes=episodes, pareto=pareto, source=source,
+        impairments=impairments,
     )  # fmt: skip
 
 
@@ -265,5 +345,6 @@ def load_spec(path: Path | str) -> Spec:
 
 
 __all__ = [
-    "MAX_TRIALS", "SEARCHES", "Spec", "SpecError", "Vary", "grid_size", "load_spec", "parse_spec",
+    "MAX_TRIALS", "SEARCHES", "Impairments", "Spec", "SpecError", "Vary", "grid_size", "load_spec",
+    "parse_spec",
 ]  # fmt: skip
