@@ -111,6 +111,7 @@ def run_metrics(
         if reached.size:
             metrics["focus_90pct_travel_s"] = round(float(t[i0 + reached[0]] - start), 4)
     metrics["realism"] = sim.realism.settings.as_table()  # the [realism] table (issue 23)
+    metrics["steps_taken"] = sum(int(getattr(a, "steps_taken", 0)) for a in sim.attractors)
     return metrics
 
 

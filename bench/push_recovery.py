@@ -11,8 +11,14 @@ Beside it: the capture-point limit for feet in place, the impulse that puts the
 instantaneous capture point on the support polygon's edge, ``J = m * omega * d``,
 ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge in that direction.
 
+With ``--stepping`` (issue 24) the scene's stepping attractor (``swing_foot``) is on, a foot
+may step (survived: no fall, at rest 3 s later with both feet flat on the floor), and rows gain
+the one-step capture limit (Koolen et al. 2012: ``m omega (d_edge + l_max exp(-omega t_s))``,
+l_max the attractor's ``max_step``, t_s its ``swing_s``), the ratio to it and ``steps_at_max``
+(the steps taken in the run at the largest impulse survived).
+
     python bench/push_recovery.py [--scene stand] [--iters 7] [--directions 16]
-        [--push-durations 0.05,0.1,0.2,0.3] [--json]
+        [--push-durations 0.05,0.1,0.2,0.3] [--stepping] [--json]
 """
 
 from __future__ import annotations
@@ -22,27 +28,54 @@ import json
 import multiprocessing as mp
 import time
 
-from wbmc.push import capture_limit, max_impulse, settle, survives_push
+from wbmc.push import (  # capture_limit: tests import it from here
+    capture_limit,
+    max_impulse,
+    one_step_capture_limit,
+    settle,
+    steps_taken,
+    survives_push,
+)
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation
+
+__all__ = ["capture_limit", "make", "settled", "survives"]
 
 DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward +y (left)
 
 
-def settled(scene: str) -> Simulation:
-    return settle(simulation_from_scene(resolve_scene(scene)))
+def make(scene: str, stepping: bool = False) -> Simulation:
+    """The scene's simulation; ``stepping``: its stepping attractor on (issue 24)."""
+    sim = simulation_from_scene(resolve_scene(scene))
+    if stepping:
+        sim.attractor("swing_foot").enabled = True
+    return sim
 
 
-def survives(scene: str, direction_deg: float, impulse: float, push_s: float) -> bool:
-    return survives_push(settled(scene), direction_deg, impulse, push_s)
+def settled(scene: str, stepping: bool = False) -> Simulation:
+    return settle(make(scene, stepping))
 
 
-def bisect(args: tuple[str, float, float, int, float]) -> dict[str, float]:
-    scene, direction, hi, iters, push_s = args
-    lo, hi = max_impulse(
-        lambda: simulation_from_scene(resolve_scene(scene)), direction, hi, iters, push_s
+def survives(
+    scene: str, direction_deg: float, impulse: float, push_s: float, stepping: bool = False
+) -> bool:
+    return survives_push(
+        settled(scene, stepping), direction_deg, impulse, push_s, stepping=stepping
     )
-    return {"direction_deg": direction, "max_impulse_Ns": lo, "bracket_hi_Ns": hi}
+
+
+def bisect(args: tuple[str, float, float, int, float, bool]) -> dict[str, float]:
+    scene, direction, hi, iters, push_s, stepping = args
+    lo, hi = max_impulse(
+        lambda: make(scene, stepping), direction, hi, iters, push_s, stepping=stepping
+    )
+    out = {"direction_deg": direction, "max_impulse_Ns": lo, "bracket_hi_Ns": hi}
+    if stepping:  # the run at the largest impulse survived, again (deterministic): its steps
+        sim = settled(scene, True)
+        if lo > 0:
+            survives_push(sim, direction, lo, push_s, stepping=True)
+        out["steps_at_max"] = steps_taken(sim)
+    return out
 
 
 def main() -> None:
@@ -59,6 +92,9 @@ def main() -> None:
         "--directions", type=int, default=len(DIRECTIONS_DEG), help="evenly spaced, from front"
     )
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--stepping", action="store_true", help="stepping on: a foot may step (issue 24)"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     durations = (
@@ -70,9 +106,12 @@ def main() -> None:
 
     t0 = time.perf_counter()
     sim = settled(args.scene)
-    limits = {d: capture_limit(sim, d) for d in directions}
+    step = make(args.scene, True).attractor("swing_foot")
+    l_max, t_s = float(step.max_step), float(step.swing_s)  # type: ignore[attr-defined]
+    limits = {d: one_step_capture_limit(sim, d, l_max, t_s) for d in directions}
+    guess = 1.0 if args.stepping else 0.8  # x the feet-in-place limit
     jobs = [
-        (args.scene, d, max(0.5, 0.8 * limits[d]["limit_Ns"]), args.iters, push_s)
+        (args.scene, d, max(0.5, guess * limits[d]["limit_Ns"]), args.iters, push_s, args.stepping)
         for push_s in durations
         for d in directions
     ]
@@ -81,27 +120,37 @@ def main() -> None:
     wall = time.perf_counter() - t0
 
     rows = []
-    for (_, d, _, _, push_s), res in zip(jobs, results, strict=True):
+    for (_, d, _, _, push_s, _), res in zip(jobs, results, strict=True):
         lim = limits[d]
-        rows.append(
-            {
-                "push_duration_s": push_s,
-                "direction_deg": d,
-                "edge_m": round(lim["edge_m"], 4),
-                "capture_limit_Ns": round(lim["limit_Ns"], 3),
-                "max_impulse_Ns": round(res["max_impulse_Ns"], 3),
-                "ratio": round(res["max_impulse_Ns"] / lim["limit_Ns"], 3),
-            }
-        )
-    print(f"push recovery, scene {args.scene}, pushes on the torso")
+        row = {
+            "push_duration_s": push_s,
+            "direction_deg": d,
+            "edge_m": round(lim["edge_m"], 4),
+            "capture_limit_Ns": round(lim["limit_Ns"], 3),
+            "max_impulse_Ns": round(res["max_impulse_Ns"], 3),
+            "ratio": round(res["max_impulse_Ns"] / lim["limit_Ns"], 3),
+        }
+        if args.stepping:
+            row["one_step_limit_Ns"] = round(lim["one_step_limit_Ns"], 3)
+            row["ratio_one_step"] = round(res["max_impulse_Ns"] / lim["one_step_limit_Ns"], 3)
+            row["steps_at_max"] = int(res["steps_at_max"])
+        rows.append(row)
+    mode = "stepping on" if args.stepping else "feet in place"
+    print(f"push recovery, scene {args.scene}, pushes on the torso, {mode}")
+    extra = f" {'1-step [N s]':>13} {'ratio1':>6} {'steps':>5}" if args.stepping else ""
     print(
         f"{'push [s]':>8} {'dir [deg]':>9} {'edge [m]':>9} {'limit [N s]':>12} "
-        f"{'survived [N s]':>15} {'ratio':>6}"
+        f"{'survived [N s]':>15} {'ratio':>6}" + extra
     )
     for r in rows:
+        tail = (
+            f" {r['one_step_limit_Ns']:>13.2f} {r['ratio_one_step']:>6.2f} {r['steps_at_max']:>5d}"
+            if args.stepping
+            else ""
+        )
         print(
             f"{r['push_duration_s']:>8.2f} {r['direction_deg']:>9.1f} {r['edge_m']:>9.3f} "
-            f"{r['capture_limit_Ns']:>12.2f} {r['max_impulse_Ns']:>15.2f} {r['ratio']:>6.2f}"
+            f"{r['capture_limit_Ns']:>12.2f} {r['max_impulse_Ns']:>15.2f} {r['ratio']:>6.2f}" + tail
         )
     for push_s in durations:
         worst = min((r for r in rows if r["push_duration_s"] == push_s), key=lambda r: r["ratio"])
@@ -109,7 +158,8 @@ def main() -> None:
             f"{push_s:.2f} s pushes: min ratio {worst['ratio']:.2f} at "
             f"{worst['direction_deg']:.1f} deg"
         )
-    print(f"min ratio {min(r['ratio'] for r in rows):.2f} (goal >= 0.65), wall {wall:.0f} s")
+    goal = 1.25 if args.stepping else 0.65
+    print(f"min ratio {min(r['ratio'] for r in rows):.2f} (goal >= {goal}), wall {wall:.0f} s")
     if args.json:
         print(
             json.dumps(

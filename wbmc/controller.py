@@ -185,6 +185,14 @@ class WbmcController:
         self.holds.clear()
         self.wbmc_on = self.wbmc_start <= 0.0
 
+    def released_sites(self) -> tuple[str, ...]:
+        """The contact sites the attractors that are on release for their swing (issue 24)."""
+        out: tuple[str, ...] = ()
+        for a in self.attractors:
+            if a.enabled and a.weight != 0.0:
+                out += a.released_sites()
+        return out
+
     def hold_joints(self, angles: Mapping[str, float], until: float) -> None:
         """PD-hold joints at ``angles`` [rad] until time ``until`` [s]."""
         unknown = [n for n in angles if n not in self.robot.joint_names]
@@ -263,6 +271,11 @@ class WbmcController:
             contacts = self.robot.contact_sites
         if not self.wbmc_on and t >= self.wbmc_start:
             self.wbmc_on = True
+        released = self.released_sites() if self.wbmc_on else ()
+        if released:  # a swing foot (issue 24): no support; FootLanding leaves it to its owner
+            touching = tuple(contacts if touching is None else touching)
+            touching += tuple(s for s in released if s not in touching)
+            contacts = tuple(c for c in contacts if c not in released)
         held, target = self.held_mask_and_targets(t)
         partial = held is not None and self.wbmc_on and not held.all()
         locked = held if partial else None

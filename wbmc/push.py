@@ -68,11 +68,37 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
 
 
+def one_step_capture_limit(
+    sim: Simulation, direction_deg: float, l_max: float, t_s: float
+) -> dict[str, float]:
+    """:func:`capture_limit` with the one-step limit beside it (issue 24; Koolen et al. 2012):
+    ``J_1 = m omega (d_edge + l_max exp(-omega t_s))``, ``l_max`` the step's reach beyond the
+    polygon's edge [m], ``t_s`` the minimum step time [s] (:func:`wbmc.stepping.one_step_limit`)."""
+    from wbmc.stepping import one_step_limit
+
+    lim = capture_limit(sim, direction_deg)
+    mass = sim.coman.total_mass
+    lim["one_step_limit_Ns"] = one_step_limit(mass, lim["omega"], lim["edge_m"], l_max, t_s)
+    return lim
+
+
+def steps_taken(sim: Simulation) -> int:
+    """Steps the stepping attractors took since the last reset (0 without stepping)."""
+    return sum(int(getattr(a, "steps_taken", 0)) for a in sim.attractors)
+
+
 def survives_push(
-    sim: Simulation, direction_deg: float, impulse: float, push_s: float, after_s: float = AFTER_S
+    sim: Simulation,
+    direction_deg: float,
+    impulse: float,
+    push_s: float,
+    after_s: float = AFTER_S,
+    stepping: bool = False,
 ) -> bool:
     """Push a settled ``sim`` (impulse [N s] over ``push_s`` [s]) and tell whether it
-    survives (see the module docstring). Consumes the simulation."""
+    survives (see the module docstring). Consumes the simulation. ``stepping``: feet may
+    step (issue 24); survived is then no fall, at rest ``after_s`` later with every foot flat
+    on the floor (a support, its sole within ``FOOT_BACK_M`` of the floor)."""
     feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
     a = math.radians(direction_deg)
     force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
@@ -81,11 +107,18 @@ def survives_push(
     while sim.time < t_end:
         if sim.step() is None:
             return False  # fell or diverged
+        if stepping:
+            continue
         for s, p0 in feet.items():
             if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_STEP_M:
                 return False  # a foot stepped (or slid far)
     state = sim.read_state()
     at_rest = float(np.abs(sim.data.qvel).max()) < REST_QVEL
+    if stepping:
+        flat = all(
+            abs(float(sim.data.site(s).xpos[2] - p0[2])) < FOOT_BACK_M for s, p0 in feet.items()
+        )
+        return at_rest and flat and len(state.contacts) == len(feet)
     back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in feet.items())
     return at_rest and back and len(state.contacts) == len(feet)
 
@@ -97,12 +130,15 @@ def max_impulse(
     iters: int,
     push_s: float,
     after_s: float = AFTER_S,
+    stepping: bool = False,
 ) -> tuple[float, float]:
     """The largest impulse [N s] survived in a direction, by bisection (``iters`` steps from a
-    bracket grown from ``guess``): (survived, first failed)."""
+    bracket grown from ``guess``): (survived, first failed). ``stepping``: see
+    :func:`survives_push`."""
 
     def ok(impulse: float) -> bool:
-        return survives_push(settle(make_sim()), direction_deg, impulse, push_s, after_s)
+        sim = settle(make_sim())
+        return survives_push(sim, direction_deg, impulse, push_s, after_s, stepping)
 
     lo, hi = 0.0, guess
     if ok(hi):  # grow the bracket if the guess was too low
@@ -125,7 +161,9 @@ __all__ = [
     "SETTLE_S",
     "capture_limit",
     "max_impulse",
+    "one_step_capture_limit",
     "push_body",
     "settle",
+    "steps_taken",
     "survives_push",
 ]

@@ -401,6 +401,13 @@ class Attractor(ABC):
         """Joint torques (n) [N m] before weighting: ``P f`` (Eq. 16's form for every attractor)."""
         return state.project(self.generalized_force(state))
 
+    def released_sites(self) -> tuple[str, ...]:
+        """Contact sites this attractor takes out of the supports from the next tick (a swing
+        foot, issue 24): the controller drops them from the contact set and reports them as
+        touching, so FootLanding remembers their pose instead of pulling them back. Asked
+        only while the attractor is on. Default: none."""
+        return ()
+
 
 def _is_param(cls: type, f: dataclasses.Field) -> bool:
     return f.init and not f.metadata.get("runtime") and not (cls.per_site and f.name == "site")

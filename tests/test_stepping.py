@@ -1,0 +1,221 @@
+"""Stepping past the feet-in-place limit (issue 24): the capture point, the region, the step
+choice, the release hook, the one-step limit, and the scenes (no needless step; a step taken)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wbmc.push import one_step_capture_limit, settle, steps_taken
+from wbmc.scene import resolve_scene, simulation_from_scene
+from wbmc.stepping import (
+    G,
+    StepLimits,
+    capture_point,
+    choose_step,
+    in_recoverable_region,
+    offset_polygon,
+    omega_of,
+    one_step_limit,
+    sole_sides,
+    swing_foot_for,
+)
+from wbmc.support import convex_hull
+
+
+def _lip_final(c0: float, v0: float, omega: float, cop: float, t_end: float = 3.0) -> float:
+    """The LIP ``c'' = omega^2 (c - p)`` integrated (RK4, 1 ms) from (c0, v0): c at t_end."""
+    dt = 1e-3
+    c, v = c0, v0
+
+    def f(c_: float, v_: float) -> tuple[float, float]:
+        return v_, omega * omega * (c_ - cop)
+
+    for _ in range(int(t_end / dt)):
+        k1 = f(c, v)
+        k2 = f(c + 0.5 * dt * k1[0], v + 0.5 * dt * k1[1])
+        k3 = f(c + 0.5 * dt * k2[0], v + 0.5 * dt * k2[1])
+        k4 = f(c + dt * k3[0], v + dt * k3[1])
+        c += dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        v += dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return c
+
+
+def test_capture_point_is_where_the_lip_comes_to_rest() -> None:
+    com, vel = np.array([0.02, -0.01, 0.54]), np.array([0.3, -0.2, 0.0])
+    xi = capture_point(com, vel)
+    omega = math.sqrt(G / 0.54)
+    assert omega_of(0.54) == pytest.approx(omega)
+    np.testing.assert_allclose(xi, com[:2] + vel[:2] / omega)
+    # independently: with the CoP held on xi the pendulum converges onto it, each axis
+    for axis in (0, 1):
+        final = _lip_final(com[axis], vel[axis], omega, xi[axis])
+        assert final == pytest.approx(xi[axis], abs=1e-4)
+        # a CoP 5 mm short of it does not catch the CoM: it runs away
+        short = xi[axis] - 0.005 * np.sign(vel[axis])
+        assert abs(_lip_final(com[axis], vel[axis], omega, short) - xi[axis]) > 0.05
+    with pytest.raises(ValueError, match="z_c"):
+        omega_of(0.0)
+
+
+def test_region_is_the_polygon_shrunk_by_the_margin() -> None:
+    square = convex_hull(np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.2], [0.0, 0.2]]))
+    inner = offset_polygon(square, 0.03)
+    np.testing.assert_allclose(np.sort(inner[:, 0]), [0.03, 0.03, 0.17, 0.17], atol=1e-12)
+    np.testing.assert_allclose(np.sort(inner[:, 1]), [0.03, 0.03, 0.17, 0.17], atol=1e-12)
+    assert offset_polygon(square, 0.11).shape == (0, 2)  # shrunk away
+    assert in_recoverable_region([0.1, 0.1], square, 0.03)
+    assert in_recoverable_region([0.1, 0.031], square, 0.03)
+    assert not in_recoverable_region([0.1, 0.029], square, 0.03)
+    assert not in_recoverable_region([0.1, -0.05], square, 0.03)
+
+
+def _soles(y_left: float = 0.073, y_right: float = -0.073) -> dict:
+    """Two flat soles 0.2 x 0.1 m facing +x, centred at (0.03, y)."""
+
+    def sole(y: float) -> tuple[np.ndarray, np.ndarray]:
+        c = np.array([0.03, y])
+        corners = c + np.array([[0.1, 0.05], [-0.1, 0.05], [-0.1, -0.05], [0.1, -0.05]])
+        return c, corners
+
+    return {"l_sole": sole(y_left), "r_sole": sole(y_right)}
+
+
+def test_step_choice_which_foot() -> None:
+    soles = _soles()
+    sides = sole_sides(soles)
+    assert sides == {"l_sole": 1.0, "r_sole": -1.0}
+    centres = {s: c for s, (c, _) in soles.items()}
+    both = ("l_sole", "r_sole")
+    # the side of the lateral excursion
+    assert swing_foot_for(np.array([0.05, 0.12]), centres, sides, both) == "l_sole"
+    assert swing_foot_for(np.array([0.05, -0.12]), centres, sides, both) == "r_sole"
+    # to the front, near the midline: the unloaded foot, even when the other is the side's
+    assert swing_foot_for(np.array([0.2, 0.01]), centres, sides, ("l_sole",)) == "r_sole"
+    assert swing_foot_for(np.array([0.2, -0.01]), centres, sides, ("r_sole",)) == "l_sole"
+    # a lateral excursion beats the unloaded rule
+    assert swing_foot_for(np.array([0.05, 0.12]), centres, sides, ("l_sole",)) == "l_sole"
+
+
+def test_step_choice_where() -> None:
+    soles, omega = _soles(), omega_of(0.54)
+    sides = sole_sides(soles)
+    limits = StepLimits(step_margin=0.03, max_step=0.25, min_width=0.12, swing_s=0.3)
+    # a small forward excursion: beyond the capture point predicted about the stance sole
+    xi = np.array([0.14, -0.02])
+    step = choose_step(xi, omega, soles, sides, ("l_sole",), limits)
+    assert (step.swing, step.stance) == ("r_sole", "l_sole")
+    cop = np.array([0.13, 0.023])  # the stance sole's point nearest to xi
+    np.testing.assert_allclose(step.xi_at_touchdown, cop + (xi - cop) * math.exp(omega * 0.3))
+    assert step.target_xy[0] > step.xi_at_touchdown[0]  # past it, along the excursion
+    # no crossing: at least min_width beside the stance sole, on the swing foot's side
+    assert soles["l_sole"][0][1] - step.target_xy[1] >= 0.12 - 1e-12
+    # reach: a far capture point is clamped to max_step from where the foot stands
+    far = choose_step(np.array([0.6, -0.07]), omega, soles, sides, ("l_sole",), limits)
+    assert np.linalg.norm(far.target_xy - soles["r_sole"][0]) == pytest.approx(0.25, abs=1e-9)
+    # a capture point that would put the sole on the other foot: kept min_width beside it
+    inward = choose_step(np.array([0.14, 0.015]), omega, soles, sides, ("l_sole",), limits)
+    assert inward.swing == "r_sole"
+    assert inward.xi_at_touchdown[1] > 0.073 - 0.12  # where xi goes: too close to l_sole
+    assert inward.target_xy[1] == pytest.approx(0.073 - 0.12)
+    # a shorter time to touchdown predicts less divergence
+    later = choose_step(xi, omega, soles, sides, ("l_sole",), limits, remaining_s=0.1)
+    assert np.linalg.norm(later.xi_at_touchdown - cop) < np.linalg.norm(step.xi_at_touchdown - cop)
+
+
+def test_one_step_limit_against_the_lip() -> None:
+    """The closed form against a bisection on the LIP: a point CoP on the edge, after t_s the
+    CoP moved l_max further (the step)."""
+    mass, z_c, edge, l_max, t_s = 28.9, 0.54, 0.1, 0.2, 0.3
+    omega = omega_of(z_c)
+
+    def caught(impulse: float) -> bool:
+        v0 = impulse / mass
+        # phase 1: CoP on the edge for t_s (closed form of the LIP), then the step
+        a = 0.5 * (0.0 - edge + v0 / omega)
+        b = 0.5 * (0.0 - edge - v0 / omega)
+        e1, e2 = math.exp(omega * t_s), math.exp(-omega * t_s)
+        c1 = edge + a * e1 + b * e2
+        v1 = omega * (a * e1 - b * e2)
+        return _lip_final(c1, v1, omega, edge + l_max, t_end=2.0) <= edge + l_max + 1e-3
+
+    lo, hi = 0.0, 100.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if caught(mid) else (lo, mid)
+    closed = one_step_limit(mass, omega, edge, l_max, t_s)
+    assert closed == pytest.approx(lo, rel=2e-3)
+    assert closed == pytest.approx(mass * omega * (edge + l_max * math.exp(-omega * t_s)))
+    assert one_step_limit(mass, omega, edge, 0.0, t_s) == pytest.approx(mass * omega * edge)
+    with pytest.raises(ValueError, match="t_s"):
+        one_step_limit(mass, omega, edge, l_max, -1.0)
+
+
+def _push_scene(name: str, stepping: bool = True):  # noqa: ANN202
+    sim = simulation_from_scene(resolve_scene(name))
+    if stepping:
+        sim.attractor("swing_foot").enabled = True
+    return sim
+
+
+def test_release_hook_takes_the_swing_sole_out_of_the_supports() -> None:
+    sim = settle(_push_scene("push_recovery"), 0.2)
+    step = sim.attractor("swing_foot")
+    out = sim.step()
+    assert out is not None and set(out.state.contacts) == {"l_sole", "r_sole"}
+    step.memory.update(phase="swing", swing="r_sole", t0=sim.time, x0=np.zeros(3), yaw=0.0,
+                       target=np.array([0.0, -0.073, 0.0]))  # fmt: skip
+    assert sim.controller.released_sites() == ("r_sole",)
+    out = sim.step()
+    assert out is not None
+    assert tuple(out.state.contacts) == ("l_sole",)
+    assert "r_sole" in out.state.touching  # FootLanding leaves it to the swing
+    step.enabled = False  # an attractor that is off releases nothing
+    assert sim.controller.released_sites() == ()
+
+
+def test_one_step_capture_limit_of_stand() -> None:
+    sim = settle(_push_scene("stand", stepping=False), 0.5)
+    lim = one_step_capture_limit(sim, 180.0, 0.25, 0.3)
+    expected = (
+        sim.coman.total_mass * lim["omega"] * (lim["edge_m"] + 0.25 * math.exp(-lim["omega"] * 0.3))
+    )
+    assert lim["one_step_limit_Ns"] == pytest.approx(expected)
+    assert lim["one_step_limit_Ns"] > 1.25 * lim["limit_Ns"]  # what one step can do, backward
+
+
+def test_no_step_for_the_push_recovery_pushes() -> None:
+    """push_recovery's first two pushes (4 N s, front and back) with stepping on: no step."""
+    sim = _push_scene("push_recovery")
+    step = sim.attractor("swing_foot")
+    entered = False
+    while sim.time < 4.5:
+        assert sim.step() is not None, sim.status.message
+        entered |= step.memory["phase"] != "idle"
+    assert not entered
+    assert steps_taken(sim) == 0
+
+
+def _run_push_step():  # noqa: ANN202
+    sim = _push_scene("push_step", stepping=False)  # the scene turns it on
+    assert sim.attractor("swing_foot").enabled
+    feet = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
+    moved = 0.0
+    while sim.time < 2.0 and sim.step() is not None:
+        moved = max(moved, *(np.linalg.norm(sim.data.site(s).xpos[:2] - p[:2])
+                             for s, p in feet.items()))  # fmt: skip
+    return sim, moved
+
+
+def test_push_step_takes_a_step() -> None:
+    sim, moved = _run_push_step()
+    assert steps_taken(sim) >= 1
+    assert moved > 0.05  # a foot went more than 5 cm from where it stood
+
+
+@pytest.mark.xfail(strict=True, reason="issue 24 open: the step is taken but the robot falls")
+def test_push_step_survived() -> None:
+    sim, _ = _run_push_step()
+    assert sim.status.ok, sim.status.message

@@ -1,0 +1,259 @@
+"""Stepping: when the capture point leaves what the feet in place recover, a swing foot is
+carried to a footstep (issue 24; the paper's conclusion: "a stepping/walking strategy").
+
+Each tick the attractor reads the instantaneous capture point ``xi = c + cd / omega`` (the LIP,
+:mod:`wbmc.stepping`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,
+it does nothing (no torque, no step). When it leaves, a step is chosen
+(:func:`wbmc.stepping.choose_step`: which foot, where, limited by reach, width and step time);
+from the next tick the swing sole is released from the contact set
+(:meth:`~wbmc.attractors.base.Attractor.released_sites`) and an end effector on it (Eq. 16,
+position and orientation, as FootLanding's) follows a trajectory with clearance to the footstep:
+
+    x_ref(s) = x_0 + (x_T - x_0) b(s) + 4 h s (1 - s) e_z,  b = 10 s^3 - 15 s^4 + 6 s^5,
+    s = (t - t_0) / T,
+    F = k_s (x_ref - x) + k_d (xd_ref - xd),  M = k_r log(R_ref R^T) - k_rd w,  tau = P J^T [F; M]
+
+``R_ref``: the sole flat with its yaw at lift-off. The footstep is replanned from the capture
+point until ``replan`` of the swing, then kept. The target's height is ``press`` below the
+floor, so the sole presses down; the swing ends when the sole is on the floor (within
+``land_height``, after half the swing) or ``land_timeout`` after T: the sole is a support again,
+FootLanding holds it where it landed. Another step may follow after ``cooldown``.
+
+Python only (no C++ twin): with it on, the compiled tick computes the Python state each tick.
+The stepping state lives in one ``runtime`` dict, so the history rewinds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from wbmc.attractors.base import Attractor, param, runtime
+from wbmc.state import RobotState
+from wbmc.stepping import (
+    StepLimits,
+    capture_point,
+    choose_step,
+    in_recoverable_region,
+    omega_of,
+    sole_sides,
+)
+from wbmc.support import convex_hull
+
+
+def _idle_memory() -> dict[str, Any]:
+    return {"phase": "idle", "steps": 0, "t_land": -math.inf}
+
+
+@dataclass
+class SwingFoot(Attractor):
+    """Attributes (see the module docstring):
+    region_margin: the feet-in-place region: the support polygon shrunk by this [m].
+    step_margin, max_step, min_width, max_width [m], swing_s [s]: :class:`StepLimits`.
+    clearance: the swing's apex height above the straight line [m]; press: the target's depth
+        below the floor [m].
+    k_spring [N/m], k_damper [N s/m], k_rot [N m/rad], k_rot_damper [N m s/rad]: the sole's
+        end effector; max_force: bound on |F| [N] (the moment scaled alike).
+    replan: the fraction of the swing the footstep is replanned for; land_height [m];
+        land_timeout [s]; cooldown [s] between a touchdown and the next step.
+    """
+
+    kind: ClassVar[str] = "swing_foot"
+    label: ClassVar[str] = "Stepping: a swing foot to the capture point"
+    short: ClassVar[str] = "Step"
+    requires_soles: ClassVar[bool] = True
+    equation: ClassVar[str] = (
+        "xi = c + cd/omega outside the region: release a sole, "
+        "F = k_s (x_ref(t) - x) + k_d (xd_ref - xd);  tau = P J^T [F; M]"
+    )
+    summary: ClassVar[str] = (
+        "Takes a step when a push carries the capture point past what the feet in place can "
+        "recover: lifts a foot and sets it down beyond the capture point."
+    )
+    color: ClassVar[str] = "#17becf"
+    order: ClassVar[float] = 11.0  # after the end effectors (the paper's own come first)
+    enabled: bool = param(False, label="enabled")
+    region_margin: float = param(0.03, lo=0.0, hi=0.1, unit="m", step=0.005)
+    step_margin: float = param(0.03, lo=0.0, hi=0.2, unit="m", step=0.005)
+    max_step: float = param(0.25, lo=0.0, hi=0.5, lo_open=True, unit="m", step=0.01)
+    min_width: float = param(0.12, lo=0.0, hi=0.4, unit="m", step=0.005)
+    max_width: float = param(0.35, lo=0.0, hi=0.6, unit="m", step=0.01)
+    swing_s: float = param(0.3, lo=0.05, hi=1.5, unit="s", step=0.01)
+    clearance: float = param(0.04, lo=0.0, hi=0.2, unit="m", step=0.005)
+    press: float = param(0.005, lo=0.0, hi=0.05, unit="m", step=0.001)
+    k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 10000.0), step=50.0)
+    k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 400.0), step=1.0)
+    k_rot: float = param(150.0, lo=0.0, unit="N m/rad", slider=(0.0, 400.0), step=1.0)
+    k_rot_damper: float = param(3.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
+    max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 600.0), step=5.0)
+    replan: float = param(0.5, lo=0.0, hi=1.0, step=0.05)
+    land_height: float = param(0.004, lo=0.0, hi=0.05, unit="m", step=0.001)
+    land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
+    cooldown: float = param(0.2, lo=0.0, hi=2.0, unit="s", step=0.01)
+    # the stepping state (phase, swing foot, trajectory, steps taken), mutated in place
+    memory: dict[str, Any] = runtime(_idle_memory)
+    # each sole's rectangle in its site's frame (4 x 2) [m], from the MuJoCo model
+    _rects: dict[str, np.ndarray] = runtime(dict, cache=True)
+
+    # --- what others read -----------------------------------------------------------------
+    @property
+    def steps_taken(self) -> int:
+        """Steps completed since the last reset."""
+        return int(self.memory.get("steps", 0))
+
+    @property
+    def stepping(self) -> bool:
+        return self.memory.get("phase") == "swing"
+
+    def limits(self) -> StepLimits:
+        return StepLimits(self.step_margin, self.max_step, self.min_width, self.max_width,
+                          self.swing_s)  # fmt: skip
+
+    def released_sites(self) -> tuple[str, ...]:
+        if self.memory.get("phase") == "swing":
+            return (str(self.memory["swing"]),)
+        return ()
+
+    # --- geometry -------------------------------------------------------------------------
+    def _rect(self, state: RobotState, site: str) -> np.ndarray:
+        """The sole's box bottom (4 corners, x-y) in the site's frame [m]."""
+        found = self._rects.get(site)
+        if found is None:
+            from wbmc.contacts import foot_geom
+
+            mj = state.coman.mj
+            g = mj.geom(foot_geom(mj, site))
+            s = mj.site(site)
+            if int(g.bodyid[0]) != int(s.bodyid[0]):
+                raise ValueError(f"swing_foot: sole {site!r}: its geom is on another body")
+            r_site = np.zeros(9)
+            r_geom = np.zeros(9)
+            import mujoco
+
+            mujoco.mju_quat2Mat(r_site, s.quat)
+            mujoco.mju_quat2Mat(r_geom, g.quat)
+            r_site, r_geom = r_site.reshape(3, 3), r_geom.reshape(3, 3)
+            hx, hy, _ = g.size
+            local = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
+            in_body = g.pos + local @ r_geom.T
+            found = ((in_body - s.pos) @ r_site)[:, :2]
+            self._rects[site] = found
+        return found
+
+    def soles(self, state: RobotState) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Each sole's (centre, 4 corners) on the floor (x-y, world) [m]."""
+        out = {}
+        data = state.ws.data
+        for site in state.coman.soles:
+            placement = data.oMf[state.ws.frame_id(site)]
+            rect = self._rect(state, site)
+            rot = placement.rotation[:2, :2]
+            corners = placement.translation[:2] + rect @ rot.T
+            out[site] = (corners.mean(axis=0), corners)
+        return out
+
+    @staticmethod
+    def sides(soles: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+        """Each sole's side (+1 left, -1 right): left of the other along the soles' mean
+        forward axis."""
+        return sole_sides(soles)
+
+    # --- the tick -------------------------------------------------------------------------
+    def generalized_force(self, state: RobotState) -> np.ndarray:
+        return np.zeros(state.nv)  # (torque() is the attractor's law)
+
+    def torque(self, state: RobotState) -> np.ndarray:
+        """The step's torques (n) [N m]: zero while the capture point is recoverable."""
+        mem = self.memory
+        if len(state.coman.soles) != 2:
+            return np.zeros(state.n)
+        t = float(state.time)
+        mass = float(state.coman.total_mass)
+        com = np.asarray(state.com_world, dtype=float)
+        xi = capture_point(com, np.asarray(state.hg[:3]) / mass)
+        mem["xi"] = xi
+        soles = self.soles(state)
+        if mem["phase"] == "idle":
+            hull = convex_hull(np.vstack([c for s, (_, c) in soles.items() if s in state.contacts]
+                                         or [np.zeros((0, 2))]))  # fmt: skip
+            mem["hull"] = hull
+            if len(hull) < 3 or in_recoverable_region(xi, hull, self.region_margin):
+                return np.zeros(state.n)
+            if t - float(mem["t_land"]) < self.cooldown:
+                return np.zeros(state.n)
+            self._start_step(state, xi, soles, t)
+            return np.zeros(state.n)  # released from the next tick
+        return self._swing(state, xi, soles, t)
+
+    def _start_step(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> None:
+        choice = choose_step(xi, omega_of(float(state.com_world[2])), soles, self.sides(soles),
+                             tuple(state.touching), self.limits())  # fmt: skip
+        placement = state.ws.data.oMf[state.ws.frame_id(choice.swing)]
+        yaw = math.atan2(placement.rotation[1, 0], placement.rotation[0, 0])
+        mem = self.memory
+        mem.update(
+            phase="swing", swing=choice.swing, stance=choice.stance, t0=t,
+            x0=placement.translation.copy(), yaw=yaw, xi_td=choice.xi_at_touchdown.copy(),
+        )  # fmt: skip
+        mem["target"] = self._site_target(state, choice.swing, choice.target_xy, yaw)
+
+    def _site_target(self, state: RobotState, site: str, centre_xy: np.ndarray, yaw: float):
+        """Where the site goes for the sole's centre to land on ``centre_xy`` (z: -press)."""
+        rect = self._rect(state, site)
+        c, s = math.cos(yaw), math.sin(yaw)
+        offset = np.array([[c, -s], [s, c]]) @ rect.mean(axis=0)
+        xy = np.asarray(centre_xy, dtype=float) - offset
+        return np.array([xy[0], xy[1], -self.press])
+
+    def _swing(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> np.ndarray:
+        mem = self.memory
+        site = str(mem["swing"])
+        elapsed = t - float(mem["t0"])
+        s = elapsed / self.swing_s
+        if s < self.replan:  # the footstep follows the capture point for a while
+            choice = choose_step(xi, omega_of(float(state.com_world[2])), soles,
+                                 self.sides(soles), tuple(state.touching), self.limits(),
+                                 remaining_s=self.swing_s - elapsed, swing=site)  # fmt: skip
+            mem["target"] = self._site_target(state, site, choice.target_xy, float(mem["yaw"]))
+            mem["xi_td"] = choice.xi_at_touchdown.copy()
+        placement = state.ws.data.oMf[state.ws.frame_id(site)]
+        height = float(placement.translation[2])
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(placement.rotation[2, 2])))))
+        landed = s >= 0.5 and height <= self.land_height and tilt < 5.0
+        if landed or elapsed >= self.swing_s + self.land_timeout:
+            mem.update(phase="idle", t_land=t, steps=int(mem["steps"]) + 1)
+            return np.zeros(state.n)
+        if site in state.contacts:
+            return np.zeros(state.n)  # still a support this tick: the sole is held
+        x_ref, xd_ref = self._reference(np.asarray(mem["x0"]), np.asarray(mem["target"]), s)
+        jac = state.frame_jacobian(site)
+        vel = jac @ state.v
+        force = self.k_spring * (x_ref - placement.translation) + self.k_damper * (xd_ref - vel[:3])
+        yaw = float(mem["yaw"])
+        c, sn = math.cos(yaw), math.sin(yaw)
+        r_ref = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        moment = self.k_rot * pin.log3(r_ref @ placement.rotation.T) - self.k_rot_damper * vel[3:]
+        norm = float(np.linalg.norm(force))
+        if self.max_force > 0 and norm > self.max_force:
+            scale = self.max_force / norm
+            force = force * scale
+            moment = moment * scale
+        return state.project(jac.T @ np.concatenate([force, moment]))
+
+    def _reference(self, x0: np.ndarray, x1: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The swing trajectory at phase s: position [m] and velocity [m/s]."""
+        T = self.swing_s  # noqa: N806
+        if s >= 1.0:
+            return x1.copy(), np.zeros(3)
+        s = max(0.0, s)
+        b = s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+        bd = 30.0 * s * s * (1.0 - s) ** 2 / T
+        x = x0 + (x1 - x0) * b
+        xd = (x1 - x0) * bd
+        x[2] = x0[2] + (x1[2] - x0[2]) * s + 4.0 * self.clearance * s * (1.0 - s)
+        xd[2] = ((x1[2] - x0[2]) + 4.0 * self.clearance * (1.0 - 2.0 * s)) / T
+        return x, xd
