@@ -297,6 +297,8 @@ class WbmcController:
             )
             out = compute_torques(state, self.attractors, active=self.wbmc_on)
             finite = None
+        if released and self._limit_total(out, contacts, t, locked, touching):
+            finite = None
         if held is not None:
             st = out.state
             assert st is not None
@@ -313,6 +315,35 @@ class WbmcController:
                 "the torques were not applied"
             )
         return out
+
+    def _limit_total(
+        self,
+        out: ControlOutput,
+        contacts: Sequence[str],
+        t: float,
+        locked: np.ndarray | None,
+        touching: Sequence[str] | None,
+    ) -> bool:
+        """The attractors' limits on the total (:meth:`Attractor.limit_total`, a swing foot's
+        stance sole), each change booked on its attractor's row. Whether the total changed."""
+        state = out.state
+        changed = False
+        for a in self.attractors:
+            if not (a.enabled and a.weight != 0.0):
+                continue
+            if not isinstance(state, RobotState):
+                state = RobotState.compute(
+                    self.ws, state.q, state.v, contacts, time=t, locked=locked, touching=touching
+                )
+            limited = a.limit_total(state, out.tau_total)
+            if limited is out.tau_total:
+                continue
+            per = dict(out.tau_attractors)
+            per[a.name] = per[a.name] + (limited - out.tau_total)
+            out.tau_attractors = per
+            out.override(limited, self.robot.tau_limit)
+            changed = True
+        return changed
 
     def _compiled_tick(
         self,

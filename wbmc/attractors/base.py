@@ -408,6 +408,13 @@ class Attractor(ABC):
         only while the attractor is on. Default: none."""
         return ()
 
+    def limit_total(self, state: RobotState, tau_total: np.ndarray) -> np.ndarray:
+        """The total torque (n) [N m] limited to what the supports can push, after the sum of
+        Eq. 1 (a swing foot's stance sole, issue 24). The controller books the change on this
+        attractor's row, so the rows still add up to the total. Asked only while the
+        attractor is on. Default: ``tau_total`` itself (no limit)."""
+        return tau_total
+
 
 def _is_param(cls: type, f: dataclasses.Field) -> bool:
     return f.init and not f.metadata.get("runtime") and not (cls.per_site and f.name == "site")

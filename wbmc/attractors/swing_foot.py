@@ -91,13 +91,16 @@ class SwingFoot(Attractor):
     k_rot_damper: float = param(3.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 600.0), step=5.0)
     replan: float = param(0.5, lo=0.0, hi=1.0, step=0.05)
-    land_height: float = param(0.004, lo=0.0, hi=0.05, unit="m", step=0.001)
+    land_height: float = param(0.01, lo=0.0, hi=0.05, unit="m", step=0.001)
+    land_tilt: float = param(10.0, lo=0.0, hi=45.0, unit="deg", step=0.5)
     land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
     cooldown: float = param(0.2, lo=0.0, hi=2.0, unit="s", step=0.01)
+    cop_margin: float = param(0.8, lo=0.0, hi=1.0, step=0.05)
     # the stepping state (phase, swing foot, trajectory, steps taken), mutated in place
     memory: dict[str, Any] = runtime(_idle_memory)
     # each sole's rectangle in its site's frame (4 x 2) [m], from the MuJoCo model
     _rects: dict[str, np.ndarray] = runtime(dict, cache=True)
+    _ankles: dict[str, tuple[int, ...]] = runtime(dict, cache=True)
 
     # --- what others read -----------------------------------------------------------------
     @property
@@ -117,6 +120,22 @@ class SwingFoot(Attractor):
         if self.memory.get("phase") == "swing":
             return (str(self.memory["swing"]),)
         return ()
+
+    def limit_total(self, state: RobotState, tau_total: np.ndarray) -> np.ndarray:
+        """In single support, the stance ankle's torques clipped to ``cop_margin`` of what
+        its sole can push (:mod:`wbmc.sole_cop`)."""
+        if self.memory.get("phase") != "swing":
+            return tau_total
+        stance = str(self.memory["stance"])
+        if stance not in state.contacts:
+            return tau_total
+        from wbmc.sole_cop import ankle_joints, clip_to_sole
+
+        joints = self._ankles.get(stance)
+        if joints is None:
+            joints = self._ankles[stance] = ankle_joints(state.coman, stance)
+        rect = self._rect(state, stance)
+        return clip_to_sole(state, tau_total, stance, rect, joints, self.cop_margin)
 
     # --- geometry -------------------------------------------------------------------------
     def _rect(self, state: RobotState, site: str) -> np.ndarray:
@@ -223,7 +242,7 @@ class SwingFoot(Attractor):
         placement = state.ws.data.oMf[state.ws.frame_id(site)]
         height = float(placement.translation[2])
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(placement.rotation[2, 2])))))
-        landed = s >= 0.5 and height <= self.land_height and tilt < 5.0
+        landed = s >= 0.5 and height <= self.land_height and tilt <= self.land_tilt
         if landed or elapsed >= self.swing_s + self.land_timeout:
             mem.update(phase="idle", t_land=t, steps=int(mem["steps"]) + 1)
             return np.zeros(state.n)
