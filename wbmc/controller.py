@@ -297,7 +297,7 @@ class WbmcController:
             )
             out = compute_torques(state, self.attractors, active=self.wbmc_on)
             finite = None
-        if released and self._limit_total(out, contacts, t, locked, touching):
+        if self.wbmc_on and self._limit_total(out, contacts, t, locked, touching):
             finite = None
         if held is not None:
             st = out.state
@@ -329,9 +329,9 @@ class WbmcController:
         state = out.state
         changed = False
         for a in self.attractors:
-            if not (a.enabled and a.weight != 0.0):
+            if type(a).limit_total is Attractor.limit_total or not (a.enabled and a.weight != 0.0):
                 continue
-            if not isinstance(state, RobotState):
+            if not isinstance(state, RobotState) and not a.reads_compiled_state:
                 state = RobotState.compute(
                     self.ws, state.q, state.v, contacts, time=t, locked=locked, touching=touching
                 )
@@ -390,7 +390,7 @@ class WbmcController:
                     per[a.name] = rows[3 + index]
                     continue
                 if self.wbmc_on and a.enabled and a.weight != 0.0:
-                    if not isinstance(state, RobotState):
+                    if not isinstance(state, RobotState) and not a.reads_compiled_state:
                         state = RobotState.compute(
                             self.ws,
                             state.q,

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from wbmc.attractors.swing_foot import SwingFoot
 from wbmc.measures import Measures, measures
 from wbmc.overlay import OverlayData, overlay_data
 from wbmc.realism import RealismSettings
@@ -136,6 +137,8 @@ class Snapshot:
     b: Snapshot | None = None  # robot B of a comparison (its own fields only), else None
     editing: str = "a"  # which robot the board edits: "a" or "b"
     realism: RealismSettings = field(default_factory=RealismSettings)  # its knobs (issue 23)
+    # the stepping attractor's floor overlay (SwingFoot.overlay, copies) while it is on, else None
+    stepping: dict[str, Any] | None = None
 
     def attractor(self, name: str) -> AttractorView | None:
         return next((a for a in self.attractors if a.name == name), None)
@@ -155,6 +158,18 @@ class AttractorViews:
             self._views = attractor_views(sim)
             self._key = key
         return self._views
+
+
+def stepping_overlay(sim: Simulation) -> dict[str, Any] | None:
+    """What the page draws for the stepping attractor (:meth:`SwingFoot.overlay`: the capture
+    point, the feet-in-place region, the footstep, the steps taken; copies), only while one is
+    in the set, enabled with a weight and the WBMC runs; else None (nothing is computed)."""
+    if not sim.wbmc_on:
+        return None
+    for a in sim.attractors:
+        if isinstance(a, SwingFoot) and a.enabled and a.weight != 0.0:
+            return a.overlay()
+    return None
 
 
 def robot_fields(sim: Simulation, last: StepResult | None, views: AttractorViews) -> dict[str, Any]:
@@ -177,4 +192,5 @@ def robot_fields(sim: Simulation, last: StepResult | None, views: AttractorViews
         "scene": sim.scene.name if sim.scene is not None else "",
         "tick_name": sim.controller.tick_name,
         "realism": sim.realism.settings,
+        "stepping": stepping_overlay(sim),
     }

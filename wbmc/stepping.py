@@ -92,9 +92,15 @@ def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
 def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bool:
     """Whether the capture point lies in the support polygon shrunk by ``margin`` [m] (what
     the feet in place can recover)."""
-    from wbmc.support import signed_distance_inside
-
-    return signed_distance_inside(np.asarray(xi, dtype=float)[:2], hull) >= margin
+    pts = np.asarray(hull, dtype=float)
+    if len(pts) < 3:
+        return False
+    # inside a convex CCW polygon the distance to its boundary is the least distance to its
+    # edges' lines (outside, some line's is negative): one vector expression, every tick
+    edges = np.roll(pts, -1, axis=0) - pts
+    inward = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
+    p = np.asarray(xi, dtype=float)[:2]
+    return bool(np.min(np.einsum("ij,ij->i", inward, p - pts)) >= margin)
 
 
 def nearest_in_rectangle(point: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -181,6 +187,7 @@ def choose_step(
     limits: StepLimits,
     remaining_s: float | None = None,
     swing: str | None = None,
+    start_xy: np.ndarray | None = None,
 ) -> StepChoice:
     """The step for a capture point ``xi`` (2D) [m] (see the module docstring).
 
@@ -191,6 +198,8 @@ def choose_step(
         touching: the soles on the floor now.
         remaining_s: the time left to touchdown [s] (default: ``limits.swing_s``).
         swing: the swing foot when already chosen (a replanned step keeps its foot).
+        start_xy: the swing sole's centre at lift-off (default: where it is now), the reach's
+            origin.
     """
     centres = {s: c for s, (c, _) in soles.items()}
     foot = swing or swing_foot_for(xi, centres, side, touching)
@@ -203,11 +212,12 @@ def choose_step(
     norm = float(np.linalg.norm(direction))
     u = direction / norm if norm > 1e-9 else np.zeros(2)
     target = xi_td + limits.step_margin * u
-    # the leg's reach from where the foot stands
-    move = target - centres[foot]
+    # the leg's reach from where the foot stood at lift-off
+    start = centres[foot] if start_xy is None else np.asarray(start_xy, dtype=float)
+    move = target - start
     dist = float(np.linalg.norm(move))
     if dist > limits.max_step:
-        target = centres[foot] + move * (limits.max_step / dist)
+        target = start + move * (limits.max_step / dist)
     # not crossing the other foot: the lateral offset from the stance sole, in its frame
     c_st = centres[stance]
     fwd = _forward(soles[stance][1])

@@ -262,6 +262,10 @@ class Attractor(ABC):
     short: ClassVar[str] = ""
     color: ClassVar[str] = ""
     order: ClassVar[float] = 100.0
+    # torque() and limit_total() take the compiled tick's light state as it comes (q, v, hg,
+    # com_world, contacts, time; ``full()`` for the rest): a Python-only attractor that is
+    # idle most ticks then costs the compiled tick no Python state (issue 24's stepping)
+    reads_compiled_state: ClassVar[bool] = False
     per_site: ClassVar[bool] = False
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")

@@ -39,10 +39,17 @@ from wbmc.stepping import (
     capture_point,
     choose_step,
     in_recoverable_region,
+    offset_polygon,
     omega_of,
     sole_sides,
 )
 from wbmc.support import convex_hull
+
+
+def _full(state: Any) -> RobotState:  # noqa: ANN401
+    """The complete Python state (the compiled tick's light one computes it once)."""
+    full = getattr(type(state), "full", None)
+    return state.full() if full is not None else state
 
 
 def _idle_memory() -> dict[str, Any]:
@@ -75,7 +82,8 @@ class SwingFoot(Attractor):
         "recover: lifts a foot and sets it down beyond the capture point."
     )
     color: ClassVar[str] = "#17becf"
-    order: ClassVar[float] = 11.0  # after the end effectors (the paper's own come first)
+    order: ClassVar[float] = 7.0  # after FootLanding, before the end effectors
+    reads_compiled_state: ClassVar[bool] = True  # idle: the CoM, its velocity, two soles
     enabled: bool = param(False, label="enabled")
     region_margin: float = param(0.03, lo=0.0, hi=0.1, unit="m", step=0.005)
     step_margin: float = param(0.03, lo=0.0, hi=0.2, unit="m", step=0.005)
@@ -96,11 +104,13 @@ class SwingFoot(Attractor):
     land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
     cooldown: float = param(0.2, lo=0.0, hi=2.0, unit="s", step=0.01)
     cop_margin: float = param(0.8, lo=0.0, hi=1.0, step=0.05)
+    cop_double: bool = param(False, label="CoP limit in double support")
     # the stepping state (phase, swing foot, trajectory, steps taken), mutated in place
     memory: dict[str, Any] = runtime(_idle_memory)
     # each sole's rectangle in its site's frame (4 x 2) [m], from the MuJoCo model
     _rects: dict[str, np.ndarray] = runtime(dict, cache=True)
     _ankles: dict[str, tuple[int, ...]] = runtime(dict, cache=True)
+    _kin: dict[str, Any] = runtime(dict, cache=True)  # a pinocchio Data for the soles' poses
 
     # --- what others read -----------------------------------------------------------------
     @property
@@ -112,6 +122,26 @@ class SwingFoot(Attractor):
     def stepping(self) -> bool:
         return self.memory.get("phase") == "swing"
 
+    def overlay(self) -> dict[str, Any]:
+        """What a page draws on the floor (world x-y [m], copies): ``capture_point`` (2,) or
+        None before the first tick, ``region`` (k x 2) the feet-in-place region (the support
+        polygon shrunk by ``region_margin``; empty when it vanishes), ``footstep`` (2,) the
+        planned sole centre while a step is chosen, else None, ``swing`` the swing sole's site
+        or None, ``steps`` the steps taken."""
+        mem = self.memory
+        xi = mem.get("xi")
+        hull = mem.get("hull")
+        region = offset_polygon(hull, self.region_margin) if hull is not None else np.zeros((0, 2))
+        swinging = mem.get("phase") == "swing"
+        footstep = mem.get("footstep") if swinging else None
+        return {
+            "capture_point": None if xi is None else np.array(xi[:2], dtype=float),
+            "region": np.array(region, dtype=float),
+            "footstep": None if footstep is None else np.array(footstep, dtype=float),
+            "swing": str(mem["swing"]) if swinging else None,
+            "steps": int(mem.get("steps", 0)),
+        }
+
     def limits(self) -> StepLimits:
         return StepLimits(self.step_margin, self.max_step, self.min_width, self.max_width,
                           self.swing_s)  # fmt: skip
@@ -122,20 +152,27 @@ class SwingFoot(Attractor):
         return ()
 
     def limit_total(self, state: RobotState, tau_total: np.ndarray) -> np.ndarray:
-        """In single support, the stance ankle's torques clipped to ``cop_margin`` of what
-        its sole can push (:mod:`wbmc.sole_cop`)."""
-        if self.memory.get("phase") != "swing":
-            return tau_total
-        stance = str(self.memory["stance"])
-        if stance not in state.contacts:
-            return tau_total
-        from wbmc.sole_cop import ankle_joints, clip_to_sole
+        """While a foot swings, the stance sole's ankle torques clipped to ``cop_margin`` of
+        what the sole can push with the robot's weight on it (:mod:`wbmc.sole_cop`). (Clipped
+        in double support too, by the lever rule's shares, the ankles go limp under a push
+        and the robot falls sooner: measured, 180 deg at 1.25x the limit.)"""
+        from wbmc.sole_cop import ankle_joints, clip_to_sole, weight_shares
 
-        joints = self._ankles.get(stance)
-        if joints is None:
-            joints = self._ankles[stance] = ankle_joints(state.coman, stance)
-        rect = self._rect(state, stance)
-        return clip_to_sole(state, tau_total, stance, rect, joints, self.cop_margin)
+        if self.memory.get("phase") != "swing" and not self.cop_double:
+            return tau_total  # in double support: Eqs. 2-3 as printed
+        supports = [s for s in state.coman.soles if s in state.contacts]
+        if not supports:
+            return tau_total
+        state = _full(state)
+        shares = weight_shares(state, supports)
+        out = tau_total
+        for site in supports:
+            joints = self._ankles.get(site)
+            if joints is None:
+                joints = self._ankles[site] = ankle_joints(state.coman, site)
+            out = clip_to_sole(state, out, site, self._rect(state, site), joints,
+                               self.cop_margin, shares[site])  # fmt: skip
+        return out
 
     # --- geometry -------------------------------------------------------------------------
     def _rect(self, state: RobotState, site: str) -> np.ndarray:
@@ -166,9 +203,13 @@ class SwingFoot(Attractor):
     def soles(self, state: RobotState) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Each sole's (centre, 4 corners) on the floor (x-y, world) [m]."""
         out = {}
-        data = state.ws.data
+        model = state.coman.pin
+        data = self._kin.get("data")
+        if data is None:
+            data = self._kin["data"] = model.createData()
+        pin.framesForwardKinematics(model, data, np.asarray(state.q))
         for site in state.coman.soles:
-            placement = data.oMf[state.ws.frame_id(site)]
+            placement = data.oMf[model.getFrameId(site)]
             rect = self._rect(state, site)
             rot = placement.rotation[:2, :2]
             corners = placement.translation[:2] + rect @ rot.T
@@ -196,10 +237,10 @@ class SwingFoot(Attractor):
         xi = capture_point(com, np.asarray(state.hg[:3]) / mass)
         mem["xi"] = xi
         soles = self.soles(state)
+        on_floor = [c for s, (_, c) in soles.items() if s in state.contacts]
+        hull = convex_hull(np.vstack(on_floor)) if on_floor else np.zeros((0, 2))
+        mem["hull"] = hull
         if mem["phase"] == "idle":
-            hull = convex_hull(np.vstack([c for s, (_, c) in soles.items() if s in state.contacts]
-                                         or [np.zeros((0, 2))]))  # fmt: skip
-            mem["hull"] = hull
             if len(hull) < 3 or in_recoverable_region(xi, hull, self.region_margin):
                 return np.zeros(state.n)
             if t - float(mem["t_land"]) < self.cooldown:
@@ -209,6 +250,7 @@ class SwingFoot(Attractor):
         return self._swing(state, xi, soles, t)
 
     def _start_step(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> None:
+        state = _full(state)
         choice = choose_step(xi, omega_of(float(state.com_world[2])), soles, self.sides(soles),
                              tuple(state.touching), self.limits())  # fmt: skip
         placement = state.ws.data.oMf[state.ws.frame_id(choice.swing)]
@@ -217,8 +259,10 @@ class SwingFoot(Attractor):
         mem.update(
             phase="swing", swing=choice.swing, stance=choice.stance, t0=t,
             x0=placement.translation.copy(), yaw=yaw, xi_td=choice.xi_at_touchdown.copy(),
+            start_xy=soles[choice.swing][0].copy(),
         )  # fmt: skip
         mem["target"] = self._site_target(state, choice.swing, choice.target_xy, yaw)
+        mem["footstep"] = choice.target_xy.copy()
 
     def _site_target(self, state: RobotState, site: str, centre_xy: np.ndarray, yaw: float):
         """Where the site goes for the sole's centre to land on ``centre_xy`` (z: -press)."""
@@ -229,6 +273,7 @@ class SwingFoot(Attractor):
         return np.array([xy[0], xy[1], -self.press])
 
     def _swing(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> np.ndarray:
+        state = _full(state)
         mem = self.memory
         site = str(mem["swing"])
         elapsed = t - float(mem["t0"])
@@ -236,8 +281,10 @@ class SwingFoot(Attractor):
         if s < self.replan:  # the footstep follows the capture point for a while
             choice = choose_step(xi, omega_of(float(state.com_world[2])), soles,
                                  self.sides(soles), tuple(state.touching), self.limits(),
-                                 remaining_s=self.swing_s - elapsed, swing=site)  # fmt: skip
+                                 remaining_s=self.swing_s - elapsed, swing=site,
+                                 start_xy=np.asarray(mem["start_xy"]))  # fmt: skip
             mem["target"] = self._site_target(state, site, choice.target_xy, float(mem["yaw"]))
+            mem["footstep"] = choice.target_xy.copy()
             mem["xi_td"] = choice.xi_at_touchdown.copy()
         placement = state.ws.data.oMf[state.ws.frame_id(site)]
         height = float(placement.translation[2])
