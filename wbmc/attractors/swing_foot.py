@@ -103,6 +103,15 @@ class SwingFoot(Attractor):
     land_tilt: float = param(10.0, lo=0.0, hi=45.0, unit="deg", step=0.5)
     land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
     cooldown: float = param(0.2, lo=0.0, hi=2.0, unit="s", step=0.01)
+    k_joint: float = param(0.0, lo=0.0, unit="N m/rad", slider=(0.0, 600.0), step=5.0)
+    k_joint_damper: float = param(6.0, lo=0.0, unit="N m s/rad", slider=(0.0, 30.0), step=0.5)
+    ik_iters: int = param(3, lo=1, hi=20)
+    lookahead: float = param(0.0, lo=0.0, hi=0.3, unit="s", step=0.01)
+    k_flat: float = param(0.0, lo=0.0, unit="N m/rad", slider=(0.0, 500.0), step=5.0)
+    k_flat_damper: float = param(0.0, lo=0.0, unit="N m s/rad", slider=(0.0, 20.0), step=0.5)
+    k_upright: float = param(0.0, lo=0.0, unit="N m/rad", slider=(0.0, 600.0), step=5.0)
+    k_upright_damper: float = param(0.0, lo=0.0, unit="N m s/rad", slider=(0.0, 60.0), step=1.0)
+    upright_s: float = param(1.0, lo=0.01, hi=5.0, unit="s", step=0.05)
     cop_margin: float = param(0.8, lo=0.0, hi=1.0, step=0.05)
     cop_double: bool = param(False, label="CoP limit in double support")
     # the stepping state (phase, swing foot, trajectory, steps taken), mutated in place
@@ -110,7 +119,8 @@ class SwingFoot(Attractor):
     # each sole's rectangle in its site's frame (4 x 2) [m], from the MuJoCo model
     _rects: dict[str, np.ndarray] = runtime(dict, cache=True)
     _ankles: dict[str, tuple[int, ...]] = runtime(dict, cache=True)
-    _kin: dict[str, Any] = runtime(dict, cache=True)  # a pinocchio Data for the soles' poses
+    _kin: dict[str, Any] = runtime(dict, cache=True)
+    _legs: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict, cache=True)  # a pinocchio Data for the soles' poses
 
     # --- what others read -----------------------------------------------------------------
     @property
@@ -170,8 +180,29 @@ class SwingFoot(Attractor):
             joints = self._ankles.get(site)
             if joints is None:
                 joints = self._ankles[site] = ankle_joints(state.coman, site)
+            if self.k_flat > 0.0 or self.k_flat_damper > 0.0:
+                out = self._flatten(state, out, site, joints)
             out = clip_to_sole(state, out, site, self._rect(state, site), joints,
                                self.cop_margin, shares[site])  # fmt: skip
+        return out
+
+    def _flatten(
+        self, state: RobotState, tau: np.ndarray, site: str, joints: tuple[int, ...]
+    ) -> np.ndarray:
+        """A stance sole rolled onto an edge brought back flat by its ankle joints alone:
+        ``tau_j += a_j . (k_flat log(R_flat R^T) - k_flat_damper w)``, ``a_j`` the joint's
+        axis (its column of the sole's angular Jacobian), ``R_flat`` the sole's yaw alone."""
+        placement = state.ws.data.oMf[state.ws.frame_id(site)]
+        rot = placement.rotation
+        yaw = math.atan2(rot[1, 0], rot[0, 0])
+        c, sn = math.cos(yaw), math.sin(yaw)
+        r_flat = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        jac = state.frame_jacobian(site)
+        cols = [6 + j for j in joints]
+        omega = jac[3:] @ state.v
+        moment = self.k_flat * pin.log3(r_flat @ rot.T) - self.k_flat_damper * omega
+        out = np.array(tau, dtype=float, copy=True)
+        out[list(joints)] += jac[3:, cols].T @ moment
         return out
 
     # --- geometry -------------------------------------------------------------------------
@@ -235,13 +266,20 @@ class SwingFoot(Attractor):
         mass = float(state.coman.total_mass)
         com = np.asarray(state.com_world, dtype=float)
         xi = capture_point(com, np.asarray(state.hg[:3]) / mass)
-        mem["xi"] = xi
+        xi_last, t_last = mem.get("xi"), float(mem.get("t_xi", -math.inf))
+        rate = (xi - xi_last) / (t - t_last) if xi_last is not None and t > t_last else 0.0 * xi
+        mem["xi"], mem["t_xi"] = xi, t
+        # the capture point ``lookahead`` ahead on its present velocity: a push still acting
+        # moves it faster than the LIP does (and rolls the feet before it leaves the region)
+        xi_ahead = xi + self.lookahead * rate if t - t_last < 0.01 else xi
         soles = self.soles(state)
         on_floor = [c for s, (_, c) in soles.items() if s in state.contacts]
         hull = convex_hull(np.vstack(on_floor)) if on_floor else np.zeros((0, 2))
         mem["hull"] = hull
         if mem["phase"] == "idle":
-            if len(hull) < 3 or in_recoverable_region(xi, hull, self.region_margin):
+            if t - float(mem["t_land"]) < self.upright_s and self.k_upright > 0.0:
+                return self._upright(_full(state), t - float(mem["t_land"]))  # after a step
+            if len(hull) < 3 or in_recoverable_region(xi_ahead, hull, self.region_margin):
                 return np.zeros(state.n)
             if t - float(mem["t_land"]) < self.cooldown:
                 return np.zeros(state.n)
@@ -260,6 +298,7 @@ class SwingFoot(Attractor):
             phase="swing", swing=choice.swing, stance=choice.stance, t0=t,
             x0=placement.translation.copy(), yaw=yaw, xi_td=choice.xi_at_touchdown.copy(),
             start_xy=soles[choice.swing][0].copy(),
+            base_rot=state.ws.data.oMi[1].rotation.copy(),
         )  # fmt: skip
         mem["target"] = self._site_target(state, choice.swing, choice.target_xy, yaw)
         mem["footstep"] = choice.target_xy.copy()
@@ -296,19 +335,99 @@ class SwingFoot(Attractor):
         if site in state.contacts:
             return np.zeros(state.n)  # still a support this tick: the sole is held
         x_ref, xd_ref = self._reference(np.asarray(mem["x0"]), np.asarray(mem["target"]), s)
-        jac = state.frame_jacobian(site)
-        vel = jac @ state.v
-        force = self.k_spring * (x_ref - placement.translation) + self.k_damper * (xd_ref - vel[:3])
         yaw = float(mem["yaw"])
         c, sn = math.cos(yaw), math.sin(yaw)
         r_ref = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        upright = self._upright(state, None) if self.k_upright > 0.0 else 0.0
+        if self.k_joint > 0.0:
+            return upright + self._joint_swing(state, site, pin.SE3(r_ref, x_ref), xd_ref, t)
+        jac = state.frame_jacobian(site)
+        vel = jac @ state.v
+        force = self.k_spring * (x_ref - placement.translation) + self.k_damper * (xd_ref - vel[:3])
         moment = self.k_rot * pin.log3(r_ref @ placement.rotation.T) - self.k_rot_damper * vel[3:]
         norm = float(np.linalg.norm(force))
         if self.max_force > 0 and norm > self.max_force:
             scale = self.max_force / norm
             force = force * scale
             moment = moment * scale
-        return state.project(jac.T @ np.concatenate([force, moment]))
+        return upright + state.project(jac.T @ np.concatenate([force, moment]))
+
+    def _upright(self, state: RobotState, since_land: float | None) -> np.ndarray:
+        """The base held at its orientation when the step began, a moment on it (Eq. 16's
+        form with no force, ``tau = P f``): ``M = k_upright log(R_0 R^T) - k_upright_damper w``;
+        after touchdown faded to zero over ``upright_s``."""
+        r0 = self.memory.get("base_rot")
+        if r0 is None:
+            return np.zeros(state.n)
+        rot = state.ws.data.oMi[1].rotation
+        omega_world = rot @ np.asarray(state.v[3:6])
+        moment = self.k_upright * pin.log3(np.asarray(r0) @ rot.T)
+        moment -= self.k_upright_damper * omega_world
+        if since_land is not None:
+            moment *= max(0.0, 1.0 - since_land / self.upright_s)
+        f = np.zeros(state.nv)
+        f[3:6] = rot.T @ moment  # a pure moment on the free flyer (its angular velocity: local)
+        return state.project(f)
+
+    def link_zone(self, jlim: Any) -> None:  # noqa: ANN401 - a JointLimits or None
+        """The JLim whose zone the swing posture respects (:func:`link_joint_limits`)."""
+        self._kin["jlim"] = jlim
+
+    def _zone(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The joint range the swing posture keeps to [rad]: inside the linked JLim's
+        thresholds while it is on (the posture does not push into its zone), else the limits."""
+        coman = state.coman
+        jlim = self._kin.get("jlim")
+        if jlim is not None and jlim.enabled and jlim.weight != 0.0:
+            lo, hi = jlim.zone_bounds(coman)
+            return np.maximum(lo, coman.q_lower), np.minimum(hi, coman.q_upper)
+        return coman.q_lower, coman.q_upper
+
+    def _leg(self, state: RobotState, site: str) -> tuple[np.ndarray, np.ndarray]:
+        """The swing leg's joints: (indices into the actuated joints, pinocchio q indices)."""
+        found = self._legs.get(site)
+        if found is None:
+            model = state.coman.pin
+            joint = model.frames[model.getFrameId(site)].parentJoint
+            idx, idx_q = [], []
+            while joint > 0 and model.joints[joint].idx_v >= 6:
+                idx.append(model.joints[joint].idx_v - 6)
+                idx_q.append(model.joints[joint].idx_q)
+                joint = model.parents[joint]
+            found = self._legs[site] = (np.array(idx[::-1]), np.array(idx_q[::-1]))
+        return found
+
+    def _joint_swing(
+        self, state: RobotState, site: str, pose_ref: pin.SE3, xd_ref: np.ndarray, t: float
+    ) -> np.ndarray:
+        """The swing leg's joints attracted to the posture that puts the sole on the reference
+        pose (a few damped least-squares steps of IK with the rest of the robot where it is):
+        ``tau_leg = k_joint (q_ik - q) + k_joint_damper (qd_ik - qd)``, ``qd_ik`` from the
+        reference's velocity through the leg's Jacobian."""
+        model = state.coman.pin
+        data = self._kin.get("ik")
+        if data is None:
+            data = self._kin["ik"] = model.createData()
+        idx, idx_q = self._leg(state, site)
+        cols = idx + 6
+        fid = model.getFrameId(site)
+        q = np.array(state.q, dtype=float, copy=True)
+        for _ in range(self.ik_iters):
+            pin.framesForwardKinematics(model, data, q)
+            err = pin.log6(data.oMf[fid].actInv(pose_ref)).vector  # in the sole's frame
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, cols]
+            dq = np.linalg.solve(jac.T @ jac + 1e-4 * np.eye(len(cols)), jac.T @ err)
+            q[idx_q] += dq
+        lower, upper = self._zone(state)
+        q_ik = np.clip(q[idx_q], lower[idx], upper[idx])
+        jac_w = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3, cols]
+        qd_ik = np.linalg.lstsq(jac_w, xd_ref, rcond=1e-3)[0]
+        tau = np.zeros(state.n)
+        q_now = np.asarray(state.q_joints)[idx]
+        v_now = np.asarray(state.v_joints)[idx]
+        tau[idx] = self.k_joint * (q_ik - q_now) + self.k_joint_damper * (qd_ik - v_now)
+        self.memory["q_ik"] = q_ik
+        return tau
 
     def _reference(self, x0: np.ndarray, x1: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
         """The swing trajectory at phase s: position [m] and velocity [m/s]."""
