@@ -71,15 +71,38 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
 def one_step_capture_limit(
     sim: Simulation, direction_deg: float, l_max: float, t_s: float
 ) -> dict[str, float]:
-    """:func:`capture_limit` with the one-step limit beside it (issue 24; Koolen et al. 2012):
-    ``J_1 = m omega (d_edge + l_max exp(-omega t_s))``, ``l_max`` the step's reach beyond the
-    polygon's edge [m], ``t_s`` the minimum step time [s] (:func:`wbmc.stepping.one_step_limit`)."""
-    from wbmc.stepping import one_step_limit
+    """:func:`capture_limit` with two one-step limits beside it (issue 24; Koolen et al.
+    2012): ``one_step_limit_Ns`` = ``m omega (d_edge + l_max exp(-omega t_s))`` (a step of
+    reach ``l_max`` [m] beyond the polygon's edge after ``t_s`` [s]: what any one step could
+    do, :func:`wbmc.stepping.one_step_limit`), and ``feet_step_limit_Ns`` for the steps this
+    robot's stepping attractor may take (one foot steps, the other stands, no crossing:
+    :func:`wbmc.stepping.one_step_limit_by_feet`, with the attractor's limits, ``max_step =
+    l_max`` and ``swing_s = t_s``)."""
+    from dataclasses import replace
+
+    from wbmc.stepping import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
 
     lim = capture_limit(sim, direction_deg)
     mass = sim.coman.total_mass
     lim["one_step_limit_Ns"] = one_step_limit(mass, lim["omega"], lim["edge_m"], l_max, t_s)
+    if len(sim.coman.soles) == 2:
+        soles = {}
+        for site in sim.coman.soles:
+            corners = box_sole_corners(sim.model, sim.data, foot_geom(sim.model, site))[:, :2]
+            soles[site] = (corners.mean(axis=0), corners)
+        step = sim.attractor("swing_foot") if _has(sim, "swing_foot") else None
+        limits = replace(step.limits() if step is not None else StepLimits(), max_step=l_max,
+                         swing_s=t_s)  # fmt: skip
+        a = math.radians(direction_deg)
+        com = sim.data.subtree_com[sim.model.body(sim.coman.root_body).id]
+        feet = one_step_limit_by_feet(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
+                                      sole_sides(soles), limits, lim["omega"], mass)  # fmt: skip
+        lim["feet_step_limit_Ns"] = float(feet["limit_Ns"])
     return lim
+
+
+def _has(sim: Simulation, name: str) -> bool:
+    return any(a.name == name for a in sim.attractors)
 
 
 def steps_taken(sim: Simulation) -> int:

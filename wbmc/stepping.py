@@ -9,8 +9,8 @@ With the centre of pressure held at p, ``xi(t) = p + (xi_0 - p) exp(omega t)``: 
 point runs away from p. The feet in place recover while xi stays in the support polygon shrunk
 by a margin (:func:`in_recoverable_region`); beyond it a step is chosen (:func:`choose_step`):
 
-* **which foot**: a foot already off the floor (the unloaded one), else the foot on the side
-  of the capture point's lateral excursion (the stance foot is then the other one);
+* **which foot**: the one whose step catches the most (:func:`best_swing`, the rule of the
+  one-step limit :func:`one_step_limit_by_feet`): diagonally the unloaded one;
 * **where**: the capture point predicted at touchdown about the stance foot's nearest sole
   point, plus ``step_margin`` along the excursion; limited by the leg's reach (``max_step``
   from where the foot stands), by not crossing the other foot (at least ``min_width`` beside
@@ -153,29 +153,27 @@ class StepChoice:
     xi_at_touchdown: np.ndarray
 
 
-def swing_foot_for(
+def best_swing(
     xi: np.ndarray,
-    centres: dict[str, np.ndarray],
-    lateral: dict[str, float],
-    touching: tuple[str, ...],
-    deadband: float = 0.02,
+    soles: dict[str, tuple[np.ndarray, np.ndarray]],
+    side: dict[str, float],
+    limits: StepLimits,
+    omega: float,
+    t_left: float,
 ) -> str:
-    """Which foot steps: the foot on the side of the capture point's lateral excursion from
-    the feet's midpoint; within ``deadband`` [m] of the midline (a push to the front or back),
-    the unloaded one (off the floor) when just one is, else the left one. ``centres``: each
-    sole's centre (2D) [m]; ``lateral``: each foot's side (+1 left, -1 right)."""
-    feet = sorted(centres)
-    left = next(s for s in feet if lateral[s] > 0)
-    right = next(s for s in feet if lateral[s] < 0)
-    mid = 0.5 * (centres[left] + centres[right])
-    y_axis = centres[left] - centres[right]
-    y_axis = y_axis / np.linalg.norm(y_axis)
-    excursion = float((np.asarray(xi, dtype=float)[:2] - mid) @ y_axis)
-    if abs(excursion) < deadband:
-        off = [s for s in feet if s not in touching]
-        if len(off) == 1:
-            return off[0]
-    return left if excursion >= 0.0 else right
+    """Which foot steps: the one whose step catches the most, ``d_s + L_s exp(-omega t)``
+    along the capture point's excursion from the feet's midpoint (:func:`stance_and_reach`,
+    the rule of :func:`one_step_limit_by_feet`): in a push to the front or back either
+    (the first by name on a tie), diagonally the unloaded one, stepping past the loaded one."""
+    mid = np.mean([c for c, _ in soles.values()], axis=0)
+    u = np.asarray(xi, dtype=float)[:2] - mid
+    norm = float(np.linalg.norm(u))
+    u = u / norm if norm > 1e-9 else np.array([1.0, 0.0])
+    score = {}
+    for swing in sorted(soles):
+        d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits, samples=72)
+        score[swing] = d_s + reach * math.exp(-omega * t_left)
+    return max(sorted(score), key=lambda f: score[f] - 1e-9 * sorted(score).index(f))
 
 
 def choose_step(
@@ -202,9 +200,9 @@ def choose_step(
             origin.
     """
     centres = {s: c for s, (c, _) in soles.items()}
-    foot = swing or swing_foot_for(xi, centres, side, touching)
-    stance = next(s for s in soles if s != foot)
     t_left = limits.swing_s if remaining_s is None else max(0.0, remaining_s)
+    foot = swing or best_swing(xi, soles, side, limits, omega, t_left)
+    stance = next(s for s in soles if s != foot)
     xi = np.asarray(xi, dtype=float)[:2]
     cop = nearest_in_rectangle(xi, soles[stance][1])
     xi_td = cop + (xi - cop) * math.exp(omega * t_left)  # the LIP about the stance sole
@@ -257,6 +255,74 @@ def one_step_limit(mass: float, omega: float, edge_m: float, l_max: float, t_s: 
     return mass * omega * (edge_m + l_max * math.exp(-omega * t_s))
 
 
+def stance_and_reach(
+    swing: str,
+    com_xy: np.ndarray,
+    direction: np.ndarray,
+    soles: dict[str, tuple[np.ndarray, np.ndarray]],
+    side: dict[str, float],
+    limits: StepLimits,
+    samples: int = 360,
+) -> tuple[float, float]:
+    """For ``swing`` stepping and the other sole standing, along ``direction`` (2D unit):
+    ``d_s``, how far past the CoM the stance sole's CoP can go [m], and ``L_s``, how far
+    beyond that the swing sole can land [m] (its reach, ``max_step`` from where it stands,
+    and the no-crossing band, ``min_width``-``max_width`` beside the stance sole on its own
+    side; 0 when it cannot get past). See :func:`one_step_limit_by_feet`."""
+    u = np.asarray(direction, dtype=float)[:2]
+    c = np.asarray(com_xy, dtype=float)[:2]
+    stance = next(f for f in soles if f != swing)
+    c_st, q_st = soles[stance]
+    d_s = float(np.max((q_st - c) @ u))
+    c_sw, q_sw = soles[swing]
+    fwd = _forward(q_st)
+    lat = np.array([-fwd[1], fwd[0]]) * side[swing]
+    angles = np.linspace(0.0, 2.0 * math.pi, samples, endpoint=False)
+    ring = np.column_stack([np.cos(angles), np.sin(angles)]) * limits.max_step
+    centres = np.vstack([c_sw, c_sw + ring])
+    width = (centres - c_st) @ lat
+    ok = (width >= limits.min_width - 1e-9) & (width <= limits.max_width + 1e-9)
+    if not ok.any():
+        return d_s, 0.0
+    offsets = q_sw - c_sw  # the sole's corners about its centre, its yaw kept
+    far = float(np.max((centres[ok][:, None, :] + offsets[None]) @ u - c @ u))
+    return d_s, max(0.0, far - d_s)
+
+
+def one_step_limit_by_feet(
+    com_xy: np.ndarray,
+    direction: np.ndarray,
+    soles: dict[str, tuple[np.ndarray, np.ndarray]],
+    side: dict[str, float],
+    limits: StepLimits,
+    omega: float,
+    mass: float,
+) -> dict[str, float | str]:
+    """The one-step capture limit [N s] of a push along ``direction`` for the steps this
+    robot may take: one foot steps, the other stands (Koolen et al. 2012, per stance foot).
+
+    With the stance sole's CoP as far along ``direction`` as it goes (``d_s`` past the CoM)
+    and the swing sole landing ``swing_s`` later as far along it as reach and no crossing
+    allow (``L_s`` beyond; :func:`stance_and_reach`):
+
+        J_1 = m omega (d_s + L_s exp(-omega swing_s)),   the better foot's
+
+    (1D along the push, as the feet-in-place limit ``m omega d``). A sideways push leaves no
+    step to gain: the loaded foot stepping leaves the CoM past the stance sole's inner edge
+    (``d_s < 0``), the other cannot cross (``L_s = 0``). Returns ``limit_Ns``, the stepping
+    ``swing`` foot, ``d_stance_m`` and ``reach_m``."""
+    u = np.asarray(direction, dtype=float)[:2]
+    u = u / np.linalg.norm(u)
+    best: dict[str, float | str] = {"limit_Ns": -math.inf, "swing": "", "d_stance_m": 0.0,
+                                    "reach_m": 0.0}  # fmt: skip
+    for swing in sorted(soles):
+        d_s, reach = stance_and_reach(swing, com_xy, u, soles, side, limits)
+        limit = mass * omega * (d_s + reach * math.exp(-omega * limits.swing_s))
+        if limit > float(best["limit_Ns"]):
+            best = {"limit_Ns": limit, "swing": swing, "d_stance_m": d_s, "reach_m": reach}
+    return best
+
+
 __all__ = [
     "G",
     "StepChoice",
@@ -268,6 +334,8 @@ __all__ = [
     "offset_polygon",
     "omega_of",
     "one_step_limit",
+    "one_step_limit_by_feet",
+    "stance_and_reach",
     "sole_sides",
-    "swing_foot_for",
+    "best_swing",
 ]

@@ -100,6 +100,7 @@ class SwingFoot(Attractor):
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 600.0), step=5.0)
     replan: float = param(0.5, lo=0.0, hi=1.0, step=0.05)
     land_height: float = param(0.01, lo=0.0, hi=0.05, unit="m", step=0.001)
+    land_after: float = param(0.5, lo=0.0, hi=1.0, step=0.05)
     land_tilt: float = param(10.0, lo=0.0, hi=45.0, unit="deg", step=0.5)
     land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
     cooldown: float = param(0.2, lo=0.0, hi=2.0, unit="s", step=0.01)
@@ -328,7 +329,7 @@ class SwingFoot(Attractor):
         placement = state.ws.data.oMf[state.ws.frame_id(site)]
         height = float(placement.translation[2])
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(placement.rotation[2, 2])))))
-        landed = s >= 0.5 and height <= self.land_height and tilt <= self.land_tilt
+        landed = s >= self.land_after and height <= self.land_height and tilt <= self.land_tilt
         if landed or elapsed >= self.swing_s + self.land_timeout:
             mem.update(phase="idle", t_land=t, steps=int(mem["steps"]) + 1)
             return np.zeros(state.n)
