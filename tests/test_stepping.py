@@ -19,8 +19,10 @@ from wbmc.stepping import (
     offset_polygon,
     omega_of,
     one_step_limit,
+    best_swing,
+    one_step_limit_by_feet,
     sole_sides,
-    swing_foot_for,
+    stance_and_reach,
 )
 from wbmc.support import convex_hull
 
@@ -84,19 +86,44 @@ def _soles(y_left: float = 0.073, y_right: float = -0.073) -> dict:
 
 
 def test_step_choice_which_foot() -> None:
-    soles = _soles()
+    """The foot whose step catches the most (the one-step limit's own rule)."""
+    soles, omega, limits = _soles(), omega_of(0.54), StepLimits()
     sides = sole_sides(soles)
     assert sides == {"l_sole": 1.0, "r_sole": -1.0}
-    centres = {s: c for s, (c, _) in soles.items()}
-    both = ("l_sole", "r_sole")
-    # the side of the lateral excursion
-    assert swing_foot_for(np.array([0.05, 0.12]), centres, sides, both) == "l_sole"
-    assert swing_foot_for(np.array([0.05, -0.12]), centres, sides, both) == "r_sole"
-    # to the front, near the midline: the unloaded foot, even when the other is the side's
-    assert swing_foot_for(np.array([0.2, 0.01]), centres, sides, ("l_sole",)) == "r_sole"
-    assert swing_foot_for(np.array([0.2, -0.01]), centres, sides, ("r_sole",)) == "l_sole"
-    # a lateral excursion beats the unloaded rule
-    assert swing_foot_for(np.array([0.05, 0.12]), centres, sides, ("l_sole",)) == "l_sole"
+    # diagonally the unloaded foot steps, past the loaded one (which keeps the CoP's reach)
+    assert best_swing(np.array([-0.1, 0.1]), soles, sides, limits, omega, 0.3) == "r_sole"
+    assert best_swing(np.array([-0.1, -0.1]), soles, sides, limits, omega, 0.3) == "l_sole"
+    assert best_swing(np.array([0.2, 0.1]), soles, sides, limits, omega, 0.3) == "r_sole"
+    # straight ahead the feet tie: the first by name
+    assert best_swing(np.array([0.3, 0.0]), soles, sides, limits, omega, 0.3) == "l_sole"
+
+
+def test_one_step_limit_by_feet() -> None:
+    """Straight ahead a full step of reach: Koolen's closed form; sideways no non-crossing
+    step beats the feet in place; diagonally in between."""
+    soles, omega, mass = _soles(), omega_of(0.54), 30.0
+    sides = sole_sides(soles)
+    limits = StepLimits(max_step=0.25, min_width=0.12, max_width=0.35, swing_s=0.3)
+    com = np.array([0.03, 0.0])
+    ahead = one_step_limit_by_feet(com, np.array([1.0, 0.0]), soles, sides, limits, omega, mass)
+    assert ahead["d_stance_m"] == pytest.approx(0.1)  # the toe line, 10 cm ahead of the CoM
+    assert ahead["reach_m"] == pytest.approx(0.25, abs=1e-6)  # a full step, toes past toes
+    assert ahead["limit_Ns"] == pytest.approx(one_step_limit(mass, omega, 0.1, 0.25, 0.3), rel=1e-6)
+    left = one_step_limit_by_feet(com, np.array([0.0, 1.0]), soles, sides, limits, omega, mass)
+    # the unloaded right foot cannot cross: the left sole's outer edge is all there is
+    assert left["limit_Ns"] == pytest.approx(mass * omega * 0.123, rel=1e-6)
+    # by hand, the loaded left foot stepping out instead: the CoM already 2.3 cm past the
+    # right sole's inner edge, the left sole at most max_width beside the right one
+    d_s, reach = stance_and_reach("l_sole", com, np.array([0.0, 1.0]), soles, sides, limits)
+    assert d_s == pytest.approx(-0.023)
+    assert reach == pytest.approx(-0.073 + 0.35 + 0.05 + 0.023, abs=1e-6)
+    assert mass * omega * (d_s + reach * math.exp(-omega * 0.3)) < left["limit_Ns"]
+    u = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    diag = one_step_limit_by_feet(com, u, soles, sides, limits, omega, mass)
+    assert diag["swing"] == "r_sole"
+    assert mass * omega * diag["d_stance_m"] < diag["limit_Ns"] < (
+        one_step_limit(mass, omega, diag["d_stance_m"], 0.25, 0.3)
+    )
 
 
 def test_step_choice_where() -> None:
@@ -104,7 +131,7 @@ def test_step_choice_where() -> None:
     sides = sole_sides(soles)
     limits = StepLimits(step_margin=0.03, max_step=0.25, min_width=0.12, swing_s=0.3)
     # a small forward excursion: beyond the capture point predicted about the stance sole
-    xi = np.array([0.14, -0.02])
+    xi = np.array([0.14, 0.02])  # a little to the left: the left foot loaded, the right steps
     step = choose_step(xi, omega, soles, sides, ("l_sole",), limits)
     assert (step.swing, step.stance) == ("r_sole", "l_sole")
     cop = np.array([0.13, 0.023])  # the stance sole's point nearest to xi
@@ -113,7 +140,8 @@ def test_step_choice_where() -> None:
     # no crossing: at least min_width beside the stance sole, on the swing foot's side
     assert soles["l_sole"][0][1] - step.target_xy[1] >= 0.12 - 1e-12
     # reach: a far capture point is clamped to max_step from where the foot stands
-    far = choose_step(np.array([0.6, -0.07]), omega, soles, sides, ("l_sole",), limits)
+    far = choose_step(np.array([0.6, -0.07]), omega, soles, sides, ("l_sole",), limits,
+                      swing="r_sole")  # fmt: skip
     assert np.linalg.norm(far.target_xy - soles["r_sole"][0]) == pytest.approx(0.25, abs=1e-9)
     # a capture point that would put the sole on the other foot: kept min_width beside it
     inward = choose_step(np.array([0.14, 0.015]), omega, soles, sides, ("l_sole",), limits)
@@ -203,19 +231,32 @@ def _run_push_step():  # noqa: ANN202
     assert sim.attractor("swing_foot").enabled
     feet = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
     moved = 0.0
-    while sim.time < 2.0 and sim.step() is not None:
+    while sim.time < 4.0 and sim.step() is not None:
         moved = max(moved, *(np.linalg.norm(sim.data.site(s).xpos[:2] - p[:2])
                              for s, p in feet.items()))  # fmt: skip
     return sim, moved
 
 
-def test_push_step_takes_a_step() -> None:
+def test_push_step_is_survived_with_a_step() -> None:
+    """The scene's push (1.05x the feet-in-place limit, backward): one step or more, no fall,
+    at rest at the end (t = 4 s) with both feet flat on the floor, supports again."""
     sim, moved = _run_push_step()
-    assert steps_taken(sim) >= 1
-    assert moved > 0.05  # a foot went more than 5 cm from where it stood
-
-
-@pytest.mark.xfail(strict=True, reason="issue 24 open: the step is taken but the robot falls")
-def test_push_step_survived() -> None:
-    sim, _ = _run_push_step()
     assert sim.status.ok, sim.status.message
+    assert steps_taken(sim) >= 1
+    assert moved > 0.1  # a foot went more than 10 cm from where it stood
+    for site in ("l_sole", "r_sole"):
+        assert abs(float(sim.data.site(site).xpos[2])) < 0.005
+        assert float(sim.data.site(site).xmat[8]) > math.cos(math.radians(2.0))  # flat
+    assert float(np.abs(sim.data.qvel).max()) < 0.2  # at rest
+    out = sim.step()
+    assert out is not None and set(out.state.contacts) == {"l_sole", "r_sole"}
+
+
+def test_without_stepping_the_push_step_push_is_a_fall() -> None:
+    """The same push with the scene's stepping switched off: the feet in place do not hold it
+    (it is past their limit), the robot falls."""
+    sim = _push_scene("push_step", stepping=False)
+    sim.attractor("swing_foot").enabled = False
+    while sim.time < 4.0 and sim.step() is not None:
+        pass
+    assert not sim.status.ok

@@ -171,7 +171,7 @@ def best_swing(
     u = u / norm if norm > 1e-9 else np.array([1.0, 0.0])
     score = {}
     for swing in sorted(soles):
-        d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits, samples=72)
+        d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits)
         score[swing] = d_s + reach * math.exp(-omega * t_left)
     return max(sorted(score), key=lambda f: score[f] - 1e-9 * sorted(score).index(f))
 
@@ -262,7 +262,6 @@ def stance_and_reach(
     soles: dict[str, tuple[np.ndarray, np.ndarray]],
     side: dict[str, float],
     limits: StepLimits,
-    samples: int = 360,
 ) -> tuple[float, float]:
     """For ``swing`` stepping and the other sole standing, along ``direction`` (2D unit):
     ``d_s``, how far past the CoM the stance sole's CoP can go [m], and ``L_s``, how far
@@ -277,16 +276,43 @@ def stance_and_reach(
     c_sw, q_sw = soles[swing]
     fwd = _forward(q_st)
     lat = np.array([-fwd[1], fwd[0]]) * side[swing]
-    angles = np.linspace(0.0, 2.0 * math.pi, samples, endpoint=False)
-    ring = np.column_stack([np.cos(angles), np.sin(angles)]) * limits.max_step
-    centres = np.vstack([c_sw, c_sw + ring])
-    width = (centres - c_st) @ lat
-    ok = (width >= limits.min_width - 1e-9) & (width <= limits.max_width + 1e-9)
-    if not ok.any():
+    centres = _reachable_extremes(c_sw, limits.max_step, c_st, lat,
+                                  limits.min_width, limits.max_width, u)  # fmt: skip
+    if not centres:
         return d_s, 0.0
     offsets = q_sw - c_sw  # the sole's corners about its centre, its yaw kept
-    far = float(np.max((centres[ok][:, None, :] + offsets[None]) @ u - c @ u))
+    far = max(float(np.max((centre + offsets) @ u)) - float(c @ u) for centre in centres)
     return d_s, max(0.0, far - d_s)
+
+
+def _reachable_extremes(
+    start: np.ndarray,
+    radius: float,
+    stance: np.ndarray,
+    lat: np.ndarray,
+    w_min: float,
+    w_max: float,
+    u: np.ndarray,
+) -> list[np.ndarray]:
+    """Where a linear function ``x . u`` may be largest over the disc ``|x - start| <= radius``
+    cut by the band ``w_min <= (x - stance) . lat <= w_max`` (convex: on its boundary): the
+    disc's own farthest point when in the band, and the band lines' crossings with the circle.
+    Empty when the band misses the disc."""
+    out = []
+    top = start + radius * u
+    if w_min - 1e-12 <= (top - stance) @ lat <= w_max + 1e-12:
+        out.append(top)
+    tangent = np.array([-lat[1], lat[0]])
+    for w in (w_min, w_max):
+        # points x = stance + w lat + t tangent with |x - start| = radius
+        base = stance + w * lat - start
+        b = float(base @ tangent)
+        disc = b * b - (float(base @ base) - radius * radius)
+        if disc < 0.0:
+            continue
+        for t in (-b - math.sqrt(disc), -b + math.sqrt(disc)):
+            out.append(start + base + t * tangent)
+    return out
 
 
 def one_step_limit_by_feet(

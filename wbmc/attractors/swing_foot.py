@@ -92,6 +92,7 @@ class SwingFoot(Attractor):
     max_width: float = param(0.35, lo=0.0, hi=0.6, unit="m", step=0.01)
     swing_s: float = param(0.3, lo=0.05, hi=1.5, unit="s", step=0.01)
     clearance: float = param(0.04, lo=0.0, hi=0.2, unit="m", step=0.005)
+    apex: float = param(0.5, lo=0.1, hi=0.9, step=0.05)
     press: float = param(0.005, lo=0.0, hi=0.05, unit="m", step=0.001)
     k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 10000.0), step=50.0)
     k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 400.0), step=1.0)
@@ -322,7 +323,7 @@ class SwingFoot(Attractor):
             choice = choose_step(xi, omega_of(float(state.com_world[2])), soles,
                                  self.sides(soles), tuple(state.touching), self.limits(),
                                  remaining_s=self.swing_s - elapsed, swing=site,
-                                 start_xy=np.asarray(mem["start_xy"]))  # fmt: skip
+                                 start_xy=mem.get("start_xy"))  # fmt: skip
             mem["target"] = self._site_target(state, site, choice.target_xy, float(mem["yaw"]))
             mem["footstep"] = choice.target_xy.copy()
             mem["xi_td"] = choice.xi_at_touchdown.copy()
@@ -440,6 +441,10 @@ class SwingFoot(Attractor):
         bd = 30.0 * s * s * (1.0 - s) ** 2 / T
         x = x0 + (x1 - x0) * b
         xd = (x1 - x0) * bd
-        x[2] = x0[2] + (x1[2] - x0[2]) * s + 4.0 * self.clearance * s * (1.0 - s)
-        xd[2] = ((x1[2] - x0[2]) + 4.0 * self.clearance * (1.0 - 2.0 * s)) / T
+        # the clearance: a parabola up to the apex (at ``apex`` of the swing), one down after
+        a = self.apex
+        w = a if s < a else 1.0 - a
+        r = (s - a) / w
+        x[2] = x0[2] + (x1[2] - x0[2]) * s + self.clearance * (1.0 - r * r)
+        xd[2] = ((x1[2] - x0[2]) - 2.0 * self.clearance * r / w) / T
         return x, xd
