@@ -29,6 +29,8 @@ from app.playground.views.stepping import (
 )
 from wbmc.loop import AttractorView, Snapshot
 from wbmc.model import load_coman
+from wbmc.scene import resolve_scene, simulation_from_scene
+from wbmc.snapshot import STEPPING_PERIOD_S, stepping_overlay
 
 NAME = "swing_foot"  # the stepping attractor's name (its kind) in push_step
 NODES = ("capture_point", "region", "footstep")
@@ -77,6 +79,35 @@ def test_the_footstep_outline_is_the_sole_box_under_the_foot() -> None:
         np.testing.assert_allclose(moved - got, np.tile((0.1, -0.2), (4, 1)), atol=1e-12)
     circle = outlines.outline("no_such_site", np.zeros(2), data.xquat)  # not a box foot
     np.testing.assert_allclose(np.linalg.norm(circle, axis=1), 0.05)
+
+
+def test_the_snapshot_takes_the_overlay_only_when_on_and_at_once_when_a_step_starts() -> None:
+    """``Snapshot.stepping`` (:func:`stepping_overlay`, in the loop thread): the attractor's own
+    overlay, taken again after :data:`STEPPING_PERIOD_S` of sim time or at once when a step is
+    chosen or counted; None while it is off."""
+    sim = simulation_from_scene(resolve_scene("push_step"))
+    stepper = sim.attractor(NAME)
+    sim.step()
+    first = stepping_overlay(sim)
+    assert first is not None and first["steps"] == 0 and first["footstep"] is None
+    assert STEPPING_PERIOD_S > 0.005
+    for _ in range(5):  # 5 ms later: the same overlay (no new offset polygon)
+        sim.step()
+    assert stepping_overlay(sim) is first
+    while sim.time < max(0.5, STEPPING_PERIOD_S):
+        sim.step()
+    fresh = stepping_overlay(sim)  # taken again: the attractor's overlay of this tick
+    assert fresh is not first
+    np.testing.assert_array_equal(fresh["capture_point"], stepper.overlay()["capture_point"])
+    np.testing.assert_array_equal(fresh["region"], stepper.overlay()["region"])
+    while not stepper.stepping and sim.time < 2.0:
+        sim.step()
+        stepping_overlay(sim)  # (as each publish would)
+    assert stepper.stepping, "no step chosen by 2 s"
+    chosen = stepping_overlay(sim)  # the tick the step was chosen: the footstep at once
+    assert chosen["footstep"] is not None and chosen["swing"] == stepper.overlay()["swing"]
+    stepper.update(enabled=False)
+    assert stepping_overlay(sim) is None
 
 
 def _snap(values: dict[str, Any] | None, stepping: dict[str, Any] | None) -> Snapshot:

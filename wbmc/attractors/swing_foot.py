@@ -414,11 +414,12 @@ class SwingFoot(Attractor):
         cols = idx + 6
         fid = model.getFrameId(site)
         q = np.array(state.q, dtype=float, copy=True)
-        for _ in range(self.ik_iters):
+        for _ in range(self.ik_iters):  # the sole's position (its orientation: below)
             pin.framesForwardKinematics(model, data, q)
-            err = pin.log6(data.oMf[fid].actInv(pose_ref)).vector  # in the sole's frame
-            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, cols]
-            dq = np.linalg.solve(jac.T @ jac + 1e-4 * np.eye(len(cols)), jac.T @ err)
+            err = pose_ref.translation - data.oMf[fid].translation
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+            jl = jac[:3, cols]
+            dq = jl.T @ np.linalg.solve(jl @ jl.T + 1e-4 * np.eye(3), err)  # least norm
             q[idx_q] += dq
         lower, upper = self._zone(state)
         q_ik = np.clip(q[idx_q], lower[idx], upper[idx])
@@ -429,7 +430,13 @@ class SwingFoot(Attractor):
         v_now = np.asarray(state.v_joints)[idx]
         tau[idx] = self.k_joint * (q_ik - q_now) + self.k_joint_damper * (qd_ik - v_now)
         self.memory["q_ik"] = q_ik
-        return tau
+        # the sole kept flat (its yaw at lift-off) as the task-space swing does
+        placement = state.ws.data.oMf[state.ws.frame_id(site)]
+        jac_s = state.frame_jacobian(site)
+        omega = jac_s[3:] @ state.v
+        moment = self.k_rot * pin.log3(pose_ref.rotation @ placement.rotation.T)
+        moment -= self.k_rot_damper * omega
+        return tau + state.project(jac_s[3:].T @ moment)
 
     def _reference(self, x0: np.ndarray, x1: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
         """The swing trajectory at phase s: position [m] and velocity [m/s]."""
