@@ -45,10 +45,14 @@ DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward 
 
 
 def make(scene: str, stepping: bool = False) -> Simulation:
-    """The scene's simulation; ``stepping``: its stepping attractor on (issue 24)."""
+    """The scene's simulation, its stepping attractor (issue 24) on with ``stepping``, else
+    off (the feet in place, whatever the scene says)."""
     sim = simulation_from_scene(resolve_scene(scene))
-    if stepping:
-        sim.attractor("swing_foot").enabled = True
+    for a in sim.attractors:
+        if a.kind == "swing_foot":
+            a.enabled = stepping  # the scene's own setting overridden: feet in place, or not
+    if stepping and not any(a.kind == "swing_foot" and a.enabled for a in sim.attractors):
+        raise SystemExit(f"--stepping: scene {scene!r} has no stepping attractor (swing_foot)")
     return sim
 
 

@@ -65,7 +65,7 @@ ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")
 
 # Which attractors each shipped scene starts with enabled.
 EXPECTED_ENABLED: dict[str, set[str]] = {
-    "stand": {*FIVE, "foot_land"},
+    "stand": {*FIVE, "foot_land", "swing_foot"},
     "bent_knees": set(FIVE),
     "waist_push": {"min_eff", "mom_j"},
     "reach": {*FIVE, "foot_land", "ee_r_wrist"},

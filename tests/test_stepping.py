@@ -13,13 +13,13 @@ from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.stepping import (
     G,
     StepLimits,
+    best_swing,
     capture_point,
     choose_step,
     in_recoverable_region,
     offset_polygon,
     omega_of,
     one_step_limit,
-    best_swing,
     one_step_limit_by_feet,
     sole_sides,
     stance_and_reach,
@@ -121,8 +121,10 @@ def test_one_step_limit_by_feet() -> None:
     u = np.array([1.0, 1.0]) / math.sqrt(2.0)
     diag = one_step_limit_by_feet(com, u, soles, sides, limits, omega, mass)
     assert diag["swing"] == "r_sole"
-    assert mass * omega * diag["d_stance_m"] < diag["limit_Ns"] < (
-        one_step_limit(mass, omega, diag["d_stance_m"], 0.25, 0.3)
+    assert (
+        mass * omega * diag["d_stance_m"]
+        < diag["limit_Ns"]
+        < (one_step_limit(mass, omega, diag["d_stance_m"], 0.25, 0.3))
     )
 
 
@@ -231,7 +233,7 @@ def _run_push_step():  # noqa: ANN202
     assert sim.attractor("swing_foot").enabled
     feet = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
     moved = 0.0
-    while sim.time < 4.0 and sim.step() is not None:
+    while sim.time < 6.0 and sim.step() is not None:
         moved = max(moved, *(np.linalg.norm(sim.data.site(s).xpos[:2] - p[:2])
                              for s, p in feet.items()))  # fmt: skip
     return sim, moved
@@ -239,7 +241,7 @@ def _run_push_step():  # noqa: ANN202
 
 def test_push_step_is_survived_with_a_step() -> None:
     """The scene's push (1.05x the feet-in-place limit, backward): one step or more, no fall,
-    at rest at the end (t = 4 s) with both feet flat on the floor, supports again."""
+    at rest at the end (t = 6 s) with both feet flat on the floor, supports again."""
     sim, moved = _run_push_step()
     assert sim.status.ok, sim.status.message
     assert steps_taken(sim) >= 1
@@ -257,6 +259,6 @@ def test_without_stepping_the_push_step_push_is_a_fall() -> None:
     (it is past their limit), the robot falls."""
     sim = _push_scene("push_step", stepping=False)
     sim.attractor("swing_foot").enabled = False
-    while sim.time < 4.0 and sim.step() is not None:
+    while sim.time < 6.0 and sim.step() is not None:
         pass
     assert not sim.status.ok

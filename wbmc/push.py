@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from wbmc.attractors.base import Attractor
 from wbmc.contacts import foot_geom
 from wbmc.sim import Simulation
 from wbmc.support import box_sole_corners, convex_hull, distance_to_edge_along
@@ -119,9 +120,14 @@ def survives_push(
     stepping: bool = False,
 ) -> bool:
     """Push a settled ``sim`` (impulse [N s] over ``push_s`` [s]) and tell whether it
-    survives (see the module docstring). Consumes the simulation. ``stepping``: feet may
-    step (issue 24); survived is then no fall, at rest ``after_s`` later with every foot flat
-    on the floor (a support, its sole within ``FOOT_BACK_M`` of the floor)."""
+    survives (see the module docstring). Consumes the simulation. Without ``stepping`` a
+    stepping attractor of the scene is switched off first; with it feet may step (issue 24),
+    and survived is no fall, at rest ``after_s`` later with every foot flat on the floor (a
+    support, its sole within ``FOOT_BACK_M`` of the floor)."""
+    if not stepping:  # the feet in place: a scene's stepping attractor off for the push
+        for att in sim.attractors:
+            if type(att).released_sites is not Attractor.released_sites:
+                att.enabled = False
     feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
     a = math.radians(direction_deg)
     force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])

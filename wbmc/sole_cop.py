@@ -89,18 +89,4 @@ def clip_to_sole(
     return out
 
 
-def weight_shares(state, sites: list[str]) -> dict[str, float]:  # noqa: ANN001
-    """Each support sole's share of the weight: all of it on one sole; on two, the lever rule
-    of the CoM's floor projection along the line between the soles' sites (clamped to 0-1)."""
-    if len(sites) != 2:
-        return {s: 1.0 / len(sites) for s in sites}
-    data = state.ws.data
-    a, b = (data.oMf[state.ws.frame_id(s)].translation[:2] for s in sites)
-    com = np.asarray(state.com_world, dtype=float)[:2]
-    line = b - a
-    length2 = float(line @ line)
-    t = float(np.clip((com - a) @ line / length2, 0.0, 1.0)) if length2 > 1e-12 else 0.5
-    return {sites[0]: 1.0 - t, sites[1]: t}
-
-
-__all__ = ["ANKLE_JOINTS", "ankle_joints", "clip_to_sole", "cop_torque_bounds", "weight_shares"]
+__all__ = ["ANKLE_JOINTS", "ankle_joints", "clip_to_sole", "cop_torque_bounds"]

@@ -98,7 +98,9 @@ def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bo
     # inside a convex CCW polygon the distance to its boundary is the least distance to its
     # edges' lines (outside, some line's is negative): one vector expression, every tick
     edges = np.roll(pts, -1, axis=0) - pts
-    inward = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
+    inward = (
+        np.column_stack([-edges[:, 1], edges[:, 0]]) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
+    )
     p = np.asarray(xi, dtype=float)[:2]
     return bool(np.min(np.einsum("ij,ij->i", inward, p - pts)) >= margin)
 

@@ -82,15 +82,12 @@ def fade_toward_limits(
 
 def link_joint_limits(attractors: Iterable[Attractor]) -> None:
     """Give every MinEff of ``attractors`` the set's first JLim (None without one): the zone its
-    push respects while that JLim is enabled with a weight > 0 (the quiet rest); and every
-    attractor with a ``link_zone`` (the swing foot) the same JLim."""
+    push respects while that JLim is enabled with a weight > 0 (the quiet rest)."""
     listed = tuple(attractors)
     jlim = next((a for a in listed if isinstance(a, JointLimits)), None)
     for a in listed:
         if isinstance(a, MinEffort):
             a.link_limits(jlim)
-        elif hasattr(a, "link_zone"):  # a swing foot's posture stays in JLim's zone (issue 24)
-            a.link_zone(jlim)
 
 
 @dataclass
