@@ -89,20 +89,25 @@ def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
     return convex_hull(points)
 
 
+def halfplanes(hull: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A convex CCW polygon as half-planes ``n_i . p >= b_i`` (``n_i`` its edges' inward unit
+    normals): ``n . p - b`` is then each edge line's distance, positive inside."""
+    pts = np.asarray(hull, dtype=float)
+    edges = np.roll(pts, -1, axis=0) - pts
+    length = np.hypot(edges[:, 0], edges[:, 1])[:, None]
+    normals = np.column_stack([-edges[:, 1], edges[:, 0]]) / length
+    return normals, np.einsum("ij,ij->i", normals, pts)
+
+
 def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bool:
     """Whether the capture point lies in the support polygon shrunk by ``margin`` [m] (what
     the feet in place can recover)."""
-    pts = np.asarray(hull, dtype=float)
-    if len(pts) < 3:
+    if len(hull) < 3:
         return False
-    # inside a convex CCW polygon the distance to its boundary is the least distance to its
-    # edges' lines (outside, some line's is negative): one vector expression, every tick
-    edges = np.roll(pts, -1, axis=0) - pts
-    inward = (
-        np.column_stack([-edges[:, 1], edges[:, 0]]) / np.hypot(edges[:, 0], edges[:, 1])[:, None]
-    )
-    p = np.asarray(xi, dtype=float)[:2]
-    return bool(np.min(np.einsum("ij,ij->i", inward, p - pts)) >= margin)
+    # inside a convex polygon the distance to its boundary is the least distance to its edges'
+    # lines (outside, some line's is negative)
+    normals, offsets = halfplanes(hull)
+    return bool(np.min(normals @ np.asarray(xi, dtype=float)[:2] - offsets) >= margin)
 
 
 def nearest_in_rectangle(point: np.ndarray, corners: np.ndarray) -> np.ndarray:
@@ -356,6 +361,7 @@ __all__ = [
     "StepChoice",
     "StepLimits",
     "capture_point",
+    "halfplanes",
     "choose_step",
     "in_recoverable_region",
     "nearest_in_rectangle",

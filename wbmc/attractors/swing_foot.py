@@ -48,13 +48,15 @@ from wbmc.stepping import (
     StepLimits,
     capture_point,
     choose_step,
-    in_recoverable_region,
+    halfplanes,
     offset_polygon,
     omega_of,
     sole_sides,
 )
 from wbmc.support import convex_hull
 from wbmc.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
+
+HULL_PERIOD_S = 0.01  # [s] standing on the same supports, the polygon is this old at most
 
 
 def _full(state: Any) -> RobotState:  # noqa: ANN401 - a RobotState or the compiled one
@@ -214,18 +216,25 @@ class SwingFoot(Attractor):
         mass = float(state.coman.total_mass)
         xi = capture_point(np.asarray(state.com_world), np.asarray(state.hg[:3]) / mass)
         mem["xi"] = xi
-        soles = self.soles(state)
-        on_floor = [c for s, (_, c) in soles.items() if s in state.contacts]
-        hull = convex_hull(np.vstack(on_floor)) if on_floor else np.zeros((0, 2))
-        mem["hull"] = hull
-        if mem["phase"] == "idle":
-            if len(hull) < 3 or in_recoverable_region(xi, hull, self.region_margin):
-                return np.zeros(state.n)
+        idle = mem["phase"] == "idle"
+        key = tuple(state.contacts)
+        fresh = t - float(mem.get("hull_t", -math.inf)) < HULL_PERIOD_S - 1e-9
+        soles = None
+        if not (idle and fresh and mem.get("hull_key") == key):  # else the polygon of <10 ms
+            soles = self.soles(state)
+            on_floor = [c for s, (_, c) in soles.items() if s in state.contacts]
+            hull = convex_hull(np.vstack(on_floor)) if on_floor else np.zeros((0, 2))
+            planes = halfplanes(hull) if len(hull) >= 3 else None
+            mem.update(hull=hull, planes=planes, hull_t=t, hull_key=key)
+        if idle:
+            planes = mem["planes"]
+            if planes is None or float(np.min(planes[0] @ xi - planes[1])) >= self.region_margin:
+                return np.zeros(state.n)  # the feet in place recover it
             if t - float(mem["t_land"]) < self.cooldown:
                 return np.zeros(state.n)
-            self._start_step(_full(state), xi, soles, t)
+            self._start_step(_full(state), xi, soles or self.soles(state), t)
             return np.zeros(state.n)  # released from the next tick
-        return self._swing(_full(state), xi, soles, t)
+        return self._swing(_full(state), xi, soles or self.soles(state), t)
 
     def _start_step(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> None:
         choice = choose_step(xi, omega_of(float(state.com_world[2])), soles, sole_sides(soles),
