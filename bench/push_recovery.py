@@ -14,8 +14,11 @@ instantaneous capture point on the support polygon's edge, ``J = m * omega * d``
 With ``--stepping`` (issue 24) the scene's stepping attractor (``swing_foot``) is on, a foot
 may step (survived: no fall, at rest 3 s later with both feet flat on the floor), and rows gain
 the one-step capture limit (Koolen et al. 2012: ``m omega (d_edge + l_max exp(-omega t_s))``,
-l_max the attractor's ``max_step``, t_s its ``swing_s``), the ratio to it and ``steps_at_max``
-(the steps taken in the run at the largest impulse survived).
+l_max the attractor's ``max_step``, t_s its ``swing_s``: what any one step of that reach and
+time could do), the one-step limit of the steps this robot may take (``feet_step_limit_Ns``:
+one foot steps, the other stands, no crossing; :func:`wbmc.stepping.one_step_limit_by_feet`),
+the ratios to both and ``steps_at_max`` (the steps taken in the run at the largest impulse
+survived). Without ``--stepping`` the scene's stepping attractor is off (feet in place).
 
     python bench/push_recovery.py [--scene stand] [--iters 7] [--directions 16]
         [--push-durations 0.05,0.1,0.2,0.3] [--stepping] [--json]
@@ -137,18 +140,27 @@ def main() -> None:
         if args.stepping:
             row["one_step_limit_Ns"] = round(lim["one_step_limit_Ns"], 3)
             row["ratio_one_step"] = round(res["max_impulse_Ns"] / lim["one_step_limit_Ns"], 3)
+            if "feet_step_limit_Ns" in lim:  # the steps this robot may take (no crossing)
+                row["feet_step_limit_Ns"] = round(lim["feet_step_limit_Ns"], 3)
+                row["ratio_feet_step"] = round(res["max_impulse_Ns"] / lim["feet_step_limit_Ns"], 3)
             row["steps_at_max"] = int(res["steps_at_max"])
         rows.append(row)
     mode = "stepping on" if args.stepping else "feet in place"
     print(f"push recovery, scene {args.scene}, pushes on the torso, {mode}")
-    extra = f" {'1-step [N s]':>13} {'ratio1':>6} {'steps':>5}" if args.stepping else ""
+    extra = (
+        f" {'1-step [N s]':>13} {'ratio1':>6} {'feet-step':>10} {'ratioF':>6} {'steps':>5}"
+        if args.stepping
+        else ""
+    )
     print(
         f"{'push [s]':>8} {'dir [deg]':>9} {'edge [m]':>9} {'limit [N s]':>12} "
         f"{'survived [N s]':>15} {'ratio':>6}" + extra
     )
     for r in rows:
         tail = (
-            f" {r['one_step_limit_Ns']:>13.2f} {r['ratio_one_step']:>6.2f} {r['steps_at_max']:>5d}"
+            f" {r['one_step_limit_Ns']:>13.2f} {r['ratio_one_step']:>6.2f}"
+            f" {r.get('feet_step_limit_Ns', float('nan')):>10.2f}"
+            f" {r.get('ratio_feet_step', float('nan')):>6.2f} {r['steps_at_max']:>5d}"
             if args.stepping
             else ""
         )
