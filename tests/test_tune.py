@@ -329,3 +329,19 @@ def test_a_study_interrupted_before_any_trial_writes_empty_results(tmp_path: Pat
     assert summary["interrupted"] and summary["trials"] == 0 and summary["trials_not_run"] == 2
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv", "summary.json"]
+
+
+def test_step_survival_is_the_bisection_bracket_with_stepping_on() -> None:
+    """Backward, a step carries the robot past the feet-in-place limit: the score is a survived
+    impulse (checked, with a step) above that limit, and more than push_survival's."""
+    from wbmc.push import steps_taken
+
+    settings = EpisodeSettings(push_directions=(180.0,), bisection_iters=2)
+    make = factory(SCENES_DIR / "stand.toml", {})
+    ctx = ScoreContext(stand=make, settings=settings)
+    scores = evaluate(ctx, ["step_survival", "push_survival"])
+    limit = capture_limit(settle(make()), 180.0)["limit_Ns"]
+    assert scores["step_survival"] > 1.0 > scores["push_survival"]
+    sim = settle(make())
+    assert survives_push(sim, 180.0, scores["step_survival"] * limit, 0.1, stepping=True)
+    assert steps_taken(sim) >= 1

@@ -10,6 +10,8 @@ score                       unit         better   definition
 ``push_survival``           fraction     higher   the weakest direction's largest survived push on
                                                   the torso, as a fraction of its capture-point
                                                   limit (bisection, :mod:`wbmc.push`)
+``step_survival``           fraction     higher   ``push_survival`` with the scene's stepping
+                                                  attractor on (feet may step; issue 24)
 ``settling_time``           s            lower    after a push of ``settle_push`` of the limit,
                                                   from the front: the time until every |qvel|
                                                   stays below 0.05 (the horizon if never)
@@ -83,6 +85,20 @@ def push_survival(ctx: ScoreContext) -> float:
     return float(min(ratios))
 
 
+def step_survival(ctx: ScoreContext) -> float:
+    """:func:`push_survival` with the scene's stepping attractor on (issue 24): feet may step,
+    survived is no fall, at rest with every foot flat (:func:`wbmc.push.survives_push`)."""
+    s = ctx.settings
+    ratios = []
+    for direction in s.push_directions:
+        limit = capture_limit(settle(ctx.stand(), s.settle_s), direction)["limit_Ns"]
+        survived, _ = max_impulse(
+            ctx.stand, direction, limit, s.bisection_iters, s.push_s, stepping=True
+        )  # (at rest 3 s after the push, as the bench: two steps take longer to settle)
+        ratios.append(survived / limit)
+    return float(min(ratios))
+
+
 def _push_episode(ctx: ScoreContext) -> dict[str, float]:
     """One push from the front of ``settle_push`` of the limit, then ``horizon_s``: its
     settling time, closest joint-limit approach, peak torque and whether it fell."""
@@ -151,6 +167,8 @@ SCORES: dict[str, Score] = {
     for s in (
         Score("push_survival", "fraction", True, "weakest push survived / capture limit",
               push_survival),
+        Score("step_survival", "fraction", True,
+              "weakest push survived with stepping on / feet-in-place limit", step_survival),
         Score("settling_time", "s", False, "time to rest after a push",
               lambda c: _push_episode(c)["settling_time"]),
         Score("resting_effort", "N^2 m^2", False, "effort E standing", resting_effort),
