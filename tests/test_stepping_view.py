@@ -30,7 +30,7 @@ from app.playground.views.stepping import (
 from wbmc.loop import AttractorView, Snapshot
 from wbmc.model import load_coman
 from wbmc.scene import resolve_scene, simulation_from_scene
-from wbmc.snapshot import STEPPING_PERIOD_S, stepping_overlay
+from wbmc.snapshot import stepping_overlay
 
 NAME = "swing_foot"  # the stepping attractor's name (its kind) in push_step
 NODES = ("capture_point", "region", "footstep")
@@ -81,28 +81,22 @@ def test_the_footstep_outline_is_the_sole_box_under_the_foot() -> None:
     np.testing.assert_allclose(np.linalg.norm(circle, axis=1), 0.05)
 
 
-def test_the_snapshot_takes_the_overlay_only_when_on_and_at_once_when_a_step_starts() -> None:
+def test_the_snapshot_takes_the_overlay_only_when_on() -> None:
     """``Snapshot.stepping`` (:func:`stepping_overlay`, in the loop thread): the attractor's own
-    overlay, taken again after :data:`STEPPING_PERIOD_S` of sim time or at once when a step is
-    chosen or counted; None while it is off."""
+    overlay of this tick, the footstep from the tick a step is chosen; None while it is off."""
     sim = simulation_from_scene(resolve_scene("push_step"))
     stepper = sim.attractor(NAME)
     sim.step()
     first = stepping_overlay(sim)
     assert first is not None and first["steps"] == 0 and first["footstep"] is None
-    assert STEPPING_PERIOD_S > 0.005
-    for _ in range(5):  # 5 ms later: the same overlay (no new offset polygon)
+    while sim.time < 0.5:
         sim.step()
-    assert stepping_overlay(sim) is first
-    while sim.time < max(0.5, STEPPING_PERIOD_S):
-        sim.step()
-    fresh = stepping_overlay(sim)  # taken again: the attractor's overlay of this tick
-    assert fresh is not first
+    fresh = stepping_overlay(sim)
     np.testing.assert_array_equal(fresh["capture_point"], stepper.overlay()["capture_point"])
     np.testing.assert_array_equal(fresh["region"], stepper.overlay()["region"])
+    assert len(fresh["region"]) >= 4  # standing: the two soles' hull shrunk by the margin
     while not stepper.stepping and sim.time < 2.0:
         sim.step()
-        stepping_overlay(sim)  # (as each publish would)
     assert stepper.stepping, "no step chosen by 2 s"
     chosen = stepping_overlay(sim)  # the tick the step was chosen: the footstep at once
     assert chosen["footstep"] is not None and chosen["swing"] == stepper.overlay()["swing"]

@@ -160,30 +160,16 @@ class AttractorViews:
         return self._views
 
 
-STEPPING_PERIOD_S = 0.02  # [s] of sim time: the stepping overlay is taken again after this
-# (its region, an offset polygon, costs ~1 ms) or at once when the step's phase, the steps
-# taken or a parameter change
-_STEPPING_LAST: dict[int, tuple[SwingFoot, tuple[int, bool, int], float, dict[str, Any]]] = {}
-
-
 def stepping_overlay(sim: Simulation) -> dict[str, Any] | None:
     """What the page draws for the stepping attractor (:meth:`SwingFoot.overlay`: the capture
-    point, the feet-in-place region, the footstep, the steps taken; copies), only while one is
-    in the set, enabled with a weight and the WBMC runs; else None (nothing is computed). In
-    the loop thread; at most :data:`STEPPING_PERIOD_S` old."""
+    point, the feet-in-place region, the footstep, the steps taken; copies, ~0.1 ms), only
+    while one is in the set, enabled with a weight and the WBMC runs; else None (nothing is
+    computed). In the loop thread."""
     if not sim.wbmc_on:
         return None
     for a in sim.attractors:
         if isinstance(a, SwingFoot) and a.enabled and a.weight != 0.0:
-            key, t = (a.version, a.stepping, a.steps_taken), float(sim.time)
-            last = _STEPPING_LAST.get(id(a))
-            if last and last[0] is a and last[1] == key and 0 <= t - last[2] < STEPPING_PERIOD_S:
-                return last[3]
-            if len(_STEPPING_LAST) > 16:
-                _STEPPING_LAST.clear()
-            overlay = a.overlay()
-            _STEPPING_LAST[id(a)] = (a, key, t, overlay)
-            return overlay
+            return a.overlay()
     return None
 
 

@@ -51,42 +51,25 @@ def capture_point(com_world: np.ndarray, com_vel_world: np.ndarray) -> np.ndarra
 
 def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
     """A convex CCW polygon (k x 2) with every edge moved ``margin`` [m] inward (outward for a
-    negative margin): the region drawn on the floor. Empty (0 x 2) when it shrinks away."""
+    negative margin): the region drawn on the floor. Empty (0 x 2) when it shrinks away.
+    Vertex i is where the moved edges i-1 and i meet (``n . p = b + margin``, Cramer's rule)."""
     pts = np.asarray(hull, dtype=float)[:, :2]
-    k = len(pts)
-    if k < 3:
+    if len(pts) < 3:
         return np.zeros((0, 2))
-    lines = []  # (point on the moved edge, its direction)
-    for a, b in zip(pts, np.roll(pts, -1, axis=0), strict=True):
-        edge = b - a
-        u = edge / np.linalg.norm(edge)
-        lines.append((a + margin * np.array([-u[1], u[0]]), u))
-    out = []
-    for i in range(k):
-        (p0, u0), (p1, u1) = lines[i - 1], lines[i]
-        mat = np.column_stack([u0, -u1])
-        if abs(np.linalg.det(mat)) < 1e-12:
-            out.append(p1)
-            continue
-        s, _ = np.linalg.solve(mat, p1 - p0)
-        out.append(p0 + s * u0)
-    poly = np.array(out)
-    if margin <= 0:
-        return poly
-    # past the polygon's inradius the moved edges cross (the result turns inside out):
-    # nothing is left when a vertex is not margin inside the original
-    from wbmc.support import signed_distance_inside
-
-    hull = convex_hull_ccw(pts)
-    if any(signed_distance_inside(v, hull) < margin - 1e-9 for v in poly):
+    normals, offsets = halfplanes(pts)
+    n0, n1 = np.roll(normals, 1, axis=0), normals  # edges i-1 and i
+    c0, c1 = np.roll(offsets, 1) + margin, offsets + margin
+    det = n0[:, 0] * n1[:, 1] - n0[:, 1] * n1[:, 0]
+    parallel = np.abs(det) < 1e-12
+    safe = np.where(parallel, 1.0, det)
+    poly = np.column_stack([(c0 * n1[:, 1] - c1 * n0[:, 1]) / safe,
+                            (n0[:, 0] * c1 - n1[:, 0] * c0) / safe])  # fmt: skip
+    poly[parallel] = pts[parallel] + margin * n1[parallel]  # a straight corner: on edge i
+    if margin > 0 and np.min(poly @ normals.T - offsets) < margin - 1e-9:
+        # past the polygon's inradius the moved edges cross (the result turns inside out):
+        # nothing is left when a vertex is not margin inside every edge
         return np.zeros((0, 2))
     return poly
-
-
-def convex_hull_ccw(points: np.ndarray) -> np.ndarray:
-    from wbmc.support import convex_hull
-
-    return convex_hull(points)
 
 
 def halfplanes(hull: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
