@@ -299,6 +299,8 @@ class WbmcController:
             finite = None
         if self.wbmc_on and self._limit_total(out, contacts, t, locked, touching):
             finite = None
+            if self.compiled is not None:
+                self.compiled.wrote_ctrl = False  # the total changed after the C++ wrote ctrl
         if held is not None:
             st = out.state
             assert st is not None
@@ -366,7 +368,7 @@ class WbmcController:
         contacts = tuple(contacts)
         touching = contacts if touching is None else tuple(touching)
         if locked is None:  # the same arrays tick after tick (a simulation's): read in place
-            write = plain and not compiled.python_only  # (tau_cmd final: the ctrl may be set)
+            write = plain  # the ctrl may be set; a Python attractor that adds torque unsets it
             rows, saturated, st, finite = compiled.run_bound(
                 x, xd, mujoco, contacts, touching, self.wbmc_on, write
             )
@@ -401,12 +403,14 @@ class WbmcController:
                             touching=touching,
                         )
                     tau_k = a.weight * a.torque(state)
-                    tau_total = tau_total + tau_k
-                    extra = True
+                    if tau_k.any():  # (an idle one, zeros: the compiled total stands, bit for bit)
+                        tau_total = tau_total + tau_k
+                        extra = True
                 else:
                     tau_k = np.zeros(self.robot.n)
                 per[a.name] = tau_k
         if extra:
             tau_cmd, saturated = apply_limits(tau_total, self.robot.tau_limit)
+            compiled.wrote_ctrl = False  # the ctrl written in C++ is not this total's
         out = ControlOutput(tau_gc, per, tau_total, tau_cmd, saturated, state)  # (positional)
         return out, (None if extra else finite)

@@ -81,6 +81,7 @@ def one_step_capture_limit(
     l_max`` and ``swing_s = t_s``)."""
     from dataclasses import replace
 
+    from wbmc.attractors.swing_foot import SwingFoot
     from wbmc.stepping import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
 
     lim = capture_limit(sim, direction_deg)
@@ -91,7 +92,7 @@ def one_step_capture_limit(
         for site in sim.coman.soles:
             corners = box_sole_corners(sim.model, sim.data, foot_geom(sim.model, site))[:, :2]
             soles[site] = (corners.mean(axis=0), corners)
-        step = sim.attractor("swing_foot") if _has(sim, "swing_foot") else None
+        step = next((a for a in sim.attractors if isinstance(a, SwingFoot)), None)
         limits = replace(step.limits() if step is not None else StepLimits(), max_step=l_max,
                          swing_s=t_s)  # fmt: skip
         a = math.radians(direction_deg)
@@ -100,10 +101,6 @@ def one_step_capture_limit(
                                       sole_sides(soles), limits, lim["omega"], mass)  # fmt: skip
         lim["feet_step_limit_Ns"] = float(feet["limit_Ns"])
     return lim
-
-
-def _has(sim: Simulation, name: str) -> bool:
-    return any(a.name == name for a in sim.attractors)
 
 
 def steps_taken(sim: Simulation) -> int:
