@@ -16,6 +16,7 @@ import numpy as np
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
 from wbmc.model import Robot
+from wbmc.push import steps_taken
 from wbmc.scene import Scene, load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import MAX_DURATION_S, Simulation
 from wbmc.trace import Trace
@@ -111,7 +112,7 @@ def run_metrics(
         if reached.size:
             metrics["focus_90pct_travel_s"] = round(float(t[i0 + reached[0]] - start), 4)
     metrics["realism"] = sim.realism.settings.as_table()  # the [realism] table (issue 23)
-    metrics["steps_taken"] = sum(int(getattr(a, "steps_taken", 0)) for a in sim.attractors)
+    metrics["steps_taken"] = steps_taken(sim)  # the stepping attractor's (issue 24)
     return metrics
 
 

@@ -134,7 +134,7 @@ def test_step_choice_where() -> None:
     limits = StepLimits(step_margin=0.03, max_step=0.25, min_width=0.12, swing_s=0.3)
     # a small forward excursion: beyond the capture point predicted about the stance sole
     xi = np.array([0.14, 0.02])  # a little to the left: the left foot loaded, the right steps
-    step = choose_step(xi, omega, soles, sides, ("l_sole",), limits)
+    step = choose_step(xi, omega, soles, sides, limits)
     assert (step.swing, step.stance) == ("r_sole", "l_sole")
     cop = np.array([0.13, 0.023])  # the stance sole's point nearest to xi
     np.testing.assert_allclose(step.xi_at_touchdown, cop + (xi - cop) * math.exp(omega * 0.3))
@@ -142,16 +142,16 @@ def test_step_choice_where() -> None:
     # no crossing: at least min_width beside the stance sole, on the swing foot's side
     assert soles["l_sole"][0][1] - step.target_xy[1] >= 0.12 - 1e-12
     # reach: a far capture point is clamped to max_step from where the foot stands
-    far = choose_step(np.array([0.6, -0.07]), omega, soles, sides, ("l_sole",), limits,
+    far = choose_step(np.array([0.6, -0.07]), omega, soles, sides, limits,
                       swing="r_sole")  # fmt: skip
     assert np.linalg.norm(far.target_xy - soles["r_sole"][0]) == pytest.approx(0.25, abs=1e-9)
     # a capture point that would put the sole on the other foot: kept min_width beside it
-    inward = choose_step(np.array([0.14, 0.015]), omega, soles, sides, ("l_sole",), limits)
+    inward = choose_step(np.array([0.14, 0.015]), omega, soles, sides, limits)
     assert inward.swing == "r_sole"
     assert inward.xi_at_touchdown[1] > 0.073 - 0.12  # where xi goes: too close to l_sole
     assert inward.target_xy[1] == pytest.approx(0.073 - 0.12)
     # a shorter time to touchdown predicts less divergence
-    later = choose_step(xi, omega, soles, sides, ("l_sole",), limits, remaining_s=0.1)
+    later = choose_step(xi, omega, soles, sides, limits, remaining_s=0.1)
     assert np.linalg.norm(later.xi_at_touchdown - cop) < np.linalg.norm(step.xi_at_touchdown - cop)
 
 

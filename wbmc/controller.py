@@ -139,6 +139,8 @@ class WbmcController:
 
     def __post_init__(self) -> None:
         self.attractors = list(self.attractors)
+        self._hooks_of: list[Attractor] | None = None  # the list _support_hooks was found in
+        self._hooks: list[Attractor] = []
         self.ws = Workspace(self.robot)
         use_compiled, self.tick_reason = tick_choice(self.tick, self.gc_method)
         self.compiled = CompiledTick(self.robot) if use_compiled else None
@@ -185,10 +187,23 @@ class WbmcController:
         self.holds.clear()
         self.wbmc_on = self.wbmc_start <= 0.0
 
+    def _support_hooks(self) -> list[Attractor]:
+        """The attractors whose class changes the supports (``released_sites`` or
+        ``limit_total``, issue 24), found once per attractor list: the tick asks only them."""
+        if self._hooks_of is not self.attractors:  # (the list is replaced, never edited)
+            self._hooks_of = self.attractors
+            self._hooks = [
+                a
+                for a in self.attractors
+                if type(a).released_sites is not Attractor.released_sites
+                or type(a).limit_total is not Attractor.limit_total
+            ]
+        return self._hooks
+
     def released_sites(self) -> tuple[str, ...]:
         """The contact sites the attractors that are on release for their swing (issue 24)."""
         out: tuple[str, ...] = ()
-        for a in self.attractors:
+        for a in self._support_hooks():
             if a.enabled and a.weight != 0.0:
                 out += a.released_sites()
         return out
@@ -330,7 +345,7 @@ class WbmcController:
         stance sole), each change booked on its attractor's row. Whether the total changed."""
         state = out.state
         changed = False
-        for a in self.attractors:
+        for a in self._support_hooks():
             if type(a).limit_total is Attractor.limit_total or not (a.enabled and a.weight != 0.0):
                 continue
             if not isinstance(state, RobotState) and not a.reads_compiled_state:

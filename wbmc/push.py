@@ -18,9 +18,9 @@ import numpy as np
 from wbmc.attractors.base import Attractor
 from wbmc.contacts import foot_geom
 from wbmc.sim import Simulation
+from wbmc.stepping import omega_of
 from wbmc.support import box_sole_corners, convex_hull, distance_to_edge_along
 
-G = 9.81  # [m/s^2]
 SETTLE_S = 1.0  # [s] standing before the push
 AFTER_S = 3.0  # [s] after it, to be at rest
 FOOT_STEP_M = 0.05  # a foot this far from where it stood has stepped
@@ -64,7 +64,7 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     com = d.subtree_com[m.body(sim.coman.root_body).id]
     a = math.radians(direction_deg)
     dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
-    omega = math.sqrt(G / com[2])
+    omega = omega_of(float(com[2]))
     mass = sim.coman.total_mass
     return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
 
@@ -103,6 +103,17 @@ def one_step_capture_limit(
     return lim
 
 
+def set_stepping(sim: Simulation, on: bool) -> bool:
+    """Switch the simulation's stepping attractors (those that release supports, issue 24) on
+    or off; whether it has one."""
+    found = False
+    for a in sim.attractors:
+        if type(a).released_sites is not Attractor.released_sites:
+            a.enabled = on
+            found = True
+    return found
+
+
 def steps_taken(sim: Simulation) -> int:
     """Steps the stepping attractors took since the last reset (0 without stepping)."""
     return sum(int(getattr(a, "steps_taken", 0)) for a in sim.attractors)
@@ -122,9 +133,7 @@ def survives_push(
     and survived is no fall, at rest ``after_s`` later with every foot flat on the floor (a
     support, its sole within ``FOOT_BACK_M`` of the floor)."""
     if not stepping:  # the feet in place: a scene's stepping attractor off for the push
-        for att in sim.attractors:
-            if type(att).released_sites is not Attractor.released_sites:
-                att.enabled = False
+        set_stepping(sim, False)
     feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
     a = math.radians(direction_deg)
     force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
@@ -189,6 +198,7 @@ __all__ = [
     "max_impulse",
     "one_step_capture_limit",
     "push_body",
+    "set_stepping",
     "settle",
     "steps_taken",
     "survives_push",

@@ -96,21 +96,11 @@ def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bo
 def nearest_in_rectangle(point: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """The point of a convex polygon (a sole's 4 corners, 2D) nearest to ``point`` (itself if
     inside)."""
-    from wbmc.support import convex_hull, signed_distance_inside
+    from wbmc.support import convex_hull, nearest_on_boundary
 
-    hull = convex_hull(corners)
     p = np.asarray(point, dtype=float)[:2]
-    if signed_distance_inside(p, hull) >= 0:
-        return p.copy()
-    best, best_d = p, np.inf
-    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
-        edge = b - a
-        t = float(np.clip((p - a) @ edge / (edge @ edge), 0.0, 1.0))
-        q = a + t * edge
-        d = float(np.linalg.norm(p - q))
-        if d < best_d:
-            best, best_d = q, d
-    return best
+    q, outside = nearest_on_boundary(p, convex_hull(corners))
+    return q if outside else p.copy()
 
 
 @dataclass(frozen=True)
@@ -159,11 +149,13 @@ def best_swing(
     u = np.asarray(xi, dtype=float)[:2] - mid
     norm = float(np.linalg.norm(u))
     u = u / norm if norm > 1e-9 else np.array([1.0, 0.0])
-    score = {}
-    for swing in sorted(soles):
+    best, best_score = "", -math.inf
+    for swing in sorted(soles):  # a later foot must catch more by 1e-9 m (rounding ties)
         d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits)
-        score[swing] = d_s + reach * math.exp(-omega * t_left)
-    return max(sorted(score), key=lambda f: score[f] - 1e-9 * sorted(score).index(f))
+        score = d_s + reach * math.exp(-omega * t_left)
+        if score > best_score + 1e-9:
+            best, best_score = swing, score
+    return best
 
 
 def choose_step(
@@ -171,7 +163,6 @@ def choose_step(
     omega: float,
     soles: dict[str, tuple[np.ndarray, np.ndarray]],
     side: dict[str, float],
-    touching: tuple[str, ...],
     limits: StepLimits,
     remaining_s: float | None = None,
     swing: str | None = None,
@@ -183,7 +174,6 @@ def choose_step(
         omega: the LIP's [1/s].
         soles: each sole's (centre (2D) [m], 4 corners (4 x 2) [m]), world.
         side: each sole's side, +1 left, -1 right.
-        touching: the soles on the floor now.
         remaining_s: the time left to touchdown [s] (default: ``limits.swing_s``).
         swing: the swing foot when already chosen (a replanned step keeps its foot).
         start_xy: the swing sole's centre at lift-off (default: where it is now), the reach's

@@ -37,20 +37,31 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
+def nearest_on_boundary(point: np.ndarray, hull: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The point of a convex CCW hull's boundary nearest to a 2D ``point``, and whether
+    ``point`` is outside the hull."""
+    p = np.asarray(point, dtype=float)[:2]
+    best, d_min = p, np.inf
+    outside = False
+    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
+        edge = b - a
+        normal_in = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)  # CCW: left is inside
+        outside |= float(normal_in @ (p - a)) < 0
+        t = np.clip((p - a) @ edge / (edge @ edge), 0.0, 1.0)
+        q = a + t * edge
+        d = float(np.linalg.norm(p - q))
+        if d < d_min:
+            best, d_min = q, d
+    return best, outside
+
+
 def signed_distance_inside(point: np.ndarray, hull: np.ndarray) -> float:
     """Distance [m] from a 2D point to the hull's boundary, positive inside, negative outside."""
     if len(hull) < 3:
         return -np.inf
     p = np.asarray(point, dtype=float)[:2]
-    d_min = np.inf
-    outside = False
-    for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True):
-        edge = b - a
-        normal_in = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)  # CCW: left is inside
-        d = float(normal_in @ (p - a))
-        outside |= d < 0
-        t = np.clip((p - a) @ edge / (edge @ edge), 0.0, 1.0)
-        d_min = min(d_min, float(np.linalg.norm(p - (a + t * edge))))
+    q, outside = nearest_on_boundary(p, hull)
+    d_min = float(np.linalg.norm(p - q))
     return -d_min if outside else d_min
 
 

@@ -238,7 +238,7 @@ class SwingFoot(Attractor):
 
     def _start_step(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> None:
         choice = choose_step(xi, omega_of(float(state.com_world[2])), soles, sole_sides(soles),
-                             tuple(state.touching), self.limits())  # fmt: skip
+                             self.limits())  # fmt: skip
         placement = state.ws.data.oMf[state.ws.frame_id(choice.swing)]
         yaw = yaw_of(placement.rotation)
         self.memory.update(
@@ -261,7 +261,7 @@ class SwingFoot(Attractor):
         s = elapsed / self.swing_s
         if s < self.replan:  # the footstep follows the capture point for a while
             choice = choose_step(xi, omega_of(float(state.com_world[2])), soles,
-                                 sole_sides(soles), tuple(state.touching), self.limits(),
+                                 sole_sides(soles), self.limits(),
                                  remaining_s=self.swing_s - elapsed, swing=site,
                                  start_xy=mem.get("start_xy"))  # fmt: skip
             mem["target"] = self._site_target(state, site, choice.target_xy, float(mem["yaw"]))
