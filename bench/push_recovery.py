@@ -35,6 +35,7 @@ from wbmc.push import (  # capture_limit: tests import it from here
     capture_limit,
     max_impulse,
     one_step_capture_limit,
+    set_stepping,
     settle,
     steps_taken,
     survives_push,
@@ -51,10 +52,8 @@ def make(scene: str, stepping: bool = False) -> Simulation:
     """The scene's simulation, its stepping attractor (issue 24) on with ``stepping``, else
     off (the feet in place, whatever the scene says)."""
     sim = simulation_from_scene(resolve_scene(scene))
-    for a in sim.attractors:
-        if a.kind == "swing_foot":
-            a.enabled = stepping  # the scene's own setting overridden: feet in place, or not
-    if stepping and not any(a.kind == "swing_foot" and a.enabled for a in sim.attractors):
+    # the scene's own setting overridden: feet in place, or not
+    if not set_stepping(sim, stepping) and stepping:
         raise SystemExit(f"--stepping: scene {scene!r} has no stepping attractor (swing_foot)")
     return sim
 
@@ -113,9 +112,12 @@ def main() -> None:
 
     t0 = time.perf_counter()
     sim = settled(args.scene)
-    step = make(args.scene, True).attractor("swing_foot")
-    l_max, t_s = float(step.max_step), float(step.swing_s)  # type: ignore[attr-defined]
-    limits = {d: one_step_capture_limit(sim, d, l_max, t_s) for d in directions}
+    if args.stepping:  # the one-step limits with the stepping attractor's reach and time
+        step = make(args.scene, True).attractor("swing_foot")
+        l_max, t_s = float(step.max_step), float(step.swing_s)  # type: ignore[attr-defined]
+        limits = {d: one_step_capture_limit(sim, d, l_max, t_s) for d in directions}
+    else:  # (a robot without soles has no stepping attractor: the quadruped)
+        limits = {d: capture_limit(sim, d) for d in directions}
     guess = 1.0 if args.stepping else 0.8  # x the feet-in-place limit
     jobs = [
         (args.scene, d, max(0.5, guess * limits[d]["limit_Ns"]), args.iters, push_s, args.stepping)
