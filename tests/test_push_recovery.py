@@ -107,3 +107,18 @@ def test_survives_pushes_between_directions_and_of_other_durations(direction, pu
     sim = bench.settled(SCENE)
     impulse = ratio * bench.capture_limit(sim, direction)["limit_Ns"]
     assert bench.survives(SCENE, direction, impulse, push_s)
+
+
+def test_the_bench_runs_a_robot_without_a_stepping_attractor(monkeypatch, capsys) -> None:
+    """The quadruped (point feet: no stepping attractor) is benchmarked feet in place; with
+    --stepping the bench says it has none."""
+    import json
+
+    argv = ["push_recovery.py", "--scene", "quadruped", "--iters", "1", "--directions", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--workers", "1", "--json"])
+    bench.main()
+    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["rows"]
+    assert len(rows) == 1 and rows[0]["capture_limit_Ns"] > 0 and "one_step_limit_Ns" not in rows[0]
+    monkeypatch.setattr(sys, "argv", [*argv, "--stepping"])
+    with pytest.raises(SystemExit, match="no stepping attractor"):
+        bench.main()
