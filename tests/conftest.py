@@ -5,8 +5,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from browser import free_port, wait_for_http
-from helpers import wait_until
+from helpers import running_playground
 
 from wbmc.model import Robot, load_coman
 
@@ -26,13 +25,5 @@ def app() -> Iterator[Any]:
     """The playground on its default scene (stand), Rerun off, on a free loopback port:
     serving its page and stepping. One per test module (its GUI state is shared by the
     module's tests, as browsers share one robot), stopped after the module."""
-    from app.playground import Playground, PlaygroundConfig
-
-    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
-        assert wait_until(lambda: playground.loop.snapshot().sim_time > 0.2, timeout=60.0)
+    with running_playground(min_sim_time=0.2) as playground:
         yield playground
-    finally:
-        playground.stop()

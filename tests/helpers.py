@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -111,3 +113,65 @@ CAMERA_MESSAGE = {
     "look_at": (0.0, 0.0, 0.0),
     "up_direction": (0.0, 0.0, 1.0),
 }
+
+
+@contextmanager
+def running_playground(scene: str | None = None, min_sim_time: float = 0.0) -> Iterator[Any]:
+    """A playground on ``scene`` (the default one: stand), Rerun off, on a free loopback port,
+    serving its page (and stepping past ``min_sim_time`` [s]), stopped on exit."""
+    from browser import free_port, wait_for_http
+
+    from app.playground import Playground, PlaygroundConfig
+
+    extra = {} if scene is None else {"scene": scene}
+    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", **extra))
+    playground.start()
+    try:
+        wait_for_http(playground.url)
+        if min_sim_time > 0.0:
+            assert wait_until(
+                lambda: playground.loop.snapshot().sim_time > min_sim_time, timeout=60.0
+            )
+        yield playground
+    finally:
+        playground.stop()
+
+
+Check = Callable[[], object] | float
+
+
+def as_a_browser(app: Any, steps: list[tuple[list[tuple[Any, Any]], Check]]) -> None:  # noqa: ANN401
+    """One raw websocket client of ``app``'s page (its own origin) sends, per step, GUI
+    updates ``(handle, value)`` in order, then waits: a number of seconds, or until the step's
+    check holds (30 s at most; asserted)."""
+    import asyncio
+
+    import msgspec
+    import viser
+    import websockets
+
+    port = app.server.get_port()
+
+    async def run() -> None:
+        async with websockets.connect(
+            f"ws://127.0.0.1:{port}",
+            additional_headers={"Origin": f"http://127.0.0.1:{port}"},
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+        ) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA_MESSAGE))
+            for updates, check in steps:
+                for handle, value in updates:
+                    msg = {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid,
+                           "updates": {"value": value}}  # fmt: skip
+                    await ws.send(msgspec.msgpack.encode(msg))
+                if not callable(check):
+                    await asyncio.sleep(check)
+                    continue
+                for _ in range(600):
+                    await asyncio.sleep(0.05)
+                    if check():
+                        break
+                assert check(), updates
+
+    asyncio.run(run())

@@ -3,39 +3,16 @@ the controls usable (a NaN push force does not block every later push)."""
 
 from __future__ import annotations
 
-import asyncio
 import math
 
-import msgspec
-import viser
-import websockets
-from helpers import CAMERA_MESSAGE, wait_until
+from helpers import CAMERA_MESSAGE, as_a_browser, wait_until
 
 CAMERA = CAMERA_MESSAGE
 
 
 def send_values(app, updates: list[tuple[object, object]]) -> None:
     """A raw client (the page's own origin) sends GUI updates ``(handle, value)``."""
-    port = app.server.get_port()
-
-    async def run() -> None:
-        async with websockets.connect(
-            f"ws://127.0.0.1:{port}",
-            additional_headers={"Origin": f"http://127.0.0.1:{port}"},
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,
-        ) as ws:
-            await ws.send(msgspec.msgpack.encode(CAMERA))
-            for handle, value in updates:
-                msg = {
-                    "type": "GuiUpdateMessage",
-                    "uuid": handle._impl.uuid,
-                    "updates": {"value": value},
-                }
-                await ws.send(msgspec.msgpack.encode(msg))
-            await asyncio.sleep(0.5)
-
-    asyncio.run(run())
+    as_a_browser(app, [(updates, 0.5)])
 
 
 def test_values_a_control_does_not_offer_revert_and_pushes_still_work(app) -> None:

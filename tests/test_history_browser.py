@@ -17,15 +17,13 @@ import numpy as np
 import pytest
 from browser import (
     chromium_page,
-    free_port,
     hide_notifications,
     screenshot,
     wait_for_canvas,
-    wait_for_http,
 )
-from helpers import wait_for
+from helpers import running_playground, wait_for
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 from wbmc.scene import simulation_from_scene
 
 SCREENSHOT = "/tmp/compare.png"
@@ -34,13 +32,8 @@ PUSH_START_S, PUSH_END_S = 1.0, 1.1
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[Playground]:
-    playground = Playground(PlaygroundConfig(port=free_port(), scene="push_recovery", rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
+    with running_playground("push_recovery") as playground:
         yield playground
-    finally:
-        playground.stop()
 
 
 @pytest.fixture(scope="module")

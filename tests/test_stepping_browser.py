@@ -16,10 +16,10 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-from browser import chromium_page, free_port, hide_notifications, wait_for_canvas, wait_for_http
-from helpers import wait_for
+from browser import chromium_page, hide_notifications, wait_for_canvas
+from helpers import running_playground, wait_for
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 
 NAME = "swing_foot"
 PUSH_AT_S = 1.0  # [s] the scene's push
@@ -27,13 +27,8 @@ PUSH_AT_S = 1.0  # [s] the scene's push
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[Playground]:
-    playground = Playground(PlaygroundConfig(port=free_port(), scene="push_step", rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
+    with running_playground("push_step") as playground:
         yield playground
-    finally:
-        playground.stop()
 
 
 @pytest.fixture(scope="module")

@@ -6,20 +6,15 @@ says so; a robot without the attractor (the quadruped) gets a disabled switch an
 
 from __future__ import annotations
 
-import asyncio
 from collections.abc import Iterator
 from typing import Any
 
-import msgspec
 import mujoco
 import numpy as np
 import pytest
-import viser
-import websockets
-from browser import free_port, wait_for_http
-from helpers import CAMERA_MESSAGE, wait_for, wait_until
+from helpers import as_a_browser, running_playground, wait_for, wait_until
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 from app.playground.views.stepping import (
     ABSENT_TEXT,
     OFF_TEXT,
@@ -38,14 +33,8 @@ NODES = ("capture_point", "region", "footstep")
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[Playground]:
-    playground = Playground(PlaygroundConfig(port=free_port(), scene="push_step", rerun="off"))
-    playground.start()
-    try:
-        wait_for_http(playground.url)
-        assert wait_until(lambda: playground.loop.snapshot().sim_time > 0.05, timeout=60.0)
+    with running_playground("push_step", min_sim_time=0.05) as playground:
         yield playground
-    finally:
-        playground.stop()
 
 
 # --- the pure parts -----------------------------------------------------------------------
@@ -183,33 +172,6 @@ def test_the_switch_turns_the_attractor_off_and_on_in_the_server(app: Playground
     assert enabled_in_sim(app)
 
 
-def as_a_browser(app: Playground, handle: Any, steps: list[tuple[list[Any], Any]]) -> None:
-    """One raw client (the page's own origin) sends, per step, its ``values`` for ``handle``
-    in order, then waits until the step's ``check()`` holds (30 s at most)."""
-    port = app.server.get_port()
-
-    async def run() -> None:
-        async with websockets.connect(
-            f"ws://127.0.0.1:{port}",
-            additional_headers={"Origin": f"http://127.0.0.1:{port}"},
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,
-        ) as ws:
-            await ws.send(msgspec.msgpack.encode(CAMERA_MESSAGE))
-            for values, check in steps:
-                for value in values:
-                    msg = {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid,
-                           "updates": {"value": value}}  # fmt: skip
-                    await ws.send(msgspec.msgpack.encode(msg))
-                for _ in range(600):
-                    await asyncio.sleep(0.05)
-                    if check():
-                        break
-                assert check(), values
-
-    asyncio.run(run())
-
-
 def test_a_value_the_switch_does_not_offer_is_refused(app: Playground) -> None:
     """From a browser's websocket: values that are not booleans change nothing; ``false``
     turns stepping off. Past viser's own check, the view's refuses with the engine's message
@@ -217,11 +179,13 @@ def test_a_value_the_switch_does_not_offer_is_refused(app: Playground) -> None:
     reset_and_wait(app)
     serial = snap(app).serial
     switch = app.gui.stepping
-    as_a_browser(app, switch, [
-        (["yes", 1, None, 0.5], lambda: snap(app).serial > serial + 4),  # (taken or not)
+    as_a_browser(app, [
+        ([(switch, v) for v in ("yes", 1, None, 0.5)],
+         lambda: snap(app).serial > serial + 4),  # (taken or not)
         ([], lambda: switch.value is True and enabled_in_sim(app)),  # nothing changed
-        ([False], lambda: not enabled_in_sim(app) and app.gui.enabled[NAME].value is False),
-        ([True], lambda: enabled_in_sim(app) and app.gui.enabled[NAME].value is True),
+        ([(switch, False)],
+         lambda: not enabled_in_sim(app) and app.gui.enabled[NAME].value is False),
+        ([(switch, True)], lambda: enabled_in_sim(app) and app.gui.enabled[NAME].value is True),
     ])  # fmt: skip
     drawn(app, 2)
     view = app.view("stepping")

@@ -4,15 +4,11 @@ and show a cursor in the past, and a comparison puts robot B's series in the joi
 
 from __future__ import annotations
 
-import asyncio
 import math
 
-import msgspec
 import numpy as np
 import pytest
-import viser
-import websockets
-from helpers import CAMERA_MESSAGE, wait_until
+from helpers import as_a_browser, wait_until
 
 from app.playground.plots import TimedRows, plot_window, with_cursor
 from app.playground.views.timeline import slider_range
@@ -84,22 +80,7 @@ def settle_paused(app) -> None:
 
 def send_value(app, handle, value) -> None:
     """A raw client (the page's own origin) sends ``value`` for ``handle``."""
-    port = app.server.get_port()
-
-    async def run() -> None:
-        async with websockets.connect(
-            f"ws://127.0.0.1:{port}",
-            additional_headers={"Origin": f"http://127.0.0.1:{port}"},
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,
-        ) as ws:
-            await ws.send(msgspec.msgpack.encode(CAMERA_MESSAGE))
-            uuid = handle._impl.uuid
-            msg = {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
-            await ws.send(msgspec.msgpack.encode(msg))
-            await asyncio.sleep(0.3)
-
-    asyncio.run(run())
+    as_a_browser(app, [([(handle, value)], 0.3)])
 
 
 def scrub_to(app, back_s: float) -> float:
