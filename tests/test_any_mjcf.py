@@ -16,7 +16,7 @@ import pytest
 
 import wbmc.check
 from wbmc.check import ModelError, check_model
-from wbmc.model import load_pinocchio_fixed_base, load_robot
+from wbmc.model import load_robot
 from wbmc.sim import Simulation
 
 ARM_TEXT = """<!--
@@ -117,13 +117,12 @@ def test_gc_alone_holds_a_geared_arm(arm: Path) -> None:
 
 
 def test_visual_geoms_in_a_default_class_keep_their_mass(tmp_path: Path) -> None:
+    """pinocchio's own MJCF parser reads these bodies as massless; the model built from
+    MuJoCo's compiled model has MuJoCo's masses."""
     path = visual_arm(tmp_path)
-    raw = load_pinocchio_fixed_base(path)  # pinocchio's parser alone: the defect
-    assert sum(i.mass for i in raw.inertias) == pytest.approx(0.0, abs=1e-12)
     robot = load_robot(path)
     assert float(np.sum(robot.mj.body_mass)) == pytest.approx(ARM_MASS_KG)
     assert robot.total_mass == pytest.approx(ARM_MASS_KG, rel=1e-12)
-    assert any("masses of" in t and "pinocchio read 0 kg" in t for t in robot.taken_from_mujoco)
     assert robot.agreement.max_rel_error_M < 1e-8 and robot.agreement.max_rel_error_g < 1e-8
     assert gc_drift(robot, np.array([0.4, -0.9, 0.7])) < 0.01
 
@@ -203,8 +202,8 @@ def test_two_motors_on_a_joint_are_named(tmp_path: Path) -> None:
 
 
 def test_refuses_when_the_engines_disagree(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Without the copy step, pinocchio's massless arm is refused, naming body and quantity."""
-    monkeypatch.setattr("wbmc.model.copy_inertias", lambda mj, pm, where: [])
+    """A pinocchio model whose bodies lost their mass is refused, naming body and quantity."""
+    monkeypatch.setattr("wbmc.pin_from_mujoco._body_inertia", lambda mj, b: pin.Inertia.Zero())
     with pytest.raises(ModelError, match=r"mass matrix at body 'link\d'.*relative error"):
         load_robot(visual_arm(tmp_path))
     assert issubclass(ModelError, ValueError) and wbmc.check.MAX_REL_ERROR == 1e-8
@@ -221,6 +220,5 @@ def test_check_model_fields(tmp_path: Path) -> None:
     ]
     for key in ("max_rel_error_M", "max_rel_error_g", "max_rel_error_frames"):
         assert 0.0 <= report[key] < 1e-8, key
-    assert any("pinocchio read 0 kg" in t for t in report["taken_from_mujoco"])
     bad = check_model(variant(tmp_path, "bad", ('<motor name="m1" joint="j1"/>', "")))
     assert not bad["ok"] and "joint 'j1'" in bad["error"]

@@ -1,11 +1,9 @@
-"""MuJoCo's compiled model as the reference for the controller's pinocchio model (issue 21).
+"""MuJoCo's compiled model as the reference for the controller's pinocchio model.
 
-pinocchio's MJCF parser and MuJoCo's compiler can read one file differently: a body whose
-mass comes from geoms in a default class with ``contype="0"`` gets no mass in pinocchio,
-capsule inertias use other formulas, armature may be dropped. :func:`copy_inertias` overwrites
-pinocchio's inertial parameters with MuJoCo's compiled ones (per body ``body_mass``,
-``body_ipos``, ``body_inertia`` in the frame ``body_iquat``; per dof ``dof_armature``), mapping
-bodies by name (the parser names a BODY frame after each MJCF body). :func:`agreement` then
+The controller's pinocchio model is built from MuJoCo's compiled model
+(:mod:`wbmc.pin_from_mujoco`), so both engines read one file one way (pinocchio's own MJCF
+parser reads some files differently: massless bodies whose geoms sit in a ``contype="0"``
+class, other capsule inertias, no armature). :func:`agreement` still
 compares the engines at a few seeded random states: the mass matrix (``M_pin = T^T M_mj T``,
 module :mod:`wbmc.model`), the gravity torque and the placement of every contact frame;
 :func:`verify` refuses a model whose relative error exceeds :data:`MAX_REL_ERROR`, naming the
@@ -42,80 +40,6 @@ _OBJ = mujoco.mjtObj
 class ModelError(ValueError):
     """The robot's model is unusable: pinocchio and MuJoCo disagree (naming the body and the
     quantity), or a joint is not driven by exactly one motor."""
-
-
-# --- inertias --------------------------------------------------------------------------------
-def _body_frames(pm: pin.Model) -> dict[str, pin.Frame]:
-    return {f.name: f for f in pm.frames if f.type == pin.FrameType.BODY}
-
-
-def copy_inertias(mj: mujoco.MjModel, pm: pin.Model, where: str) -> list[str]:
-    """Overwrite pinocchio's joint inertias and armature with MuJoCo's compiled values.
-
-    Each MuJoCo body's spatial inertia (``body_mass``, com ``body_ipos``, principal inertia
-    ``body_inertia`` about axes ``body_iquat``, all in the body frame) is moved into its
-    pinocchio joint's frame by the BODY frame's placement and summed per joint (bodies welded
-    to a joint are merged, as the parser does). Returns what was taken from MuJoCo, e.g.
-    ``"masses of 3 bodies: pinocchio read 0 kg"``.
-
-    Raises:
-        ModelError: a MuJoCo body with mass that pinocchio has no frame for.
-    """
-    frames = _body_frames(pm)
-    before = [pm.inertias[j].mass for j in range(pm.njoints)]
-    summed = [pin.Inertia.Zero() for _ in range(pm.njoints)]
-    differs = {"mass": 0, "inertia": 0}
-    for b in range(1, mj.nbody):
-        name = mujoco.mj_id2name(mj, _OBJ.mjOBJ_BODY, b) or ""
-        frame = frames.get(name)
-        if frame is None:
-            if mj.body_mass[b] > 0:
-                raise ModelError(
-                    f"{where}: body {name!r} (mass {mj.body_mass[b]:g} kg) has no frame in "
-                    "pinocchio's model; cannot take its inertia from MuJoCo"
-                )
-            continue
-        rot = pin.Quaternion(*(float(c) for c in mj.body_iquat[b])).toRotationMatrix()
-        local = pin.Inertia(
-            float(mj.body_mass[b]),
-            np.array(mj.body_ipos[b], dtype=float),
-            rot @ np.diag(mj.body_inertia[b]) @ rot.T,
-        )
-        summed[frame.parentJoint] += frame.placement.act(local)
-    for j in range(1, pm.njoints):
-        old, new = pm.inertias[j], summed[j]
-        if abs(old.mass - new.mass) > 1e-9 * max(new.mass, 1.0):
-            differs["mass"] += 1
-        elif not np.allclose(old.matrix(), new.matrix(), rtol=1e-9, atol=1e-12):
-            differs["inertia"] += 1
-        pm.inertias[j] = new
-    taken = []
-    if differs["mass"]:
-        read = sum(before[1:])
-        taken.append(
-            f"masses of {differs['mass']} bodies: pinocchio read {read:.4g} kg in total, "
-            f"MuJoCo {float(np.sum(mj.body_mass)):.4g} kg"
-        )
-    if differs["inertia"]:
-        taken.append(f"inertias (or centres of mass) of {differs['inertia']} bodies")
-    return taken + _copy_armature(mj, pm)
-
-
-def _copy_armature(mj: mujoco.MjModel, pm: pin.Model) -> list[str]:
-    armature = np.array(pm.armature, dtype=float)
-    before = armature.copy()
-    for j in range(1, pm.njoints):
-        jid = mujoco.mj_name2id(mj, _OBJ.mjOBJ_JOINT, pm.names[j])
-        if jid < 0:
-            if j == 1 and mj.njnt and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE):
-                jid = 0  # the free joint under pinocchio's own name
-            else:
-                continue
-        adr, nv = int(mj.jnt_dofadr[jid]), pm.joints[j].nv
-        armature[pm.joints[j].idx_v : pm.joints[j].idx_v + nv] = mj.dof_armature[adr : adr + nv]
-    pm.armature = armature
-    changed = int(np.sum(np.abs(armature - before) > 1e-12))
-    return [f"armature of {changed} dofs"] if changed else []
 
 
 # --- agreement -------------------------------------------------------------------------------
@@ -362,6 +286,10 @@ def contact_point(mj: mujoco.MjModel, name: str, foot_geom: str | None = None) -
 
 def _all(mj: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
     return [mujoco.mj_id2name(mj, obj, i) or "" for i in range(count)]
+
+
+def _body_frames(pm: pin.Model) -> dict[str, pin.Frame]:
+    return {f.name: f for f in pm.frames if f.type == pin.FrameType.BODY}
 
 
 def add_contact_frame(pm: pin.Model, mj: mujoco.MjModel, point: ContactPoint) -> None:

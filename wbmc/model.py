@@ -33,8 +33,6 @@ written in the code: COMAN's are in ``assets/coman/coman.xml``.
 from __future__ import annotations
 
 import math
-import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -51,11 +49,11 @@ from wbmc.check import (
     Motor,
     add_contact_frame,
     contact_point,
-    copy_inertias,
     motor_table,
     torque_limits,
     verify,
 )
+from wbmc.pin_from_mujoco import build as build_pinocchio
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 COMAN_XML = REPO_ROOT / "assets" / "coman" / "coman.xml"  # the project's robot: the default
@@ -240,24 +238,6 @@ def foot_geom_name(mj: mujoco.MjModel, site: str) -> str:
 def load_mujoco(xml_path: Path | str = COMAN_XML) -> mujoco.MjModel:
     """Load the MJCF into MuJoCo as written (:func:`load_robot` sets the motors' limits)."""
     return mujoco.MjModel.from_xml_path(str(xml_path))
-
-
-def load_pinocchio(xml_path: Path | str = COMAN_XML) -> pin.Model:
-    """Load the same MJCF into pinocchio (free-flyer root, armature included)."""
-    return pin.buildModelFromMJCF(str(xml_path))
-
-
-def load_pinocchio_fixed_base(xml_path: Path | str) -> pin.Model:
-    """A fixed-base MJCF into pinocchio with a free-flyer root and a frame :data:`BASE_SITE`
-    on the root joint (the permanent contact). The file's keyframes are left out: they are
-    sized for MuJoCo's joints-only ``qpos``, which pinocchio's parser refuses."""
-    text = re.sub(r"<keyframe>.*?</keyframe>", "", Path(xml_path).read_text(), flags=re.S)
-    with tempfile.TemporaryDirectory() as tmp:  # (no meshes to resolve: a copy is enough)
-        copy = Path(tmp) / Path(xml_path).name
-        copy.write_text(text)
-        model = pin.buildModelFromMJCFAndRootJoint(str(copy), pin.JointModelFreeFlyer(), "root")
-    model.addFrame(pin.Frame(BASE_SITE, 1, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    return model
 
 
 @dataclass
@@ -476,24 +456,16 @@ def load_robot(
     where = str(xml_path)
     mj = load_mujoco(xml_path)
     facts = model_data(mj, where)
-    floating = bool(mj.njnt) and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+    built = build_pinocchio(mj, where)  # MuJoCo's compiled model, joint for joint
+    pm, floating, base_q = built.model, built.floating, built.base_q
+    root_body = mj.body(built.root_body).name if built.root_body > 0 else "world"
     if floating:
-        pm = load_pinocchio(xml_path)
-        if pm.joints[1].shortname() != "JointModelFreeFlyer":
-            raise ValueError(
-                f"{where}: the root joint must be free, got {pm.joints[1].shortname()}"
-            )
-        root_body = mj.body(int(mj.jnt_bodyid[0])).name
         contacts = facts.feet if contact_sites is None else tuple(contact_sites)
-        base_q = np.zeros(0)
     else:
         if mj.nu == 0:
             raise ValueError(f"{where}: the model has no actuators (motors) to control")
-        pm = load_pinocchio_fixed_base(xml_path)
-        root_body = mj.body(1).name if mj.nbody > 1 else "world"
         contacts = (BASE_SITE,)
-        pos, quat = mj.body_pos[1], mj.body_quat[1]  # the root body's placement in the world
-        base_q = np.concatenate([pos, quat[1:], quat[:1]])  # pinocchio: x y z w
+        pm.addFrame(pin.Frame(BASE_SITE, 1, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     joint_names = tuple(pm.names[2:])
     if not joint_names:
         raise ValueError(f"{where}: the model has no actuated joints")
@@ -523,7 +495,6 @@ def load_robot(
     mj.actuator_ctrlrange[act, 0] = -tau_limit / np.abs(per_ctrl)
     mj.actuator_ctrlrange[act, 1] = tau_limit / np.abs(per_ctrl)
     pm.gravity = pin.Motion(np.array(mj.opt.gravity, dtype=float), np.zeros(3))
-    taken = copy_inertias(mj, pm, where)
     points: dict[str, ContactPoint] = {}
     sites = {f.name for f in pm.frames if f.type == pin.FrameType.OP_FRAME}
     for name in contacts if floating else ():
@@ -555,7 +526,6 @@ def load_robot(
         torque_per_ctrl=per_ctrl,
         motors=tuple(motors),
         contact_points=points,
-        taken_from_mujoco=tuple(taken),
         load_notes=tuple(notes),
     )
     robot.agreement = verify(robot, where)
