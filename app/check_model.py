@@ -23,11 +23,13 @@ def report_text(r: dict[str, Any]) -> str:
         f"{r['path']}: model {r['model']!r}, "
         + ("floating base" if r["floating_base"] else "fixed base"),
         f"  total mass: {r['total_mass_kg']:.3f} kg (MuJoCo: {r['mujoco_total_mass_kg']:.3f} kg)",
+        "  pinocchio's model: built from MuJoCo's compiled model",
         f"  joints ({len(r['joints'])}): {', '.join(r['joints'])}",
         "  motors (joint: actuator, gear, torque limit):",
     ]
     lines += [
         f"    {m['joint']}: {m['actuator']}, gear {m['gear']:g}, {m['torque_limit_nm']:g} N m"
+        + (" (a servo in the model, driven as a torque motor)" if m.get("servo_as_motor") else "")
         for m in r["motors"]
     ]
     feet = r["candidate_feet"]
@@ -48,10 +50,10 @@ def report_text(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main_check_model(path: str, as_json: bool) -> int:
+def main_check_model(path: str, as_json: bool, servos_as_motors: bool = False) -> int:
     from wbmc.check import check_model
 
-    report = check_model(path)
+    report = check_model(path, servos_as_motors=servos_as_motors)
     if as_json:
         print(json.dumps(report, indent=2))
     else:

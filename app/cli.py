@@ -18,7 +18,7 @@ from typing import Any
 def _cmd_check_model(args: argparse.Namespace) -> int:
     from app.check_model import main_check_model
 
-    return main_check_model(args.file, args.json)
+    return main_check_model(args.file, args.json, args.servos_as_motors)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -116,7 +116,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         return run_scene(
             args.scene, out, duration=args.duration, progress=not args.quiet,
-            rate_hz=args.log_rate,
+            rate_hz=args.log_rate, servos_as_motors=args.servos_as_motors,
         )  # fmt: skip
 
     done = _headless("run", args, run)
@@ -186,13 +186,19 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         for folder in args.model_dir:
             if not Path(folder).is_dir():
                 raise ValueError(f"--model-dir {folder}: not a directory")
+        model = args.model
+        if args.robot is not None:
+            from app.menagerie import robot_scene
+
+            model = robot_scene(args.robot)
     except ValueError as exc:
         print(f"wbmc playground: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     cfg = PlaygroundConfig(
         host=args.host,
         port=args.port,
-        scene=args.scene,
+        scene=args.scene or "stand",
+        model=Path(model) if model is not None else None,
         rerun=args.rerun,
         rerun_url=args.rerun_url,
         rerun_grpc_port=args.rerun_grpc_port,
@@ -349,6 +355,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     check.add_argument("file", help="an MJCF file")
     check.add_argument("--json", action="store_true", help="print one JSON object")
+    check.add_argument(
+        "--servos-as-motors",
+        action="store_true",
+        help="drive joints the model gives position or velocity actuators as torque motors "
+        "within their forcerange (else such a model is refused)",
+    )
     check.set_defaults(func=_cmd_check_model)
 
     run = sub.add_parser(
@@ -359,6 +371,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=None, help="[s] override the scene's")
     run.add_argument("--log-rate", type=float, default=100.0, help="Rerun logging rate [Hz]")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--servos-as-motors",
+        action="store_true",
+        help="as the scene key servos_as_motors = true: position or velocity actuators driven "
+        "as torque motors within their forcerange",
+    )
     run.set_defaults(func=_cmd_run)
 
     cmp_ = sub.add_parser(
@@ -412,7 +430,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pg.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
     pg.add_argument("--port", type=int, default=8080, help="viser port")
-    pg.add_argument("--scene", default="stand", help="start scene (name in scenes/ or a file)")
+    start = pg.add_mutually_exclusive_group()
+    start.add_argument(
+        "--scene", default=None, help="start scene (name in scenes/ or a file; default stand)"
+    )
+    start.add_argument(
+        "--model",
+        default=None,
+        metavar="FILE",
+        help="start on this robot (any MJCF file, e.g. a publisher's scene.xml) with the scene "
+        "`wbmc init` writes for it; its folder's models are offered too",
+    )
+    start.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME",
+        help="start on a MuJoCo Menagerie robot (e.g. unitree_g1): downloaded on first use, or "
+        "read from MENAGERIE_ROOT/NAME/ when that is set; then as --model",
+    )
     pg.add_argument(
         "--rerun",
         choices=("embedded", "external", "off"),

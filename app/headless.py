@@ -6,6 +6,7 @@ Writes ``DIR/recording.rrd`` (Rerun, every channel), ``DIR/metrics.json`` and
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -122,14 +123,18 @@ def run_scene(
     duration: float | None = None,
     progress: bool = True,
     rate_hz: float = 100.0,
+    servos_as_motors: bool = False,
 ) -> dict[str, Any]:
-    """Run a scene headless; write recording, metrics and figure into ``out_dir``."""
+    """Run a scene headless; write recording, metrics and figure into ``out_dir``
+    (``servos_as_motors``: as the scene key of that name, set)."""
     from app.cli import output_dir
     from app.figure import paper_figure
     from app.recording import Recorder
 
     check_log_rate(rate_hz)
     scene = load_scene(resolve_scene(scene_arg))
+    if servos_as_motors:
+        scene = dataclasses.replace(scene, servos_as_motors=True)
     sim = simulation_from_scene(scene)
     dt = float(sim.model.opt.timestep)
     total, n_steps = run_steps(scene, duration, dt)

@@ -314,6 +314,7 @@ class Motor:
     gear: float
     torque_per_ctrl: float  # [N m per ctrl unit]
     model_limit: float  # [N m] from ctrlrange and forcerange (inf: none in the model)
+    servo: str = ""  # what the actuator was, when a servo is driven as a torque motor
 
 
 def _actuator_kind(mj: mujoco.MjModel, a: int) -> str | None:
@@ -323,13 +324,45 @@ def _actuator_kind(mj: mujoco.MjModel, a: int) -> str | None:
     if bias != int(mujoco.mjtBias.mjBIAS_NONE):
         prm = mj.actuator_biasprm[a]
         if prm[1] != 0:
-            return "a position actuator (a servo: force = kp (ctrl - q))"
+            return SERVO_POSITION
         if prm[2] != 0:
-            return "a velocity actuator (force = kv (ctrl - qdot))"
+            return SERVO_VELOCITY
         return "a general actuator with a bias force"
     if gain != int(mujoco.mjtGain.mjGAIN_FIXED) or dyn != int(mujoco.mjtDyn.mjDYN_NONE):
         return "an actuator with activation dynamics or a non-constant gain"
     return None
+
+
+SERVO_POSITION = "a position actuator (a servo: force = kp (ctrl - q))"
+SERVO_VELOCITY = "a velocity actuator (force = kv (ctrl - qdot))"
+SERVOS_AS_MOTORS_HELP = (
+    "to drive it as a torque motor within its forcerange (or the joint's actuatorfrcrange), "
+    "set servos_as_motors = true in the scene or pass --servos-as-motors"
+)
+
+
+def _servo_force_limit(mj: mujoco.MjModel, a: int, jid: int) -> float:
+    """[N m] what a servo driven as a torque motor may apply: its ``forcerange`` times gear,
+    else the joint's ``actuatorfrcrange`` (inf: neither is given)."""
+    limit = math.inf
+    if mj.actuator_forcelimited[a]:
+        lo, hi = mj.actuator_forcerange[a]
+        limit = min(-lo, hi) * abs(float(mj.actuator_gear[a, 0]))
+    if mj.jnt_actfrclimited[jid]:
+        lo, hi = mj.jnt_actfrcrange[jid]
+        limit = min(limit, -lo, hi)
+    return float(limit)
+
+
+def as_torque_motor(mj: mujoco.MjModel, a: int) -> None:
+    """Make actuator ``a`` of ``mj`` a torque motor in place: force = gear * ctrl (its servo
+    gains, bias and activation dynamics removed; :func:`motor_table` sets its range)."""
+    mj.actuator_dyntype[a] = int(mujoco.mjtDyn.mjDYN_NONE)
+    mj.actuator_gaintype[a] = int(mujoco.mjtGain.mjGAIN_FIXED)
+    mj.actuator_biastype[a] = int(mujoco.mjtBias.mjBIAS_NONE)
+    mj.actuator_gainprm[a, :] = 0.0
+    mj.actuator_gainprm[a, 0] = 1.0
+    mj.actuator_biasprm[a, :] = 0.0
 
 
 def _tendon_joints(mj: mujoco.MjModel, tendon: int) -> list[int]:
@@ -338,8 +371,14 @@ def _tendon_joints(mj: mujoco.MjModel, tendon: int) -> list[int]:
     return [int(mj.wrap_objid[i]) for i in range(adr, adr + num) if mj.wrap_type[i] == joint]
 
 
-def motor_table(mj: mujoco.MjModel, joints: tuple[str, ...], where: str) -> list[Motor]:
+def motor_table(
+    mj: mujoco.MjModel, joints: tuple[str, ...], where: str, servos_as_motors: bool = False
+) -> list[Motor]:
     """The motor of each joint, in ``joints``' order (any actuator order in the file).
+
+    ``servos_as_motors``: a joint driven by a position or velocity actuator is driven as a
+    torque motor (``mj`` is changed in place, :func:`as_torque_motor`) within its
+    ``forcerange`` or the joint's ``actuatorfrcrange``; without it such a joint is refused.
 
     Raises:
         ModelError: naming a joint with no motor, several actuators, an actuator that is not a
@@ -371,6 +410,18 @@ def motor_table(mj: mujoco.MjModel, joints: tuple[str, ...], where: str) -> list
                 "wbmc needs one motor on the joint itself (<motor joint=...>)"
             )
         kind = _actuator_kind(mj, a)
+        servo = kind in (SERVO_POSITION, SERVO_VELOCITY)
+        if servo and not servos_as_motors:
+            raise ModelError(
+                f"{where}: joint {joint!r} is driven by actuator {names[0]!r}, {kind}; wbmc "
+                f"computes torques itself: {SERVOS_AS_MOTORS_HELP}"
+            )
+        if servo:
+            limit = _servo_force_limit(mj, a, jid)
+            as_torque_motor(mj, a)
+            gear = float(mj.actuator_gear[a, 0])
+            out.append(Motor(joint, a, names[0], gear, gear, limit, servo=kind))
+            continue
         if kind is not None:
             raise ModelError(
                 f"{where}: joint {joint!r} is driven by actuator {names[0]!r}, {kind}; wbmc "
@@ -453,7 +504,16 @@ def candidate_feet(mj: mujoco.MjModel, below_m: float = 0.05) -> list[dict[str, 
     ]
 
 
-def check_model(path: Path | str) -> dict[str, object]:
+def robot_mass_mujoco(robot: Robot) -> float:
+    """[kg] the robot's mass in MuJoCo's compiled model: its root body's subtree (a fixed base:
+    every body), not the bodies welded to the world beside it."""
+    mj = robot.mj
+    if not robot.floating:
+        return float(np.sum(mj.body_mass))
+    return float(mj.body_subtreemass[mj.body(robot.root_body).id])
+
+
+def check_model(path: Path | str, servos_as_motors: bool = False) -> dict[str, object]:
     """What ``wbmc check-model FILE`` prints: joints, motors (joint, gear, torque limit [N m]),
     total mass [kg], candidate feet, pinocchio vs MuJoCo (``max_rel_error_M``, ``_g``,
     ``_frames``) and what was taken from MuJoCo. A model that cannot load gives ``ok`` False
@@ -463,7 +523,9 @@ def check_model(path: Path | str) -> dict[str, object]:
 
     path = Path(path)
     try:
-        robot = load_robot(path, effort_limit=None, contact_sites=None)
+        robot = load_robot(
+            path, effort_limit=None, contact_sites=None, servos_as_motors=servos_as_motors
+        )
     except (ValueError, OSError) as exc:
         return {"ok": False, "path": str(path), "error": str(exc)}
     found = robot.agreement
@@ -474,11 +536,17 @@ def check_model(path: Path | str) -> dict[str, object]:
         "floating_base": robot.floating,
         "joints": list(robot.joint_names),
         "motors": [
-            {"joint": m.joint, "actuator": m.name, "gear": m.gear, "torque_limit_nm": float(x)}
+            {
+                "joint": m.joint,
+                "actuator": m.name,
+                "gear": m.gear,
+                "torque_limit_nm": float(x),
+                "servo_as_motor": bool(m.servo),
+            }
             for m, x in zip(robot.motors, robot.tau_limit, strict=True)
         ],
         "total_mass_kg": robot.total_mass,
-        "mujoco_total_mass_kg": float(np.sum(robot.mj.body_mass)),
+        "mujoco_total_mass_kg": robot_mass_mujoco(robot),
         "candidate_feet": candidate_feet(robot.mj) if robot.floating else [],
         "contacts": list(robot.contact_sites),
         "max_rel_error_M": found.max_rel_error_M,

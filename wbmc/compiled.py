@@ -17,7 +17,7 @@ compiled one.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -511,9 +511,23 @@ def _defines_last(cls: type, name: str, rivals: tuple[str, ...]) -> bool:
     return where[name] < len(mro) and all(where[name] <= where[r] for r in rivals)
 
 
-def tick_choice(tick: str, gc_method: str) -> tuple[bool, str]:
+COMPILED_JOINTS = (  # the joint types cpp/types.hpp builds
+    "JointModelFreeFlyer", "JointModelRX", "JointModelRY", "JointModelRZ",
+    "JointModelRevoluteUnaligned",
+)  # fmt: skip
+
+
+def uncompiled_joints(robot: Coman) -> list[str]:
+    """The robot's joints whose type the compiled tick does not build (a slide joint), by name."""
+    pm = robot.pin
+    return [pm.names[j] for j in range(1, pm.njoints) if pm.joints[j].shortname() not in
+            COMPILED_JOINTS]  # fmt: skip
+
+
+def tick_choice(tick: str, gc_method: str, uncompiled: Sequence[str] = ()) -> tuple[bool, str]:
     """(use the compiled tick, why not) for a requested tick ``"auto" | "compiled" |
-    "python"`` and a gravity-compensation method."""
+    "python"``, a gravity-compensation method and the robot's joints the compiled tick does
+    not build (:func:`uncompiled_joints`)."""
     if tick not in TICKS:
         raise ValueError(f"tick must be one of {TICKS}, got {tick!r}")
     if tick == "python":
@@ -535,4 +549,9 @@ def tick_choice(tick: str, gc_method: str) -> tuple[bool, str]:
                 f"the compiled tick implements gc_method 'eq3' only, got {gc_method!r}"
             )
         return False, f"gc_method {gc_method!r} has no compiled form (eq3 has)"
+    if uncompiled:
+        why = f"the compiled tick builds hinge joints only, not {list(uncompiled)}"
+        if tick == "compiled":
+            raise ValueError(why)
+        return False, why
     return True, ""

@@ -16,7 +16,13 @@ import numpy as np
 
 from wbmc.attractors.base import Attractor
 from wbmc.attractors.min_effort import link_joint_limits
-from wbmc.compiled import CompiledState, CompiledTick, TorqueRows, tick_choice
+from wbmc.compiled import (
+    CompiledState,
+    CompiledTick,
+    TorqueRows,
+    tick_choice,
+    uncompiled_joints,
+)
 from wbmc.gravity import GcMethod
 from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
@@ -142,7 +148,9 @@ class WbmcController:
         self._hooks_of: list[Attractor] | None = None  # the list _support_hooks was found in
         self._hooks: list[Attractor] = []
         self.ws = Workspace(self.robot)
-        use_compiled, self.tick_reason = tick_choice(self.tick, self.gc_method)
+        use_compiled, self.tick_reason = tick_choice(
+            self.tick, self.gc_method, uncompiled_joints(self.robot)
+        )
         self.compiled = CompiledTick(self.robot) if use_compiled else None
         # the Python state of a compiled tick, when analysis code asks for it (loop thread)
         self._analysis_ws = Workspace(self.robot) if use_compiled else None

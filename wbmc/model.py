@@ -438,8 +438,12 @@ def load_robot(
     xml_path: Path | str = COMAN_XML,
     effort_limit: float | np.ndarray | None = None,
     contact_sites: tuple[str, ...] | None = None,
+    servos_as_motors: bool = False,
 ) -> Robot:
     """Load any MJCF robot into both engines and build the name maps between them.
+
+    ``servos_as_motors``: joints driven by position or velocity actuators are driven as
+    torque motors within their ``forcerange`` (else refused, naming the joint).
 
     A free joint makes a floating base (supports: ``contact_sites``, sites, geoms or bodies,
     the model's ``wbmc:feet`` by default); else a fixed base held by :data:`BASE_SITE`. Each
@@ -487,8 +491,14 @@ def load_robot(
         if mj.jnt_limited[jid]:  # MuJoCo's compiled range [rad] (a degree model included)
             pm.lowerPositionLimit[6 + k + 1] = mj.jnt_range[jid, 0]
             pm.upperPositionLimit[6 + k + 1] = mj.jnt_range[jid, 1]
-    motors = motor_table(mj, joint_names, where)
+    motors = motor_table(mj, joint_names, where, servos_as_motors)
     tau_limit, notes = torque_limits(motors, effort_limit)
+    servos = [m.joint for m in motors if m.servo]
+    if servos:
+        notes.append(
+            f"{len(servos)} joints driven by servos (position or velocity actuators) are "
+            f"driven as torque motors within their forcerange: {servos}"
+        )
     per_ctrl = np.array([m.torque_per_ctrl for m in motors])
     act = np.array([m.actuator for m in motors], dtype=int)
     mj.actuator_ctrllimited[act] = 1  # MuJoCo clamps ctrl at the same torque limit

@@ -187,7 +187,7 @@ def build(mj: mujoco.MjModel, where: str = "model") -> Built:
     # per MuJoCo body: (pinocchio joint it moves with, its frame in that joint's frame, frame id)
     attach: dict[int, tuple[int, pin.SE3, int]] = {0: (0, pin.SE3.Identity(), universe_frame)}
     joints: list[int] = []
-    qpos0 = np.asarray(mj.qpos0, float)
+    qpos0 = _reference(mj)
     for b in range(1, mj.nbody):
         parent = int(mj.body_parentid[b])
         if floating and b == root:  # the free joint: the body's frame is the joint's
@@ -252,6 +252,11 @@ def build(mj: mujoco.MjModel, where: str = "model") -> Built:
     pm.armature = armature
     pm.gravity = pin.Motion(np.array(mj.opt.gravity, dtype=float), np.zeros(3))
     return Built(pm, floating, root, base_q, tuple(joints))
+
+
+def _reference(mj: mujoco.MjModel) -> np.ndarray:
+    """Each joint's reference ``qpos0`` (a hinge's or slide's ``ref``): its zero in MuJoCo."""
+    return np.asarray(mj.qpos0, float)
 
 
 def _body_inertia(mj: mujoco.MjModel, b: int) -> pin.Inertia:

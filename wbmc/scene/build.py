@@ -17,10 +17,18 @@ from wbmc.sim import Simulation, reset_posture
 
 @lru_cache(maxsize=8)
 def robot_for(
-    xml_path: Path, effort_limit: float | None, contacts: tuple[str, ...] | None = None
+    xml_path: Path,
+    effort_limit: float | None,
+    contacts: tuple[str, ...] | None = None,
+    servos_as_motors: bool = False,
 ) -> Robot:
     """A robot with a given effort limit (and contact sites), loaded once per combination."""
-    return load_robot(xml_path, effort_limit=effort_limit, contact_sites=contacts)
+    return load_robot(
+        xml_path,
+        effort_limit=effort_limit,
+        contact_sites=contacts,
+        servos_as_motors=servos_as_motors,
+    )
 
 
 def coman_for(effort_limit: float | None) -> Robot:
@@ -49,7 +57,9 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
     """Build the simulation a scene describes (loading the file if given a path)."""
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    coman = robot_for(scene.model or COMAN_XML, scene.effort_limit, scene.contacts)
+    coman = robot_for(
+        scene.model or COMAN_XML, scene.effort_limit, scene.contacts, scene.servos_as_motors
+    )
     targets = site_positions(
         coman,
         scene.keyframe,

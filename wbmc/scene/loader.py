@@ -105,7 +105,7 @@ from wbmc.scene.schema import (
     table,
 )
 from wbmc.sim import MAX_DURATION_S
-from wbmc.validation import Choice, Number
+from wbmc.validation import Choice, Flag, Number
 
 SCENES_DIR = REPO_ROOT / "scenes"
 DEFAULT_SCENE = "stand"
@@ -152,6 +152,8 @@ class Scene:
         wbmc_joints: the joints the WBMC drives, in the model's order (``"all"`` resolved).
         effort_limit: [N m] an optional cap on every motor's torque (None: the model's own
             limits, ctrlrange or forcerange times gear).
+        servos_as_motors: joints the model drives with position or velocity actuators are
+            driven as torque motors within their forcerange (False: such a model is refused).
         gc_method: the projection of Eqs. 2-3 (``"eq2"``, ``"eq3"``, ``"kkt"``).
         hold: the joint PD's gains.
         realism: the ``[realism]`` table: actuator, sensor and model errors (all off by
@@ -174,6 +176,7 @@ class Scene:
     wbmc_start: float = 0.0
     wbmc_joints: tuple[str, ...] = ()
     effort_limit: float | None = None  # [N m] a cap; None: the model's limits
+    servos_as_motors: bool = False  # position/velocity actuators driven as torque motors
     gc_method: str = "eq3"
     hold: HoldGains = field(default_factory=HoldGains)
     realism: RealismSettings = field(default_factory=RealismSettings)
@@ -231,6 +234,7 @@ _TOP_KEYS = (
     "wbmc_start",
     "wbmc_joints",
     "effort_limit",
+    "servos_as_motors",
     "gc_method",
     "hold",
     "realism",
@@ -328,6 +332,7 @@ def parse_scene(
             Number(0.0, lo_open=True, unit="N m"), ("effort_limit",), top["effort_limit"]
         )
     )
+    servos_as_motors = ctx.check(Flag(), ("servos_as_motors",), top.get("servos_as_motors", False))
     gc_method = ctx.check(Choice(GC_METHODS), ("gc_method",), top.get("gc_method", "eq3"))
 
     hold_table = table(ctx, ("hold",), top.get("hold", {}), ("kp", "kd"))
@@ -399,6 +404,7 @@ def parse_scene(
         wbmc_start=wbmc_start,
         wbmc_joints=wbmc_joints,
         effort_limit=effort_limit,
+        servos_as_motors=servos_as_motors,
         gc_method=gc_method,
         hold=hold,
         realism=realism,

@@ -272,6 +272,8 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
     limit = _effort_limit(sim, scene)
     if limit is not None:
         lines.append(_line("effort_limit", toml_float(limit, "effort_limit"), "[N m]"))
+    if getattr(sim.scene, "servos_as_motors", False):
+        lines.append(_line("servos_as_motors", "true", "servos driven as torque motors"))
     lines.append(_line("gc_method", toml_string(str(controller.gc_method))))
     lines.append("")
     lines.append(_commented("[hold]", "joint PD of the joints not under the WBMC"))
