@@ -92,3 +92,56 @@ def centre_of_pressure(points: np.ndarray, forces: np.ndarray) -> np.ndarray | N
     cop = fz @ points / total
     cop[2] = 0.0
     return cop
+
+
+def geom_bottom_points(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> np.ndarray:
+    """World points (k x 3) [m] where a collision geom meets a level floor below it: a
+    sphere's lowest point (1), a capsule's or cylinder's two ends' lowest points (2), a box's
+    four bottom corners (:func:`box_sole_corners`'s order; "bottom": the face lowest now);
+    any other shape: the lowest corners of its bounding box."""
+    kind, size = int(model.geom_type[g]), model.geom_size[g]
+    pos, rot = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3)
+    geom = mujoco.mjtGeom
+    down = np.array([0.0, 0.0, -1.0])
+    if kind == int(geom.mjGEOM_SPHERE):
+        return (pos + size[0] * down)[None, :]
+    if kind in (int(geom.mjGEOM_CAPSULE), int(geom.mjGEOM_CYLINDER)):
+        ends = pos + np.outer([1.0, -1.0], rot[:, 2] * size[1])
+        if kind == int(geom.mjGEOM_CAPSULE):
+            return ends + size[0] * down
+        radial = rot[:, :2] @ (rot[:, :2].T @ down)  # the rim's lowest point, off the axis
+        norm = float(np.linalg.norm(radial))
+        return ends + (size[0] * radial / norm if norm > 1e-12 else 0.0)
+    if kind == int(geom.mjGEOM_BOX):
+        axis = int(np.argmax(np.abs(rot[2, :])))  # the local axis closest to vertical
+        others = [k for k in range(3) if k != axis]
+        sign = -np.sign(rot[2, axis]) or -1.0
+        local = []
+        for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+            p = np.zeros(3)
+            p[axis] = sign * size[axis]
+            p[others[0]], p[others[1]] = sx * size[others[0]], sy * size[others[1]]
+            local.append(p)
+        return pos + np.array(local) @ rot.T
+    half = model.geom_aabb[g, 3:]
+    centre = pos + rot @ model.geom_aabb[g, :3]
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    world = centre + (corners * half) @ rot.T
+    return world[world[:, 2] <= world[:, 2].min() + 1e-9]
+
+
+def contact_position(model: mujoco.MjModel, data: mujoco.MjData, point: object) -> np.ndarray:
+    """World position (3,) [m] of a contact (a :class:`wbmc.check.ContactPoint`: a site, a
+    geom or a body, its frame)."""
+    body = int(point.body)  # type: ignore[attr-defined]
+    return data.xpos[body] + data.xmat[body].reshape(3, 3) @ point.pos  # type: ignore[attr-defined]
+
+
+def contact_corners(model: mujoco.MjModel, data: mujoco.MjData, point: object) -> np.ndarray:
+    """World points (k x 3) [m] of a contact's part of the support polygon: the bottom points
+    of its geoms (:func:`geom_bottom_points`; a sole site's box: its four corners); a contact
+    without geoms: its own position."""
+    geoms = tuple(point.geoms)  # type: ignore[attr-defined]
+    if not geoms:
+        return contact_position(model, data, point)[None, :]
+    return np.vstack([geom_bottom_points(model, data, g) for g in geoms])

@@ -1,0 +1,281 @@
+"""Bring a robot in from its model alone: :func:`init_scene` finds its supports
+(:mod:`wbmc.bringup.supports`), its start posture (:mod:`wbmc.bringup.posture`), its hands
+and the body a push acts on, scales every attractor's parameters to it
+(:mod:`wbmc.bringup.scaling`) and writes the scene file that runs it under the WBMC
+(Eq. 17's attractor set: MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding for soles; an
+end effector, off, on each hand). ``wbmc init MODEL.xml`` (app/init_robot.py) then checks
+and reports it. This package imports neither viser nor rerun.
+
+Hands: the sites at the end of each arm chain: sites of the robot's bodies that are not on a
+chain from the root to a support, at least :data:`HAND_MIN_JOINTS` joints from the root,
+and not an ancestor of another such site's body (the deepest site of each arm).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from wbmc.bringup.posture import Posture, start_posture
+from wbmc.bringup.scaling import JLIM_MARGIN, RobotSize, scaled_params
+from wbmc.bringup.supports import Support, find_supports
+from wbmc.model import Robot, load_mujoco, load_robot
+from wbmc.scene.writer import toml_float, toml_string, toml_value
+
+HAND_MIN_JOINTS = 3  # a hand site sits at least this many joints from the root (not the trunk)
+DURATION_S = 10.0  # [s] the written scene's duration
+COMMENT_COLUMN = 24
+
+__all__ = ["InitScene", "Support", "init_scene"]
+
+
+@dataclass
+class InitScene:
+    """What :func:`init_scene` found and the scene it wrote.
+
+    Attributes:
+        text: the scene file (TOML); its ``model`` is the model's absolute path.
+        model_path: the model (absolute).
+        supports: the supports found (:class:`~wbmc.bringup.supports.Support`).
+        posture: the start posture (:class:`~wbmc.bringup.posture.Posture`).
+        hands: the hand sites (may be empty); push_body: the body a push acts on.
+        size: what the scaling read (:class:`~wbmc.bringup.scaling.RobotSize`).
+        params: the scaled parameters by attractor kind.
+        robot: the loaded robot (both engines), with the supports as its contacts.
+    """
+
+    text: str
+    model_path: Path
+    supports: list[Support]
+    posture: Posture
+    hands: tuple[str, ...]
+    push_body: str
+    size: RobotSize
+    params: dict[str, dict[str, float]]
+    robot: Robot = field(repr=False)
+
+    @property
+    def contacts(self) -> tuple[str, ...]:
+        """The supports' contact names, as the scene lists them."""
+        return tuple(s.name for s in self.supports)
+
+    def write(self, path: Path | str) -> Path:
+        """Write the scene file; returns its path."""
+        path = Path(path)
+        path.write_text(self.text, encoding="utf-8")
+        return path
+
+
+def _chain(mj: mujoco.MjModel, body: int) -> list[int]:
+    """The bodies from ``body`` up to (not including) the world."""
+    out = []
+    while body > 0:
+        out.append(body)
+        body = int(mj.body_parentid[body])
+    return out
+
+
+def _joints_from_root(mj: mujoco.MjModel, body: int, root: int) -> int:
+    """Joints (not the free one) between the root body and ``body``, both included."""
+    count = 0
+    for b in _chain(mj, body):
+        count += sum(
+            1
+            for j in range(int(mj.body_jntadr[b]), int(mj.body_jntadr[b] + mj.body_jntnum[b]))
+            if int(mj.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE)
+        )
+        if b == root:
+            break
+    return count
+
+
+def find_hands(mj: mujoco.MjModel, root: int, support_bodies: list[int]) -> tuple[str, ...]:
+    """The hand sites (see the module docstring), in model order."""
+    legs = {b for s in support_bodies for b in _chain(mj, s)}
+    candidates = []
+    for s in range(mj.nsite):
+        name = mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_SITE, s)
+        body = int(mj.site_bodyid[s])
+        if not name or body == 0 or int(mj.body_rootid[body]) != root or body in legs:
+            continue
+        if _joints_from_root(mj, body, root) >= HAND_MIN_JOINTS:
+            candidates.append((name, body))
+    bodies = {b for _, b in candidates}
+    out, seen = [], set()
+    for name, body in candidates:
+        deeper = any(other != body and body in _chain(mj, other) for other in bodies)
+        if not deeper and body not in seen:
+            out.append(name)
+            seen.add(body)
+    return tuple(out)
+
+
+def _size(robot: Robot, posture: Posture, supports: list[Support]) -> RobotSize:
+    mj = robot.mj
+    data = mujoco.MjData(mj)
+    data.qpos[:] = posture.qpos
+    mujoco.mj_forward(mj, data)
+    root = mj.body(robot.root_body).id
+    floor_z = float(np.mean([s.point_m[2] for s in supports]))
+    legs = set()
+    for s in supports:
+        for b in _chain(mj, mj.body(s.body).id):
+            if b == root:
+                break
+            for j in range(int(mj.body_jntadr[b]), int(mj.body_jntadr[b] + mj.body_jntnum[b])):
+                legs.add(mj.joint(j).name)
+    leg_limits = [t for n, t in zip(robot.joint_names, robot.tau_limit, strict=True) if n in legs]
+    return RobotSize(
+        mass_kg=robot.total_mass,
+        com_height_m=float(data.subtree_com[root][2]) - floor_z,
+        leg_length_m=float(data.xpos[root][2]) - floor_z,
+        leg_torque_nm=float(min(leg_limits) if leg_limits else np.median(robot.tau_limit)),
+    )
+
+
+def _line(key: str, value: str, comment: str = "") -> str:
+    text = f"{key} = {value}"
+    if not comment:
+        return text
+    return text + " " * max(2, COMMENT_COLUMN - len(text)) + f"# {comment}"
+
+
+_UNITS = {
+    "tau_max": "[N m]",
+    "eps": "",
+    "k_spring": "",
+    "k_damper": "",
+    "k_rot": "[N m/rad]",
+    "k_rot_damper": "[N m s/rad]",
+    "max_force": "[N]",
+}
+_SPRING_UNITS = {"k_spring": "[N/m]", "k_damper": "[N s/m]"}
+_KIND_UNITS = {
+    "min_eff": {"gain": "[1/(N m)]"},
+    "mom_j": {"gain": "[1/s]"},
+    "lin_mom_com": {"eps": "[kg m/s]"},
+    "ang_mom_com": {"eps": "[kg m^2/s]"},
+    "jlim": {"margin": "of each joint's range", "k_spring": "[N m]", "k_damper": "[N m s/rad]"},
+    "foot_land": _SPRING_UNITS,
+    "ee": _SPRING_UNITS,
+}
+_HEADS = {
+    "min_eff": "MinEff, Eqs. 4-6",
+    "mom_j": "MomJ, Eqs. 7-8",
+    "lin_mom_com": "LMomCOM, Eq. 11",
+    "ang_mom_com": "AMomCOM, Eq. 12",
+    "jlim": "JLim, Eqs. 13-15",
+    "foot_land": "a lifted sole returns to where it stood",
+}
+
+
+def _table(head: str, comment: str, values: dict[str, object], units: dict[str, str]) -> list[str]:
+    lines = ["", _line(head, "", comment).replace(" = ", "", 1) if comment else head]
+    for key, value in values.items():
+        shown = toml_float(value, key) if isinstance(value, float) else toml_value(value, key)
+        lines.append(_line(key, shown, units.get(key, _UNITS.get(key, ""))))
+    return lines
+
+
+def scene_text_for(
+    model_path: Path,
+    supports: list[Support],
+    posture: Posture,
+    hands: tuple[str, ...],
+    params: dict[str, dict[str, float]],
+    size: RobotSize,
+    name: str,
+) -> str:
+    """The scene file's text (the loader's format, wbmc/scene/loader.py)."""
+    contacts = [s.name for s in supports]
+    kinds = ", ".join(sorted({s.kind for s in supports}))
+    lines = [
+        f"# Written by `wbmc init` (wbmc/bringup) from {model_path.name} alone: supports "
+        f"({kinds}),",
+        "# start posture, hands and every attractor's parameters scaled from COMAN's by the",
+        f"# robot's mass {size.mass_kg:.2f} kg, CoM height {size.com_height_m:.3f} m, leg "
+        f"length {size.leg_length_m:.3f} m,",
+        f"# leg torque {size.leg_torque_nm:.1f} N m (wbmc/bringup/scaling.py). Stepping "
+        "(swing_foot) off.",
+        _line("name", toml_string(name)),
+        _line("description", toml_string(f"{model_path.stem}: brought in by wbmc init")),
+        _line("model", toml_string(str(model_path))),
+        _line("contacts", toml_value(contacts, "contacts")),
+    ]
+    if posture.keyframe is not None:
+        lines.append(_line("keyframe", toml_string(posture.keyframe)))
+    if posture.initial_q:
+        lines.append(_line("initial_q", toml_value(posture.initial_q, "initial_q"), "[rad]"))
+    if posture.base_height is not None:
+        lines.append(_line("base_height", toml_float(posture.base_height), "[m] set down"))
+    lines += [
+        _line("duration", toml_float(DURATION_S), "[s]"),
+        _line("wbmc_start", "0.0", "[s]"),
+        _line("wbmc_joints", toml_string("all")),
+        _line("gc_method", toml_string("eq3")),
+    ]
+    for kind in ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "foot_land"):
+        if kind == "foot_land" and not any(s.kind == "sole" for s in supports):
+            continue
+        values: dict[str, object] = {"weight": 1.0, **params[kind]}
+        if kind == "min_eff":
+            values["reading"] = "gradient"
+        lines += _table(f"[attractors.{kind}]", _HEADS[kind], values, _KIND_UNITS[kind])
+    for hand in hands:
+        values = {"enabled": False, "mode": "position", **params["ee"]}
+        lines += _table(f"[end_effectors.{hand}]", "EEff, Eq. 16", values, _KIND_UNITS["ee"])
+    return "\n".join(lines) + "\n"
+
+
+def init_scene(model_path: Path | str, name: str | None = None) -> InitScene:
+    """The scene that brings the robot of ``model_path`` (an MJCF, e.g. a publisher's
+    ``scene.xml``) in under the WBMC, from the model alone (see the module docstring).
+
+    Raises:
+        ValueError: naming what is wrong (no such file, a model MuJoCo or the loader refuses,
+            a fixed base, no floor, no support).
+    """
+    model_path = Path(model_path).expanduser().resolve()
+    if not model_path.is_file():
+        raise ValueError(f"{model_path}: no such model file")
+    try:
+        mj = load_mujoco(model_path)
+    except ValueError as exc:  # MuJoCo's own message: the file's problem
+        raise ValueError(f"{model_path}: MuJoCo cannot load it: {exc}") from None
+    floating = bool(mj.njnt) and int(mj.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+    if not floating:
+        raise ValueError(
+            f"{model_path}: the robot has a fixed base (no free joint): nothing to stand on"
+        )
+    root = int(mj.jnt_bodyid[0])
+    hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    joints = tuple(mj.joint(j).name for j in range(mj.njnt) if int(mj.jnt_type[j]) in hinge)
+    ids = [mj.joint(j).id for j in joints]
+    limited = np.array([bool(mj.jnt_limited[i]) for i in ids])
+    lower = np.where(limited, mj.jnt_range[ids, 0], 0.0)
+    upper = np.where(limited, mj.jnt_range[ids, 1], 0.0)
+    posture = start_posture(mj, joints, lower, upper, np.full(len(joints), JLIM_MARGIN), root, True)
+    data = mujoco.MjData(mj)
+    data.qpos[:] = posture.qpos
+    mujoco.mj_forward(mj, data)
+    supports = find_supports(mj, data, root)
+    robot = load_robot(model_path, effort_limit=None, contact_sites=tuple(s.name for s in supports))
+    size = _size(robot, posture, supports)
+    params = scaled_params(size)
+    hands = find_hands(mj, root, [mj.body(s.body).id for s in supports])
+    name = name or f"{model_path.parent.name}_{model_path.stem}_wbmc"
+    text = scene_text_for(model_path, supports, posture, hands, params, size, name)
+    return InitScene(
+        text=text,
+        model_path=model_path,
+        supports=supports,
+        posture=posture,
+        hands=hands,
+        push_body=robot.push_body,
+        size=size,
+        params=params,
+        robot=robot,
+    )
