@@ -8,6 +8,7 @@ import numpy as np
 from wbmc.check import ContactPoint
 from wbmc.compiled import sole_sensors
 from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
+from wbmc.support import geom_bottom_points
 
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
 
@@ -172,11 +173,15 @@ class SoleContacts:
                     if mine in self.foot_geoms and other not in self.robot_geoms:
                         mujoco.mj_contactForce(self._model, data, i, self._wrench)
                         force[index[self.foot_geoms[mine]]] += abs(float(self._wrench[0]))
-        z = [
-            float((data.xpos[p.body] + data.xmat[p.body].reshape(3, 3) @ p.pos)[2]) - p.radius
-            for p in self.points
-        ]
+        z = [self._height(data, p) for p in self.points]
         return force, z
+
+    def _height(self, data: mujoco.MjData, p: ContactPoint) -> float:
+        """A foot's height [m]: a body's (a sole of several geoms) its geoms' lowest bottom
+        point; a site or geom: its point, less a point foot's radius."""
+        if p.kind == "body" and p.geoms:
+            return min(float(geom_bottom_points(self._model, data, g)[:, 2].min()) for g in p.geoms)
+        return float((data.xpos[p.body] + data.xmat[p.body].reshape(3, 3) @ p.pos)[2]) - p.radius
 
     def _set(self, on: tuple[bool, ...]) -> tuple[str, ...]:
         found = self._sets.get(on)

@@ -19,7 +19,13 @@ from wbmc.attractors.base import Attractor
 from wbmc.contacts import foot_geom
 from wbmc.sim import Simulation
 from wbmc.stepping import omega_of
-from wbmc.support import box_sole_corners, convex_hull, distance_to_edge_along
+from wbmc.support import (
+    box_sole_corners,
+    contact_corners,
+    contact_position,
+    convex_hull,
+    distance_to_edge_along,
+)
 
 SETTLE_S = 1.0  # [s] standing before the push
 AFTER_S = 3.0  # [s] after it, to be at rest
@@ -55,18 +61,27 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     """The capture-point limit [N s] of a push in ``direction_deg`` (from +x toward +y) and
     its parts: the CoM's distance to the support polygon's edge [m] and omega [1/s]."""
     m, d = sim.model, sim.data
-    if sim.coman.point_contacts:  # point feet: the polygon of the feet
-        corners = np.array([d.site(s).xpos for s in sim.coman.contact_sites])
-    else:
-        soles = [foot_geom(m, s) for s in sim.coman.contact_sites]
-        corners = np.vstack([box_sole_corners(m, d, g) for g in soles])
-    hull = convex_hull(corners)
+    hull = convex_hull(support_corners(sim))
     com = d.subtree_com[m.body(sim.coman.root_body).id]
     a = math.radians(direction_deg)
     dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
     omega = omega_of(float(com[2]))
     mass = sim.coman.total_mass
     return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
+
+
+def support_corners(sim: Simulation) -> np.ndarray:
+    """World points (k x 3) [m] of the support polygon: every support's geoms' bottom points
+    (a sole's box corners, a point foot's sphere bottom, a body's several geoms' bottoms:
+    :func:`wbmc.support.contact_corners`)."""
+    m, d, points = sim.model, sim.data, sim.coman.contact_points
+    return np.vstack([contact_corners(m, d, points[s]) for s in sim.coman.contact_sites])
+
+
+def feet_positions(sim: Simulation) -> dict[str, np.ndarray]:
+    """World position (3,) [m] of each support's contact frame (a site, a geom or a body)."""
+    m, d, points = sim.model, sim.data, sim.coman.contact_points
+    return {s: contact_position(m, d, points[s]).copy() for s in sim.coman.contact_sites}
 
 
 def one_step_capture_limit(
@@ -134,7 +149,7 @@ def survives_push(
     support, its sole within ``FOOT_BACK_M`` of the floor)."""
     if not stepping:  # the feet in place: a scene's stepping attractor off for the push
         set_stepping(sim, False)
-    feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
+    feet = feet_positions(sim)
     a = math.radians(direction_deg)
     force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])
     sim.add_push(push_body(sim), force, push_s)
@@ -144,17 +159,16 @@ def survives_push(
             return False  # fell or diverged
         if stepping:
             continue
-        for s, p0 in feet.items():
-            if np.linalg.norm(sim.data.site(s).xpos[:2] - p0[:2]) > FOOT_STEP_M:
+        for s, p in feet_positions(sim).items():
+            if np.linalg.norm(p[:2] - feet[s][:2]) > FOOT_STEP_M:
                 return False  # a foot stepped (or slid far)
     state = sim.read_state()
     at_rest = float(np.abs(sim.data.qvel).max()) < REST_QVEL
+    now = feet_positions(sim)
     if stepping:
-        flat = all(
-            abs(float(sim.data.site(s).xpos[2] - p0[2])) < FOOT_BACK_M for s, p0 in feet.items()
-        )
+        flat = all(abs(float(now[s][2] - p0[2])) < FOOT_BACK_M for s, p0 in feet.items())
         return at_rest and flat and len(state.contacts) == len(feet)
-    back = all(np.linalg.norm(sim.data.site(s).xpos - p0) < FOOT_BACK_M for s, p0 in feet.items())
+    back = all(np.linalg.norm(now[s] - p0) < FOOT_BACK_M for s, p0 in feet.items())
     return at_rest and back and len(state.contacts) == len(feet)
 
 
@@ -195,11 +209,13 @@ __all__ = [
     "FOOT_STEP_M",
     "SETTLE_S",
     "capture_limit",
+    "feet_positions",
     "max_impulse",
     "one_step_capture_limit",
     "push_body",
     "set_stepping",
     "settle",
     "steps_taken",
+    "support_corners",
     "survives_push",
 ]
