@@ -343,3 +343,130 @@ def test_servos_opt_in_from_the_cli_and_the_scene(tmp_path: Path) -> None:
     scene.write_text(body.format(key="servos_as_motors = 1\n"))
     bad = wbmc_cli("run", str(scene), "--out", str(tmp_path / "d"), "--quiet")
     assert bad.returncode == 2 and "servos_as_motors" in bad.stdout + bad.stderr
+
+
+# --- the load-time cross-check refuses small disagreements, quantity by quantity ---------------
+def perturbed_builder(monkeypatch: pytest.MonkeyPatch, change) -> None:  # noqa: ANN001
+    """load_robot's pinocchio model, changed by ``change(model)`` after it is built."""
+    import wbmc.model
+
+    real = wbmc.model.build_pinocchio
+
+    def build_then_change(mj, where):  # noqa: ANN001, ANN202
+        built = real(mj, where)
+        change(built.model)
+        return built
+
+    monkeypatch.setattr(wbmc.model, "build_pinocchio", build_then_change)
+
+
+def _scale_mass(model: pin.Model, factor: float) -> None:
+    trunk = model.inertias[1]  # the free body's (the hinges before a body's last carry none)
+    model.inertias[1] = pin.Inertia(trunk.mass * factor, trunk.lever, trunk.inertia)
+
+
+def _scale_gravity(model: pin.Model, factor: float) -> None:
+    model.gravity = pin.Motion(model.gravity.linear * factor, np.zeros(3))
+
+
+def _turn_frame(model: pin.Model, name: str, angle: float) -> None:
+    """A frame turned about its own origin: its position unchanged."""
+    k = model.getFrameId(name)
+    frame = model.frames[k]
+    turn = pin.AngleAxis(angle, np.array([0.0, 0.0, 1.0])).toRotationMatrix()
+    frame.placement = pin.SE3(frame.placement.rotation @ turn, frame.placement.translation)
+    model.frames[k] = frame
+
+
+@pytest.mark.parametrize(
+    ("change", "quantity"),
+    [
+        (lambda m: _scale_mass(m, 1 + 1e-6), "mass matrix"),
+        (lambda m: _scale_gravity(m, 1 + 1e-6), "gravity torque"),
+        (lambda m: _turn_frame(m, "foot", 1e-6), "contact frame placement"),
+    ],
+)
+def test_a_small_disagreement_is_refused_naming_the_quantity(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    change,
+    quantity: str,  # noqa: ANN001
+) -> None:
+    path = composite(tmp_path)
+    load_robot(path, contact_sites=("foot",))  # unchanged: accepted
+    perturbed_builder(monkeypatch, change)
+    with pytest.raises(ModelError, match=rf"{quantity} at .*relative error \d"):
+        load_robot(path, contact_sites=("foot",))
+
+
+def test_a_disagreement_below_the_tolerance_is_accepted(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    perturbed_builder(monkeypatch, lambda m: _scale_mass(m, 1 + 1e-10))
+    robot = load_robot(composite(tmp_path), contact_sites=("foot",))
+    assert 1e-12 < robot.agreement.max_rel_error_M <= 1e-8
+
+
+def test_a_motor_forcerange_counts_with_its_gear(tmp_path: Path) -> None:
+    scene = SCENE.replace(
+        '<motor joint="knee"/>', '<motor joint="knee" gear="10" forcerange="-2 2"/>'
+    )
+    robot = load_robot(composite(tmp_path, scene), contact_sites=("foot",))
+    assert robot.tau_limit[robot.joint_names.index("knee")] == pytest.approx(20.0)  # 2 x gear 10
+
+
+def test_a_model_too_large_is_refused_before_it_is_built(tmp_path: Path) -> None:
+    n = 120
+    bodies = "".join(
+        f'<body name="b{i}" pos="{i * 0.1} 0 1"><joint name="j{i}" axis="0 1 0"/>'
+        '<geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.2"/></body>'
+        for i in range(n)
+    )
+    motors = "".join(f'<motor joint="j{i}"/>' for i in range(n))
+    path = tmp_path / "wide.xml"
+    path.write_text(
+        f"<mujoco><worldbody>{bodies}</worldbody><actuator>{motors}</actuator></mujoco>"
+    )
+    with pytest.raises(
+        UnsupportedModel, match=r"120 degrees of freedom; wbmc runs models of at most 100"
+    ):
+        build(mujoco.MjModel.from_xml_path(str(path)), "wide")
+    done = wbmc_cli("check-model", str(path))
+    assert done.returncode == 2 and "at most 100" in done.stdout
+    assert "Traceback" not in done.stdout + done.stderr
+    path.write_text(path.read_text().replace(f'<motor joint="j{n - 1}"/>', ""))
+    fits = tmp_path / "fits.xml"  # 100 dofs: built
+    keep = "".join(
+        f'<body name="b{i}" pos="{i * 0.1} 0 1"><joint name="j{i}" axis="0 1 0"/>'
+        '<geom type="capsule" size="0.02" fromto="0 0 0 0 0 -0.2"/></body>'
+        for i in range(100)
+    )
+    fits.write_text(
+        f"<mujoco><worldbody>{keep}</worldbody><actuator>"
+        + "".join(f'<motor joint="j{i}"/>' for i in range(100))
+        + "</actuator></mujoco>"
+    )
+    assert build(mujoco.MjModel.from_xml_path(str(fits)), "fits").model.nv == 106
+
+
+def test_a_frame_element_and_a_fixed_root_with_its_own_hinge(tmp_path: Path) -> None:
+    """MuJoCo's ``<frame>`` (pinocchio's parser: "No such node (body)"), and a fixed-base robot
+    whose root body turns on its own hinge (its base contact is the frame before the hinge)."""
+    path = tmp_path / "framed.xml"
+    path.write_text(
+        """<mujoco model="framed"><worldbody>
+        <frame pos="0.2 0 0.5" euler="0 0 0.4">
+          <body name="arm"><joint name="shoulder" axis="0 1 0" pos="0 0 0.05"/>
+            <geom type="capsule" size="0.03" fromto="0 0 0 0.3 0 0" mass="1"/>
+            <frame pos="0.3 0 0"><body name="fore"><joint name="elbow" axis="0 1 0"/>
+              <geom type="capsule" size="0.02" fromto="0 0 0 0.25 0 0" mass="0.5"/>
+              <site name="tip" pos="0.25 0 0"/></body></frame>
+          </body>
+        </frame></worldbody>
+        <actuator><motor joint="shoulder"/><motor joint="elbow"/></actuator></mujoco>"""
+    )
+    robot = load_robot(path)
+    assert robot.joint_names == ("shoulder", "elbow") and not robot.floating
+    assert engines_agree(path) < 1e-12
+    done = wbmc_cli("check-model", str(path), "--json")
+    assert done.returncode == 0 and json.loads(done.stdout)["max_rel_error_frames"] < 1e-12

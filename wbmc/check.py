@@ -158,7 +158,9 @@ def _mj_frame(
     if sid >= 0:
         body = mj.body(int(mj.site_bodyid[sid])).name
         return body, data.site_xpos[sid].copy(), data.site_xmat[sid].reshape(3, 3).copy()
-    return mj.body(1).name, data.xpos[1].copy(), data.xmat[1].reshape(3, 3).copy()  # the base
+    # the fixed base's permanent contact: its root body's frame before that body's own joints
+    root = mj.body(robot.root_body).id
+    return mj.body(root).name, mj.body_pos[root].copy(), _quat_mat(mj.body_quat[root])
 
 
 def verify(robot: Robot, where: str) -> Agreement:
@@ -173,8 +175,7 @@ def verify(robot: Robot, where: str) -> Agreement:
         raise ModelError(
             f"{where}: pinocchio's model disagrees with MuJoCo's compiled model: "
             + "; ".join(problems)
-            + " (a feature pinocchio's MJCF parser reads differently; refusing to run a wrong "
-            "model)"
+            + " (refusing to run a wrong model)"
         )
     return found
 

@@ -504,7 +504,6 @@ def load_robot(
     mj.actuator_ctrllimited[act] = 1  # MuJoCo clamps ctrl at the same torque limit
     mj.actuator_ctrlrange[act, 0] = -tau_limit / np.abs(per_ctrl)
     mj.actuator_ctrlrange[act, 1] = tau_limit / np.abs(per_ctrl)
-    pm.gravity = pin.Motion(np.array(mj.opt.gravity, dtype=float), np.zeros(3))
     points: dict[str, ContactPoint] = {}
     sites = {f.name for f in pm.frames if f.type == pin.FrameType.OP_FRAME}
     for name in contacts if floating else ():

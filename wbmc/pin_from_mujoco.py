@@ -37,6 +37,8 @@ _OBJ = mujoco.mjtObj
 _AXES = {0: pin.JointModelRX, 1: pin.JointModelRY, 2: pin.JointModelRZ}
 _SLIDES = {0: pin.JointModelPX, 1: pin.JointModelPY, 2: pin.JointModelPZ}
 FREE_JOINT_NAME = "root_joint"  # an unnamed free joint's (or a fixed base's root's) name
+MAX_DOFS = 100  # a humanoid has 25-60; pinocchio's data grows with the cube of a wide tree's
+MAX_BODIES = 1000  # (100 sibling joints: 0.19 GB, 200: 0.68 GB, 500: 8 GB)
 
 
 class UnsupportedModel(ValueError):
@@ -143,6 +145,23 @@ def robot_root(mj: mujoco.MjModel, where: str = "model") -> tuple[bool, int]:
     return False, top
 
 
+def check_size(mj: mujoco.MjModel, where: str = "model") -> None:
+    """Refuse a model too large to build (before anything is built from it).
+
+    Raises:
+        UnsupportedModel: naming the count and the limit.
+    """
+    for what, count, limit in (
+        ("degrees of freedom", int(mj.nv), MAX_DOFS),
+        ("bodies", int(mj.nbody) - 1, MAX_BODIES),
+    ):
+        if count > limit:
+            raise UnsupportedModel(
+                f"{where}: the model has {count} {what}; wbmc runs models of at most {limit} "
+                "(a humanoid has 25-60 degrees of freedom)"
+            )
+
+
 def _check_joint(mj: mujoco.MjModel, j: int, where: str) -> str:
     name = _name(mj, _OBJ.mjOBJ_JOINT, j)
     kind = int(mj.jnt_type[j])
@@ -166,6 +185,7 @@ def build(mj: mujoco.MjModel, where: str = "model") -> Built:
     Raises:
         UnsupportedModel: naming the element the controller cannot represent.
     """
+    check_size(mj, where)
     floating, root = robot_root(mj, where)
     pm = pin.Model()
     pm.name = bytes(mj.names[: mj.names.index(b"\0")]).decode() if mj.names else ""
