@@ -18,7 +18,17 @@ from typing import Any
 def _cmd_check_model(args: argparse.Namespace) -> int:
     from app.check_model import main_check_model
 
-    return main_check_model(args.file, args.json, args.servos_as_motors)
+    try:
+        return main_check_model(args.file, args.json, args.servos_as_motors)
+    except MemoryError:
+        print(
+            f"wbmc check-model: error: {args.file}: the model needs more memory than this "
+            "machine has",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # a bug: one line, the traceback in wbmc-error.log
+        return _internal_error("check-model", exc, None)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:

@@ -470,3 +470,27 @@ def test_a_frame_element_and_a_fixed_root_with_its_own_hinge(tmp_path: Path) -> 
     assert engines_agree(path) < 1e-12
     done = wbmc_cli("check-model", str(path), "--json")
     assert done.returncode == 0 and json.loads(done.stdout)["max_rel_error_frames"] < 1e-12
+
+
+def test_check_model_a_bug_is_one_line_and_exit_3(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    import app.cli
+    import wbmc.check
+
+    def broken(path, servos_as_motors=False):  # noqa: ANN001, ANN202
+        raise RuntimeError("No such node (body)")
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(wbmc.check, "check_model", broken)
+    assert app.cli.main(["check-model", str(composite(tmp_path))]) == 3
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "No such node" in (tmp_path / "wbmc-error.log").read_text()
+
+    def no_memory(path, servos_as_motors=False):  # noqa: ANN001, ANN202
+        raise MemoryError
+
+    monkeypatch.setattr(wbmc.check, "check_model", no_memory)
+    assert app.cli.main(["check-model", "big.xml"]) == 2
+    assert "more memory than this machine has" in capsys.readouterr().err
