@@ -31,6 +31,7 @@ import viser
 from app.playground.commands import Commands, Notices
 from app.playground.page import Page, RobotInfo
 from app.playground.panels import GuiSync
+from app.playground.robot_scene import TempFolder, write_model_scene
 from app.playground.security import Access, check_port_free, is_wildcard, serve_viser
 from app.playground.stream import RerunStream
 from app.playground.views import view_classes
@@ -67,6 +68,7 @@ class PlaygroundConfig:
     view_token: str | None = None  # a view-only link (generated with a token)
     rerun_host: str = "127.0.0.1"  # where the embedded Rerun server listens
     model_dirs: tuple[Path, ...] = ()  # besides assets/: the models an uploaded scene may name
+    model: Path | None = None  # a robot's MJCF: start on the scene `wbmc init` writes for it
 
 
 class Playground:
@@ -76,8 +78,20 @@ class Playground:
     def __init__(self, config: PlaygroundConfig | None = None) -> None:
         self.cfg = config or PlaygroundConfig()
         self.access = Access.resolve(self.cfg.host, self.cfg.token, self.cfg.view_token)
-        scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)
-        sim = simulation_from_scene(load_scene(scene_path))
+        self._temp: TempFolder | None = None  # the app's own files (a --model's scene)
+        model_dirs = self.cfg.model_dirs
+        try:
+            if self.cfg.model is not None:  # its scene, in the dropdown; its folder offered
+                self._temp = TempFolder()
+                scene_path = write_model_scene(self.cfg.model, self._temp.path)
+                model_dirs = (*model_dirs, Path(self.cfg.model).resolve().parent)
+            else:
+                scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)
+            sim = simulation_from_scene(load_scene(scene_path))
+        except BaseException:
+            if self._temp is not None:
+                self._temp.remove()
+            raise
         self._robot = RobotInfo.of(sim.coman)
         self._start_names = tuple(a.name for a in sim.attractors)
         self.stream = RerunStream(self.cfg)
@@ -91,7 +105,7 @@ class Playground:
         self.page: Page | None = None
         self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self.stream.on_step)
         self.commands = Commands(
-            self.loop, self.notices, scene_path, self.cfg.scenes_dir, self.cfg.model_dirs
+            self.loop, self.notices, scene_path, self.cfg.scenes_dir, model_dirs
         )
 
     # ------------------------------------------------------------------ lifecycle
@@ -139,6 +153,8 @@ class Playground:
                 clean = False
         if self.server is not None:
             self.server.stop()
+        if self._temp is not None:
+            self._temp.remove()
         return clean
 
     @property

@@ -1,0 +1,268 @@
+"""The playground on a robot people have: ``wbmc playground --robot NAME`` (a MuJoCo Menagerie
+robot, through the mujoco-menagerie package) and ``--model FILE`` (any MJCF, e.g. a
+publisher's unedited scene.xml), with the scene ``wbmc init`` writes; bad input is one line
+and exit 2; and, in Chromium, the page shows Unitree G1 standing and pushed.
+
+The robots are the shared third-party ones (tests/robots.py: skipped when absent), never
+copied into the repository; no test reaches the network (an unreachable download is a
+``file://`` address)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from browser import chromium_page, free_port, hide_notifications, wait_for_canvas, wait_for_http
+from helpers import wait_for
+from robots import ROBOTS_DIR, publisher_scene
+
+import app.playground as playground_pkg
+from app.cli import main
+from app.playground import Playground, PlaygroundConfig
+
+REPO = Path(__file__).resolve().parent.parent
+MENAGERIE = ROBOTS_DIR / "menagerie"
+WIDTH, HEIGHT = 1400, 900
+PUSH_N, PUSH_S = 80.0, 0.1  # [N], [s]: 8 N s on G1's ~35 kg
+STAND_S = 2.0  # [s] of sim time standing before the push, and after it
+
+
+def has_init_scene() -> bool:
+    try:
+        from wbmc.bringup import init_scene  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.fixture
+def started(monkeypatch: pytest.MonkeyPatch) -> list[PlaygroundConfig]:
+    """The configs ``wbmc playground`` would start (no server)."""
+    configs: list[PlaygroundConfig] = []
+
+    def fake(cfg: PlaygroundConfig) -> int:
+        configs.append(cfg)
+        return 0
+
+    monkeypatch.setattr(playground_pkg, "main_playground", fake)
+    return configs
+
+
+def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith("wbmc playground: error: "), err
+    return err
+
+
+# --- --robot ------------------------------------------------------------------------------
+def test_robot_name_resolves_to_the_shared_scene(
+    monkeypatch: pytest.MonkeyPatch, started: list[PlaygroundConfig]
+) -> None:
+    g1 = publisher_scene("g1")
+    monkeypatch.setenv("MENAGERIE_ROOT", str(MENAGERIE))
+    assert main(["playground", "--robot", "unitree_g1"]) == 0
+    (cfg,) = started
+    assert cfg.model is not None and cfg.model.resolve() == g1.resolve()
+
+
+def test_an_unknown_robot_is_one_line(
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    started: list[PlaygroundConfig],
+) -> None:
+    monkeypatch.setenv("MENAGERIE_ROOT", str(MENAGERIE))
+    assert main(["playground", "--robot", "unitree_gg"]) == 2
+    err = one_line_error(capsys)
+    assert "unitree_gg" in err and "unitree_g1" in err and not started
+
+
+def test_a_robot_neither_cached_nor_downloadable_is_one_line(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    started: list[PlaygroundConfig],
+) -> None:
+    monkeypatch.delenv("MENAGERIE_ROOT", raising=False)
+    monkeypatch.setenv("MENAGERIE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("MENAGERIE_BASE_URL", (tmp_path / "offline").as_uri())  # no network
+    assert main(["playground", "--robot", "unitree_g1"]) == 2
+    err = one_line_error(capsys)
+    assert "unitree_g1" in err and "not cached" in err and "MENAGERIE_ROOT" in err
+    assert not started
+
+
+def test_a_robot_missing_under_menagerie_root_is_one_line(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    started: list[PlaygroundConfig],
+) -> None:
+    monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path))
+    assert main(["playground", "--robot", "unitree_h1"]) == 2
+    err = one_line_error(capsys)
+    assert "unitree_h1" in err and "MENAGERIE_ROOT" in err and not started
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--model", "a.xml", "--robot", "unitree_g1"],
+        ["--scene", "stand", "--model", "a.xml"],
+        ["--scene", "stand", "--robot", "unitree_g1"],
+    ],
+)
+def test_scene_model_and_robot_are_exclusive(
+    flags: list[str], capsys: pytest.CaptureFixture[str], started: list[PlaygroundConfig]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["playground", *flags])
+    assert exc.value.code == 2 and "not allowed with" in capsys.readouterr().err
+    assert not started
+
+
+# --- --model: bad files -------------------------------------------------------------------
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", "playground", "--rerun", "off",
+         "--port", str(free_port()), *args],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+
+
+def test_a_missing_model_file_is_one_line(tmp_path: Path) -> None:
+    done = run_cli("--model", str(tmp_path / "none.xml"))
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip().count("\n") == 0 and "none.xml" in done.stderr
+
+
+BAD_MODELS = {
+    "position actuator": (
+        '<joint name="j" type="hinge"/>',
+        '<position name="servo" joint="j" kp="10"/>',
+        "j",
+    ),
+    "ball joint": ('<joint name="j" type="ball"/>', '<motor name="m" joint="j"/>', "j"),
+}
+
+
+@pytest.mark.parametrize("what", sorted(BAD_MODELS))
+def test_a_model_that_cannot_run_is_refused_in_one_line(tmp_path: Path, what: str) -> None:
+    if not has_init_scene():
+        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
+    joint, actuator, name = BAD_MODELS[what]
+    bad = tmp_path / "bad.xml"
+    bad.write_text(
+        '<mujoco><worldbody><geom type="plane" size="5 5 0.1"/>'
+        '<body name="base" pos="0 0 0.5"><freejoint/>'
+        '<geom type="box" size="0.1 0.1 0.1" mass="1"/>'
+        f'<body name="b">{joint}<geom type="sphere" size="0.1" mass="1"/></body>'
+        f"</body></worldbody><actuator>{actuator}</actuator></mujoco>"
+    )
+    done = run_cli("--model", str(bad))
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    err = done.stderr.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert "bad.xml" in err or f"'{name}'" in err, err
+
+
+# --- the page, in Chromium ----------------------------------------------------------------
+def g1_config(tmp_path: Path) -> PlaygroundConfig:
+    """G1 the way a user starts it: ``--model`` its publisher's scene.xml (the scene ``wbmc
+    init`` writes); until that generator is there, a scene written here for the same file."""
+    g1 = publisher_scene("g1")
+    common = {"port": free_port(), "rerun": "off"}
+    if has_init_scene():
+        return PlaygroundConfig(model=g1, **common)
+    scene = tmp_path / "unitree_g1.toml"
+    scene.write_text(
+        'name = "unitree_g1"\n'
+        f"model = {str(g1)!r}\n"
+        'contacts = ["left_foot", "right_foot"]\n'
+        'keyframe = "stand"\n'
+        'duration = 60.0\nwbmc_start = 0.0\nwbmc_joints = "all"\ngc_method = "eq3"\n'
+        "[attractors.min_eff]\nweight = 1.0\ngain = 0.1\n"
+    )
+    return PlaygroundConfig(scene=str(scene), model_dirs=(g1.parent,), **common)
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Playground]:
+    playground = Playground(g1_config(tmp_path_factory.mktemp("g1")))
+    playground.start()
+    try:
+        wait_for_http(playground.url)
+        yield playground
+    finally:
+        playground.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app: Playground) -> Iterator[Any]:
+    with chromium_page(app.url, width=WIDTH, height=HEIGHT) as pg:
+        hide_notifications(pg)
+        wait_for_canvas(pg, timeout=60.0)
+        yield pg
+
+
+SIM_TIME = re.compile(r"t =\s*([0-9.]+) s")
+
+
+def status_line(page: Any) -> str:
+    """The status line as the page shows it (the first markdown block of the panel)."""
+    return str(page.get_by_text(SIM_TIME).first.inner_text(timeout=20_000))
+
+
+def page_sim_time(page: Any) -> float:
+    match = SIM_TIME.search(status_line(page))
+    return float(match.group(1)) if match else -1.0
+
+
+def test_the_page_shows_g1_standing(app: Playground, page: Any) -> None:
+    assert "unitree_g1" in app.commands.scene_names()
+    assert app.loop.snapshot().robot.endswith("scene.xml")
+    wait_for(lambda: page_sim_time(page), lambda t: t >= STAND_S, 60.0, "page's sim time")
+    text = status_line(page)
+    assert "unitree_g1" in text and "running" in text and "⚠" not in text, text
+    snap = app.loop.snapshot()
+    assert snap.sim_time >= STAND_S and snap.status.ok, snap.status.message
+
+
+def test_the_push_button_pushes_g1_and_it_stands(app: Playground, page: Any) -> None:
+    app.gui.push_mag.value, app.gui.push_dur.value = PUSH_N, PUSH_S
+    front = page.get_by_role("button", name="front", exact=True)
+    if not front.is_visible():  # the folder closed: open it
+        page.get_by_text("Push the torso", exact=True).click()
+    front.wait_for(state="visible", timeout=20_000)
+
+    pushed: list[tuple[float, float]] = []  # (start [s], the push's force along x [N])
+    fastest: list[float] = [0.0]  # the base's measured forward velocity [m/s], its peak
+    previous = app.loop.on_step
+
+    def watch(sim: Any, res: Any) -> None:  # in the loop thread, after each step
+        if previous is not None:
+            previous(sim, res)
+        if not pushed and sim.pushes:
+            pushed.append((sim.pushes[0].start, float(sim.pushes[0].force_world[0])))
+        if pushed:
+            fastest[0] = max(fastest[0], float(sim.data.qvel[0]))
+
+    app.loop.on_step = watch
+    try:
+        front.click()
+        wait_for(lambda: list(pushed), bool, 60.0, "the push applied")
+        start, force_x = pushed[0]
+        end = wait_for(app.loop.snapshot, lambda s: s.sim_time > start + STAND_S, 90.0, "sim time")
+    finally:
+        app.loop.on_step = previous
+    assert force_x == pytest.approx(PUSH_N)
+    assert fastest[0] > 0.05, f"the base moved forward at {fastest[0]:.3f} m/s at most"
+    assert end.status.ok, end.status.message  # still standing 2 s after the push
+    wait_for(lambda: page_sim_time(page), lambda t: t > start + STAND_S, 60.0, "page time")
+    text = status_line(page)
+    assert "running" in text and "⚠" not in text, text
