@@ -31,6 +31,15 @@ def _cmd_check_model(args: argparse.Namespace) -> int:
         return _internal_error("check-model", exc, None)
 
 
+def _cmd_init(args: argparse.Namespace) -> int:
+    from app.init_robot import main_init
+
+    try:
+        return main_init(args.model, args.out, args.json, args.tune)
+    except Exception as exc:  # a bug: one line, the traceback in wbmc-error.log
+        return _internal_error("init", exc, None)
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     from wbmc.compiled import tick_status
     from wbmc.model import load_robot
@@ -372,6 +381,21 @@ def build_parser() -> argparse.ArgumentParser:
         "within their forcerange (else such a model is refused)",
     )
     check.set_defaults(func=_cmd_check_model)
+
+    init = sub.add_parser(
+        "init",
+        help="bring a robot in from its MJCF alone: supports, posture, hands, scaled "
+        "parameters; write the scene, then check it stands, its push limits and a reach",
+    )
+    init.add_argument("model", help="an MJCF file (e.g. a publisher's scene.xml)")
+    init.add_argument(
+        "--out", default=None, help="the scene file to write (default: <model>_wbmc.toml here)"
+    )
+    init.add_argument("--json", action="store_true", help="print one JSON object")
+    init.add_argument(
+        "--tune", action="store_true", help="then improve the weights with wbmc tune (Ray)"
+    )
+    init.set_defaults(func=_cmd_init)
 
     run = sub.add_parser(
         "run", help="run a scene headless: recording, metrics and figure", parents=[tick]

@@ -19,7 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from wbmc.bringup.posture import Posture, start_posture
+from wbmc.bringup.posture import Posture, centre_com, start_posture
 from wbmc.bringup.scaling import JLIM_MARGIN, RobotSize, scaled_params
 from wbmc.bringup.supports import Support, find_supports
 from wbmc.model import Robot, load_mujoco, load_robot
@@ -259,6 +259,11 @@ def init_scene(model_path: Path | str, name: str | None = None) -> InitScene:
     upper = np.where(limited, mj.jnt_range[ids, 1], 0.0)
     posture = start_posture(mj, joints, lower, upper, np.full(len(joints), JLIM_MARGIN), root, True)
     data = mujoco.MjData(mj)
+    data.qpos[:] = posture.qpos
+    mujoco.mj_forward(mj, data)
+    supports = find_supports(mj, data, root)
+    margin = np.full(len(joints), JLIM_MARGIN)
+    centre_com(mj, posture, supports, root, joints, lower, upper, margin)
     data.qpos[:] = posture.qpos
     mujoco.mj_forward(mj, data)
     supports = find_supports(mj, data, root)
