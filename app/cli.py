@@ -143,10 +143,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return done
     out, metrics = done
     status = "FELL" if metrics["fell"] else ("DIVERGED" if metrics["diverged"] else "ok")
+    effort = (
+        "no tick ran: " + str(metrics["status"])
+        if metrics["effort_start"] is None
+        else f"effort {metrics['effort_start']:.1f} -> {metrics['effort_end']:.1f}"
+    )
     print(
         f"{metrics['scene']}: {status}, {metrics['sim_time_s']:.2f} s simulated in "
-        f"{metrics['wall_time_s']:.2f} s; effort {metrics['effort_start']:.1f} -> "
-        f"{metrics['effort_end']:.1f}"
+        f"{metrics['wall_time_s']:.2f} s; {effort}"
     )
     for name in ("recording.rrd", "metrics.json", "figure.png"):
         print(f"  wrote {out / name}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -62,12 +63,55 @@ def run_steps(scene: Scene, duration: float | None, dt: float) -> tuple[float, i
     return total, n_steps
 
 
+def writable_file(path: Path) -> Path:
+    """``path`` if an output file may be written there: absent, or a regular file (a FIFO
+    would block the run in ``open``, a directory cannot be written).
+
+    Raises:
+        ValueError: naming the file and what is in the way (exit 2).
+    """
+    if path.exists() and not path.is_file():
+        kind = "a directory" if path.is_dir() else "not a regular file"
+        raise ValueError(f"cannot write {path}: it is {kind}; remove it or choose another --out")
+    return path
+
+
+def write_output(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(path)``, an OSError (a full disk, no permission) made a ValueError naming the
+    file (the user's to fix: exit 2), never a traceback."""
+    writable_file(path)
+    try:
+        write(path)
+    except OSError as exc:
+        raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _no_tick_metrics(sim: Simulation, wall_s: float) -> dict[str, Any]:
+    """The metrics of a run whose first control tick failed (no sample to figure from)."""
+    return {
+        "scene": sim.scene.name if sim.scene is not None else "",
+        "fell": bool(sim.status.fell),
+        "diverged": bool(sim.status.diverged) or not sim.status.fell,
+        "status": sim.status.message or "the first control tick failed",
+        "sim_time_s": round(float(sim.time), 6),
+        "wall_time_s": round(wall_s, 3),
+        "realtime_factor": None,
+        "wbmc_start_s": float(sim.wbmc_start),
+        "effort_start": None,
+        "effort_end": None,
+        "realism": sim.realism.settings.as_table(),
+        "steps_taken": 0,
+    }
+
+
 def run_metrics(
     sim: Simulation, arrays: dict[str, np.ndarray], wall_s: float, joint: str
 ) -> dict[str, Any]:
     """The run's figures, the paper's Sec. III/IV quantities among them."""
     names = sim.coman.joint_names
     t = arrays["t"]
+    if len(t) == 0:  # the first tick failed: what happened, and no figures
+        return _no_tick_metrics(sim, wall_s)
     j = names.index(joint)
     start = float(sim.wbmc_start)
     i0 = int(np.searchsorted(t, start))
@@ -112,8 +156,8 @@ def run_metrics(
         reached = np.flatnonzero(np.abs(q[i0:] - q[i0]) >= 0.9 * abs(travel))
         if reached.size:
             metrics["focus_90pct_travel_s"] = round(float(t[i0 + reached[0]] - start), 4)
-    metrics["realism"] = sim.realism.settings.as_table()  # the [realism] table (issue 23)
-    metrics["steps_taken"] = steps_taken(sim)  # the stepping attractor's (issue 24)
+    metrics["realism"] = sim.realism.settings.as_table()  # the [realism] table
+    metrics["steps_taken"] = steps_taken(sim)  # the stepping attractor's
     return metrics
 
 
@@ -142,7 +186,7 @@ def run_scene(
     out_dir = output_dir(out_dir, create=True)  # the CLI's one rule for --out
     joint = focus_joint(scene, sim.coman)
     recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
-    recorder.save(out_dir / "recording.rrd")
+    recorder.save(writable_file(out_dir / "recording.rrd"))
     trace = Trace(names, rate_hz=200.0)
     bar = None
     if progress:
@@ -179,22 +223,27 @@ def run_scene(
     metrics["tick"] = sim.controller.tick_name
     metrics["rerun_rows_dropped"] = recorder.rows_dropped
     metrics["recording_complete"] = bool(recorder_complete)
-    jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)
-    j = names.index(joint)
-    thresholds = None
-    if jlim is not None and jlim.enabled:
-        lo, hi = jlim.thresholds(sim.read_state())
-        thresholds = (float(lo[j]), float(hi[j]))
-    paper_figure(
-        arrays,
-        names,
-        joint,
-        (float(sim.coman.q_lower[j]), float(sim.coman.q_upper[j])),
-        thresholds,
-        out_dir / "figure.png",
-        title=f"{scene.name}: {scene.description}",
-        wbmc_start=sim.wbmc_start,
-    )
-    np.savez_compressed(out_dir / "trace.npz", **arrays)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if len(arrays["t"]):  # (no figure of a run whose first tick failed)
+        jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)
+        j = names.index(joint)
+        thresholds = None
+        if jlim is not None and jlim.enabled:
+            lo, hi = jlim.thresholds(sim.read_state())
+            thresholds = (float(lo[j]), float(hi[j]))
+        write_output(
+            out_dir / "figure.png",
+            lambda path: paper_figure(
+                arrays,
+                names,
+                joint,
+                (float(sim.coman.q_lower[j]), float(sim.coman.q_upper[j])),
+                thresholds,
+                path,
+                title=f"{scene.name}: {scene.description}",
+                wbmc_start=sim.wbmc_start,
+            ),
+        )
+        write_output(out_dir / "trace.npz", lambda path: np.savez_compressed(path, **arrays))
+    text = json.dumps(metrics, indent=2) + "\n"
+    write_output(out_dir / "metrics.json", lambda path: path.write_text(text))
     return metrics

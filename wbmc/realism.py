@@ -43,18 +43,20 @@ from wbmc.validation import Number
 if TYPE_CHECKING:
     from wbmc.model import Robot
 
+FLOOR = 1e-9  # each knob is 0 (off) or at least this, in its unit: below it the arithmetic
+# (an angle divided by a 1e-320 rad quantum) overflows; no sensor or motor is that fine
 REALISM_RULES: dict[str, Number] = {  # the [realism] table's keys and their allowed ranges
-    "torque_bandwidth_hz": Number(0.0, 10_000.0, unit="Hz"),
-    "torque_delay_ms": Number(0.0, 100.0, unit="ms"),
-    "torque_noise_nm": Number(0.0, 50.0, unit="N m"),
-    "torque_bias_nm": Number(0.0, 50.0, unit="N m"),
-    "encoder_resolution_rad": Number(0.0, 0.1, unit="rad"),
-    "velocity_noise_rad_s": Number(0.0, 10.0, unit="rad/s"),
-    "imu_orientation_noise_rad": Number(0.0, 0.5, unit="rad"),
-    "imu_velocity_noise": Number(0.0, 10.0, unit="m/s, rad/s"),
-    "mass_error": Number(0.0, 0.9),
-    "com_offset_m": Number(0.0, 0.2, unit="m"),
-    "payload_kg": Number(0.0, 50.0, unit="kg"),
+    "torque_bandwidth_hz": Number(0.0, 10_000.0, unit="Hz", floor=FLOOR),
+    "torque_delay_ms": Number(0.0, 100.0, unit="ms", floor=FLOOR),
+    "torque_noise_nm": Number(0.0, 50.0, unit="N m", floor=FLOOR),
+    "torque_bias_nm": Number(0.0, 50.0, unit="N m", floor=FLOOR),
+    "encoder_resolution_rad": Number(0.0, 0.1, unit="rad", floor=FLOOR),
+    "velocity_noise_rad_s": Number(0.0, 10.0, unit="rad/s", floor=FLOOR),
+    "imu_orientation_noise_rad": Number(0.0, 0.5, unit="rad", floor=FLOOR),
+    "imu_velocity_noise": Number(0.0, 10.0, unit="m/s, rad/s", floor=FLOOR),
+    "mass_error": Number(0.0, 0.9, floor=FLOOR),
+    "com_offset_m": Number(0.0, 0.2, unit="m", floor=FLOOR),
+    "payload_kg": Number(0.0, 50.0, unit="kg", floor=FLOOR),
     "seed": Number(0, 2**31 - 1, integer=True),
 }
 

@@ -135,6 +135,8 @@ class Number:
         lo_open, hi_open: the bound itself is not allowed (``x > lo``, ``x < hi``).
         unit: shown after the interval (``[0, 10] 1/s``).
         integer: only ints (not floats, not bools); the value is kept as an int.
+        floor: 0 (off) or at least this (a knob with a physical floor: a quantum of 1e-320
+            rad would overflow the model's arithmetic); None: no floor.
     """
 
     lo: float | None = None
@@ -143,10 +145,13 @@ class Number:
     hi_open: bool = False
     unit: str = ""
     integer: bool = False
+    floor: float | None = None
 
     def contains(self, x: float) -> bool:
         """Whether the number ``x`` is allowed (finite and within the bounds)."""
         if not math.isfinite(x):
+            return False
+        if self.floor is not None and x != 0 and abs(x) < self.floor:
             return False
         if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
             return False
@@ -158,6 +163,9 @@ class Number:
         hi = "inf" if self.hi is None else _g(self.hi)
         left = "(" if self.lo is None or self.lo_open else "["
         right = ")" if self.hi is None or self.hi_open else "]"
+        if self.floor is not None and (self.lo or 0.0) <= 0.0:
+            left, lo = "[", _g(self.floor)
+            return f"0 or {left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
         return f"{left}{lo}, {hi}{right}" + (f" {self.unit}" if self.unit else "")
 
     def requirement(self) -> str:
@@ -175,6 +183,8 @@ class Number:
         else:
             need = ""
         what = "an integer" if self.integer else "a finite number"
+        if self.floor is not None:
+            return f"must be 0 (off) or {what} in {self.interval().removeprefix('0 or ')}"
         return f"must be {what} {need}".rstrip()
 
     def check(self, value: Any, path: FieldPath = ()) -> float:
