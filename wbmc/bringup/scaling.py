@@ -10,13 +10,14 @@ can give) and COMAN's values (subscript C, :data:`COMAN`):
 =====================  ==========================================  ================================
 attractor              parameter                                   scaled as
 =====================  ==========================================  ================================
-MinEff (Eqs. 4-6)      ``gain`` [1/(N m)]: ``f = -k grad E``,       ``k_C (m g L) / (m g L)_C``:
-                       grad E ~ torque^2                            the gradient's descent rate
-                                                                    ``k (m g L)`` as COMAN's
-                                                                    relative to its torques
-                                                                    (measured: 1/(m g L) instead
-                                                                    gives Go2 0.34, its point feet
-                                                                    slide 8 cm; 0.029 holds them)
+MinEff (Eqs. 4-6)      ``gain`` [1/(N m)]: ``f = -k grad E``,       ``k_C ((m g L) / (m g L)_C)^2``
+                       grad E ~ torque^2                            (measured, not derived: the
+                                                                    dimensional ``1 / (m g L)``
+                                                                    gives Go2 0.34 and its point
+                                                                    feet slide 8 cm in 10 s; with
+                                                                    ``m g L`` they slide 1.04 cm,
+                                                                    with its square 1.1 mm; G1
+                                                                    and COMAN stand with either)
                        ``tau_max`` [N m]                            ``tau_max,C / tau_leg,C``
                                                                     x ``tau_leg`` (0.2)
 MomJ (Eqs. 7-8)        ``gain`` [1/s]                               ``k_C omega / omega_C``
@@ -119,7 +120,7 @@ def scaled_params(r: RobotSize, ref: RobotSize = COMAN) -> dict[str, dict[str, f
     momentum_ref = ref.mass_kg * math.sqrt(G * ref.com_height_m)
     return {
         "min_eff": {
-            "gain": c["min_eff"]["gain"] * weight_torque,
+            "gain": c["min_eff"]["gain"] * weight_torque**2,
             "tau_max": c["min_eff"]["tau_max"] * leg,
         },
         "mom_j": {"gain": c["mom_j"]["gain"] * rate},
