@@ -65,6 +65,11 @@ def parse_overrides(items: Sequence[str]) -> Overrides:
     ``ValueError`` naming ``--set`` for a malformed item or a field given twice."""
     out: Overrides = {}
     for item in items:
+        if any(ord(c) < 32 or ord(c) == 127 for c in item):
+            raise ValueError(
+                f"--set {item!r}: one NAME.FIELD=VALUE per --set, on one line (no newline or "
+                "control character)"
+            )
         key, sep, text = item.partition("=")
         key, text = key.strip(), text.strip()
         name, dot, fname = key.partition(".")
@@ -80,10 +85,29 @@ def parse_overrides(items: Sequence[str]) -> Overrides:
     return out
 
 
+MAX_VALUE_DEPTH = 8  # [[...]] nesting of one --set value (a joint table is 1 deep)
+
+
 def toml_value(text: str, key: str) -> Any:
-    """One TOML value from its text (a bare word that is no TOML value: that string)."""
+    """One TOML value from its text (a bare word that is no TOML value: that string).
+
+    Raises:
+        ValueError: naming ``--set KEY``: not a TOML value, or nested deeper than
+            :data:`MAX_VALUE_DEPTH`.
+    """
+    depth = level = 0
+    for c in text:
+        level += c in "[{"
+        level -= c in "]}"
+        depth = max(depth, level)
+    if depth > MAX_VALUE_DEPTH:
+        raise ValueError(
+            f"--set {key}: the value is nested {depth} deep; at most {MAX_VALUE_DEPTH}"
+        )
     try:
         return tomllib.loads(f"v = {text}")["v"]
+    except RecursionError:
+        raise ValueError(f"--set {key}: the value is nested too deep") from None
     except tomllib.TOMLDecodeError:
         if text.replace("_", "").replace("-", "").isalnum():
             return text  # a choice written without quotes: the field's rule judges it

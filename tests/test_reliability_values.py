@@ -137,3 +137,30 @@ def test_a_full_disk_is_exit_2_naming_the_file(
     assert app.cli.main(["run", "gc_only", "--out", str(out), "--quiet", "--duration", "0.02"]) == 2
     err = capsys.readouterr().err
     assert f"cannot write {out / 'metrics.json'}: No space left on device" in err
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("mom_j.weight=1\nmom_j.gain=5", "on one line"),
+        ("mom_j.weight=0\n[mom_j]\ngain=5", "on one line"),
+        ("mom_j.weight=1\x07", "control character"),
+        ("mom_j.weight=" + "[" * 1000 + "]" * 1000, "nested 1000 deep; at most 8"),
+        ("mom_j.weight=" + "[" * 9 + "1" + "]" * 9, "nested 9 deep"),
+    ],
+)
+def test_one_set_is_one_field_and_one_value(item: str, message: str, tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "app.cli", "compare", "stand", "--out", str(tmp_path / "o"),
+         "--set", item, "--duration", "0.01", "--quiet"],
+        capture_output=True, text=True, cwd=REPO, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert message in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_value_nested_within_the_limit_parses() -> None:
+    from app.compare import parse_overrides
+
+    deep = "[" * 8 + "1" + "]" * 8
+    assert parse_overrides([f"jlim.margin={deep}"])["jlim"]["margin"] == eval(deep)  # noqa: S307
