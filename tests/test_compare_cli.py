@@ -138,7 +138,9 @@ def test_b_is_a_before_t_and_parts_after(real) -> None:
     own: every row of /q before T identical in A and B (exact float64), a difference after."""
     _, result, out = real
     first = result["first_difference_s"]
-    assert 0.95 <= first < 1.2
+    # exactly one tick after T: B's torque differs at T, its angles from the next tick on
+    # (a tolerance on the difference, or a tick early, would give another time)
+    assert first == pytest.approx(0.95 + 0.001, abs=1e-9)
     assert result["max_abs_q_diff_rad"] > 1e-3  # the push meets a robot without MomJ
     runs = read_runs(out / "recording.rrd")
     t_a, q_a = _q_rows(runs["A"])
