@@ -177,10 +177,11 @@ class SoleContacts:
         return force, z
 
     def _height(self, data: mujoco.MjData, p: ContactPoint) -> float:
-        """A foot's height [m]: a body's (a sole of several geoms) its geoms' lowest bottom
-        point; a site or geom: its point, less a point foot's radius."""
+        """A foot's height [m]: a body's (a sole of several geoms) the highest of its geoms'
+        lowest points (flat: every geom on the floor; a sole rolled onto an edge is not); a
+        site or geom: its point, less a point foot's radius."""
         if p.kind == "body" and p.geoms:
-            return min(float(geom_bottom_points(self._model, data, g)[:, 2].min()) for g in p.geoms)
+            return max(float(geom_bottom_points(self._model, data, g)[:, 2].min()) for g in p.geoms)
         return float((data.xpos[p.body] + data.xmat[p.body].reshape(3, 3) @ p.pos)[2]) - p.radius
 
     def _set(self, on: tuple[bool, ...]) -> tuple[str, ...]:
