@@ -67,7 +67,9 @@ def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
             np.testing.assert_allclose(res.out.tau_total, res.out.tau_gc, atol=1e-6)
     if weight > 1:
         assert peak_sat > 0  # the limits engaged and were reported
-        assert sim.status.ok or sim.status.message  # fell or diverged: said so
+        if not sim.status.ok:  # fell or diverged: said so, in words
+            assert sim.status.fell or sim.status.diverged
+            assert any(w in sim.status.message for w in ("fell", "diverged")), sim.status.message
     else:
         assert steps == 500 and sim.status.ok, sim.status.message  # it stands, it did not fall
         assert peak_sat == 0
@@ -94,13 +96,15 @@ def test_target_far_out_of_reach_is_bounded(coman) -> None:
     ee = sim.attractor("ee_r_wrist")
     ee.target = np.array([5.0, -3.0, 4.0])
     ee.enabled = True
+    steps = 0
     for _ in range(1000):
         res = sim.step()
         if res is None:
             break
+        steps += 1
         force = ee.task_force(res.state)
         assert np.linalg.norm(force) <= ee.max_force + 1e-9
-    assert sim.status.ok or "fell" in sim.status.message
+    assert steps == 1000 and sim.status.ok, sim.status.message  # bounded: it still stands
 
 
 def test_divergence_and_fall_are_detected_and_reset(coman) -> None:

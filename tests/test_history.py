@@ -149,9 +149,9 @@ def test_the_history_keeps_its_span_and_bounds_its_memory() -> None:
     assert len(history) <= 0.5 / 1e-3 / EVERY_TICKS + 2
     per_moment = history.nbytes / len(history)
     assert 3_000 < per_moment < 6_500  # the README's figure: ~4.7 KB per COMAN moment
-    with pytest.raises(AssertionError):  # (the past before the span is gone)
-        history.seek(sim, 0, sim.step)
-        assert history.tick == 0
+    # the past before the span is gone: a seek to tick 0 is clamped to the span's first moment
+    history.seek(sim, 0, sim.step)
+    assert sim.data.time == pytest.approx(t0, abs=1e-9) and t0 > 1.0  # not tick 0
 
 
 def test_the_memory_figure_is_what_python_allocates() -> None:

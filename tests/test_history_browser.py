@@ -126,6 +126,7 @@ def test_rewind_the_push_and_try_again_with_momj_off(app: Playground, page: Any)
     masses = loop.sim.model.body_mass
     sway: dict[str, list[float]] = {"a": [], "b": []}
     push_at: list[float] = []  # [s] when the page's push started
+    b_pushed: list[bool] = []  # per tick of A's push: B has it too
     previous = loop.on_step
 
     def com_x(sim: Any) -> float:
@@ -138,9 +139,9 @@ def test_rewind_the_push_and_try_again_with_momj_off(app: Playground, page: Any)
         started = [p.start for p in sim.pushes if p.force_world[0] == 100.0]
         if started and not push_at:
             push_at.append(started[0])
+        if started:  # (checked here, asserted in the test's thread: the loop logs errors)
+            b_pushed.append(b is not None and any(p.force_world[0] == 100.0 for p in b.sim.pushes))
         if sway["a"] or started:
-            assert b is not None and any(p.force_world[0] == 100.0 for p in b.sim.pushes) or (
-                sway["a"])  # fmt: skip
             sway["a"].append(com_x(sim))
             sway["b"].append(com_x(b.sim))
 
@@ -153,6 +154,7 @@ def test_rewind_the_push_and_try_again_with_momj_off(app: Playground, page: Any)
         wait_for(lambda: len(sway["a"]), lambda n: n >= 1500, 120.0, "1.5 s after the push")
     finally:
         loop.on_step = previous
+    assert len(b_pushed) >= 50 and all(b_pushed)  # the page's push acted on both, every tick
     # without its damper B sways further: forward and back again (headless, the same push
     # 0.2 s after the fork: CoM range 41 mm for B, 28 mm for A)
     range_a, range_b = (float(np.ptp(sway[r][:1500])) for r in "ab")

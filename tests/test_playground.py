@@ -69,7 +69,9 @@ def test_push_button_changes_the_base_velocity(app) -> None:
     while app.loop.snapshot().sim_time < t0 + 0.5 and time.time() - wall0 < 120.0:
         peak = max(peak, sim_value(app, lambda s: float(s.data.qvel[1])))
         time.sleep(0.005)
-    assert peak > 0.03, peak  # [m/s] the torso was shoved sideways
+    # [m/s] the torso was shoved sideways: 8 N s on COMAN's ~29 kg gives the CoM ~0.28 m/s,
+    # the base (its pelvis) more: at least 0.15 m/s, well above the standing sway's 0.01
+    assert peak > 0.15, peak
     assert wait_until(lambda: app.loop.snapshot().status.ok)
 
 
