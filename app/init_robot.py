@@ -159,6 +159,12 @@ def measure(scene_text: str, hands: tuple[str, ...], pushes: bool = True) -> dic
     return out
 
 
+def min_fraction(figures: dict[str, Any]) -> float:
+    """The weakest direction's push fraction (0 without the figures)."""
+    fractions = figures.get("push_fraction") or {}
+    return min(fractions.values()) if fractions else 0.0
+
+
 def _deg(d: float) -> str:
     return f"{d:g}"
 
@@ -241,16 +247,21 @@ def main_init(model: str, out: str | None, as_json: bool, tune: bool) -> int:
     if tune and figures["stands"]:
         from app.init_robot_tune import tune_scene
 
-        tuned = tune_scene(found, path)
+        tuned = tune_scene(found, path, figures)
         report["tuned"] = tuned
     if as_json:
         print(json.dumps(report, allow_nan=False, default=_jsonable))
     else:
         for line in _found_lines(found, path) + _report_lines(found, figures, "init"):
             print(line)
-        if "tuned" in report and report["tuned"].get("figures"):
-            print(f"tuned ({report['tuned']['trials']} trials): wrote {report['tuned']['scene']}")
-            for line in _report_lines(found, report["tuned"]["figures"], "tuned")[0:]:
+        tuned = report.get("tuned")
+        if tuned is not None and "error" in tuned:
+            print(f"tune: failed ({tuned['error']})")
+        elif tuned is not None:
+            kept = "kept" if tuned["kept"] else "not better: the init scene kept"
+            print(f"tuned ({tuned['trials']} trials of wbmc tune, {kept}): wrote {tuned['scene']}")
+            print("  weights: " + ", ".join(f"{k} {w:.2f}" for k, w in tuned["weights"].items()))
+            for line in _report_lines(found, tuned["figures"], "tuned"):
                 print(line)
     return 0 if figures["stands"] else 1
 

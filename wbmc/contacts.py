@@ -11,6 +11,7 @@ from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
 from wbmc.support import geom_bottom_points
 
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
+BODY_SOLE_FLAT_M = 0.001  # [m] a body sole is flat when its every geom is this close to the floor
 
 
 def foot_geom(mj: mujoco.MjModel, site: str) -> str:
@@ -143,7 +144,10 @@ class SoleContacts:
         self._fast = None  # (the contact list is read in Python)
         self.points = [points[s] for s in self.sites]
         self.foot_geoms = {g: p.name for p in self.points for g in p.geoms}
-        self.flat_heights = [0.005 if p.point else flat for p in self.points]  # above the surface
+        self.flat_heights = [  # above the surface
+            0.005 if p.point else BODY_SOLE_FLAT_M if p.kind == "body" else flat
+            for p in self.points
+        ]
         root = int(model.body_rootid[self.points[0].body]) if self.points else 0
         self.robot_geoms = {
             g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == root
