@@ -279,3 +279,77 @@ def test_a_model_without_a_floor_is_refused(tmp_path: Path) -> None:
     )
     with pytest.raises(ValueError, match="floor"):
         init_scene(xml)
+
+
+def test_the_tune_spec_is_a_valid_wbmc_tune_spec(tmp_path: Path) -> None:
+    from app.init_robot_tune import TRIALS, spec_text
+    from app.tune.spec import load_spec
+
+    scene = _init("go2").write(tmp_path / "go2.toml")
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(spec_text(scene, soles=False))
+    spec = load_spec(spec_path)
+    assert spec.trials == TRIALS
+    assert {v.field for v in spec.vary} == {
+        "min_eff.weight", "mom_j.weight", "lin_mom_com.weight", "ang_mom_com.weight",
+    }  # fmt: skip
+    assert len(spec.episodes.push_directions) == 8
+
+
+def _fake_tune(monkeypatch: pytest.MonkeyPatch, figures: dict, returncode: int = 0) -> None:
+    """``wbmc tune`` replaced by one that writes ``best.toml`` (MomJ's weight 2), and the
+    measurement by ``figures``."""
+    import app.init_robot as init_robot
+
+    def run(cmd, **kwargs):  # noqa: ANN001, ANN003, ANN202
+        out = Path(cmd[cmd.index("--out") + 1])
+        if returncode == 0:
+            out.mkdir(parents=True)
+            scene = Path(cmd[cmd.index("tune") + 1]).read_text().split('scene = "')[1]
+            text = Path(scene.split('"')[0]).read_text()
+            (out / "best.toml").write_text(
+                text.replace(
+                    "[attractors.mom_j]   # MomJ, Eqs. 7-8\nweight = 1.0",
+                    "[attractors.mom_j]   # MomJ, Eqs. 7-8\nweight = 2.0",
+                )  # fmt: skip
+            )
+        return subprocess.CompletedProcess(cmd, returncode, "", "wbmc tune: error: boom")
+
+    monkeypatch.setattr(subprocess, "run", run)
+    monkeypatch.setattr(init_robot, "measure", lambda text, hands: dict(figures))
+
+
+@pytest.mark.parametrize(("tuned_min", "stands", "kept"), [(0.6, True, True),
+                                                           (0.4, True, False),
+                                                           (0.9, False, False)])  # fmt: skip
+def test_tune_keeps_the_tuned_scene_only_if_it_stands_and_is_better(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, tuned_min: float, stands: bool, kept: bool
+) -> None:
+    from app.init_robot_tune import tune_scene
+
+    found = _init("go2")
+    path = found.write(tmp_path / "go2.toml")
+    before = {"stands": True, "push_fraction": {"0": 0.5, "90": 0.7}}
+    _fake_tune(monkeypatch, {"stands": stands, "push_fraction": {"0": tuned_min, "90": 1.0}})
+    tuned = tune_scene(found, path, before)
+    assert tuned["kept"] is kept
+    assert tuned["weights"]["mom_j"] == 2.0
+    if kept:
+        assert "weight = 2.0" in path.read_text()
+        assert (tmp_path / "go2_init.toml").read_text() == found.text
+    else:
+        assert path.read_text() == found.text
+        assert "weight = 2.0" in (tmp_path / "go2_tuned.toml").read_text()
+
+
+def test_a_failed_tune_is_reported_not_raised(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from app.init_robot_tune import tune_scene
+
+    found = _init("go2")
+    path = found.write(tmp_path / "go2.toml")
+    _fake_tune(monkeypatch, {}, returncode=2)
+    tuned = tune_scene(found, path, {"stands": True, "push_fraction": {"0": 0.5}})
+    assert tuned["error"] == "wbmc tune: error: boom"
+    assert path.read_text() == found.text
