@@ -111,9 +111,11 @@ def overlay_data(
         if local is not None:  # a sole: its bottom face's corners
             rot = geom_xmat[gid].reshape(3, 3)
             corners.append(geom_xpos[gid] + local @ rot.T)
-        else:  # a point foot: its site
+        elif s in facts.site_ids:  # a point foot: its site
             foot_points.append(site_xpos[facts.site_ids[s]])
-    if not corners and len(foot_points) >= 3:  # point feet: the polygon of their sites
+        else:  # a geom of a support that is a body (G1's corner spheres): its centre
+            foot_points.append(geom_xpos[gid])
+    if not corners and len(foot_points) >= 3:  # point feet: the polygon of their points
         corners = [np.array(foot_points)]
     hull = _hull(np.vstack(corners)) if corners else np.zeros((0, 2))
     points, forces, feet = estimator.foot_forces(model, data)
