@@ -17,7 +17,16 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from browser import chromium_page, free_port, hide_notifications, wait_for_canvas, wait_for_http
+from browser import (
+    SCENE_BOX,
+    chromium_page,
+    crop,
+    free_port,
+    hide_notifications,
+    image_stats,
+    wait_for_http,
+    wait_until_stable,
+)
 from helpers import wait_for
 from robots import ROBOTS_DIR, publisher_scene
 
@@ -30,6 +39,7 @@ MENAGERIE = ROBOTS_DIR / "menagerie"
 WIDTH, HEIGHT = 1400, 900
 PUSH_N, PUSH_S = 80.0, 0.1  # [N], [s]: 8 N s on G1's ~35 kg
 STAND_S = 2.0  # [s] of sim time standing before the push, and after it
+ROBOT_BOX = (0.4, 0.2, 0.6, 0.6)  # where the initial camera shows G1 (fractions of the view)
 
 
 def has_init_scene() -> bool:
@@ -205,9 +215,21 @@ def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Playground]:
 @pytest.fixture(scope="module")
 def page(app: Playground) -> Iterator[Any]:
     with chromium_page(app.url, width=WIDTH, height=HEIGHT) as pg:
+        pg.set_default_timeout(90_000)  # a loaded machine: a screenshot may take long
         hide_notifications(pg)
-        wait_for_canvas(pg, timeout=60.0)
         yield pg
+
+
+def test_the_page_draws_g1(page: Any) -> None:
+    """The 3D view shows the robot: a sized canvas, then the scene box is not the empty
+    background (the plots beside it keep moving: no wait for a still page)."""
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('canvas')].some(c => c.width > 0 && c.height > 0)"
+    )
+    _, rgb = wait_until_stable(page, lambda s: s.std >= 10.0, box=SCENE_BOX, timeout=120.0,
+                               tol=255.0)  # fmt: skip
+    robot = image_stats(crop(rgb, ROBOT_BOX))
+    assert robot.foreground_fraction > 0.05 and robot.distinct_colors > 200, robot
 
 
 SIM_TIME = re.compile(r"t =\s*([0-9.]+) s")
