@@ -77,7 +77,9 @@ def tune_scene(found: Any, path: Path, before: dict[str, Any]) -> dict[str, Any]
     from wbmc.scene import parse_scene_text
 
     scene = parse_scene_text(text, "<tuned>")
-    weights = {k: float(a.params.get("weight", 1.0)) for k, a in scene.attractors.items()}
+    weights = {
+        k: float(a.params.get("weight", 1.0)) for k, a in scene.attractors.items() if a.enabled
+    }
     figures = measure(text, found.hands)
     better = figures["stands"] and min_fraction(figures) > min_fraction(before)
     target = path
