@@ -159,7 +159,10 @@ def test_the_init_scene_stands_ten_seconds(robot: str) -> None:
     from app.init_robot import MAX_SLIP_M, stand_check
 
     if robot == "h1":
-        pytest.xfail("H1 falls at 1.9 s under the init scene (see the report)")
+        pytest.xfail(
+            "H1 falls at 1.6 s under its init scene (5-joint legs, no ankle roll; at its start"
+            " the eq3 and kkt gravity compensations leave 0.03 and 0.9 N m off equilibrium)"
+        )
     result = stand_check(_init(robot).text)
     assert result.fell_at_s is None
     assert result.max_foot_slip_m <= MAX_SLIP_M
@@ -353,3 +356,16 @@ def test_a_failed_tune_is_reported_not_raised(
     tuned = tune_scene(found, path, {"stands": True, "push_fraction": {"0": 0.5}})
     assert tuned["error"] == "wbmc tune: error: boom"
     assert path.read_text() == found.text
+
+
+def test_the_push_bench_takes_body_soles() -> None:
+    """bench/push_recovery.py's capture limit on G1's body soles (it refused them: "no geom
+    'left_ankle_roll_link'"): the CoM's distance to the front edge of the four spheres."""
+    from app.init_robot import _sim
+    from bench.push_recovery import capture_limit
+    from wbmc.push import settle, support_corners
+
+    sim = settle(_sim(_init("g1").text))
+    lim = capture_limit(sim, 0.0)
+    com = sim.data.subtree_com[sim.model.body(sim.coman.root_body).id]
+    assert lim["edge_m"] == pytest.approx(support_corners(sim)[:, 0].max() - com[0], abs=1e-4)
