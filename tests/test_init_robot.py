@@ -369,3 +369,56 @@ def test_the_push_bench_takes_body_soles() -> None:
     lim = capture_limit(sim, 0.0)
     com = sim.data.subtree_com[sim.model.body(sim.coman.root_body).id]
     assert lim["edge_m"] == pytest.approx(support_corners(sim)[:, 0].max() - com[0], abs=1e-4)
+
+
+TWO_LEGS = """<mujoco model="two_legs">
+  <compiler angle="radian"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="5 5 0.1"/>
+    <body name="trunk" pos="0 0 1.0">
+      <freejoint/>
+      <geom type="box" size="0.1 0.15 0.05" mass="5"/>
+      <body name="lleg" pos="0 0.1 -0.05">
+        <joint name="lhip" axis="0 1 0" range="0 1"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="1"/>
+        <body name="lfoot" pos="0 0 -0.45">
+          <joint name="lank" axis="0 1 0" range="-0.5 0.5"/>
+          <geom type="box" size="0.08 0.04 0.01" mass="0.5"/>
+        </body>
+      </body>
+      <body name="rleg" pos="0 -0.1 -0.05">
+        <joint name="rhip" axis="0 1 0" range="0 1"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="1"/>
+        <body name="rfoot" pos="0 0 -0.45">
+          <joint name="rank" axis="0 1 0" range="-0.5 0.5"/>
+          <geom type="box" size="0.08 0.04 0.01" mass="0.5"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor joint="lhip" ctrlrange="-50 50"/><motor joint="lank" ctrlrange="-50 50"/>
+    <motor joint="rhip" ctrlrange="-50 50"/><motor joint="rank" ctrlrange="-50 50"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_without_a_keyframe_qpos0_is_moved_out_of_the_zone_and_set_down(tmp_path: Path) -> None:
+    """qpos0 puts both hips at their lower limit: moved out of JLim's zone (3 % of the range,
+    then 1 % more), the root set down from 1 m until a foot touches the floor."""
+    xml = tmp_path / "two_legs.xml"
+    xml.write_text(TWO_LEGS)
+    found = init_scene(xml)
+    assert found.posture.keyframe is None
+    assert set(found.posture.moved) == {"lhip", "rhip"}
+    assert all(a == 0.0 and b == pytest.approx(0.04) for a, b in found.posture.moved.values())
+    assert [s.name for s in found.supports] == ["lfoot", "rfoot"]
+    mj, data = _posture_data(found)
+    assert data.qpos[2] < 0.6  # set down from the file's 1 m
+    bottoms = [data.geom_xpos[g] - data.geom_xmat[g].reshape(3, 3) @ [0, 0, 0.01]
+               for g in (mj.body("lfoot").geomadr[0], mj.body("rfoot").geomadr[0])]  # fmt: skip
+    corners = np.vstack([s.corners_m for s in found.supports])
+    assert abs(corners[:, 2].min()) < 1e-6  # the lowest corner on the floor
+    assert all(b[2] > -1e-6 for b in bottoms)
+    assert "\nkeyframe = " not in found.text and "\nbase_height = " in found.text
