@@ -1,5 +1,7 @@
 """Bring a robot in from its model alone: :func:`init_scene` finds its supports
-(:mod:`wbmc.bringup.supports`), its start posture (:mod:`wbmc.bringup.posture`), its hands
+(:mod:`wbmc.bringup.supports`: the floor-touching collision geoms by body), its start posture
+(:mod:`wbmc.bringup.posture`: the keyframe or ``qpos0``, out of JLim's zone, set down, the CoM
+moved over the support polygon's centre), its hands
 and the body a push acts on, scales every attractor's parameters to it
 (:mod:`wbmc.bringup.scaling`) and writes the scene file that runs it under the WBMC
 (Eq. 17's attractor set: MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding for soles; an
