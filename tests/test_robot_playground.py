@@ -288,3 +288,61 @@ def test_the_push_button_pushes_g1_and_it_stands(app: Playground, page: Any) -> 
     wait_for(lambda: page_sim_time(page), lambda t: t > start + STAND_S, 60.0, "page time")
     text = status_line(page)
     assert "running" in text and "⚠" not in text, text
+
+
+def test_the_scene_tools_work_on_g1(app: Playground) -> None:
+    """As for COMAN: the scene in the dropdown, save as scene and its file loaded back from
+    the page (G1's folder is offered), the start scene again, reset, compare A/B, the
+    timeline."""
+    loop, commands = app.loop, app.commands
+    start = commands.scene_name
+    assert start == "unitree_g1" and start in commands.scene_names()
+    got: list[tuple[str, bytes]] = []
+
+    class Browser:  # a client: the render thread sends it the file
+        def send_file_download(self, name: str, content: bytes, **_: Any) -> None:
+            got.append((name, content))
+
+    commands.save_scene(Browser())
+    ((name, content),) = wait_for(lambda: list(got), bool, 30.0, "the saved scene")
+    assert name == "unitree_g1_saved.toml"
+    assert commands.load_scene_file(name, content), list(app.notices)
+    assert commands.scene_name == "unitree_g1_saved (uploaded)"
+    assert app.load_scene(start) and commands.scene_name == start
+    resets = loop.snapshot().resets
+    loop.reset()
+    wait_for(loop.snapshot, lambda s: s.resets > resets and s.status.ok, 30.0, "reset")
+
+    compare = app.view("compare")
+    compare.add_b()
+    wait_for(loop.snapshot, lambda s: s.b is not None, 30.0, "B added")
+    t0 = loop.snapshot().sim_time
+    wait_for(loop.snapshot, lambda s: s.sim_time > t0 + 0.5, 30.0, "A and B stepping")
+    compare.keep("a")
+    wait_for(loop.snapshot, lambda s: s.b is None, 30.0, "compare ended")
+
+    timeline = app.view("timeline")
+    t1 = loop.snapshot().sim_time
+    assert timeline.scrub(t1 - 0.3)
+    wait_for(loop.snapshot, lambda s: s.in_past, 30.0, "in the past")
+    assert timeline.resume_here()
+    wait_for(loop.snapshot, lambda s: not s.in_past and s.sim_time > t1, 30.0, "resumed")
+    end = loop.snapshot()
+    assert end.status.ok, end.status.message
+    assert not [n for n in app.notices if "refused" in n], list(app.notices)
+
+
+def test_the_model_scene_lives_in_the_apps_temp_folder() -> None:
+    if not has_init_scene():
+        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
+    g1 = publisher_scene("g1")
+    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", model=g1))
+    scene = playground.scene_path
+    try:
+        assert scene.name == "unitree_g1.toml" and scene.is_file()
+        assert f'model = "{g1.resolve()}"' in scene.read_text()
+        assert playground.commands.models.roots is not None
+        assert g1.resolve().parent in playground.commands.models.roots
+    finally:
+        playground.stop()
+    assert not scene.parent.exists()
