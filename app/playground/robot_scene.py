@@ -70,7 +70,8 @@ def write_model_scene(model: Path | str, folder: Path) -> Path:
     """
     path = Path(model).expanduser()
     if not path.is_file():
-        raise FileNotFoundError(f"--model {model}: no such file")
+        what = "a folder, not an MJCF file" if path.is_dir() else "no such file"
+        raise FileNotFoundError(f"--model {model}: {what}")
     path = path.resolve()
     from wbmc.bringup import init_scene
 
