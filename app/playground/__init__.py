@@ -5,6 +5,8 @@
 - :mod:`app.playground.views`: the page's views, one file each, discovered.
 - :mod:`app.playground.commands`: validated commands (push, targets, parameters, scenes).
 - :mod:`app.playground.stream`: the Rerun stream fed from the loop thread.
+- :mod:`app.playground.robot_scene`: a robot given as a model file (``--model``, ``--robot``):
+  the scene ``wbmc init`` writes for it, in the app's temp folder.
 - helpers of the views: :mod:`~app.playground.panels` (attractor controls from the registry),
   :mod:`~app.playground.board` (the board's looks), :mod:`~app.playground.plots` (plot data,
   projection bars), :mod:`~app.playground.torque_view` (rings' and arrows' geometry),
