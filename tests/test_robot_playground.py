@@ -251,6 +251,7 @@ def test_the_page_shows_g1_standing(app: Playground, page: Any) -> None:
     wait_for(lambda: page_sim_time(page), lambda t: t >= STAND_S, 60.0, "page's sim time")
     text = status_line(page)
     assert "unitree_g1" in text and "running" in text and "⚠" not in text, text
+    assert "contacts: L R" in text, text  # its feet, left_/right_ankle_roll_link, shortened
     snap = app.loop.snapshot()
     assert snap.sim_time >= STAND_S and snap.status.ok, snap.status.message
 
@@ -346,3 +347,27 @@ def test_the_model_scene_lives_in_the_apps_temp_folder() -> None:
     finally:
         playground.stop()
     assert not scene.parent.exists()
+
+
+@pytest.mark.parametrize("robot", ["go2", "g1"])
+def test_the_robot_stands_and_takes_a_push(robot: str) -> None:
+    """The playground's own loop (no browser, as fast as it goes) on Go2's and G1's
+    publisher scene.xml: standing 2 s, pushed from the front, standing 2 s after."""
+    if not has_init_scene():
+        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
+    cfg = PlaygroundConfig(
+        port=free_port(), rerun="off", pacing="fast", model=publisher_scene(robot)
+    )
+    playground = Playground(cfg)
+    playground.start()
+    try:
+        loop = playground.loop
+        wait_for(loop.snapshot, lambda s: s.sim_time >= STAND_S, 60.0, "standing")
+        assert loop.snapshot().status.ok
+        assert playground.push(0.0, 60.0, PUSH_S)
+        t0 = loop.snapshot().sim_time
+        end = wait_for(loop.snapshot, lambda s: s.sim_time > t0 + STAND_S, 60.0, "after it")
+        assert end.status.ok, end.status.message
+        assert not list(playground.notices)
+    finally:
+        playground.stop()

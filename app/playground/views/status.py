@@ -19,10 +19,14 @@ def plain(text: str) -> str:
     return _MARKDOWN.sub(r"\\\1", str(text))
 
 
+_SIDES = {"l": "L", "r": "R", "left": "L", "right": "R"}
+
+
 def support_label(site: str) -> str:
-    """A support's short name: ``l_sole`` -> ``L`` (a side prefix), else the site."""
+    """A support's short name: ``l_sole`` or ``left_ankle_roll_link`` -> ``L`` (a side
+    prefix), else the support's own name (``FL``)."""
     side, _, rest = site.partition("_")
-    return side.upper() if side in ("l", "r") and rest else site
+    return _SIDES[side.lower()] if side.lower() in _SIDES and rest else site
 
 
 class Status(View):
