@@ -1,8 +1,9 @@
 """``wbmc init --tune``: the written scene's attractor weights improved by ``wbmc tune`` (Ray
 Tune, :mod:`app.tune`), a small study sized for two cores.
 
-The study (:func:`spec_text`): :data:`TRIALS` random trials over the weights of MinEff,
-MomJ, LMomCOM and AMomCOM (and FootLanding for soles) in [0.3, 3] (log scale), scored by
+The study (:func:`spec_text`): :data:`TRIALS` random trials over the weights of the
+attractors that say so (``init_tuned``: MinEff, MomJ, LMomCOM and AMomCOM, and FootLanding
+for soles) in [0.3, 3] (log scale), scored by
 ``push_survival`` (the weakest of 8 directions' 0.1 s pushes survived, as a fraction of the
 capture limit, :func:`wbmc.scores.push_survival`) with a fall costing 10. The best scene
 (``best.toml``) is then measured like the init scene (:func:`app.init_robot.measure`); it
@@ -18,13 +19,19 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from wbmc.attractors import attractor_classes
+
 TRIALS = 6  # the study's trials (2 cores: about a minute of simulated pushes each)
 WEIGHT_RANGE = (0.3, 3.0)
 
 
 def spec_text(scene: Path, soles: bool, trials: int = TRIALS) -> str:
     """The tuning spec (app/tune/spec.py's format) for a scene written by ``wbmc init``."""
-    kinds = ["min_eff", "mom_j", "lin_mom_com", "ang_mom_com"] + (["foot_land"] if soles else [])
+    kinds = [
+        c.kind
+        for c in attractor_classes()
+        if c.init_tuned and not c.per_site and (soles or not c.requires_soles)
+    ]
     lines = [
         'name = "init_tune"',
         f'scene = "{scene.as_posix()}"',

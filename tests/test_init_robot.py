@@ -158,11 +158,6 @@ def test_the_scaling_gives_comans_values_for_coman_and_scales_by_the_rule() -> N
 def test_the_init_scene_stands_ten_seconds(robot: str) -> None:
     from app.init_robot import MAX_SLIP_M, stand_check
 
-    if robot == "h1":
-        pytest.xfail(
-            "H1 falls at 1.6 s under its init scene (5-joint legs, no ankle roll; at its start"
-            " the eq3 and kkt gravity compensations leave 0.03 and 0.9 N m off equilibrium)"
-        )
     result = stand_check(_init(robot).text)
     assert result.fell_at_s is None
     assert result.max_foot_slip_m <= MAX_SLIP_M
@@ -422,3 +417,49 @@ def test_without_a_keyframe_qpos0_is_moved_out_of_the_zone_and_set_down(tmp_path
     assert abs(corners[:, 2].min()) < 1e-6  # the lowest corner on the floor
     assert all(b[2] > -1e-6 for b in bottoms)
     assert "\nkeyframe = " not in found.text and "\nbase_height = " in found.text
+
+
+def test_an_attractor_file_declares_its_own_scaling_and_the_scene_writes_it() -> None:
+    """A new attractor that says it belongs in an init scene is written with its own scaled
+    parameters, no bringup code edited; one that says nothing keeps its defaults and is left
+    out (as the stepping attractor is)."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from wbmc.attractors import Attractor, param, registered
+    from wbmc.bringup import scene_text_for
+
+    found = _init("g1")
+    with registered():
+
+        @dataclass
+        class Scaled(Attractor):
+            kind: ClassVar[str] = "scaled_probe"
+            in_init_scene: ClassVar[bool] = True
+            init_comment: ClassVar[str] = "a probe"
+            gain: float = param(1.0, lo=0.0, unit="1/s")
+
+            @classmethod
+            def scaled(cls, robot: RobotSize) -> dict[str, float]:
+                return {"gain": cls.default_value("gain") * robot.mass_kg}
+
+            def generalized_force(self, state):  # noqa: ANN001, ANN202
+                return 0.0 * state.v
+
+        @dataclass
+        class Silent(Attractor):
+            kind: ClassVar[str] = "silent_probe"
+
+            def generalized_force(self, state):  # noqa: ANN001, ANN202
+                return 0.0 * state.v
+
+        params = scaled_params(found.size)
+        assert params["scaled_probe"] == {"gain": found.size.mass_kg}
+        assert "silent_probe" not in params and Silent.scaled(found.size) == {}
+        text = scene_text_for(
+            found.model_path, found.supports, found.posture, found.hands, params, found.size, "p"
+        )
+        scene = parse_scene_text(text)
+    assert scene.attractors["scaled_probe"].params["gain"] == pytest.approx(found.size.mass_kg)
+    assert "[attractors.scaled_probe]  # a probe" in text
+    assert "silent_probe" not in text and "[attractors.swing_foot]" not in text

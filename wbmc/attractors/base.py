@@ -69,6 +69,7 @@ from wbmc.validation import (
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
     from wbmc.state import RobotState
 
 ParamKind = Literal["number", "bool", "choice", "string", "vector", "joint_map"]
@@ -270,6 +271,13 @@ class Attractor(ABC):
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")
     summary: ClassVar[str] = ""  # one plain sentence of what it does, for the GUI
+    # a robot brought in from its model alone (``wbmc init``, :mod:`wbmc.bringup`): whether its
+    # scene has this attractor (a per-site one: on each hand), whether ``--tune`` varies its
+    # weight, the comment on its table (default: ``label``) and on a field (default: its unit)
+    in_init_scene: ClassVar[bool] = False
+    init_tuned: ClassVar[bool] = False
+    init_comment: ClassVar[str] = ""
+    init_notes: ClassVar[Mapping[str, str]] = {}
 
     weight: float = param(1.0, lo=0.0, log=True, slider=(1e-3, 10.0), label="weight")
     enabled: bool = param(True, label="enabled")
@@ -306,6 +314,14 @@ class Attractor(ABC):
         return found
 
     @classmethod
+    def default_value(cls, name: str) -> Any:
+        """The default of parameter ``name`` (COMAN's value, for the built-in attractors)."""
+        for p in cls.params():
+            if p.name == name:
+                return p.default
+        raise KeyError(f"{cls.kind}: no parameter {name!r}")
+
+    @classmethod
     def own_params(cls) -> tuple[Param, ...]:
         """The parameters a scene table may set besides ``weight`` and ``enabled``."""
         return tuple(p for p in cls.params() if p.name not in ("weight", "enabled"))
@@ -334,6 +350,15 @@ class Attractor(ABC):
         if self.per_site:
             out["site"] = str(getattr(self, "site", ""))
         return out
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """The parameters a scene ``wbmc init`` writes gives this attractor on ``robot``
+        (:class:`~wbmc.robot_size.RobotSize`), scaled from COMAN's (the defaults, the paper's
+        robot) by the rule the class states; a field left out keeps its default. Default:
+        nothing scaled, every field keeps its default. :mod:`wbmc.bringup.scaling` sums the
+        rules up."""
+        return {}
 
     # --- changes, for the compiled tick -------------------------------------------------
     def __setattr__(self, name: str, value: Any) -> None:

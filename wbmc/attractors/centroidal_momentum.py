@@ -13,15 +13,17 @@ a unit vector with a constant magnitude that chatters at zero, so two readings a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, get_args
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
+from wbmc.robot_size import COMAN
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
 
 MomentumForm = Literal["smooth_norm", "squared"]
 MOMENTUM_FORMS: tuple[str, ...] = get_args(MomentumForm)
@@ -60,12 +62,24 @@ class LinearMomentum(Attractor):
     )
     color: ClassVar[str] = "#ffd700"
     order: ClassVar[float] = 3.0
+    in_init_scene: ClassVar[bool] = True
+    init_tuned: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "LMomCOM, Eq. 11"
     gain: float = param(1.0, lo=0.0, label="gain k_LMC", slider=(0.0, 10.0), step=0.1)
     v_ref: np.ndarray = param(
         default_factory=lambda: np.zeros(3), lo=None, unit="m/s", slider=(-1.0, 1.0)
     )
     form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
     eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m/s", gui=False)
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """``gain`` stays COMAN's (its push ``k A^T u`` already scales with m and the robot's
+        size); ``eps`` [kg m/s] as ``m sqrt(g h)``. The ``form`` stays COMAN's."""
+        return {
+            "gain": cls.default_value("gain"),
+            "eps": cls.default_value("eps") * robot.momentum / COMAN.momentum,
+        }
 
     def reference(self, state: RobotState) -> np.ndarray:
         return state.coman.total_mass * np.asarray(self.v_ref, dtype=float)
@@ -102,12 +116,25 @@ class AngularMomentum(Attractor):
     )
     color: ClassVar[str] = "#ffa500"
     order: ClassVar[float] = 4.0
+    in_init_scene: ClassVar[bool] = True
+    init_tuned: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "AMomCOM, Eq. 12"
     gain: float = param(0.5, lo=0.0, label="gain k_AMC", slider=(0.0, 10.0), step=0.1)
     l_ref: np.ndarray = param(
         default_factory=lambda: np.zeros(3), lo=None, unit="kg m^2/s", slider=(-5.0, 5.0)
     )
     form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
     eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m^2/s", gui=False)
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """``gain`` stays COMAN's; ``eps`` [kg m^2/s] as ``m h sqrt(g h)``. The ``form`` stays
+        COMAN's."""
+        momentum = robot.momentum * robot.com_height_m
+        return {
+            "gain": cls.default_value("gain"),
+            "eps": cls.default_value("eps") * momentum / (COMAN.momentum * COMAN.com_height_m),
+        }
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/centroidal_momentum.hpp: [gain, form, eps, l_ref (3)]."""

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, get_args
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
+from wbmc.robot_size import spring_scale
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
 
 EeMode = Literal["position", "force"]
 EE_MODES: tuple[str, ...] = get_args(EeMode)
@@ -45,6 +47,8 @@ class EndEffector(Attractor):
     color: ClassVar[str] = "#9467bd"
     order: ClassVar[float] = 10.0
     per_site: ClassVar[bool] = True
+    in_init_scene: ClassVar[bool] = True  # on each hand, off
+    init_comment: ClassVar[str] = "EEff, Eq. 16"
     enabled: bool = param(False, label="enabled")
     site: str = ""  # the site it acts on (required: the scene or the caller names it)
     mode: EeMode = param("position", choices=EE_MODES, gui=False)
@@ -62,6 +66,15 @@ class EndEffector(Attractor):
     max_force: float = param(
         40.0, lo=0.0, unit="N", label="force bound", slider=(0.0, 100.0), step=1.0
     )
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """A Cartesian spring-damper scaled by the robot's weight and rate
+        (:func:`~wbmc.robot_size.spring_scale`): ``k_spring`` [N/m] as ``m g / L``,
+        ``k_damper`` [N s/m] as ``m omega``, ``max_force`` [N] as ``m g``. Off, in position mode."""
+        scale = spring_scale(robot)
+        gains = {k: cls.default_value(k) * scale[k] for k in ("k_spring", "k_damper", "max_force")}
+        return {"enabled": False, "mode": "position", **gains}
 
     def task_force(self, state: RobotState) -> np.ndarray:
         """The end-effector force F [N], world frame."""

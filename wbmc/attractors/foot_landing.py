@@ -22,16 +22,18 @@ the swing hip is not pushed into its joint-limit zone and held there by JLim).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
 from wbmc.attractors.base import Attractor, param, runtime
+from wbmc.robot_size import spring_scale
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
 
 
 @dataclass
@@ -52,6 +54,9 @@ class FootLanding(Attractor):
     summary: ClassVar[str] = "Brings a sole that a push lifted back down to where it stood."
     color: ClassVar[str] = "#8c564b"
     order: ClassVar[float] = 6.0
+    in_init_scene: ClassVar[bool] = True
+    init_tuned: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "a lifted sole returns to where it stood"
     k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 8000.0), step=50.0)
     k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
     k_rot: float = param(150.0, lo=0.0, unit="N m/rad", slider=(0.0, 300.0), step=1.0)
@@ -59,6 +64,15 @@ class FootLanding(Attractor):
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
     # each sole's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """A Cartesian spring-damper scaled by the robot's weight and rate
+        (:func:`~wbmc.robot_size.spring_scale`): ``k_spring`` [N/m] as ``m g / L``,
+        ``k_damper`` [N s/m] as ``m omega``, ``k_rot`` [N m/rad] as ``m g L``, ``k_rot_damper``
+        [N m s/rad] as ``m g L / omega``, ``max_force`` [N] as ``m g``."""
+        scale = spring_scale(robot)
+        return {k: cls.default_value(k) * f for k, f in scale.items()}
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, soles...]."""

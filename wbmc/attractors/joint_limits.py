@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param, runtime
+from wbmc.robot_size import COMAN, JOINT_ZONE
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
     from wbmc.model import Robot
+    from wbmc.robot_size import RobotSize
 
 
 def joint_limit_torque(
@@ -75,6 +77,9 @@ class JointLimits(Attractor):
     )
     color: ClassVar[str] = "#00bfff"
     order: ClassVar[float] = 5.0
+    in_init_scene: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "JLim, Eqs. 13-15"
+    init_notes: ClassVar[dict[str, str]] = {"margin": "of each joint's range"}
     margin: float = param(0.174, lo=0.0, hi=0.5, label="margin Delta", step=0.005)
     margins: dict[str, float] = param(default_factory=dict, lo=0.0, hi=0.5, gui=False)
     k_spring: float = param(
@@ -85,6 +90,19 @@ class JointLimits(Attractor):
     )
     # (joint names, margin, margins) -> Delta per joint: rebuilt only when they change
     margin_cache: dict = runtime(dict, cache=True)
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """``margin`` Delta: :data:`~wbmc.robot_size.JOINT_ZONE` of every joint's range
+        (COMAN's 0.174 puts a straight knee, G1's, H1's, in the zone: it bends it and the
+        robot falls). ``k_spring`` [N m] as the leg torque, ``k_C / tau_leg,C x tau_leg`` (60
+        tau_leg); ``k_damper`` [N m s/rad] as ``k_C / tau_leg,C x tau_leg omega_C / omega``."""
+        leg = robot.leg_torque_nm / COMAN.leg_torque_nm
+        return {
+            "margin": JOINT_ZONE,
+            "k_spring": cls.default_value("k_spring") * leg,
+            "k_damper": cls.default_value("k_damper") * leg / (robot.omega / COMAN.omega),
+        }
 
     def margin_vector(self, joint_names: tuple[str, ...]) -> np.ndarray:
         key = (joint_names, float(self.margin), tuple(sorted(self.margins.items())))

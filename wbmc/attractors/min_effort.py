@@ -45,18 +45,20 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, get_args
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.effort import effort, effort_gradient
+from wbmc.robot_size import COMAN, weight_torque_ratio
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
     from wbmc.model import Robot
+    from wbmc.robot_size import RobotSize
 
 MinEffReading = Literal["gradient", "effort_direction", "sign_effort"]
 MIN_EFF_READINGS: tuple[str, ...] = get_args(MinEffReading)
@@ -115,6 +117,10 @@ class MinEffort(Attractor):
     )
     color: ClassVar[str] = "#1f77b4"
     order: ClassVar[float] = 1.0
+    in_init_scene: ClassVar[bool] = True
+    init_tuned: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "MinEff, Eqs. 4-6"
+    init_notes: ClassVar[dict[str, str]] = {"gain": "[1/(N m)]"}
     reading: MinEffReading = param("gradient", choices=MIN_EFF_READINGS, label="Eq. 6 reading")
     gain: float = param(0.1, lo=0.0, label="gain k_ME", slider=(0.0, 1.0), step=0.005)
     joint_weights: dict[str, float] = param(default_factory=dict, lo=0.0, gui=False)
@@ -124,6 +130,20 @@ class MinEffort(Attractor):
     limit_fade: float = param(
         0.02, lo=0.0, unit="rad", label="fade before JLim's zone", slider=(0.0, 0.2), step=0.005
     )
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """``gain`` [1/(N m)] (``f = -k grad E``, grad E ~ torque^2) as ``k_C ((m g L) /
+        (m g L)_C)^2``: measured, not derived (the dimensional ``1 / (m g L)`` gives Go2 0.34
+        and its point feet slide 8 cm in 10 s; with ``m g L`` they slide 1.04 cm, with its
+        square 1.1 mm; G1 and COMAN stand with either). ``tau_max`` [N m] as the leg torque,
+        ``tau_max,C / tau_leg,C x tau_leg`` (0.2 tau_leg). The ``reading`` (the gradient) and
+        ``limit_fade`` [rad] stay COMAN's."""
+        return {
+            "gain": cls.default_value("gain") * weight_torque_ratio(robot) ** 2,
+            "tau_max": cls.default_value("tau_max") * (robot.leg_torque_nm / COMAN.leg_torque_nm),
+            "reading": "gradient",
+        }
 
     # --- the JLim whose zone the push respects (not a parameter: link_joint_limits sets it)
     @property

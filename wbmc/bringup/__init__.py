@@ -1,12 +1,13 @@
 """Bring a robot in from its model alone: :func:`init_scene` finds its supports
 (:mod:`wbmc.bringup.supports`: the floor-touching collision geoms by body), its start posture
 (:mod:`wbmc.bringup.posture`: the keyframe or ``qpos0``, out of JLim's zone, set down, the CoM
-moved over the support polygon's centre), its hands
-and the body a push acts on, scales every attractor's parameters to it
-(:mod:`wbmc.bringup.scaling`) and writes the scene file that runs it under the WBMC
-(Eq. 17's attractor set: MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding for soles; an
-end effector, off, on each hand). ``wbmc init MODEL.xml`` (app/init_robot.py) then checks
-and reports it. This package imports neither viser nor rerun.
+moved over the support polygon's centre), its hands and the body a push acts on, scales every
+attractor's parameters to it (:mod:`wbmc.bringup.scaling`) and writes the scene file that runs
+it under the WBMC: every attractor class that says it belongs there (``in_init_scene``: Eq.
+17's set, MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding for soles; the per-site one, the
+end effector, off, on each hand), each with the parameters its own rule gives
+(:meth:`~wbmc.attractors.Attractor.scaled`). ``wbmc init MODEL.xml`` (app/init_robot.py) then
+checks and reports it. This package imports neither viser nor rerun.
 
 Hands: the sites at the end of each arm chain: sites of the robot's bodies that are not on a
 chain from the root to a support, at least :data:`HAND_MIN_JOINTS` joints from the root,
@@ -21,6 +22,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from wbmc.attractors import Attractor, attractor_classes
 from wbmc.bringup.posture import Posture, centre_com, start_posture
 from wbmc.bringup.scaling import JLIM_MARGIN, RobotSize, scaled_params
 from wbmc.bringup.supports import Support, find_supports
@@ -45,7 +47,8 @@ class InitScene:
         posture: the start posture (:class:`~wbmc.bringup.posture.Posture`).
         hands: the hand sites (may be empty); push_body: the body a push acts on.
         size: what the scaling read (:class:`~wbmc.bringup.scaling.RobotSize`).
-        params: the scaled parameters by attractor kind.
+        params: the scaled parameters by attractor kind (:func:`~wbmc.bringup.scaling.
+            scaled_params`).
         robot: the loaded robot (both engines), with the supports as its contacts.
     """
 
@@ -56,7 +59,7 @@ class InitScene:
     hands: tuple[str, ...]
     push_body: str
     size: RobotSize
-    params: dict[str, dict[str, float]]
+    params: dict[str, dict[str, object]]
     robot: Robot = field(repr=False)
 
     @property
@@ -145,40 +148,20 @@ def _line(key: str, value: str, comment: str = "") -> str:
     return text + " " * max(2, COMMENT_COLUMN - len(text)) + f"# {comment}"
 
 
-_UNITS = {
-    "tau_max": "[N m]",
-    "eps": "",
-    "k_spring": "",
-    "k_damper": "",
-    "k_rot": "[N m/rad]",
-    "k_rot_damper": "[N m s/rad]",
-    "max_force": "[N]",
-}
-_SPRING_UNITS = {"k_spring": "[N/m]", "k_damper": "[N s/m]"}
-_KIND_UNITS = {
-    "min_eff": {"gain": "[1/(N m)]"},
-    "mom_j": {"gain": "[1/s]"},
-    "lin_mom_com": {"eps": "[kg m/s]"},
-    "ang_mom_com": {"eps": "[kg m^2/s]"},
-    "jlim": {"margin": "of each joint's range", "k_spring": "[N m]", "k_damper": "[N m s/rad]"},
-    "foot_land": _SPRING_UNITS,
-    "ee": _SPRING_UNITS,
-}
-_HEADS = {
-    "min_eff": "MinEff, Eqs. 4-6",
-    "mom_j": "MomJ, Eqs. 7-8",
-    "lin_mom_com": "LMomCOM, Eq. 11",
-    "ang_mom_com": "AMomCOM, Eq. 12",
-    "jlim": "JLim, Eqs. 13-15",
-    "foot_land": "a lifted sole returns to where it stood",
-}
+def _note(cls: type[Attractor], key: str) -> str:
+    """A field's comment in the written scene: the class's note, else its unit."""
+    if key in cls.init_notes:
+        return cls.init_notes[key]
+    unit = next((p.unit for p in cls.params() if p.name == key), "")
+    return f"[{unit}]" if unit else ""
 
 
-def _table(head: str, comment: str, values: dict[str, object], units: dict[str, str]) -> list[str]:
+def _table(head: str, cls: type[Attractor], values: dict[str, object]) -> list[str]:
+    comment = cls.init_comment or cls.label
     lines = ["", _line(head, "", comment).replace(" = ", "", 1) if comment else head]
     for key, value in values.items():
         shown = toml_float(value, key) if isinstance(value, float) else toml_value(value, key)
-        lines.append(_line(key, shown, units.get(key, _UNITS.get(key, ""))))
+        lines.append(_line(key, shown, _note(cls, key)))
     return lines
 
 
@@ -187,7 +170,7 @@ def scene_text_for(
     supports: list[Support],
     posture: Posture,
     hands: tuple[str, ...],
-    params: dict[str, dict[str, float]],
+    params: dict[str, dict[str, object]],
     size: RobotSize,
     name: str,
 ) -> str:
@@ -219,16 +202,15 @@ def scene_text_for(
         _line("wbmc_joints", toml_string("all")),
         _line("gc_method", toml_string("eq3")),
     ]
-    for kind in ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "foot_land"):
-        if kind == "foot_land" and not any(s.kind == "sole" for s in supports):
-            continue
-        values: dict[str, object] = {"weight": 1.0, **params[kind]}
-        if kind == "min_eff":
-            values["reading"] = "gradient"
-        lines += _table(f"[attractors.{kind}]", _HEADS[kind], values, _KIND_UNITS[kind])
-    for hand in hands:
-        values = {"enabled": False, "mode": "position", **params["ee"]}
-        lines += _table(f"[end_effectors.{hand}]", "EEff, Eq. 16", values, _KIND_UNITS["ee"])
+    soles = any(s.kind == "sole" for s in supports)
+    written = [c for c in attractor_classes() if c.in_init_scene and c.kind in params]
+    for cls in written:
+        if not cls.per_site and (soles or not cls.requires_soles):
+            lines += _table(f"[attractors.{cls.kind}]", cls, {"weight": 1.0, **params[cls.kind]})
+    for cls in written:
+        if cls.per_site:
+            for hand in hands:
+                lines += _table(f"[end_effectors.{hand}]", cls, dict(params[cls.kind]))
     return "\n".join(lines) + "\n"
 
 

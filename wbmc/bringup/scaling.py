@@ -1,5 +1,9 @@
 """Every attractor's parameters scaled from COMAN's (``scenes/stand.toml``, the paper's robot,
-tuned there) to another robot by its size, its motors and its joints' ranges.
+tuned there; every attractor's defaults) to another robot by its size, its motors and its
+joints' ranges. Each attractor states and applies its own rule (:meth:`Attractor.scaled
+<wbmc.attractors.Attractor.scaled>` in its file of ``wbmc/attractors/``); this module asks every
+registered attractor class that a scene ``wbmc init`` writes has (``in_init_scene``) and names
+none. The rules, summed up:
 
 The rule. With the robot's mass ``m`` [kg], CoM height ``h`` [m] and leg length ``L`` [m]
 (the root body's height above the floor) in the start posture, ``omega = sqrt(g / h)`` [1/s]
@@ -42,103 +46,26 @@ FootLanding, EEff      ``k_spring`` [N/m]                           as ``m g / L
 =====================  ==========================================  ================================
 
 Dimensionless choices (MinEff's ``reading``, the momentum ``form``) stay COMAN's; MinEff's
-``limit_fade`` [rad] stays COMAN's. The stepping attractor (``swing_foot``) is left off:
-the figures asked for are the feet in place. This module imports neither viser nor rerun.
+``limit_fade`` [rad] stays COMAN's. An attractor that does not say (the stepping one) keeps
+its defaults and is left out of the scene: the figures asked for are the feet in place. The
+robot's measures (:class:`RobotSize`) live in :mod:`wbmc.robot_size`, which names no
+attractor. This module imports neither viser nor rerun.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from typing import Any
 
-G = 9.81  # [m/s^2]
-JLIM_MARGIN = 0.03  # JLim's Delta: the zone is 3 % of each joint's range inside each limit
+from wbmc.attractors import attractor_classes
+from wbmc.robot_size import COMAN, JOINT_ZONE, G, RobotSize
 
+JLIM_MARGIN = JOINT_ZONE  # JLim's Delta: the zone is 3 % of each joint's range inside each limit
 
-@dataclass(frozen=True)
-class RobotSize:
-    """What the scaling reads of a robot: mass [kg], CoM height [m], leg length [m] (the root
-    body's height above the floor) in the start posture, and the leg torque [N m] (the
-    smallest torque limit on the root-to-support chains)."""
-
-    mass_kg: float
-    com_height_m: float
-    leg_length_m: float
-    leg_torque_nm: float
-
-    @property
-    def omega(self) -> float:
-        """``sqrt(g / h)`` [1/s]."""
-        return math.sqrt(G / self.com_height_m)
+__all__ = ["COMAN", "G", "JLIM_MARGIN", "RobotSize", "scaled_params"]
 
 
-# COMAN in scenes/stand.toml (keyframe "stand", effort_limit 50 N m): tests check these
-# against its model.
-COMAN = RobotSize(mass_kg=28.883, com_height_m=0.541, leg_length_m=0.515, leg_torque_nm=50.0)
-
-# COMAN's attractor parameters (scenes/stand.toml)
-COMAN_PARAMS: dict[str, dict[str, float]] = {
-    "min_eff": {"gain": 0.1, "tau_max": 10.0},
-    "mom_j": {"gain": 10.0},
-    "lin_mom_com": {"gain": 1.0, "eps": 0.05},
-    "ang_mom_com": {"gain": 0.5, "eps": 0.05},
-    "jlim": {"margin": 0.174, "k_spring": 3000.0, "k_damper": 2.0},
-    "foot_land": {
-        "k_spring": 4000.0,
-        "k_damper": 120.0,
-        "k_rot": 150.0,
-        "k_rot_damper": 3.0,
-        "max_force": 300.0,
-    },
-    "ee": {"k_spring": 200.0, "k_damper": 20.0, "max_force": 40.0},
-}
-
-
-def _spring_set(p: dict[str, float], r: RobotSize, ref: RobotSize) -> dict[str, float]:
-    """A Cartesian spring-damper's gains (FootLanding, EEff) scaled as in the module docstring."""
-    mass = r.mass_kg / ref.mass_kg
-    weight_torque = (r.mass_kg * r.leg_length_m) / (ref.mass_kg * ref.leg_length_m)
-    rate = r.omega / ref.omega
-    scale = {
-        "k_spring": mass * ref.leg_length_m / r.leg_length_m,
-        "k_damper": mass * rate,
-        "k_rot": weight_torque,
-        "k_rot_damper": weight_torque / rate,
-        "max_force": mass,
-    }
-    return {k: v * scale[k] for k, v in p.items()}
-
-
-def scaled_params(r: RobotSize, ref: RobotSize = COMAN) -> dict[str, dict[str, float]]:
-    """Every attractor's parameters for robot ``r`` from COMAN's (the module docstring's rule),
-    by attractor kind (``ee``: an end effector's)."""
-    c = COMAN_PARAMS
-    rate = r.omega / ref.omega
-    weight_torque = (r.mass_kg * r.leg_length_m) / (ref.mass_kg * ref.leg_length_m)
-    leg = r.leg_torque_nm / ref.leg_torque_nm
-    momentum = r.mass_kg * math.sqrt(G * r.com_height_m)
-    momentum_ref = ref.mass_kg * math.sqrt(G * ref.com_height_m)
-    return {
-        "min_eff": {
-            "gain": c["min_eff"]["gain"] * weight_torque**2,
-            "tau_max": c["min_eff"]["tau_max"] * leg,
-        },
-        "mom_j": {"gain": c["mom_j"]["gain"] * rate},
-        "lin_mom_com": {
-            "gain": c["lin_mom_com"]["gain"],
-            "eps": c["lin_mom_com"]["eps"] * momentum / momentum_ref,
-        },
-        "ang_mom_com": {
-            "gain": c["ang_mom_com"]["gain"],
-            "eps": c["ang_mom_com"]["eps"]
-            * (momentum * r.com_height_m)
-            / (momentum_ref * ref.com_height_m),
-        },
-        "jlim": {
-            "margin": JLIM_MARGIN,
-            "k_spring": c["jlim"]["k_spring"] * leg,
-            "k_damper": c["jlim"]["k_damper"] * leg / rate,
-        },
-        "foot_land": _spring_set(c["foot_land"], r, ref),
-        "ee": _spring_set(c["ee"], r, ref),
-    }
+def scaled_params(r: RobotSize) -> dict[str, dict[str, Any]]:
+    """The parameters of every attractor a scene ``wbmc init`` writes has, for robot ``r``,
+    by attractor kind (each class's :meth:`~wbmc.attractors.Attractor.scaled`; the per-site
+    one's: an end effector's)."""
+    return {c.kind: c.scaled(r) for c in attractor_classes() if c.in_init_scene}
