@@ -518,10 +518,12 @@ COMPILED_JOINTS = (  # the joint types cpp/types.hpp builds
 
 
 def uncompiled_joints(robot: Coman) -> list[str]:
-    """The robot's joints whose type the compiled tick does not build (a slide joint), by name."""
+    """What of the robot the compiled tick does not build, by name: joints of another type
+    than a hinge (a slide joint), line soles (:mod:`wbmc.line_soles`)."""
     pm = robot.pin
-    return [pm.names[j] for j in range(1, pm.njoints) if pm.joints[j].shortname() not in
-            COMPILED_JOINTS]  # fmt: skip
+    joints = [pm.names[j] for j in range(1, pm.njoints) if pm.joints[j].shortname() not in
+              COMPILED_JOINTS]  # fmt: skip
+    return joints + [f"line sole {s}" for s in getattr(robot, "line_soles", {})]
 
 
 def tick_choice(tick: str, gc_method: str, uncompiled: Sequence[str] = ()) -> tuple[bool, str]:
@@ -550,7 +552,7 @@ def tick_choice(tick: str, gc_method: str, uncompiled: Sequence[str] = ()) -> tu
             )
         return False, f"gc_method {gc_method!r} has no compiled form (eq3 has)"
     if uncompiled:
-        why = f"the compiled tick builds hinge joints only, not {list(uncompiled)}"
+        why = f"the compiled tick builds hinge joints and full soles only, not {list(uncompiled)}"
         if tick == "compiled":
             raise ValueError(why)
         return False, why

@@ -26,6 +26,11 @@ GC_METHODS: tuple[str, ...] = ("eq2", "eq3", "kkt")
 # (1e-15) inverts the six ~1e-15 singular values of Nc S^T that are exactly zero in double
 # support and returns torques off by ~100 N m (the rank trap of Eq. 2).
 RANK_RTOL = 1e-10
+# Contact rows a robot cannot load independently: H1's legs (no ankle roll) both pass a
+# lateral force through their hips with no joint torque, so double support's 12 rows have
+# rank 11 (smallest singular value 1.6e-9 of 2.8). Eq. 3's projector depends only on the rows'
+# span; a direction whose singular value is below this fraction of the largest is dropped.
+CONTACT_RANK_RTOL = 1e-6
 
 
 def nullspace_basis(jc: np.ndarray, rtol: float = RANK_RTOL) -> np.ndarray:
@@ -84,6 +89,18 @@ def projector_eq3_basis(jc: np.ndarray, n: int) -> np.ndarray:
     return np.linalg.pinv(b, rcond=RANK_RTOL).T @ vc.T
 
 
+def gram_pinv(gram: np.ndarray, rtol: float = CONTACT_RANK_RTOL) -> tuple[np.ndarray, int]:
+    """(``(Jc Jc^T)^-1``, k) for a Gram matrix of full rank k; for one whose rows are
+    (nearly) dependent, its pseudo-inverse without the directions of singular values below
+    ``rtol`` times the largest (eigenvalues below ``rtol^2``), and the rank kept."""
+    w, u = np.linalg.eigh(gram)
+    keep = w > (rtol * rtol) * w[-1]
+    if keep.all():
+        return np.linalg.inv(gram), gram.shape[0]
+    ur = u[:, keep]
+    return (ur / w[keep]) @ ur.T, int(keep.sum())
+
+
 class ContactProjection:
     """Eq. 3 without a null-space basis: everything from ``Nc = Vc Vc^T``.
 
@@ -110,7 +127,7 @@ class ContactProjection:
             self.gram_inv = None
             self.mu_base = None
             return
-        self.gram_inv = np.linalg.inv(jc @ jc.T)  # (Jc Jc^T)^-1
+        self.gram_inv, self.rank = gram_pinv(jc @ jc.T)  # (Jc Jc^T)^-1, or its pseudo-inverse
         nc = jc.T @ self.gram_inv @ jc  # Jc^+ Jc; Nc = I - this
         np.negative(nc, out=nc)
         nc.flat[:: nv + 1] += 1.0  # Nc = I - Jc^+ Jc, in place

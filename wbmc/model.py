@@ -53,6 +53,7 @@ from wbmc.check import (
     torque_limits,
     verify,
 )
+from wbmc.line_soles import free_rows
 from wbmc.pin_from_mujoco import build as build_pinocchio
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -60,6 +61,7 @@ COMAN_XML = REPO_ROOT / "assets" / "coman" / "coman.xml"  # the project's robot:
 
 DEFAULT_EFFORT_LIMIT = 50.0  # [N m] the reference's placeholder; configurable per joint
 BASE_SITE = "base"  # a fixed-base robot's permanent contact: its root body's frame
+AXES = {3: "x axis", 4: "y axis", 5: "z axis"}  # a sole's rotational rows
 KEY_PREFIX = "wbmc:"  # the model data this project reads from an MJCF's <custom> elements
 
 
@@ -274,6 +276,7 @@ class Robot:
     base_q: np.ndarray = field(default_factory=lambda: np.zeros(0))  # fixed: pinocchio's base q
     contact_sites: tuple[str, ...] = ()  # the sites that may be supports
     point_contacts: tuple[str, ...] = ()  # of those, the point feet (3D contacts, not 6D)
+    line_soles: dict[str, int] = field(default_factory=dict)  # sole: its free row (wbmc.line_soles)
     root_body: str = ""  # MuJoCo's root body (the free one, or the fixed base)
     feet: tuple[str, ...] = ()  # the model's feet (its default supports)
     hands: tuple[str, ...] = ()  # the sites that carry an end effector by default
@@ -298,8 +301,16 @@ class Robot:
         return tuple(self.mj.site(i).name for i in range(self.mj.nsite))
 
     def contact_rows(self, site: str) -> int:
-        """Rows of a contact's constraint: 3 for a point foot (its velocity), 6 for a sole."""
-        return 3 if site in self.point_contacts else 6
+        """Rows of a contact's constraint: 3 for a point foot (its velocity), 6 for a sole, 5
+        for a line sole (:mod:`wbmc.line_soles`)."""
+        return len(self.contact_row_index(site))
+
+    def contact_row_index(self, site: str) -> tuple[int, ...]:
+        """Which rows of the contact's 6D LOCAL twist (linear, then angular) it constrains."""
+        if site in self.point_contacts:
+            return (0, 1, 2)
+        free = self.line_soles.get(site)
+        return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free)
 
     @property
     def hand_sites(self) -> tuple[str, ...]:
@@ -538,6 +549,15 @@ def load_robot(
         load_notes=tuple(notes),
     )
     robot.agreement = verify(robot, where)
+    if floating and robot.soles:
+        start = mj.key_qpos[0] if mj.nkey else mj.qpos0
+        robot.line_soles = free_rows(robot, robot.q_from_mj(start))
+        if robot.line_soles:
+            free = ", ".join(f"{s} (about its {AXES[k]})" for s, k in robot.line_soles.items())
+            robot.load_notes = (
+                *robot.load_notes,
+                f"soles carried by legs of fewer than 6 joints, held as line feet: {free}",
+            )
     return robot
 
 

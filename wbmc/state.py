@@ -131,7 +131,10 @@ class RobotState:
         start = 0
         for c, k in zip(contacts, rows, strict=True):
             j6 = pin.getFrameJacobian(model, data, ws.frame_id(c), pin.LOCAL)
-            jc[start : start + k] = j6[:k]  # (a point's velocity: the linear rows)
+            if k == 6:
+                jc[start : start + k] = j6
+            else:  # a point's velocity: the linear rows; a line sole: all but its free row
+                jc[start : start + k] = j6[list(ws.coman.contact_row_index(c))]
             start += k
         solver = None
         if gc_method == "eq3" and contacts:

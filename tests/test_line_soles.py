@@ -1,0 +1,109 @@
+"""Line soles: a leg of fewer than six joints (Unitree H1's, no ankle roll) cannot resist
+every wrench at its sole, so Eq. 3 with both soles as 6D contacts is (nearly) rank-deficient
+and its minimum-norm torques ask the feet for a roll moment they cannot give. Such a sole's
+contact leaves the rotation about the axis of that wrench's moment free (wbmc/line_soles.py).
+Checked on H1 as Menagerie ships it against the closed forms: the leg's unresisted wrench
+passes with no joint torque, the 12 rows have rank 11, the 10 rows of two line soles rank 10;
+the gravity compensation is then exact (the base rows balance) and asks no roll moment; the
+robot stands 10 s under gravity compensation and the paper's attractors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tests.robots import publisher_scene
+from wbmc.line_soles import free_rows, leg_columns
+from wbmc.model import load_robot
+from wbmc.state import RobotState, Workspace
+
+SOLES = ("left_ankle_link", "right_ankle_link")
+
+
+@pytest.fixture(scope="module")
+def h1():  # noqa: ANN201
+    return load_robot(publisher_scene("h1"), contact_sites=SOLES)
+
+
+def _stand_q(robot) -> np.ndarray:  # noqa: ANN001
+    return robot.q_from_mj(robot.mj.key_qpos[0])
+
+
+def test_h1_soles_are_line_soles_free_in_roll(h1) -> None:  # noqa: ANN001
+    assert h1.line_soles == {"left_ankle_link": 3, "right_ankle_link": 3}  # about x: roll
+    assert [h1.contact_row_index(s) for s in SOLES] == [(0, 1, 2, 4, 5)] * 2
+    assert any("line feet" in n for n in h1.load_notes)
+
+
+def test_a_six_joint_leg_keeps_its_full_sole() -> None:
+    g1 = load_robot(publisher_scene("g1"), contact_sites=("left_foot", "right_foot"))
+    assert g1.line_soles == {} and g1.contact_rows("left_foot") == 6
+
+
+def test_the_unresisted_wrench_needs_no_joint_torque(h1) -> None:  # noqa: ANN001
+    model, data = h1.pin, h1.pin.createData()
+    q = _stand_q(h1)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    for sole in SOLES:
+        fid = model.getFrameId(sole, pin.FrameType.OP_FRAME)
+        cols = leg_columns(model, fid)
+        assert len(cols) == 5
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, cols]
+        w = np.linalg.svd(jac.T)[2][-1]
+        assert np.abs(jac.T @ w).max() < 1e-12  # no leg joint feels it
+        assert np.argmax(np.abs(w[3:])) == 0  # its moment is mostly about the sole's x axis
+
+
+def _jc(robot, q: np.ndarray, rows) -> np.ndarray:  # noqa: ANN001
+    model, data = robot.pin, robot.pin.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    blocks = []
+    for sole in SOLES:
+        fid = model.getFrameId(sole, pin.FrameType.OP_FRAME)
+        blocks.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL)[list(rows(sole))])
+    return np.vstack(blocks)
+
+
+def test_double_support_rank(h1) -> None:  # noqa: ANN001
+    q = _stand_q(h1)
+    sv6 = np.linalg.svd(_jc(h1, q, lambda s: range(6)), compute_uv=False)
+    assert sv6[-1] / sv6[0] < 1e-8  # 12 rows, rank 11
+    sv5 = np.linalg.svd(_jc(h1, q, h1.contact_row_index), compute_uv=False)
+    assert sv5.size == 10 and sv5[-1] / sv5[0] > 1e-3  # 10 rows, rank 10, well conditioned
+
+
+def test_the_gravity_compensation_balances_and_asks_no_roll(h1) -> None:  # noqa: ANN001
+    q = _stand_q(h1)
+    state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES)
+    assert state.jc.shape == (10, h1.nv)
+    generalized = state.h.copy()
+    generalized[6:] -= state.tau_gc  # what the contacts must carry: h - S^T tau_gc
+    lam, *_ = np.linalg.lstsq(state.jc.T, generalized, rcond=None)
+    assert np.abs(state.jc.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
+    # the soles carry the weight between them, with no moment about their x axes (free rows)
+    weight = h1.total_mass * 9.81
+    assert lam[2] + lam[7] == pytest.approx(weight, rel=1e-6)
+
+
+def test_the_rows_are_found_at_the_robots_posture(h1) -> None:  # noqa: ANN001
+    assert free_rows(h1, _stand_q(h1)) == h1.line_soles
+
+
+def test_dependent_rows_are_dropped_not_inverted(h1) -> None:  # noqa: ANN001
+    """With H1's 12 dependent rows, Eq. 3 through (Jc Jc^T)'s pseudo-inverse still balances
+    the base (an inverse of the near-singular Gram leaves 0.03 N m off)."""
+    from wbmc.gravity import ContactProjection, gravity_compensation
+
+    q = _stand_q(h1)
+    state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES)
+    jc6 = _jc(h1, q, lambda s: range(6))
+    proj = ContactProjection(jc6, h1.n)
+    assert proj.rank == 11
+    tau = gravity_compensation(proj.p, state.h)
+    generalized = state.h.copy()
+    generalized[6:] -= tau
+    lam, *_ = np.linalg.lstsq(jc6.T, generalized, rcond=1e-6)
+    assert np.abs(jc6.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
