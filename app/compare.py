@@ -1,6 +1,6 @@
 """``wbmc compare SCENE --out DIR [--set NAME.FIELD=VALUE ...] [--from T] [--duration S]``.
 
-The playground's what-if, headless (issue 22): run A is the scene as written; run B is a second
+The playground's what-if, headless: run A is the scene as written; run B is a second
 simulation of the same scene, stepped in lockstep with A (one tick of A, one tick of B, so a fall
 of one does not stop the other), whose attractors get the ``--set`` overrides
 (:meth:`~wbmc.attractors.Attractor.update`) just before the tick at ``T`` (the tick index

@@ -11,7 +11,7 @@ Beside it: the capture-point limit for feet in place, the impulse that puts the
 instantaneous capture point on the support polygon's edge, ``J = m * omega * d``,
 ``omega = sqrt(g / z_com)``, d the CoM's distance to the edge in that direction.
 
-With ``--stepping`` (issue 24) the scene's stepping attractor (``swing_foot``) is on, a foot
+With ``--stepping`` the scene's stepping attractor (``swing_foot``) is on, a foot
 may step (survived: no fall, at rest 3 s later with both feet flat on the floor), and rows gain
 the one-step capture limit (Koolen et al. 2012: ``m omega (d_edge + l_max exp(-omega t_s))``,
 l_max the attractor's ``max_step``, t_s its ``swing_s``: what any one step of that reach and
@@ -49,7 +49,7 @@ DIRECTIONS_DEG = (0, 45, 90, 135, 180, 225, 270, 315)  # from +x (front) toward 
 
 
 def make(scene: str, stepping: bool = False) -> Simulation:
-    """The scene's simulation, its stepping attractor (issue 24) on with ``stepping``, else
+    """The scene's simulation, its stepping attractor on with ``stepping``, else
     off (the feet in place, whatever the scene says)."""
     sim = simulation_from_scene(resolve_scene(scene))
     # the scene's own setting overridden: feet in place, or not
@@ -98,9 +98,7 @@ def main() -> None:
         "--directions", type=int, default=len(DIRECTIONS_DEG), help="evenly spaced, from front"
     )
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument(
-        "--stepping", action="store_true", help="stepping on: a foot may step (issue 24)"
-    )
+    parser.add_argument("--stepping", action="store_true", help="stepping on: a foot may step")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     durations = (

@@ -1,4 +1,4 @@
-"""The paper's closing claims, measured (issue 23): how much of the capture-point limit the
+"""The paper's closing claims, measured: how much of the capture-point limit the
 controller keeps as the real world is put back, knob by knob (``wbmc/realism.py``).
 
 For each realism knob, a few levels from 0 (ideal) up to where balance fails (for the torque
@@ -63,7 +63,7 @@ from wbmc.scene import load_scene, resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation
 
 REPO = Path(__file__).resolve().parents[1]
-GOAL_RATIO = 0.65  # issue 10's goal: >= 0.65 of the capture limit
+GOAL_RATIO = 0.65  # the push-recovery goal: >= 0.65 of the capture limit
 PUSH_S = 0.1  # [s]
 STAND_S = 10.0  # [s] unpushed, after settling
 REST_WINDOW_S = 0.5  # [s] "at rest": the mean velocity over this window

@@ -20,7 +20,7 @@ from wbmc.model import load_robot
 from wbmc.sim import Simulation
 
 ARM_TEXT = """<!--
-  A fixed-base 3-link arm written for wbmc's tests (issue 21): motors with gear 10 and a
+  A fixed-base 3-link arm written for wbmc's tests: motors with gear 10 and a
   ctrlrange of +-3 (joint torque limits 30 N m), no keyframe, no <custom> keys. Geoms carry
   the masses (2.5 kg in all), as published models often do.
 -->

@@ -1,4 +1,4 @@
-"""The per-tick work moved into C++ (issue 22's speed part) gives what the Python it replaces
+"""The per-tick work moved into C++ gives what the Python it replaces
 gives, bit for bit: the tick on arrays bound once (``CompiledTick.run_bound``), the ctrl set by
 the compiled tick, the contact estimator's update (``SoleSensors``) and the health check's
 common case (``HealthCheck.clearly_ok``: True only when the Python checks find nothing)."""

@@ -1,4 +1,4 @@
-"""The history (issue 22): any kept tick restored bit for bit, a branch with nothing changed
+"""The history: any kept tick restored bit for bit, a branch with nothing changed
 repeats the original, a twin stays identical to its original, the memory stays bounded."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""End to end in Chromium at 1400 x 900 (issue 22): rewind the push and try again.
+"""End to end in Chromium at 1400 x 900: rewind the push and try again.
 
 The playground runs `push_recovery` (a 40 N push on the torso at 1.0 s for 0.1 s). The test
 lets it pass the push, drags the page's timeline back into it (the loop pauses there and the

@@ -1,5 +1,5 @@
 """The install without the compiled tick: it succeeds, the Python tick runs, and the user is
-told which tick runs and how to get the compiled one (issue 11).
+told which tick runs and how to get the compiled one.
 
 The wheel is built the way `pip install` builds it (isolated build environment), with the
 C++ build switched off (``-C cmake.define.WBMC_COMPILED=OFF``) in a build directory of its

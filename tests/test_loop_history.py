@@ -1,4 +1,4 @@
-"""The loop's timeline and comparison (issue 22): scrub pauses at a kept moment, stepping on
+"""The loop's timeline and comparison: scrub pauses at a kept moment, stepping on
 from it is a branch that repeats the original when nothing changed, robot B is a copy of A
 that the board can edit apart, pushes act on both, ending keeps the robot picked."""
 

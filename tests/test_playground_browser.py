@@ -92,7 +92,7 @@ def test_page_draws_robot(app: Playground, page: Any) -> None:
     assert robot.foreground_fraction > 0.3, robot
     # The GUI is there and the loop runs.
     page.get_by_text("real-time factor").first.wait_for(timeout=20_000)
-    # and the status says which controller tick runs (issue 11)
+    # and the status says which controller tick runs
     page.get_by_text(f"({app.loop.sim.controller.tick_name})").first.wait_for(timeout=20_000)
     snap = app.loop.snapshot()
     assert snap.sim_time > 0.0 and snap.status.ok and not snap.paused

@@ -91,7 +91,7 @@ def test_contact_persistence_and_flatness(coman) -> None:
     ("direction", "push_s", "ratio"),
     [
         # the weakest direction per duration of bench/push_recovery.py --directions 16 (0.66,
-        # 0.72, 0.82, 0.94 of the limit), at the goal of issue 10: 0.65
+        # 0.72, 0.82, 0.94 of the limit), at the push-recovery goal: 0.65
         (45.0, 0.05, 0.65),
         (315.0, 0.05, 0.65),
         (112.5, 0.05, 0.65),

@@ -1,4 +1,4 @@
-"""Each realism knob does exactly what it says (issue 23), checked against the closed form or
+"""Each realism knob does exactly what it says, checked against the closed form or
 the statistics it promises; off, nothing changes."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The page's Realism folder (issue 23): each knob reaches the robot the board edits, checked
+"""The page's Realism folder: each knob reaches the robot the board edits, checked
 against what the slider offers; the model errors wait for a reset."""
 
 from __future__ import annotations

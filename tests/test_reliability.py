@@ -381,7 +381,7 @@ def test_push_values_beyond_the_sliders_are_refused(app) -> None:
     assert pushed == [0]
 
 
-# ----------------------------------------------------------------------------- 7. floods (issue 20)
+# ----------------------------------------------------------------------------- 7. floods
 FLOOD_CLIENT = r"""
 # raw clients (hand-made frames, a thread each) flooding one slider
 import base64, json, os, socket, sys, threading, time

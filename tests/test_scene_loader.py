@@ -724,7 +724,7 @@ def test_pd_joints() -> None:
     assert load_scene(SCENES_DIR / "stand.toml").pd_joints == ()
 
 
-# ----------------------------------------------------------------------------- issue 20
+# ---------------------------------------------------------------- the third reliability round
 def _wbmc_run(scene: str, out: Path) -> subprocess.CompletedProcess[str]:
     """``wbmc run SCENE`` in a real process, its address space capped at 4 GiB (reading
     /dev/zero to the end, as before, dies there instead of taking the machine)."""
@@ -790,7 +790,7 @@ def test_the_users_own_scene_may_name_any_model_a_browsers_only_the_offered(
     with pytest.raises(SceneError) as err:
         parse_scene_text(text, "upload", models=ModelPolicy.offered())
     assert err.value.field == "model" and str(tmp_path) not in str(err.value)
-    listed = err.value.allowed.split(", ")  # the robots, and the test models of issue 21
+    listed = err.value.allowed.split(", ")  # the robots, and the project's test models
     assert listed == sorted(listed) and all(m.startswith("assets/") for m in listed)
     for m in ("coman", "one_link", "quadruped", "two_link"):
         assert f"assets/{m}/{m}.xml" in listed

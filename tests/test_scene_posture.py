@@ -195,7 +195,7 @@ def test_model_info_has_the_geoms_and_the_compiled_joint_ranges() -> None:
 
 
 # ----------------------------------------------------------------------------- the models run
-# These need the other half of issue 21 (motor gear, MuJoCo's masses, geom contacts in
+# These need the rest of published-MJCF support (motor gear, MuJoCo's masses, geom contacts in
 # wbmc/model.py and wbmc/contacts.py): until it lands, the arm's GC run drifts (torques ten
 # times too large, or no mass) and the walker does not load (its contacts are geoms).
 def test_arm_holds_still_under_gc_alone() -> None:

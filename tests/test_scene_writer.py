@@ -179,7 +179,7 @@ def test_another_robots_scene_keeps_its_model() -> None:
 
 
 def test_the_start_posture_round_trips() -> None:
-    """initial_q and base_height (issue 21) are written exactly and load back: on top of a
+    """initial_q and base_height are written exactly and load back: on top of a
     keyframe (COMAN), and without one (the geared arm, whose file has no keyframe: no
     ``keyframe`` line is written)."""
     text = (

@@ -1,4 +1,4 @@
-"""Stepping past the feet-in-place limit (issue 24): the capture point, the region, the step
+"""Stepping past the feet-in-place limit: the capture point, the region, the step
 choice, the release hook, the one-step limit, and the scenes (no needless step; a step taken)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""End to end in Chromium at 1400 x 900 (issue 24): the page shows a step being chosen and taken.
+"""End to end in Chromium at 1400 x 900: the page shows a step being chosen and taken.
 
 The playground runs `push_step` (the stepping attractor on; a 0.1 s push on the torso at 1 s
 beyond the feet-in-place limit). The page's *stepping* switch turns the attractor off and on in

@@ -230,7 +230,7 @@ def test_grid_and_the_model_based_searcher_run_on_ray(search: str, tmp_path: Pat
     assert summary["search"] == search and (out / "best.toml").exists()
 
 
-# ---------------------------------------------------------------------- issue 20: the trial cap
+# -- the trial cap
 def test_a_grid_over_the_trial_cap_is_refused_naming_the_field() -> None:
     """100 points on each of 4 weights is 100^4 = 100,000,000 trials: refused (the cap, 10000,
     counts the grid's product); 100 x 100 = 10000 is the largest product allowed."""
@@ -245,7 +245,7 @@ def test_a_grid_over_the_trial_cap_is_refused_naming_the_field() -> None:
     assert parse_spec(spec_data(search="random", vary=vary)).trials == 2  # points: grid only
 
 
-# ------------------------------------------------------------- issue 20: an interrupted study
+# -- an interrupted study
 SLOW_SPEC = (
     'name = "slow"\nscene = "stand"\ntrials = 20\nsearch = "random"\nseed = 1\n'
     '[[vary]]\nfield = "mom_j.weight"\nlo = 0.5\nhi = 2.0\n'

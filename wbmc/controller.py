@@ -197,7 +197,7 @@ class WbmcController:
 
     def _support_hooks(self) -> list[Attractor]:
         """The attractors whose class changes the supports (``released_sites`` or
-        ``limit_total``, issue 24), found once per attractor list: the tick asks only them."""
+        ``limit_total``), found once per attractor list: the tick asks only them."""
         if self._hooks_of is not self.attractors:  # (the list is replaced, never edited)
             self._hooks_of = self.attractors
             self._hooks = [
@@ -209,7 +209,7 @@ class WbmcController:
         return self._hooks
 
     def released_sites(self) -> tuple[str, ...]:
-        """The contact sites the attractors that are on release for their swing (issue 24)."""
+        """The contact sites the attractors that are on release for their swing."""
         out: tuple[str, ...] = ()
         for a in self._support_hooks():
             if a.enabled and a.weight != 0.0:
@@ -295,7 +295,7 @@ class WbmcController:
         if not self.wbmc_on and t >= self.wbmc_start:
             self.wbmc_on = True
         released = self.released_sites() if self.wbmc_on else ()
-        if released:  # a swing foot (issue 24): no support; FootLanding leaves it to its owner
+        if released:  # a swing foot: no support; FootLanding leaves it to its owner
             touching = tuple(contacts if touching is None else touching)
             touching += tuple(s for s in released if s not in touching)
             contacts = tuple(c for c in contacts if c not in released)

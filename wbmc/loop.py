@@ -320,7 +320,7 @@ class SimLoop:
 
         self._loop_request(_swap)
 
-    # --- the history and a comparison (issue 22) ------------------------------------
+    # --- the history and a comparison ------------------------------------
     def scrub(self, t: float) -> None:
         """Pause and show the moment of sim time ``t`` [s] (the nearest tick the history
         keeps; both robots in a comparison): robot, torques, contacts, status. The newer

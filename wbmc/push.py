@@ -87,7 +87,7 @@ def feet_positions(sim: Simulation) -> dict[str, np.ndarray]:
 def one_step_capture_limit(
     sim: Simulation, direction_deg: float, l_max: float, t_s: float
 ) -> dict[str, float]:
-    """:func:`capture_limit` with two one-step limits beside it (issue 24; Koolen et al.
+    """:func:`capture_limit` with two one-step limits beside it (Koolen et al.
     2012): ``one_step_limit_Ns`` = ``m omega (d_edge + l_max exp(-omega t_s))`` (a step of
     reach ``l_max`` [m] beyond the polygon's edge after ``t_s`` [s]: what any one step could
     do, :func:`wbmc.stepping.one_step_limit`), and ``feet_step_limit_Ns`` for the steps this
@@ -119,7 +119,7 @@ def one_step_capture_limit(
 
 
 def set_stepping(sim: Simulation, on: bool) -> bool:
-    """Switch the simulation's stepping attractors (those that release supports, issue 24) on
+    """Switch the simulation's stepping attractors (those that release supports) on
     or off; whether it has one."""
     found = False
     for a in sim.attractors:
@@ -144,7 +144,7 @@ def survives_push(
 ) -> bool:
     """Push a settled ``sim`` (impulse [N s] over ``push_s`` [s]) and tell whether it
     survives (see the module docstring). Consumes the simulation. Without ``stepping`` a
-    stepping attractor of the scene is switched off first; with it feet may step (issue 24),
+    stepping attractor of the scene is switched off first; with it feet may step,
     and survived is no fall, at rest ``after_s`` later with every foot flat on the floor (a
     support, its sole within ``FOOT_BACK_M`` of the floor)."""
     if not stepping:  # the feet in place: a scene's stepping attractor off for the push

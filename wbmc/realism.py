@@ -1,4 +1,4 @@
-"""The real world put back, knob by knob (issue 23): actuators that track torque imperfectly,
+"""The real world put back, knob by knob: actuators that track torque imperfectly,
 sensors that read the state imperfectly, and a controller whose model is not the plant.
 
 The paper ends: the WBMC "was proven to be sufficiently robust to the unavoidable model errors,

@@ -11,7 +11,7 @@ score                       unit         better   definition
                                                   the torso, as a fraction of its capture-point
                                                   limit (bisection, :mod:`wbmc.push`)
 ``step_survival``           fraction     higher   ``push_survival`` with the scene's stepping
-                                                  attractor on (feet may step; issue 24)
+                                                  attractor on (feet may step)
 ``settling_time``           s            lower    after a push of ``settle_push`` of the limit,
                                                   from the front: the time until every |qvel|
                                                   stays below 0.05 (the horizon if never)
@@ -86,7 +86,7 @@ def push_survival(ctx: ScoreContext) -> float:
 
 
 def step_survival(ctx: ScoreContext) -> float:
-    """:func:`push_survival` with the scene's stepping attractor on (issue 24): feet may step,
+    """:func:`push_survival` with the scene's stepping attractor on: feet may step,
     survived is no fall, at rest with every foot flat (:func:`wbmc.push.survives_push`)."""
     s = ctx.settings
     ratios = []

@@ -231,7 +231,7 @@ class Simulation:
         self.realism.reset()
 
     def set_realism(self, settings: RealismSettings) -> None:
-        """New realism knobs (issue 23): the actuator and sensor ones from the next tick, the
+        """New realism knobs: the actuator and sensor ones from the next tick, the
         model errors (mass, CoM, payload) at the next :meth:`reset`."""
         self.realism.update(settings)
 
@@ -329,7 +329,7 @@ class Simulation:
         if tick is not None:
             tick.wrote_ctrl = False
         realism = self.realism
-        if realism.senses:  # what the controller reads (issue 23); the plant is untouched
+        if realism.senses:  # what the controller reads; the plant is untouched
             qpos, qvel = realism.sense(qpos, qvel)
         out = self.controller.from_mujoco(
             qpos, qvel, contacts, d.time, touching=touching, external=external
@@ -339,7 +339,7 @@ class Simulation:
             if self.status.ok:
                 self.status = SimStatus(diverged=True, message=f"simulation diverged: {out.fault}")
             return None
-        if realism.acts:  # what the motors apply for the command (issue 23)
+        if realism.acts:  # what the motors apply for the command
             d.ctrl[c.mj_act_idx] = realism.actuate(out.tau_cmd) * self._ctrl_per_nm
         elif tick is None or not tick.wrote_ctrl:  # (else the compiled tick set it, the same)
             d.ctrl[c.mj_act_idx] = out.tau_cmd * self._ctrl_per_nm  # ctrl = tau / gear

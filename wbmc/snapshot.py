@@ -136,7 +136,7 @@ class Snapshot:
     in_past: bool = False  # showing a moment of the history (the newer moments still kept)
     b: Snapshot | None = None  # robot B of a comparison (its own fields only), else None
     editing: str = "a"  # which robot the board edits: "a" or "b"
-    realism: RealismSettings = field(default_factory=RealismSettings)  # its knobs (issue 23)
+    realism: RealismSettings = field(default_factory=RealismSettings)  # its knobs
     # the stepping attractor's floor overlay (SwingFoot.overlay, copies) while it is on, else None
     stepping: dict[str, Any] | None = None
 

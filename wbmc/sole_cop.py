@@ -1,5 +1,5 @@
 """What a stance sole can push: the ankle torques limited to a centre of pressure inside the
-sole (issue 24, single support while a foot swings).
+sole (single support while a foot swings).
 
 Eqs. 2-3 project gravity compensation (and every attractor) through the contact null space
 of the supports: they take each support for a rigid 6D contact, able to push any wrench. A

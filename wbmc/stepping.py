@@ -1,4 +1,4 @@
-"""Stepping past the feet-in-place limit (issue 24): the capture point, the region the feet in
+"""Stepping past the feet-in-place limit: the capture point, the region the feet in
 place can recover, the step choice and the one-step capture limit.
 
 The linear inverted pendulum (LIP) of the CoM at height ``z_c`` over a flat floor:

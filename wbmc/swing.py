@@ -1,4 +1,4 @@
-"""A swing foot's geometry and trajectory (issue 24; used by
+"""A swing foot's geometry and trajectory (used by
 :class:`wbmc.attractors.swing_foot.SwingFoot`): each sole's box in its site's frame, the soles
 on the floor from the configuration, and the swing reference with clearance.
 

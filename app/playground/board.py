@@ -94,7 +94,7 @@ def editing_text(snap: Snapshot) -> str:
 
 
 class EditedRobot:
-    """When the board should show the edited robot's values again (issue 22): the robot it
+    """When the board should show the edited robot's values again: the robot it
     edits changed (the A/B switch), a comparison started or ended, a kept moment is shown at
     another time (a scrub) or the past is left (a scrub to the newest moment, a branch). Never
     otherwise, so a control being dragged is not written over; a reset or scene switch is the

@@ -4,7 +4,7 @@ any joint), the measures, and one attractor's projection as bars.
 :class:`TorqueHistory` keeps the last seconds of every group's torque on every joint (filled by
 the render thread from snapshots), so choosing another joint shows its history at once; with a
 comparison, robot B's total and GC torques and both robots' angles. Like the loop's timeline
-(issue 22) the plots keep their samples while the past is shown (:class:`TimedRows`) and mark
+the plots keep their samples while the past is shown (:class:`TimedRows`) and mark
 the moment shown with a cursor (:func:`with_cursor`, the window around it: :func:`plot_window`).
 :func:`projection_svg` draws a :class:`~wbmc.teaching.ProjectionView` as an SVG bar chart.
 """

@@ -1,7 +1,7 @@
 """One trial: a setting (varied values) applied to the base scene, scored headless (no Ray:
 the runner calls this in its workers, the tests call it directly).
 
-With the spec's ``[episodes.impairments]`` (robust tuning, issue 23) the trial is scored once
+With the spec's ``[episodes.impairments]`` (robust tuning) the trial is scored once
 per impairment sample (:meth:`app.tune.spec.Impairments.settings`: the scene with those realism
 knobs) and every score is the mean over the samples; the objective, linear in the scores, is
 then the mean of the samples' objectives."""

@@ -265,7 +265,7 @@ class Attractor(ABC):
     order: ClassVar[float] = 100.0
     # torque() and limit_total() take the compiled tick's light state as it comes (q, v, hg,
     # com_world, contacts, time; ``full()`` for the rest): a Python-only attractor that is
-    # idle most ticks then costs the compiled tick no Python state (issue 24's stepping)
+    # idle most ticks then costs the compiled tick no Python state (stepping)
     reads_compiled_state: ClassVar[bool] = False
     per_site: ClassVar[bool] = False
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
@@ -432,14 +432,14 @@ class Attractor(ABC):
 
     def released_sites(self) -> tuple[str, ...]:
         """Contact sites this attractor takes out of the supports from the next tick (a swing
-        foot, issue 24): the controller drops them from the contact set and reports them as
+        foot): the controller drops them from the contact set and reports them as
         touching, so FootLanding remembers their pose instead of pulling them back. Asked
         only while the attractor is on. Default: none."""
         return ()
 
     def limit_total(self, state: RobotState, tau_total: np.ndarray) -> np.ndarray:
         """The total torque (n) [N m] limited to what the supports can push, after the sum of
-        Eq. 1 (a swing foot's stance sole, issue 24). The controller books the change on this
+        Eq. 1 (a swing foot's stance sole). The controller books the change on this
         attractor's row, so the rows still add up to the total. Asked only while the
         attractor is on. Default: ``tau_total`` itself (no limit)."""
         return tau_total

@@ -1,5 +1,5 @@
 """Stepping: when the capture point leaves what the feet in place recover, a swing foot is
-carried to a footstep (issue 24; the paper's conclusion: "a stepping/walking strategy").
+carried to a footstep (the paper's conclusion: "a stepping/walking strategy").
 
 Each tick the attractor reads the instantaneous capture point ``xi = c + cd / omega`` (the LIP,
 :mod:`wbmc.stepping`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,

@@ -344,7 +344,7 @@ def parse_scene(
     )
 
     realism_table = table(ctx, ("realism",), top.get("realism", {}), tuple(REALISM_RULES))
-    realism = RealismSettings(  # every knob off unless the file turns it on (issue 23)
+    realism = RealismSettings(  # every knob off unless the file turns it on
         **{k: ctx.check(REALISM_RULES[k], ("realism", k), v) for k, v in realism_table.items()}
     )
 

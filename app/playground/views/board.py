@@ -3,7 +3,7 @@ attractor of the running scene: its enable switch (labelled with its share of th
 torque right now), a log-scale weight slider whose label shows the weight, and a share bar in
 the attractor's colour (looks and live update: :mod:`app.playground.board`).
 
-While a comparison runs (issue 22) the board edits robot A or B (the switch in the view
+While a comparison runs the board edits robot A or B (the switch in the view
 ``compare``): a line above the rows says which, the rows show that robot's values (written
 when the switch changes, the comparison starts or ends, or a scrub shows another moment:
 :class:`~app.playground.board.EditedRobot`) and its shares, and changes go to it

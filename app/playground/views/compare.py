@@ -1,4 +1,4 @@
-"""Compare A/B (issue 22): robot B beside A, the board on either, their difference, and which
+"""Compare A/B: robot B beside A, the board on either, their difference, and which
 one goes on.
 
 *Compare: add robot B* copies robot A in the moment shown (the newest, or the one a scrub

@@ -27,7 +27,7 @@ class Details(View):
         self._lock = threading.Lock()
         self.params: dict[tuple[str, str], Any] = {}
         self.page.gui.params = self.params
-        self._edited = EditedRobot()  # the values of the robot the board edits (issue 22)
+        self._edited = EditedRobot()  # the values of the robot the board edits
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool

@@ -2,7 +2,7 @@
 GC and the total in their colours (the paper's Fig. 5a for any joint). Choose the joint in the
 list, or click the robot with *clicking the robot: plots its joint*.
 
-While the timeline shows the past (issue 22) the plot keeps its samples and draws a cursor at
+While the timeline shows the past the plot keeps its samples and draws a cursor at
 the moment shown, its 10 s window around it. While comparing, robot B's total torque and GC are
 drawn dashed beside A's (the same N m axis, so the effect of B's settings on the torque reads
 directly against A's; GC shows how differently B's posture is loaded), and a second small plot

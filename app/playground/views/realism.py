@@ -1,4 +1,4 @@
-"""Realism: the real world put back knob by knob (issue 23), on the robot the board edits.
+"""Realism: the real world put back knob by knob, on the robot the board edits.
 
 One slider per knob of :class:`~wbmc.realism.RealismSettings` (0: off, the ideal simulation):
 the actuator and sensor knobs act from the next tick, the model errors (mass, CoM, payload)

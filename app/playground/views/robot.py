@@ -1,6 +1,6 @@
 """The robot in the 3D view: drawn from each snapshot's body poses, clickable (a click goes to
 every view's ``on_click``: push the link, plot its joint), and the cameras framing it when a
-scene brings another robot. While a comparison runs (issue 22), robot B beside it: see-through
+scene brings another robot. While a comparison runs, robot B beside it: see-through
 and tinted (:data:`B_OPACITY`, :data:`B_COLOR`) under ``/robot_b``, from ``snap.b``'s poses;
 made at the first comparison, hidden when it ends, made again for another robot."""
 

@@ -1,4 +1,4 @@
-"""Stepping (issue 24): the *stepping* switch and, on the floor, what the stepping attractor
+"""Stepping: the *stepping* switch and, on the floor, what the stepping attractor
 (``swing_foot``) sees: the instantaneous capture point (purple), the feet-in-place region (the
 support polygon shrunk by its margin, cyan) and, while a step is chosen, the planned footstep
 (an orange sole outline), with a readout of the steps taken and the foot swinging.

@@ -1,4 +1,4 @@
-"""Timeline (issue 22): a slider over the moments the loop keeps (``snap.history_span``, the last
+"""Timeline: a slider over the moments the loop keeps (``snap.history_span``, the last
 60 s of sim time). Dragging it pauses and shows that moment (robot, torques, contacts, overlays,
 the status line and a cursor on the plots); *Resume from here* steps on from it, a branch with
 the settings now on the board. While the robot runs the slider follows the sim time and its
