@@ -217,6 +217,9 @@ def _cmd_playground(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"wbmc playground: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # Ctrl-C during a robot's download
+        print("wbmc playground: interrupted", file=sys.stderr)
+        return 130
     cfg = PlaygroundConfig(
         host=args.host,
         port=args.port,
