@@ -42,14 +42,6 @@ STAND_S = 2.0  # [s] of sim time standing before the push, and after it
 ROBOT_BOX = (0.4, 0.2, 0.6, 0.6)  # where the initial camera shows G1 (fractions of the view)
 
 
-def has_init_scene() -> bool:
-    try:
-        from wbmc.bringup import init_scene  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 @pytest.fixture
 def started(monkeypatch: pytest.MonkeyPatch) -> list[PlaygroundConfig]:
     """The configs ``wbmc playground`` would start (no server)."""
@@ -163,8 +155,6 @@ BAD_MODELS = {
 
 @pytest.mark.parametrize("what", sorted(BAD_MODELS))
 def test_a_model_that_cannot_run_is_refused_in_one_line(tmp_path: Path, what: str) -> None:
-    if not has_init_scene():
-        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
     joint, actuator, name = BAD_MODELS[what]
     bad = tmp_path / "bad.xml"
     bad.write_text(
@@ -178,32 +168,15 @@ def test_a_model_that_cannot_run_is_refused_in_one_line(tmp_path: Path, what: st
     assert done.returncode == 2, (done.returncode, done.stderr)
     err = done.stderr.strip()
     assert "\n" not in err and "Traceback" not in err, err
-    assert "bad.xml" in err or f"'{name}'" in err, err
+    assert "bad.xml" in err and f"'{name}'" in err and what in err, err
 
 
 # --- the page, in Chromium ----------------------------------------------------------------
-def g1_config(tmp_path: Path) -> PlaygroundConfig:
-    """G1 the way a user starts it: ``--model`` its publisher's scene.xml (the scene ``wbmc
-    init`` writes); until that generator is there, a scene written here for the same file."""
-    g1 = publisher_scene("g1")
-    common = {"port": free_port(), "rerun": "off"}
-    if has_init_scene():
-        return PlaygroundConfig(model=g1, **common)
-    scene = tmp_path / "unitree_g1.toml"
-    scene.write_text(
-        'name = "unitree_g1"\n'
-        f"model = {str(g1)!r}\n"
-        'contacts = ["left_foot", "right_foot"]\n'
-        'keyframe = "stand"\n'
-        'duration = 60.0\nwbmc_start = 0.0\nwbmc_joints = "all"\ngc_method = "eq3"\n'
-        "[attractors.min_eff]\nweight = 1.0\ngain = 0.1\n"
-    )
-    return PlaygroundConfig(scene=str(scene), model_dirs=(g1.parent,), **common)
-
-
 @pytest.fixture(scope="module")
-def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Playground]:
-    playground = Playground(g1_config(tmp_path_factory.mktemp("g1")))
+def app() -> Iterator[Playground]:
+    """G1 as a user starts it: ``--model`` its publisher's scene.xml."""
+    cfg = PlaygroundConfig(port=free_port(), rerun="off", model=publisher_scene("g1"))
+    playground = Playground(cfg)
     playground.start()
     try:
         wait_for_http(playground.url)
@@ -334,8 +307,6 @@ def test_the_scene_tools_work_on_g1(app: Playground) -> None:
 
 
 def test_the_model_scene_lives_in_the_apps_temp_folder() -> None:
-    if not has_init_scene():
-        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
     g1 = publisher_scene("g1")
     playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", model=g1))
     scene = playground.scene_path
@@ -353,8 +324,6 @@ def test_the_model_scene_lives_in_the_apps_temp_folder() -> None:
 def test_the_robot_stands_and_takes_a_push(robot: str) -> None:
     """The playground's own loop (no browser, as fast as it goes) on Go2's and G1's
     publisher scene.xml: standing 2 s, pushed from the front, standing 2 s after."""
-    if not has_init_scene():
-        pytest.skip("wbmc.bringup.init_scene (the scene `wbmc init` writes) is not there yet")
     cfg = PlaygroundConfig(
         port=free_port(), rerun="off", pacing="fast", model=publisher_scene(robot)
     )
