@@ -35,7 +35,7 @@ def _cmd_init(args: argparse.Namespace) -> int:
     from app.init_robot import main_init
 
     try:
-        return main_init(args.model, args.out, args.json, args.tune)
+        return main_init(args.model, args.out, args.json, args.tune, args.servos_as_motors)
     except Exception as exc:  # a bug: one line, the traceback in wbmc-error.log
         return _internal_error("init", exc, None)
 
@@ -225,6 +225,7 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         port=args.port,
         scene=args.scene or "stand",
         model=Path(model) if model is not None else None,
+        servos_as_motors=args.servos_as_motors,
         rerun=args.rerun,
         rerun_url=args.rerun_url,
         rerun_grpc_port=args.rerun_grpc_port,
@@ -402,6 +403,12 @@ def build_parser() -> argparse.ArgumentParser:
     init.add_argument(
         "--tune", action="store_true", help="then improve the weights with wbmc tune (Ray)"
     )
+    init.add_argument(
+        "--servos-as-motors",
+        action="store_true",
+        help="drive the model's position or velocity actuators as torque motors within their "
+        "forcerange (the scene says servos_as_motors = true)",
+    )
     init.set_defaults(func=_cmd_init)
 
     run = sub.add_parser(
@@ -488,6 +495,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="start on a MuJoCo Menagerie robot (e.g. unitree_g1): downloaded on first use, or "
         "read from MENAGERIE_ROOT/NAME/ when that is set; then as --model",
+    )
+    pg.add_argument(
+        "--servos-as-motors",
+        action="store_true",
+        help="with --model or --robot: the model's position or velocity actuators driven as "
+        "torque motors within their forcerange",
     )
     pg.add_argument(
         "--rerun",

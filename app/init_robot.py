@@ -216,13 +216,15 @@ def _found_lines(found: Any, where: Path) -> list[str]:
     ]
 
 
-def main_init(model: str, out: str | None, as_json: bool, tune: bool) -> int:
+def main_init(
+    model: str, out: str | None, as_json: bool, tune: bool, servos_as_motors: bool = False
+) -> int:
     """``wbmc init``; returns the exit code."""
     from wbmc.bringup import init_scene
     from wbmc.scene import SceneError
 
     try:
-        found = init_scene(Path(model))
+        found = init_scene(Path(model), servos_as_motors=servos_as_motors)
         path = Path(out) if out is not None else Path.cwd() / f"{Path(model).parent.name}_" \
             f"{Path(model).stem}_wbmc.toml"  # fmt: skip
         if path.is_dir():

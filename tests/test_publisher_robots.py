@@ -494,3 +494,32 @@ def test_check_model_a_bug_is_one_line_and_exit_3(
     monkeypatch.setattr(wbmc.check, "check_model", no_memory)
     assert app.cli.main(["check-model", "big.xml"]) == 2
     assert "more memory than this machine has" in capsys.readouterr().err
+
+
+SERVO_ROBOT = """<mujoco><worldbody><geom name="floor" type="plane" size="5 5 0.1"/>
+<body name="base" pos="0 0 0.5"><freejoint/><geom type="box" size="0.1 0.1 0.1" mass="1"/>
+<body name="b"><joint name="j" type="hinge"/><geom type="sphere" size="0.1" mass="1"/></body>
+</body></worldbody>
+<actuator><position name="servo" joint="j" kp="10" forcerange="-5 5"/></actuator></mujoco>"""
+
+
+def test_init_and_the_playground_take_the_servo_opt_in(tmp_path: Path) -> None:
+    from wbmc.bringup import init_scene
+    from wbmc.scene import parse_scene_text, simulation_from_scene
+
+    path = tmp_path / "servo.xml"
+    path.write_text(SERVO_ROBOT)
+    with pytest.raises(ValueError, match=r"joint 'j'.*position actuator.*--servos-as-motors"):
+        init_scene(path)
+    found = init_scene(path, servos_as_motors=True)
+    assert "\nservos_as_motors = true" in found.text
+    sim = simulation_from_scene(parse_scene_text(found.text, "servo.toml"))
+    assert sim.coman.motors[0].servo and sim.coman.tau_limit[0] == pytest.approx(5.0)
+    refused = wbmc_cli("init", str(path), "--out", str(tmp_path / "s.toml"))
+    assert refused.returncode == 2 and "--servos-as-motors" in refused.stderr
+    from app.playground.robot_scene import write_model_scene
+
+    written = write_model_scene(path, tmp_path, servos_as_motors=True)
+    assert "servos_as_motors = true" in written.read_text()
+    with pytest.raises(ValueError, match="position actuator"):
+        write_model_scene(path, tmp_path)

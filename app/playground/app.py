@@ -69,6 +69,7 @@ class PlaygroundConfig:
     rerun_host: str = "127.0.0.1"  # where the embedded Rerun server listens
     model_dirs: tuple[Path, ...] = ()  # besides assets/: the models an uploaded scene may name
     model: Path | None = None  # a robot's MJCF: start on the scene `wbmc init` writes for it
+    servos_as_motors: bool = False  # with ``model``: its servos driven as torque motors
 
 
 class Playground:
@@ -83,7 +84,9 @@ class Playground:
         try:
             if self.cfg.model is not None:  # its scene, in the dropdown; its folder offered
                 self._temp = TempFolder()
-                scene_path = write_model_scene(self.cfg.model, self._temp.path)
+                scene_path = write_model_scene(
+                    self.cfg.model, self._temp.path, self.cfg.servos_as_motors
+                )
                 model_dirs = (*model_dirs, Path(self.cfg.model).resolve().parent)
             else:
                 scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)

@@ -61,7 +61,7 @@ def scene_name(model: Path) -> str:
     return safe_name(stem)
 
 
-def write_model_scene(model: Path | str, folder: Path) -> Path:
+def write_model_scene(model: Path | str, folder: Path, servos_as_motors: bool = False) -> Path:
     """Write the scene ``wbmc init`` makes for ``model`` into ``folder``; returns its path.
 
     Raises:
@@ -76,7 +76,7 @@ def write_model_scene(model: Path | str, folder: Path) -> Path:
     from wbmc.bringup import init_scene
 
     try:
-        scene = init_scene(path)
+        scene = init_scene(path, servos_as_motors=servos_as_motors)
     except ValueError as exc:
         text = " ".join(str(exc).split())
         raise ValueError(text if str(path) in text else f"--model {path}: {text}") from None

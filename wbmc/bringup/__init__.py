@@ -16,6 +16,8 @@ and not an ancestor of another such site's body (the deepest site of each arm).
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -214,9 +216,13 @@ def scene_text_for(
     return "\n".join(lines) + "\n"
 
 
-def init_scene(model_path: Path | str, name: str | None = None) -> InitScene:
+def init_scene(
+    model_path: Path | str, name: str | None = None, servos_as_motors: bool = False
+) -> InitScene:
     """The scene that brings the robot of ``model_path`` (an MJCF, e.g. a publisher's
     ``scene.xml``) in under the WBMC, from the model alone (see the module docstring).
+    ``servos_as_motors``: the model's position and velocity actuators driven as torque motors
+    (the scene says ``servos_as_motors = true``).
 
     Raises:
         ValueError: naming what is wrong (no such file, a model MuJoCo or the loader refuses,
@@ -251,12 +257,25 @@ def init_scene(model_path: Path | str, name: str | None = None) -> InitScene:
     data.qpos[:] = posture.qpos
     mujoco.mj_forward(mj, data)
     supports = find_supports(mj, data, root)
-    robot = load_robot(model_path, effort_limit=None, contact_sites=tuple(s.name for s in supports))
+    robot = load_robot(
+        model_path,
+        effort_limit=None,
+        contact_sites=tuple(s.name for s in supports),
+        servos_as_motors=servos_as_motors,
+    )
     size = _size(robot, posture, supports)
     params = scaled_params(size)
     hands = find_hands(mj, root, [mj.body(s.body).id for s in supports])
     name = name or f"{model_path.parent.name}_{model_path.stem}_wbmc"
     text = scene_text_for(model_path, supports, posture, hands, params, size, name)
+    if servos_as_motors:  # the scene key, after the model it is about
+        text = re.sub(
+            r"^(model = .*)$",
+            r"\1\nservos_as_motors = true  # servos driven as torque motors",
+            text,
+            count=1,
+            flags=re.M,
+        )
     return InitScene(
         text=text,
         model_path=model_path,
