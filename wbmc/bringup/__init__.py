@@ -17,7 +17,6 @@ and not an ancestor of another such site's body (the deepest site of each arm).
 from __future__ import annotations
 
 import re
-
 from dataclasses import dataclass, field
 from pathlib import Path
 
