@@ -158,12 +158,6 @@ def test_the_scaling_gives_comans_values_for_coman_and_scales_by_the_rule() -> N
 def test_the_init_scene_stands_ten_seconds(robot: str) -> None:
     from app.init_robot import MAX_SLIP_M, stand_check
 
-    if robot == "h1":
-        pytest.xfail(
-            "H1 stays up 10 s but its feet slide apart ~10 cm: with no ankle roll, Eq. 3's "
-            "minimum-norm torques leave the hips' roll load to a sideways squeeze of the feet "
-            "(no joint torque), which MuJoCo's soft friction lets creep ~1 cm/s"
-        )
     result = stand_check(_init(robot).text)
     assert result.fell_at_s is None
     assert result.max_foot_slip_m <= MAX_SLIP_M

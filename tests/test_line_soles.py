@@ -31,8 +31,10 @@ def _stand_q(robot) -> np.ndarray:  # noqa: ANN001
 
 
 def test_h1_soles_are_line_soles_free_in_roll(h1) -> None:  # noqa: ANN001
-    assert h1.line_soles == {"left_ankle_link": 3, "right_ankle_link": 3}  # about x: roll
+    # free: the roll about x (row 3) for the attractors, and sideways (row 1) for the GC
+    assert h1.line_soles == {"left_ankle_link": (3, 1), "right_ankle_link": (3, 1)}
     assert [h1.contact_row_index(s) for s in SOLES] == [(0, 1, 2, 4, 5)] * 2
+    assert [h1.gravity_row_index(s) for s in SOLES] == [(0, 2, 4, 5)] * 2
     assert any("line feet" in n for n in h1.load_notes)
 
 
@@ -54,6 +56,7 @@ def test_the_unresisted_wrench_needs_no_joint_torque(h1) -> None:  # noqa: ANN00
         w = np.linalg.svd(jac.T)[2][-1]
         assert np.abs(jac.T @ w).max() < 1e-12  # no leg joint feels it
         assert np.argmax(np.abs(w[3:])) == 0  # its moment is mostly about the sole's x axis
+        assert np.argmax(np.abs(w[:3])) == 1  # its force sideways
 
 
 def _jc(robot, q: np.ndarray, rows) -> np.ndarray:  # noqa: ANN001
@@ -75,17 +78,24 @@ def test_double_support_rank(h1) -> None:  # noqa: ANN001
     assert sv5.size == 10 and sv5[-1] / sv5[0] > 1e-3  # 10 rows, rank 10, well conditioned
 
 
-def test_the_gravity_compensation_balances_and_asks_no_roll(h1) -> None:  # noqa: ANN001
+def test_the_gravity_compensation_balances_and_asks_no_roll_and_no_squeeze(h1) -> None:  # noqa: ANN001
+    """The contacts carry h - S^T tau_gc with no roll moment and no sideways force at either
+    sole (each the row the leg cannot load): the hips carry their load (an independent
+    least-squares solve for the contact wrenches, on all 12 rows)."""
     q = _stand_q(h1)
     state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES)
     assert state.jc.shape == (10, h1.nv)
     generalized = state.h.copy()
     generalized[6:] -= state.tau_gc  # what the contacts must carry: h - S^T tau_gc
-    lam, *_ = np.linalg.lstsq(state.jc.T, generalized, rcond=None)
-    assert np.abs(state.jc.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
-    # the soles carry the weight between them, with no moment about their x axes (free rows)
+    jc4 = _jc(h1, q, h1.gravity_row_index)  # the 4 rows per sole the GC loads
+    lam, *_ = np.linalg.lstsq(jc4.T, generalized, rcond=None)
+    assert np.abs(jc4.T @ lam - generalized).max() < 1e-6 * np.abs(state.h).max()
     weight = h1.total_mass * 9.81
-    assert lam[2] + lam[7] == pytest.approx(weight, rel=1e-6)
+    assert lam[1] + lam[5] == pytest.approx(weight, rel=1e-4)  # F_z of each sole
+    # the hip roll torques carry what the squeeze carried (29 N m each, of opposite signs)
+    hips = [h1.joint_names.index(j) for j in ("left_hip_roll", "right_hip_roll")]
+    assert state.tau_gc[hips[0]] == pytest.approx(-state.tau_gc[hips[1]], rel=0.05)
+    assert abs(state.tau_gc[hips[0]]) > 10.0
 
 
 def test_the_rows_are_found_at_the_robots_posture(h1) -> None:  # noqa: ANN001

@@ -8,8 +8,12 @@ joint torque. With both soles as 6D contacts (Eq. 3's ``Jc``), double support's 
 minimum-norm torque leaves the leg's share of that load to the foot: H1's soles would need a
 roll moment of 15 N m each, a centre of pressure 6 cm beside a foot that has 1 cm, and the
 feet roll. Such a sole is held as a *line foot*: its rotational row most aligned with ``w``'s
-moment (H1's: the roll about the foot's x axis) is not a constraint, so the contact takes no
-moment about that axis and the hips carry the load (the leg's joints, not the floor's edge).
+moment (H1's: the roll about the foot's x axis) is not a constraint (5 rows), so the contact
+takes no moment about that axis. The gravity compensation also leaves out the row most aligned
+with ``w``'s force (H1's: sideways): else its minimum-norm torques leave the hips' roll load to
+a sideways squeeze of the feet (31 N each on H1, a wrench no joint feels) that MuJoCo's soft
+friction lets creep apart ~1 cm/s; without it the hips carry that load (Eq. 3 through the 4
+rows, by the rank-revealing basis form: in that model the base may slide sideways).
 
 :func:`free_rows` finds them once, when a robot loads, at its first keyframe (else ``qpos0``).
 """
@@ -33,10 +37,11 @@ def leg_columns(model: pin.Model, frame_id: int) -> list[int]:
     return [model.joints[j].idx_v for j in model.supports[joint] if j > 1]
 
 
-def free_rows(robot: Robot, q: np.ndarray) -> dict[str, int]:
+def free_rows(robot: Robot, q: np.ndarray) -> dict[str, tuple[int, int]]:
     """For each sole of ``robot`` carried by a leg of fewer than :data:`FULL_LEG_JOINTS`
-    joints: the rotational row (3, 4, 5: about the sole's x, y, z) its contact leaves free,
-    the one most aligned with the moment of the wrench the leg cannot resist (at ``q``)."""
+    joints: (its free rotational row, 3-5: about the sole's x, y, z; its free force row, 0-2)
+    the rows most aligned with the moment and the force of the wrench ``w`` the leg cannot
+    resist (at ``q``)."""
     model = robot.pin
     data = model.createData()
     pin.computeJointJacobians(model, data, q)
@@ -50,5 +55,5 @@ def free_rows(robot: Robot, q: np.ndarray) -> dict[str, int]:
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, cols]
         _, _, vt = np.linalg.svd(jac.T)  # (n_leg x 6): its last right singular vector is w
         w = vt[-1]
-        out[site] = 3 + int(np.argmax(np.abs(w[3:])))
+        out[site] = (3 + int(np.argmax(np.abs(w[3:]))), int(np.argmax(np.abs(w[:3]))))
     return out

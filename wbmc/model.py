@@ -276,7 +276,7 @@ class Robot:
     base_q: np.ndarray = field(default_factory=lambda: np.zeros(0))  # fixed: pinocchio's base q
     contact_sites: tuple[str, ...] = ()  # the sites that may be supports
     point_contacts: tuple[str, ...] = ()  # of those, the point feet (3D contacts, not 6D)
-    line_soles: dict[str, int] = field(default_factory=dict)  # sole: its free row (wbmc.line_soles)
+    line_soles: dict[str, tuple[int, int]] = field(default_factory=dict)  # wbmc.line_soles
     root_body: str = ""  # MuJoCo's root body (the free one, or the fixed base)
     feet: tuple[str, ...] = ()  # the model's feet (its default supports)
     hands: tuple[str, ...] = ()  # the sites that carry an end effector by default
@@ -310,7 +310,14 @@ class Robot:
         if site in self.point_contacts:
             return (0, 1, 2)
         free = self.line_soles.get(site)
-        return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free)
+        return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free[0])
+
+    def gravity_row_index(self, site: str) -> tuple[int, ...]:
+        """Of :meth:`contact_row_index`'s rows, those the gravity compensation loads: a line
+        sole's without its free force row either (:mod:`wbmc.line_soles`)."""
+        rows = self.contact_row_index(site)
+        free = self.line_soles.get(site)
+        return rows if free is None else tuple(k for k in rows if k != free[1])
 
     @property
     def hand_sites(self) -> tuple[str, ...]:
@@ -553,7 +560,7 @@ def load_robot(
         start = mj.key_qpos[0] if mj.nkey else mj.qpos0
         robot.line_soles = free_rows(robot, robot.q_from_mj(start))
         if robot.line_soles:
-            free = ", ".join(f"{s} (about its {AXES[k]})" for s, k in robot.line_soles.items())
+            free = ", ".join(f"{s} (about its {AXES[k]})" for s, (k, _) in robot.line_soles.items())
             robot.load_notes = (
                 *robot.load_notes,
                 f"soles carried by legs of fewer than 6 joints, held as line feet: {free}",

@@ -41,6 +41,20 @@ class Workspace:
             ) from None
 
 
+def _gravity_rows(robot: Robot, contacts: Sequence[str]) -> list[int] | None:
+    """Rows of the stacked ``Jc`` the gravity compensation loads, when some support is a line
+    sole (:mod:`wbmc.line_soles`); None: all of them."""
+    if not robot.line_soles or not any(c in robot.line_soles for c in contacts):
+        return None
+    out, start = [], 0
+    for c in contacts:
+        rows = robot.contact_row_index(c)
+        keep = robot.gravity_row_index(c)
+        out += [start + i for i, k in enumerate(rows) if k in keep]
+        start += len(rows)
+    return out
+
+
 @dataclass
 class RobotState:
     """Robot state and the dynamics terms of one control tick (pinocchio coordinates).
@@ -143,6 +157,10 @@ class RobotState:
         else:
             p = projector(jc, ws.coman.n, gc_method)
         p_attractors = p
+        tau_gc = gravity_compensation(p, h)
+        gc_rows = _gravity_rows(ws.coman, contacts)
+        if gc_rows is not None:  # line soles: no sideways squeeze asked of them
+            tau_gc = gravity_compensation(projector_eq3_basis(jc[gc_rows], ws.coman.n), h)
         if locked is not None and np.any(locked):
             # motions that keep the contacts with the locked joints still: the locked columns
             # drop out of Jc, leaving the base and the free joints
@@ -162,7 +180,7 @@ class RobotState:
             jc=jc,
             p=p,
             p_attractors=p_attractors,
-            tau_gc=gravity_compensation(p, h),
+            tau_gc=tau_gc,
             ag=data.Ag.copy(),
             hg=np.concatenate([data.hg.linear, data.hg.angular]),
             com_world=data.com[0].copy(),
