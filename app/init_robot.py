@@ -13,9 +13,9 @@ scaled parameters) it writes a scene, then checks it and prints a report:
   (:data:`PUSH_ITERS` steps) in 8 directions, as a fraction of that direction's capture limit
   (``push_fraction``);
 - **reach**: for a robot with hands, the first hand's end effector (EEff, Eq. 16) given a
-  target 20 cm in front of where the hand starts (along the root body's heading), the distance
-  [m] from it after :data:`REACH_S` s, the feet still in place (``reach_error_m``; null without
-  hands).
+  target 20 cm in front of where the hand is after 2 s of standing (along the root body's
+  heading), the distance [m] from it after :data:`REACH_S` s, the feet still in place
+  (``reach_error_m``; null without hands).
 
 ``--tune`` then improves the weights with ``wbmc tune`` (Ray, a small study on the written
 scene) and reports the figures before and after. Exit codes: 0 the robot stands; 1 it falls
@@ -42,6 +42,7 @@ PUSH_ITERS = 4  # bisection steps per direction (a coarse figure: 1/16 of the br
 PUSH_GUESS = 0.5  # the first impulse tried, x the capture limit
 REACH_M = 0.20  # [m] the hand target's distance in front of the hand
 REACH_S = 5.0  # [s] settling time of the reach
+REACH_SETTLE_S = 2.0  # [s] standing before the target is set (H1 rises 5 cm in its first 2 s)
 SAMPLE_S = 0.01  # [s] how often the slip is sampled
 
 
@@ -122,6 +123,9 @@ def reach_error(scene_text: str, hand: str | None) -> tuple[float | None, bool]:
     if hand is None:
         return None, True
     sim = _sim(scene_text)
+    fell, _ = _run_for(sim, REACH_SETTLE_S)  # standing first, as a user drags the target then
+    if fell is not None:
+        return None, False
     root = sim.model.body(sim.coman.root_body).id
     heading = sim.data.xmat[root].reshape(3, 3)[:, 0].copy()
     heading[2] = 0.0
