@@ -222,24 +222,42 @@ def join_rrd(parts: Sequence[Path], path: Path, timeout_s: float = 300.0) -> Pat
     """Merge .rrd files into one holding each part's recordings (the bundled ``rerun rrd
     merge``: two files simply concatenated stream in the viewer, but their footers' manifests
     then disagree and ``rerun rrd verify`` and the readers refuse them); the parts are
-    removed. A ``RuntimeError`` with the CLI's message when it fails."""
+    removed. A ``RuntimeError`` with the CLI's message when it fails.
+
+    The merge writes ``<stem>.part.rrd`` beside ``path`` and renames it when done, so a
+    ``path`` is never a partial file. An exception while it runs (an interrupt, the timeout)
+    stops the child and removes the partial file; the child also dies with this process on
+    Linux (a SIGKILL included), and its temp folder carries this process's id, so the next
+    start's sweep (:func:`app.recording.remove_stale_tmpdirs`) removes it after a SIGKILL."""
     import subprocess
     import tempfile
 
     from app.recording import rerun_cli_env, rerun_cli_path
+    from app.recording.server import die_with_parent_preexec, stop_process, tmpdir_prefix
 
-    with tempfile.TemporaryDirectory(prefix="wbmc-rerun-") as config_home:
-        done = subprocess.run(
-            [rerun_cli_path(), "rrd", "merge", *map(str, parts), "-o", str(path)],
-            env={**rerun_cli_env(config_home), "RUST_LOG": "warn"},
+    path = Path(path)
+    unfinished = path.with_name(path.stem + PART_SUFFIX)
+    with tempfile.TemporaryDirectory(prefix=tmpdir_prefix()) as config_home:
+        env = {**rerun_cli_env(config_home), "RUST_LOG": "warn"}
+        with subprocess.Popen(
+            [rerun_cli_path(), "rrd", "merge", *map(str, parts), "-o", str(unfinished)],
+            env=env,
             stdin=subprocess.DEVNULL,
-            capture_output=True,
-            timeout=timeout_s,
-            check=False,
-        )
-    if done.returncode != 0:
-        tail = done.stderr.decode(errors="replace").strip().splitlines()[-3:]
-        raise RuntimeError(f"rerun rrd merge failed ({done.returncode}): {' '.join(tail)}")
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            preexec_fn=die_with_parent_preexec(),
+        ) as proc:
+            try:
+                _, stderr = proc.communicate(timeout=timeout_s)
+            except BaseException:  # an interrupt or the timeout: the child goes first
+                stop_process(proc)
+                unfinished.unlink(missing_ok=True)
+                raise
+    if proc.returncode != 0:
+        unfinished.unlink(missing_ok=True)
+        tail = stderr.decode(errors="replace").strip().splitlines()[-3:]
+        raise RuntimeError(f"rerun rrd merge failed ({proc.returncode}): {' '.join(tail)}")
+    unfinished.replace(path)
     for part in parts:
         part.unlink()
     return path
@@ -317,9 +335,11 @@ def run_compare(
 ) -> dict[str, Any]:
     """Run A and B in lockstep; write ``compare.json``, ``compare.png`` and ``recording.rrd``
     into ``out_dir``. Every input is checked before anything runs (a ``ValueError`` naming
-    the field or flag). Returns what ``compare.json`` holds."""
+    the field or flag). Returns what ``compare.json`` holds. Interrupted (a
+    ``KeyboardInterrupt``: Ctrl-C, or a signal under :func:`app.interrupted.interrupt_on_signals`)
+    it stops the merge's child and removes every file it had not finished
+    (:func:`unfinished_files`) before the interrupt goes on."""
     from app.cli import output_dir
-    from app.compare_figure import compare_figure
 
     check_log_rate(rate_hz)
     plan = plan_compare(scene_arg, sets, t_from, duration)
@@ -327,10 +347,37 @@ def run_compare(
     sims = [plan.sim_a, simulation_from_scene(plan.scene)]
     joint = focus_joint(plan.scene, sims[0].coman)
     parts = [out_dir / f"{label}{PART_SUFFIX}" for label in RUN_LABELS]
-    runs = []
-    for label, sim, part in zip(RUN_LABELS, sims, parts, strict=True):
-        recorder = _recorder(sim, label, joint, rate_hz, part)
-        runs.append(CompareRun(label, sim, Trace(sim.coman.joint_names, rate_hz=200.0), recorder))
+    runs: list[CompareRun] = []
+    try:
+        for label, sim, part in zip(RUN_LABELS, sims, parts, strict=True):
+            recorder = _recorder(sim, label, joint, rate_hz, part)
+            trace = Trace(sim.coman.joint_names, rate_hz=200.0)
+            runs.append(CompareRun(label, sim, trace, recorder))
+        return _compare(plan, runs, joint, parts, out_dir, progress)
+    except KeyboardInterrupt:  # a signal (app.interrupted): nothing unfinished is left
+        for run in runs:
+            run.recorder.close(timeout=5.0)
+        for path in unfinished_files(out_dir):
+            path.unlink(missing_ok=True)
+        raise
+
+
+def unfinished_files(out_dir: Path) -> list[Path]:
+    """What a run of ``wbmc compare`` writes before it is done (each run's recording, the
+    merge, the figure and ``compare.json`` before their rename)."""
+    return sorted(Path(out_dir).glob(f"*{PART_SUFFIX}")) + [
+        Path(out_dir) / f"compare.part{ext}" for ext in (".png", ".json")
+    ]
+
+
+def _compare(
+    plan: ComparePlan, runs: list[CompareRun], joint: str, parts: list[Path], out_dir: Path,
+    progress: bool,
+) -> dict[str, Any]:  # fmt: skip
+    """The lockstep run, the merge and the files; each file is written under a ``.part`` name
+    and renamed once complete (``compare.json`` last: its presence means the run finished)."""
+    from app.compare_figure import compare_figure
+
     run_a, run_b = runs
     diff = Difference()
     bar = None
@@ -358,12 +405,12 @@ def run_compare(
         complete = [run.recorder.close(timeout=30.0) for run in runs]
     join_rrd(parts, out_dir / "recording.rrd")
     result = compare_result(plan, runs, complete, diff, joint, applied_at)
-    compare_figure(
+    figure = compare_figure(
         run_a.trace.arrays(),
         run_b.trace.arrays(),
         run_a.sim.coman.joint_names,
         joint,
-        out_dir / "compare.png",
+        out_dir / "compare.part.png",
         t_from=plan.t_from,
         title=textwrap.fill(
             f"{plan.scene.name}: A as written; B from {plan.t_from:g} s with "
@@ -371,7 +418,10 @@ def run_compare(
             110,
         ),
     )
-    (out_dir / "compare.json").write_text(json.dumps(result, indent=2) + "\n")
+    figure.replace(out_dir / "compare.png")
+    summary = out_dir / "compare.part.json"
+    summary.write_text(json.dumps(result, indent=2) + "\n")
+    summary.replace(out_dir / "compare.json")
     return result
 
 

@@ -114,7 +114,8 @@ def rerun_cli_env(config_home: str | os.PathLike[str]) -> dict[str, str]:
     return env
 
 
-def _stop_process(proc: subprocess.Popen[bytes], timeout: float = 5.0) -> None:
+def stop_process(proc: subprocess.Popen[bytes], timeout: float = 5.0) -> None:
+    """SIGTERM, then SIGKILL after ``timeout`` s; returns once the child is reaped."""
     if proc.poll() is None:
         proc.terminate()
         try:
@@ -144,6 +145,18 @@ def _die_with_parent() -> None:
         _PRCTL(_PR_SET_PDEATHSIG, 15, 0, 0, 0)  # 15 = SIGTERM
 
 
+def die_with_parent_preexec() -> Any:
+    """The ``preexec_fn`` for a child that must not outlive this process (``None`` where the
+    platform has no parent-death signal)."""
+    return _die_with_parent if _PRCTL is not None else None
+
+
+def tmpdir_prefix() -> str:
+    """The prefix of this process's temp folders, ``wbmc-rerun-<pid>-``: the one
+    :func:`remove_stale_tmpdirs` matches once the process is gone."""
+    return f"{_TMP_PREFIX}{os.getpid()}-"
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -169,7 +182,7 @@ def remove_stale_tmpdirs(root: str | os.PathLike[str] | None = None) -> list[Pat
 def _cleanup(proc_box: list[subprocess.Popen[bytes]], tmpdir: str | None) -> None:
     """Finalizer: stop the server child and remove its temp dir."""
     for proc in proc_box:
-        _stop_process(proc)
+        stop_process(proc)
     proc_box.clear()
     if tmpdir is not None:
         shutil.rmtree(tmpdir, ignore_errors=True)
@@ -217,7 +230,7 @@ class RerunServer:
                 raise OSError(f"port {port} on {host} is already in use")
         if self._tmpdir is None:
             remove_stale_tmpdirs()
-            self._tmpdir = tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}{os.getpid()}-")
+            self._tmpdir = tempfile.mkdtemp(prefix=tmpdir_prefix())
             self._finalizer.detach()
             self._finalizer = weakref.finalize(self, _cleanup, self._proc_box, self._tmpdir)
         env = rerun_cli_env(Path(self._tmpdir) / "config")
@@ -241,14 +254,14 @@ class RerunServer:
                 stdin=subprocess.DEVNULL,
                 stdout=log,
                 stderr=subprocess.STDOUT,
-                preexec_fn=_die_with_parent if _PRCTL is not None else None,
+                preexec_fn=die_with_parent_preexec(),
                 start_new_session=True,  # a Ctrl-C in the terminal goes to the app, which stops it
             )
         self._proc_box.append(proc)
         deadline = time.monotonic() + timeout
         while not (_port_open(reach, grpc_port) and _port_open(reach, web_port)):
             if proc.poll() is not None or time.monotonic() > deadline:
-                _stop_process(proc)
+                stop_process(proc)
                 self._proc_box.remove(proc)
                 tail = log_path.read_text(errors="replace")[-2000:]
                 raise RuntimeError(f"the rerun server did not start ({cmd}):\n{tail}")
