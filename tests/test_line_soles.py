@@ -34,7 +34,6 @@ def test_h1_soles_are_line_soles_free_in_roll(h1) -> None:  # noqa: ANN001
     # free: the roll about x (row 3) for the attractors, and sideways (row 1) for the GC
     assert h1.line_soles == {"left_ankle_link": (3, 1), "right_ankle_link": (3, 1)}
     assert [h1.contact_row_index(s) for s in SOLES] == [(0, 1, 2, 4, 5)] * 2
-    assert [h1.gravity_row_index(s) for s in SOLES] == [(0, 2, 4, 5)] * 2
     assert any("line feet" in n for n in h1.load_notes)
 
 
@@ -79,23 +78,40 @@ def test_double_support_rank(h1) -> None:  # noqa: ANN001
 
 
 def test_the_gravity_compensation_balances_and_asks_no_roll_and_no_squeeze(h1) -> None:  # noqa: ANN001
-    """The contacts carry h - S^T tau_gc with no roll moment and no sideways force at either
-    sole (each the row the leg cannot load): the hips carry their load (an independent
-    least-squares solve for the contact wrenches, on all 12 rows)."""
+    """The contacts carry h - S^T tau_gc with no roll moment at either sole and equal
+    sideways forces (no squeeze of one against the other): the hips carry their load. An
+    independent least-squares solve for the contact wrenches on rows built here from the 6D
+    Jacobians: per sole F_x, F_z, M_y, M_z, and the soles' F_y together."""
     q = _stand_q(h1)
     state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES)
     assert state.jc.shape == (10, h1.nv)
     generalized = state.h.copy()
     generalized[6:] -= state.tau_gc  # what the contacts must carry: h - S^T tau_gc
-    jc4 = _jc(h1, q, h1.gravity_row_index)  # the 4 rows per sole the GC loads
-    lam, *_ = np.linalg.lstsq(jc4.T, generalized, rcond=None)
-    assert np.abs(jc4.T @ lam - generalized).max() < 1e-6 * np.abs(state.h).max()
-    weight = h1.total_mass * 9.81
-    assert lam[1] + lam[5] == pytest.approx(weight, rel=1e-4)  # F_z of each sole
-    # the hip roll torques carry what the squeeze carried (29 N m each, of opposite signs)
+    six = _jc(h1, q, lambda s: range(6))
+    rows = np.vstack([six[[0, 2, 4, 5]], six[[6, 8, 10, 11]], six[1] + six[7]])
+    lam, *_ = np.linalg.lstsq(rows.T, generalized, rcond=None)
+    assert np.abs(rows.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
+    assert lam[1] + lam[5] == pytest.approx(h1.total_mass * 9.81, rel=1e-6)  # F_z
+    # the hip roll torques carry what the squeeze carried (~23 N m each, opposite signs)
     hips = [h1.joint_names.index(j) for j in ("left_hip_roll", "right_hip_roll")]
     assert state.tau_gc[hips[0]] == pytest.approx(-state.tau_gc[hips[1]], rel=0.05)
     assert abs(state.tau_gc[hips[0]]) > 10.0
+
+
+def test_a_tilted_robot_is_still_balanced(h1) -> None:  # noqa: ANN001
+    """Tilted sideways, gravity has a sideways part in the base frame: the soles' common
+    sideways force carries it (a model without it leaves the base unbalanced)."""
+    q = _stand_q(h1).copy()
+    tilt = pin.Quaternion(pin.AngleAxis(0.05, np.array([1.0, 0.0, 0.0])).toRotationMatrix())
+    q[3:7] = [tilt.x, tilt.y, tilt.z, tilt.w]
+    state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES)
+    generalized = state.h.copy()
+    generalized[6:] -= state.tau_gc
+    six = _jc(h1, q, lambda s: range(6))
+    rows = np.vstack([six[[0, 2, 4, 5]], six[[6, 8, 10, 11]], six[1] + six[7]])
+    lam, *_ = np.linalg.lstsq(rows.T, generalized, rcond=None)
+    assert np.abs(rows.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
+    assert abs(lam[8]) > 1.0  # [N] the common sideways force is used
 
 
 def test_the_rows_are_found_at_the_robots_posture(h1) -> None:  # noqa: ANN001

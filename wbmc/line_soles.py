@@ -9,11 +9,12 @@ minimum-norm torque leaves the leg's share of that load to the foot: H1's soles 
 roll moment of 15 N m each, a centre of pressure 6 cm beside a foot that has 1 cm, and the
 feet roll. Such a sole is held as a *line foot*: its rotational row most aligned with ``w``'s
 moment (H1's: the roll about the foot's x axis) is not a constraint (5 rows), so the contact
-takes no moment about that axis. The gravity compensation also leaves out the row most aligned
-with ``w``'s force (H1's: sideways): else its minimum-norm torques leave the hips' roll load to
-a sideways squeeze of the feet (31 N each on H1, a wrench no joint feels) that MuJoCo's soft
-friction lets creep apart ~1 cm/s; without it the hips carry that load (Eq. 3 through the 4
-rows, by the rank-revealing basis form: in that model the base may slide sideways).
+takes no moment about that axis. In double support the gravity compensation also replaces the
+soles' force rows most aligned with ``w``'s force (H1's: sideways) by their sum: the soles may
+push sideways together (holding a tilted base) but not squeeze the floor against each other.
+Else its minimum-norm torques leave the hips' roll load to that squeeze (31 N each on H1, a
+wrench no joint feels), which MuJoCo's soft friction lets creep apart ~1 cm/s; now the hip
+rolls carry it (about 23 N m each).
 
 :func:`free_rows` finds them once, when a robot loads, at its first keyframe (else ``qpos0``).
 """

@@ -312,12 +312,6 @@ class Robot:
         free = self.line_soles.get(site)
         return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free[0])
 
-    def gravity_row_index(self, site: str) -> tuple[int, ...]:
-        """Of :meth:`contact_row_index`'s rows, those the gravity compensation loads: a line
-        sole's without its free force row either (:mod:`wbmc.line_soles`)."""
-        rows = self.contact_row_index(site)
-        free = self.line_soles.get(site)
-        return rows if free is None else tuple(k for k in rows if k != free[1])
 
     @property
     def hand_sites(self) -> tuple[str, ...]:

@@ -13,6 +13,7 @@ from wbmc.gravity import (
     GcMethod,
     gravity_compensation,
     projector,
+    projector_eq3,
     projector_eq3_basis,
 )
 from wbmc.model import Robot
@@ -41,18 +42,24 @@ class Workspace:
             ) from None
 
 
-def _gravity_rows(robot: Robot, contacts: Sequence[str]) -> list[int] | None:
-    """Rows of the stacked ``Jc`` the gravity compensation loads, when some support is a line
-    sole (:mod:`wbmc.line_soles`); None: all of them."""
-    if not robot.line_soles or not any(c in robot.line_soles for c in contacts):
+def _gravity_jacobian(robot: Robot, contacts: Sequence[str], jc: np.ndarray) -> np.ndarray | None:
+    """The contact rows the gravity compensation loads when two or more supports are line
+    soles (:mod:`wbmc.line_soles`): their free force rows (H1's: sideways) replaced by their
+    sum, so the soles may push sideways together (holding the base) but not squeeze the floor
+    against each other; None otherwise (all of ``jc``)."""
+    if len(robot.line_soles) < 2:
         return None
-    out, start = [], 0
+    free, start = [], 0
     for c in contacts:
         rows = robot.contact_row_index(c)
-        keep = robot.gravity_row_index(c)
-        out += [start + i for i, k in enumerate(rows) if k in keep]
+        line = robot.line_soles.get(c)
+        if line is not None:
+            free.append(start + rows.index(line[1]))
         start += len(rows)
-    return out
+    if len(free) < 2:
+        return None
+    kept = np.delete(jc, free, axis=0)
+    return np.vstack([kept, jc[free].sum(axis=0, keepdims=True) / np.sqrt(len(free))])
 
 
 @dataclass
@@ -158,9 +165,9 @@ class RobotState:
             p = projector(jc, ws.coman.n, gc_method)
         p_attractors = p
         tau_gc = gravity_compensation(p, h)
-        gc_rows = _gravity_rows(ws.coman, contacts)
-        if gc_rows is not None:  # line soles: no sideways squeeze asked of them
-            tau_gc = gravity_compensation(projector_eq3_basis(jc[gc_rows], ws.coman.n), h)
+        jc_gc = _gravity_jacobian(ws.coman, contacts, jc)
+        if jc_gc is not None:  # line soles: no sideways squeeze asked of them
+            tau_gc = gravity_compensation(projector_eq3(jc_gc, ws.coman.n), h)
         if locked is not None and np.any(locked):
             # motions that keep the contacts with the locked joints still: the locked columns
             # drop out of Jc, leaving the base and the free joints
