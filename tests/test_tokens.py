@@ -137,6 +137,64 @@ def test_the_page_asks_for_the_token_and_sets_the_cookie(guarded) -> None:
     assert "HttpOnly" in cookie and "SameSite=Strict" in cookie
 
 
+def _raw(port: int, head: str) -> tuple[int, bytes]:
+    """Send ``head`` (request line and headers, CRLF-separated, no blank line) to 127.0.0.1
+    as it is; the response's status and what came with it."""
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
+        sock.sendall(head.encode() + b"\r\n\r\n")
+        got = b""
+        while b"\r\n\r\n" not in got:
+            part = sock.recv(65536)
+            if not part:
+                break
+            got += part
+        sock.settimeout(2.0)
+        try:  # the body, as far as it came with the headers or right after
+            while len(got) < 200_000 and (part := sock.recv(65536)):
+                got += part
+        except TimeoutError:
+            pass
+    return int(got.split(b" ", 2)[1]), got
+
+
+# every spelling of the page's path viser resolves to index.html, and other paths
+PAGE_SPELLINGS = ["/", "//", "/./", "/index.html", "/index.html/", "/%69ndex.html",
+                  "/.//index.html", "/%2e/index.html", "/%2Findex.html", "/INDEX.HTML",
+                  "/index.html?x=1", "/nothing-here", "/favicon.ico"]  # fmt: skip
+
+
+@pytest.mark.parametrize("path", PAGE_SPELLINGS)
+def test_nothing_is_served_without_the_token_whatever_the_path(guarded, path: str) -> None:
+    port = guarded.server.get_port()
+    status, got = _raw(port, f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}")
+    assert status == 403 and b"<html" not in got.lower(), got[:300]
+    cookie = f"Cookie: wbmc_token_{port}={VIEW_T}"  # with a token, the page is there
+    status, got = _raw(port, f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{cookie}")
+    assert status in (200, 404), got[:300]
+
+
+@pytest.mark.parametrize("name", ["Host", "Origin", "Cookie"])
+@pytest.mark.parametrize("upgrade", [False, True], ids=["page", "websocket"])
+def test_a_header_given_twice_is_refused_not_an_error(guarded, name: str, upgrade: bool) -> None:
+    port = guarded.server.get_port()
+    values = {
+        "Host": (f"127.0.0.1:{port}", f"{ELSEWHERE}:{port}"),
+        "Origin": (f"http://127.0.0.1:{port}", "http://evil.example"),
+        "Cookie": (f"wbmc_token_{port}={FULL_T}", f"wbmc_token_{port}=wrong-token-000"),
+    }
+    lines = [f"GET /?token={FULL_T} HTTP/1.1"]
+    if name != "Host":
+        lines.append(f"Host: 127.0.0.1:{port}")
+    lines += [f"{name}: {value}" for value in values[name]]
+    if upgrade:
+        lines += ["Upgrade: websocket", "Connection: Upgrade", "Sec-WebSocket-Version: 13",
+                  "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==",
+                  f"Sec-WebSocket-Protocol: viser-v{viser.__version__}"]  # fmt: skip
+    status, got = _raw(port, "\r\n".join(lines))
+    assert status in (400, 403), got[:300]
+    assert _attempt(port, token=FULL_T) == "open"  # and the server goes on
+
+
 def test_tokens_generated_beyond_loopback_and_checked(capsys) -> None:
     exposed = Access.resolve("0.0.0.0", None, None)
     assert exposed.token and exposed.view_token and exposed.token != exposed.view_token

@@ -12,10 +12,14 @@ connected client may send.
     ``Origin`` whose host:port is the request's ``Host`` (the page the browser opened, e.g. by
     IP address; a DNS-rebinding page passes this but has no token).
   * **Tokens, as Jupyter does it** (:class:`Access`). Beyond loopback a token is required from
-    every websocket, loopback clients included: given in the query (``?token=``) or in the
-    cookie ``wbmc_token_<port>`` the page request ``/?token=...`` sets (viser's page opens its
-    websocket without the page's query). Compared with :func:`hmac.compare_digest`. The view
+    every request (the page, under any spelling of its path, and every websocket), loopback
+    clients included: given in the query (``?token=``) or in the cookie ``wbmc_token_<port>``
+    the page request ``/?token=...`` sets (viser's page opens its websocket without the
+    page's query). Compared with :func:`hmac.compare_digest`. The view
     token's clients see everything and change nothing.
+  * **One value per header.** A request naming ``Host``, ``Origin``, ``Cookie`` (or another of
+    :data:`SINGLE_HEADERS`) twice is refused (HTTP 400), as is any other header read as one
+    value and given twice.
 
 - :class:`ClientInput` (every websocket's reader, in viser's event loop): each client's input
   is bounded. Frames are read at most ``READ_RATE_HZ`` (beyond it the client waits: TCP
@@ -54,6 +58,7 @@ from urllib.parse import parse_qs, urlsplit
 import viser
 import viser.infra._infra as viser_infra
 import websockets.asyncio.server as ws_server
+from websockets.datastructures import MultipleValuesError
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +87,9 @@ VIEW_ALLOWED = frozenset(
 # never from any client: the app offers no public share link (a tunnel to viser's servers)
 REFUSED = frozenset({"ShareUrlRequest", "ShareUrlDisconnect"})
 _TOKEN_RE = re.compile(r"[A-Za-z0-9_.~-]{8,256}")
+# a request giving one of these twice is refused (HTTP 400): which one the gate checked and
+# which one the server then used could differ
+SINGLE_HEADERS = ("Host", "Origin", "Cookie", "Upgrade", "Sec-WebSocket-Key", "Accept-Encoding")
 
 
 class PortInUse(OSError):
@@ -231,6 +239,19 @@ class Gate:
 
     def wrap(self, inner: Callable[..., Any] | None) -> Callable[..., Any]:
         def process_request(connection: Any, request: Any) -> Any:
+            twice = [n for n in SINGLE_HEADERS if len(request.headers.get_all(n)) > 1]
+            if twice:  # which one counts is ambiguous (and reading it raised: HTTP 500)
+                return connection.respond(
+                    http.HTTPStatus.BAD_REQUEST, f"Header given twice: {', '.join(twice)}\n"
+                )
+            try:
+                return gated(connection, request)
+            except MultipleValuesError as exc:  # any other header read as one value
+                return connection.respond(
+                    http.HTTPStatus.BAD_REQUEST, f"Header given twice: {exc}\n"
+                )
+
+        def gated(connection: Any, request: Any) -> Any:
             headers = request.headers
             presented = self.presented(request.path, headers.get("Cookie"))
             role = self.access.role(presented)
@@ -245,7 +266,7 @@ class Gate:
                 setattr(connection, _ROLE_ATTR, role)
                 setattr(connection, _GATE_ATTR, self)
                 return inner(connection, request) if inner is not None else None
-            if role is None and urlsplit(request.path).path in ("/", "/index.html"):
+            if role is None:  # nothing is served without the token, whatever the path says
                 return connection.respond(
                     http.HTTPStatus.FORBIDDEN,
                     "This playground needs its token: open the link wbmc playground printed "
