@@ -94,8 +94,11 @@ def test_a_branch_with_a_change_differs_and_drops_the_old_future() -> None:
     assert np.array_equal(_state(sim), states[1020])
     sim.attractor("mom_j").update(enabled=False)  # "what if MomJ were off at this push?"
     history.after_requests(sim)
-    assert history.moments[-1].tick == 1020  # the moments after it are gone: a branch
-    for _ in range(100):
+    assert history.pending and history.moments[-1].tick == 1200  # kept until the branch
+    sim.step()
+    history.after_step(sim)
+    assert not history.pending and history.moments[-1].tick == 1020  # the branch, with it
+    for _ in range(99):
         sim.step()
         history.after_step(sim)
     assert not np.array_equal(_state(sim), states[1120])

@@ -122,3 +122,39 @@ def test_scrub_moves_both_robots_and_reset_ends_the_comparison(loop: SimLoop) ->
     loop.reset()
     snap = _until(loop, lambda s: s.b is None and s.sim_time == 0.0)
     assert snap.history_span == (0.0, 0.0)
+
+
+def test_a_change_in_the_past_waits_and_the_branch_starts_with_it(loop: SimLoop) -> None:
+    def gain(snap) -> float:  # noqa: ANN001
+        return snap.attractor("mom_j").values["gain"]
+
+    ref = _reference(1100)
+    _steps(loop, 1200)
+    g0 = gain(loop.snapshot())
+    loop.scrub(0.5)
+    _until(loop, lambda s: s.in_past)
+    loop.submit(lambda sim: sim.attractor("mom_j").update(gain=3.0))  # the board: A
+    snap = _until(loop, lambda s: gain(s) == 3.0)
+    assert snap.in_past and snap.settings_pending and snap.paused  # the future kept
+    assert snap.history_span == (0.0, pytest.approx(1.2))
+    loop.scrub(1.1)  # another moment: its own settings, the change dropped
+    snap = _until(loop, lambda s: abs(s.sim_time - 1.1) < DT / 2)
+    assert snap.in_past and not snap.settings_pending and gain(snap) == g0
+    assert np.array_equal(_qpos(loop), ref[1100])
+    loop.scrub(0.5)
+    _until(loop, lambda s: abs(s.sim_time - 0.5) < DT / 2)
+    loop.submit(lambda sim: sim.attractor("mom_j").update(gain=3.0))
+    _until(loop, lambda s: s.settings_pending)
+    _steps(loop, 100)  # Step (or Resume): the branch, with the change
+    snap = loop.snapshot()
+    assert not snap.in_past and not snap.settings_pending and gain(snap) == 3.0
+    assert snap.history_span[1] == pytest.approx(0.6)  # the old future dropped
+    sim = simulation_from_scene(STAND)  # the same change at 0.5 s, headless
+    for k in range(600):
+        if k == 500:
+            sim.attractor("mom_j").update(gain=3.0)
+        sim.step()
+    assert np.array_equal(_qpos(loop), sim.data.qpos)
+    loop.scrub(0.55)  # the branch's own moments, with the change in force
+    snap = _until(loop, lambda s: s.in_past)
+    assert gain(snap) == 3.0 and not snap.settings_pending

@@ -236,3 +236,34 @@ def test_a_comparison_puts_robot_b_in_the_joint_plot(app) -> None:
     assert wait_until(lambda: "B: total" not in [s["label"] for s in renderer.plot.series])
     assert wait_until(lambda: app.gui.angle_plot is None) and not angle_plot.visible
     app.gui.resume.value = True
+
+
+def test_a_change_in_the_past_waits_for_resume_from_here(app) -> None:
+    def gain() -> float:
+        return app.loop.snapshot().attractor("mom_j").values["gain"]
+
+    g0 = gain()
+    target = scrub_to(app, 1.0)
+    t_end = app.loop.snapshot().history_span[1]
+    send_value(app, app.gui.params[("mom_j", "gain")], 3.0)  # a browser edits A
+    assert wait_until(lambda: gain() == 3.0)
+    snap = app.loop.snapshot()
+    assert snap.in_past and snap.settings_pending and snap.history_span[1] == t_end
+    assert wait_until(lambda: "changed settings wait" in app.gui.timeline_readout.content)
+    assert wait_until(lambda: "changed settings wait" in app.gui.status.content)
+    assert wait_until(lambda: not app.gui.resume_here.disabled)
+    later = round(t_end - 0.2, 2)  # the future is still there to scrub to
+    send_value(app, app.gui.timeline, later)
+    assert wait_until(lambda: abs(app.loop.snapshot().sim_time - later) < 5e-4)
+    assert gain() == g0 and not app.loop.snapshot().settings_pending  # that moment's settings
+    send_value(app, app.gui.timeline, target)
+    assert wait_until(lambda: abs(app.loop.snapshot().sim_time - target) < 5e-4)
+    send_value(app, app.gui.params[("mom_j", "gain")], 3.0)
+    assert wait_until(lambda: app.loop.snapshot().settings_pending)
+    drawn(app)
+    assert app.view("timeline").resume_here()  # Resume from here: the branch, with it
+    snap = wait_until(lambda: (s := app.loop.snapshot()).sim_time > target and not s.paused and s)
+    assert not snap.in_past and gain() == 3.0
+    assert snap.history_span[1] <= snap.sim_time  # the old future dropped
+    app.set_attractor("mom_j", "gain", g0)
+    assert wait_until(lambda: gain() == g0)

@@ -18,7 +18,9 @@ the settings between two ticks (a request from the UI), for :data:`HISTORY_S` of
 time. To show tick ``k`` it restores the last moment before ``k`` and steps on: no input
 arrives between two moments, so the steps repeat the original ones exactly (the loop is
 deterministic). Stepping on from a restored moment is a branch: the moments after it are
-dropped at the first new one.
+dropped at the first new one. A change of settings while the past is on show keeps them too: it
+waits (:attr:`History.pending`) and the branch starts with it; showing another moment drops it
+(that moment's settings are shown).
 
 Memory: a COMAN moment is ~4.7 KB (the MuJoCo state 2.6 KB; measured with tracemalloc in
 tests/test_history.py); 60 s at 1 kHz with a moment every 10 ticks is 6 000 moments, ~28 MB
@@ -267,6 +269,7 @@ class History:
         self._key: tuple = ()
         self._cache: dict[int, tuple] = {}
         self.nbytes = 0
+        self._waiting: tuple[Moment, tuple] | None = None  # a change made in the past
 
     def __len__(self) -> int:
         return len(self.moments)
@@ -283,8 +286,14 @@ class History:
         """Whether the simulation is at the newest moment (not showing the past)."""
         return not self.moments or self.moments[-1].tick <= self.tick
 
+    @property
+    def pending(self) -> bool:
+        """Whether settings changed while the past is on show wait for the branch."""
+        return self._waiting is not None
+
     def start(self, sim: Simulation) -> None:
         """After a reset (or a new simulation): the history starts at this moment."""
+        self._waiting = None
         self.moments.clear()
         self.nbytes = 0
         self.tick = 0
@@ -308,17 +317,26 @@ class History:
             self._append(capture(sim, self.tick, self._cache), settings_key(sim))
 
     def after_requests(self, sim: Simulation) -> None:
-        """Requests ran between two ticks: a moment if they changed the settings (the
-        moments after this tick, if the past was on show, are dropped: a branch)."""
+        """Requests ran between two ticks: a moment if they changed the settings. With the
+        past on show the newer moments are kept: the moment waits (:attr:`pending`) for the
+        next tick, the branch (until then it is the latest change, or none when the settings
+        are the shown moment's again)."""
         key = settings_key(sim)
-        if key != self._key:
-            self._branch()
+        if not self.at_end:
+            self._waiting = (
+                None if key == self._key else (capture(sim, self.tick, self._cache), key)
+            )
+        elif key != self._key:
             self._append(capture(sim, self.tick, self._cache), key)
 
     def _branch(self) -> None:
-        """Going on from tick ``tick``: the moments after it are another future, dropped."""
+        """Going on from tick ``tick``: the moments after it are another future, dropped (and
+        a change of settings waiting for the branch is kept)."""
         while self.moments and self.moments[-1].tick > self.tick:
             self.nbytes -= self.moments.pop().nbytes
+        if self._waiting is not None:
+            self._append(*self._waiting)
+            self._waiting = None
 
     def _append(self, m: Moment, key: tuple) -> None:
         """Keep ``m`` (``key``: the settings it holds, :func:`settings_key`)."""
@@ -367,6 +385,7 @@ class History:
                 j += 1
         self.tick = at
         self._key = settings_key(sim)
+        self._waiting = None  # the moment's own settings are shown
         return result
 
     def _last_index_before(self, tick: int) -> int:

@@ -537,15 +537,17 @@ def request_targets(
 
 def history_fields(history: History, b: Twin | None) -> dict[str, Any]:
     """The snapshot's history and comparison fields: the span both robots can show again,
-    the memory both histories hold, whether the past is on show, and B's own fields."""
+    the memory both histories hold, whether the past is on show (and a change waits for the
+    branch), and B's own fields."""
     span = history.span
     if b is None:
         return {"history_span": span, "history_bytes": history.nbytes,
-                "in_past": not history.at_end}  # fmt: skip
+                "in_past": not history.at_end, "settings_pending": history.pending}  # fmt: skip
     return {
         "history_span": (max(span[0], b.history.span[0]), span[1]),
         "history_bytes": history.nbytes + b.history.nbytes,
         "in_past": not history.at_end,
+        "settings_pending": history.pending or b.history.pending,
         "b": Snapshot(**robot_fields(b.sim, b.last, b.views)),
     }
 

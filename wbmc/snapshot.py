@@ -134,6 +134,7 @@ class Snapshot:
     history_span: tuple[float, float] = (0.0, 0.0)  # sim times [s] that can be shown again
     history_bytes: int = 0  # what the history holds [bytes] (both robots)
     in_past: bool = False  # showing a moment of the history (the newer moments still kept)
+    settings_pending: bool = False  # in the past, settings changed: the branch starts with them
     b: Snapshot | None = None  # robot B of a comparison (its own fields only), else None
     editing: str = "a"  # which robot the board edits: "a" or "b"
     realism: RealismSettings = field(default_factory=RealismSettings)  # its knobs

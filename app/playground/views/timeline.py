@@ -1,7 +1,8 @@
 """Timeline: a slider over the moments the loop keeps (``snap.history_span``, the last
 60 s of sim time). Dragging it pauses and shows that moment (robot, torques, contacts, overlays,
 the status line and a cursor on the plots); *Resume from here* steps on from it, a branch with
-the settings now on the board. While the robot runs the slider follows the sim time and its
+the settings now on the board (a change made meanwhile waits for it, the newer moments kept
+until then). While the robot runs the slider follows the sim time and its
 range follows the kept span (written at most :data:`TIMELINE_PERIOD_S` apart)."""
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ RESUME_LABEL = "Resume from here"
 TIMELINE_STEP_S = 0.01  # [s] the slider's step (the history keeps a moment every 10 ticks)
 TIMELINE_PERIOD_S = 0.25  # [s] wall time between two writes of the range and value (4 Hz)
 PENDING_S = 1.0  # [s] wall: the slider is not moved back while a scrub asked for is on its way
+PENDING_TEXT = (  # a change made while the past is on show
+    f"**changed settings wait**: {RESUME_LABEL} (or Resume, Step) branches with them; "
+    "moving the timeline drops them"
+)
 
 
 def slider_range(span: tuple[float, float]) -> tuple[float, float]:
@@ -37,6 +42,11 @@ def readout(snap: Snapshot) -> str:
     t0, t1 = snap.history_span
     mb = snap.history_bytes / 1e6
     both = ", A and B" if snap.b is not None else ""
+    if snap.in_past and snap.settings_pending:
+        return (
+            f"showing t = {snap.sim_time:.3f} s (kept: {t0:.2f}-{t1:.2f} s, {mb:.1f} MB{both}); "
+            f"{PENDING_TEXT}"
+        )
     if snap.in_past:
         return (
             f"showing t = {snap.sim_time:.3f} s (kept: {t0:.2f}-{t1:.2f} s, {mb:.1f} MB{both}); "
@@ -151,4 +161,5 @@ class Timeline(View):
         snap = self.page.loop.snapshot()
         if not snap.in_past:
             return []
-        return [f"rewound to t = {snap.sim_time:.3f} s (paused)"]
+        waiting = ", changed settings wait for the branch" if snap.settings_pending else ""
+        return [f"rewound to t = {snap.sim_time:.3f} s (paused{waiting})"]
