@@ -268,3 +268,20 @@ def test_another_robot_ends_the_comparison_and_b_is_made_of_it(app) -> None:
     assert len(robot.view_b.body_ids) == len(robot.view.body_ids)
     app.gui.scene.value = "stand"
     assert wait_until(lambda: "stand" in snap(app).scene and app._last_resets == snap(app).resets)
+
+
+def test_an_edit_for_b_sent_just_after_keep_a_never_lands_on_a(app) -> None:
+    start_comparison(app)
+    edit(app, "B")
+    gain_a = snap(app).attractor("mom_j").values["gain"]
+    app.gui.keep_a.value = True  # one browser: Keep A (queued) ...
+    app.set_attractor("mom_j", "gain", 3.0)  # ... another, still on B, edits B just after
+    app.set_attractor("mom_j", "weight", 0.5)
+    assert wait_until(lambda: snap(app).b is None)
+    served = app.loop.submit(lambda sim: sim.attractor("mom_j").gain, wait=True, robots="a")
+    assert served == gain_a and weight(snap(app)) != 0.5  # B's edits went with B
+    assert wait_until(lambda: app.gui.board_edits.value == "A")
+    app.set_attractor("mom_j", "gain", 3.0)  # the board edits A now: A
+    assert wait_until(lambda: snap(app).attractor("mom_j").values["gain"] == 3.0)
+    app.set_attractor("mom_j", "gain", gain_a)
+    assert wait_until(lambda: snap(app).attractor("mom_j").values["gain"] == gain_a)

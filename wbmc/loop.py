@@ -19,9 +19,10 @@ The thread contract (every front end follows it):
 - **History and comparison.** The loop keeps the last minute of each robot's moments
   (:mod:`wbmc.history`); :meth:`SimLoop.scrub` shows one again (paused), and stepping on from
   it is a branch. :meth:`SimLoop.compare` adds robot B, a copy of A stepped in the same loop
-  after A each tick; a request goes to the robot the board edits (``robots="edited"``), to
-  both (``"all"``: pushes and events) or to A (``"a"``); the snapshot carries B's fields in
-  ``Snapshot.b``.
+  after A each tick; a request goes to the robot the board edits when it is served
+  (``robots="edited"``), to both (``"all"``: pushes and events), to A (``"a"``) or to B
+  (``"b"``: dropped if the comparison ended before it was served; a UI names the robot its
+  user edits when it sends the request); the snapshot carries B's fields in ``Snapshot.b``.
 
 Pacing: ``"realtime"`` keeps sim time on wall time times :attr:`SimLoop.speed` (slow motion:
 0.05 to 1; the control still runs at the model's timestep of simulated time), sleeping
@@ -69,7 +70,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
-Robots = Literal["edited", "all", "a"]  # which robots a request runs on
+Robots = Literal["edited", "all", "a", "b"]  # which robots a request runs on
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
 MAX_QUEUED_STEPS = 1000  # single steps waiting at most (1 s of 1 ms steps); more are dropped
 STEPS_PER_TURN = 20  # single steps run per turn of the loop (requests are served in between)
@@ -162,7 +163,13 @@ class Requests:
                 return error
             error = error or ""
             try:
-                for i, sim in enumerate(targets(robots)):
+                sims = targets(robots)
+            except LookupError as exc:  # its robot is gone (B, after the comparison ended)
+                box.append(exc)
+                log.info("request dropped: %s", exc)
+                sims = []
+            try:
+                for i, sim in enumerate(sims):
                     out = fn(sim)
                     if i == 0:
                         box.append(out)
@@ -252,8 +259,8 @@ class SimLoop:
     ) -> object:
         """Queue ``fn(sim)`` for the loop thread. With ``wait``, block and return its result
         (re-raising its exception). ``robots``: ``"edited"`` runs it on the robot the board
-        edits (A unless a comparison edits B), ``"all"`` on A and then B (a push, an event),
-        ``"a"`` on A."""
+        edits when it is served (A unless a comparison edits B), ``"all"`` on A and then B (a
+        push, an event), ``"a"`` on A, ``"b"`` on B (dropped without a comparison)."""
         return self._requests.submit(fn, wait, timeout, robots)
 
     def _loop_request(self, fn: Callable[[], object]) -> None:
@@ -527,7 +534,12 @@ class SimLoop:
 def request_targets(
     a: Simulation, b: Twin | None, editing: str, robots: Robots
 ) -> list[Simulation]:
-    """The robots a request runs on (see :meth:`SimLoop.submit`)."""
+    """The robots a request runs on (see :meth:`SimLoop.submit`); LookupError for B without
+    a comparison."""
+    if robots == "b":
+        if b is None:
+            raise LookupError("a request for robot B after the comparison ended: dropped")
+        return [b.sim]
     if b is None or robots == "a":
         return [a]
     if robots == "all":

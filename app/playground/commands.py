@@ -297,6 +297,9 @@ class Commands:
         self.models = ModelPolicy.offered(model_dirs)  # what an uploaded scene may name
         self._lock = threading.Lock()
         self._scenes = SceneList(scenes_dir, scene_path)
+        # the robot the board edits as its users see it ("a" or "b": the compare view's
+        # switch); a change goes to that robot, whatever the loop edits when it serves it
+        self.editing: Robots = "a"
         # files for a browser to download: (client, file name, content), sent by the render
         # thread (the loop thread writes them; no thread but the UI's calls viser)
         self.downloads: queue.SimpleQueue[tuple[Any, str, bytes]] = queue.SimpleQueue()
@@ -325,9 +328,12 @@ class Commands:
     def submit(
         self, fn: Callable[[Simulation], object], what: str, robots: Robots = "edited"
     ) -> None:
-        """Queue a change for the loop (for the robot the board edits, or ``robots``); a
-        failure there becomes a notice (queued, not sent from the loop thread)."""
+        """Queue a change for the loop (for the robot the board edits now, :attr:`editing`,
+        or ``robots``); a failure there becomes a notice (queued, not sent from the loop
+        thread). A change for robot B is dropped if the comparison ends first."""
         notices = self.notices
+        if robots == "edited":
+            robots = self.editing
 
         def guarded(sim: Simulation) -> object:
             try:

@@ -210,6 +210,7 @@ class Compare(View):
             self.page.sync.write(lambda: setattr(self.switch, "value", last))
             return
         self._edits = str(value)
+        self.page.commands.editing = "b" if value == "B" else "a"  # the board's changes go there
         self._ask(lambda: self.page.loop.edit(str(value).lower()))
 
     # --- the page's side (the render thread) ------------------------------------------
@@ -227,6 +228,7 @@ class Compare(View):
         if self.switch.value != edits:
             self.page.sync.write(lambda: setattr(self.switch, "value", edits))
         self._edits = edits
+        self.page.commands.editing = "b" if edits == "B" else "a"
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
