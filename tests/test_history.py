@@ -173,3 +173,26 @@ def test_the_memory_figure_is_what_python_allocates() -> None:
     finally:
         tracemalloc.stop()
     assert traced / history.nbytes == pytest.approx(1.0, abs=0.25)  # the estimate holds
+
+
+def test_a_realism_change_between_two_moments_is_a_moment() -> None:
+    """A knob changed at tick 23 (the torque bias): ticks 25 and 29, between that change and
+    the next 10-tick moment, are shown again as they ran, bit for bit."""
+    from dataclasses import replace
+
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History()
+    history.start(sim)
+    states = [_state(sim)]
+    for k in range(40):
+        if k == 23:
+            sim.set_realism(replace(sim.realism.settings, torque_bias_nm=2.0, seed=3))
+            history.after_requests(sim)
+        sim.step()
+        history.after_step(sim)
+        states.append(_state(sim))
+    assert 23 in [m.tick for m in history.moments]  # (kept: the 10-tick ones are not enough)
+    for tick in (25, 29, 22, 35):
+        history.seek(sim, tick, sim.step)
+        assert np.array_equal(_state(sim), states[tick]), tick
+        assert sim.realism.settings.torque_bias_nm == (2.0 if tick >= 23 else 0.0)

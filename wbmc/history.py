@@ -151,7 +151,7 @@ def _shared_empty(vectors: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
 
 def settings_key(sim: Simulation) -> tuple:
     """What a request may change, cheaply compared: the attractors (objects, versions, joint
-    tables), holds, pushes, known forces, the WBMC start and the status."""
+    tables), holds, pushes, known forces, the WBMC start, the status and the realism knobs."""
     ctrl = sim.controller
     tables = tuple(
         tuple(sorted(v.items())) for a in ctrl.attractors for v in a.__dict__.values()
@@ -165,6 +165,7 @@ def settings_key(sim: Simulation) -> tuple:
         tuple(map(id, sim.known_forces)),
         ctrl.wbmc_start,
         id(sim.status),
+        sim.realism.settings,  # (a frozen dataclass: compared by value)
     )
 
 
