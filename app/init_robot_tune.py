@@ -2,13 +2,12 @@
 Tune, :mod:`app.tune`), a small study sized for two cores.
 
 The study (:func:`spec_text`): :data:`TRIALS` random trials over the weights of the
-attractors that say so (``init_tuned``: MinEff, MomJ, LMomCOM and AMomCOM, and FootLanding
-for soles) in [0.3, 3] (log scale), scored by
-``push_survival`` (the weakest of 8 directions' 0.1 s pushes survived, as a fraction of the
-capture limit, :func:`wbmc.scores.push_survival`) with a fall costing 10. The best scene
-(``best.toml``) is then measured like the init scene (:func:`app.init_robot.measure`); it
-replaces the init scene at ``--out`` only if it stands and its weakest push fraction is
-higher (the init scene is kept beside it, ``<stem>_init.toml``).
+attractors that say so (``init_tuned``: MinEff, MomJ, LMomCOM, AMomCOM and FootLanding) in
+[0.3, 3] (log scale), scored by ``push_survival`` (the weakest of 8 directions' 0.1 s pushes
+survived, as a fraction of the capture limit, :func:`wbmc.scores.push_survival`) with a fall
+costing 10. The best scene (``best.toml``) is then measured like the init scene
+(:func:`app.init_robot.measure`); it replaces the init scene at ``--out`` only if it stands
+and its weakest push fraction is higher (the init scene is kept beside it, ``<stem>_init.toml``).
 """
 
 from __future__ import annotations

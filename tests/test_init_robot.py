@@ -290,6 +290,7 @@ def test_the_tune_spec_is_a_valid_wbmc_tune_spec(tmp_path: Path) -> None:
     assert spec.trials == TRIALS
     assert {v.field for v in spec.vary} == {
         "min_eff.weight", "mom_j.weight", "lin_mom_com.weight", "ang_mom_com.weight",
+        "foot_land.weight",  # FootLanding returns point feet too
     }  # fmt: skip
     assert len(spec.episodes.push_directions) == 8
 

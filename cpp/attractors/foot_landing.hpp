@@ -1,5 +1,6 @@
-// FootLanding: a lifted sole is attracted back to where it last stood (EEff on the feet);
-// wbmc/attractors/foot_landing.py.
+// FootLanding: a lifted foot is attracted back to where it last stood (EEff on the feet; a
+// point foot: the position spring alone; a touching foot faster than slide_speed pulled back
+// too); wbmc/attractors/foot_landing.py.
 #pragma once
 
 #include <algorithm>
@@ -15,7 +16,8 @@ struct FootLanding : Attractor {
   double k_spring = kUnset, k_damper = kUnset;  // [N/m], [N s/m]
   double k_rot = kUnset, k_rot_damper = kUnset;  // [N m/rad], [N m s/rad]
   double max_force = kUnset;                     // [N]
-  std::vector<int> soles;                        // site indices
+  double slide_speed = kUnset;                   // [m/s] a touching foot faster is sliding
+  std::vector<int> soles;                        // the feet's site indices (soles, point feet)
   struct Touchdown {
     bool known = false;
     Vector3d position;
@@ -25,16 +27,17 @@ struct FootLanding : Attractor {
   Eigen::Matrix<double, 6, 1> wrench, vel;
   VectorXd f_sole, tau_sole;
 
-  // params: [k_spring, k_damper, k_rot, k_rot_damper, max_force, sole site indices...]
+  // params: [k_spring, k_damper, k_rot, k_rot_damper, max_force, slide_speed, feet...]
   void set(const VectorXd & p, const RobotState & s) override {
-    if (p.size() < 5) expect_size(p, 5, "foot_land");
+    if (p.size() < 6) expect_size(p, 6, "foot_land");
     std::vector<int> new_soles;
-    for (Eigen::Index i = 5; i < p.size(); ++i) new_soles.push_back(site_of(p(i), s, "foot_land"));
+    for (Eigen::Index i = 6; i < p.size(); ++i) new_soles.push_back(site_of(p(i), s, "foot_land"));
     k_spring = p(0);
     k_damper = p(1);
     k_rot = p(2);
     k_rot_damper = p(3);
     max_force = p(4);
+    slide_speed = p(5);
     if (new_soles != soles) {
       soles = new_soles;
       touchdown.assign(soles.size(), Touchdown());
@@ -87,19 +90,30 @@ struct FootLanding : Attractor {
     for (size_t i = 0; i < soles.size(); ++i) {
       const int site = soles[i];
       const pinocchio::SE3 & placement = s.frame_placement(site);
+      const bool point = s.rows(site) == 3;
       if (s.touching(site)) {
-        touchdown[i].known = true;
-        touchdown[i].position = placement.translation();
-        touchdown[i].rotation = placement.rotation();
-        continue;
+        bool sliding = false;
+        if (slide_speed > 0 && touchdown[i].known) {
+          vel.noalias() = s.frame_jacobian(site) * s.v;
+          sliding = vel.head<3>().norm() > slide_speed;
+        }
+        if (!sliding) {
+          touchdown[i].known = true;
+          touchdown[i].position = placement.translation();
+          touchdown[i].rotation = placement.rotation();
+          continue;
+        }
       }
       if (!touchdown[i].known) continue;
       const Matrix6x & jac = s.frame_jacobian(site);
       vel.noalias() = jac * s.v;
       Vector3d force =
           k_spring * (touchdown[i].position - placement.translation()) - k_damper * vel.head<3>();
-      const Matrix3d r_err = touchdown[i].rotation * placement.rotation().transpose();
-      Vector3d moment = k_rot * pinocchio::log3(r_err) - k_rot_damper * vel.tail<3>();
+      Vector3d moment = Vector3d::Zero();  // a point foot: no orientation to hold
+      if (!point) {
+        const Matrix3d r_err = touchdown[i].rotation * placement.rotation().transpose();
+        moment = k_rot * pinocchio::log3(r_err) - k_rot_damper * vel.tail<3>();
+      }
       const double norm = force.norm();
       if (max_force > 0 && norm > max_force) {
         const double scale = max_force / norm;

@@ -1,4 +1,4 @@
-"""FootLanding: a lifted sole is attracted back to where it last stood (an EEff on the feet).
+"""FootLanding: a lifted foot is attracted back to where it last stood (an EEff on the feet).
 
 When a push unloads a foot, the contact set loses that sole and the controller treats the leg
 as a free limb: nothing in Eq. 17 brings it back down, and COMAN ends up standing on one leg.
@@ -17,10 +17,16 @@ and would remove any force on it: the force then acts at the leg's own joints, `
 taking the reaction. Once the sole is no longer a support, the force is projected like any
 EEff (Eq. 16), ``tau = P J^T [F; M]``: the stance leg moves too (it levels a tilted pelvis, so
 the swing hip is not pushed into its joint-limit zone and held there by JLim).
+
+A point foot (a quadruped's, a 3D contact) gets the position spring alone (``M = 0``, no
+orientation to hold). An unloaded foot may also slide while it still touches (Go2's front point
+feet under a backward push, on friction 0.4): with ``slide_speed`` > 0 a touching foot moving
+faster than it keeps its touchdown pose and is pulled back to it like a lifted one.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -28,12 +34,20 @@ import numpy as np
 import pinocchio as pin
 
 from wbmc.attractors.base import Attractor, param, runtime
-from wbmc.robot_size import spring_scale
+from wbmc.robot_size import G, spring_scale
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.model import Robot
     from wbmc.robot_size import RobotSize
+
+SLIDE_FRACTION = 0.03  # slide_speed in a scene wbmc init writes, x sqrt(g L) [m/s]
+
+
+def feet_of(robot: Robot) -> tuple[str, ...]:
+    """The feet FootLanding returns: a floating base's supports (soles and point feet)."""
+    return tuple(robot.contact_sites) if robot.floating else ()
 
 
 @dataclass
@@ -42,16 +56,17 @@ class FootLanding(Attractor):
     k_spring: [N/m]; k_damper: [N s/m] (position of the sole).
     k_rot: [N m/rad]; k_rot_damper: [N m s/rad] (orientation of the sole).
     max_force: bound on |F| [N] (the moment is bounded by the same factor).
+    slide_speed: a touching foot faster than this [m/s] is sliding: pulled back to its
+        touchdown pose; 0 = only a lifted one (the paper's robot's default).
     """
 
     kind: ClassVar[str] = "foot_land"
-    label: ClassVar[str] = "FootLanding: a lifted sole back to its place"
+    label: ClassVar[str] = "FootLanding: a lifted foot back to its place"
     short: ClassVar[str] = "FootLanding"
-    requires_soles: ClassVar[bool] = True  # the robot's soles (``Robot.soles``)
     equation: ClassVar[str] = (
         "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
     )
-    summary: ClassVar[str] = "Brings a sole that a push lifted back down to where it stood."
+    summary: ClassVar[str] = "Brings a foot that a push lifted back down to where it stood."
     color: ClassVar[str] = "#8c564b"
     order: ClassVar[float] = 6.0
     in_init_scene: ClassVar[bool] = True
@@ -62,7 +77,8 @@ class FootLanding(Attractor):
     k_rot: float = param(150.0, lo=0.0, unit="N m/rad", slider=(0.0, 300.0), step=1.0)
     k_rot_damper: float = param(3.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
-    # each sole's last pose in contact: site -> (position [m], rotation), world frame
+    slide_speed: float = param(0.0, lo=0.0, unit="m/s", slider=(0.0, 0.5), step=0.01)
+    # each foot's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
 
     @classmethod
@@ -70,15 +86,19 @@ class FootLanding(Attractor):
         """A Cartesian spring-damper scaled by the robot's weight and rate
         (:func:`~wbmc.robot_size.spring_scale`): ``k_spring`` [N/m] as ``m g / L``,
         ``k_damper`` [N s/m] as ``m omega``, ``k_rot`` [N m/rad] as ``m g L``, ``k_rot_damper``
-        [N m s/rad] as ``m g L / omega``, ``max_force`` [N] as ``m g``."""
+        [N m s/rad] as ``m g L / omega``, ``max_force`` [N] as ``m g``. ``slide_speed``
+        [m/s] :data:`SLIDE_FRACTION` of ``sqrt(g L)`` (COMAN's 0: off)."""
         scale = spring_scale(robot)
-        return {k: cls.default_value(k) * f for k, f in scale.items()}
+        out = {k: cls.default_value(k) * f for k, f in scale.items()}
+        out["slide_speed"] = SLIDE_FRACTION * math.sqrt(G * robot.leg_length_m)
+        return out
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
-        """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, soles...]."""
+        """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, slide_speed,
+        feet...]."""
         gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
-        soles = [robot.site_index(s) for s in robot.coman.soles]
-        return np.array(gains + soles, dtype=float)
+        feet = [robot.site_index(s) for s in feet_of(robot.coman)]
+        return np.array([*gains, self.slide_speed, *feet], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
@@ -87,23 +107,36 @@ class FootLanding(Attractor):
         return f
 
     def sole_forces(self, state: RobotState) -> dict[str, np.ndarray]:
-        """Each lifted sole's generalized force ``J^T [F; M]`` (nv), by site."""
+        """Each lifted (or sliding) foot's generalized force ``J^T [F; M]`` (nv), by
+        site."""
         out: dict[str, np.ndarray] = {}
         memory = self.touchdown
         data = state.ws.data
-        for site in state.ws.coman.soles:
+        points = state.ws.coman.point_contacts
+        for site in feet_of(state.ws.coman):
             placement = data.oMf[state.ws.frame_id(site)]
+            point = site in points
             if site in state.touching:
-                memory[site] = (placement.translation.copy(), placement.rotation.copy())
-                continue
+                sliding = (
+                    self.slide_speed > 0
+                    and site in memory
+                    and float(np.linalg.norm(state.frame_jacobian(site)[:3] @ state.v))
+                    > self.slide_speed
+                )
+                if not sliding:
+                    memory[site] = (placement.translation.copy(), placement.rotation.copy())
+                    continue
             if site not in memory:
                 continue  # never stood on it (e.g. started in the air): nothing to return to
             x_td, r_td = memory[site]
             jac = state.frame_jacobian(site)
             vel = jac @ state.v
             force = self.k_spring * (x_td - placement.translation) - self.k_damper * vel[:3]
-            moment = self.k_rot * pin.log3(r_td @ placement.rotation.T)
-            moment -= self.k_rot_damper * vel[3:]
+            if point:
+                moment = np.zeros(3)  # a point foot: no orientation to hold
+            else:
+                moment = self.k_rot * pin.log3(r_td @ placement.rotation.T)
+                moment -= self.k_rot_damper * vel[3:]
             norm = float(np.linalg.norm(force))
             if self.max_force > 0 and norm > self.max_force:
                 scale = self.max_force / norm

@@ -4,8 +4,8 @@
 moved over the support polygon's centre), its hands and the body a push acts on, scales every
 attractor's parameters to it (:mod:`wbmc.bringup.scaling`) and writes the scene file that runs
 it under the WBMC: every attractor class that says it belongs there (``in_init_scene``: Eq.
-17's set, MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding for soles; the per-site one, the
-end effector, off, on each hand), each with the parameters its own rule gives
+17's set, MinEff, MomJ, LMomCOM, AMomCOM, JLim; FootLanding, on soles and point feet; the
+per-site one, the end effector, off, on each hand), each with the parameters its own rule gives
 (:meth:`~wbmc.attractors.Attractor.scaled`). ``wbmc init MODEL.xml`` (app/init_robot.py) then
 checks and reports it. This package imports neither viser nor rerun.
 

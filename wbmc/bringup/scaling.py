@@ -43,6 +43,9 @@ FootLanding, EEff      ``k_spring`` [N/m]                           as ``m g / L
                        ``k_rot`` [N m/rad]                          as ``m g L``
                        ``k_rot_damper`` [N m s/rad]                 as ``m g L / omega``
                        ``max_force`` [N]                            as ``m g``
+FootLanding            ``slide_speed`` [m/s]: a touching foot       ``0.03 sqrt(g L)`` (COMAN's 0:
+                       faster slides, is pulled back                off; Go2's front point feet
+                                                                    slide under a backward push)
 =====================  ==========================================  ================================
 
 Dimensionless choices (MinEff's ``reading``, the momentum ``form``) stay COMAN's; MinEff's
