@@ -151,17 +151,21 @@ def test_the_history_keeps_its_span_and_bounds_its_memory() -> None:
     assert t1 == pytest.approx(2.0) and 0.5 <= t1 - t0 <= 0.5 + EVERY_TICKS * 1e-3 + 1e-9
     assert len(history) <= 0.5 / 1e-3 / EVERY_TICKS + 2
     per_moment = history.nbytes / len(history)
-    assert 3_000 < per_moment < 6_500  # the README's figure: ~4.7 KB per COMAN moment
+    assert 5_000 < per_moment < 9_000  # the README's figures: 6.0-8.2 KB per COMAN moment
     # the past before the span is gone: a seek to tick 0 is clamped to the span's first moment
     history.seek(sim, 0, sim.step)
     assert sim.data.time == pytest.approx(t0, abs=1e-9) and t0 > 1.0  # not tick 0
 
 
-def test_the_memory_figure_is_what_python_allocates() -> None:
+@pytest.mark.parametrize("scene", ["stand", "push_step", "push_recovery"])
+def test_the_memory_figure_is_what_python_allocates(scene: str) -> None:
+    """3 s of each scene: the stepping's memory (stand, push_step: a step) included."""
+    import gc
     import tracemalloc
 
-    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    sim = simulation_from_scene(SCENES / f"{scene}.toml")
     history = History()
+    gc.collect()  # empties the free lists: an object reused from one is not traced
     tracemalloc.start()
     try:
         history.start(sim)
@@ -172,7 +176,7 @@ def test_the_memory_figure_is_what_python_allocates() -> None:
         traced = tracemalloc.get_traced_memory()[0] - before
     finally:
         tracemalloc.stop()
-    assert traced / history.nbytes == pytest.approx(1.0, abs=0.25)  # the estimate holds
+    assert traced / history.nbytes == pytest.approx(1.0, abs=0.10)  # the estimate holds
 
 
 def test_a_realism_change_between_two_moments_is_a_moment() -> None:

@@ -22,15 +22,17 @@ dropped at the first new one. A change of settings while the past is on show kee
 waits (:attr:`History.pending`) and the branch starts with it; showing another moment drops it
 (that moment's settings are shown).
 
-Memory: a COMAN moment is ~4.7 KB (the MuJoCo state 2.6 KB; measured with tracemalloc in
-tests/test_history.py); 60 s at 1 kHz with a moment every 10 ticks is 6 000 moments, ~28 MB
-(one robot), plus one moment per settings change.
+Memory (:attr:`Moment.nbytes`, checked against tracemalloc in tests/test_history.py): a COMAN
+moment is 6.0 KB on push_recovery, 7.3 KB on stand and 8.2 KB on push_step (the stepping's
+memory; the MuJoCo state 2.5 KB); 60 s at 1 kHz with a moment every 10 ticks is 6 000 moments,
+36-49 MB (one robot), plus one moment per settings change.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import sys
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -48,7 +50,7 @@ if TYPE_CHECKING:
 
 HISTORY_S = 60.0  # [s] of simulated time kept (at least)
 EVERY_TICKS = 10  # a moment every this many ticks (10 ms at COMAN's 1 ms step)
-MAX_MOMENTS = 20_000  # a bound on memory whatever the request rate (~70 MB for COMAN)
+MAX_MOMENTS = 20_000  # a bound on memory whatever the request rate (~120-165 MB for COMAN)
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 _RUNTIME: dict[type, tuple[str, ...]] = {}  # each attractor class's runtime field names
@@ -135,10 +137,33 @@ class Moment:
 
     @property
     def nbytes(self) -> int:
-        """About what the moment holds [bytes] (arrays and a fixed share per object)."""
-        runtime = sum(len(m.runtime) for m in self.attractor_memory)
-        return int(self.mj_state.nbytes + self.q_hold.nbytes + 1800 + 120 * runtime
-                   + sum(c.nbytes for c in self.compiled or ()))  # fmt: skip
+        """What Python allocates for the moment [bytes], as tracemalloc measures it
+        (tests/test_history.py): its arrays, the attractors' runtime memory (deep copies:
+        tracemalloc sees 1.42 times their objects' sizes), the touch memory, and a share for
+        the moment's own objects (790 B) and per attractor (98 B)."""
+        arrays = sum(map(sys.getsizeof, (self.mj_state, self.q_hold)))
+        arrays += sum(sys.getsizeof(c) for c in self.compiled or () if c.size)
+        runtime = sum(_deep_size(m.runtime) for m in self.attractor_memory if m.runtime)
+        fixed = 790 + 98 * len(self.attractors)
+        return int(arrays + 1.42 * runtime + _deep_size(self.touch) + fixed)
+
+
+def _deep_size(value: Any) -> int:
+    """``sys.getsizeof`` of ``value`` and what it holds (containers, arrays, floats), each
+    object once; strings, ints and None are left out (interned or shared)."""
+    seen: set[int] = set()
+    todo, total = [value], 0
+    while todo:
+        v = todo.pop()
+        if v is None or isinstance(v, (str, int)) or id(v) in seen:
+            continue
+        seen.add(id(v))
+        total += sys.getsizeof(v)
+        if isinstance(v, dict):
+            todo.extend(v.values())
+        elif isinstance(v, (list, tuple, set, frozenset)):
+            todo.extend(v)
+    return total
 
 
 _EMPTY = np.zeros(0)
