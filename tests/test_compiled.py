@@ -667,6 +667,7 @@ def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object
         "lin_mom_com": [
             {"weight": 1.1, "gain": 2.0, "v_ref": np.array([0.1, -0.05, 0.02]), "eps": 0.2},
             {"gain": 2.0, "form": "squared", "v_ref": np.array([0.1, -0.05, 0.02])},
+            {"com_gain": 2.0, "com_ref": np.array([0.04, -0.03, 0.3])},
             {"enabled": False},
         ],
         "ang_mom_com": [

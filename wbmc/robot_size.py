@@ -5,7 +5,7 @@ robot, whose values are every attractor's defaults). Names no attractor; imports
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 G = 9.81  # [m/s^2]
 # The fraction of each joint's range kept clear inside each limit on a robot brought in by
@@ -16,13 +16,14 @@ JOINT_ZONE = 0.03
 @dataclass(frozen=True)
 class RobotSize:
     """What the scaling reads of a robot: mass [kg], CoM height [m], leg length [m] (the root
-    body's height above the floor) in the start posture, and the leg torque [N m] (the
-    smallest torque limit on the root-to-support chains)."""
+    body's height above the floor) in the start posture, the leg torque [N m] (the smallest
+    torque limit on the root-to-support chains) and where the CoM stands (x, y) [m, world]."""
 
     mass_kg: float
     com_height_m: float
     leg_length_m: float
     leg_torque_nm: float
+    com_xy_m: tuple[float, float] = field(default=(0.0, 0.0))
 
     @property
     def omega(self) -> float:

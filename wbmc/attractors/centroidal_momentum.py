@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
     from wbmc.robot_size import RobotSize
 
+COM_GAIN = 0.5  # LMomCOM's com_gain in a scene wbmc init writes, x omega [1/s]
+
 MomentumForm = Literal["smooth_norm", "squared"]
 MOMENTUM_FORMS: tuple[str, ...] = get_args(MomentumForm)
 
@@ -44,9 +46,15 @@ def momentum_attractor_force(
 class LinearMomentum(Attractor):
     """LMomCOM (Eq. 11): attracts ``h_lin = m v_com`` to ``m v_ref`` (the gait velocity).
 
+    With ``com_gain`` k_c > 0 the reference velocity also brings the CoM back over ``com_ref``
+    on the floor: ``h_ref = m (v_ref - k_c S (c - c_ref))``, S the horizontal part (x, y): the
+    same attractor, its reference a CoM position servo's velocity (a robot pushed sideways no
+    longer stays where the push left it). 0, the paper's: no position term.
+
     Attributes:
         gain: k_LMC.
         v_ref: reference CoM velocity, world frame [m/s] (``h_ref = m v_ref``).
+        com_gain: k_c [1/s]; com_ref: c_ref, world frame [m] (its z unused).
         form: ``"smooth_norm"`` or ``"squared"`` (module docstring).
         eps: smoothing of the norm [kg m/s].
     """
@@ -71,23 +79,39 @@ class LinearMomentum(Attractor):
     )
     form: MomentumForm = param("smooth_norm", choices=MOMENTUM_FORMS)
     eps: float = param(0.05, lo=0.0, lo_open=True, unit="kg m/s", gui=False)
+    com_gain: float = param(0.0, lo=0.0, unit="1/s", label="CoM gain k_c", slider=(0.0, 10.0))
+    com_ref: np.ndarray = param(default_factory=lambda: np.zeros(3), lo=None, unit="m", gui=False)
 
     @classmethod
     def scaled(cls, robot: RobotSize) -> dict[str, Any]:
         """``gain`` stays COMAN's (its push ``k A^T u`` already scales with m and the robot's
-        size); ``eps`` [kg m/s] as ``m sqrt(g h)``. The ``form`` stays COMAN's."""
+        size); ``eps`` [kg m/s] as ``m sqrt(g h)``; ``com_gain`` [1/s] :data:`COM_GAIN`
+        ``omega`` (COMAN's 0: off), ``com_ref`` the start posture's CoM (over the support
+        polygon's centre). The ``form`` stays COMAN's."""
+        x, y = robot.com_xy_m
         return {
             "gain": cls.default_value("gain"),
             "eps": cls.default_value("eps") * robot.momentum / COMAN.momentum,
+            "com_gain": COM_GAIN * robot.omega,
+            "com_ref": [x, y, 0.0],
         }
 
     def reference(self, state: RobotState) -> np.ndarray:
-        return state.coman.total_mass * np.asarray(self.v_ref, dtype=float)
+        mass = state.coman.total_mass
+        ref = mass * np.asarray(self.v_ref, dtype=float)
+        if self.com_gain > 0:
+            error = np.asarray(state.com_world, dtype=float) - np.asarray(self.com_ref, float)
+            error[2] = 0.0
+            ref = ref - (mass * self.com_gain) * error
+        return ref
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
-        """cpp/attractors/centroidal_momentum.hpp: [gain, form, eps, m v_ref (3)]."""
+        """cpp/attractors/centroidal_momentum.hpp: [gain, form, eps, m v_ref (3), m k_c,
+        c_ref (3)]."""
         ref = robot.total_mass * np.asarray(self.v_ref, dtype=float)
-        return np.concatenate([[self.gain, MOMENTUM_FORMS.index(self.form), self.eps], ref])
+        com = [robot.total_mass * self.com_gain, *np.asarray(self.com_ref, dtype=float)]
+        head = [self.gain, MOMENTUM_FORMS.index(self.form), self.eps]
+        return np.concatenate([head, ref, com])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         error = state.hg[:3] - self.reference(state)

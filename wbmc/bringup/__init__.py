@@ -139,6 +139,7 @@ def _size(robot: Robot, posture: Posture, supports: list[Support]) -> RobotSize:
         com_height_m=float(data.subtree_com[root][2]) - floor_z,
         leg_length_m=float(data.xpos[root][2]) - floor_z,
         leg_torque_nm=float(min(leg_limits) if leg_limits else np.median(robot.tau_limit)),
+        com_xy_m=(float(data.subtree_com[root][0]), float(data.subtree_com[root][1])),
     )
 
 
