@@ -152,6 +152,10 @@ def test_the_scaling_gives_comans_values_for_coman_and_scales_by_the_rule() -> N
     assert p["ee"]["k_spring"] == pytest.approx(200.0 * 2 / 4)
     assert p["ee"]["max_force"] == pytest.approx(80.0)
     assert p["jlim"]["margin"] == JLIM_MARGIN
+    assert p["lin_mom_com"]["com_gain"] == pytest.approx(
+        0.5 * math.sqrt(9.81 / COMAN.com_height_m) / 2
+    )
+    assert p["foot_land"]["slide_speed"] == pytest.approx(0.03 * math.sqrt(9.81 * 4 * 0.515))
 
 
 @pytest.mark.parametrize("robot", ["h1", "g1", "go2"])

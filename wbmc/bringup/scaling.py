@@ -27,6 +27,10 @@ MinEff (Eqs. 4-6)      ``gain`` [1/(N m)]: ``f = -k grad E``,       ``k_C ((m g 
 MomJ (Eqs. 7-8)        ``gain`` [1/s]                               ``k_C omega / omega_C``
 LMomCOM (Eq. 11)       ``gain`` (its push ``k A^T u`` already       ``k_C``; ``eps`` [kg m/s] as
                        scales with m and the robot's size)          ``m sqrt(g h)``
+                       ``com_gain`` [1/s]: its reference brings     ``0.5 omega`` (COMAN's 0: off;
+                       the CoM back over ``com_ref``                G1 drifts off a sideways push
+                                                                    without it); ``com_ref`` the
+                                                                    start posture's CoM
 AMomCOM (Eq. 12)       ``gain``                                     ``k_C``; ``eps`` [kg m^2/s] as
                                                                     ``m h sqrt(g h)``
 JLim (Eqs. 13-15)      ``margin`` Delta: a fraction of each         :data:`JLIM_MARGIN` for every
