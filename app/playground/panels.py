@@ -8,9 +8,12 @@ the value in use again, read from the latest snapshot (never by waiting on the l
 
 from __future__ import annotations
 
+import logging
 import math
+import queue
 import threading
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from typing import TYPE_CHECKING, Any
 
 from app.playground.board import site_name
@@ -21,13 +24,25 @@ from wbmc.loop import AttractorView
 if TYPE_CHECKING:
     from app.playground.page import Page
 
+log = logging.getLogger(__name__)
+
 
 class GuiSync:
     """Marks the app's own writes to GUI values, per thread, so their callbacks skip: a
-    browser's change arriving on viser's thread while the render thread writes still counts."""
+    browser's change arriving on viser's thread while the render thread writes still counts.
 
-    def __init__(self) -> None:
+    A browser's change is read as its message set it: on viser's event loop, in an ``async``
+    callback that viser awaits right after it stored the message's value (the render thread
+    may write the same handle a moment later, e.g. a snapshot's value), and the callback then
+    runs with that value in this object's worker thread, the browsers' changes in the order
+    they came (:meth:`later`). Writes from the server's side run the callback at once."""
+
+    def __init__(self, sender: Callable[[Any], AbstractContextManager[None]] | None = None) -> None:
         self._tls = threading.local()
+        self._sender = sender  # the notices' context: a browser's change, its refusals its own
+        self._work: queue.SimpleQueue[tuple[Callable[..., None], tuple]] = queue.SimpleQueue()
+        self._worker: threading.Thread | None = None
+        self._worker_lock = threading.Lock()
 
     @property
     def active(self) -> bool:
@@ -40,13 +55,44 @@ class GuiSync:
         finally:
             self._tls.on = False
 
+    def later(self, fn: Callable[..., None], *args: Any) -> None:
+        """Run ``fn(*args)`` in the worker thread (in the order asked; never on viser's event
+        loop, which a callback must not hold up)."""
+        with self._worker_lock:
+            if self._worker is None:
+                self._worker = threading.Thread(target=self._serve, name="wbmc-gui", daemon=True)
+                self._worker.start()
+        self._work.put((fn, args))
+
+    def _serve(self) -> None:
+        while True:
+            fn, args = self._work.get()
+            try:
+                fn(*args)
+            except Exception:  # one callback must not end the others
+                log.exception("GUI callback %s", getattr(fn, "__name__", fn))
+
     def on_update(self, handle: Any, fn: Callable[[Any], None]) -> None:
-        """Register ``fn(value)`` for a handle, skipped while the app itself writes."""
+        """Register ``fn(value)`` for a handle, with the value the update carried (a browser's:
+        its message's), skipped while the app itself writes."""
 
         @handle.on_update
-        def _(_event: Any) -> None:
-            if not self.active:
+        def _(event: Any) -> None:  # the server's side (a browser's: below)
+            if event.client_id is None and not self.active:
                 fn(handle.value)
+
+        @handle.on_update
+        async def _browser(event: Any) -> None:  # viser's loop, as the message set it
+            if event.client_id is not None:
+                self.later(self.from_client, event.client_id, fn, handle.value)
+
+    def from_client(self, client_id: Any, fn: Callable[..., None], *args: Any) -> None:
+        """``fn(*args)`` for browser ``client_id``'s change: the notices it makes go there."""
+        if self._sender is None:
+            fn(*args)
+            return
+        with self._sender(client_id):
+            fn(*args)
 
 
 def panel_title(view: AttractorView) -> str:

@@ -1,8 +1,9 @@
 """Hand targets: one drag gizmo per end effector with a position target (at its target, or at
 its site while off) and a *Release* button; dragging switches that EEff on, the red line from
-hand to target shows the error. The drag callbacks run on viser's threads: they queue commands
-and share two small tables with the render thread (which gizmo to put back, when it was last
-dragged) under one lock."""
+hand to target shows the error. A drag's position is read on viser's event loop as its message
+set it, and the target is set from the GUI's worker thread (:meth:`GuiSync.later`); the
+callbacks share two small tables with the render thread (which gizmo to put back, when it was
+last dragged) under one lock."""
 
 from __future__ import annotations
 
@@ -73,11 +74,14 @@ class Targets(View):
         name = view.name
 
         @gizmo.on_update
-        def _(_event: Any) -> None:
-            if not self.page.sync.active:
+        async def _(event: Any) -> None:
+            # viser's loop, right after it stored the drag message's position: read it now
+            # (the render thread may put the gizmo back at the hand a moment later)
+            if event.phase == "update":
                 with self._lock:
                     self._dragged_at[name] = time.monotonic()
-                self.set_target(name, np.array(gizmo.position))
+                pos, sync = np.array(event.target.position), self.page.sync
+                sync.later(sync.from_client, event.client_id, self.set_target, name, pos)
 
         with self._lock:
             self._snap[name] = not enabled
