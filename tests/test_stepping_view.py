@@ -113,6 +113,21 @@ def test_the_readout_says_steps_taken_and_which_foot_swings() -> None:
     assert stepping_view(b.attractors) is b.attractors[0] and stepping_view(()) is None
 
 
+def test_after_a_fall_the_readout_no_longer_says_a_foot_swings() -> None:
+    from dataclasses import replace
+
+    from wbmc.sim import SimStatus
+
+    swing = {"capture_point": None, "region": np.zeros((0, 2)), "footstep": np.zeros(2),
+             "swing": "l_sole", "steps": 1}  # fmt: skip
+    snap = _snap({"enabled": True}, swing)
+    assert "stepping: swing l_sole" in readout(snap)
+    fell = replace(snap, status=SimStatus(fell=True, message="fell", fell_at=1.2))
+    assert readout(fell) == "steps taken: 1"
+    diverged = replace(snap, status=SimStatus(diverged=True, message="diverged"))
+    assert readout(diverged) == "steps taken: 1"
+
+
 # --- the page -------------------------------------------------------------------------------
 def snap(app: Playground) -> Snapshot:
     return app.loop.snapshot()

@@ -59,7 +59,7 @@ def readout(snap: Snapshot) -> str:
     if ov is None:
         return OFF_TEXT
     lines = [f"steps taken: {int(ov['steps'])}"]
-    if ov["swing"] is not None:
+    if ov["swing"] is not None and shown.status.ok:  # (a fall ends the step)
         lines.append(f"stepping: swing {ov['swing']}")
     return "  \n".join(lines)
 
@@ -206,7 +206,7 @@ class Stepping(View):
         self.nodes.set_line_loop("region", _at(region, REGION_Z_M) if len(region) >= 3 else None,
                                  REGION_COLOR, thickness=0.005)  # fmt: skip
         step, site = ov["footstep"], ov["swing"]
-        if step is None or site is None:
+        if step is None or site is None or not shown.status.ok:  # none planned, or it fell
             self.nodes.hide("footstep")
             return
         outline = self.outlines.outline(str(site), np.asarray(step), shown.xquat)
