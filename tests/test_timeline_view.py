@@ -267,3 +267,31 @@ def test_a_change_in_the_past_waits_for_resume_from_here(app) -> None:
     assert snap.history_span[1] <= snap.sim_time  # the old future dropped
     app.set_attractor("mom_j", "gain", g0)
     assert wait_until(lambda: gain() == g0)
+
+
+def test_a_refusal_goes_to_the_browser_that_sent_the_value_only(app, monkeypatch) -> None:
+    import threading
+
+    import viser
+
+    got: list[tuple[int, str]] = []  # (client id, title) of each notice sent
+    send = viser.ClientHandle.add_notification
+
+    def recorded(self, title, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        got.append((self.client_id, title))
+        return send(self, title, *args, **kwargs)
+
+    monkeypatch.setattr(viser.ClientHandle, "add_notification", recorded)
+    before = set(app.server.get_clients())
+    stop = threading.Event()
+    observer = threading.Thread(target=as_a_browser, args=(app, [([], stop.is_set)]))
+    observer.start()
+    try:
+        assert wait_until(lambda: len(set(app.server.get_clients()) - before) == 1)
+        (watcher,) = set(app.server.get_clients()) - before
+        refused = lambda: [c for c, t in got if t == "Timeline refused"]  # noqa: E731
+        as_a_browser(app, [([(app.gui.timeline, math.nan)], refused)])
+        assert refused() and watcher not in refused()  # the sender's only
+    finally:
+        stop.set()
+        observer.join()

@@ -99,7 +99,7 @@ class Playground:
         self._start_names = tuple(a.name for a in sim.attractors)
         self.stream = RerunStream(self.cfg)
         self.notices = Notices()
-        self.sync = GuiSync()
+        self.sync = GuiSync(self.notices.sender)
         self._stop = threading.Event()
         self._render_thread: threading.Thread | None = None
         self._last_serial = -1
@@ -292,8 +292,10 @@ class Playground:
         pending = self.notices.take()
         if not pending or self.server is None:
             return
-        for client in self.server.get_clients().values():
-            for title, body in pending:
+        for client_id, client in self.server.get_clients().items():
+            for title, body, to in pending:
+                if to is not None and to != client_id:  # another browser's refusal
+                    continue
                 try:
                     client.add_notification(title, body, auto_close_seconds=6.0, color="red")
                 except Exception:  # a client that just left

@@ -20,6 +20,7 @@ import queue
 import threading
 from collections import OrderedDict, deque
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -174,15 +175,35 @@ def to_gui(p: Param, value: Any) -> Any:
 
 class Notices:
     """Messages for the user: recorded at once (``recent``), delivered to the browsers by the
-    render thread (:meth:`take`), so no thread but the UI's calls viser for them."""
+    render thread (:meth:`take`), so no thread but the UI's calls viser for them. A notice
+    made while a browser's change is handled (:meth:`sender`) goes to that browser only (a
+    refusal is the sender's business), the others to every browser."""
 
     def __init__(self, maxlen: int = 20) -> None:
         self.recent: deque[str] = deque(maxlen=maxlen)
-        self._pending: queue.SimpleQueue[tuple[str, str]] = queue.SimpleQueue()
+        self._pending: queue.SimpleQueue[tuple[str, str, Any]] = queue.SimpleQueue()
+        self._tls = threading.local()
 
-    def add(self, title: str, body: str) -> None:
+    @contextmanager
+    def sender(self, client_id: Any) -> Iterator[None]:
+        """While inside (this thread), notices go to browser ``client_id`` (None: all)."""
+        outer = getattr(self._tls, "client", None)
+        self._tls.client = client_id
+        try:
+            yield
+        finally:
+            self._tls.client = outer
+
+    @property
+    def current_sender(self) -> Any:
+        """The browser whose change this thread handles (None: none)."""
+        return getattr(self._tls, "client", None)
+
+    def add(self, title: str, body: str, to: Any = ...) -> None:
+        """Record and queue a notice for browser ``to`` (default: the current sender's, else
+        every browser; None: every browser)."""
         self.recent.append(f"{title}: {body}")
-        self._pending.put((title, body))
+        self._pending.put((title, body, self.current_sender if to is ... else to))
         log.info("%s: %s", title, body)
 
     def __len__(self) -> int:
@@ -191,7 +212,8 @@ class Notices:
     def __iter__(self) -> Iterator[str]:
         return iter(list(self.recent))
 
-    def take(self) -> list[tuple[str, str]]:
+    def take(self) -> list[tuple[str, str, Any]]:
+        """The notices queued: (title, body, the browser's client id or None for all)."""
         out = []
         while True:
             try:
@@ -331,7 +353,7 @@ class Commands:
         """Queue a change for the loop (for the robot the board edits now, :attr:`editing`,
         or ``robots``); a failure there becomes a notice (queued, not sent from the loop
         thread). A change for robot B is dropped if the comparison ends first."""
-        notices = self.notices
+        notices, sender = self.notices, self.notices.current_sender  # (the loop tells it)
         if robots == "edited":
             robots = self.editing
 
@@ -339,7 +361,7 @@ class Commands:
             try:
                 return fn(sim)
             except Exception as exc:
-                notices.add(f"{what} refused", str(exc))
+                notices.add(f"{what} refused", str(exc), to=sender)
                 raise
 
         self.loop.submit(guarded, robots=robots)
