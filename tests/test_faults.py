@@ -133,9 +133,10 @@ def test_loop_pauses_on_fault_and_server_keeps_serving(tmp_path) -> None:
         app.loop.submit(lambda sim: sim.data.qvel.__setitem__(3, np.nan))
         assert wait_until(lambda: app.loop.snapshot().status.diverged)
         assert wait_until(lambda: "diverged" in app.gui.status.content)
-        t = app.loop.snapshot().sim_time
-        time.sleep(0.2)
-        assert app.loop.snapshot().sim_time == t  # stopped stepping
+        t = app.loop.submit(lambda sim: sim.time, wait=True)
+        for _ in range(20):  # 20 turns of the loop
+            app.loop.submit(lambda sim: None, wait=True)
+        assert app.loop.submit(lambda sim: sim.time, wait=True) == t  # stopped stepping
         with urllib.request.urlopen(app.url, timeout=5) as resp:  # still serving the page
             assert resp.status == 200
         app.loop.reset()

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import math
 
-from helpers import CAMERA_MESSAGE, as_a_browser, wait_until
+from helpers import CAMERA_MESSAGE, as_a_browser
 
 CAMERA = CAMERA_MESSAGE
 
 
-def send_values(app, updates: list[tuple[object, object]]) -> None:
-    """A raw client (the page's own origin) sends GUI updates ``(handle, value)``."""
-    as_a_browser(app, [(updates, 0.5)])
+def send_values(app, updates: list[tuple[object, object]], until) -> None:  # noqa: ANN001
+    """A raw client (the page's own origin) sends GUI updates ``(handle, value)`` and stays
+    connected until ``until()`` holds (asserted)."""
+    as_a_browser(app, [(updates, until)])
 
 
 def test_values_a_control_does_not_offer_revert_and_pushes_still_work(app) -> None:
@@ -29,9 +30,9 @@ def test_values_a_control_does_not_offer_revert_and_pushes_still_work(app) -> No
             (g.contact_forces, "yes"),
             (g.click, 3),
         ],
+        # (viser itself drops a checkbox value that is not a bool: no notice needed for that one)
+        until=lambda: len(app.notices) >= n + 5,
     )
-    # (viser itself drops a checkbox value that is not a bool: no notice needed for that one)
-    assert wait_until(lambda: len(app.notices) >= n + 5)
     refused = list(app.notices)[n:]
     assert all(x.startswith("Value refused") for x in refused), refused
     assert any("force [N]" in x for x in refused) and any("duration [s]" in x for x in refused)

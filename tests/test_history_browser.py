@@ -9,7 +9,6 @@ A repeats the original bit for bit. The screenshot of A and B is the README's.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -18,8 +17,8 @@ import pytest
 from browser import (
     chromium_page,
     hide_notifications,
-    screenshot,
     wait_for_canvas,
+    wait_until_stable,
 )
 from helpers import running_playground, wait_for
 
@@ -176,8 +175,7 @@ def test_rewind_the_push_and_try_again_with_momj_off(app: Playground, page: Any)
     keep_a.wait_for(timeout=30_000)
     keep_a.scroll_into_view_if_needed()  # the compare folder and its readout in the picture
     page.get_by_text("rewound to").first.wait_for(timeout=30_000)
-    time.sleep(2.0)  # a few software-rendered frames of the paused pair
-    png, _ = screenshot(page)
+    png, _ = wait_until_stable(page, timeout=60.0)  # the paused pair, rendered and settled
     with open(SCREENSHOT, "wb") as f:
         f.write(png)
 

@@ -118,7 +118,8 @@ def test_pause_step_resume_buttons(app) -> None:
     app.gui.pause.value = True
     assert wait_until(lambda: app.loop.snapshot().paused)
     t = sim_value(app, lambda s: s.time)
-    time.sleep(0.1)
+    for _ in range(20):  # 20 turns of the loop, paused
+        app.loop.submit(lambda s: None, wait=True)
     assert sim_value(app, lambda s: s.time) == t
     app.gui.step.value = True
     assert wait_until(lambda: sim_value(app, lambda s: s.time) >= t + 0.0099)
