@@ -92,15 +92,17 @@ class Targets(View):
     def set_target(self, name: str, position: np.ndarray) -> bool:
         """Move an end effector's target (switching it on); a refused target puts the gizmo
         back where the target in use is."""
+        board = self.page.view("board")
+        if self.page.commands.target_problem(position) is None:
+            board.show_enabled(name, True)  # shown before the loop can take it
         if not self.page.commands.set_target(name, position):
             self.put_back(name)
             return False
-        self.page.view("board").show_enabled(name, True)
         return True
 
     def release(self, name: str) -> None:
+        self.page.view("board").show_enabled(name, False)  # shown before the loop takes it
         self.page.commands.release_target(name)
-        self.page.view("board").show_enabled(name, False)
         self.put_back(name)
 
     def put_back(self, name: str) -> None:
