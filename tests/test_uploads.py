@@ -38,7 +38,8 @@ MB = 1024 * 1024
 # A raw viser client in its own process (so the server's memory is the test process's alone):
 # argv: port, upload button uuid, a JSON list of uploads [file name, declared size, part count,
 # part size in bytes, text content or null]. It says it is a page (a camera message), sends
-# every upload's start and parts, then closes cleanly (the server has then read every frame).
+# every upload's start and parts, says "sent", and stays connected until a line on its stdin
+# (the test's condition met), then closes cleanly.
 CLIENT = r"""
 import asyncio, json, sys
 import msgspec, viser, websockets
@@ -65,16 +66,65 @@ async def main():
                 await ws.send(msgspec.msgpack.encode({
                     "type": "FileTransferPart", "source_component_uuid": uuid,
                     "transfer_uuid": transfer, "part_index": k, "content": chunk}))
-        await asyncio.sleep(0.5)
+        print("sent", flush=True)
+        await asyncio.get_running_loop().run_in_executor(None, sys.stdin.readline)
 
 asyncio.run(main())
 """
 
 
-def upload(app: Any, uploads: list[tuple[str, int, int, int, str | None]]) -> None:
+def upload(
+    app: Any, uploads: list[tuple[str, int, int, int, str | None]], until: Any, what: str = ""
+) -> None:
+    """``uploads`` from a raw client in its own process, connected until ``until()`` holds
+    (asserted, within 60 s of the last part sent)."""
     uuid = app.gui.upload._impl.uuid
     args = [str(app.server.get_port()), uuid, json.dumps(uploads)]
-    subprocess.run([sys.executable, "-c", CLIENT, *args], check=True, timeout=300)
+    client = subprocess.Popen(
+        [sys.executable, "-c", CLIENT, *args],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert client.stdout is not None and client.stdin is not None
+        assert client.stdout.readline() == "sent\n"
+        assert wait_until(until, 60.0), what or uploads[0][0]
+        client.stdin.write("done\n")
+        client.stdin.flush()
+        assert client.wait(timeout=60) == 0
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait(timeout=30)
+
+
+class ViserHeld:
+    """The bytes viser holds for uploads in flight, looked at after each part is handled (a
+    handler of the test's own, after viser's): :attr:`peak`, the most at any part."""
+
+    def __init__(self, app: Any) -> None:
+        from viser import _messages
+
+        self.gui = app.server.gui
+        self.handlers = self.gui._websock_interface._incoming_handlers[_messages.FileTransferPart]
+        self.peak = 0
+        self.parts = 0
+
+    def _look(self, client_id: Any, message: Any) -> None:
+        self.parts += 1
+        held = sum(
+            len(c) for st in list(self.gui._current_file_upload_states.values())
+            for c in list(st["parts"].values())
+        )  # fmt: skip
+        self.peak = max(self.peak, held)
+
+    def __enter__(self) -> ViserHeld:
+        self.handlers.append(self._look)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.handlers.remove(self._look)
 
 
 class PeakRss:
@@ -140,10 +190,12 @@ def test_a_40_mb_upload_is_refused_as_it_arrives(app: Any, declared: int, what: 
     one notice names the limit; no transfer is left in viser's buffers."""
     n = len(app.notices)
     resets = app.loop.snapshot().resets
-    with PeakRss() as rss:
-        upload(app, [("big.toml", declared, 40, MB, None)])
-        assert wait_until(lambda: refused_since(app, n), 30.0), what
-    assert rss.grew_mb < 15.0, (what, rss.grew_mb)  # 40 MB buffered (80 with the join) before
+    with PeakRss() as rss, ViserHeld(app) as held:
+        upload(app, [("big.toml", declared, 40, MB, None)], lambda: refused_since(app, n), what)
+    # counted, not timed: viser holds no byte of it at any part (40 MB before; 80 with the
+    # join); the RSS bound is far above what an idle playground grows meanwhile
+    assert held.parts >= 1 and held.peak == 0, (what, held.parts, held.peak)
+    assert rss.grew_mb < 60.0, (what, rss.grew_mb)
     (notice,) = refused_since(app, n)
     assert "'big.toml'" in notice
     # declared: refused at the start; else at the first part (1 MB already past the limit)
@@ -161,8 +213,10 @@ def test_an_upload_under_the_limit_runs_under_a_safe_marked_name(app: Any) -> No
     text = STAND.replace('name = "stand"', 'name = "stand\\u200b/x\\nY"')
     size = len(text.encode())
     resets = app.loop.snapshot().resets
-    upload(app, [("odd\u200b/name.toml", size, 2, size // 2 + 1, text)])
-    assert wait_until(lambda: app.loop.snapshot().resets > resets, 60.0)
+    upload(
+        app, [("odd\u200b/name.toml", size, 2, size // 2 + 1, text)],
+        lambda: app.loop.snapshot().resets > resets,
+    )  # fmt: skip
     label = "stand__x_Y (uploaded)"
     assert wait_until(lambda: app.gui.scene.value == label, 30.0)
     assert label in app.gui.scene.options and "stand" in app.gui.scene.options
