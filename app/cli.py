@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from app.interrupted import interrupt_on_signals, report  # small: signal, sys, threading
+
 
 def _cmd_check_model(args: argparse.Namespace) -> int:
     from app.check_model import main_check_model
@@ -107,12 +109,10 @@ def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
     return EXIT_INTERNAL
 
 
-def _headless(
-    command: str, args: argparse.Namespace, run: Callable[[Path], dict], interrupted_note: str = ""
-) -> Any:
+def _headless(command: str, args: argparse.Namespace, run: Callable[[Path], dict]) -> Any:
     """``run(out)`` for a headless command (``wbmc run``, ``wbmc compare``): ``(out, its
-    result)``, or the exit code of bad input (2, one line), an interrupt (128 + the signal:
-    130 for Ctrl-C; one line, ending in ``interrupted_note``) or a bug (3)."""
+    result)``, or the exit code of bad input (2, one line), an interrupt (128 + the signal,
+    one line: :func:`app.interrupted.report`) or a bug (3)."""
     from wbmc.scene import SceneError
 
     try:
@@ -126,12 +126,7 @@ def _headless(
         print(f"wbmc {command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:  # Ctrl-C, or a signal under interrupt_on_signals
-        from app.interrupted import exit_code, signal_name
-
-        print(
-            f"wbmc {command}: interrupted ({signal_name(exc)}){interrupted_note}", file=sys.stderr
-        )
-        return exit_code(exc)
+        return report(command, exc, out)
     except Exception as exc:  # a bug: no traceback on the terminal, exit 3
         return _internal_error(command, exc, out if out.is_dir() else None)
 
@@ -175,11 +170,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             progress=not args.quiet, rate_hz=args.log_rate,
         )  # fmt: skip
 
-    from app.interrupted import interrupt_on_signals
-
     with interrupt_on_signals():  # SIGTERM and SIGHUP too: the merge's child, the part files
-        note = f"; its unfinished files in {args.out} removed"
-        done = _headless("compare", args, run, interrupted_note=note)
+        done = _headless("compare", args, run)
     if isinstance(done, int):
         return done
     out, result = done

@@ -8,9 +8,11 @@ is to die on the spot, which leaves the children and the temp folders behind.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from types import FrameType
 
 HANDLED = tuple(
@@ -45,6 +47,14 @@ def signal_name(exc: KeyboardInterrupt) -> str:
     return exc.name if isinstance(exc, Interrupted) else "SIGINT"
 
 
+def report(command: str, exc: KeyboardInterrupt, out: Path) -> int:
+    """The one line an interrupted headless command prints, and its exit code (``wbmc
+    compare`` removes its unfinished files before it comes here)."""
+    note = f"; its unfinished files in {out} removed" if command == "compare" else ""
+    print(f"wbmc {command}: interrupted ({signal_name(exc)}){note}", file=sys.stderr)
+    return exit_code(exc)
+
+
 @contextmanager
 def interrupt_on_signals() -> Iterator[None]:
     """Inside: the first of :data:`HANDLED` raises :class:`Interrupted`; later ones are
@@ -68,4 +78,4 @@ def interrupt_on_signals() -> Iterator[None]:
             signal.signal(sig, handler)
 
 
-__all__ = ["HANDLED", "Interrupted", "exit_code", "interrupt_on_signals", "signal_name"]
+__all__ = ["HANDLED", "Interrupted", "exit_code", "interrupt_on_signals", "report", "signal_name"]
