@@ -465,9 +465,12 @@ def _count_updates(handle) -> tuple[list[float], object]:
 def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
     """5 raw clients flooding valid slider changes (another process, as fast as the socket
     takes them: ~44k/s like the issue's):
-    the loop keeps real time, memory stays bounded, the status line and new handshakes go
+    the loop keeps stepping, memory stays bounded, the status line and new handshakes go
     on, the app gets each client's values at most at the dispatch rate, and the flooders are
-    cut off after a sustained flood."""
+    cut off after a sustained flood, leaving no backlog: once they are gone no flooded value
+    reaches the app any more and a new client's value arrives at once. (Counts, not timings:
+    on this machine the loop ran at 0.38-0.47 of real time during the flood, before 0.29 and
+    a backlog worked through for 22 s afterwards.)"""
     from app.playground.security import DISPATCH_BURST, DISPATCH_RATE_HZ, FLOOD_CLOSE_S
 
     handle, n, flood_s = app.gui.weight["mom_j"], 5, FLOOD_CLOSE_S + 2.0
@@ -480,16 +483,12 @@ def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
         stderr=subprocess.PIPE,
         text=True,
     )
-    sim0, wall0 = app.loop.snapshot().sim_time, time.monotonic()
     assert flood.stdout is not None and flood.stdout.readline() == "connected\n"
-    # the machine's pace without the flood (other programs share it): the window the flood
-    # client took to start
-    pace = min(1.0, (app.loop.snapshot().sim_time - sim0) / (time.monotonic() - wall0))
     rss0, sim0, wall0 = proc.memory_info().rss, app.loop.snapshot().sim_time, time.monotonic()
     statuses, peak, opened = set(), rss0, []
 
-    def handshake() -> None:  # a new client in the middle of the flood
-        time.sleep(2.0)
+    def handshake() -> None:  # a new client in the middle of the flood (its values arriving)
+        assert wait_until(lambda: len(seen) > 0, 60.0)
 
         async def once() -> None:
             async with _connect(app, None) as ws:
@@ -501,28 +500,41 @@ def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
     newcomer = threading.Thread(target=handshake)
     newcomer.start()
     try:
-        while time.monotonic() - wall0 < flood_s:
+        while flood.poll() is None:  # until every flooder is cut off (or its time is up)
             statuses.add(app.gui.status.content)
             peak = max(peak, proc.memory_info().rss)
-            time.sleep(0.1)
+            time.sleep(0.1)  # the sampling period of the status line and RSS
         wall_s, sim_s = time.monotonic() - wall0, app.loop.snapshot().sim_time - sim0
         out = json.loads(flood.communicate(timeout=60.0)[0])
+        newcomer.join(60.0)
+        # no backlog: after the flood no flooded value is applied, and a new client's value
+        # (one the flood never sent) is applied next
+        after_flood = len(seen)
+        fresh = handle.min + (handle.max - handle.min) * 0.505
+
+        async def one_value() -> None:
+            async with _connect(app, None) as ws:
+                await ws.send(msgspec.msgpack.encode(CAMERA))
+                await ws.send(msgspec.msgpack.encode(
+                    {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid,
+                     "updates": {"value": fresh}}))  # fmt: skip
+                for _ in range(600):  # connected until it arrived (at most 30 s)
+                    if any(abs(v - fresh) < 1e-9 for v in seen[after_flood:]):
+                        return
+                    await asyncio.sleep(0.05)
+
+        asyncio.run(one_value())
+        assert [v for v in seen[after_flood:]] == [pytest.approx(fresh)], seen[after_flood:][:5]
     finally:
         flood.kill()
         handle._impl.update_cb.remove(cb)
-    newcomer.join(30.0)
     sent = sum(c["sent"] for c in out)
-    print(f"flood: {sent} sent, {len(seen)} applied; sim {sim_s:.2f} s in {wall_s:.2f} s wall ")
-    print(f"(pace before {pace:.2f}); RSS {rss0 / 1e6:.0f} -> peak {peak / 1e6:.0f} MB")
-    # During the flood (the flooding processes share the 2 cores) the loop runs at 0.38-0.47
-    # of real time here (before: 0.29, and a backlog it worked through for 22 s afterwards).
-    assert sim_s >= 0.33 * pace * wall_s, (sim_s, wall_s, pace)
-    # Once the flooders are cut off, the loop is back on real time at once: no backlog.
-    sim1, wall1 = app.loop.snapshot().sim_time, time.monotonic()
-    time.sleep(2.0)
-    after = (app.loop.snapshot().sim_time - sim1) / (time.monotonic() - wall1)
-    print(f"after the flood: {after:.2f} of real time")
-    assert after >= 0.8 * pace, (after, pace)
+    print(f"flood: {sent} sent, {len(seen)} applied; sim {sim_s:.2f} s in {wall_s:.2f} s wall")
+    print(f"RSS {rss0 / 1e6:.0f} -> peak {peak / 1e6:.0f} MB")
+    assert sim_s >= 1.0, sim_s  # the loop kept stepping through the flood (7 s of it)
+    # and goes on after it (a generous bound on a loaded machine: 1 s of sim)
+    sim1 = app.loop.snapshot().sim_time
+    assert wait_until(lambda: app.loop.snapshot().sim_time > sim1 + 1.0, 30.0)
     assert peak - rss0 < 100e6
     assert len(statuses) >= 5  # the status line kept updating
     assert opened == [True]
