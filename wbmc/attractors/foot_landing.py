@@ -71,7 +71,7 @@ class FootLanding(Attractor):
     order: ClassVar[float] = 6.0
     in_init_scene: ClassVar[bool] = True
     init_tuned: ClassVar[bool] = True
-    init_comment: ClassVar[str] = "a lifted sole returns to where it stood"
+    init_comment: ClassVar[str] = "a lifted or sliding foot returns to where it stood"
     k_spring: float = param(4000.0, lo=0.0, unit="N/m", slider=(0.0, 8000.0), step=50.0)
     k_damper: float = param(120.0, lo=0.0, unit="N s/m", slider=(0.0, 300.0), step=1.0)
     k_rot: float = param(150.0, lo=0.0, unit="N m/rad", slider=(0.0, 300.0), step=1.0)
