@@ -21,6 +21,18 @@ REPO = Path(__file__).resolve().parent.parent
 N = 4
 
 
+class Done:
+    """``wbmc ARGS`` run in this process (what a subprocess gives: exit code, stdout, stderr;
+    no interpreter started per case)."""
+
+    def __init__(self, capsys: pytest.CaptureFixture, *args: str) -> None:
+        from app.cli import main as wbmc_main
+
+        capsys.readouterr()
+        self.returncode = wbmc_main(list(args))
+        self.stdout, self.stderr = capsys.readouterr()
+
+
 @pytest.mark.parametrize("value", [1e-320, 5e-324, 0.5 * FLOOR, -1e-12])
 @pytest.mark.parametrize("knob", [k for k in REALISM_RULES if k != "seed"])
 def test_a_value_below_the_floor_is_refused(knob: str, value: float) -> None:
@@ -31,17 +43,13 @@ def test_a_value_below_the_floor_is_refused(knob: str, value: float) -> None:
     assert getattr(low, knob) == FLOOR
 
 
-def test_a_scene_with_a_subnormal_resolution_is_exit_2(tmp_path: Path) -> None:
+def test_a_scene_with_a_subnormal_resolution_is_exit_2(tmp_path: Path, capsys) -> None:
     scene = tmp_path / "tiny.toml"
     scene.write_text(
         'name = "tiny"\nkeyframe = "stand"\nduration = 0.05\n'
         "[realism]\nencoder_resolution_rad = 1e-320\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", str(scene), "--out", str(tmp_path / "o"),
-         "--quiet"],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
-    )  # fmt: skip
+    done = Done(capsys, "run", str(scene), "--out", str(tmp_path / "o"), "--quiet")
     assert done.returncode == 2, done.stdout + done.stderr
     assert "realism.encoder_resolution_rad" in done.stderr and "Traceback" not in done.stderr
 
@@ -102,9 +110,9 @@ def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("name", ["metrics.json", "recording.rrd", "figure.png"])
-def test_an_output_file_that_is_a_directory_is_exit_2(tmp_path: Path, name: str) -> None:
+def test_an_output_file_that_is_a_directory_is_exit_2(tmp_path: Path, name: str, capsys) -> None:
     (tmp_path / name).mkdir()
-    done = _run(tmp_path)
+    done = Done(capsys, "run", "gc_only", "--out", str(tmp_path), "--quiet", "--duration", "0.02")
     assert done.returncode == 2, done.stdout + done.stderr
     assert f"cannot write {tmp_path / name}: it is a directory" in done.stderr
     assert "please report" not in done.stderr and "Traceback" not in done.stderr
@@ -149,12 +157,11 @@ def test_a_full_disk_is_exit_2_naming_the_file(
         ("mom_j.weight=" + "[" * 9 + "1" + "]" * 9, "nested 9 deep"),
     ],
 )
-def test_one_set_is_one_field_and_one_value(item: str, message: str, tmp_path: Path) -> None:
-    done = subprocess.run(
-        [sys.executable, "-m", "app.cli", "compare", "stand", "--out", str(tmp_path / "o"),
-         "--set", item, "--duration", "0.01", "--quiet"],
-        capture_output=True, text=True, cwd=REPO, timeout=120,
-    )  # fmt: skip
+def test_one_set_is_one_field_and_one_value(
+    item: str, message: str, tmp_path: Path, capsys
+) -> None:
+    done = Done(capsys, "compare", "stand", "--out", str(tmp_path / "o"), "--set", item,
+                "--duration", "0.01", "--quiet")  # fmt: skip
     assert done.returncode == 2, done.stdout + done.stderr
     assert message in done.stderr and "Traceback" not in done.stderr
 
