@@ -725,17 +725,17 @@ def test_pd_joints() -> None:
 
 
 # ---------------------------------------------------------------- the third reliability round
-def _wbmc_run(scene: str, out: Path) -> subprocess.CompletedProcess[str]:
-    """``wbmc run SCENE`` in a real process, its address space capped at 4 GiB (reading
-    /dev/zero to the end, as before, dies there instead of taking the machine)."""
+def _wbmc_run(scene: str, out: Path) -> subprocess.Popen[str]:
+    """``wbmc run SCENE`` started in a real process, its address space capped at 4 GiB
+    (reading /dev/zero to the end, as before, dies there instead of taking the machine)."""
     import resource
 
     def cap() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
-    return subprocess.run(
+    return subprocess.Popen(
         [sys.executable, "-m", "app.cli", "run", scene, "--out", str(out), "--quiet"],
-        cwd=REPO, capture_output=True, text=True, timeout=120, preexec_fn=cap,
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=cap,
     )  # fmt: skip
 
 
@@ -748,11 +748,19 @@ def test_wbmc_run_refuses_what_is_not_a_regular_file(tmp_path: Path) -> None:
     os.mkfifo(fifo)
     folder = tmp_path / "folder.toml"
     folder.mkdir()
-    for path, what in (("/dev/zero", "a character device"), (str(fifo), "a FIFO"),
-                       (str(folder), "a directory")):  # fmt: skip
-        done = _wbmc_run(path, tmp_path / "out")
-        assert done.returncode == 2, (path, done.stderr)
-        assert f"{path}: is {what}" in done.stderr and "Traceback" not in done.stderr
+    cases = (("/dev/zero", "a character device"), (str(fifo), "a FIFO"),
+             (str(folder), "a directory"))  # fmt: skip
+    procs = [_wbmc_run(path, tmp_path / "out") for path, _ in cases]  # the three at once
+    try:
+        for (path, what), proc in zip(cases, procs, strict=True):
+            _, stderr = proc.communicate(timeout=120)
+            assert proc.returncode == 2, (path, stderr)
+            assert f"{path}: is {what}" in stderr and "Traceback" not in stderr
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(timeout=30)
 
 
 def test_scene_files_are_read_with_a_size_cap(tmp_path: Path) -> None:
