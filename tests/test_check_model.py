@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -68,26 +67,22 @@ def test_a_published_style_humanoid_checks_out(tmp_path: Path) -> None:
     np.testing.assert_allclose(data.qfrc_actuator[robot.mj_dof_idx], tau, atol=1e-9)
 
 
-def test_check_model_json_and_exit_codes(tmp_path: Path) -> None:
+def test_check_model_json_and_exit_codes(tmp_path: Path, capsys) -> None:
+    from app.cli import main as wbmc_main
+
+    def run(*args: str) -> SimpleNamespace:  # in this process, not a new interpreter
+        capsys.readouterr()
+        code = wbmc_main(["check-model", *args])
+        out, err = capsys.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
     xml = published_style(tmp_path)
-    out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "check-model", str(xml), "--json"],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = run(str(xml), "--json")
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert {"total_mass_kg", "motors", "max_rel_error_M", "max_rel_error_g"} <= set(report)
     assert report["motors"][0].keys() >= {"joint", "gear"}
-    text = subprocess.run(
-        [sys.executable, "-m", "app.cli", "check-model", str(xml)],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    text = run(str(xml))
     assert text.returncode == 0 and "gear 25" in text.stdout and "28.883 kg" in text.stdout
     bad = tmp_path / "position.xml"
     bad.write_text(
@@ -95,12 +90,6 @@ def test_check_model_json_and_exit_codes(tmp_path: Path) -> None:
         '<body name="b"><joint name="j" type="hinge"/><geom type="sphere" size="0.1" mass="1"/>'
         '</body></body></worldbody><actuator><position joint="j" kp="10"/></actuator></mujoco>'
     )
-    refused = subprocess.run(
-        [sys.executable, "-m", "app.cli", "check-model", str(bad)],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    refused = run(str(bad))
     assert refused.returncode == 2 and "'j'" in refused.stderr + refused.stdout
     assert "Traceback" not in refused.stderr
