@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import mujoco
@@ -29,13 +28,17 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def wbmc_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "app.cli", *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=600,
-    )
+    """``wbmc ARGS`` in this process (exit code and what it printed, as a subprocess gives
+    them; no interpreter started per command)."""
+    import contextlib
+    import io
+
+    from app.cli import main as wbmc_main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = wbmc_main(list(args))
+    return subprocess.CompletedProcess(["wbmc", *args], code, out.getvalue(), err.getvalue())
 
 
 def random_qpos(mj: mujoco.MjModel, built, rng: np.random.Generator) -> np.ndarray:  # noqa: ANN001
