@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -153,7 +154,21 @@ def test_pareto_front_against_brute_force() -> None:
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> tuple[Path, Path]:
+def one_ray() -> Iterator[None]:
+    """One local Ray for the module's in-process studies (``ray_session`` uses a Ray the
+    process runs and leaves it running): started once instead of once per study."""
+    import ray
+
+    ray.init(num_cpus=os.cpu_count() or 1, include_dashboard=False, log_to_driver=False,
+             configure_logging=False)  # fmt: skip
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory, one_ray) -> tuple[Path, Path]:
     spec = tmp_path_factory.mktemp("spec") / "tiny.toml"
     spec.write_text(
         'name = "tiny"\nscene = "stand"\ntrials = 2\nsearch = "random"\nseed = 7\n'
@@ -207,7 +222,9 @@ def test_the_run_is_reproducible(tiny_run) -> None:
 
 
 @pytest.mark.parametrize("search", ["grid", "optuna"])
-def test_grid_and_the_model_based_searcher_run_on_ray(search: str, tmp_path: Path) -> None:
+def test_grid_and_the_model_based_searcher_run_on_ray(
+    search: str, tmp_path: Path, one_ray: None
+) -> None:
     """The grid runs its product of points (here 2: the range's ends); Optuna's TPE (Ray
     Tune's searcher) runs the spec's trials; both write the same files."""
     spec = tmp_path / "s.toml"

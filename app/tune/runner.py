@@ -102,11 +102,17 @@ def probe_address(address: str, timeout_s: float = ADDRESS_PROBE_S) -> None:
 @contextmanager
 def ray_session(address: str | None, interrupts: Interrupts) -> Iterator[None]:
     """A local Ray (all cores) or ``address`` joined, shut down on leaving (every process Ray
-    started here ends with it). Ray's own signal handlers are replaced by ``interrupts``'."""
+    started here ends with it). Ray's own signal handlers are replaced by ``interrupts``'.
+    Without ``address``, a Ray this process already runs (a caller's ``ray.init``) is used
+    as it is and left running."""
     import ray
 
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"  # ours stop the study (app.tune.interrupt)
+    if not address and ray.is_initialized():  # the caller's: neither started nor ended here
+        interrupts.install()
+        yield
+        return
     if address:
         probe_address(address)
     try:
