@@ -198,9 +198,12 @@ def test_every_scene_loads(path: Path) -> None:
     attractors = scene.build_attractors()
     if scene.model is None:  # COMAN: every attractor, both hands
         assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
-    else:  # another robot: the attractors its sites allow (no soles: no foot landing)
+    else:  # another robot: the attractors its sites allow (a fixed base: no foot landing;
+        # point feet: foot landing, off unless the scene turns it on)
         assert [a.name for a in attractors][: len(FIVE)] == list(FIVE)
-        assert "foot_land" not in {a.name for a in attractors}
+        landing = [a for a in attractors if a.name == "foot_land"]
+        assert bool(landing) == bool(scene.contacts), scene.contacts
+        assert not any(a.enabled for a in landing)
     assert tuple(a.name for a in attractors) == scene.attractor_names
 
 

@@ -175,7 +175,7 @@ def test_keyframe_stays_optional_and_accepted() -> None:
 def test_contacts_may_be_sites_geoms_or_bodies_passed_on_as_named() -> None:
     walker = load_scene(DATA / "pointfoot_stand.toml")
     assert walker.contacts == FEET  # geoms: the walker has no site at all
-    assert "foot_land" not in walker.attractors  # sphere geoms are point feet: no soles
+    assert not walker.attractors["foot_land"].enabled  # point feet: off unless configured
     bodies = parse_scene_text(WALKER + 'contacts = ["fl_shank", "hr_shank", "trunk"]\n')
     assert bodies.contacts == ("fl_shank", "hr_shank", "trunk")
     quad = 'name = "q"\nmodel = "assets/quadruped/quadruped.xml"\nduration = 1.0\n'

@@ -532,6 +532,8 @@ def default_attractors(robot: Robot | None = None) -> list[Attractor]:
     for cls in attractor_classes():
         if robot is not None and cls.requires_soles and not robot.soles:
             continue
+        if robot is not None and cls.requires_feet and not (robot.floating and robot.contact_sites):
+            continue
         if cls.per_site:
             out += [cls(site=site) for site in sites]  # type: ignore[call-arg]
         else:

@@ -269,6 +269,7 @@ class Attractor(ABC):
     reads_compiled_state: ClassVar[bool] = False
     per_site: ClassVar[bool] = False
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
+    requires_feet: ClassVar[bool] = False  # only for a floating base on feet (soles, points)
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")
     summary: ClassVar[str] = ""  # one plain sentence of what it does, for the GUI
     # a robot brought in from its model alone (``wbmc init``, :mod:`wbmc.bringup`): whether its

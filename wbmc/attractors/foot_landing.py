@@ -63,6 +63,7 @@ class FootLanding(Attractor):
     kind: ClassVar[str] = "foot_land"
     label: ClassVar[str] = "FootLanding: a lifted foot back to its place"
     short: ClassVar[str] = "FootLanding"
+    requires_feet: ClassVar[bool] = True  # a floating base's supports (:func:`feet_of`)
     equation: ClassVar[str] = (
         "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
     )

@@ -348,8 +348,11 @@ def parse_scene(
         **{k: ctx.check(REALISM_RULES[k], ("realism", k), v) for k, v in realism_table.items()}
     )
 
-    scene_kinds = tuple(  # the attractors the model can have (no soles: no foot landing)
-        k for k in kinds() if info.soles or not attractor_class(k).requires_soles
+    scene_kinds = tuple(  # the attractors the model can have (no feet: no foot landing)
+        k
+        for k in kinds()
+        if (info.soles or not attractor_class(k).requires_soles)
+        and (info.standing_feet or not attractor_class(k).requires_feet)
     )
     att_table = table(
         ctx, ("attractors",), top.get("attractors", {}), scene_kinds, what="attractor"

@@ -150,6 +150,11 @@ class ModelInfo:
         return tuple(s for s in self.contacts if self.floating and s not in self.point_feet)
 
     @property
+    def standing_feet(self) -> tuple[str, ...]:
+        """The contacts a floating base stands on (soles and point feet); none for a fixed one."""
+        return self.contacts if self.floating else ()
+
+    @property
     def ee_sites(self) -> tuple[str, ...]:
         """Sites that may carry an end effector: every site but the contacts."""
         return tuple(s for s in self.sites if s not in self.contacts and s not in self.feet)
