@@ -225,10 +225,10 @@ class Compare(View):
             if not comparing:
                 self.readout.content = IDLE_TEXT
                 self._status = ""
+        self.page.commands.editing = "b" if edits == "B" else "a"  # before the switch shows it
         if self.switch.value != edits:
             self.page.sync.write(lambda: setattr(self.switch, "value", edits))
         self._edits = edits
-        self.page.commands.editing = "b" if edits == "B" else "a"
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
