@@ -22,11 +22,20 @@ def test_a_hand_reaches_20_cm_in_front_within_3_cm(robot: str) -> None:
 
 
 def test_the_reach_is_measured_after_standing(monkeypatch: pytest.MonkeyPatch) -> None:
-    """(the target is set 2 s into the run: set at once, H1 still rising 5 cm falls)"""
+    """The target is set once the robot has stood REACH_SETTLE_S (H1 rises 5 cm in its first
+    2 s: a target set at once fell, before line soles were summed sideways)."""
     import app.init_robot as init_robot
     from wbmc.bringup import init_scene
 
-    monkeypatch.setattr(init_robot, "REACH_SETTLE_S", 0.0)
-    found = init_scene(publisher_scene("h1"))
-    error, stood = init_robot.reach_error(found.text, found.hands[0])
-    assert error is None and not stood
+    calls: list[tuple[float, float]] = []
+    real = init_robot._run_for
+
+    def spy(sim, seconds):  # noqa: ANN001, ANN202
+        calls.append((float(sim.time), float(seconds)))
+        return real(sim, seconds)
+
+    monkeypatch.setattr(init_robot, "_run_for", spy)
+    found = init_scene(publisher_scene("g1"))
+    init_robot.reach_error(found.text, found.hands[0])
+    assert calls[0] == (0.0, init_robot.REACH_SETTLE_S) and init_robot.REACH_SETTLE_S >= 1.0
+    assert calls[1] == (pytest.approx(init_robot.REACH_SETTLE_S, abs=2e-3), init_robot.REACH_S)
