@@ -312,7 +312,6 @@ class Robot:
         free = self.line_soles.get(site)
         return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free[0])
 
-
     @property
     def hand_sites(self) -> tuple[str, ...]:
         """The sites that carry an end effector by default (``wbmc:hands``)."""
