@@ -133,3 +133,16 @@ def test_dependent_rows_are_dropped_not_inverted(h1) -> None:  # noqa: ANN001
     generalized[6:] -= tau
     lam, *_ = np.linalg.lstsq(jc6.T, generalized, rcond=1e-6)
     assert np.abs(jc6.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()
+
+
+def test_a_line_sole_alone_is_a_full_sole(h1) -> None:  # noqa: ANN001
+    """In single support a free roll would let the robot tip about the sole (Eq. 3's base
+    block singular): a line sole alone keeps its 6 rows."""
+    q = _stand_q(h1)
+    state = RobotState.compute(Workspace(h1), q, np.zeros(h1.nv), SOLES[:1])
+    assert state.jc.shape == (6, h1.nv) and np.all(np.isfinite(state.tau_gc))
+    assert h1.contact_row_index(SOLES[0], shared=False) == tuple(range(6))
+    generalized = state.h.copy()
+    generalized[6:] -= state.tau_gc
+    lam, *_ = np.linalg.lstsq(state.jc.T, generalized, rcond=None)
+    assert np.abs(state.jc.T @ lam - generalized).max() < 1e-9 * np.abs(state.h).max()

@@ -35,7 +35,7 @@ def _contact_velocity_derivative(state: RobotState, b: np.ndarray) -> np.ndarray
     out = np.empty((state.jc.shape[0], model.nv))
     start = 0
     for c in state.contacts:
-        rows = state.coman.contact_row_index(c)
+        rows = state.coman.contact_row_index(c, len(state.contacts) > 1)
         k = len(rows)
         dv_dq = pin.getFrameVelocityDerivatives(model, data, ids[c], pin.LOCAL)[0]
         out[start : start + k] = dv_dq[list(rows)]

@@ -8,9 +8,10 @@ joint torque. With both soles as 6D contacts (Eq. 3's ``Jc``), double support's 
 minimum-norm torque leaves the leg's share of that load to the foot: H1's soles would need a
 roll moment of 15 N m each, a centre of pressure 6 cm beside a foot that has 1 cm, and the
 feet roll. Such a sole is held as a *line foot*: its rotational row most aligned with ``w``'s
-moment (H1's: the roll about the foot's x axis) is not a constraint (5 rows), so the contact
-takes no moment about that axis. In double support the gravity compensation also replaces the
-soles' force rows most aligned with ``w``'s force (H1's: sideways) by their sum: the soles may
+moment (H1's: the roll about the foot's x axis) is not a constraint (5 rows) while another
+support shares the load, so the contact takes no moment about that axis (alone, the sole keeps
+its 6 rows: a free roll would let the robot tip about it). In double support the gravity
+compensation also replaces the soles' force rows most aligned with ``w``'s force (H1's: sideways) by their sum: the soles may
 push sideways together (holding a tilted base) but not squeeze the floor against each other.
 Else its minimum-norm torques leave the hips' roll load to that squeeze (31 N each on H1, a
 wrench no joint feels), which MuJoCo's soft friction lets creep apart ~1 cm/s; now the hip

@@ -300,16 +300,18 @@ class Robot:
         """Every site of the MuJoCo model, by name."""
         return tuple(self.mj.site(i).name for i in range(self.mj.nsite))
 
-    def contact_rows(self, site: str) -> int:
+    def contact_rows(self, site: str, shared: bool = True) -> int:
         """Rows of a contact's constraint: 3 for a point foot (its velocity), 6 for a sole, 5
         for a line sole (:mod:`wbmc.line_soles`)."""
-        return len(self.contact_row_index(site))
+        return len(self.contact_row_index(site, shared))
 
-    def contact_row_index(self, site: str) -> tuple[int, ...]:
-        """Which rows of the contact's 6D LOCAL twist (linear, then angular) it constrains."""
+    def contact_row_index(self, site: str, shared: bool = True) -> tuple[int, ...]:
+        """Which rows of the contact's 6D LOCAL twist (linear, then angular) it constrains;
+        ``shared``: other supports share the load (a line sole alone keeps all 6 rows: its
+        free roll would let the robot tip about it)."""
         if site in self.point_contacts:
             return (0, 1, 2)
-        free = self.line_soles.get(site)
+        free = self.line_soles.get(site) if shared else None
         return tuple(range(6)) if free is None else tuple(k for k in range(6) if k != free[0])
 
     @property

@@ -147,7 +147,8 @@ class RobotState:
             j = pin.getFrameJacobian(model, data, ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED)
             h = h - j[:3].T @ np.asarray(force, dtype=float)
         contacts = ws.coman.contact_sites if contacts is None else tuple(contacts)
-        rows = [ws.coman.contact_rows(c) for c in contacts]  # 6: a sole, 3: a point foot
+        shared = len(contacts) > 1  # a line sole alone is a full sole (wbmc.line_soles)
+        rows = [ws.coman.contact_rows(c, shared) for c in contacts]  # 6 a sole, 3 a point
         jc = np.empty((sum(rows), model.nv))
         start = 0
         for c, k in zip(contacts, rows, strict=True):
@@ -155,7 +156,7 @@ class RobotState:
             if k == 6:
                 jc[start : start + k] = j6
             else:  # a point's velocity: the linear rows; a line sole: all but its free row
-                jc[start : start + k] = j6[list(ws.coman.contact_row_index(c))]
+                jc[start : start + k] = j6[list(ws.coman.contact_row_index(c, shared))]
             start += k
         solver = None
         if gc_method == "eq3" and contacts:
