@@ -11,8 +11,9 @@ feet roll. Such a sole is held as a *line foot*: its rotational row most aligned
 moment (H1's: the roll about the foot's x axis) is not a constraint (5 rows) while another
 support shares the load, so the contact takes no moment about that axis (alone, the sole keeps
 its 6 rows: a free roll would let the robot tip about it). In double support the gravity
-compensation also replaces the soles' force rows most aligned with ``w``'s force (H1's: sideways) by their sum: the soles may
-push sideways together (holding a tilted base) but not squeeze the floor against each other.
+compensation also replaces the soles' force rows most aligned with ``w``'s force (H1's:
+sideways) by their sum: the soles may push sideways together (holding a tilted base) but not
+squeeze the floor against each other.
 Else its minimum-norm torques leave the hips' roll load to that squeeze (31 N each on H1, a
 wrench no joint feels), which MuJoCo's soft friction lets creep apart ~1 cm/s; now the hip
 rolls carry it (about 23 N m each).
