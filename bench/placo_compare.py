@@ -1,6 +1,6 @@
 """Time the WBMC tick next to the tick of placo's ``DynamicsSolver``, each against one ``mj_step``.
 
-Issue 11's comparison, on COMAN in bench/controller.py's state (double support at `stand`
+The comparison with placo, on COMAN in bench/controller.py's state (double support at `stand`
 after 300 steps, joints moving, every attractor on, both hand targets 0.1 m off): our tick
 (:class:`wbmc.controller.WbmcController`'s one call; the Python reference beside it) against
 one tick of Rhoban's PlaCo whole-body dynamics QP, ``robot.update_kinematics()`` then

@@ -1,4 +1,4 @@
-"""Issue 21: any MJCF robot as its authors wrote it (gears, visual geoms in a default class,
+"""Any MJCF robot as its authors wrote it (gears, visual geoms in a default class,
 shuffled actuators, degrees), with MuJoCo's compiled model as the reference for pinocchio's.
 
 The models are the project's own (ARM_TEXT below, and variants made here by editing its

@@ -1,4 +1,4 @@
-"""Issue 3: the attractors' defining properties, and the controller's sum (Eq. 1)."""
+"""The attractors' defining properties, and the controller's sum (Eq. 1)."""
 
 from __future__ import annotations
 

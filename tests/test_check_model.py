@@ -1,4 +1,4 @@
-"""Issue 21: ``wbmc check-model`` on a published-style humanoid: the project's COMAN rewritten
+"""``wbmc check-model`` on a published-style humanoid: the project's COMAN rewritten
 as third-party files usually are (motors with a gear and a control range in other units, in
 another order than the joints, no keyframe, no touch sensors, no wbmc data; its visual geoms
 are already in a default class of their own, contype 0): its gears, torque limits and mass

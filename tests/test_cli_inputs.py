@@ -1,4 +1,4 @@
-"""Issue 20: the command line's inputs: an output folder the user names is checked the same way
+"""The command line's inputs: an output folder the user names is checked the same way
 by every command (exit 2, no traceback); ``--address`` where nothing answers is a clear error
 within the issue's 10 s (exit 2); the ``tune`` extra brings what ``ray://`` needs."""
 

@@ -1,4 +1,4 @@
-"""Issue 3: the controller closing the loop on MuJoCo's COMAN."""
+"""The controller closing the loop on MuJoCo's COMAN."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 22, the CLI part: ``wbmc compare SCENE --out DIR --set NAME.FIELD=VALUE --from T``.
+"""The CLI part: ``wbmc compare SCENE --out DIR --set NAME.FIELD=VALUE --from T``.
 
 Bad input is exit 2 naming the field (and nothing is written); B shares A's trajectory bit for
 bit before ``T`` (checked on the recording's rows, apart from the command's own comparison); a

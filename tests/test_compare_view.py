@@ -1,4 +1,4 @@
-"""Issue 22 in the page, without a browser: the Compare A/B view (robot B, the board's A/B
+"""Compare A/B in the page, without a browser: the Compare A/B view (robot B, the board's A/B
 switch, the readout, Keep A / Keep B), robot B drawn see-through, the board showing the values
 of the robot it edits (after the switch, a comparison's start and end, a scrub)."""
 

@@ -1,4 +1,4 @@
-"""Issue 4: contacts for the controller come from MuJoCo every tick (sole touch sensors)."""
+"""Contacts for the controller come from MuJoCo every tick (sole touch sensors)."""
 
 from __future__ import annotations
 

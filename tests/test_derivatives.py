@@ -1,4 +1,4 @@
-"""Issue 3: every derivative the controller uses, against central finite differences.
+"""Every derivative the controller uses, against central finite differences.
 
 Configuration derivatives are taken in the tangent space along ``pin.integrate(q, eps e_k)``.
 """

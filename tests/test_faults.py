@@ -1,4 +1,4 @@
-"""Issue 6: faults the loop survives, each ending in a clear status, and a reset that works."""
+"""Faults the loop survives, each ending in a clear status, and a reset that works."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 3: gravity compensation through the contact null space (Eqs. 2-3)."""
+"""Gravity compensation through the contact null space (Eqs. 2-3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 20: a raw client's values a control does not offer revert, in every browser, and leave
+"""A raw client's values a control does not offer revert, in every browser, and leave
 the controls usable (a NaN push force does not block every later push)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 2: both keyframes stand flat on the floor and are held still by a joint PD."""
+"""Both keyframes stand flat on the floor and are held still by a joint PD."""
 
 from __future__ import annotations
 

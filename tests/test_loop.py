@@ -1,4 +1,4 @@
-"""Issue 4: the simulation thread, its pacing, requests and snapshots."""
+"""The simulation thread, its pacing, requests and snapshots."""
 
 from __future__ import annotations
 
@@ -171,7 +171,7 @@ def test_step_exception_pauses_and_reports(coman) -> None:
 
 
 def test_queued_steps_are_capped_and_dropped_by_reset_pause_and_resume(coman) -> None:
-    """Issue 20: 20,000 "Step 10 ms" clicks queue at most MAX_QUEUED_STEPS steps; Reset drops
+    """20,000 "Step 10 ms" clicks queue at most MAX_QUEUED_STEPS steps; Reset drops
     those waiting (the scene does not run on), and Resume is not overridden by them."""
     from wbmc.loop import MAX_QUEUED_STEPS
 

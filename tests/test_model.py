@@ -1,4 +1,4 @@
-"""Issue 2: the COMAN model, and MuJoCo vs pinocchio agreement after state conversion."""
+"""The COMAN model, and MuJoCo vs pinocchio agreement after state conversion."""
 
 from __future__ import annotations
 

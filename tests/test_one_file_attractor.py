@@ -1,4 +1,4 @@
-"""Issue 9: an attractor is one file. Defined here, nothing else edited, it is found, configured
+"""An attractor is one file. Defined here, nothing else edited, it is found, configured
 by scenes (bounds checked), run and recorded by ``wbmc run``, drawn in the figure and the
 Rerun blueprint, and given a panel with a slider per field in the playground."""
 

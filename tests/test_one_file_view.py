@@ -1,4 +1,4 @@
-"""Issue 19: a view is one file. The README's example view, dropped into a copy of the
+"""A view is one file. The README's example view, dropped into a copy of the
 repository with nothing else edited, appears in the page of a playground started from that copy
 (a real browser reads its text, and the time in it advances)."""
 

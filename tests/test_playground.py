@@ -1,4 +1,4 @@
-"""Issue 5: the playground at the server level, driving its GUI handles as a browser would."""
+"""The playground at the server level, driving its GUI handles as a browser would."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 6: push recovery against the capture-point limit, and what makes it work."""
+"""Push recovery against the capture-point limit, and what makes it work."""
 
 from __future__ import annotations
 
@@ -103,7 +103,7 @@ def test_contact_persistence_and_flatness(coman) -> None:
     ],
 )
 def test_survives_pushes_between_directions_and_of_other_durations(direction, push_s, ratio):
-    """Issue 10: beyond the bench's 8 directions at 0.1 s."""
+    """Beyond the bench's 8 directions at 0.1 s."""
     sim = bench.settled(SCENE)
     impulse = ratio * bench.capture_limit(sim, direction)["limit_Ns"]
     assert bench.survives(SCENE, direction, impulse, push_s)

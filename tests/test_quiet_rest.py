@@ -1,4 +1,4 @@
-"""Issue 23, a quiet rest: once the robot stands still, MinEff and JLim no longer hold each
+"""A quiet rest: once the robot stands still, MinEff and JLim no longer hold each
 other off. Before, COMAN's effort minimum (straight knees) lay beyond JLim's threshold and
 both knees rested between MinEff (-3.2 N m) and JLim (+3.2 N m) for good; now MinEff's
 torque toward a limit fades before JLim's threshold (wbmc/attractors/min_effort.py), the

@@ -1,4 +1,4 @@
-"""Issue 10: nothing a client, the recorder, a signal or an odd input does stops the app.
+"""Nothing a client, the recorder, a signal or an odd input does stops the app.
 
 Asserts in simulated time and counts; wall clock only as deadlines for a test to give up."""
 

@@ -1,4 +1,4 @@
-"""Issue 19: a robot-neutral core. COMAN's names are data of COMAN's model, not code; a
+"""A robot-neutral core. COMAN's names are data of COMAN's model, not code; a
 robot's facts (studied joint, feet, hands, push body, fall rule) come from its MJCF's
 ``<custom>`` data, with generic defaults when it says nothing."""
 

@@ -1,4 +1,4 @@
-"""Issue 23, robust tuning: ``[episodes.impairments]`` in a tuning spec, checked like the other
+"""Robust tuning: ``[episodes.impairments]`` in a tuning spec, checked like the other
 spec keys (the field named, exit 2), drawn reproducibly per sample, and applied by the trial
 (the sampled realism reaches the simulations, the scores are the samples' means)."""
 

@@ -1,4 +1,4 @@
-"""Issue 21, the scene side: a starting posture without a keyframe (``initial_q``,
+"""The scene side: a starting posture without a keyframe (``initial_q``,
 ``base_height``, the model's ``qpos0``), contacts named by site, geom or body, and the
 project's third-party-style test models (assets/test_models/arm3_gear.xml,
 pointfoot_walker.xml) run under gravity compensation alone and under GC + MinEff + MomJ.

@@ -1,4 +1,4 @@
-"""Issue 4: scenes run headless; the paper's Sec. III and IV behaviours, measured from the
+"""Scenes run headless; the paper's Sec. III and IV behaviours, measured from the
 recording; malformed scene files rejected by the command line."""
 
 from __future__ import annotations

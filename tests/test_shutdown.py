@@ -1,4 +1,4 @@
-"""Issue 20: Ctrl-C ends the playground within 5 s in every Rerun mode, cleanly (exit 0, no
+"""Ctrl-C ends the playground within 5 s in every Rerun mode, cleanly (exit 0, no
 native abort), also when the Rerun stream it feeds is unreachable; and a restart on the same
 port right after works (the port check binds as the server does)."""
 

@@ -1,4 +1,4 @@
-"""Issue 24 in the page, without a browser: the *stepping* switch turns the stepping attractor
+"""Stepping in the page, without a browser: the *stepping* switch turns the stepping attractor
 (swing_foot) of the robot the board edits on and off through the server's checked commands
 (a value the switch does not offer is refused), and the floor drawing (capture point,
 feet-in-place region, planned footstep) appears exactly when the snapshot's stepping overlay

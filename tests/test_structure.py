@@ -1,4 +1,4 @@
-"""Issue 9: the controller without a simulator, pure overlays, snapshots of copies, and the
+"""The controller without a simulator, pure overlays, snapshots of copies, and the
 thread contract (no UI call from the loop thread, no UI callback waiting on the loop)."""
 
 from __future__ import annotations
@@ -226,7 +226,7 @@ def test_weight_change_reaches_the_tick(app) -> None:
 
 
 def test_no_class_over_350_lines_and_no_module_over_600_in_wbmc_and_app() -> None:
-    """Issue 19's size limits (a god class or module is a sign a job wants its own file)."""
+    """The size limits (a god class or module is a sign a job wants its own file)."""
     import ast
     from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Issue 12's views, below the page: the projection view, the torque shares, slow motion."""
+"""The teaching views, below the page: the projection view, the torque shares, slow motion."""
 
 from __future__ import annotations
 

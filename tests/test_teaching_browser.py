@@ -1,4 +1,4 @@
-"""Issue 12 end to end in headless Chromium at 1400 x 900: the weights board on load, presets,
+"""Teaching views end to end in headless Chromium at 1400 x 900: the weights board, presets,
 save as scene, a bad uploaded scene, slow motion and the joint plot, each through the page.
 
 Assertions are on the server's state and on simulated time, never on wall-clock speed (the

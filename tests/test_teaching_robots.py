@@ -1,4 +1,4 @@
-"""Issue 13: any MJCF robot; the paper's 1-link (Fig. 4) and 2-link (Fig. 3) fixed-base robots.
+"""Any MJCF robot; the paper's 1-link (Fig. 4) and 2-link (Fig. 3) fixed-base robots.
 
 A fixed base is a free-flyer root held by a permanent 6D contact (wbmc.model.load_robot): the
 checks here compare it with MuJoCo's own fixed-base dynamics (the other engine), Fig. 4 with

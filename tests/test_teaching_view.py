@@ -1,4 +1,4 @@
-"""Issue 12 at the server level: the weights board, presets, scene files, slow motion, the torque
+"""At the server level: the weights board, presets, scene files, slow motion, the torque
 view, the joint plot and the projection bars, driving the GUI handles as a browser would."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 22 in the page, without a browser: the timeline slider follows the kept span and
+"""The timeline in the page, without a browser: the timeline slider follows the kept span and
 scrubs (a refused value changes nothing), Resume from here branches, the plots keep their samples
 and show a cursor in the past, and a comparison puts robot B's series in the joint plot."""
 

@@ -1,4 +1,4 @@
-"""Issue 20, network exposure: a token as Jupyter does it (every websocket, loopback clients
+"""Network exposure: a token as Jupyter does it (every websocket, loopback clients
 included), a view-only link, the Origin check accepting the page's own address, and the Rerun
 ports on loopback unless asked, the embedded panel at the address the browser used.
 

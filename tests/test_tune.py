@@ -1,6 +1,6 @@
-"""Issue 14: ``wbmc tune`` on Ray Tune: specs checked before any trial, the scores, failed trials
+"""``wbmc tune`` on Ray Tune: specs checked before any trial, the scores, failed trials
 recorded, an end-to-end run on a local Ray (reproducible), and the message without Ray.
-Issue 20: the trial cap counts a grid's product; an interrupted study (SIGINT, SIGTERM) writes
+Also: the trial cap counts a grid's product; an interrupted study (SIGINT, SIGTERM) writes
 the trials that ran and exits 130 / 143 with no Ray process left."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 20, the scene upload: refused as soon as it passes 64 KiB (raw websocket clients in
+"""The scene upload: refused as soon as it passes 64 KiB (raw websocket clients in
 another process, the server's memory measured), naming only the models the server offers,
 a bounded list of uploads under safe names, and the command line's own scene file.
 

@@ -1,4 +1,4 @@
-"""Issue 19: one validation engine (wbmc/validation.py) decides what a number, vector, choice,
+"""One validation engine (wbmc/validation.py) decides what a number, vector, choice,
 flag or joint table may be and writes the message; the scene loader, ``Attractor.validate`` /
 ``update``, the playground's checks and ``wbmc tune``'s spec all give the same one. Atomic
 ``Attractor.update``, the per-site attractor name, and scene events discovered like attractors.
