@@ -71,9 +71,9 @@ def test_the_impairments_are_parsed_and_drawn_reproducibly() -> None:
     [
         ({"torque_lag": 3.0}, "episodes.impairments.torque_lag", "unknown key"),
         ({"mass_error": [0.3, 0.1]}, "episodes.impairments.mass_error", "empty range"),
-        ({"mass_error": [0.1, 1.5]}, "episodes.impairments.mass_error[1]", "[0, 0.9]"),
+        ({"mass_error": [0.1, 1.5]}, "episodes.impairments.mass_error[1]", "0 or [1e-09, 0.9]"),
         ({"mass_error": [0.1, 0.2, 0.3]}, "episodes.impairments.mass_error", "[lo, hi]"),
-        ({"torque_delay_ms": -1.0}, "episodes.impairments.torque_delay_ms", "[0, 100] ms"),
+        ({"torque_delay_ms": -1.0}, "episodes.impairments.torque_delay_ms", "0 or [1e-09, 100] ms"),
         ({"torque_bandwidth_hz": [0.0, 50.0]}, "episodes.impairments.torque_bandwidth_hz[0]",
          "lo > 0"),
         ({"samples": 0, "mass_error": 0.1}, "episodes.impairments.samples", "[1, 100]"),
