@@ -262,3 +262,55 @@ def test_without_stepping_the_push_step_push_is_a_fall() -> None:
     while sim.time < 6.0 and sim.step() is not None:
         pass
     assert not sim.status.ok
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0])
+def test_step_choice_is_clamped_to_max_width(yaw_deg: float) -> None:
+    """A sideways capture point far out: the reach alone would land the left sole wider than
+    max_width beside the stance (right) sole; the footstep is max_width beside it, along the
+    stance sole's lateral axis, whatever the feet's yaw."""
+    yaw = math.radians(yaw_deg)
+    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    soles = {s: (rot @ c, corners @ rot.T) for s, (c, corners) in _soles().items()}
+    sides = sole_sides(soles)
+    omega = omega_of(0.54)
+    limits = StepLimits(step_margin=0.03, max_step=0.25, min_width=0.12, max_width=0.2)
+    xi = rot @ np.array([0.03, 0.2])  # to the left, beyond the left sole
+    step = choose_step(xi, omega, soles, sides, limits, swing="l_sole")
+    assert (step.swing, step.stance) == ("l_sole", "r_sole")
+    c_st, c_sw = soles["r_sole"][0], soles["l_sole"][0]
+    fwd, lat = rot @ np.array([1.0, 0.0]), rot @ np.array([0.0, 1.0])
+    # unclamped: the capture point at touchdown is past the reach, which alone lands the
+    # sole max_step further out, 0.146 + 0.25 m beside the stance sole
+    assert (step.xi_at_touchdown - c_st) @ lat > 0.146 + 0.25
+    assert (c_sw + 0.25 * lat - c_st) @ lat == pytest.approx(0.396)
+    assert 0.396 > limits.max_width
+    # clamped: max_width beside the stance sole, its forward offset kept (0: straight out)
+    np.testing.assert_allclose(step.target_xy, c_st + limits.max_width * lat, atol=1e-9)
+    assert (step.target_xy - c_st) @ lat == pytest.approx(limits.max_width, abs=1e-12)
+    assert (step.target_xy - c_st) @ fwd == pytest.approx(0.0, abs=1e-9)
+
+
+def test_no_second_step_before_the_cooldown() -> None:
+    """Just after a touchdown, with the capture point outside the region (a margin larger than
+    the feet), the next step waits ``cooldown`` after the touchdown, counted in ticks, and
+    starts on the first tick after it."""
+    sim = settle(_push_scene("push_recovery"), 0.2)
+    step = sim.attractor("swing_foot")
+    assert step.memory["phase"] == "idle"
+    assert step.cooldown == pytest.approx(0.05)
+    step.region_margin = 0.5  # every capture point is past what the feet in place recover
+    t_land = sim.time
+    step.memory.update(phase="idle", t_land=t_land, steps=1)  # as a touchdown leaves it
+    dt = float(sim.model.opt.timestep)
+    idle_ticks = 0
+    while True:
+        t = sim.time  # the tick's time, as the attractor reads it
+        assert sim.step() is not None, sim.status.message
+        if t - t_land < step.cooldown:
+            assert step.memory["phase"] == "idle", (idle_ticks, t - t_land)
+            idle_ticks += 1
+        else:
+            assert step.memory["phase"] == "swing", (idle_ticks, t - t_land)
+            break
+    assert idle_ticks >= round(step.cooldown / dt) > 1
