@@ -350,3 +350,72 @@ def test_beyond_loopback_a_token_is_printed_and_rerun_stays_on_loopback(tmp_path
             proc.kill()
             proc.wait(30)
     assert proc.stderr is not None and "Traceback" not in proc.stderr.read()
+
+
+def _msg(kind: str, **fields: Any) -> bytes:
+    return msgspec.msgpack.encode({"type": kind, **fields})
+
+
+def test_a_view_only_client_cannot_drag_click_or_upload(guarded) -> None:
+    """A view-only client's gizmo drag, scene clicks and a scene upload never reach viser's
+    handlers (a spy of the test's own after them sees none, while the allowed message sent
+    after them arrives, in order): the targets, the running scene and the dropdown stay."""
+    from viser import _messages
+
+    app = guarded
+    port = app.server.get_port()
+    targets = app.page.view("targets")
+    assert targets.handles, "the scene has a hand target to drag"
+    name, gizmo = next(iter(targets.handles.items()))
+    before = tuple(float(x) for x in gizmo.position)
+    away = (before[0] + 0.05, before[1], before[2] + 0.05)
+    stand = (REPO / "scenes" / "stand.toml").read_text().replace('name = "stand"', 'name = "vo"')
+    content = stand.encode()
+    kinds = ["TransformControlsUpdateMessage", "SceneNodeClickMessage", "ScenePointerMessage",
+             "FileTransferStartUpload", "FileTransferPart", "FileTransferPartAck"]  # fmt: skip
+    handlers = app.server.gui._websock_interface._incoming_handlers
+    seen: list[str] = []
+    spies = {k: (lambda client_id, message: seen.append(type(message).__name__)) for k in kinds}
+    for kind, spy in spies.items():
+        handlers.setdefault(getattr(_messages, kind), []).append(spy)
+    resets, options = app.loop.snapshot().resets, tuple(app.gui.scene.options)
+    upload_uuid = app.gui.upload._impl.uuid
+    refused = [
+        _msg("TransformControlsUpdateMessage", name=gizmo.name, wxyz=(1.0, 0.0, 0.0, 0.0),
+             position=away, owner=""),
+        _msg("SceneNodeClickMessage", name="/robot", instance_index=None,
+             ray_origin=(1.0, 1.0, 1.0), ray_direction=(-1.0, -1.0, -1.0),
+             screen_pos=(0.5, 0.5), modifier=None, owner=""),
+        _msg("ScenePointerMessage", event_type="click", ray_origin=(1.0, 1.0, 1.0),
+             ray_direction=(-1.0, -1.0, -1.0), screen_pos=((0.5, 0.5),), modifier=None),
+        _msg("FileTransferStartUpload", source_component_uuid=upload_uuid,
+             transfer_uuid="vo", filename="vo.toml", mime_type="", part_count=1,
+             size_bytes=len(content)),
+        _msg("FileTransferPart", source_component_uuid=upload_uuid, transfer_uuid="vo",
+             part_index=0, content=content),
+    ]  # fmt: skip
+    sentinel = _msg("FileTransferPartAck", source_component_uuid=None, transfer_uuid="none",
+                    transferred_bytes=0, total_bytes=0)  # fmt: skip
+
+    async def view() -> None:
+        async with _ws(port, token=VIEW_T) as ws:
+            await ws.send(msgspec.msgpack.encode(CAMERA))
+            for frame in refused:
+                await ws.send(frame)
+            await ws.send(sentinel)  # allowed: handled after the ones before it
+            for _ in range(600):
+                if "FileTransferPartAck" in seen:
+                    break
+                await asyncio.sleep(0.05)
+
+    try:
+        asyncio.run(view())
+    finally:
+        for kind, spy in spies.items():
+            handlers[getattr(_messages, kind)].remove(spy)
+    assert seen == ["FileTransferPartAck"], seen
+    assert tuple(float(x) for x in gizmo.position) == pytest.approx(before)
+    assert targets.handles.get(name) is gizmo
+    assert not app.server.gui._current_file_upload_states
+    assert app.loop.snapshot().resets == resets and tuple(app.gui.scene.options) == options
+    assert "vo (uploaded)" not in app.gui.scene.options

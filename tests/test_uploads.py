@@ -380,3 +380,105 @@ def test_the_command_lines_scene_file_outside_scenes_runs(tmp_path: Path) -> Non
         assert wait_until(lambda: app.gui.scene.value == own, 30.0)
     finally:
         app.stop()
+
+
+# ------------------------------------------------------------------ the guard's limits, edges
+class _Guarded:
+    """A bare viser server with an upload button behind :func:`guard_uploads` (its default
+    limit), its handlers called directly: what each client's start and parts leave in viser's
+    buffers, and the refusals (file name, what)."""
+
+    def __init__(self) -> None:
+        import viser
+        from viser import _messages
+
+        self.m = _messages
+        self.server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+        self.uuid = self.server.gui.add_upload_button("Upload")._impl.uuid
+        self.refused: list[tuple[str, str]] = []
+        guard_uploads(self.server, lambda name, what: self.refused.append((name, what)))
+        self.handlers = self.server.gui._websock_interface._incoming_handlers
+        self.states = self.server.gui._current_file_upload_states
+
+    def _handle(self, client: int, message: Any) -> None:
+        for handler in self.handlers[type(message)]:
+            handler(client, message)
+
+    def start(self, client: int, transfer: str, size: int, parts: int) -> None:
+        self._handle(client, self.m.FileTransferStartUpload(
+            source_component_uuid=self.uuid, transfer_uuid=transfer, filename=f"{transfer}.toml",
+            mime_type="", part_count=parts, size_bytes=size))  # fmt: skip
+
+    def part(self, client: int, transfer: str, index: int, nbytes: int) -> None:
+        self._handle(client, self.m.FileTransferPart(
+            source_component_uuid=self.uuid, transfer_uuid=transfer, part_index=index,
+            content=b"#" * nbytes))  # fmt: skip
+
+
+@pytest.fixture
+def guarded_server() -> Any:
+    g = _Guarded()
+    try:
+        yield g
+    finally:
+        g.server.stop()
+
+
+def test_a_client_past_its_transfers_in_flight_is_refused(guarded_server: Any) -> None:
+    """A client with 2 uploads in flight is refused a third (nothing kept for it); another
+    client is not; a finished upload frees its place. (The per-client limit is a count of
+    transfers in flight; there is no limit on a client's bytes over time.)"""
+    g = guarded_server
+    g.start(1, "a", 100, 2)
+    g.start(1, "b", 100, 2)
+    assert set(g.states) == {"a", "b"} and g.refused == []
+    g.start(1, "c", 100, 2)
+    assert "c" not in g.states and len(g.refused) == 1
+    assert "too many uploads at once" in g.refused[0][1]
+    g.part(1, "c", 0, 50)  # its parts are dropped: nothing kept
+    assert "c" not in g.states
+    g.start(2, "d", 100, 2)  # another client's own two
+    assert "d" in g.states
+    g.part(1, "a", 0, 50)
+    g.part(1, "a", 1, 50)  # "a" complete: its place is free again
+    assert "a" not in g.states
+    g.start(1, "e", 100, 2)
+    assert "e" in g.states and len(g.refused) == 1
+
+
+def test_an_upload_sending_more_than_it_declared_is_refused_at_that_part(
+    guarded_server: Any,
+) -> None:
+    """Declares 1000 bytes in 3 parts, sends 400 each: the first two are kept, the third
+    (1200 bytes, past what it declared though under 64 KiB) drops the transfer, buffer
+    released, one refusal naming the declared size."""
+    g = guarded_server
+    g.start(1, "liar", 1000, 3)
+    g.part(1, "liar", 0, 400)
+    g.part(1, "liar", 1, 400)
+    assert "liar" in g.states and g.refused == []
+    assert sum(len(c) for c in g.states["liar"]["parts"].values()) == 800
+    g.part(1, "liar", 2, 400)
+    assert "liar" not in g.states
+    assert g.refused == [("liar.toml", "more bytes than the 1000 it declared")]
+
+
+def test_the_limit_is_64_kib_exactly(guarded_server: Any) -> None:
+    """65536 bytes (declared and sent, in two parts) are taken; 65537 declared are refused at
+    the start, and 65536 declared with 65537 sent at the part past them."""
+    g = guarded_server
+    assert UPLOAD_MAX_BYTES == 65536
+    g.start(1, "edge", 65536, 2)
+    assert "edge" in g.states
+    g.part(1, "edge", 0, 32768)
+    g.part(1, "edge", 1, 32768)
+    assert g.refused == [] and "edge" not in g.states  # complete, taken whole
+    g.start(1, "over", 65537, 2)
+    assert "over" not in g.states and len(g.refused) == 1
+    assert "65537 bytes; a scene file must be at most 65536 bytes (64 KiB)" in g.refused[0][1]
+    g.refused.clear()
+    g.start(2, "sly", 65536, 2)  # another client: no refusal notice held back for it
+    g.part(2, "sly", 0, 32768)
+    assert "sly" in g.states
+    g.part(2, "sly", 1, 32769)
+    assert "sly" not in g.states and len(g.refused) == 1
