@@ -1,7 +1,7 @@
 """``wbmc check-model FILE [--json]``: what a user runs first on their robot.
 
-Loads the MJCF as the controller would (MuJoCo's compiled model is the reference; pinocchio's
-masses, inertias and armature are taken from it) and prints the joints, the motors (joint,
+Loads the MJCF as the controller would (pinocchio's model built from MuJoCo's compiled one,
+:mod:`wbmc.pin_from_mujoco`) and prints the joints, the motors (joint,
 gear, torque limit), the total mass, the candidate feet and how closely pinocchio agrees with
 MuJoCo. Exit 0 when the model can run, 2 when it is refused (the reason named).
 """
@@ -43,8 +43,6 @@ def report_text(r: dict[str, Any]) -> str:
         f"mass matrix {r['max_rel_error_M']:.1e}, gravity {r['max_rel_error_g']:.1e}, "
         f"frames {r['max_rel_error_frames']:.1e} (accepted: <= {AGREEMENT_TOL:g})"
     )
-    for what in r["taken_from_mujoco"]:
-        lines.append(f"  taken from MuJoCo's compiled model: {what}")
     for note in r["notes"]:
         lines.append(f"  note: {note}")
     return "\n".join(lines)

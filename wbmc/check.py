@@ -342,13 +342,18 @@ SERVOS_AS_MOTORS_HELP = (
 )
 
 
+def _forcerange_limit(mj: mujoco.MjModel, a: int) -> float:
+    """[N m] an actuator's ``forcerange`` times its gear (inf: no forcerange)."""
+    if not mj.actuator_forcelimited[a]:
+        return math.inf
+    lo, hi = mj.actuator_forcerange[a]
+    return float(min(-lo, hi) * abs(float(mj.actuator_gear[a, 0])))
+
+
 def _servo_force_limit(mj: mujoco.MjModel, a: int, jid: int) -> float:
     """[N m] what a servo driven as a torque motor may apply: its ``forcerange`` times gear,
     else the joint's ``actuatorfrcrange`` (inf: neither is given)."""
-    limit = math.inf
-    if mj.actuator_forcelimited[a]:
-        lo, hi = mj.actuator_forcerange[a]
-        limit = min(-lo, hi) * abs(float(mj.actuator_gear[a, 0]))
+    limit = _forcerange_limit(mj, a)
     if mj.jnt_actfrclimited[jid]:
         lo, hi = mj.jnt_actfrcrange[jid]
         limit = min(limit, -lo, hi)
@@ -435,9 +440,7 @@ def motor_table(
         if mj.actuator_ctrllimited[a]:
             lo, hi = mj.actuator_ctrlrange[a]
             limit = min(limit, min(-lo, hi) * abs(gear * gain))
-        if mj.actuator_forcelimited[a]:
-            lo, hi = mj.actuator_forcerange[a]
-            limit = min(limit, min(-lo, hi) * abs(gear))
+        limit = min(limit, _forcerange_limit(mj, a))
         if not limit > 0:
             raise ModelError(
                 f"{where}: motor {names[0]!r} of joint {joint!r}: its ctrlrange/forcerange "
@@ -517,7 +520,7 @@ def robot_mass_mujoco(robot: Robot) -> float:
 def check_model(path: Path | str, servos_as_motors: bool = False) -> dict[str, object]:
     """What ``wbmc check-model FILE`` prints: joints, motors (joint, gear, torque limit [N m]),
     total mass [kg], candidate feet, pinocchio vs MuJoCo (``max_rel_error_M``, ``_g``,
-    ``_frames``) and what was taken from MuJoCo. A model that cannot load gives ``ok`` False
+    ``_frames``) and the load's notes. A model that cannot load gives ``ok`` False
     and the ``error``.
     """
     from wbmc.model import load_robot  # (wbmc.model imports this module)
@@ -553,6 +556,5 @@ def check_model(path: Path | str, servos_as_motors: bool = False) -> dict[str, o
         "max_rel_error_M": found.max_rel_error_M,
         "max_rel_error_g": found.max_rel_error_g,
         "max_rel_error_frames": found.max_rel_error_frames,
-        "taken_from_mujoco": list(robot.taken_from_mujoco),
         "notes": list(robot.load_notes),
     }

@@ -92,11 +92,24 @@ def projector_eq3_basis(jc: np.ndarray, n: int) -> np.ndarray:
 def gram_pinv(gram: np.ndarray, rtol: float = CONTACT_RANK_RTOL) -> tuple[np.ndarray, int]:
     """(``(Jc Jc^T)^-1``, k) for a Gram matrix of full rank k; for one whose rows are
     (nearly) dependent, its pseudo-inverse without the directions of singular values below
-    ``rtol`` times the largest (eigenvalues below ``rtol^2``), and the rank kept."""
+    ``rtol`` times the largest (eigenvalues below ``rtol^2``), and the rank kept.
+
+    The eigendecomposition runs only when the plain inverse may be ill-conditioned: with k
+    rows, ``cond_2(G) <= k^2 max|G| max|G^-1|``, so below ``1 / rtol^2`` every eigenvalue is
+    kept and the inverse is the answer the decomposition would give."""
+    k = gram.shape[0]
+    try:
+        inverse = np.linalg.inv(gram)
+    except np.linalg.LinAlgError:
+        inverse = None
+    if inverse is not None and k * k * np.abs(gram).max() * np.abs(inverse).max() < 1.0 / (
+        rtol * rtol
+    ):
+        return inverse, k
     w, u = np.linalg.eigh(gram)
     keep = w > (rtol * rtol) * w[-1]
     if keep.all():
-        return np.linalg.inv(gram), gram.shape[0]
+        return (np.linalg.inv(gram) if inverse is None else inverse), k
     ur = u[:, keep]
     return (ur / w[keep]) @ ur.T, int(keep.sum())
 

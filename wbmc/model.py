@@ -287,7 +287,6 @@ class Robot:
     motors: tuple[Motor, ...] = ()
     contact_points: dict[str, ContactPoint] = field(default_factory=dict)
     agreement: Agreement = field(default_factory=Agreement)
-    taken_from_mujoco: tuple[str, ...] = ()
     load_notes: tuple[str, ...] = ()
 
     @property
@@ -501,9 +500,6 @@ def load_robot(
             raise ModelError(f"{where}: joint {name!r}: wbmc supports hinge and slide joints")
         qpos_idx.append(mj.jnt_qposadr[jid])
         dof_idx.append(mj.jnt_dofadr[jid])
-        if mj.jnt_limited[jid]:  # MuJoCo's compiled range [rad] (a degree model included)
-            pm.lowerPositionLimit[6 + k + 1] = mj.jnt_range[jid, 0]
-            pm.upperPositionLimit[6 + k + 1] = mj.jnt_range[jid, 1]
     motors = motor_table(mj, joint_names, where, servos_as_motors)
     tau_limit, notes = torque_limits(motors, effort_limit)
     servos = [m.joint for m in motors if m.servo]

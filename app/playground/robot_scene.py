@@ -14,29 +14,14 @@ import weakref
 from pathlib import Path
 
 from app.playground.uploads import safe_name
+from app.recording import remove_stale_tmpdirs
 
 TMP_PREFIX = "wbmc-playground-"  # then the app's pid
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_stale(root: str | os.PathLike[str] | None = None) -> list[Path]:
     """Remove the temp folders of playgrounds that are gone (a SIGKILL leaves them)."""
-    removed = []
-    for path in Path(root or tempfile.gettempdir()).glob(f"{TMP_PREFIX}*"):
-        pid_text = path.name[len(TMP_PREFIX) :].split("-", 1)[0]
-        if path.is_dir() and pid_text.isdigit() and not _pid_alive(int(pid_text)):
-            shutil.rmtree(path, ignore_errors=True)
-            removed.append(path)
-    return removed
+    return remove_stale_tmpdirs(root, TMP_PREFIX)
 
 
 class TempFolder:

@@ -167,12 +167,14 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_tmpdirs(root: str | os.PathLike[str] | None = None) -> list[Path]:
-    """Remove the temp folders of rerun servers whose app is gone (killed with SIGKILL, which
-    leaves no chance to clean up); returns the folders removed."""
+def remove_stale_tmpdirs(
+    root: str | os.PathLike[str] | None = None, prefix: str = _TMP_PREFIX
+) -> list[Path]:
+    """Remove the temp folders ``<prefix><pid>-...`` (rerun servers' by default) whose process
+    is gone (killed with SIGKILL, which leaves no chance to clean up); returns those removed."""
     removed = []
-    for path in Path(root or tempfile.gettempdir()).glob(f"{_TMP_PREFIX}*"):
-        pid_text = path.name[len(_TMP_PREFIX) :].split("-", 1)[0]
+    for path in Path(root or tempfile.gettempdir()).glob(f"{prefix}*"):
+        pid_text = path.name[len(prefix) :].split("-", 1)[0]
         if path.is_dir() and pid_text.isdigit() and not _pid_alive(int(pid_text)):
             shutil.rmtree(path, ignore_errors=True)
             removed.append(path)
