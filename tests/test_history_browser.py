@@ -184,3 +184,51 @@ def test_rewind_the_push_and_try_again_with_momj_off(app: Playground, page: Any)
     snap = wait_for(loop.snapshot, lambda s: s.b is None, 60.0, "comparison ended")
     assert not snap.attractor("mom_j").values["enabled"]
     assert np.array_equal(loop.submit(lambda sim: sim.data.qpos.copy(), wait=True), b_q)
+
+
+def test_a_second_browser_resumes_the_moment_another_rewound_to_after_it_closed(
+    app: Playground, page: Any
+) -> None:
+    """The moment shown is the server's, shared by every browser: a second browser rewinds and
+    closes; *Resume from here* in the first branches from that moment, not from the live time."""
+    loop = app.loop
+    if loop.snapshot().b is not None:
+        loop.end_compare("a")
+    resets = loop.snapshot().resets
+    loop.reset()
+    loop.resume()
+    wait_for(loop.snapshot, lambda s: s.resets > resets and s.sim_time > 1.5, 120.0, "1.5 s")
+    loop.pause()
+    live = wait_for(loop.snapshot, lambda s: s.paused, 30.0, "paused").sim_time
+    other = page.context.browser.new_page(viewport={"width": 1400, "height": 900})
+    try:
+        other.goto(app.url, wait_until="domcontentloaded")
+        thumb = _label_root(other, "timeline").get_by_role("slider")
+        thumb.scroll_into_view_if_needed()
+        value = wait_for(lambda: thumb.get_attribute("aria-valuenow"), lambda v: v and abs(
+            float(v) - live) < 0.011, 60.0, "the other page's thumb")  # fmt: skip
+        for _ in range(round((float(value) - 1.05) / 0.01)):
+            thumb.press("ArrowLeft")
+        shown = wait_for(
+            loop.snapshot, lambda s: s.in_past and abs(s.sim_time - 1.05) < 0.006, 60.0, "1.05 s"
+        ).sim_time
+    finally:
+        other.close()
+    page.get_by_text(f"rewound to t = {shown:.3f} s").first.wait_for(timeout=30_000)
+    first_step: list[float] = []
+    previous = loop.on_step
+
+    def watch(sim: Any, res: Any) -> None:
+        if previous is not None:
+            previous(sim, res)
+        if not first_step:
+            first_step.append(float(sim.data.time))
+
+    loop.on_step = watch
+    try:
+        page.get_by_role("button", name="Resume from here").click()
+        wait_for(lambda: first_step, bool, 60.0, "a step after Resume from here")
+    finally:
+        loop.on_step = previous
+    dt = loop.sim.model.opt.timestep
+    assert abs(first_step[0] - (shown + dt)) < dt / 2, (first_step[0], shown, live)
