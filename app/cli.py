@@ -9,12 +9,14 @@ traceback on the terminal.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from app.interrupted import interrupt_on_signals, report  # small: signal, sys, threading
+from app.playground_args import add_playground_parser  # small: argparse only
 
 
 def _cmd_check_model(args: argparse.Namespace) -> int:
@@ -61,6 +63,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 EXIT_OK, EXIT_FELL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+MAX_CLASSROOM = 64  # robots at most in a classroom (each a simulation thread, ~40 MB)
 
 
 def output_dir(value: str | Path, flag: str = "--out", create: bool = False) -> Path:
@@ -212,6 +215,15 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         for folder in args.model_dir:
             if not Path(folder).is_dir():
                 raise ValueError(f"--model-dir {folder}: not a directory")
+        if not 0 <= args.classroom <= MAX_CLASSROOM:
+            raise ValueError(
+                f"--classroom: must be a number of robots in [1, {MAX_CLASSROOM}] (0: one robot "
+                f"for every browser), got {args.classroom}"
+            )
+        if not (math.isfinite(args.classroom_grace) and 0.0 <= args.classroom_grace <= 3600.0):
+            raise ValueError(
+                f"--classroom-grace: must be seconds in [0, 3600], got {args.classroom_grace}"
+            )
         model = args.model
         if args.robot is not None:
             from app.menagerie import robot_scene
@@ -241,6 +253,8 @@ def _cmd_playground(args: argparse.Namespace) -> int:
         view_token=args.view_token,
         rerun_host=args.rerun_host,
         model_dirs=tuple(Path(folder) for folder in args.model_dir),
+        classroom=args.classroom,
+        classroom_grace_s=args.classroom_grace,
     )
     try:
         return main_playground(cfg)
@@ -476,87 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_argument("--out", required=True, help="output directory")
     figure.set_defaults(func=_cmd_figure)
 
-    pg = sub.add_parser(
-        "playground", help="start the browser playground (viser + Rerun)", parents=[tick]
-    )
-    pg.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
-    pg.add_argument("--port", type=int, default=8080, help="viser port")
-    start = pg.add_mutually_exclusive_group()
-    start.add_argument(
-        "--scene", default=None, help="start scene (name in scenes/ or a file; default stand)"
-    )
-    start.add_argument(
-        "--model",
-        default=None,
-        metavar="FILE",
-        help="start on this robot (any MJCF file, e.g. a publisher's scene.xml) with the scene "
-        "`wbmc init` writes for it; its folder's models are offered too",
-    )
-    start.add_argument(
-        "--robot",
-        default=None,
-        metavar="NAME",
-        help="start on a MuJoCo Menagerie robot (e.g. unitree_g1): downloaded on first use, or "
-        "read from MENAGERIE_ROOT/NAME/ when that is set; then as --model",
-    )
-    pg.add_argument(
-        "--servos-as-motors",
-        action="store_true",
-        help="with --model or --robot: the model's position or velocity actuators driven as "
-        "torque motors within their forcerange",
-    )
-    pg.add_argument(
-        "--rerun",
-        choices=("embedded", "external", "off"),
-        default="embedded",
-        help="embedded: serve the Rerun web viewer from the app (default); external: stream to "
-        "a running viewer at --rerun-url; off: no Rerun",
-    )
-    pg.add_argument("--rerun-url", default="rerun+http://127.0.0.1:9876/proxy")
-    pg.add_argument("--rerun-grpc-port", type=int, default=9876)
-    pg.add_argument("--rerun-web-port", type=int, default=9090)
-    pg.add_argument("--save-rrd", default=None, help="also save the session to this .rrd file")
-    pg.add_argument("--log-rate", type=float, default=50.0, help="Rerun logging rate [Hz]")
-    pg.add_argument(
-        "--rerun-memory-limit",
-        default="256MiB",
-        help="how much the embedded Rerun server buffers for late viewers (oldest dropped)",
-    )
-    pg.add_argument(
-        "--allow-origin",
-        action="append",
-        default=[],
-        metavar="ORIGIN",
-        help="also accept websocket connections from pages of this origin (e.g. "
-        "http://myhost:8080 behind a proxy); repeatable. The page's own origin is always "
-        "accepted, every other one refused",
-    )
-    pg.add_argument(
-        "--token",
-        default=None,
-        help="require this token from every browser (as Jupyter does: open "
-        "http://HOST:PORT/?token=T); generated when --host is not loopback",
-    )
-    pg.add_argument(
-        "--view-token",
-        default=None,
-        help="a second token for a view-only link (everything shown, every change refused); "
-        "generated whenever a token is in use",
-    )
-    pg.add_argument(
-        "--rerun-host",
-        default="127.0.0.1",
-        help="where the embedded Rerun server listens (default loopback only, whatever --host "
-        "is; 0.0.0.0 shares it, without a token)",
-    )
-    pg.add_argument(
-        "--model-dir",
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="also offer the MJCF models in DIR to scenes uploaded from the browser (the "
-        "repository's assets/ always); repeatable",
-    )
+    pg = add_playground_parser(sub, tick, MAX_CLASSROOM)
     pg.set_defaults(func=_cmd_playground)
     return parser
 

@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import io
 import socket
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -274,3 +276,73 @@ def wait_for_change(
         time.sleep(0.1)
     _, rgb = wait_until_stable(page, timeout=max(1.0, deadline - time.monotonic()))
     return rgb, region_difference(reference, rgb, box)
+
+
+# What a page sends first (a raw websocket client sends it too): the server then counts it as
+# a client.
+CAMERA_MESSAGE = {
+    "type": "ViewerCameraMessage",
+    "wxyz": (1.0, 0.0, 0.0, 0.0),
+    "position": (1.0, 1.0, 1.0),
+    "fov": 1.0,
+    "near": 0.01,
+    "far": 100.0,
+    "image_height": 600,
+    "image_width": 800,
+    "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}
+
+
+class RawBrowser:
+    """A page's websocket as a browser opens it (its origin, viser's subprotocol, its cookie),
+    its frames read and dropped by a thread (a page that reads nothing would stall the
+    server's queue)."""
+
+    def __init__(self, app: Any, browser_id: str | None) -> None:
+        import msgspec
+        import viser
+        from websockets.sync.client import connect
+
+        port = app.server.get_port()
+        headers = {"Origin": f"http://127.0.0.1:{port}"}
+        if browser_id is not None:
+            headers["Cookie"] = f"wbmc_browser_{port}={browser_id}"
+        before = set(app.server.get_clients())
+        self.ws = connect(
+            f"ws://127.0.0.1:{port}",
+            additional_headers=headers,
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+        )
+        self._encode = msgspec.msgpack.encode
+        self.frames = 0
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        self.send(CAMERA_MESSAGE)  # what a page sends first
+        deadline = time.monotonic() + 60.0
+        while not (new := set(app.server.get_clients()) - before):
+            if time.monotonic() > deadline:
+                raise TimeoutError("the raw browser's client did not connect in 60 s")
+            time.sleep(0.02)
+        self.client_id = min(new)
+
+    def _read(self) -> None:
+        try:
+            while True:
+                self.ws.recv()
+                self.frames += 1
+        except Exception:
+            return
+
+    def send(self, message: dict) -> None:
+        self.ws.send(self._encode(message))
+
+    def set(self, handle: Any, value: Any) -> None:
+        """The browser moves a control (a button: ``True`` is a click)."""
+        self.send(
+            {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": value}}
+        )
+
+    def close(self) -> None:
+        self.ws.close()

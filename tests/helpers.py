@@ -99,20 +99,7 @@ def paced_steps(loop, wall_s: float) -> int:  # noqa: ANN001 - a wbmc.loop.SimLo
         loop.resume()
 
 
-# What a page sends first (a raw websocket client sends it too): the server then counts it as
-# a client.
-CAMERA_MESSAGE = {
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (1.0, 1.0, 1.0),
-    "fov": 1.0,
-    "near": 0.01,
-    "far": 100.0,
-    "image_height": 600,
-    "image_width": 800,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}
+from browser import CAMERA_MESSAGE  # noqa: E402,F401  (re-exported: the tests' import)
 
 
 @contextmanager

@@ -7,21 +7,20 @@ Lifecycle and threads. Three kinds of thread, following :mod:`wbmc.loop`'s contr
   them);
 - viser's callback threads run :class:`~app.playground.commands.Commands`: validate, queue,
   return;
-- the render thread (:meth:`Playground._render`) reads snapshots and alone writes the scene,
-  the status line, notices and GUI values the app sets itself, through the page's views
-  (:mod:`app.playground.views`: one file each, discovered), which it builds, draws and tells
-  of resets and robot switches.
+- the render thread (:meth:`~app.playground.seat.Seat._render`, one per robot) reads
+  snapshots and alone writes the scene, the status line, notices and GUI values the app sets
+  itself, through the page's views (:mod:`app.playground.views`: one file each, discovered),
+  which it builds, draws and tells of resets and robot switches.
 
-GUI handles are shared by every connected browser, so a control changed in one shows in all.
+GUI handles are shared by every connected browser, so a control changed in one shows in all;
+in a classroom (``--classroom N``) each browser has a robot and a page of its own.
 """
 
 from __future__ import annotations
 
 import logging
-import queue
 import socket
 import threading
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -29,16 +28,16 @@ from typing import Any, Literal
 import viser
 
 from app.playground.commands import Commands, Notices
-from app.playground.page import Page, RobotInfo
+from app.playground.page import Page
 from app.playground.panels import GuiSync
 from app.playground.robot_scene import TempFolder, write_model_scene
+from app.playground.seat import Seat
 from app.playground.security import Access, check_port_free, is_wildcard, serve_viser
 from app.playground.stream import RerunStream
-from app.playground.views import view_classes
 from app.scene_view import setup_stage
 from wbmc.attractors import site_attractor_name
-from wbmc.loop import SimLoop, Snapshot, attractor_views
-from wbmc.scene import SCENES_DIR, load_scene, resolve_scene, simulation_from_scene
+from wbmc.loop import SimLoop
+from wbmc.scene import SCENES_DIR, resolve_scene
 
 log = logging.getLogger(__name__)
 
@@ -70,17 +69,23 @@ class PlaygroundConfig:
     model_dirs: tuple[Path, ...] = ()  # besides assets/: the models an uploaded scene may name
     model: Path | None = None  # a robot's MJCF: start on the scene `wbmc init` writes for it
     servos_as_motors: bool = False  # with ``model``: its servos driven as torque motors
+    classroom: int = 0  # > 0: a robot for each browser, up to this many (0: one for all)
+    classroom_grace_s: float = 60.0  # [s] a robot whose browser left waits this long for it
 
 
 class Playground:
     """The web app: a viser server, the simulation loop, Rerun, and the page's views between
-    them. ``page.gui`` holds the GUI handles by name; ``page.views`` the views."""
+    them. ``page.gui`` holds the GUI handles by name; ``page.views`` the views.
+
+    With ``classroom`` > 0 every browser gets its own robot (:mod:`app.playground.classroom`);
+    ``loop``, ``page`` and the rest then name the first robot's."""
 
     def __init__(self, config: PlaygroundConfig | None = None) -> None:
         self.cfg = config or PlaygroundConfig()
         self.access = Access.resolve(self.cfg.host, self.cfg.token, self.cfg.view_token)
         self._temp: TempFolder | None = None  # the app's own files (a --model's scene)
         model_dirs = self.cfg.model_dirs
+        self.stream = RerunStream(self.cfg)
         try:
             if self.cfg.model is not None:  # its scene, in the dropdown; its folder offered
                 self._temp = TempFolder()
@@ -90,26 +95,47 @@ class Playground:
                 model_dirs = (*model_dirs, Path(self.cfg.model).resolve().parent)
             else:
                 scene_path = resolve_scene(self.cfg.scene, self.cfg.scenes_dir)
-            sim = simulation_from_scene(load_scene(scene_path))
+            self._scene_path, self._model_dirs = scene_path, model_dirs
+            self.seat = Seat(
+                self.cfg, scene_path, self.cfg.scenes_dir, model_dirs,
+                on_step=self.stream.on_step, label="robot 1",
+            )  # fmt: skip
         except BaseException:
             if self._temp is not None:
                 self._temp.remove()
             raise
-        self._robot = RobotInfo.of(sim.coman)
-        self._start_names = tuple(a.name for a in sim.attractors)
-        self.stream = RerunStream(self.cfg)
-        self.notices = Notices()
-        self.sync = GuiSync(self.notices.sender)
-        self._stop = threading.Event()
-        self._render_thread: threading.Thread | None = None
-        self._last_serial = -1
-        self._last_resets = -1
+        self._robot = self.seat.robot
         self.server: viser.ViserServer | None = None
-        self.page: Page | None = None
-        self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self.stream.on_step)
-        self.commands = Commands(
-            self.loop, self.notices, scene_path, self.cfg.scenes_dir, model_dirs
-        )
+        self.classroom: Any = None  # the seats of a classroom (None: one robot for all)
+
+    # the first robot's parts, by the names tests and benchmarks use
+    @property
+    def loop(self) -> SimLoop:
+        return self.seat.loop
+
+    @property
+    def commands(self) -> Commands:
+        return self.seat.commands
+
+    @property
+    def notices(self) -> Notices:
+        return self.seat.notices
+
+    @property
+    def sync(self) -> GuiSync:
+        return self.seat.sync
+
+    @property
+    def page(self) -> Page | None:
+        return self.seat.first_page
+
+    @property
+    def _last_resets(self) -> int:  # the resets the page shows
+        return self.seat._last_resets  # noqa: SLF001
+
+    @property
+    def _last_serial(self) -> int:  # the snapshot the page drew last
+        return self.seat.drawn_serial
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -117,36 +143,33 @@ class Playground:
         ``PortInUse`` naming the option (nothing is left running: call :meth:`stop` as usual)."""
         check_port_free(self.cfg.host, self.cfg.port, "--port")
         robot = self._robot
-        self.stream.start(robot.joint_names, self._start_names, robot.studied_joint)
+        self.stream.start(robot.joint_names, self.seat.start_names, robot.studied_joint)
+        self.seat.recorder, self.seat.rerun_urls = self.stream.recorder, self.stream.urls
         self.server = serve_viser(
-            self.cfg.host, self.cfg.port, self.cfg.allowed_origins, access=self.access
-        )
-        self.server.gui.configure_theme(control_width="large", dark_mode=False)
-        page = Page(
-            self.server, self.loop, self.commands, self.notices, self.sync, self.cfg, robot,
-            recorder=self.stream.recorder, rerun_urls=self.stream.urls,
-            stage=setup_stage(self.server),
+            self.cfg.host, self.cfg.port, self.cfg.allowed_origins, access=self.access,
+            browser_cookie=self.cfg.classroom > 0,
         )  # fmt: skip
-        self.page = page
-        page.build(view_classes())
-        page.set_robot(robot)
-        snap = self.loop.snapshot()
-        page.reset(snap, snap.attractors, changed=True)
-        self._names = tuple(a.name for a in snap.attractors)
-        self._last_resets = snap.resets
-        self.loop.start()
-        self._render_thread = threading.Thread(target=self._render, name="wbmc-render", daemon=True)
-        self._render_thread.start()
+        self.server.gui.configure_theme(control_width="large", dark_mode=False)
+        stage = setup_stage(self.server)
+        if self.cfg.classroom > 0:
+            from app.playground.classroom import Classroom
+
+            self.classroom = Classroom(
+                self.server, self.cfg, self.seat, self._scene_path, self._model_dirs, stage
+            )
+            self.classroom.start()
+            return
+        self.seat.add_page(None, self.server, stage=stage)
+        self.seat.start()
 
     def stop(self) -> bool:
         """Stop the threads, the recorder (its Rerun server child and temp folder) and the web
         server. Returns whether the Rerun stream took every row: False when it is down or
         stuck (its rows are dropped after :data:`RECORDER_CLOSE_S`; the process should then
         end without waiting on the Rerun SDK's own flush at exit)."""
-        self._stop.set()
-        self.loop.stop()
-        if self._render_thread is not None:
-            self._render_thread.join(2.0)
+        if self.classroom is not None:
+            self.classroom.stop()
+        self.seat.stop()
         clean = True
         if self.recorder is not None:
             try:
@@ -223,83 +246,6 @@ class Playground:
 
     def load_scene(self, name: str) -> bool:
         return bool(self.view("simulation").load_scene(name))
-
-    # ------------------------------------------------------------------ the render thread
-    def _render(self) -> None:
-        """The render thread: frames on a fixed schedule of ``render_hz`` (deadlines, so the
-        views drawn every other frame really update at half of it)."""
-        period = 1.0 / self.cfg.render_hz
-        next_frame = time.perf_counter()
-        assert self.page is not None
-        while not self._stop.is_set():
-            next_frame += period
-            try:
-                self._deliver_notices()
-                self._deliver_downloads()
-                snap = self.loop.snapshot()
-                if snap.resets != self._last_resets:
-                    self._after_reset(snap)
-                    self._last_resets = snap.resets  # after the GUI shows the new scene
-                if snap.serial != self._last_serial:
-                    self._last_serial = snap.serial
-                    self.page.draw(snap)
-            except Exception as exc:  # the page must keep updating
-                log.exception("render: %s", exc)
-            delay = next_frame - time.perf_counter()
-            if delay < -period:  # fell behind (a slow frame): start the schedule again
-                next_frame = time.perf_counter()
-            time.sleep(max(0.0, delay))
-
-    def _after_reset(self, snap: Snapshot) -> None:
-        """A reset or a scene switch: the views rebuild what depends on the attractor set when
-        it changed, else show the scene's values again; a new robot first.
-
-        The values are read from the loop after every request queued so far (the render
-        thread may wait for that, briefly; UI callbacks never do): the snapshot published at
-        the reset would miss a change a user made just after it."""
-        assert self.page is not None
-        try:
-            views = self.loop.submit(attractor_views, wait=True, timeout=2.0)
-        except Exception:  # the loop did not answer: the snapshot's values
-            views = snap.attractors
-        assert isinstance(views, tuple)
-        robot_changed = snap.robot != self._robot.path
-        if robot_changed:  # another robot: its view, joints and clicks
-            try:
-                robot = self.loop.submit(lambda sim: sim.coman, wait=True, timeout=2.0)
-            except Exception as exc:  # the loop did not answer: try again at the next reset
-                log.warning("robot switch: %s", exc)
-            else:
-                self._robot = RobotInfo.of(robot)
-                self.page.set_robot(self._robot)
-        names = tuple(a.name for a in views)
-        self.page.reset(snap, views, changed=robot_changed or names != self._names)
-        self._names = names
-
-    def _deliver_downloads(self) -> None:
-        """Send the files the loop wrote for a browser (Save as scene) to that browser."""
-        while True:
-            try:
-                client, name, content = self.commands.downloads.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                client.send_file_download(name, content, save_immediately=True)
-            except Exception as exc:  # a client that just left
-                log.warning("download %s: %s", name, exc)
-
-    def _deliver_notices(self) -> None:
-        pending = self.notices.take()
-        if not pending or self.server is None:
-            return
-        for client_id, client in self.server.get_clients().items():
-            for title, body, to in pending:
-                if to is not None and to != client_id:  # another browser's refusal
-                    continue
-                try:
-                    client.add_notification(title, body, auto_close_seconds=6.0, color="red")
-                except Exception:  # a client that just left
-                    pass
 
 
 def _say(text: str) -> None:

@@ -75,14 +75,15 @@ class Page:
         self.overlays: Any = None  # the overlay nodes (the overlays view sets it)
 
     # --- the views' life ---------------------------------------------------------------
-    def build(self, classes: Iterable[type[View]]) -> None:
+    def build(self, classes: Iterable[type[View]], *, producers: bool = True) -> None:
         """Make and build every view (in ``order``: their controls top to bottom), and
-        register the producers they declare with the loop."""
+        register the producers they declare with the loop (``producers``: a view-only copy
+        of a page reads what the owner's views asked for)."""
         for cls in classes:
             self.views[cls.name] = cls(self)
         for view in self.views.values():
             view.build()
-        for view in self.views.values():
+        for view in self.views.values() if producers else ():
             for name, producer in view.producers().items():
                 self.loop.set_producer(name, producer)
 

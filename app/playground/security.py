@@ -37,9 +37,7 @@ connected client may send.
 from __future__ import annotations
 
 import asyncio
-import hmac
 import http
-import ipaddress
 import logging
 import os
 import re
@@ -50,7 +48,6 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 from http.cookies import CookieError, SimpleCookie
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
@@ -60,12 +57,15 @@ import viser.infra._infra as viser_infra
 import websockets.asyncio.server as ws_server
 from websockets.datastructures import MultipleValuesError
 
+from app.playground.access import FULL, VIEW, Access, check_token, is_loopback  # noqa: F401
+
 log = logging.getLogger(__name__)
 
 _PATCH_LOCK = threading.Lock()
-FULL, VIEW = "full", "view"
 _ROLE_ATTR = "_wbmc_role"  # set on a websockets ServerConnection by the gate
 _GATE_ATTR = "_wbmc_gate"
+_BROWSER_ATTR = "_wbmc_browser"  # the browser's cookie id (a classroom's seats), or None
+_BROWSER_ID_RE = re.compile(r"[A-Za-z0-9_-]{16,64}")
 
 READ_RATE_HZ = 500.0  # frames read per client and second (beyond: TCP back-pressure)
 READ_BURST = 500.0
@@ -86,7 +86,6 @@ VIEW_ALLOWED = frozenset(
 )
 # never from any client: the app offers no public share link (a tunnel to viser's servers)
 REFUSED = frozenset({"ShareUrlRequest", "ShareUrlDisconnect"})
-_TOKEN_RE = re.compile(r"[A-Za-z0-9_.~-]{8,256}")
 # a request giving one of these twice is refused (HTTP 400): which one the gate checked and
 # which one the server then used could differ
 SINGLE_HEADERS = ("Host", "Origin", "Cookie", "Upgrade", "Sec-WebSocket-Key", "Accept-Encoding")
@@ -113,17 +112,6 @@ def check_port_free(host: str, port: int | None, option: str) -> None:
             ) from None
 
 
-def is_loopback(host: str) -> bool:
-    """True for a loopback name or address (``localhost``, 127.x, ``::1``)."""
-    host = host.strip("[]").lower()
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
 def is_wildcard(host: str) -> bool:
     """True for an every-interface bind address (``0.0.0.0``, ``::``)."""
     return host.strip("[]") in ("0.0.0.0", "::", "")
@@ -144,66 +132,15 @@ def page_origins(host: str, port: int) -> list[str | re.Pattern[str] | None]:
     return out
 
 
-# ---------------------------------------------------------------------------------- tokens
-def check_token(value: str, option: str) -> str:
-    """``value`` if it can be a token (8 to 256 URL-safe characters), else a ValueError naming
-    ``option`` (the value itself is not echoed: it is a secret)."""
-    if not _TOKEN_RE.fullmatch(value):
-        raise ValueError(
-            f"{option}: a token is 8 to 256 characters among letters, digits and -_.~ "
-            f"(got {len(value)} characters)"
-        )
-    return value
-
-
-@dataclass(frozen=True)
-class Access:
-    """Who may connect. ``token`` None: everyone (loopback, as before tokens); else a client
-    must present ``token`` (may change things) or ``view_token`` (may only look)."""
-
-    token: str | None = None
-    view_token: str | None = None
-
-    @classmethod
-    def resolve(cls, host: str, token: str | None, view_token: str | None) -> Access:
-        """The tokens for a server bound to ``host``: ``--token`` / ``--view-token`` as given
-        (checked), a token generated beyond loopback (or when only a view token is given), and
-        a view token generated whenever a token is in use."""
-        if token is not None:
-            check_token(token, "--token")
-        if view_token is not None:
-            check_token(view_token, "--view-token")
-        if token is None and (view_token is not None or not is_loopback(host)):
-            token = secrets.token_urlsafe(24)
-        if token is not None and view_token is None:
-            view_token = secrets.token_urlsafe(24)
-        if token is not None and view_token is not None and _same(token, view_token):
-            raise ValueError("--view-token: must differ from --token")
-        return cls(token, view_token)
-
-    def role(self, presented: str | None) -> str | None:
-        """FULL, VIEW, or None (refused) for a client presenting ``presented``."""
-        if self.token is None:
-            return FULL
-        if presented is None:
-            return None
-        if _same(presented, self.token):
-            return FULL
-        if self.view_token is not None and _same(presented, self.view_token):
-            return VIEW
+def _cookie(header: str | None, name: str) -> str | None:
+    """The value of cookie ``name`` in a ``Cookie`` header (None: absent or unreadable)."""
+    cookies: SimpleCookie = SimpleCookie()
+    try:
+        cookies.load(header or "")
+    except CookieError:
         return None
-
-
-def _same(a: str, b: str) -> bool:
-    return hmac.compare_digest(a.encode(), b.encode())
-
-
-def browser_host(server: viser.ViserServer, client_id: int) -> str | None:
-    """The host name the browser of ``client_id`` used for the page (its websocket's ``Host``
-    header, without the port), or None if unknown."""
-    conn = server._websock_server._live_connections.get(client_id)  # noqa: SLF001
-    host_header = conn.request.headers.get("Host") if conn and conn.request else None
-    return urlsplit(f"//{host_header}").hostname if host_header else None
+    morsel = cookies.get(name)
+    return morsel.value if morsel is not None else None
 
 
 # ------------------------------------------------------------------------------- the gate
@@ -211,24 +148,36 @@ class Gate:
     """The handshake check (viser's ``process_request``, wrapped) and the server's clients'
     shared state (the viser server, set once it runs)."""
 
-    def __init__(self, host: str, port: int, access: Access, allowed: Sequence[str]) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        access: Access,
+        allowed: Sequence[str],
+        browser_cookie: bool = False,
+    ) -> None:
         self.access = access
         self.cookie = f"wbmc_token_{port}"
+        # with ``browser_cookie`` the page sets this cookie (a random id) in each browser: a
+        # reload's websocket says which browser it is (a classroom gives it its robot back)
+        self.browser_cookie = f"wbmc_browser_{port}" if browser_cookie else None
         self.origins = {o for o in page_origins(host, port) if isinstance(o, str)} | set(allowed)
         self.viser: viser.ViserServer | None = None
+        self.view_only_clients: set[int] = set()  # full-token clients made view-only (by id)
 
     def presented(self, path: str, cookie_header: str | None) -> str | None:
         """The token a request carries: ``?token=`` first, else the cookie."""
         query = parse_qs(urlsplit(path).query).get("token")
         if query:
             return query[-1]
-        cookies: SimpleCookie = SimpleCookie()
-        try:
-            cookies.load(cookie_header or "")
-        except CookieError:
+        return _cookie(cookie_header, self.cookie)
+
+    def browser(self, cookie_header: str | None) -> str | None:
+        """The browser id a request's cookie carries (None: none, or not one this gate set)."""
+        if self.browser_cookie is None:
             return None
-        morsel = cookies.get(self.cookie)
-        return morsel.value if morsel is not None else None
+        value = _cookie(cookie_header, self.browser_cookie)
+        return value if value is not None and _BROWSER_ID_RE.fullmatch(value) else None
 
     def origin_ok(self, origin: str | None, host_header: str | None) -> bool:
         if origin is None or origin in self.origins:
@@ -265,6 +214,7 @@ class Gate:
                     )
                 setattr(connection, _ROLE_ATTR, role)
                 setattr(connection, _GATE_ATTR, self)
+                setattr(connection, _BROWSER_ATTR, self.browser(headers.get("Cookie")))
                 return inner(connection, request) if inner is not None else None
             if role is None:  # nothing is served without the token, whatever the path says
                 return connection.respond(
@@ -278,6 +228,12 @@ class Gate:
                 response.headers["Set-Cookie"] = (
                     f"{self.cookie}={presented}; Path=/; HttpOnly; SameSite=Strict"
                 )
+            if response is not None and self.browser_cookie is not None:
+                if self.browser(headers.get("Cookie")) is None:  # this browser's id, once
+                    response.headers["Set-Cookie"] = (
+                        f"{self.browser_cookie}={secrets.token_urlsafe(18)}; Path=/; HttpOnly; "
+                        "SameSite=Strict"
+                    )
             return response
 
         return process_request
@@ -307,18 +263,21 @@ def serve_viser(
     allowed_origins: Sequence[str] = (),
     verbose: bool = False,
     access: Access | None = None,
+    browser_cookie: bool = False,
 ) -> viser.ViserServer:
     """A viser server on exactly ``host:port`` behind the gate (origins, ``access``), whose
-    clients' input is bounded (:class:`ClientInput`).
+    clients' input is bounded (:class:`ClientInput`); with ``browser_cookie`` each browser
+    gets an id cookie (:func:`browser_id`).
 
     Raises:
         PortInUse: the port was taken (viser moved to another one: it is stopped again).
     """
     _install_consumer()
-    gate = Gate(host, port, access or Access(), allowed_origins)
+    gate = Gate(host, port, access or Access(), allowed_origins, browser_cookie)
     with _gate_new_servers(gate):
         server = viser.ViserServer(host=host, port=port, verbose=verbose)  # starts serving
     gate.viser = server
+    server._wbmc_gate = gate  # type: ignore[attr-defined]  # (gate_of)
     if port and server.get_port() != port:
         server.stop()
         raise PortInUse(f"--port {port}: {host}:{port} is already in use; pass another --port")
@@ -391,7 +350,7 @@ class ClientInput:
         self._server, self._conn = found.get("self"), found.get("client_connection")
         self.client_id = found.get("client_id")
         self.gate: Gate = getattr(websocket, _GATE_ATTR)
-        self.view_only = getattr(websocket, _ROLE_ATTR, FULL) == VIEW
+        self._view_token = getattr(websocket, _ROLE_ATTR, FULL) == VIEW
         self.reads = TokenBucket(READ_RATE_HZ, READ_BURST)
         self.dispatches = TokenBucket(DISPATCH_RATE_HZ, DISPATCH_BURST)
         self.pending: dict[tuple[str, ...], Any] = {}
@@ -429,6 +388,11 @@ class ClientInput:
             if message is not None:
                 await self._accept(message)
             await self._flush_due()
+
+    @property
+    def view_only(self) -> bool:
+        """A view-only link's client, or one the app made view-only (a classroom's copy)."""
+        return self._view_token or self.client_id in self.gate.view_only_clients
 
     def _note_quiet(self) -> None:
         """A client with nothing waiting to be read for ``QUIET_S`` is not flooding (any
@@ -525,6 +489,9 @@ class ClientInput:
             return
         server = self.gate.viser
         handle = server.gui._gui_input_handle_from_uuid.get(message.uuid) if server else None  # noqa: SLF001
+        client = server.get_clients().get(self.client_id) if server else None
+        if handle is None and client is not None:  # a control of this browser's own page
+            handle = client.gui._gui_input_handle_from_uuid.get(message.uuid)  # noqa: SLF001
         if handle is None or handle._impl.is_button:  # noqa: SLF001
             return
         shown = type(message)(uuid=message.uuid, updates={"value": handle.value})

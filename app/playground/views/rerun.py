@@ -13,7 +13,8 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-from app.playground.security import browser_host, is_loopback, is_wildcard
+from app.playground.clients import browser_host
+from app.playground.security import is_loopback, is_wildcard
 from app.playground.views.base import View
 
 
@@ -43,6 +44,11 @@ class Rerun(View):
                 self._folder = folder
                 page.gui.rerun = folder
                 page.server.on_client_connect(self._panel_for)
+            elif page.cfg.classroom and page.cfg.rerun != "off":
+                gui.add_markdown(
+                    "In a classroom Rerun records the first robot only; this page plots "
+                    "its own robot (the board's torque plots)."
+                )
             elif page.cfg.rerun == "external":
                 gui.add_markdown(f"Streaming to the Rerun viewer at `{page.cfg.rerun_url}`.")
             else:

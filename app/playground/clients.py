@@ -1,0 +1,36 @@
+"""What the server knows of a connected browser, read from its websocket (viser keeps the
+connections; the gate of :mod:`app.playground.security` marked each at its handshake)."""
+
+from __future__ import annotations
+
+from urllib.parse import urlsplit
+
+import viser
+
+from app.playground.security import _BROWSER_ATTR, _ROLE_ATTR, Gate
+
+
+def browser_id(server: viser.ViserServer, client_id: int) -> str | None:
+    """The id the page's cookie gives the browser of ``client_id`` (a server started with
+    ``browser_cookie``; None otherwise, or for a first visit without cookies)."""
+    conn = server._websock_server._live_connections.get(client_id)  # noqa: SLF001
+    return getattr(conn, _BROWSER_ATTR, None) if conn is not None else None
+
+
+def gate_of(server: viser.ViserServer) -> Gate | None:
+    """The gate :func:`serve_viser` put in front of ``server`` (None: another server)."""
+    return getattr(server, "_wbmc_gate", None)
+
+
+def client_role(server: viser.ViserServer, client_id: int) -> str | None:
+    """FULL or VIEW: what the token of ``client_id``'s websocket allows (None: unknown)."""
+    conn = server._websock_server._live_connections.get(client_id)  # noqa: SLF001
+    return getattr(conn, _ROLE_ATTR, None) if conn is not None else None
+
+
+def browser_host(server: viser.ViserServer, client_id: int) -> str | None:
+    """The host name the browser of ``client_id`` used for the page (its websocket's ``Host``
+    header, without the port), or None if unknown."""
+    conn = server._websock_server._live_connections.get(client_id)  # noqa: SLF001
+    host_header = conn.request.headers.get("Host") if conn and conn.request else None
+    return urlsplit(f"//{host_header}").hostname if host_header else None
