@@ -14,6 +14,7 @@
 #include "attractors/joint_limits.hpp"
 #include "attractors/joint_momentum.hpp"
 #include "attractors/min_effort.hpp"
+#include "attractors/swing_foot.hpp"
 #include "robot_state.hpp"
 
 namespace wbmc {
@@ -41,6 +42,7 @@ inline constexpr CompiledKind kCompiledKinds[] = {
     {"jlim", &make_of<JointLimits>},
     {"foot_land", &make_of<FootLanding>},
     {"ee", &make_of<EndEffector>},
+    {"swing_foot", &make_of<SwingFoot>},
 };
 
 inline std::vector<std::string> compiled_kinds() {
@@ -65,7 +67,7 @@ struct Controller {
   VectorXd tau_limit;  // [N m] per joint
   std::vector<std::unique_ptr<Attractor>> attractors;
   std::vector<std::string> kinds;  // per slot, for error messages
-  VectorXd total, tau_k;  // per-tick buffers
+  VectorXd total, tau_k, limited;  // per-tick buffers
 
   Controller(Model m, std::vector<pinocchio::FrameIndex> site_frames, VectorXd limit)
   : model(std::move(m)), data(model), tau_limit(std::move(limit)) {
@@ -109,6 +111,13 @@ struct Controller {
 
   void reset() {
     for (auto & a : attractors) a->reset();
+  }
+
+  // The site the slot's attractor releases from the supports, -1 for none.
+  int released_site(int slot) const {
+    if (slot < 0 || slot >= (int)attractors.size())
+      throw std::out_of_range("attractor slot " + std::to_string(slot) + " does not exist");
+    return attractors[slot]->released_site();
   }
 
   // Every slot's memory between ticks (Attractor::memory), in slot order.
@@ -155,6 +164,15 @@ struct Controller {
         out.row(3 + k) = tau_k.transpose();
       } else {
         out.row(3 + k).setZero();
+      }
+    }
+    for (size_t k = 0; active && k < attractors.size(); ++k) {  // the limits on the total
+      Attractor & a = *attractors[k];
+      if (!a.enabled || a.weight == 0.0) continue;
+      limited = total;
+      if (a.limit_total(state, limited)) {
+        out.row(3 + k) += (limited - total).transpose();
+        total = limited;
       }
     }
     out.row(1) = total.transpose();

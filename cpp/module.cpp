@@ -416,6 +416,10 @@ NB_MODULE(_wbmc_tick, m) {
            [](PyController & p, const std::vector<VectorXd> & mem) { p.c->set_memory(mem); },
            "Restores memory(): one vector per slot, each of the size memory() gave.")
       .def("clear", [](PyController & p) { p.c->clear(); })
+      .def("set_time", [](PyController & p, double t) { p.c->state.time = t; },
+           "The next ticks' time [s] (what a timed attractor, the swing foot, reads).")
+      .def("released_site", [](PyController & p, int slot) { return p.c->released_site(slot); },
+           "The site the slot's attractor releases from the supports (a swing foot), else -1.")
       .def_prop_ro("size", [](PyController & p) { return (int)p.c->attractors.size(); })
       .def("run", &PyController::run)
       .def("bind", &PyController::bind, nb::arg("x").noconvert(), nb::arg("xd").noconvert(),

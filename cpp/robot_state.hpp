@@ -34,6 +34,7 @@ struct RobotState {
   Matrix6x ag;               // centroidal momentum matrix
   Eigen::Matrix<double, 6, 1> hg;
   Vector3d com_world;
+  double time = 0.0;  // [s] the tick's time (Controller::set_time), for attractors that time
 
   Matrix6x j6;  // one contact's Jacobian (buffer)
   std::vector<Eigen::Index> contact_row;  // first row of each contact in jc

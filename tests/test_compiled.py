@@ -640,7 +640,9 @@ def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(coma
         assert isinstance(packed, np.ndarray) and packed.ndim == 1, kind
         tick.cpp.clear()
         tick.cpp.set(tick.cpp.add(kind), True, 1.0, packed)
-    assert set(non_default(hands)) == declared  # every compiled kind is in the drift test
+    # every compiled kind is in the drift test (the stepping attractor's fields act over a
+    # run, not in one tick: tests/test_compiled_swing.py runs it at non-default values)
+    assert set(non_default(hands)) == declared - {"swing_foot"}
     assert not compiled.declares_compiled(DoubledMomJ)  # the torque is overridden in Python
     with pytest.raises(ValueError, match="no compiled attractor of kind 'probe'; compiled: "):
         tick.cpp.add("probe")
@@ -748,7 +750,12 @@ def _one_attractor_torque(
 
 
 @pytest.mark.parametrize(
-    "kind", [c.kind for c in attractor_classes() if compiled.declares_compiled(c)]
+    "kind",
+    [
+        c.kind
+        for c in attractor_classes()
+        if compiled.declares_compiled(c) and c.kind != "swing_foot"  # (its own file's)
+    ],
 )
 def test_every_packed_field_reaches_cpp_at_non_default_values(coman, settled, hands, kind) -> None:
     """C++ keeps no default of its own (cpp/attractors/ members start NaN or -1): every value

@@ -15,6 +15,7 @@ import pinocchio as pin
 import pytest
 
 from wbmc import compiled
+from wbmc.attractors import swing_foot
 from wbmc.controller import WbmcController
 from wbmc.scene import simulation_from_scene
 from wbmc.sim import Simulation
@@ -65,7 +66,9 @@ def test_memory_layout_is_the_touchdown_poses() -> None:
     slot = _foot_land_slot(ctrl)
     for i, m in enumerate(mem):
         assert m.dtype == np.float64
-        if i != slot:
+        if tick.slots[i].attractor.kind == "swing_foot":  # (tests/test_compiled_swing.py)
+            assert m.size == swing_foot.MEMORY_SIZE
+        elif i != slot:
             assert m.size == 0, tick.slots[i].attractor.kind
     fl = mem[slot].reshape(2, PER_SOLE)
     # the last tick stood on both soles: each touchdown is the sole's pose now (pinocchio)

@@ -195,7 +195,7 @@ def test_release_hook_takes_the_swing_sole_out_of_the_supports() -> None:
     step = sim.attractor("swing_foot")
     out = sim.step()
     assert out is not None and set(out.state.contacts) == {"l_sole", "r_sole"}
-    step.memory.update(phase="swing", swing="r_sole", t0=sim.time, x0=np.zeros(3), yaw=0.0,
+    step.update_memory(phase="swing", swing="r_sole", t0=sim.time, x0=np.zeros(3), yaw=0.0,
                        target=np.array([0.0, -0.073, 0.0]))  # fmt: skip
     assert sim.controller.released_sites() == ("r_sole",)
     out = sim.step()
@@ -223,7 +223,7 @@ def test_no_step_for_the_push_recovery_pushes() -> None:
     entered = False
     while sim.time < 4.5:
         assert sim.step() is not None, sim.status.message
-        entered |= step.memory["phase"] != "idle"
+        entered |= step.stepping
     assert not entered
     assert steps_taken(sim) == 0
 
@@ -297,20 +297,20 @@ def test_no_second_step_before_the_cooldown() -> None:
     starts on the first tick after it."""
     sim = settle(_push_scene("push_recovery"), 0.2)
     step = sim.attractor("swing_foot")
-    assert step.memory["phase"] == "idle"
+    assert not step.stepping
     assert step.cooldown == pytest.approx(0.05)
     step.region_margin = 0.5  # every capture point is past what the feet in place recover
     t_land = sim.time
-    step.memory.update(phase="idle", t_land=t_land, steps=1)  # as a touchdown leaves it
+    step.update_memory(phase="idle", t_land=t_land, steps=1)  # as a touchdown leaves it
     dt = float(sim.model.opt.timestep)
     idle_ticks = 0
     while True:
         t = sim.time  # the tick's time, as the attractor reads it
         assert sim.step() is not None, sim.status.message
         if t - t_land < step.cooldown:
-            assert step.memory["phase"] == "idle", (idle_ticks, t - t_land)
+            assert not step.stepping, (idle_ticks, t - t_land)
             idle_ticks += 1
         else:
-            assert step.memory["phase"] == "swing", (idle_ticks, t - t_land)
+            assert step.stepping, (idle_ticks, t - t_land)
             break
     assert idle_ticks >= round(step.cooldown / dt) > 1

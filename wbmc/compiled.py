@@ -8,7 +8,9 @@ every compiled attractor, Eq. 1 and the actuator limits, with the GIL released. 
 reach C++ only when an attractor changed (its :attr:`version`, bumped by every assignment; a
 ``{joint: value}`` table is compared, as it can change in place).
 An attractor with no C++ twin (:meth:`Attractor.compiled_params` returns None, e.g. a one-file
-attractor of a user) is computed in Python on a full :class:`~wbmc.state.RobotState` and added.
+attractor of a user) is computed in Python on a full :class:`~wbmc.state.RobotState` and added;
+an attractor that limits the total (the swing foot's stance-sole clip) then runs in Python too,
+its limit coming after every torque.
 
 :func:`tick_status` says which tick runs and, when it is the Python one, why and how to get the
 compiled one.
@@ -287,6 +289,7 @@ class CompiledTick:
         self.python_only: list[Attractor] = []
         self.order: list[tuple[bool, int]] = []  # per listed attractor: (compiled, index)
         self.names: tuple[str, ...] = ()  # the compiled slots' attractor names, in order
+        self.timed = False  # a slot reads the tick's time (set_time before each run)
         self.row_index: dict[str, int] = {}  # name -> its row in run()'s output
 
     def is_compiled(self, a: Attractor) -> bool:
@@ -316,8 +319,13 @@ class CompiledTick:
         self._listed = tuple(attractors)  # held, so the ids stay theirs
         self._ids = tuple(map(id, attractors))
         self.slots, self.python_only, self.order = [], [], []
-        for a in attractors:
-            if self.is_compiled(a):
+        compiled = [self.is_compiled(a) for a in attractors]
+        if not all(compiled):  # a limit on the total comes after every attractor's torque:
+            compiled = [
+                c and not _limits_total(a) for c, a in zip(compiled, attractors, strict=True)
+            ]
+        for a, is_compiled in zip(attractors, compiled, strict=True):
+            if is_compiled:
                 self.cpp.add(a.kind)
                 self.order.append((True, len(self.slots)))
                 self.slots.append(_Slot(a))
@@ -325,6 +333,11 @@ class CompiledTick:
                 self.order.append((False, len(self.python_only)))
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
+        self.timed = any(getattr(s.attractor, "compiled_reads_time", False) for s in self.slots)
+        for i, slot in enumerate(self.slots):  # (a swing foot reads its memory from C++)
+            link = getattr(slot.attractor, "link_compiled", None)
+            if link is not None:
+                link(self, i)
         self._rows_shape = (3 + len(self.slots), self._n)
         self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
         self._tables = [  # (slot, attractor, field) of every {joint: value} table
@@ -490,6 +503,14 @@ def health_check(
         return _wbmc_tick.HealthCheck(qpos, qvel, warnings, list(reset_warnings), bool(floating))
     except TypeError:  # (not float64 / int32 arrays: no view without a copy)
         return None
+
+
+def _limits_total(a: Attractor) -> bool:
+    """Whether an attractor limits the tick's total (overrides ``limit_total``, as the swing
+    foot does): compiled only when every attractor is, the limit then in C++ after them all."""
+    from wbmc.attractors.base import Attractor
+
+    return type(a).limit_total is not Attractor.limit_total
 
 
 def declares_compiled(cls: type[Attractor]) -> bool:

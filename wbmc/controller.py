@@ -390,6 +390,8 @@ class WbmcController:
         compiled.sync(self.attractors)
         contacts = tuple(contacts)
         touching = contacts if touching is None else tuple(touching)
+        if compiled.timed:  # (the swing foot's timing)
+            compiled.cpp.set_time(t)
         if locked is None:  # the same arrays tick after tick (a simulation's): read in place
             write = plain  # the ctrl may be set; a Python attractor that adds torque unsets it
             rows, saturated, st, finite = compiled.run_bound(

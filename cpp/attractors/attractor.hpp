@@ -39,6 +39,12 @@ struct Attractor {
       throw std::invalid_argument("memory: this attractor keeps none, got " +
                                   std::to_string(m.size()) + " values (expected 0)");
   }
+  // A support site this attractor releases from the contact set (a swing foot), else -1.
+  virtual int released_site() const { return -1; }
+  // A limit on the tick's total torque (n), after every attractor's (a swing foot's stance
+  // sole, Attractor.limit_total in Python): whether it limited it (the change is booked on
+  // this attractor's row).
+  virtual bool limit_total(RobotState &, Eigen::Ref<VectorXd>) { return false; }
 };
 
 inline void expect_size(const VectorXd & p, Eigen::Index size, const char * kind) {

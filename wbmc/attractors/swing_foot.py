@@ -27,16 +27,22 @@ torques to ``cop_margin`` of what the sole can push (:mod:`wbmc.sole_cop`; witho
 stance foot rolls onto its heel or toe within 80 ms of lift-off), the change booked on this
 attractor's row.
 
-Python only (no C++ twin). Idle it reads the compiled tick's light state (the CoM, its
-velocity, two soles by its own forward kinematics); a swing computes the Python state.
+Its C++ twin (cpp/attractors/swing_foot.hpp, the geometry in cpp/stepping.hpp) runs the whole
+state machine inside the compiled tick, its memory there (:meth:`CompiledTick.memory`, so the
+history rewinds it; this class reads it for :meth:`overlay` and :attr:`steps_taken`); this
+class is the readable reference, tested equal to it (tests/test_compiled_swing.py). In Python
+(the Python tick, or a compiled tick with another attractor in Python, as the limit on the total
+comes after every attractor's torque) idle it reads the compiled tick's light state (the CoM,
+its velocity, two soles by its own forward kinematics); a swing computes the Python state.
 The stepping state lives in one ``runtime`` dict, so the history rewinds it.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -56,6 +62,10 @@ from wbmc.stepping import (
 from wbmc.support import convex_hull
 from wbmc.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
 
+if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot, CompiledTick
+    from wbmc.model import Coman
+
 HULL_PERIOD_S = 0.01  # [s] standing on the same supports, the polygon is this old at most
 
 
@@ -66,6 +76,60 @@ def _full(state: Any) -> RobotState:  # noqa: ANN401 - a RobotState or the compi
 
 def _idle_memory() -> dict[str, Any]:
     return {"phase": "idle", "steps": 0, "t_land": -math.inf}
+
+
+# cpp/attractors/swing_foot.hpp's memory vector: [swing (0/1), steps, t_land, foot, stance, t0,
+# yaw, x0 (3), target (3), xi_td (2), start_xy (2), footstep (2), has_xi, xi (2), hull_t,
+# hull_key (the supports' site bits, low and high 32), hull count, hull (8 x 2)]; feet: indices
+# into the soles sorted by name
+MEMORY_SIZE = 29 + 2 * 8
+_SPANS = {"x0": (7, 3), "target": (10, 3), "xi_td": (13, 2), "start_xy": (15, 2),
+          "footstep": (17, 2)}  # fmt: skip
+
+
+def memory_from_compiled(vec: np.ndarray, soles: list[str], sites: tuple[str, ...]) -> dict:
+    """The ``memory`` dict of the C++ twin's memory vector (``soles`` sorted by name, ``sites``
+    the compiled model's)."""
+    v = np.asarray(vec, dtype=float)
+    mem: dict[str, Any] = {"phase": "swing" if v[0] == 1.0 else "idle", "steps": int(v[1]),
+                           "t_land": float(v[2])}  # fmt: skip
+    if v[0] == 1.0:
+        mem.update(swing=soles[int(v[3])], stance=soles[int(v[4])], t0=float(v[5]),
+                   yaw=float(v[6]))  # fmt: skip
+        for key, (i, k) in _SPANS.items():
+            mem[key] = v[i : i + k].copy()
+    if v[19] == 1.0:
+        mem["xi"] = v[20:22].copy()
+    if math.isfinite(v[22]):
+        bits = int(v[23]) | (int(v[24]) << 32)
+        hull = v[26 : 26 + 2 * int(v[25])].reshape(-1, 2).copy()
+        mem.update(hull=hull, planes=halfplanes(hull) if len(hull) >= 3 else None,
+                   hull_t=float(v[22]),
+                   hull_key=tuple(s for i, s in enumerate(sites) if bits >> i & 1))  # fmt: skip
+    return mem
+
+
+def memory_to_compiled(mem: dict, soles: list[str], robot: CompiledRobot) -> np.ndarray:
+    """:func:`memory_from_compiled`'s inverse (the C++ twin's memory vector)."""
+    v = np.zeros(MEMORY_SIZE)
+    swing = mem.get("phase") == "swing"
+    v[0:3] = (1.0 if swing else 0.0, mem.get("steps", 0), mem.get("t_land", -math.inf))
+    v[3:5] = -1.0
+    if swing:
+        foot = soles.index(mem["swing"])
+        stance = soles.index(mem["stance"]) if mem.get("stance") else 1 - foot
+        v[3:7] = (foot, stance, mem.get("t0", 0.0), mem.get("yaw", 0.0))
+        for key, (i, k) in _SPANS.items():
+            v[i : i + k] = mem.get(key, np.zeros(k))
+    if mem.get("xi") is not None:
+        v[19], v[20:22] = 1.0, mem["xi"]
+    v[22] = mem.get("hull_t", -math.inf)
+    if math.isfinite(v[22]):
+        bits = robot.mask(mem.get("hull_key", ()))
+        hull = np.asarray(mem["hull"], dtype=float).reshape(-1, 2)
+        v[23:26] = (bits & 0xFFFFFFFF, bits >> 32, len(hull))
+        v[26 : 26 + hull.size] = hull.reshape(-1)
+    return v
 
 
 @dataclass
@@ -99,6 +163,7 @@ class SwingFoot(Attractor):
     color: ClassVar[str] = "#17becf"
     order: ClassVar[float] = 7.0  # after FootLanding, before the end effectors
     reads_compiled_state: ClassVar[bool] = True  # idle: the CoM, its velocity, two soles
+    compiled_reads_time: ClassVar[bool] = True  # its C++ twin reads the tick's time
     enabled: bool = param(False, label="enabled")
     region_margin: float = param(0.03, lo=0.0, hi=0.1, unit="m", step=0.005)
     step_margin: float = param(0.03, lo=0.0, hi=0.2, unit="m", step=0.005)
@@ -133,11 +198,72 @@ class SwingFoot(Attractor):
     @property
     def steps_taken(self) -> int:
         """Steps completed since the last reset."""
-        return int(self.memory.get("steps", 0))
+        return int(self.current_memory().get("steps", 0))
 
     @property
     def stepping(self) -> bool:
-        return self.memory.get("phase") == "swing"
+        return self.current_memory().get("phase") == "swing"
+
+    # --- the compiled twin ----------------------------------------------------------------
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/swing_foot.hpp: [region_margin, step_margin, max_step, min_width,
+        max_width, swing_s, clearance, apex, press, k_spring, k_damper, k_rot, k_rot_damper,
+        max_force, replan, land_height, land_tilt, land_after, land_timeout, cooldown,
+        cop_margin, total mass [kg], then per sole sorted by name (none unless two): site,
+        corners (4 x 2, the site's frame) [m], k, ankle joints (k)]."""
+        coman = robot.coman
+        names = ("region_margin", "step_margin", "max_step", "min_width", "max_width",
+                 "swing_s", "clearance", "apex", "press", "k_spring", "k_damper", "k_rot",
+                 "k_rot_damper", "max_force", "replan", "land_height", "land_tilt",
+                 "land_after", "land_timeout", "cooldown", "cop_margin")  # fmt: skip
+        out = [float(getattr(self, n)) for n in names] + [float(coman.total_mass)]
+        if len(coman.soles) == 2:
+            for site in sorted(coman.soles):
+                joints = self._ankle_joints(coman, site)
+                rect = self._rect_of(coman, site).reshape(-1)
+                out += [robot.site_index(site), *rect, len(joints), *joints]
+        return np.array(out, dtype=float)
+
+    def link_compiled(self, tick: CompiledTick, slot: int) -> None:
+        """Called by the compiled tick that runs this attractor in its ``slot``: its memory
+        is the C++ twin's from now on (read by :meth:`current_memory`)."""
+        self.__dict__["_compiled_link"] = (weakref.ref(tick), slot)  # (no version bump)
+
+    def update_memory(self, **fields: Any) -> None:
+        """Set entries of the stepping state (``phase``, ``swing``, ``t0`` ...), in the C++
+        twin's memory too when it runs compiled (a test's or a tool's way in)."""
+        link = self._link()
+        if link is None:
+            self.memory.update(fields)
+            return
+        tick, slot = link
+        soles = sorted(tick.robot.coman.soles)
+        mem = tick.cpp.memory()
+        current = memory_from_compiled(mem[slot], soles, tick.robot.sites)
+        current.update(fields)
+        mem[slot] = memory_to_compiled(current, soles, tick.robot)
+        tick.cpp.set_memory(mem)
+        self.memory.clear()
+        self.memory.update(current)
+
+    def _link(self) -> tuple[CompiledTick, int] | None:
+        """The compiled tick running this attractor and its slot, None when it runs in Python."""
+        link = self.__dict__.get("_compiled_link")
+        if link is None:
+            return None
+        tick, slot = link[0](), link[1]
+        if tick is None or slot >= len(tick.slots) or tick.slots[slot].attractor is not self:
+            return None
+        return tick, slot
+
+    def current_memory(self) -> dict[str, Any]:
+        """The stepping state: :attr:`memory`, or the C++ twin's when it runs compiled."""
+        link = self._link()
+        if link is None:
+            return self.memory
+        tick, slot = link
+        vec = tick.cpp.memory()[slot]
+        return memory_from_compiled(vec, sorted(tick.robot.coman.soles), tick.robot.sites)
 
     def overlay(self) -> dict[str, Any]:
         """What a page draws on the floor (world x-y [m], copies): ``capture_point`` (2,) or
@@ -145,7 +271,7 @@ class SwingFoot(Attractor):
         polygon shrunk by ``region_margin``; empty when it vanishes), ``footstep`` (2,) the
         planned sole centre while a step is chosen, else None, ``swing`` the swing sole's site
         or None, ``steps`` the steps taken."""
-        mem = self.memory
+        mem = self.current_memory()
         xi = mem.get("xi")
         hull = mem.get("hull")
         region = offset_polygon(hull, self.region_margin) if hull is not None else np.zeros((0, 2))
@@ -164,6 +290,10 @@ class SwingFoot(Attractor):
                           self.swing_s)  # fmt: skip
 
     def released_sites(self) -> tuple[str, ...]:
+        link = self._link()
+        if link is not None:
+            site = link[0].cpp.released_site(link[1])
+            return () if site < 0 else (link[0].robot.sites[site],)
         if self.memory.get("phase") == "swing":
             return (str(self.memory["swing"]),)
         return ()
@@ -173,6 +303,8 @@ class SwingFoot(Attractor):
         what the sole can push with the robot's weight on it (:mod:`wbmc.sole_cop`). In double
         support Eqs. 2-3 as printed (clipped there too, the ankles go limp under a push: the
         feet stay flat but the robot falls sooner, measured)."""
+        if getattr(type(state), "full", None) is not None and self._link() is not None:
+            return tau_total  # the compiled tick limited it (cpp/attractors/swing_foot.hpp)
         if self.memory.get("phase") != "swing":
             return tau_total
         swing = str(self.memory["swing"])
@@ -180,19 +312,26 @@ class SwingFoot(Attractor):
         if stance not in state.contacts:
             return tau_total
         state = _full(state)
-        joints = self._ankles.get(stance)
-        if joints is None:
-            joints = self._ankles[stance] = ankle_joints(state.coman, stance)
+        joints = self._ankle_joints(state.coman, stance)
         rect = self._rect(state, stance)
         return clip_to_sole(state, tau_total, stance, rect, joints, self.cop_margin)
 
     # --- geometry -------------------------------------------------------------------------
     def _rect(self, state: RobotState, site: str) -> np.ndarray:
         """The sole's box bottom (4 corners, x-y) in the site's frame [m]."""
+        return self._rect_of(state.coman, site)
+
+    def _rect_of(self, coman: Coman, site: str) -> np.ndarray:
         found = self._rects.get(site)
         if found is None:
-            found = self._rects[site] = sole_rectangle(state.coman.mj, site)
+            found = self._rects[site] = sole_rectangle(coman.mj, site)
         return found
+
+    def _ankle_joints(self, coman: Coman, site: str) -> tuple[int, ...]:
+        joints = self._ankles.get(site)
+        if joints is None:
+            joints = self._ankles[site] = ankle_joints(coman, site)
+        return joints
 
     def soles(self, state: RobotState) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Each sole's (centre, 4 corners) on the floor (x-y, world) [m]."""
@@ -209,6 +348,22 @@ class SwingFoot(Attractor):
 
     def torque(self, state: RobotState) -> np.ndarray:
         """The step's torques (n) [N m]: zero while the capture point is recoverable."""
+        link = self._link()
+        if link is None:
+            return self._torque(state)
+        # a tick the compiled one does not run (external forces): on the C++ twin's memory
+        tick, slot = link
+        soles = sorted(tick.robot.coman.soles)
+        mem = tick.cpp.memory()
+        self.memory.clear()
+        self.memory.update(memory_from_compiled(mem[slot], soles, tick.robot.sites))
+        try:
+            return self._torque(state)
+        finally:
+            mem[slot] = memory_to_compiled(self.memory, soles, tick.robot)
+            tick.cpp.set_memory(mem)
+
+    def _torque(self, state: RobotState) -> np.ndarray:
         mem = self.memory
         if len(state.coman.soles) != 2:
             return np.zeros(state.n)
