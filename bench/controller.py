@@ -1,9 +1,13 @@
 """Time the WBMC control tick and its parts next to one ``mj_step`` of the same model.
 
-COMAN in double support at `stand`, slightly moving, every attractor on, both hand targets
+COMAN in double support at `stand`, slightly moving, every attractor on (stepping too, idle:
+the capture point inside the feet-in-place region, as in scenes/stand.toml), both hand targets
 active. ``tick`` is the controller's one call (:class:`wbmc.controller.WbmcController`:
-state, every attractor, Eq. 1, limits, the finiteness check). Prints a table of medians;
-``--json`` prints one JSON object as the last line.
+state, every attractor, Eq. 1, limits, the finiteness check). ``swing_tick`` and
+``swing_step`` are the controller's call and the full loop step while a foot swings
+(`push_step`'s first step, 20 ms after lift-off; the loop step rewound to that moment by the
+history when the swing ends). Prints a table of medians; ``--json`` prints one JSON object as
+the last line.
 Figures are ratios to ``mj_step`` measured in the same run, interleaved with what they are
 compared with in blocks of 100 calls (the machine is shared and has slow spells).
 
@@ -26,6 +30,7 @@ import numpy as np
 from timing import BLOCK, interleaved_us, median_us, mj_stepper  # bench/timing.py
 
 from app.recording import Recorder
+from wbmc import history
 from wbmc.attractors import Attractor, EndEffector
 from wbmc.controller import WbmcController, compute_torques
 from wbmc.effort import effort_gradient
@@ -33,6 +38,7 @@ from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3, projector_eq3
 from wbmc.loop import SimLoop
 from wbmc.measures import measures
 from wbmc.model import Coman, load_coman
+from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, StepResult, default_attractors
 
 FLUSH_EVERY = float(os.environ.get("WBMC_BENCH_FLUSH", "0.25"))  # the recorder's batch [s]
@@ -96,6 +102,27 @@ def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
     return coman, atts, sim
 
 
+def with_stepping(atts: list[Attractor]) -> list[Attractor]:
+    """The attractors with the stepping one on (scenes/stand.toml has it on)."""
+    for a in atts:
+        if a.kind == "swing_foot":
+            a.enabled = True
+    return atts
+
+
+def swinging() -> tuple[Simulation, history.Moment]:
+    """`push_step` 20 ms into its first swing (the sole released, off the floor), and that
+    moment (:func:`wbmc.history.capture`) to rewind to."""
+    sim = simulation_from_scene(resolve_scene("push_step"))
+    step = sim.attractor("swing_foot")
+    while not step.stepping:
+        if sim.step() is None:
+            raise SystemExit(f"push_step: no step before {sim.status.message}")
+    for _ in range(20):
+        sim.step()
+    return sim, history.capture(sim, 1)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2000)
@@ -103,6 +130,7 @@ def main() -> None:
     args = parser.parse_args()
 
     coman, atts, sim = moving_stand()
+    with_stepping(atts)
     state = sim.read_state()
     assert len(state.contacts) == 2, state.contacts
     n = coman.n
@@ -159,7 +187,7 @@ def main() -> None:
     for a in atts:
         fig[f"{a.name}_us"] = median_us(fresh_attractor_torque(a), args.repeat)
     # the full loop last: its recorder's Rerun threads must not disturb the figures above
-    loop_sim = Simulation(coman, default_attractors(), keyframe="stand")
+    loop_sim = Simulation(coman, with_stepping(default_attractors()), keyframe="stand")
     for a in loop_sim.attractors:
         if isinstance(a, EndEffector):
             a.enabled = True
@@ -208,6 +236,29 @@ def main() -> None:
     )
     fig["loop_step_no_rerun_us"] = loop_fig["loop"]
     fig["loop_step_no_rerun_amortized_us"] = loop_mean["loop"]
+    # while a foot swings: the controller's call at one state, the loop step along the swing
+    swing_sim, moment = swinging()
+    step = swing_sim.attractor("swing_foot")
+    sd = swing_sim.data
+    at = (sd.qpos.copy(), sd.qvel.copy(), swing_sim.last_contacts, sd.time)
+    touching = swing_sim.contacts.touching(sd)
+    swing_mj = mj_stepper(swing_sim.model, sd)
+
+    def swing_tick() -> None:
+        swing_sim.controller.from_mujoco(at[0], at[1], at[2], at[3], touching=touching)
+
+    swing_fig = interleaved_us({"mj_step": swing_mj, "tick": swing_tick}, args.repeat)
+    history.restore(swing_sim, moment)
+    swing_loop = SimLoop(swing_sim, pacing="fast")
+
+    def swing_step() -> None:
+        if not step.stepping:  # touched down: back to the swing (rare, the median skips it)
+            history.restore(swing_sim, moment)
+        swing_loop._one_step()
+
+    swing_loop_fig = interleaved_us({"mj_step": swing_mj, "step": swing_step}, args.repeat)
+    fig["swing_tick_us"] = swing_fig["tick"]
+    fig["swing_step_us"] = swing_loop_fig["step"]
     # each ratio from the mj_step timed interleaved with it
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
     fig["python_tick_over_mj_step"] = python_over
@@ -215,6 +266,8 @@ def main() -> None:
     fig["loop_step_no_rerun_over_mj_step"] = loop_fig["loop"] / loop_fig["mj_step"]
     fig["loop_step_amortized_over_mj_step"] = amortized_over
     fig["loop_step_no_rerun_amortized_over_mj_step"] = loop_mean["loop"] / loop_mean["mj_step"]
+    fig["swing_tick_over_mj_step"] = swing_fig["tick"] / swing_fig["mj_step"]
+    fig["swing_step_over_mj_step"] = swing_loop_fig["step"] / swing_loop_fig["mj_step"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 
     shutil.rmtree(out_dir, ignore_errors=True)

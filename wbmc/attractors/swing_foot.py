@@ -202,7 +202,11 @@ class SwingFoot(Attractor):
 
     @property
     def stepping(self) -> bool:
-        return self.current_memory().get("phase") == "swing"
+        """Whether a foot swings now."""
+        link = self._link()
+        if link is not None:  # (the C++ twin's phase, without decoding its memory)
+            return link[0].cpp.released_site(link[1]) >= 0
+        return self.memory.get("phase") == "swing"
 
     # --- the compiled twin ----------------------------------------------------------------
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
