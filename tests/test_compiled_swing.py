@@ -266,3 +266,24 @@ def test_only_two_soles_step(monkeypatch) -> None:
     step: SwingFoot = sc.attractor("swing_foot")
     params = step.compiled_params(sc.controller.compiled.robot)
     assert len(params) == 22 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.coman, "l_sole")))
+
+
+def test_a_tick_with_a_known_force_runs_the_reference_on_the_cpp_memory(monkeypatch) -> None:
+    """A known external force mid-swing: those ticks run the Python reference (the compiled
+    tick has no external forces), on the C++ twin's memory, written back after; the swing goes
+    on and ends on the same tick as under the Python tick, the torques alike. (FootLanding
+    off: its memory is not carried to its Python reference for such ticks.)"""
+    sc, sp = _pair(monkeypatch, "push_step")
+    step = sc.attractor("swing_foot")
+    while not step.stepping:
+        assert sc.step() is not None and sp.step() is not None
+    for _ in range(30):
+        assert sc.step() is not None and sp.step() is not None
+    for sim in (sc, sp):
+        sim.attractor("foot_land").enabled = False
+        sim.add_known_force("l_wrist", np.array([0.0, 0.0, -5.0]), 0.05)
+    got = _run_both(sc, sp, 0.4)
+    print(f"\n[known force mid-swing] max torque diff {got['tau']:.3e}; {got['phases']}")
+    assert got["phases"][0] == got["phases"][1] and got["phases"][0]
+    assert got["tau"] <= 1e-8
+    assert steps_taken(sc) == steps_taken(sp) >= 1

@@ -228,6 +228,12 @@ class SwingFoot(Attractor):
                 out += [robot.site_index(site), *rect, len(joints), *joints]
         return np.array(out, dtype=float)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """A copy or a pickle is not run by this one's compiled tick: the link is left out."""
+        state = dict(self.__dict__)
+        state.pop("_compiled_link", None)
+        return state
+
     def link_compiled(self, tick: CompiledTick, slot: int) -> None:
         """Called by the compiled tick that runs this attractor in its ``slot``: its memory
         is the C++ twin's from now on (read by :meth:`current_memory`)."""
