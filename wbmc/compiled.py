@@ -293,9 +293,13 @@ class CompiledTick:
         self.row_index: dict[str, int] = {}  # name -> its row in run()'s output
 
     def is_compiled(self, a: Attractor) -> bool:
-        """Whether an attractor runs in C++: its kind has a twin there (:func:`compiled_kinds`)
-        and its class declares a compiled form (:func:`declares_compiled`)."""
-        return type(a).kind in self.kinds and declares_compiled(type(a))
+        """Whether an attractor runs in C++: its kind has a twin there (:func:`compiled_kinds`),
+        its class declares a compiled form (:func:`declares_compiled`) and, when it asks
+        (``compiles_for``), this robot has what its twin needs."""
+        if not (type(a).kind in self.kinds and declares_compiled(type(a))):
+            return False
+        fits = getattr(a, "compiles_for", None)  # (a swing foot: soles that are sites)
+        return fits is None or bool(fits(self.robot))
 
     def sync(self, attractors: list[Attractor]) -> None:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked

@@ -228,6 +228,21 @@ class SwingFoot(Attractor):
                 out += [robot.site_index(site), *rect, len(joints), *joints]
         return np.array(out, dtype=float)
 
+    def compiles_for(self, robot: CompiledRobot) -> bool:
+        """Whether the C++ twin can run on this robot: its two soles (if it has two) are sites
+        with a box on their body and ankle joints (a body sole is not: Python runs it)."""
+        coman = robot.coman
+        if len(coman.soles) != 2:
+            return True  # (packs no sole: idle, as the reference)
+        try:
+            for site in coman.soles:
+                robot.site_index(site)
+                self._rect_of(coman, site)
+                self._ankle_joints(coman, site)
+        except (ValueError, KeyError, IndexError, RuntimeError):
+            return False
+        return True
+
     def __getstate__(self) -> dict[str, Any]:
         """A copy or a pickle is not run by this one's compiled tick: the link is left out."""
         state = dict(self.__dict__)
