@@ -76,4 +76,21 @@ target_include_directories(_wbmc_tick PRIVATE cpp)
 target_compile_definitions(_wbmc_tick PRIVATE
   BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_MPL_LIMIT_LIST_SIZE=30
   BOOST_MPL_LIMIT_VECTOR_SIZE=30 BOOST_FUSION_INVOKE_MAX_ARITY=12)
+
+# The loop step (cpp/loop_step.hpp) calls MuJoCo's C API, resolved at run time from the library
+# the `mujoco` package loaded: only its headers are needed here (the build environment's
+# `mujoco` wheel). Without them the module is built without it and the Python step runs.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import importlib.util, pathlib; s = importlib.util.find_spec('mujoco'); print(pathlib.Path(list(s.submodule_search_locations)[0]) / 'include')"
+  OUTPUT_VARIABLE WBMC_MUJOCO_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(WBMC_MUJOCO_INCLUDE AND EXISTS "${WBMC_MUJOCO_INCLUDE}/mujoco/mujoco.h")
+  message(STATUS "wbmc: MuJoCo headers from ${WBMC_MUJOCO_INCLUDE}")
+  target_include_directories(_wbmc_tick SYSTEM PRIVATE "${WBMC_MUJOCO_INCLUDE}")
+  target_compile_definitions(_wbmc_tick PRIVATE WBMC_LOOP_STEP)
+  target_link_libraries(_wbmc_tick PRIVATE ${CMAKE_DL_LIBS})
+else()
+  message(WARNING "wbmc: no MuJoCo headers (the mujoco package's include/); the loop step is "
+                  "not built, the Python step will run.")
+endif()
 install(TARGETS _wbmc_tick LIBRARY DESTINATION .)

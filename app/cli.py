@@ -43,11 +43,11 @@ def _cmd_init(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from wbmc.compiled import tick_status
+    from wbmc.fast_step import loop_step_status, tick_status
     from wbmc.model import load_robot
 
     robot = load_robot()  # the default model
-    print(f"controller tick: {tick_status()}")
+    print(f"controller tick: {tick_status()}\nloop step: {loop_step_status()}")
     print(f"{robot.name.upper()} model: {robot.xml_path}")
     print(f"  nq {robot.pin.nq}, nv {robot.nv}, actuated joints {robot.n}")
     print(f"  total mass {robot.total_mass:.3f} kg")

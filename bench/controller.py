@@ -78,6 +78,36 @@ def interleaved_amortized_us(
     return medians, means
 
 
+def loop_batches_over_mj_step(
+    loop: SimLoop, mj_step: Callable[[], object], publish_every: int, repeat: int
+) -> float:
+    """The loop's time per tick as its thread steps (``SimLoop._steps(10)``: several ticks in
+    one C++ call when the loop step applies; the history's moments, the recorder's rows and the
+    60 Hz snapshot included) over ``mj_step``'s, both means over ``repeat`` ticks timed in
+    interleaved blocks of ``BLOCK``."""
+    loop_ns = step_ns = 0
+    ticks = 0
+    published = 0
+    while ticks < repeat:
+        t0 = time.perf_counter_ns()
+        for _ in range(BLOCK):
+            mj_step()
+        step_ns += time.perf_counter_ns() - t0
+        t0 = time.perf_counter_ns()
+        done = 0
+        while done < BLOCK:
+            k = loop._steps(min(10, BLOCK - done))
+            if not k:
+                raise RuntimeError(f"the benchmarked robot stopped: {loop.sim.status.message}")
+            done += k
+            if (ticks + done) // publish_every > published:
+                published += 1
+                loop._publish()
+        loop_ns += time.perf_counter_ns() - t0
+        ticks += done
+    return (loop_ns / ticks) / (step_ns / (BLOCK * (ticks // BLOCK)))
+
+
 def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
     """The benchmarked state: COMAN settled 0.3 s in double support at `stand`, every
     attractor on, both hand targets ``HAND_OFFSET`` from the wrists, joints moving at
@@ -182,6 +212,7 @@ def main() -> None:
                 res.state.time, res.out, res.state.q_joints, measures(res.state), res.pushes
             )
 
+    on_step.idle_window = recorder.idle_window  # the ticks it ignores (the loop skips them)
     loop = SimLoop(loop_sim, pacing="fast", on_step=on_step)
     publish_every = max(1, round(1.0 / (60.0 * coman.mj.opt.timestep)))  # 60 Hz snapshots
     count = [0]
@@ -201,6 +232,7 @@ def main() -> None:
     fig["loop_step_amortized_us"] = loop_mean["loop"]
     loop_over = loop_fig["loop"] / loop_fig["mj_step"]
     amortized_over = loop_mean["loop"] / loop_mean["mj_step"]
+    batch_over = loop_batches_over_mj_step(loop, mj_step, publish_every, args.repeat)
     recorder.close()  # the same loop without Rerun: what the recorder's threads cost
     loop.on_step = None
     loop_fig, loop_mean = interleaved_amortized_us(
@@ -214,6 +246,7 @@ def main() -> None:
     fig["loop_step_over_mj_step"] = loop_over
     fig["loop_step_no_rerun_over_mj_step"] = loop_fig["loop"] / loop_fig["mj_step"]
     fig["loop_step_amortized_over_mj_step"] = amortized_over
+    fig["loop_batch_step_amortized_over_mj_step"] = batch_over
     fig["loop_step_no_rerun_amortized_over_mj_step"] = loop_mean["loop"] / loop_mean["mj_step"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]
 

@@ -14,6 +14,9 @@
 #include <map>
 
 #include "controller.hpp"
+#ifdef WBMC_LOOP_STEP
+#include "loop_step.hpp"  // the loop step with MuJoCo (built when its headers were found)
+#endif
 
 namespace nb = nanobind;
 using namespace wbmc;
@@ -471,6 +474,9 @@ NB_MODULE(_wbmc_tick, m) {
       .def_prop_rw(
           "touch_z", [](SoleSensors & s) { return s.touch_z; },
           [](SoleSensors & s, const std::vector<double> & v) { s.set_memory(s.touch_z, v, "touch_z"); });
+#ifdef WBMC_LOOP_STEP
+  wbmc_loop::bind_loop_step<PyController, SoleSensors, HealthCheck>(m);
+#endif
   nb::register_exception_translator([](const std::exception_ptr & p, void *) {
     try {
       std::rethrow_exception(p);

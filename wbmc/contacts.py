@@ -221,26 +221,9 @@ class SoleContacts:
 
     def update(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Advance the estimator one tick: (supports, soles touching now), one sensor read."""
-        fast = self._fast
+        fast = self.compiled_sensors(data)
         if fast is not None:  # the same decisions in C++, on the data's arrays bound once
-            views = self._views
-            if not views or views[0] is not data:
-                views = self._views = (data, data.sensordata, data.site_xpos)
-                try:
-                    fast.bind(views[1], views[2])
-                except (TypeError, ValueError):  # not an MjData's own arrays: Python reads them
-                    self._py_last_touch, self._py_touch_z = fast.last_touch, fast.touch_z
-                    self._fast = None
-                    return self.update(data)
-            bits = fast.update(data.time)
-            found = self._bit_sets.get(bits)
-            if found is None:
-                k = range(len(self.sites))
-                found = self._bit_sets[bits] = (
-                    self._set(tuple(bool((bits >> i) & 1) for i in k)),
-                    self._set(tuple(bool((bits >> (32 + i)) & 1) for i in k)),
-                )
-            return found
+            return self.sets_of(fast.update(data.time))
         listed = self.sensor_adr == [] and bool(self.sites)  # no touch sensors: contact list
         if listed:
             forces, heights = self._contact_list(data)
@@ -272,6 +255,33 @@ class SoleContacts:
                     and z - self._touch_z[i] < self.persist_height
                 )
         return self._set(tuple(support)), self._set(tuple(touch))
+
+    def compiled_sensors(self, data: mujoco.MjData) -> object | None:
+        """The C++ update (``_wbmc_tick.SoleSensors``) bound to ``data``'s arrays, or None
+        when the feet are read in Python."""
+        fast = self._fast
+        if fast is not None:
+            views = self._views
+            if not views or views[0] is not data:
+                views = self._views = (data, data.sensordata, data.site_xpos)
+                try:
+                    fast.bind(views[1], views[2])
+                except (TypeError, ValueError):  # not an MjData's own arrays: Python reads them
+                    self._py_last_touch, self._py_touch_z = fast.last_touch, fast.touch_z
+                    self._fast = None
+        return self._fast
+
+    def sets_of(self, bits: int) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(supports, soles touching now) of the C++ update's bits (supports in bits 0..k-1,
+        touching in bits 32..32+k-1)."""
+        found = self._bit_sets.get(bits)
+        if found is None:
+            k = range(len(self.sites))
+            found = self._bit_sets[bits] = (
+                self._set(tuple(bool((bits >> i) & 1) for i in k)),
+                self._set(tuple(bool((bits >> (32 + i)) & 1) for i in k)),
+            )
+        return found
 
     def forces(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(points (m, 3) [m], world forces on the feet (m, 3) [N]) of the foot-floor contacts."""

@@ -337,8 +337,13 @@ class History:
     def after_step(self, sim: Simulation) -> None:
         """One tick done: a moment every ``every`` ticks (a tick from a moment of the past
         drops the moments after it: a branch)."""
+        self.after_steps(sim, 1)
+
+    def after_steps(self, sim: Simulation, ticks: int) -> None:
+        """``ticks`` ticks done at once (:meth:`Simulation.advance`), no moment due before
+        the last: what as many :meth:`after_step` calls do."""
         self._branch()
-        self.tick += 1
+        self.tick += ticks
         if self.tick % self.every == 0:
             self._append(capture(sim, self.tick, self._cache), settings_key(sim))
 

@@ -16,6 +16,10 @@ The thread contract (every front end follows it):
   (``status``, ``error``) or in a thread-safe queue of the UI's own (the playground's
   ``Notices``), which the UI drains in its own thread.
 - **A callback in the loop thread** (``on_step``) must not block (no network, no UI calls).
+  One with an ``idle_window()`` (``[lo, hi)`` of sim time [s] in which it does nothing, a
+  decimating logger's) is handed only the other ticks; then several ticks run in one C++ call
+  that releases the GIL (:mod:`wbmc.loop_ticks`, :mod:`wbmc.fast_step`), as they do with no
+  callback.
 - **History and comparison.** The loop keeps the last minute of each robot's moments
   (:mod:`wbmc.history`); :meth:`SimLoop.scrub` shows one again (paused), and stepping on from
   it is a branch. :meth:`SimLoop.compare` adds robot B, a copy of A stepped in the same loop
@@ -43,6 +47,7 @@ from collections.abc import Callable
 from typing import Any, Literal, Protocol
 
 from wbmc.history import HISTORY_S, History, Twin
+from wbmc.loop_ticks import LastResult, steps
 from wbmc.pacing import Pacer
 from wbmc.sim import Simulation, StepResult
 from wbmc.snapshot import (
@@ -236,7 +241,8 @@ class SimLoop:
         self.b: Twin | None = None  # robot B of a comparison
         self.editing = "a"  # the robot the board's requests go to
         self._views = AttractorViews()
-        self._last: StepResult | None = None
+        self._last_of: Callable[[], StepResult | None] | None = None
+        self._last_value: StepResult | None = None
         self._publish()  # a first snapshot (this thread owns the simulation until start)
 
     # --- thread control -------------------------------------------------------------
@@ -418,37 +424,28 @@ class SimLoop:
 
     def _one_step(self) -> bool:
         """One tick of each robot that can step; whether one did."""
-        stepped = False
-        if self.sim.status.ok:
-            t0 = time.perf_counter_ns()
-            res = self._guarded(self.sim)
-            if res is not None:
-                self._step_ns.add(time.perf_counter_ns() - t0)
-                self._tick_ns.add(getattr(self.sim, "last_tick_ns", 0))
-                self.history.after_step(self.sim)
-                self._last = res
-                stepped = True
-                self._log(res)
-        b = self.b
-        if b is not None and b.sim.status.ok:
-            res = self._guarded(b.sim)
-            if res is not None:
-                b.history.after_step(b.sim)
-                b.last = res
-                stepped = True
-        self.steps += stepped
-        return stepped
+        return self._steps(1) > 0
+
+    def _steps(self, limit: int) -> int:
+        """Up to ``limit`` ticks of each robot that can step, B as many as A (several in one
+        C++ call when the loop step applies: :func:`wbmc.loop_ticks.steps`); the ticks done."""
+        return steps(self, limit)
+
+    _last = LastResult()  # robot A's last tick's result (built when read)
 
     def _guarded(self, sim: Simulation) -> StepResult | None:
         try:
             return sim.step()
         except Exception as exc:  # a controller bug must not kill the server
-            self.exceptions += 1
-            self._error = f"step failed: {type(exc).__name__}: {exc}"
-            log.error("%s\n%s", self._error, traceback.format_exc())
-            self.paused = True
-            self._auto_paused = True
+            self._failed(exc)
             return None
+
+    def _failed(self, exc: Exception) -> None:
+        self.exceptions += 1
+        self._error = f"step failed: {type(exc).__name__}: {exc}"
+        log.error("%s\n%s", self._error, traceback.format_exc())
+        self.paused = True
+        self._auto_paused = True
 
     def _log(self, res: StepResult) -> None:
         if self.on_step is not None:
@@ -504,9 +501,12 @@ class SimLoop:
             stepping = not self.paused and self._can_step()
             if stepping:
                 n = 10 if self.pacing == "fast" else self.pacer.steps_due(now, self.sim.time, dt)
-                for _ in range(n):
-                    if not self._one_step():
+                done = 0
+                while done < n:
+                    k = self._steps(n - done)
+                    if not k:
                         break
+                    done += k
                     if self._clock() - now > 0.02:  # stay responsive to requests
                         break
             elif self._single_steps > 0:

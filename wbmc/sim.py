@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Protocol
 import mujoco
 import numpy as np
 
+from wbmc import fast_step
 from wbmc.attractors.base import Attractor
 from wbmc.compiled import health_check
 from wbmc.contacts import contact_estimator
@@ -181,6 +182,13 @@ class Simulation:
         self.realism = Realism(knobs, coman.n, self.model.opt.timestep, coman.floating,
                                coman.mj_qpos_idx, coman.mj_dof_idx)  # fmt: skip
         self._model_knobs = knobs.model_knobs  # what the plant and controller models carry
+        # the loop step in C++ (wbmc.fast_step) for the ticks it can run: advance()
+        self.loop_step = fast_step.enabled()  # (False: WBMC_LOOP_STEP=python, or not built)
+        self._attractors_reason: tuple | None = None
+        self.loop_step_reason = ""  # why the last advance() left its tick to step() ("": none)
+        self.loop_step_ticks = 0  # ticks the loop step ran
+        self._fast_step = None
+        self._result_of = None
         self.reset()
 
     # --- the controller's settings, for callers that hold the simulation --------------------
@@ -351,6 +359,19 @@ class Simulation:
         self.check_health()
         assert out.state is not None
         return StepResult(state=out.state, out=out, pushes=applied)
+
+    def advance(self, max_ticks: int, idle: tuple[float, float] | None = None) -> tuple[int, bool]:
+        """Up to ``max_ticks`` ticks in one C++ call with the GIL released, the same as as many
+        :meth:`step` calls, when no tick needs Python (:mod:`wbmc.fast_step`): (ticks done,
+        whether the last is one a logger idle in ``idle`` = [lo, hi) of sim time [s] acts on).
+        0 ticks: :meth:`step` runs the next tick (or this one failed: see :attr:`status`).
+        :meth:`last_result` is the last tick's result."""
+        return fast_step.advance(self, max_ticks, idle)
+
+    def last_result(self) -> StepResult | None:
+        """The result of the last tick :meth:`advance` ran (what :meth:`step` would have
+        returned), built when asked for."""
+        return fast_step.last_result(self)
 
     def _known_forces_now(self) -> list[tuple[str, np.ndarray]]:
         if not self.known_forces:

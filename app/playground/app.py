@@ -106,7 +106,7 @@ class Playground:
         self._last_resets = -1
         self.server: viser.ViserServer | None = None
         self.page: Page | None = None
-        self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self.stream.on_step)
+        self.loop = SimLoop(sim, pacing=self.cfg.pacing, on_step=self.stream)
         self.commands = Commands(
             self.loop, self.notices, scene_path, self.cfg.scenes_dir, model_dirs
         )

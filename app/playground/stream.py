@@ -5,6 +5,7 @@ waiting on it (a full buffer drops the row). The embedded server listens on ``--
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 from app.playground.security import check_port_free
@@ -51,6 +52,15 @@ class RerunStream:
             )
         elif cfg.rerun == "external":
             self.recorder.connect_grpc(cfg.rerun_url)
+
+    def __call__(self, sim: Simulation, res: StepResult) -> None:
+        self.on_step(sim, res)
+
+    def idle_window(self) -> tuple[float, float]:
+        """[lo, hi) of sim time [s] in which :meth:`on_step` does nothing (the recorder's
+        decimation; always without a recorder): the loop hands it only the other ticks."""
+        rec = self.recorder
+        return (-math.inf, math.inf) if rec is None else rec.idle_window()
 
     def on_step(self, sim: Simulation, res: StepResult) -> None:
         """In the loop thread: stream the tick (decimated by the recorder). A scene with

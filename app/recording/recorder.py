@@ -239,6 +239,10 @@ class Recorder:
         tick's measures when it would not)."""
         return self._logger.wants(sim_time)
 
+    def idle_window(self) -> tuple[float, float]:
+        """[lo, hi) of sim time [s] in which :meth:`log_tick` logs nothing."""
+        return self._logger.idle_window()
+
     def log_tick(
         self,
         sim_time: float,

@@ -260,6 +260,12 @@ class TickLogger:
         last = self._last_time
         return not (last <= sim_time < last + self._period - _TIME_EPS)
 
+    def idle_window(self) -> tuple[float, float]:
+        """[lo, hi) of sim time [s] in which :meth:`log_tick` logs nothing (where
+        :meth:`wants` is False): a loop may skip handing it those ticks."""
+        last = self._last_time
+        return (last, last + self._period - _TIME_EPS)
+
     def log_tick(
         self,
         sim_time: float,
