@@ -250,3 +250,31 @@ def test_without_the_library_the_python_step_runs_and_says_why(monkeypatch) -> N
     monkeypatch.undo()  # a failed look-up left the loop step usable
     other = simulation_from_scene(Path("scenes/push_recovery.toml").resolve())
     assert other.advance(10) == (10, False)
+
+
+def test_robots_in_threads_step_as_they_do_alone() -> None:
+    """Four simulations stepped at once in four threads (the GIL let go in each call) end
+    where one stepped alone does, bit for bit."""
+    path = Path("scenes/push_recovery.toml").resolve()
+    alone = simulation_from_scene(path)
+    while alone.time < 0.6 - 1e-9:
+        assert alone.advance(10)[0] or alone.step() is not None
+    sims = [simulation_from_scene(path) for _ in range(4)]
+    start = threading.Barrier(len(sims))
+
+    def run(sim: Simulation) -> None:
+        start.wait()
+        while sim.time < 0.6 - 1e-9:
+            if not sim.advance(10)[0] and sim.step() is None:
+                break
+
+    threads = [threading.Thread(target=run, args=(s,)) for s in sims]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for sim in sims:
+        assert sim.loop_step_ticks > 500 and sim.status.ok
+        assert np.array_equal(sim.data.qpos, alone.data.qpos)
+        assert np.array_equal(sim.data.qvel, alone.data.qvel)
+        assert np.array_equal(sim.data.ctrl, alone.data.ctrl)

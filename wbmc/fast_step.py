@@ -9,8 +9,9 @@ doubles in the same order: the same trajectory, bit for bit (tests/test_loop_ste
 
 It applies while a tick needs nothing of Python (:func:`python_reason` says what does): no
 known force, realism's actuator and sensor models off, the compiled tick with every attractor
-that is on compiled (one in Python that is off adds nothing), no joint held, the WBMC started, no attractor releasing a support or limiting the
-total (a stepping attractor on), touch sensors on every foot, a floating base. A call stops
+that is on compiled (one in Python that is off adds nothing), no joint held, the WBMC
+started, no attractor releasing a support or limiting the total (a stepping attractor on),
+touch sensors on every foot, a floating base. A call stops
 before a tick with a scene event due and after a tick that Python must see: the last one
 before a history moment, the one an ``on_step`` logger acts on, a fault or a state not clearly
 healthy (Python's checks word the status). Else :meth:`Simulation.step` runs, the reference.
