@@ -278,3 +278,29 @@ def test_robots_in_threads_step_as_they_do_alone() -> None:
         assert np.array_equal(sim.data.qpos, alone.data.qpos)
         assert np.array_equal(sim.data.qvel, alone.data.qvel)
         assert np.array_equal(sim.data.ctrl, alone.data.ctrl)
+
+
+def test_a_comparison_steps_robot_b_bit_for_bit() -> None:
+    """Robot B of a comparison, with a setting of its own, stepped in lockstep with A."""
+    path = Path("scenes/push_recovery.toml").resolve()
+    loops = [make_loop(path, True), make_loop(path, False)]
+    for loop in loops:
+        run_until(loop, 0.3)
+        loop.compare()
+        loop.edit("b")
+        loop.submit(lambda s: setattr(s.attractor("mom_j"), "gain", 4.0))
+        loop._drain_requests()
+        run_until(loop, 1.4, batch=10)
+    fast, ref = loops
+    assert fast.b is not None and ref.b is not None
+    assert fast.b.sim.loop_step_ticks > 500
+    assert_same(fast, ref)
+    sa, sb = fast.b.sim, ref.b.sim
+    assert sa.time == sb.time == fast.sim.time
+    for name in ("qpos", "qvel", "ctrl"):
+        assert np.array_equal(getattr(sa.data, name), getattr(sb.data, name)), name
+    assert not np.array_equal(sa.data.qpos, fast.sim.data.qpos)  # (B's own setting)
+    assert_same_result(fast.b.last, ref.b.last)
+    assert [m.tick for m in fast.b.history.moments] == [m.tick for m in ref.b.history.moments]
+    for x, y in zip(fast.b.history.moments, ref.b.history.moments, strict=True):
+        assert np.array_equal(x.mj_state, y.mj_state)
