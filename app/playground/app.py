@@ -98,7 +98,7 @@ class Playground:
             self._scene_path, self._model_dirs = scene_path, model_dirs
             self.seat = Seat(
                 self.cfg, scene_path, self.cfg.scenes_dir, model_dirs,
-                on_step=self.stream.on_step, label="robot 1",
+                on_step=self.stream, label="robot 1",
             )  # fmt: skip
         except BaseException:
             if self._temp is not None:
