@@ -269,6 +269,16 @@ struct LoopStep {
           if ((bits >> i) & 1ULL) contacts |= foot_bit[i];
           if ((bits >> (32 + i)) & 1ULL) touching |= foot_bit[i];
         }
+        // a swing foot's sole is no support while it swings (WbmcController._tick: released
+        // from the supports, still "touching" for FootLanding), read before the tick as there
+        for (const auto & a : c.attractors) {
+          const int site = a->released_site();
+          if (site >= 0) {
+            contacts &= ~(1ULL << site);
+            touching |= 1ULL << site;
+          }
+        }
+        c.state.time = t;  // (Controller::set_time: the swing foot times its swing)
         ctl->from_mujoco(d->qpos, d->qvel);
         fault_bits = bits;
         if (!c.run(ctl->q_buf, ctl->v_buf, contacts, touching, nullptr, true, rows_scratch,

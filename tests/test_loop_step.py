@@ -22,10 +22,11 @@ pytestmark = pytest.mark.skipif(
 
 # sim time run per scene [s]: past every event of the scenes with pushes and holds
 SECONDS = {"push_recovery": 3.3, "push_step": 2.5, "waist_push": 3.7, "quadruped_push": 2.5}
-# the scenes whose ticks the loop step runs; the others need Python: a fixed base, a known
-# force, the stepping attractor on (stand, push_step), joints outside the WBMC (waist_push)
+# the scenes whose ticks the loop step runs (the stepping attractor's swings too: stand,
+# push_step); the others need Python: a fixed base, a known force, joints outside the WBMC
+# (waist_push)
 FAST = {"bent_knees", "gc_only", "mineff_alone", "no_jlim", "no_momj", "push_recovery",
-        "quadruped", "quadruped_push", "reach"}  # fmt: skip
+        "push_step", "stand", "quadruped", "quadruped_push", "reach"}  # fmt: skip
 
 
 def make_loop(path: Path, fast: bool, on_step=None) -> SimLoop:
