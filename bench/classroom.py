@@ -82,8 +82,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", default="stand")
     parser.add_argument("--no-browser", action="store_true")
     parser.add_argument("--rerun", action="store_true", help="stream the first robot to Rerun")
+    parser.add_argument(
+        "--switch-interval", type=float, default=None, help="sys.setswitchinterval [s] to try"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    if args.switch_interval is not None:
+        sys.setswitchinterval(args.switch_interval)
     if args.robots < 1:
         parser.error("--robots: at least 1")
 
@@ -102,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     threads: list[threading.Thread] = []
     proc = psutil.Process(os.getpid())
     fig: dict[str, Any] = {"robots": args.robots, "seconds": args.seconds, "scene": args.scene}
+    fig["switch_interval_s"] = sys.getswitchinterval()
     try:
         with chromium_page(app.url, width=1400, height=900) if not args.no_browser else (
             _nothing()

@@ -16,6 +16,7 @@ first robot only (each page plots its own robot).
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
 import warnings
@@ -29,6 +30,11 @@ from app.playground.security import VIEW
 log = logging.getLogger(__name__)
 
 REAP_PERIOD_S = 1.0  # [s] how often seats whose browser left are looked at
+# [s] Python's thread switch interval while a classroom runs (the default 5 ms): each robot's
+# loop takes the GIL briefly between its C++ steps, and with 8 loops and 8 pages a loop waited
+# up to a whole interval each time (bench/classroom.py, 8 robots: real-time factors 0.79-0.82
+# at 5 ms, 0.96-0.99 at 0.5 ms, 0.92-0.95 at 1 ms, 0.89-0.95 at 0.1 ms)
+SWITCH_INTERVAL_S = 0.0005
 
 
 class Classroom:
@@ -71,6 +77,8 @@ class Classroom:
         warnings.filterwarnings(
             "ignore", message=r"Queued a \w+ on a closed connection", category=UserWarning
         )
+        self._switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         self.seats[0].start()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -81,6 +89,7 @@ class Classroom:
         self._stop.set()
         for seat in self.seats[1:]:  # the first is the playground's
             seat.stop()
+        sys.setswitchinterval(getattr(self, "_switch_interval", sys.getswitchinterval()))
 
     # ------------------------------------------------------------------ who sits where
     def seat_of(self, client_id: int) -> tuple[Seat, bool] | None:

@@ -24,6 +24,9 @@ from wbmc.scene import load_scene, simulation_from_scene
 
 log = logging.getLogger(__name__)
 
+# [Hz] a classroom page's frame rate and its robot's snapshot rate: N robots share the cores
+CLASSROOM_RENDER_HZ = 20.0
+
 
 class _ClientCamera:
     """One browser's camera under the names of viser's ``initial_camera``."""
@@ -97,6 +100,10 @@ class Seat:
         self.notices = Notices()
         self.sync = GuiSync(self.notices.sender)
         self.loop = SimLoop(sim, pacing=cfg.pacing, on_step=on_step)
+        self.render_hz = float(cfg.render_hz)
+        if getattr(cfg, "classroom", 0) > 0:  # (a snapshot no page draws is time lost)
+            self.render_hz = min(self.render_hz, CLASSROOM_RENDER_HZ)
+            self.loop.publish_period = max(self.loop.publish_period, 1.0 / self.render_hz)
         self.commands = Commands(self.loop, self.notices, scene_path, scenes_dir, model_dirs)
         self._pages: dict[Any, tuple[Page, Any]] = {}  # key -> (page, its surface)
         self._pages_lock = threading.Lock()
@@ -176,7 +183,7 @@ class Seat:
     def _render(self) -> None:
         """Frames on a fixed schedule of ``render_hz`` (deadlines, so the views drawn every
         other frame really update at half of it)."""
-        period = 1.0 / self.cfg.render_hz
+        period = 1.0 / self.render_hz
         next_frame = time.perf_counter()
         while not self._stop.is_set():
             next_frame += period
