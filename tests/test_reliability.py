@@ -356,8 +356,10 @@ def test_snapshot_memory_does_not_grow_with_sim_time() -> None:
     """The loop keeps fixed-size windows (tick timings, RTF) whatever the run's length."""
     loop = SimLoop(simulation_from_scene(resolve_scene("stand")), pacing="fast")
     loop.start()
-    try:
-        assert wait_until(lambda: loop.snapshot().sim_time > 2.0, 120.0)
+    try:  # (a timing per loop step: one C++ call may run several ticks)
+        assert wait_until(lambda: len(loop._step_ns) >= 500, 120.0)
+        t_full = loop.snapshot().sim_time
+        assert wait_until(lambda: loop.snapshot().sim_time > 2.0 * t_full + 1.0, 120.0)
     finally:
         loop.stop()
     assert len(loop._tick_ns) == len(loop._step_ns) == 500  # full, and no bigger

@@ -104,7 +104,6 @@ class Playground:
             if self._temp is not None:
                 self._temp.remove()
             raise
-        self._robot = self.seat.robot
         self.server: viser.ViserServer | None = None
         self.classroom: Any = None  # the seats of a classroom (None: one robot for all)
 
@@ -142,7 +141,7 @@ class Playground:
         """Start Rerun, the web server, the page and the threads. A taken port raises
         ``PortInUse`` naming the option (nothing is left running: call :meth:`stop` as usual)."""
         check_port_free(self.cfg.host, self.cfg.port, "--port")
-        robot = self._robot
+        robot = self.seat.robot
         self.stream.start(robot.joint_names, self.seat.start_names, robot.studied_joint)
         self.seat.recorder, self.seat.rerun_urls = self.stream.recorder, self.stream.urls
         self.server = serve_viser(
@@ -218,7 +217,7 @@ class Playground:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return self._robot.joint_names
+        return self.seat.robot.joint_names  # (the robot shown now)
 
     def view(self, name: str) -> Any:
         """The page's view ``name`` (e.g. ``"joint_plot"``)."""
