@@ -166,15 +166,15 @@ class LoopProfile:
         self.gaps: list[float] = []
         self._last_start = 0.0
         self._last_wall0 = loop.pacer.wall0
-        step = self._timed("step", loop._one_step)
+        step = self._timed("step", loop._steps)  # (a batch of ticks: one C++ call, or one)
         drain = self._timed("requests", loop._drain_requests)
 
-        def one_step() -> Any:
+        def steps(limit: int) -> Any:
             now = time.perf_counter()
             if self.active and self._last_start:
                 self.gaps.append(now - self._last_start)
             self._last_start = now
-            return step()
+            return step(limit)
 
         def drain_requests() -> None:  # first thing in every iteration of the loop
             wall0 = loop.pacer.wall0
@@ -184,11 +184,11 @@ class LoopProfile:
             self._last_wall0 = wall0
             drain()
 
-        loop._one_step = one_step
+        loop._steps = steps
         loop._publish = self._timed("publish", loop._publish)
         loop._drain_requests = drain_requests
         if loop.on_step is not None:
-            loop.on_step = self._timed("on_step", loop.on_step)
+            loop.on_step = _TimedLogger(self._timed("on_step", loop.on_step), loop.on_step)
         real_time = loop_module.time
         profile = self
 
@@ -243,6 +243,19 @@ class LoopProfile:
 
 
 @contextmanager
+class _TimedLogger:
+    """A logger timed, still telling the loop when it has nothing to do (``idle_window``: the
+    loop step runs those ticks in one C++ call)."""
+
+    def __init__(self, timed: Callable[..., Any], logger: Any) -> None:
+        self._timed, self._logger = timed, logger
+        if hasattr(logger, "idle_window"):
+            self.idle_window = logger.idle_window
+
+    def __call__(self, *args: Any) -> Any:
+        return self._timed(*args)
+
+
 def browser_pages(app: Playground, rerun_page: bool, width: int, height: int) -> Iterator[Any]:
     """The playground open in Chromium (and the Rerun viewer in a second tab), scene drawn."""
     with chromium_page(app.url, width=width, height=height) as page:
