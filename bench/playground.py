@@ -242,7 +242,6 @@ class LoopProfile:
         return frac
 
 
-@contextmanager
 class _TimedLogger:
     """A logger timed, still telling the loop when it has nothing to do (``idle_window``: the
     loop step runs those ticks in one C++ call)."""
@@ -256,6 +255,7 @@ class _TimedLogger:
         return self._timed(*args)
 
 
+@contextmanager
 def browser_pages(app: Playground, rerun_page: bool, width: int, height: int) -> Iterator[Any]:
     """The playground open in Chromium (and the Rerun viewer in a second tab), scene drawn."""
     with chromium_page(app.url, width=width, height=height) as page:
