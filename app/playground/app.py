@@ -279,7 +279,11 @@ def main_playground(cfg: PlaygroundConfig) -> int:
         if not stop.is_set():
             app.start()
             (what, url), *more = app.links()
-            _say(f"wbmc playground: {what} {url}  (scene {app.scene_path.stem}; Ctrl-C to stop)")
+            room = f", a robot per browser for up to {cfg.classroom}" if cfg.classroom else ""
+            _say(
+                f"wbmc playground: {what} {url}  (scene {app.scene_path.stem}{room}; "
+                "Ctrl-C to stop)"
+            )
             for what, url in more:
                 _say(f"  {what}: {url}")
             if app.rerun_urls is not None:
