@@ -103,15 +103,18 @@ from browser import CAMERA_MESSAGE  # noqa: E402,F401  (re-exported: the tests' 
 
 
 @contextmanager
-def running_playground(scene: str | None = None, min_sim_time: float = 0.0) -> Iterator[Any]:
+def running_playground(
+    scene: str | None = None, min_sim_time: float = 0.0, **config: Any
+) -> Iterator[Any]:
     """A playground on ``scene`` (the default one: stand), Rerun off, on a free loopback port,
-    serving its page (and stepping past ``min_sim_time`` [s]), stopped on exit."""
+    serving its page (and stepping past ``min_sim_time`` [s]), stopped on exit. ``config``:
+    more :class:`~app.playground.PlaygroundConfig` fields."""
     from browser import free_port, wait_for_http
 
     from app.playground import Playground, PlaygroundConfig
 
     extra = {} if scene is None else {"scene": scene}
-    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", **extra))
+    playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", **extra, **config))
     playground.start()
     try:
         wait_for_http(playground.url)

@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 import pytest
 from browser import RawBrowser
-from helpers import CAMERA_MESSAGE, wait_for, wait_until
+from helpers import CAMERA_MESSAGE, running_playground, wait_for, wait_until
 
-from app.playground import Playground, PlaygroundConfig
+from app.playground import Playground
 from app.playground.security import Gate
 
 GRACE_S = 2.0
@@ -23,17 +23,8 @@ GRACE_S = 2.0
 
 @pytest.fixture(scope="module")
 def app() -> Iterator[Playground]:
-    from browser import free_port, wait_for_http
-
-    playground = Playground(
-        PlaygroundConfig(port=free_port(), rerun="off", classroom=2, classroom_grace_s=GRACE_S)
-    )
-    playground.start()
-    try:
-        wait_for_http(playground.url)
+    with running_playground(classroom=2, classroom_grace_s=GRACE_S) as playground:
         yield playground
-    finally:
-        playground.stop()
 
 
 def _seated(app: Playground, browser: RawBrowser) -> tuple[Any, bool]:
@@ -43,6 +34,16 @@ def _seated(app: Playground, browser: RawBrowser) -> tuple[Any, bool]:
         lambda: room.seat_of(browser.client_id), lambda s: s is not None and any(
             k == browser.client_id for k, _, _ in s[0].pages()), 60.0, "seated",
     )  # fmt: skip
+
+
+def _alone_in_class(app: Playground, browser_id: str) -> tuple[RawBrowser, Any, Any]:
+    """Once every seat is free (the grace periods passed): a browser, its seat, and its
+    robot's snapshot once it has run 0.2 s."""
+    assert wait_until(lambda: app.classroom.reserved() == 0, 10 * GRACE_S + 30)
+    browser = RawBrowser(app, browser_id)
+    seat, _ = _seated(app, browser)
+    running = wait_for(seat.loop.snapshot, lambda s: s.sim_time > 0.2, 60.0, "its robot runs")
+    return browser, seat, running
 
 
 def _page_of(seat: Any, browser: RawBrowser) -> Any:
@@ -110,10 +111,8 @@ def test_a_reload_gets_its_robot_back_and_a_full_class_sees_the_first_robot(
     app: Playground,
 ) -> None:
     room = app.classroom
-    assert wait_until(lambda: room.reserved() == 0, 10 * GRACE_S + 30)
-    a = RawBrowser(app, "c" * 20)
-    seat_a, _ = _seated(app, a)
-    t_left = wait_for(seat_a.loop.snapshot, lambda s: s.sim_time > 0.2, 60.0, "A runs").sim_time
+    a, seat_a, running = _alone_in_class(app, "c" * 20)
+    t_left = running.sim_time
     a.close()
     paused = wait_for(seat_a.loop.snapshot, lambda s: s.paused, 30.0, "A waits, paused")
     assert paused.sim_time >= t_left
@@ -158,10 +157,7 @@ def test_a_robot_whose_browser_stays_away_is_reset_and_given_to_the_next(
     app: Playground,
 ) -> None:
     room = app.classroom
-    assert wait_until(lambda: room.reserved() == 0, 10 * GRACE_S + 30)
-    a = RawBrowser(app, "f" * 20)
-    seat_a, _ = _seated(app, a)
-    wait_for(seat_a.loop.snapshot, lambda s: s.sim_time > 0.2, 60.0, "A runs")
+    a, seat_a, _ = _alone_in_class(app, "f" * 20)
     resets = seat_a.loop.snapshot().resets
     a.close()
     # the grace period passes: the robot is reset (to the scene's start), paused, free

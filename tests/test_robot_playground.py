@@ -24,10 +24,9 @@ from browser import (
     free_port,
     hide_notifications,
     image_stats,
-    wait_for_http,
     wait_until_stable,
 )
-from helpers import wait_for
+from helpers import running_playground, wait_for
 from robots import ROBOTS_DIR, publisher_scene
 
 import app.playground as playground_pkg
@@ -175,14 +174,8 @@ def test_a_model_that_cannot_run_is_refused_in_one_line(tmp_path: Path, what: st
 @pytest.fixture(scope="module")
 def app() -> Iterator[Playground]:
     """G1 as a user starts it: ``--model`` its publisher's scene.xml."""
-    cfg = PlaygroundConfig(port=free_port(), rerun="off", model=publisher_scene("g1"))
-    playground = Playground(cfg)
-    playground.start()
-    try:
-        wait_for_http(playground.url)
+    with running_playground(model=publisher_scene("g1")) as playground:
         yield playground
-    finally:
-        playground.stop()
 
 
 @pytest.fixture(scope="module")

@@ -112,7 +112,6 @@ class Seat:
         self._names: tuple[str, ...] = self.start_names
         self._last_resets = -1
         self._last_serial: dict[Any, int] = {}
-        self.vacant_since: float | None = None  # [s, monotonic] no browser since then
 
     # ------------------------------------------------------------------ pages
     def add_page(
@@ -139,15 +138,12 @@ class Seat:
         page.reset(snap, snap.attractors, changed=True)
         with self._pages_lock:
             self._pages[key] = (page, surface)
-            self.vacant_since = None
         return page
 
     def remove_page(self, key: Any) -> None:
         with self._pages_lock:
             self._pages.pop(key, None)
             self._last_serial.pop(key, None)
-            if not self._pages:
-                self.vacant_since = time.monotonic()
 
     def pages(self) -> list[tuple[Any, Page, Any]]:
         with self._pages_lock:
