@@ -68,8 +68,23 @@ execute_process(
 find_package(nanobind CONFIG REQUIRED)
 
 # NOMINSIZE: nanobind optimises for size by default (-Os), ~30% slower here.
-# No -march=native: the wheel's Eigen alignment assumptions stay the portable default.
 nanobind_add_module(_wbmc_tick NOMINSIZE NOSTRIP NB_STATIC cpp/module.cpp)
+# Built for the CPU it is built on (AVX2/FMA for Eigen's products, where the CPU has them): no
+# Eigen object crosses between this module and another library (the model comes as arrays,
+# MuJoCo's data through its C API), so the alignment this sets is this module's own. A wheel
+# to copy to other machines: `-C cmake.define.WBMC_NATIVE=OFF`.
+if(NOT DEFINED WBMC_NATIVE)
+  set(WBMC_NATIVE ON)
+endif()
+if(WBMC_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag("-march=native" WBMC_HAS_MARCH_NATIVE)
+  if(WBMC_HAS_MARCH_NATIVE)
+    target_compile_options(_wbmc_tick PRIVATE -march=native)
+    message(STATUS "wbmc: built for this CPU (-march=native)")
+  endif()
+endif()
+unset(WBMC_NATIVE CACHE)
 target_include_directories(_wbmc_tick SYSTEM PRIVATE
   "${WBMC_PINOCCHIO_INCLUDE}" "${WBMC_EIGEN_INCLUDE}")
 target_include_directories(_wbmc_tick PRIVATE cpp)

@@ -193,7 +193,7 @@ class Difference:
 
     def add(self, a: Simulation, b: Simulation) -> None:
         if not self._idx.size:
-            self._idx = np.asarray(a.coman.mj_qpos_idx, dtype=int)
+            self._idx = np.asarray(a.robot.mj_qpos_idx, dtype=int)
         q_a, q_b = a.data.qpos[self._idx], b.data.qpos[self._idx]
         self.ticks += 1
         self.last_s = float(a.data.time)
@@ -207,7 +207,7 @@ def _recorder(sim: Simulation, label: str, joint: str, rate_hz: float, path: Pat
     from app.recording import Recorder
 
     recorder = Recorder(
-        sim.coman.joint_names,
+        sim.robot.joint_names,
         [a.name for a in sim.attractors],
         rate_hz=rate_hz,
         focus_joint=joint,
@@ -318,7 +318,7 @@ def plan_compare(
     overrides = parse_overrides(sets)
     assert probe.attractor_factory is not None  # a scene's simulation has one
     try:
-        apply_overrides(probe.attractor_factory(), overrides, probe.coman.joint_names)
+        apply_overrides(probe.attractor_factory(), overrides, probe.robot.joint_names)
     except ValidationError as exc:
         raise ValueError(f"--set {exc}") from None
     return ComparePlan(scene, overrides, float(t_from), k_from, total, n_steps, probe)
@@ -345,13 +345,13 @@ def run_compare(
     plan = plan_compare(scene_arg, sets, t_from, duration)
     out_dir = output_dir(out_dir, create=True)
     sims = [plan.sim_a, simulation_from_scene(plan.scene)]
-    joint = focus_joint(plan.scene, sims[0].coman)
+    joint = focus_joint(plan.scene, sims[0].robot)
     parts = [out_dir / f"{label}{PART_SUFFIX}" for label in RUN_LABELS]
     runs: list[CompareRun] = []
     try:
         for label, sim, part in zip(RUN_LABELS, sims, parts, strict=True):
             recorder = _recorder(sim, label, joint, rate_hz, part)
-            trace = Trace(sim.coman.joint_names, rate_hz=200.0)
+            trace = Trace(sim.robot.joint_names, rate_hz=200.0)
             runs.append(CompareRun(label, sim, trace, recorder))
         return _compare(plan, runs, joint, parts, out_dir, progress)
     except KeyboardInterrupt:  # a signal (app.interrupted): nothing unfinished is left
@@ -390,7 +390,7 @@ def _compare(
     try:
         for k in range(plan.n_steps):
             if k == plan.k_from and run_b.running:
-                apply_overrides(run_b.sim.attractors, plan.overrides, run_b.sim.coman.joint_names)
+                apply_overrides(run_b.sim.attractors, plan.overrides, run_b.sim.robot.joint_names)
                 applied_at = run_b.sim.time
             stepped_a, stepped_b = run_a.step(), run_b.step()
             if stepped_a and stepped_b:
@@ -408,7 +408,7 @@ def _compare(
     figure = compare_figure(
         run_a.trace.arrays(),
         run_b.trace.arrays(),
-        run_a.sim.coman.joint_names,
+        run_a.sim.robot.joint_names,
         joint,
         out_dir / "compare.part.png",
         t_from=plan.t_from,

@@ -108,7 +108,7 @@ def run_metrics(
     sim: Simulation, arrays: dict[str, np.ndarray], wall_s: float, joint: str
 ) -> dict[str, Any]:
     """The run's figures, the paper's Sec. III/IV quantities among them."""
-    names = sim.coman.joint_names
+    names = sim.robot.joint_names
     t = arrays["t"]
     if len(t) == 0:  # the first tick failed: what happened, and no figures
         return _no_tick_metrics(sim, wall_s)
@@ -182,9 +182,9 @@ def run_scene(
     sim = simulation_from_scene(scene)
     dt = float(sim.model.opt.timestep)
     total, n_steps = run_steps(scene, duration, dt)
-    names = sim.coman.joint_names
+    names = sim.robot.joint_names
     out_dir = output_dir(out_dir, create=True)  # the CLI's one rule for --out
-    joint = focus_joint(scene, sim.coman)
+    joint = focus_joint(scene, sim.robot)
     recorder = Recorder(names, [a.name for a in sim.attractors], rate_hz=rate_hz, focus_joint=joint)
     recorder.save(writable_file(out_dir / "recording.rrd"))
     trace = Trace(names, rate_hz=200.0)
@@ -236,7 +236,7 @@ def run_scene(
                 arrays,
                 names,
                 joint,
-                (float(sim.coman.q_lower[j]), float(sim.coman.q_upper[j])),
+                (float(sim.robot.q_lower[j]), float(sim.robot.q_upper[j])),
                 thresholds,
                 path,
                 title=f"{scene.name}: {scene.description}",

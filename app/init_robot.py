@@ -126,7 +126,7 @@ def reach_error(scene_text: str, hand: str | None) -> tuple[float | None, bool]:
     fell, _ = _run_for(sim, REACH_SETTLE_S)  # standing first, as a user drags the target then
     if fell is not None:
         return None, False
-    root = sim.model.body(sim.coman.root_body).id
+    root = sim.model.body(sim.robot.root_body).id
     heading = sim.data.xmat[root].reshape(3, 3)[:, 0].copy()
     heading[2] = 0.0
     heading /= max(float(np.linalg.norm(heading)), 1e-12)

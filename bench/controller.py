@@ -37,7 +37,7 @@ from wbmc.effort import effort_gradient
 from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3, projector_eq3_basis
 from wbmc.loop import SimLoop
 from wbmc.measures import measures
-from wbmc.model import Coman, load_coman
+from wbmc.model import Robot, load_robot
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, StepResult, default_attractors
 
@@ -114,13 +114,13 @@ def loop_batches_over_mj_step(
     return (loop_ns / ticks) / (step_ns / (BLOCK * (ticks // BLOCK)))
 
 
-def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
+def moving_stand() -> tuple[Robot, list[Attractor], Simulation]:
     """The benchmarked state: COMAN settled 0.3 s in double support at `stand`, every
     attractor on, both hand targets ``HAND_OFFSET`` from the wrists, joints moving at
     0.05 rad/s (every velocity term non-zero). Also bench/placo_compare.py's."""
-    coman = load_coman()
+    robot = load_robot()
     atts = default_attractors()
-    sim = Simulation(coman, atts, keyframe="stand")
+    sim = Simulation(robot, atts, keyframe="stand")
     for _ in range(300):  # settle into steady double support
         sim.step()
     for ee in atts:
@@ -128,8 +128,8 @@ def moving_stand() -> tuple[Coman, list[Attractor], Simulation]:
             ee.enabled = True
             ee.target = sim.data.site(ee.site).xpos + HAND_OFFSET
     sim.data.qvel[6:] += 0.05
-    mujoco.mj_forward(coman.mj, sim.data)
-    return coman, atts, sim
+    mujoco.mj_forward(robot.mj, sim.data)
+    return robot, atts, sim
 
 
 def with_stepping(atts: list[Attractor]) -> list[Attractor]:
@@ -159,30 +159,30 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
-    coman, atts, sim = moving_stand()
+    robot, atts, sim = moving_stand()
     with_stepping(atts)
     state = sim.read_state()
     assert len(state.contacts) == 2, state.contacts
-    n = coman.n
+    n = robot.n
 
     def state_and_eq1() -> None:
         s = sim.read_state()
         compute_torques(s, atts)
 
     d = sim.data
-    q, v = coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel)
+    q, v = robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
     contacts, touching = sim.contacts.touching(d), sim.contacts.touching(d)
 
     def controller_call() -> None:  # the tick the simulation runs: WbmcController's one call
         sim.controller(q, v, contacts, sim.time, touching=touching)
 
-    python_tick = WbmcController(coman, atts, tick="python")
+    python_tick = WbmcController(robot, atts, tick="python")
 
     def python_tick_call() -> None:  # the reference implementation, same state
         python_tick(q, v, contacts, sim.time, touching=touching)
 
     fig: dict[str, float] = {}
-    mj_step = mj_stepper(coman.mj, sim.data)
+    mj_step = mj_stepper(robot.mj, sim.data)
     fig.update(interleaved_us({"mj_step_us": mj_step, "tick_us": controller_call}, args.repeat))
     both = interleaved_us({"mj_step": mj_step, "python_tick": python_tick_call}, args.repeat)
     fig["python_tick_us"] = both["python_tick"]
@@ -217,7 +217,7 @@ def main() -> None:
     for a in atts:
         fig[f"{a.name}_us"] = median_us(fresh_attractor_torque(a), args.repeat)
     # the full loop last: its recorder's Rerun threads must not disturb the figures above
-    loop_sim = Simulation(coman, with_stepping(default_attractors()), keyframe="stand")
+    loop_sim = Simulation(robot, with_stepping(default_attractors()), keyframe="stand")
     for a in loop_sim.attractors:
         if isinstance(a, EndEffector):
             a.enabled = True
@@ -226,7 +226,7 @@ def main() -> None:
         loop_sim.step()
     out_dir = Path(tempfile.mkdtemp(prefix="wbmc-bench-"))
     recorder = Recorder(
-        coman.joint_names,
+        robot.joint_names,
         [a.name for a in loop_sim.attractors],
         rate_hz=100.0,
         max_wait_s=0.0,
@@ -242,7 +242,7 @@ def main() -> None:
 
     on_step.idle_window = recorder.idle_window  # the ticks it ignores (the loop skips them)
     loop = SimLoop(loop_sim, pacing="fast", on_step=on_step)
-    publish_every = max(1, round(1.0 / (60.0 * coman.mj.opt.timestep)))  # 60 Hz snapshots
+    publish_every = max(1, round(1.0 / (60.0 * robot.mj.opt.timestep)))  # 60 Hz snapshots
     count = [0]
 
     def loop_step() -> None:

@@ -83,17 +83,17 @@ def our_tick() -> tuple[Callable[[int], dict[str, float]], dict[str, Any]]:
     from wbmc.attractors import EndEffector
     from wbmc.controller import WbmcController
 
-    coman, atts, sim = moving_stand()
+    robot, atts, sim = moving_stand()
     targets = {ee.site: [float(x) for x in ee.target] for ee in atts if isinstance(ee, EndEffector)}
     d = sim.data
     assert len(sim.read_state().contacts) == 2
-    q, v = coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel)
+    q, v = robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
     contacts, touching = sim.contacts.touching(d), sim.contacts.touching(d)
-    python_tick = WbmcController(coman, atts, tick="python")
+    python_tick = WbmcController(robot, atts, tick="python")
 
     def measure(repeat: int) -> dict[str, float]:
         """The tick interleaved with ``mj_step``, then the Python tick with another."""
-        step = mj_stepper(coman.mj, d)
+        step = mj_stepper(robot.mj, d)
         fig = interleaved_us(
             {
                 "mj_step_us": step,

@@ -130,7 +130,7 @@ def balance_dofs(sim: Simulation) -> np.ndarray:
     paths from the root to each foot (contact site) and to the push body, the free base
     included; the arms and the head are not on it."""
     m = sim.model
-    ends = [int(m.site_bodyid[m.site(s).id]) for s in sim.coman.contact_sites]
+    ends = [int(m.site_bodyid[m.site(s).id]) for s in sim.robot.contact_sites]
     ends.append(m.body(push_body(sim)).id)
     bodies: set[int] = set()
     for b in ends:
@@ -153,7 +153,7 @@ def episode(
     out: dict[str, Any] = {"survived": False, "jitter_qvel": math.nan}
     if not sim.status.ok:
         return out
-    feet = {s: sim.data.site(s).xpos.copy() for s in sim.coman.contact_sites}
+    feet = {s: sim.data.site(s).xpos.copy() for s in sim.robot.contact_sites}
     if impulse > 0:
         a = math.radians(direction_deg)
         force = impulse / push_s * np.array([math.cos(a), math.sin(a), 0.0])  # [N]
@@ -184,7 +184,7 @@ def plant_limit(sim: Simulation, direction_deg: float) -> float:
     """The capture-point limit [N s] with the plant's mass (a payload counts; the controller's
     model error does not change the plant)."""
     limit = capture_limit(sim, direction_deg)["limit_Ns"]
-    return limit * float(sim.model.body_mass.sum()) / sim.coman.total_mass
+    return limit * float(sim.model.body_mass.sum()) / sim.robot.total_mass
 
 
 def bisect(job: dict[str, Any]) -> dict[str, Any]:

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from helpers import running_playground
 
-from wbmc.model import Robot, load_coman
+from wbmc.model import Robot, load_robot
 
 
 @pytest.fixture(scope="session")
-def coman() -> Robot:
-    return load_coman()
+def robot() -> Robot:
+    return load_robot()
 
 
 @pytest.fixture

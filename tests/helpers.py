@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from wbmc.model import Coman
+from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
 CONTACT_SETS = {
@@ -22,16 +22,16 @@ CONTACT_SETS = {
 }
 
 
-def keyframe_q(coman: Coman, key: str = "stand") -> np.ndarray:
-    data = mujoco.MjData(coman.mj)
-    mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(key).id)
-    return coman.q_from_mj(data.qpos)
+def keyframe_q(robot: Robot, key: str = "stand") -> np.ndarray:
+    data = mujoco.MjData(robot.mj)
+    mujoco.mj_resetDataKeyframe(robot.mj, data, robot.mj.key(key).id)
+    return robot.q_from_mj(data.qpos)
 
 
-def random_posture(coman: Coman, rng: np.random.Generator, scale: float = 0.25) -> np.ndarray:
+def random_posture(robot: Robot, rng: np.random.Generator, scale: float = 0.25) -> np.ndarray:
     """A random configuration around `stand`: tilted, shifted base, joints kept within limits."""
-    q = pin.integrate(coman.pin, keyframe_q(coman), rng.normal(scale=scale, size=coman.nv))
-    q[7:] = np.clip(q[7:], coman.q_lower + 0.02, coman.q_upper - 0.02)
+    q = pin.integrate(robot.pin, keyframe_q(robot), rng.normal(scale=scale, size=robot.nv))
+    q[7:] = np.clip(q[7:], robot.q_lower + 0.02, robot.q_upper - 0.02)
     return q
 
 
@@ -42,7 +42,7 @@ def state_at(
     contacts: tuple[str, ...] = CONTACT_SETS["double"],
     gc_method: str = "eq3",
 ) -> RobotState:
-    v = np.zeros(ws.coman.nv) if v is None else v
+    v = np.zeros(ws.robot.nv) if v is None else v
     return RobotState.compute(ws, q, v, contacts, gc_method=gc_method)
 
 

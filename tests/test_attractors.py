@@ -21,8 +21,8 @@ from wbmc.state import Workspace
 
 
 @pytest.fixture(scope="module")
-def ws(coman):
-    return Workspace(coman)
+def ws(robot):
+    return Workspace(robot)
 
 
 def contact_consistent_velocity(s, rng, scale=0.5):
@@ -44,7 +44,7 @@ def constrained_acceleration(s, tau):
 @pytest.mark.parametrize("contacts", ["double", "single_left"])
 def test_mom_j_dissipates_on_contact_consistent_motion(ws, rng, contacts) -> None:
     for _ in range(10):
-        s0 = state_at(ws, random_posture(ws.coman, rng), contacts=CONTACT_SETS[contacts])
+        s0 = state_at(ws, random_posture(ws.robot, rng), contacts=CONTACT_SETS[contacts])
         v = contact_consistent_velocity(s0, rng)
         s = state_at(ws, s0.q, v, contacts=s0.contacts)
         tau = JointMomentum(gain=10.0).torque(s)
@@ -53,8 +53,8 @@ def test_mom_j_dissipates_on_contact_consistent_motion(ws, rng, contacts) -> Non
         assert power == pytest.approx(-10.0 * v @ s.mass_matrix @ v, rel=1e-8)
 
 
-def test_jlim_zero_inside_pushes_away_outside_never_attracts(coman, rng) -> None:
-    lo, hi = coman.q_lower, coman.q_upper
+def test_jlim_zero_inside_pushes_away_outside_never_attracts(robot, rng) -> None:
+    lo, hi = robot.q_lower, robot.q_upper
     delta = 0.174
     span = hi - lo
     th_lo, th_hi = lo + delta * span, hi - delta * span
@@ -81,11 +81,11 @@ def test_jlim_zero_inside_pushes_away_outside_never_attracts(coman, rng) -> None
 
 
 def test_jlim_per_joint_margins(ws) -> None:
-    s = state_at(ws, keyframe_q(ws.coman, "stand"))
+    s = state_at(ws, keyframe_q(ws.robot, "stand"))
     jl = JointLimits(margins={"RKneeSag": 0.05})
     lo, _ = jl.thresholds(s)
-    k = ws.coman.joint_names.index("RKneeSag")
-    assert lo[k] == pytest.approx(ws.coman.q_lower[k] + 0.05 * (1.9199 + 0.1745), abs=1e-6)
+    k = ws.robot.joint_names.index("RKneeSag")
+    assert lo[k] == pytest.approx(ws.robot.q_lower[k] + 0.05 * (1.9199 + 0.1745), abs=1e-6)
 
 
 @pytest.mark.parametrize(
@@ -100,7 +100,7 @@ def test_jlim_per_joint_margins(ws) -> None:
 def test_com_momentum_attractors_reduce_their_momentum(ws, rng, attractor, rows) -> None:
     """With the contacts rigid, the attractor's torque makes d|h|^2/dt negative."""
     for _ in range(10):
-        s0 = state_at(ws, random_posture(ws.coman, rng, scale=0.15))
+        s0 = state_at(ws, random_posture(ws.robot, rng, scale=0.15))
         v = contact_consistent_velocity(s0, rng)
         s = state_at(ws, s0.q, v)
         h = s.hg[rows]
@@ -111,7 +111,7 @@ def test_com_momentum_attractors_reduce_their_momentum(ws, rng, attractor, rows)
 
 def test_min_eff_descends_the_effort(ws) -> None:
     """A small step along the MinEff torque's constrained motion lowers E (bent knees)."""
-    q = keyframe_q(ws.coman, "bent_knees")
+    q = keyframe_q(ws.robot, "bent_knees")
     s = state_at(ws, q)
     import pinocchio as pin
 
@@ -119,11 +119,11 @@ def test_min_eff_descends_the_effort(ws) -> None:
         me = MinEffort(reading=reading, tau_max=0.0)
         dv = constrained_acceleration(s, me.torque(s))
         step = 1e-3 * dv / np.linalg.norm(dv)
-        assert effort(state_at(ws, pin.integrate(ws.coman.pin, q, step))) < effort(s)
+        assert effort(state_at(ws, pin.integrate(ws.robot.pin, q, step))) < effort(s)
 
 
 def test_min_eff_bound_and_readings(ws) -> None:
-    s = state_at(ws, keyframe_q(ws.coman, "bent_knees"))
+    s = state_at(ws, keyframe_q(ws.robot, "bent_knees"))
     bounded = MinEffort(gain=1.0, tau_max=10.0).torque(s)
     free = MinEffort(gain=1.0, tau_max=0.0).torque(s)
     assert np.abs(bounded).max() == pytest.approx(10.0)
@@ -135,7 +135,7 @@ def test_min_eff_bound_and_readings(ws) -> None:
 
 
 def test_end_effector_force_and_position_modes(ws) -> None:
-    s = state_at(ws, keyframe_q(ws.coman, "stand"))
+    s = state_at(ws, keyframe_q(ws.robot, "stand"))
     x = s.frame_position("r_wrist")
     ee = EndEffector(site="r_wrist", enabled=True, target=x + [0.05, 0, 0], k_spring=200.0)
     np.testing.assert_allclose(ee.task_force(s), [10.0, 0, 0], atol=1e-9)
@@ -150,7 +150,7 @@ def test_end_effector_force_and_position_modes(ws) -> None:
 
 
 def test_controller_sums_weighted_torques_and_reports_saturation(ws, rng) -> None:
-    s = state_at(ws, random_posture(ws.coman, rng), rng.normal(size=29))
+    s = state_at(ws, random_posture(ws.robot, rng), rng.normal(size=29))
     atts = [
         MinEffort(weight=0.5),
         JointMomentum(weight=2.0),
@@ -163,7 +163,7 @@ def test_controller_sums_weighted_torques_and_reports_saturation(ws, rng) -> Non
     assert set(out.tau_attractors) == {"min_eff", "mom_j", "jlim", "ee_r_wrist"}
     assert not out.tau_attractors["ee_r_wrist"].any()  # disabled: zeros, channel kept
     big = compute_torques(s, [JointMomentum(gain=1e4)])
-    lim = ws.coman.tau_limit
+    lim = ws.robot.tau_limit
     assert big.n_saturated > 0
     assert np.all(np.abs(big.tau_cmd) <= lim + 1e-12)
     np.testing.assert_array_equal(big.saturated, np.abs(big.tau_total) > lim)
@@ -181,8 +181,8 @@ def test_torques_finite_and_limited_at_random_valid_states(ws, rng) -> None:
     ]
     for contacts in CONTACT_SETS.values():
         for _ in range(10):
-            q = random_posture(ws.coman, rng, scale=0.4)
+            q = random_posture(ws.robot, rng, scale=0.4)
             s = state_at(ws, q, rng.normal(scale=2.0, size=29), contacts=contacts)
             out = compute_torques(s, atts)
             assert np.all(np.isfinite(out.tau_total))
-            assert np.all(np.abs(out.tau_cmd) <= ws.coman.tau_limit)
+            assert np.all(np.abs(out.tau_cmd) <= ws.robot.tau_limit)

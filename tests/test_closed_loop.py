@@ -17,21 +17,21 @@ def run(sim: Simulation, seconds: float, every=None) -> None:
             every(sim, res)
 
 
-def test_gravity_compensation_alone_holds_stand(coman) -> None:
-    sim = Simulation(coman, [], keyframe="stand")
+def test_gravity_compensation_alone_holds_stand(robot) -> None:
+    sim = Simulation(robot, [], keyframe="stand")
     base0 = sim.data.qpos[:3].copy()
-    q0 = sim.data.qpos[coman.mj_qpos_idx].copy()
+    q0 = sim.data.qpos[robot.mj_qpos_idx].copy()
     run(sim, 5.0)
     drift = np.linalg.norm(sim.data.qpos[:3] - base0)
     assert drift < 5e-3, drift
-    assert np.abs(sim.data.qpos[coman.mj_qpos_idx] - q0).max() < 0.05
+    assert np.abs(sim.data.qpos[robot.mj_qpos_idx] - q0).max() < 0.05
     assert sim.status.ok
 
 
-def test_full_controller_holds_stand_under_small_random_pushes(coman, rng) -> None:
-    sim = Simulation(coman, default_attractors(), keyframe="stand")
+def test_full_controller_holds_stand_under_small_random_pushes(robot, rng) -> None:
+    sim = Simulation(robot, default_attractors(), keyframe="stand")
     soles0 = {s: sim.data.site(s).xpos.copy() for s in ("l_sole", "r_sole")}
-    peak_tau = np.zeros(coman.n)
+    peak_tau = np.zeros(robot.n)
 
     def track(sim, res):
         np.maximum(peak_tau, np.abs(res.out.tau_cmd), out=peak_tau)
@@ -48,12 +48,12 @@ def test_full_controller_holds_stand_under_small_random_pushes(coman, rng) -> No
     com = sim.read_state().com_world
     assert abs(com[2] - 0.54) < 0.05
     assert np.all(np.isfinite(sim.data.qvel)) and np.abs(sim.data.qvel).max() < 0.5
-    assert np.all(peak_tau <= coman.tau_limit)
+    assert np.all(peak_tau <= robot.tau_limit)
 
 
-def test_end_effector_target_is_approached_and_held(coman) -> None:
+def test_end_effector_target_is_approached_and_held(robot) -> None:
     atts = default_attractors()
-    sim = Simulation(coman, atts, keyframe="stand")
+    sim = Simulation(robot, atts, keyframe="stand")
     x0 = sim.data.site("r_wrist").xpos.copy()
     target = x0 + np.array([0.08, -0.03, 0.06])
     ee = sim.attractor("ee_r_wrist")
@@ -71,7 +71,7 @@ def test_end_effector_target_is_approached_and_held(coman) -> None:
 
 
 @pytest.mark.parametrize("method", ["eq2", "kkt"])
-def test_other_gc_methods_close_the_loop(coman, method) -> None:
-    sim = Simulation(coman, default_attractors(), keyframe="stand", gc_method=method)
+def test_other_gc_methods_close_the_loop(robot, method) -> None:
+    sim = Simulation(robot, default_attractors(), keyframe="stand", gc_method=method)
     run(sim, 0.5)
     assert sim.status.ok and np.abs(sim.data.qvel).max() < 0.5

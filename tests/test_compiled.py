@@ -34,9 +34,9 @@ from wbmc.attractors import (
     registered,
 )
 from wbmc.controller import ControlOutput, WbmcController, compute_torques
-from wbmc.model import Coman
+from wbmc.model import Robot
 from wbmc.scene import simulation_from_scene
-from wbmc.scene.build import coman_for, site_positions
+from wbmc.scene.build import default_robot, site_positions
 from wbmc.scene.loader import load_scene
 from wbmc.state import RobotState, Workspace
 
@@ -59,23 +59,23 @@ TICKS = ("compiled", "python")
 
 # --- fixtures and helpers ------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def coman() -> Coman:
-    return coman_for(float(load_scene(STAND).effort_limit))
+def robot() -> Robot:
+    return default_robot(float(load_scene(STAND).effort_limit))
 
 
 @pytest.fixture(scope="module")
-def settled(coman) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def settled(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, v, MuJoCo joint angles) after 0.3 s of standing under the stand scene."""
     sim = simulation_from_scene(STAND)
     for _ in range(300):
         assert sim.step() is not None
     d = sim.data
-    return coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel), d.qpos[coman.mj_qpos_idx]
+    return robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel), d.qpos[robot.mj_qpos_idx]
 
 
 @pytest.fixture(scope="module")
-def hands(coman) -> dict[str, np.ndarray]:
-    return site_positions(coman, "stand", ("l_wrist", "r_wrist", "torso"))
+def hands(robot) -> dict[str, np.ndarray]:
+    return site_positions(robot, "stand", ("l_wrist", "r_wrist", "torso"))
 
 
 def every_attractor(
@@ -122,7 +122,7 @@ def every_attractor(
 
 
 def pair(
-    coman: Coman,
+    robot: Robot,
     make: Callable[[], list[Attractor]],
     q_hold: np.ndarray,
     **kwargs,
@@ -130,7 +130,7 @@ def pair(
     """A compiled and a Python controller, each with its OWN attractors, both reset."""
     out = []
     for tick in TICKS:
-        ctrl = WbmcController(coman, make(), tick=tick, **kwargs)
+        ctrl = WbmcController(robot, make(), tick=tick, **kwargs)
         ctrl.reset(q_hold)
         out.append(ctrl)
     compiled_ctrl, python_ctrl = out
@@ -180,19 +180,19 @@ def both(
 
 
 def random_state(
-    coman: Coman, q0: np.ndarray, rng: np.random.Generator
+    robot: Robot, q0: np.ndarray, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
     """The settled stand perturbed: joints by ~0.2 rad, base by ~0.05, velocities by ~0.5,
     with two joints inside JLim's zone (LKneeSag near its upper limit, RKneeSag near its
     lower one, in its per-joint margin) and WaistYaw near its limit but with margin 0."""
-    dq = np.concatenate([rng.normal(scale=0.05, size=6), rng.normal(scale=0.2, size=coman.n)])
-    q = pin.integrate(coman.pin, q0, dq)
-    names = coman.joint_names
-    span = coman.q_upper - coman.q_lower
+    dq = np.concatenate([rng.normal(scale=0.05, size=6), rng.normal(scale=0.2, size=robot.n)])
+    q = pin.integrate(robot.pin, q0, dq)
+    names = robot.joint_names
+    span = robot.q_upper - robot.q_lower
     for name, frac in (("LKneeSag", 0.95), ("RKneeSag", 0.1), ("WaistYaw", 0.99)):
         i = names.index(name)
-        q[7 + i] = coman.q_lower[i] + frac * span[i]
-    return q, rng.normal(scale=0.5, size=coman.nv)
+        q[7 + i] = robot.q_lower[i] + frac * span[i]
+    return q, rng.normal(scale=0.5, size=robot.nv)
 
 
 def peak(out: ControlOutput, name: str) -> float:
@@ -210,20 +210,20 @@ READINGS = ("gradient", "effort_direction", "sign_effort")
     ("reading", "support"),
     [pytest.param(r, s, id=f"{r}-{s}") for r in READINGS for s in CONTACT_SETS],
 )
-def test_random_states_match(coman, settled, hands, support, reading) -> None:
+def test_random_states_match(robot, settled, hands, support, reading) -> None:
     q0, v0, q_hold = settled
     contacts = CONTACT_SETS[support]
-    names = coman.joint_names
+    names = robot.joint_names
     worst = 0.0
     for form in ("smooth_norm", "squared"):
         for r_mode, tau_max in (("position", 10.0), ("force", 0.0)):
             make = partial(every_attractor, hands, reading, form, r_mode, tau_max)
-            ctrls = pair(coman, make, q_hold)
+            ctrls = pair(robot, make, q_hold)
             for seed in range(3):
                 rng = np.random.default_rng(1000 * seed + 7)
                 # a tick on the settled stand first: FootLanding remembers both soles
                 worst = max(worst, assert_same(*both(ctrls, q0, v0, BOTH, 0.1), "settled"))
-                q, v = random_state(coman, q0, rng)
+                q, v = random_state(robot, q0, rng)
                 oc, op = both(ctrls, q, v, contacts, 0.2)
                 where = f"{support}, {reading}, {form}, r_wrist {r_mode}, seed {seed}"
                 worst = max(worst, assert_same(oc, op, where))
@@ -239,12 +239,12 @@ def test_random_states_match(coman, settled, hands, support, reading) -> None:
     print(f"\n[random {support} {reading}] max |compiled - python| = {worst:.3e}")
 
 
-def test_saturation_matches(coman, settled, hands) -> None:
+def test_saturation_matches(robot, settled, hands) -> None:
     """A state fast enough that the actuator limits clip: tau_cmd and the mask agree."""
     q0, _, q_hold = settled
-    ctrls = pair(coman, lambda: every_attractor(hands, tau_max=0.0), q_hold)
+    ctrls = pair(robot, lambda: every_attractor(hands, tau_max=0.0), q_hold)
     rng = np.random.default_rng(3)
-    q, v = random_state(coman, q0, rng)
+    q, v = random_state(robot, q0, rng)
     oc, op = both(ctrls, q, 20.0 * v, BOTH, 0.0)
     assert op.saturated.any() and not op.saturated.all()
     worst = assert_same(oc, op, "saturated")
@@ -253,27 +253,27 @@ def test_saturation_matches(coman, settled, hands) -> None:
 
 # --- 2. locked joints -----------------------------------------------------------------------
 @pytest.mark.parametrize("support", ["double", "single_right", "flight"])
-def test_locked_joint_projection_matches(coman, settled, hands, support) -> None:
+def test_locked_joint_projection_matches(robot, settled, hands, support) -> None:
     """The C++ tick with locked joints (CompiledTick.run) against RobotState's locked
     projection and compute_torques, before the controller's hold PD overrides anything."""
     q0, _, _ = settled
     contacts = CONTACT_SETS[support]
-    ws = Workspace(coman)
-    names = coman.joint_names
+    ws = Workspace(robot)
+    names = robot.joint_names
     rng = np.random.default_rng(11)
     masks = {
         "arms and waist locked": np.array([n not in LEGS for n in names]),
         "WaistSag locked": np.array([n == "WaistSag" for n in names]),
-        "random": rng.random(coman.n) < 0.4,
+        "random": rng.random(robot.n) < 0.4,
     }
     worst = 0.0
     for label, locked in masks.items():
-        tick = compiled.CompiledTick(coman)
+        tick = compiled.CompiledTick(robot)
         mine, ref = every_attractor(hands), every_attractor(hands)
         tick.sync(mine)
-        q, v = random_state(coman, q0, rng)
+        q, v = random_state(robot, q0, rng)
         rows, saturated, st, finite = tick.run(q, v, contacts, contacts, locked, True)
-        nq, nv = coman.pin.nq, coman.nv
+        nq, nv = robot.pin.nq, robot.nv
         assert np.array_equal(st[:nq], q) and np.array_equal(st[nq : nq + nv], v)
         hg_com, mass = st[nq + nv : nq + nv + 9], st[nq + nv + 9 :].reshape(nv, nv)
         state = RobotState.compute(ws, q, v, contacts, locked=locked, touching=contacts)
@@ -299,28 +299,28 @@ def test_locked_joint_projection_matches(coman, settled, hands, support) -> None
         # that ignored the mask
         plain = RobotState.compute(ws, q, v, contacts, touching=contacts)
         assert (
-            np.abs(plain.project(np.ones(coman.nv)) - state.project(np.ones(coman.nv))).max() > 1e-3
+            np.abs(plain.project(np.ones(robot.nv)) - state.project(np.ones(robot.nv))).max() > 1e-3
         )
         worst = max(worst, max(d.values()))
     print(f"\n[locked projection {support}] max diff {worst:.3e}")
 
 
-def test_held_joints_and_wbmc_start_match(coman, settled, hands) -> None:
+def test_held_joints_and_wbmc_start_match(robot, settled, hands) -> None:
     """The whole controller: every joint held before wbmc_start, then only the legs under
     WBMC (locked-joint projection) and a timed hold of WaistSag, expiring."""
     q0, v0, q_hold = settled
     rng = np.random.default_rng(5)
     for kwargs in ({"wbmc_joints": LEGS, "wbmc_start": 0.5}, {}):
-        ctrls = pair(coman, lambda: every_attractor(hands), q_hold, **kwargs)
+        ctrls = pair(robot, lambda: every_attractor(hands), q_hold, **kwargs)
         for c in ctrls:
             c.hold_joints({"WaistSag": 0.1}, until=5.0)
         worst = 0.0
         for t in (0.0, 0.3, 0.5, 1.0, 2.0, 4.9, 5.0, 6.0):
-            q, v = random_state(coman, q0, rng)
+            q, v = random_state(robot, q0, rng)
             oc, op = both(ctrls, q, v, ("l_sole",), t)
             worst = max(worst, assert_same(oc, op, f"{kwargs}, t = {t}"))
             if t < 5.0:  # the hold: PD on WaistSag toward 0.1
-                i = coman.joint_names.index("WaistSag")
+                i = robot.joint_names.index("WaistSag")
                 pd = 400.0 * (0.1 - q[7 + i]) - 4.0 * v[6 + i]
                 assert op.tau_total[i] == pytest.approx(op.tau_gc[i] + pd, abs=1e-9)
         assert ctrls[0].wbmc_on and not ctrls[0].holds
@@ -328,12 +328,12 @@ def test_held_joints_and_wbmc_start_match(coman, settled, hands) -> None:
 
 
 # --- 3. FootLanding's memory ----------------------------------------------------------------
-def test_foot_landing_memory_matches_tick_by_tick(coman, settled, hands) -> None:
+def test_foot_landing_memory_matches_tick_by_tick(robot, settled, hands) -> None:
     q0, v0, q_hold = settled
-    ctrls = pair(coman, lambda: every_attractor(hands), q_hold)
-    names = coman.joint_names
+    ctrls = pair(robot, lambda: every_attractor(hands), q_hold)
+    names = robot.joint_names
     rng = np.random.default_rng(21)
-    lift = np.zeros(coman.nv)
+    lift = np.zeros(robot.nv)
     lift[6 + names.index("RHipSag")] = -0.03
     lift[6 + names.index("RKneeSag")] = 0.06
     # (contacts, touching, ticks, whether FootLanding acts)
@@ -348,8 +348,8 @@ def test_foot_landing_memory_matches_tick_by_tick(coman, settled, hands) -> None
     q, t, worst, k = q0.copy(), 0.0, 0.0, 0
     for contacts, touching, ticks, acts in phases:
         for _ in range(ticks):
-            q = pin.integrate(coman.pin, q, lift + rng.normal(scale=0.005, size=coman.nv))
-            v = v0 + rng.normal(scale=0.2, size=coman.nv)
+            q = pin.integrate(robot.pin, q, lift + rng.normal(scale=0.005, size=robot.nv))
+            v = v0 + rng.normal(scale=0.2, size=robot.nv)
             oc, op = both(ctrls, q, v, contacts, t, touching)
             worst = max(worst, assert_same(oc, op, f"tick {k}: {contacts}, touching {touching}"))
             assert (peak(op, "foot_land") > 1e-3) == acts, (k, peak(op, "foot_land"))
@@ -414,10 +414,10 @@ def test_closed_loop_pushed_stand_matches(monkeypatch, force) -> None:
 # --- 5. parameter changes reach C++ ---------------------------------------------------------
 @pytest.fixture
 def counted(
-    coman, settled, hands, monkeypatch
+    robot, settled, hands, monkeypatch
 ) -> Iterator[tuple[tuple[WbmcController, WbmcController], list[str]]]:
     """A controller pair whose compiled tick records which attractors it repacks."""
-    ctrls = pair(coman, lambda: every_attractor(hands), settled[2])
+    ctrls = pair(robot, lambda: every_attractor(hands), settled[2])
     tick = ctrls[0].compiled
     packed: list[str] = []
     original = tick._pack
@@ -431,14 +431,14 @@ def counted(
 
 
 def test_parameter_changes_reach_cpp_and_only_changed_ones_are_repacked(
-    coman, settled, counted
+    robot, settled, counted
 ) -> None:
     ctrls, packed = counted
     q0, _, _ = settled
-    q, v = random_state(coman, q0, np.random.default_rng(8))
+    q, v = random_state(robot, q0, np.random.default_rng(8))
     contacts = ("l_sole",)
     # the first tick packs everything, the second nothing; FootLanding remembers both soles
-    assert_same(*both(ctrls, q0, np.zeros(coman.nv), BOTH, 0.0), "first tick")
+    assert_same(*both(ctrls, q0, np.zeros(robot.nv), BOTH, 0.0), "first tick")
     assert sorted(packed) == sorted(a.name for a in ctrls[0].attractors)
     packed.clear()
     before, _ = both(ctrls, q, v, contacts, 0.0)
@@ -524,7 +524,7 @@ class DoubledMomJ(JointMomentum):
 
 
 @pytest.mark.parametrize("gain", [2.0, 400.0], ids=["probe", "probe_saturating"])
-def test_python_only_attractor_runs_beside_the_compiled_ones(coman, settled, hands, gain) -> None:
+def test_python_only_attractor_runs_beside_the_compiled_ones(robot, settled, hands, gain) -> None:
     q0, _, q_hold = settled
     with registered():
         probe = define_probe()
@@ -536,12 +536,12 @@ def test_python_only_attractor_runs_beside_the_compiled_ones(coman, settled, han
                 DoubledMomJ(weight=0.3),
             ]
 
-        ctrls = pair(coman, make, q_hold)
+        ctrls = pair(robot, make, q_hold)
         tick = ctrls[0].compiled
         worst = 0.0
         rng = np.random.default_rng(17)
         for support in ("double", "single_left", "flight"):
-            q, v = random_state(coman, q0, rng)
+            q, v = random_state(robot, q0, rng)
             oc, op = both(ctrls, q, v, CONTACT_SETS[support], 0.0)
             worst = max(worst, assert_same(oc, op, f"{support}, gain {gain}"))
             assert [type(a).__name__ for a in tick.python_only] == ["Probe", "DoubledMomJ"]
@@ -552,7 +552,7 @@ def test_python_only_attractor_runs_beside_the_compiled_ones(coman, settled, han
             )
             total = oc.tau_gc + sum(oc.tau_attractors.values())
             np.testing.assert_allclose(oc.tau_total, total, rtol=0, atol=TOL)
-            limit = coman.tau_limit
+            limit = robot.tau_limit
             np.testing.assert_array_equal(oc.tau_cmd, np.clip(oc.tau_total, -limit, limit))
             if gain > 100:
                 assert oc.saturated.any()
@@ -560,52 +560,52 @@ def test_python_only_attractor_runs_beside_the_compiled_ones(coman, settled, han
 
 
 # --- 7. choosing the tick -------------------------------------------------------------------
-def test_tick_choice(coman, monkeypatch) -> None:
+def test_tick_choice(robot, monkeypatch) -> None:
     with pytest.raises(ValueError, match="eq3"):
-        WbmcController(coman, [], gc_method="eq2", tick="compiled")
+        WbmcController(robot, [], gc_method="eq2", tick="compiled")
     with pytest.raises(ValueError, match="tick must be"):
-        WbmcController(coman, [], tick="fast")
-    ctrl = WbmcController(coman, [], tick="python")
+        WbmcController(robot, [], tick="fast")
+    ctrl = WbmcController(robot, [], tick="python")
     assert ctrl.compiled is None and ctrl.tick_name.startswith("python")
-    auto_eq2 = WbmcController(coman, [], gc_method="eq2")
+    auto_eq2 = WbmcController(robot, [], gc_method="eq2")
     assert auto_eq2.compiled is None and "eq2" in auto_eq2.tick_name
-    assert isinstance(WbmcController(coman, []).compiled, compiled.CompiledTick)
+    assert isinstance(WbmcController(robot, []).compiled, compiled.CompiledTick)
     monkeypatch.setenv(compiled.TICK_ENV, "python")
-    env = WbmcController(coman, [])
+    env = WbmcController(robot, [])
     assert env.compiled is None and compiled.TICK_ENV in env.tick_name
-    assert WbmcController(coman, [], tick="compiled").compiled is not None  # env: auto only
+    assert WbmcController(robot, [], tick="compiled").compiled is not None  # env: auto only
 
 
-def test_copies_of_attractors_are_independent(coman, settled, hands) -> None:
+def test_copies_of_attractors_are_independent(robot, settled, hands) -> None:
     """deepcopy'd attractors (another way to give each controller its own) match too."""
     q0, v0, q_hold = settled
     base = every_attractor(hands)
     ctrls = (
-        WbmcController(coman, copy.deepcopy(base), tick="compiled"),
-        WbmcController(coman, copy.deepcopy(base), tick="python"),
+        WbmcController(robot, copy.deepcopy(base), tick="compiled"),
+        WbmcController(robot, copy.deepcopy(base), tick="python"),
     )
     for c in ctrls:
         c.reset(q_hold)
     assert_same(*both(ctrls, q0, v0, BOTH, 0.0), "copies, double")
-    q, v = random_state(coman, q0, np.random.default_rng(2))
+    q, v = random_state(robot, q0, np.random.default_rng(2))
     assert_same(*both(ctrls, q, v, ("r_sole",), 0.001), "copies, single")
 
 
-def test_mujoco_state_is_converted_in_cpp_as_in_python(coman, settled, hands) -> None:
+def test_mujoco_state_is_converted_in_cpp_as_in_python(robot, settled, hands) -> None:
     """``from_mujoco``: the compiled tick converts qpos/qvel (quaternion order, base velocity
-    frame, joint order) in C++; the result equals Coman.q_from_mj / v_from_mj and the tick
+    frame, joint order) in C++; the result equals Robot.q_from_mj / v_from_mj and the tick
     on the converted state."""
     q0, _, q_hold = settled
-    fast, ref = pair(coman, partial(every_attractor, hands), q_hold)
+    fast, ref = pair(robot, partial(every_attractor, hands), q_hold)
     rng = np.random.default_rng(7)
     for _ in range(3):
-        q, v = random_state(coman, q0, rng)
-        qpos = coman.qpos_from_pin(q)
-        qvel = coman.qvel_from_pin(q, v)
+        q, v = random_state(robot, q0, rng)
+        qpos = robot.qpos_from_pin(q)
+        qvel = robot.qvel_from_pin(q, v)
         a = fast.from_mujoco(qpos, qvel, ("l_sole", "r_sole"), 1.0)
-        b = ref(coman.q_from_mj(qpos), coman.v_from_mj(qpos, qvel), ("l_sole", "r_sole"), 1.0)
-        assert np.abs(a.state.q - coman.q_from_mj(qpos)).max() <= 1e-15
-        assert np.abs(a.state.v - coman.v_from_mj(qpos, qvel)).max() <= 1e-12
+        b = ref(robot.q_from_mj(qpos), robot.v_from_mj(qpos, qvel), ("l_sole", "r_sole"), 1.0)
+        assert np.abs(a.state.q - robot.q_from_mj(qpos)).max() <= 1e-15
+        assert np.abs(a.state.v - robot.v_from_mj(qpos, qvel)).max() <= 1e-12
         assert_same(a, b, "from_mujoco")
 
 
@@ -626,14 +626,14 @@ def test_info_and_the_status_line_name_the_tick(capsys, monkeypatch) -> None:
 
 
 # --- 8. the compiled kinds, and no parameter default on the C++ side ------------------------
-def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(coman, hands) -> None:
+def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(robot, hands) -> None:
     """cpp/controller.hpp's one table of kinds (``_wbmc_tick.kinds()``) against the registry:
     a class overriding ``compiled_params`` has a C++ twin, and every twin has such a class."""
     kinds = compiled.compiled_kinds()
     assert len(set(kinds)) == len(kinds), kinds
     declared = {c.kind for c in attractor_classes() if compiled.declares_compiled(c)}
     assert set(kinds) == declared
-    tick = compiled.CompiledTick(coman)
+    tick = compiled.CompiledTick(robot)
     for kind in declared:  # at its defaults (on a site of the model), each packs a vector
         cls = attractor_class(kind)
         packed = (cls(site="l_wrist") if cls.per_site else cls()).compiled_params(tick.robot)
@@ -733,17 +733,17 @@ def _fields(cls: type[Attractor]) -> dict[str, object]:
 
 
 def _one_attractor_torque(
-    coman: Coman, settled: tuple[np.ndarray, np.ndarray, np.ndarray], attractor: Attractor
+    robot: Robot, settled: tuple[np.ndarray, np.ndarray, np.ndarray], attractor: Attractor
 ) -> np.ndarray:
     """The weighted torque of one attractor alone on a lifted right sole (after a tick on both
     soles, so FootLanding has somewhere to return it), compiled and Python asserted equal.
     MinEff runs beside a JLim of wide zones (margin 0.3), whose zone its push respects."""
     q0, v0, q_hold = settled
     beside = [JointLimits(margin=0.3)] if isinstance(attractor, MinEffort) else []
-    ctrls = pair(coman, lambda: [copy.deepcopy(attractor), *copy.deepcopy(beside)], q_hold)
+    ctrls = pair(robot, lambda: [copy.deepcopy(attractor), *copy.deepcopy(beside)], q_hold)
     assert ctrls[0].compiled.python_only == [], f"{attractor.kind} did not run compiled"
     assert_same(*both(ctrls, q0, v0, BOTH, 0.0), f"{attractor!r}, both soles")
-    q, v = random_state(coman, q0, np.random.default_rng(19))
+    q, v = random_state(robot, q0, np.random.default_rng(19))
     oc, op = both(ctrls, q, v, ("l_sole",), 0.001, ("l_sole",))
     assert_same(oc, op, repr(attractor))
     return op.tau_attractors[attractor.name]
@@ -757,7 +757,7 @@ def _one_attractor_torque(
         if compiled.declares_compiled(c) and c.kind != "swing_foot"  # (its own file's)
     ],
 )
-def test_every_packed_field_reaches_cpp_at_non_default_values(coman, settled, hands, kind) -> None:
+def test_every_packed_field_reaches_cpp_at_non_default_values(robot, settled, hands, kind) -> None:
     """C++ keeps no default of its own (cpp/attractors/ members start NaN or -1): every value
     comes from ``compiled_params``. Per field: the compiled tick equals the Python one with
     the field at a non-default value and with it back at its default (an end effector's
@@ -770,13 +770,13 @@ def test_every_packed_field_reaches_cpp_at_non_default_values(coman, settled, ha
     for context in non_default(hands)[kind]:
         unknown = set(context) - set(defaults)
         assert not unknown, f"{kind}: {unknown} are not fields of {cls.__name__}"
-        at_context = _one_attractor_torque(coman, settled, cls(**copy.deepcopy(context)))
+        at_context = _one_attractor_torque(robot, settled, cls(**copy.deepcopy(context)))
         for name, value in context.items():
             assert not _equal(value, defaults[name]), f"{kind}.{name}: {value!r} is the default"
             rest = {k: x for k, x in context.items() if k != name}
             if name == "site":  # required (no usable default): another site of the model
                 rest["site"] = "r_wrist"
-            at_default = _one_attractor_torque(coman, settled, cls(**copy.deepcopy(rest)))
+            at_default = _one_attractor_torque(robot, settled, cls(**copy.deepcopy(rest)))
             if np.abs(at_default - at_context).max() > 1e-6:
                 covered.add(name)
     missed = set(defaults) - covered
@@ -790,7 +790,7 @@ def _equal(a: object, b: object) -> bool:
 
 
 def _run_raw(tick: compiled.CompiledTick, q: np.ndarray, v: np.ndarray, slots: int) -> bool:
-    c = tick.robot.coman
+    c = tick.robot.robot
     mask = tick.robot.mask(BOTH)
     rows, saturated = np.empty((3 + slots, c.n)), np.empty(c.n, dtype=bool)
     state = np.empty(tick._state_size)
@@ -798,11 +798,11 @@ def _run_raw(tick: compiled.CompiledTick, q: np.ndarray, v: np.ndarray, slots: i
     return tick.cpp.run(q, v, False, mask, mask, lock, True, rows, saturated, state)
 
 
-def test_an_unset_or_badly_packed_attractor_is_refused(coman, settled, hands) -> None:
+def test_an_unset_or_badly_packed_attractor_is_refused(robot, settled, hands) -> None:
     """No parameter defaults on the C++ side: an attractor added but never set() does not
     run, and a short vector or a choice or site out of range is refused, naming the field."""
     q0, v0, _ = settled
-    tick = compiled.CompiledTick(coman)
+    tick = compiled.CompiledTick(robot)
     for a in every_attractor(hands)[:7]:  # one of each compiled kind
         packed = np.asarray(a.compiled_params(tick.robot), dtype=float)
         tick.cpp.clear()

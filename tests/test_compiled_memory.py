@@ -46,7 +46,7 @@ def _foot_land_slot(ctrl: WbmcController) -> int:
 
 def _lifted(sim: Simulation, dz: float) -> tuple[np.ndarray, np.ndarray]:
     """(q, v) of the settled state with the right leg bent by ``dz`` (a lifted right sole)."""
-    c = sim.coman
+    c = sim.robot
     names = c.joint_names
     q = c.q_from_mj(sim.data.qpos)
     v = c.v_from_mj(sim.data.qpos, sim.data.qvel)
@@ -72,7 +72,7 @@ def test_memory_layout_is_the_touchdown_poses() -> None:
             assert m.size == 0, tick.slots[i].attractor.kind
     fl = mem[slot].reshape(2, PER_SOLE)
     # the last tick stood on both soles: each touchdown is the sole's pose now (pinocchio)
-    c = sim.coman
+    c = sim.robot
     q = c.q_from_mj(sim.data.qpos)
     data = c.pin.createData()
     pin.framesForwardKinematics(c.pin, data, q)

@@ -196,7 +196,7 @@ def test_memory_round_trips_and_rewinds(monkeypatch) -> None:
         assert sc.step() is not None
     tick = sc.controller.compiled
     slot = tick.names.index(step.name)
-    soles = sorted(sc.coman.soles)
+    soles = sorted(sc.robot.soles)
     vec = tick.memory()[slot]
     mem = memory_from_compiled(vec, soles, tick.robot.sites)
     assert mem["phase"] == "swing" and mem["swing"] in soles
@@ -265,7 +265,7 @@ def test_only_two_soles_step(monkeypatch) -> None:
     sc, _ = _pair(monkeypatch, "stand")
     step: SwingFoot = sc.attractor("swing_foot")
     params = step.compiled_params(sc.controller.compiled.robot)
-    assert len(params) == 22 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.coman, "l_sole")))
+    assert len(params) == 22 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.robot, "l_sole")))
 
 
 def test_a_tick_with_a_known_force_runs_the_reference_on_the_cpp_memory(monkeypatch) -> None:

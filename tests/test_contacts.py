@@ -22,8 +22,8 @@ def geometric_contacts(sim: Simulation) -> set[str]:
     return out
 
 
-def test_double_support_standing(coman) -> None:
-    sim = Simulation(coman, default_attractors())
+def test_double_support_standing(robot) -> None:
+    sim = Simulation(robot, default_attractors())
     for _ in range(500):
         sim.step()
     assert sim.contacts(sim.data) == ("l_sole", "r_sole")
@@ -32,15 +32,15 @@ def test_double_support_standing(coman) -> None:
     points, forces = sim.contacts.forces(sim.model, sim.data)
     assert points.shape == forces.shape and len(points) >= 4  # the corners of two soles
     total = forces.sum(axis=0)
-    assert abs(total[2] - coman.total_mass * 9.81) < 0.02 * coman.total_mass * 9.81
+    assert abs(total[2] - robot.total_mass * 9.81) < 0.02 * robot.total_mass * 9.81
     assert np.all(forces[:, 2] >= 0.0)  # the floor pushes up on the feet
     cop = centre_of_pressure(points, forces)
     com = sim.data.subtree_com[sim.model.body("Waist").id]
     assert np.linalg.norm(cop[:2] - com[:2]) < 0.01
 
 
-def test_lifted_foot_is_single_support(coman) -> None:
-    sim = Simulation(coman, [])
+def test_lifted_foot_is_single_support(robot) -> None:
+    sim = Simulation(robot, [])
     for _ in range(20):
         sim.step()
     data = sim.data

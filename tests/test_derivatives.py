@@ -18,16 +18,16 @@ EPS_Q = 1e-6
 
 
 @pytest.fixture(scope="module")
-def ws(coman):
-    return Workspace(coman)
+def ws(robot):
+    return Workspace(robot)
 
 
 def fd_gradient_q(ws, q, fun, eps=EPS_Q) -> np.ndarray:
-    grad = np.zeros(ws.coman.nv)
-    for k in range(ws.coman.nv):
-        dq = np.zeros(ws.coman.nv)
+    grad = np.zeros(ws.robot.nv)
+    for k in range(ws.robot.nv):
+        dq = np.zeros(ws.robot.nv)
         dq[k] = eps
-        grad[k] = fun(pin.integrate(ws.coman.pin, q, dq)) - fun(pin.integrate(ws.coman.pin, q, -dq))
+        grad[k] = fun(pin.integrate(ws.robot.pin, q, dq)) - fun(pin.integrate(ws.robot.pin, q, -dq))
         grad[k] /= 2 * eps
     return grad
 
@@ -51,7 +51,7 @@ def test_effort_gradient_matches_finite_differences(ws, rng, contacts, weighted)
     w = rng.uniform(0.2, 3.0, 23) if weighted else None
     cset = CONTACT_SETS[contacts]
     for _ in range(3):
-        q = random_posture(ws.coman, rng)
+        q = random_posture(ws.robot, rng)
         analytic = effort_gradient(state_at(ws, q, contacts=cset), w)
         numeric = fd_gradient_q(ws, q, lambda qq: effort(state_at(ws, qq, contacts=cset), w))
         assert np.abs(numeric).max() > 1.0  # a real gradient
@@ -62,7 +62,7 @@ def test_effort_gradient_is_consistent_at_bent_knees(ws) -> None:
     """At the paper's start posture: the base pitch dominates, as the design note reports."""
     from helpers import keyframe_q
 
-    q = keyframe_q(ws.coman, "bent_knees")
+    q = keyframe_q(ws.robot, "bent_knees")
     analytic = effort_gradient(state_at(ws, q))
     numeric = fd_gradient_q(ws, q, lambda qq: effort(state_at(ws, qq)))
     assert rel(analytic, numeric) < 1e-4
@@ -70,7 +70,7 @@ def test_effort_gradient_is_consistent_at_bent_knees(ws) -> None:
 
 
 def test_site_jacobian_matches_finite_differences(ws, rng) -> None:
-    q = random_posture(ws.coman, rng)
+    q = random_posture(ws.robot, rng)
     s = state_at(ws, q)
     for site in ("r_wrist", "l_wrist", "l_sole", "torso"):
         jac = s.frame_jacobian(site)[:3]
@@ -87,7 +87,7 @@ def test_site_jacobian_matches_finite_differences(ws, rng) -> None:
 
 def test_momentum_attractor_forces_are_velocity_gradients(ws, rng) -> None:
     """MomJ = -k d(v^T M v / 2)/dv; LMomCOM/AMomCOM = -k d(sqrt(|A v - h_ref|^2 + eps^2))/dv."""
-    q = random_posture(ws.coman, rng)
+    q = random_posture(ws.robot, rng)
     v = rng.normal(scale=0.5, size=29)
     s = state_at(ws, q, v)
     momj = JointMomentum(gain=3.0)
@@ -95,10 +95,10 @@ def test_momentum_attractor_forces_are_velocity_gradients(ws, rng) -> None:
     assert rel(momj.generalized_force(s), -3.0 * numeric) < 1e-6
 
     lin = LinearMomentum(gain=2.0, v_ref=np.array([0.1, 0.0, 0.0]), eps=0.05)
-    h_ref = ws.coman.total_mass * lin.v_ref
+    h_ref = ws.robot.total_mass * lin.v_ref
 
     def lin_norm(vv):
-        e = (pin.computeCentroidalMomentum(ws.coman.pin, ws.coman.pin.createData(), q, vv)).linear
+        e = (pin.computeCentroidalMomentum(ws.robot.pin, ws.robot.pin.createData(), q, vv)).linear
         e = e - h_ref
         return np.sqrt(e @ e + lin.eps**2)
 
@@ -107,7 +107,7 @@ def test_momentum_attractor_forces_are_velocity_gradients(ws, rng) -> None:
     ang = AngularMomentum(gain=1.5, eps=0.05, form="squared")
 
     def ang_sq(vv):
-        e = pin.computeCentroidalMomentum(ws.coman.pin, ws.coman.pin.createData(), q, vv).angular
+        e = pin.computeCentroidalMomentum(ws.robot.pin, ws.robot.pin.createData(), q, vv).angular
         return 0.5 * e @ e
 
     assert rel(ang.generalized_force(s), -1.5 * fd_gradient_v(ang_sq, v)) < 1e-6
@@ -117,11 +117,11 @@ def test_contact_jacobian_null_space_keeps_the_soles(ws, rng) -> None:
     """Moving along null(Jc) leaves both sole frames in place (to second order)."""
     from helpers import nullspace
 
-    q = random_posture(ws.coman, rng)
+    q = random_posture(ws.robot, rng)
     s = state_at(ws, q)
     vc = nullspace(s.jc)
     dq = vc @ rng.normal(size=vc.shape[1])
     dq *= 1e-4 / np.linalg.norm(dq)
-    s2: RobotState = state_at(ws, pin.integrate(ws.coman.pin, q, dq))
+    s2: RobotState = state_at(ws, pin.integrate(ws.robot.pin, q, dq))
     for site in ("l_sole", "r_sole"):
         assert np.linalg.norm(s2.frame_position(site) - s.frame_position(site)) < 1e-7

@@ -44,7 +44,7 @@ def test_bound_tick_equals_the_converted_tick() -> None:
         assert np.array_equal(x, y)
     assert a[3] is b[3] is True
     # pinocchio coordinates, and arrays that cannot be read in place (a strided view)
-    c = sim.coman
+    c = sim.robot
     q, v = c.q_from_mj(sim.data.qpos), c.v_from_mj(sim.data.qpos, sim.data.qvel)
     p = tick.run(q, v, contacts, touching, None, True, False)
     assert np.array_equal(tick.run_bound(q, v, False, contacts, touching, True)[0], p[0])
@@ -57,7 +57,7 @@ def test_bound_tick_equals_the_converted_tick() -> None:
 
 def test_ctrl_written_by_the_compiled_tick_is_the_python_one() -> None:
     sim = _stand(50)
-    c = sim.coman
+    c = sim.robot
     for _ in range(20):
         res = sim.step()
         assert res is not None

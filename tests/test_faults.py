@@ -30,9 +30,9 @@ def wait_until(pred, timeout=10.0):
     return False
 
 
-def test_nan_reaching_an_attractor_stops_before_the_plant(coman) -> None:
+def test_nan_reaching_an_attractor_stops_before_the_plant(robot) -> None:
     """A NaN that bypassed validation (set on the object directly) never reaches MuJoCo."""
-    sim = Simulation(coman, default_attractors())
+    sim = Simulation(robot, default_attractors())
     run(sim, 0.05)
     qpos = sim.data.qpos.copy()
     sim.attractor("lin_mom_com").v_ref = np.array([np.nan, 0.0, 0.0])
@@ -46,11 +46,11 @@ def test_nan_reaching_an_attractor_stops_before_the_plant(coman) -> None:
 
 
 @pytest.mark.parametrize("weight", [1e6, 1e-9])
-def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
+def test_extreme_weight_saturates_and_reports(robot, weight) -> None:
     """1e6: the torques are clipped to the actuator limits and the saturation is reported. 1e-9:
     the attractors' weighted torques are negligible, nothing saturates, the total is gravity
     compensation's, and gravity compensation alone holds the standing robot for 0.5 s."""
-    sim = Simulation(coman, default_attractors())
+    sim = Simulation(robot, default_attractors())
     for a in sim.attractors:
         a.weight = weight
     peak_sat, peak_attractor_nm, steps = 0, 0.0, 0
@@ -59,7 +59,7 @@ def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
         if res is None:
             break
         steps += 1
-        assert np.all(np.abs(res.out.tau_cmd) <= coman.tau_limit + 1e-12)
+        assert np.all(np.abs(res.out.tau_cmd) <= robot.tau_limit + 1e-12)
         peak_sat = max(peak_sat, res.out.n_saturated)
         for tau in res.out.tau_attractors.values():
             peak_attractor_nm = max(peak_attractor_nm, float(np.abs(tau).max()))
@@ -76,11 +76,11 @@ def test_extreme_weight_saturates_and_reports(coman, weight) -> None:
         assert 0.0 < peak_attractor_nm < 1e-6  # [N m] the attractors still act, negligibly
 
 
-def test_flight_and_landing(coman) -> None:
+def test_flight_and_landing(robot) -> None:
     """Dropped from 5 cm: no contact (flight), then landing; the controller handles both."""
-    sim = Simulation(coman, default_attractors())
+    sim = Simulation(robot, default_attractors())
     sim.data.qpos[2] += 0.05
-    mujoco.mj_forward(coman.mj, sim.data)
+    mujoco.mj_forward(robot.mj, sim.data)
     seen = set()
     for _ in range(1500):
         res = sim.step()
@@ -91,8 +91,8 @@ def test_flight_and_landing(coman) -> None:
     assert sim.status.ok
 
 
-def test_target_far_out_of_reach_is_bounded(coman) -> None:
-    sim = Simulation(coman, default_attractors())
+def test_target_far_out_of_reach_is_bounded(robot) -> None:
+    sim = Simulation(robot, default_attractors())
     ee = sim.attractor("ee_r_wrist")
     ee.target = np.array([5.0, -3.0, 4.0])
     ee.enabled = True
@@ -107,8 +107,8 @@ def test_target_far_out_of_reach_is_bounded(coman) -> None:
     assert steps == 1000 and sim.status.ok, sim.status.message  # bounded: it still stands
 
 
-def test_divergence_and_fall_are_detected_and_reset(coman) -> None:
-    sim = Simulation(coman, default_attractors())
+def test_divergence_and_fall_are_detected_and_reset(robot) -> None:
+    sim = Simulation(robot, default_attractors())
     run(sim, 0.05)
     sim.data.qvel[0] = np.inf
     assert sim.step() is None or not sim.status.ok
@@ -147,8 +147,8 @@ def test_loop_pauses_on_fault_and_server_keeps_serving(tmp_path) -> None:
         app.stop()
 
 
-def test_simloop_survives_a_raising_request_storm(coman) -> None:
-    loop = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
+def test_simloop_survives_a_raising_request_storm(robot) -> None:
+    loop = SimLoop(Simulation(robot, default_attractors()), pacing="fast")
     loop.start()
     try:
         for i in range(200):

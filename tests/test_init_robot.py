@@ -187,13 +187,13 @@ def test_the_capture_limit_is_m_omega_d() -> None:
 
     found = _init("go2")
     sim = settle(_sim(found.text))
-    root = sim.model.body(sim.coman.root_body).id
+    root = sim.model.body(sim.robot.root_body).id
     com = sim.data.subtree_com[root]
     front = max(
         sim.data.geom_xpos[sim.model.geom(n).id][0] for n in ("FL", "FR")
     )  # a sphere's bottom is below its centre
     omega = math.sqrt(9.81 / com[2])
-    expected = sim.coman.total_mass * omega * (front - com[0])
+    expected = sim.robot.total_mass * omega * (front - com[0])
     assert capture_limit(sim, 0.0)["limit_Ns"] == pytest.approx(expected, rel=2e-2)
 
 
@@ -367,7 +367,7 @@ def test_the_push_bench_takes_body_soles() -> None:
 
     sim = settle(_sim(_init("g1").text))
     lim = capture_limit(sim, 0.0)
-    com = sim.data.subtree_com[sim.model.body(sim.coman.root_body).id]
+    com = sim.data.subtree_com[sim.model.body(sim.robot.root_body).id]
     assert lim["edge_m"] == pytest.approx(support_corners(sim)[:, 0].max() - com[0], abs=1e-4)
 
 

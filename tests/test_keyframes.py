@@ -18,10 +18,10 @@ from wbmc.support import (
 KEYFRAMES = ("stand", "bent_knees")
 
 
-def at_keyframe(coman: Robot, key: str) -> mujoco.MjData:
-    data = mujoco.MjData(coman.mj)
-    mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key(key).id)
-    mujoco.mj_forward(coman.mj, data)
+def at_keyframe(robot: Robot, key: str) -> mujoco.MjData:
+    data = mujoco.MjData(robot.mj)
+    mujoco.mj_resetDataKeyframe(robot.mj, data, robot.mj.key(key).id)
+    mujoco.mj_forward(robot.mj, data)
     return data
 
 
@@ -35,34 +35,34 @@ def test_support_polygon_helpers() -> None:
 
 
 @pytest.mark.parametrize("key", KEYFRAMES)
-def test_keyframe_feet_flat_and_com_inside(coman: Robot, key: str) -> None:
-    data = at_keyframe(coman, key)
-    for site in coman.feet:
+def test_keyframe_feet_flat_and_com_inside(robot: Robot, key: str) -> None:
+    data = at_keyframe(robot, key)
+    for site in robot.feet:
         assert abs(data.site(site).xpos[2]) < 2e-3, site
         tilt = np.degrees(np.arccos(np.clip(data.site(site).xmat.reshape(3, 3)[2, 2], -1, 1)))
         assert tilt < 1.0, (site, tilt)
-    soles = [foot_geom(coman.mj, s) for s in coman.feet]
+    soles = [foot_geom(robot.mj, s) for s in robot.feet]
     assert soles == ["l_foot", "r_foot"]
-    corners = np.vstack([box_sole_corners(coman.mj, data, g) for g in soles])
+    corners = np.vstack([box_sole_corners(robot.mj, data, g) for g in soles])
     assert np.all(np.abs(corners[:, 2]) < 2e-3)
     hull = convex_hull(corners)
-    com = data.subtree_com[coman.mj.body("Waist").id]
+    com = data.subtree_com[robot.mj.body("Waist").id]
     assert signed_distance_inside(com, hull) > 0.01  # at least 1 cm inside the polygon
 
 
 @pytest.mark.parametrize("key", KEYFRAMES)
-def test_keyframe_held_by_joint_pd(coman: Robot, key: str) -> None:
+def test_keyframe_held_by_joint_pd(robot: Robot, key: str) -> None:
     """A stiff joint PD holds the keyframe 2 s: no sole slides 2 mm, no foot lifts."""
-    model = coman.mj
-    data = at_keyframe(coman, key)
-    q_ref = data.qpos[coman.mj_qpos_idx].copy()
-    sole_start = {s: data.site(s).xpos.copy() for s in coman.feet}
+    model = robot.mj
+    data = at_keyframe(robot, key)
+    q_ref = data.qpos[robot.mj_qpos_idx].copy()
+    sole_start = {s: data.site(s).xpos.copy() for s in robot.feet}
     floor = model.geom("floor").id
-    foot_ids = {model.geom(foot_geom(model, s)).id for s in coman.feet}
+    foot_ids = {model.geom(foot_geom(model, s)).id for s in robot.feet}
     kp, kd = 400.0, 4.0  # [N m/rad], [N m s/rad]
     for _ in range(int(2.0 / model.opt.timestep)):
-        tau = kp * (q_ref - data.qpos[coman.mj_qpos_idx]) - kd * data.qvel[coman.mj_dof_idx]
-        data.ctrl[:] = coman.ctrl_from_tau(tau)
+        tau = kp * (q_ref - data.qpos[robot.mj_qpos_idx]) - kd * data.qvel[robot.mj_dof_idx]
+        data.ctrl[:] = robot.ctrl_from_tau(tau)
         mujoco.mj_step(model, data)
         touching = {
             int(c.geom[0] + c.geom[1] - floor)
@@ -71,9 +71,9 @@ def test_keyframe_held_by_joint_pd(coman: Robot, key: str) -> None:
         }
         if data.time > 0.02:  # the feet start exactly on the floor, contact forms in a tick
             assert foot_ids <= touching, f"a foot lifted at t={data.time:.3f}s"
-        for s in coman.feet:
+        for s in robot.feet:
             assert data.site(s).xpos[2] < 1e-3, f"{s} rose at t={data.time:.3f}s"
-    for s in coman.feet:
+    for s in robot.feet:
         slide = np.linalg.norm(data.site(s).xpos[:2] - sole_start[s][:2])
         assert slide < 2e-3, (s, slide)
         assert abs(data.site(s).xpos[2]) < 2e-3

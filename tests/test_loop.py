@@ -22,8 +22,8 @@ def wait_until(pred, timeout=10.0):
 
 
 @pytest.fixture
-def loop(coman):
-    lp = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
+def loop(robot):
+    lp = SimLoop(Simulation(robot, default_attractors()), pacing="fast")
     lp.start()
     yield lp
     lp.stop()
@@ -98,11 +98,11 @@ def settle(lp: SimLoop, steps: int) -> float:
     return sim_time(lp)
 
 
-def test_realtime_pacing_follows_its_clock_and_never_runs_ahead(coman) -> None:
+def test_realtime_pacing_follows_its_clock_and_never_runs_ahead(robot) -> None:
     """Paced in real time, the loop steps exactly as much sim time as its clock advanced
     (times the speed), never more: with the clock stopped, nothing is stepped."""
     clock = StepClock()
-    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", clock=clock)
+    lp = SimLoop(Simulation(robot, default_attractors()), pacing="realtime", clock=clock)
     dt = lp.sim.model.opt.timestep
     lp.start()
     try:
@@ -125,12 +125,12 @@ def test_realtime_pacing_follows_its_clock_and_never_runs_ahead(coman) -> None:
         lp.stop()
 
 
-def test_realtime_pacing_drops_a_stall_instead_of_catching_up(coman) -> None:
+def test_realtime_pacing_drops_a_stall_instead_of_catching_up(robot) -> None:
     """A stall longer than ``max_lag_s`` (the clock jumps 1 s while nothing steps) is lost,
     not made up in a burst: the loop steps ``max_lag_s`` of sim time, then follows the clock."""
     clock = StepClock()
     lp = SimLoop(
-        Simulation(coman, default_attractors()), pacing="realtime", max_lag_s=0.1, clock=clock
+        Simulation(robot, default_attractors()), pacing="realtime", max_lag_s=0.1, clock=clock
     )
     dt = lp.sim.model.opt.timestep
     lp.start()
@@ -152,8 +152,8 @@ def test_realtime_pacing_drops_a_stall_instead_of_catching_up(coman) -> None:
         lp.stop()
 
 
-def test_step_exception_pauses_and_reports(coman) -> None:
-    sim = Simulation(coman, default_attractors())
+def test_step_exception_pauses_and_reports(robot) -> None:
+    sim = Simulation(robot, default_attractors())
     lp = SimLoop(sim, pacing="fast")
     lp.start()
     try:
@@ -170,13 +170,13 @@ def test_step_exception_pauses_and_reports(coman) -> None:
         lp.stop()
 
 
-def test_queued_steps_are_capped_and_dropped_by_reset_pause_and_resume(coman) -> None:
+def test_queued_steps_are_capped_and_dropped_by_reset_pause_and_resume(robot) -> None:
     """20,000 "Step 10 ms" clicks queue at most MAX_QUEUED_STEPS steps; Reset drops
     those waiting (the scene does not run on), and Resume is not overridden by them."""
     from wbmc.loop import MAX_QUEUED_STEPS
 
     clock = StepClock()  # frozen: only single steps advance the sim
-    lp = SimLoop(Simulation(coman, default_attractors()), pacing="realtime", clock=clock)
+    lp = SimLoop(Simulation(robot, default_attractors()), pacing="realtime", clock=clock)
     lp.start()
     try:
         settle(lp, 0)

@@ -111,7 +111,7 @@ def test_a_push_from_the_page_mid_run_and_a_scrub_then_a_branch() -> None:
     loops = [make_loop(path, True), make_loop(path, False)]
     for loop in loops:
         run_until(loop, 0.5)
-        loop.submit(lambda s: s.add_push(s.coman.push_body, np.array([35.0, 10.0, 0.0]), 0.15))
+        loop.submit(lambda s: s.add_push(s.robot.push_body, np.array([35.0, 10.0, 0.0]), 0.15))
         loop._drain_requests()
         run_until(loop, 1.2, batch=7)
     assert loops[0].sim.loop_step_ticks > 0
@@ -184,7 +184,7 @@ def test_python_reasons() -> None:
     sim.loop_step = False
     assert "turned off" in fast_step.python_reason(sim)
     sim.loop_step = True
-    sim.hold_joints([sim.coman.joint_names[0]], 0.1)
+    sim.hold_joints([sim.robot.joint_names[0]], 0.1)
     assert "held" in fast_step.python_reason(sim)
     assert sim.advance(10) == (0, False)
 
@@ -232,7 +232,7 @@ def test_a_fault_and_a_fall_end_the_run_with_the_same_status(how: str) -> None:
         if how == "fault":
             loop.submit(lambda s: setattr(s.attractor("mom_j"), "gain", float("nan")))
         else:
-            loop.submit(lambda s: s.add_push(s.coman.push_body, np.array([0.0, 450.0, 0.0]), 1.0))
+            loop.submit(lambda s: s.add_push(s.robot.push_body, np.array([0.0, 450.0, 0.0]), 1.0))
         loop._drain_requests()
         run_until(loop, 3.0)
     assert loops[0].sim.loop_step_ticks > 300

@@ -24,23 +24,23 @@ REFERENCE_LIMITS = {
 }  # fmt: skip
 
 
-def random_state(coman: Robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def random_state(robot: Robot, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random pinocchio (q, v): tilted base anywhere in a 1 m box, joints within limits."""
-    q = np.empty(coman.pin.nq)
+    q = np.empty(robot.pin.nq)
     q[0:3] = rng.uniform(-1, 1, 3)
     quat = rng.normal(size=4)
     q[3:7] = quat / np.linalg.norm(quat)
-    q[7:] = rng.uniform(coman.q_lower, coman.q_upper)
-    v = rng.normal(scale=1.5, size=coman.nv)
+    q[7:] = rng.uniform(robot.q_lower, robot.q_upper)
+    v = rng.normal(scale=1.5, size=robot.nv)
     return q, v
 
 
-def mj_data_at(coman: Robot, q: np.ndarray, v: np.ndarray) -> mujoco.MjData:
-    data = mujoco.MjData(coman.mj)
-    data.qpos[:] = coman.qpos_from_pin(q)
-    data.qvel[:] = coman.qvel_from_pin(q, v)
-    mujoco.mj_forward(coman.mj, data)
-    mujoco.mj_subtreeVel(coman.mj, data)
+def mj_data_at(robot: Robot, q: np.ndarray, v: np.ndarray) -> mujoco.MjData:
+    data = mujoco.MjData(robot.mj)
+    data.qpos[:] = robot.qpos_from_pin(q)
+    data.qvel[:] = robot.qvel_from_pin(q, v)
+    mujoco.mj_forward(robot.mj, data)
+    mujoco.mj_subtreeVel(robot.mj, data)
     return data
 
 
@@ -48,44 +48,44 @@ def rel_err(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-12))
 
 
-def test_joint_names_limits_and_order(coman: Robot) -> None:
-    assert coman.n == 23 and coman.nv == 29 and coman.pin.nq == 30
-    assert set(coman.joint_names) == set(REFERENCE_LIMITS)
+def test_joint_names_limits_and_order(robot: Robot) -> None:
+    assert robot.n == 23 and robot.nv == 29 and robot.pin.nq == 30
+    assert set(robot.joint_names) == set(REFERENCE_LIMITS)
     hinges = [  # pinocchio's joint order is MuJoCo's (the MJCF's tree order)
-        coman.mj.joint(i).name
-        for i in range(coman.mj.njnt)
-        if coman.mj.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
+        robot.mj.joint(i).name
+        for i in range(robot.mj.njnt)
+        if robot.mj.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
     ]
-    assert list(coman.joint_names) == hinges
-    for i, name in enumerate(coman.joint_names):
-        jid = coman.mj.joint(name).id
-        assert coman.mj.jnt_type[jid] == mujoco.mjtJoint.mjJNT_HINGE
+    assert list(robot.joint_names) == hinges
+    for i, name in enumerate(robot.joint_names):
+        jid = robot.mj.joint(name).id
+        assert robot.mj.jnt_type[jid] == mujoco.mjtJoint.mjJNT_HINGE
         lo, hi = REFERENCE_LIMITS[name]
-        assert coman.q_lower[i] == pytest.approx(lo, abs=1e-6), name
-        assert coman.q_upper[i] == pytest.approx(hi, abs=1e-6), name
+        assert robot.q_lower[i] == pytest.approx(lo, abs=1e-6), name
+        assert robot.q_upper[i] == pytest.approx(hi, abs=1e-6), name
         # pinocchio reads the same limits
-        assert coman.pin.lowerPositionLimit[7 + i] == pytest.approx(lo, abs=1e-6), name
-    assert coman.mj.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
-    assert coman.mj.body(coman.mj.jnt_bodyid[0]).name == "Waist"
+        assert robot.pin.lowerPositionLimit[7 + i] == pytest.approx(lo, abs=1e-6), name
+    assert robot.mj.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+    assert robot.mj.body(robot.mj.jnt_bodyid[0]).name == "Waist"
 
 
-def test_total_mass_matches_reference(coman: Robot) -> None:
-    assert coman.total_mass == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
-    assert float(np.sum(coman.mj.body_mass)) == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
+def test_total_mass_matches_reference(robot: Robot) -> None:
+    assert robot.total_mass == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
+    assert float(np.sum(robot.mj.body_mass)) == pytest.approx(REFERENCE_MASS_KG, rel=5e-3)
 
 
-def test_sites_present(coman: Robot) -> None:
-    assert coman.feet == ("l_sole", "r_sole") and coman.hands == ("l_wrist", "r_wrist")
-    for site in (*coman.feet, *coman.hands, "torso"):
-        assert mujoco.mj_name2id(coman.mj, mujoco.mjtObj.mjOBJ_SITE, site) >= 0, site
+def test_sites_present(robot: Robot) -> None:
+    assert robot.feet == ("l_sole", "r_sole") and robot.hands == ("l_wrist", "r_wrist")
+    for site in (*robot.feet, *robot.hands, "torso"):
+        assert mujoco.mj_name2id(robot.mj, mujoco.mjtObj.mjOBJ_SITE, site) >= 0, site
 
 
-def test_reference_frames_at_zero_posture(coman: Robot) -> None:
+def test_reference_frames_at_zero_posture(robot: Robot) -> None:
     """Soles at z = -0.5168 m, y = +-0.0726 m below the Waist at q = 0 (reference's figures)."""
-    data = mujoco.MjData(coman.mj)
+    data = mujoco.MjData(robot.mj)
     data.qpos[:] = 0.0
     data.qpos[3] = 1.0
-    mujoco.mj_kinematics(coman.mj, data)
+    mujoco.mj_kinematics(robot.mj, data)
     for site, y in (("l_sole", 0.0726), ("r_sole", -0.0726)):
         np.testing.assert_allclose(data.site(site).xpos, [0.0, y, -0.5168], atol=1e-4)
 
@@ -98,30 +98,30 @@ def test_effort_limit_configurable() -> None:
         load_robot(effort_limit=-1.0)
 
 
-def test_mass_matrix_gravity_and_bias_agree(coman: Robot, rng: np.random.Generator) -> None:
+def test_mass_matrix_gravity_and_bias_agree(robot: Robot, rng: np.random.Generator) -> None:
     """M, g(q) and h(q, v) of pinocchio equal MuJoCo's at 12 random states (1e-8 relative).
 
     MuJoCo's base linear velocity is in the world frame: v_mj = T(q) v_pin, T = diag(R, I, I).
     Then M_pin = T^T M_mj T, and h_pin = T^T (h_mj + M_mj Tdot v_pin), Tdot v = [R (w x v); 0].
     """
-    pdata = coman.pin.createData()
+    pdata = robot.pin.createData()
     worst = {"M": 0.0, "g": 0.0, "h": 0.0}
     for _ in range(12):
-        q, v = random_state(coman, rng)
-        data = mj_data_at(coman, q, v)
-        t_map = coman.velocity_map(data.qpos)
-        m_mj = np.zeros((coman.mj.nv, coman.mj.nv))
-        mujoco.mj_fullM(coman.mj, data, m_mj)
-        m_pin = pin.crba(coman.pin, pdata, q)
+        q, v = random_state(robot, rng)
+        data = mj_data_at(robot, q, v)
+        t_map = robot.velocity_map(data.qpos)
+        m_mj = np.zeros((robot.mj.nv, robot.mj.nv))
+        mujoco.mj_fullM(robot.mj, data, m_mj)
+        m_pin = pin.crba(robot.pin, pdata, q)
         m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
         worst["M"] = max(worst["M"], rel_err(t_map.T @ m_mj @ t_map, m_pin))
 
-        g_pin = pin.computeGeneralizedGravity(coman.pin, pdata, q)
-        still = mj_data_at(coman, q, np.zeros(coman.nv))
-        worst["g"] = max(worst["g"], rel_err(coman.force_to_pin(data.qpos, still.qfrc_bias), g_pin))
+        g_pin = pin.computeGeneralizedGravity(robot.pin, pdata, q)
+        still = mj_data_at(robot, q, np.zeros(robot.nv))
+        worst["g"] = max(worst["g"], rel_err(robot.force_to_pin(data.qpos, still.qfrc_bias), g_pin))
 
-        h_pin = pin.rnea(coman.pin, pdata, q, v, np.zeros(coman.nv))
-        tdot_v = np.zeros(coman.mj.nv)
+        h_pin = pin.rnea(robot.pin, pdata, q, v, np.zeros(robot.nv))
+        tdot_v = np.zeros(robot.mj.nv)
         tdot_v[0:3] = t_map[0:3, 0:3] @ np.cross(v[3:6], v[0:3])
         h_mj = t_map.T @ (data.qfrc_bias + m_mj @ tdot_v)
         worst["h"] = max(worst["h"], rel_err(h_mj, h_pin))
@@ -129,32 +129,32 @@ def test_mass_matrix_gravity_and_bias_agree(coman: Robot, rng: np.random.Generat
 
 
 def test_centroidal_momentum_agrees_with_subtree_momentum(
-    coman: Robot, rng: np.random.Generator
+    robot: Robot, rng: np.random.Generator
 ) -> None:
-    pdata = coman.pin.createData()
-    waist = coman.mj.body("Waist").id
+    pdata = robot.pin.createData()
+    waist = robot.mj.body("Waist").id
     for _ in range(10):
-        q, v = random_state(coman, rng)
-        data = mj_data_at(coman, q, v)
-        hg = pin.computeCentroidalMomentum(coman.pin, pdata, q, v)
-        lin_mj = coman.total_mass * data.subtree_linvel[waist]
+        q, v = random_state(robot, rng)
+        data = mj_data_at(robot, q, v)
+        hg = pin.computeCentroidalMomentum(robot.pin, pdata, q, v)
+        lin_mj = robot.total_mass * data.subtree_linvel[waist]
         ang_mj = data.subtree_angmom[waist]
         np.testing.assert_allclose(hg.linear, lin_mj, rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(hg.angular, ang_mj, rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(pdata.com[0], data.subtree_com[waist], atol=1e-12)
 
 
-def test_state_conversion_roundtrip(coman: Robot, rng: np.random.Generator) -> None:
-    q, v = random_state(coman, rng)
-    qpos = coman.qpos_from_pin(q)
-    qvel = coman.qvel_from_pin(q, v)
-    np.testing.assert_allclose(coman.q_from_mj(qpos), q, atol=1e-15)
-    np.testing.assert_allclose(coman.v_from_mj(qpos, qvel), v, atol=1e-12)
+def test_state_conversion_roundtrip(robot: Robot, rng: np.random.Generator) -> None:
+    q, v = random_state(robot, rng)
+    qpos = robot.qpos_from_pin(q)
+    qvel = robot.qvel_from_pin(q, v)
+    np.testing.assert_allclose(robot.q_from_mj(qpos), q, atol=1e-15)
+    np.testing.assert_allclose(robot.v_from_mj(qpos, qvel), v, atol=1e-12)
     # the same frame seen by both engines: placement of the left sole
-    data = mj_data_at(coman, q, v)
-    pdata = coman.pin.createData()
-    pin.framesForwardKinematics(coman.pin, pdata, q)
-    fid = coman.pin.getFrameId("l_sole")
+    data = mj_data_at(robot, q, v)
+    pdata = robot.pin.createData()
+    pin.framesForwardKinematics(robot.pin, pdata, q)
+    fid = robot.pin.getFrameId("l_sole")
     np.testing.assert_allclose(pdata.oMf[fid].translation, data.site("l_sole").xpos, atol=1e-12)
     np.testing.assert_allclose(
         pdata.oMf[fid].rotation, data.site("l_sole").xmat.reshape(3, 3), atol=1e-12

@@ -27,7 +27,7 @@ def _go2():  # noqa: ANN202
     sim = simulation_from_scene(parse_scene_text(found.text))
     for _ in range(300):
         assert sim.step() is not None
-    robot = sim.coman
+    robot = sim.robot
     d = sim.data
     return found, robot, robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
 

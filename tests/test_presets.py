@@ -66,7 +66,7 @@ def run_scene(scene: Scene | Path) -> Run:
     sim = simulation_from_scene(scene)
     scene = sim.scene
     assert scene is not None
-    idx = sim.coman.mj_qpos_idx
+    idx = sim.robot.mj_qpos_idx
     ts, qs = [], []
     sole_z = 0.0
     effort_start = float("nan")
@@ -82,15 +82,15 @@ def run_scene(scene: Scene | Path) -> Run:
             sole_z = max(sole_z, float(z))
     return Run(
         scene=scene,
-        joints=tuple(sim.coman.joint_names),
+        joints=tuple(sim.robot.joint_names),
         t=np.array(ts),
         q=np.array(qs),
         sole_z_max=sole_z,
         effort_start=effort_start,
         effort_end=measures(sim.read_state()).effort,
         fell=sim.status.fell,
-        q_lower=np.array(sim.coman.q_lower),
-        q_upper=np.array(sim.coman.q_upper),
+        q_lower=np.array(sim.robot.q_lower),
+        q_upper=np.array(sim.robot.q_upper),
     )
 
 

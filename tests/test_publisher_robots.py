@@ -517,7 +517,7 @@ def test_init_and_the_playground_take_the_servo_opt_in(tmp_path: Path) -> None:
     found = init_scene(path, servos_as_motors=True)
     assert "\nservos_as_motors = true" in found.text
     sim = simulation_from_scene(parse_scene_text(found.text, "servo.toml"))
-    assert sim.coman.motors[0].servo and sim.coman.tau_limit[0] == pytest.approx(5.0)
+    assert sim.robot.motors[0].servo and sim.robot.tau_limit[0] == pytest.approx(5.0)
     refused = wbmc_cli("init", str(path), "--out", str(tmp_path / "s.toml"))
     assert refused.returncode == 2 and "--servos-as-motors" in refused.stderr
     from app.playground.robot_scene import write_model_scene

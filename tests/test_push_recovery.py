@@ -28,7 +28,7 @@ def test_capture_limit_matches_the_closed_form() -> None:
         sim.data.geom(g).xpos[0] - sim.model.geom(g).size[0] for g in ("l_foot", "r_foot")
     )  # flat feet, aligned with x: the heel edge
     assert lim["edge_m"] == pytest.approx(com[0] - heel, abs=1e-3)
-    expected = sim.coman.total_mass * math.sqrt(9.81 / com[2]) * (com[0] - heel)
+    expected = sim.robot.total_mass * math.sqrt(9.81 / com[2]) * (com[0] - heel)
     assert lim["limit_Ns"] == pytest.approx(expected, rel=1e-3)
 
 
@@ -63,7 +63,7 @@ def test_foot_landing_is_what_brings_the_lifted_foot_back(monkeypatch) -> None:
     assert not bench.survives(SCENE, 90.0, impulse, 0.1)
 
 
-def test_contact_persistence_and_flatness(coman) -> None:
+def test_contact_persistence_and_flatness(robot) -> None:
     sim = bench.settled(SCENE)
     contacts = SoleContacts(sim.model, persist_s=0.5, persist_height=0.05)
     data = sim.data

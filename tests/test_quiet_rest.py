@@ -18,7 +18,7 @@ from wbmc.attractors.min_effort import MinEffort, fade_toward_limits, link_joint
 from wbmc.controller import WbmcController, compute_torques
 from wbmc.effort import effort_gradient
 from wbmc.scene import simulation_from_scene
-from wbmc.scene.build import coman_for
+from wbmc.scene.build import default_robot
 from wbmc.scene.loader import load_scene
 from wbmc.state import RobotState, Workspace
 from wbmc.teaching import CANCEL_MIN_NM, torque_cancellations, torque_shares
@@ -55,7 +55,7 @@ def rest_of(scene: str, limit_fade: float | None = None) -> Rest:
     if limit_fade is not None:
         sim.attractor("min_eff").limit_fade = limit_fade
     names = tuple(a.name for a in sim.attractors)
-    joints = tuple(sim.coman.joint_names)
+    joints = tuple(sim.robot.joint_names)
     knees = [joints.index(k) for k in KNEES]
     taus: dict[str, list[np.ndarray]] = {n: [] for n in names}
     vs, path, peak = [], [], 0.0
@@ -80,8 +80,8 @@ def rest_of(scene: str, limit_fade: float | None = None) -> Rest:
         v_joints=np.array(vs),
         knee_path=np.array(path),
         jlim_knee_peak=peak,
-        thresholds=jlim.zone_bounds(sim.coman),
-        q_lower=np.array(sim.coman.q_lower),
+        thresholds=jlim.zone_bounds(sim.robot),
+        q_lower=np.array(sim.robot.q_lower),
         shares=torque_shares(out.tau_attractors, names),
         cancelled=torque_cancellations(out.tau_attractors, names),
         names=names,
@@ -203,7 +203,7 @@ def test_fade_law_by_hand() -> None:
 
 @pytest.fixture(scope="module")
 def ws() -> Workspace:
-    return Workspace(coman_for(float(load_scene(SCENES / "stand.toml").effort_limit)))
+    return Workspace(default_robot(float(load_scene(SCENES / "stand.toml").effort_limit)))
 
 
 def knees_in_the_fade(ws: Workspace) -> RobotState:
@@ -211,7 +211,7 @@ def knees_in_the_fade(ws: Workspace) -> RobotState:
     sim = simulation_from_scene(SCENES / "stand.toml")
     for _ in range(200):
         assert sim.step() is not None
-    c = ws.coman
+    c = ws.robot
     q = c.q_from_mj(sim.data.qpos)
     theta, _ = JointLimits().zone_bounds(c)
     for k in KNEES:
@@ -222,7 +222,7 @@ def knees_in_the_fade(ws: Workspace) -> RobotState:
 
 def test_mineff_torque_is_the_faded_projection_with_jlim_on(ws) -> None:
     state = knees_in_the_fade(ws)
-    c = ws.coman
+    c = ws.robot
     me, jlim = MinEffort(tau_max=0.0), JointLimits()
     paper = state.p_attractors @ (-me.gain * effort_gradient(state))  # Eqs. 5-6, tau = P f
     np.testing.assert_allclose(me.torque(state), paper, atol=1e-12)  # unlinked: the paper's
@@ -268,10 +268,10 @@ def test_the_twins_agree_in_the_fade(ws) -> None:
     state = knees_in_the_fade(ws)
     ctrls = []
     for tick in ("compiled", "python"):
-        ctrl = WbmcController(ws.coman, [MinEffort(), JointLimits()], tick=tick)
+        ctrl = WbmcController(ws.robot, [MinEffort(), JointLimits()], tick=tick)
         ctrl.reset(state.q_joints)
         ctrls.append(ctrl)
-    knee = ws.coman.joint_names.index("RKneeSag")
+    knee = ws.robot.joint_names.index("RKneeSag")
     for enabled in (True, False, True):
         outs = []
         for ctrl in ctrls:

@@ -148,11 +148,11 @@ def test_the_model_error_is_the_controllers_only() -> None:
     masses = [ctrl_model.inertias[i].mass for i in range(1, ctrl_model.njoints)]
     nominal_masses = [nominal_pin.inertias[i].mass for i in range(1, nominal_pin.njoints)]
     assert not np.allclose(masses, nominal_masses)  # the controller's model is off
-    assert sim.coman.pin is nominal.coman.pin  # the robot as loaded (and checked) is not
-    torso = plant.body(sim.coman.push_body).id
+    assert sim.robot.pin is nominal.robot.pin  # the robot as loaded (and checked) is not
+    torso = plant.body(sim.robot.push_body).id
     added = plant.body_mass - nominal.model.body_mass
     assert added[torso] == pytest.approx(3.0) and np.count_nonzero(added) == 1  # the plant
-    assert nominal.model is nominal.coman.mj and sim.coman.mj.body_mass[torso] == pytest.approx(
+    assert nominal.model is nominal.robot.mj and sim.robot.mj.body_mass[torso] == pytest.approx(
         nominal.model.body_mass[torso]
     )  # the shared model untouched
     # the controller's gravity compensation now differs from the nominal one, same state
@@ -164,11 +164,11 @@ def test_the_model_error_is_the_controllers_only() -> None:
 def test_the_motors_apply_what_the_actuator_model_gives() -> None:
     sim = _scene_sim(torque_delay_ms=3.0)
     cmds, applied = [], []
-    gear = np.asarray(sim.coman.torque_per_ctrl)
+    gear = np.asarray(sim.robot.torque_per_ctrl)
     for _ in range(10):
         res = sim.step()
         cmds.append(res.out.tau_cmd.copy())
-        applied.append(sim.data.ctrl[sim.coman.mj_act_idx] * gear)
+        applied.append(sim.data.ctrl[sim.robot.mj_act_idx] * gear)
     assert np.allclose(applied[3:], cmds[:7], atol=1e-12)  # 3 ticks late
 
 

@@ -36,7 +36,7 @@ def test_a_model_error_applies_at_the_reset(app) -> None:  # noqa: ANN001
     app.gui.realism["payload_kg"].value = 5.0
     wait_for(lambda: _settings(app), lambda s: s.payload_kg == 5.0, 30, "payload set")
     mass = app.loop.submit(lambda sim: float(sim.model.body_mass.sum()), wait=True)
-    nominal = float(app.loop.sim.coman.mj.body_mass.sum())
+    nominal = float(app.loop.sim.robot.mj.body_mass.sum())
     assert mass == pytest.approx(nominal)  # not yet: at the next reset
     app.loop.reset()
     wait_for(

@@ -342,7 +342,7 @@ def test_an_internal_error_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys)
 # ----------------------------------------------------------------------------- 6. memory
 def test_trace_memory_is_bounded_whatever_the_duration() -> None:
     sim = simulation_from_scene(resolve_scene("stand"))
-    trace = Trace(sim.coman.joint_names, rate_hz=1000.0, max_samples=500)
+    trace = Trace(sim.robot.joint_names, rate_hz=1000.0, max_samples=500)
     for _ in range(3000):
         trace.add(sim.step())
     assert len(trace.t) <= 500

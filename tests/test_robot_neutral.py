@@ -203,9 +203,9 @@ def test_the_model_data_drives_the_code(tmp_path: Path) -> None:
     sim = Simulation(robot, [], keyframe="stand")  # stands at 0.51 m: below 0.6 m, fallen
     sim.step()
     assert sim.status.fell and "Waist z 0.51 m" in sim.status.message
-    coman = Simulation(load_robot(), [], keyframe="stand")
-    coman.step()
-    assert coman.status.ok and coman.fall_height == 0.30
+    default = Simulation(load_robot(), [], keyframe="stand")
+    default.step()
+    assert default.status.ok and default.fall_height == 0.30
 
 
 @pytest.mark.parametrize(

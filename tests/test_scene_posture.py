@@ -85,7 +85,7 @@ def test_neither_keyframe_nor_initial_q_starts_at_qpos0() -> None:
     run(sim, 0.01)
     sim.reset()
     np.testing.assert_array_equal(sim.data.qpos, qpos0)
-    direct = Simulation(sim.coman, [], keyframe=None)  # the constructor's own None
+    direct = Simulation(sim.robot, [], keyframe=None)  # the constructor's own None
     np.testing.assert_array_equal(direct.data.qpos, qpos0)
 
 
@@ -105,7 +105,7 @@ def test_initial_q_applies_on_top_of_the_keyframe() -> None:
         np.testing.assert_array_equal(sim.data.qpos, expected)
         run(sim, 0.01)
         sim.reset()
-    assert sim.data.body(sim.coman.root_body).xpos[2] == pytest.approx(0.6, abs=1e-12)
+    assert sim.data.body(sim.robot.root_body).xpos[2] == pytest.approx(0.6, abs=1e-12)
 
 
 def test_base_height_sets_the_free_roots_height() -> None:
@@ -223,7 +223,7 @@ def test_pointfoot_walker_holds_still_under_gc_alone() -> None:
     text = (DATA / "pointfoot_stand.toml").read_text().split("[attractors.min_eff]")[0]
     sim = simulation_from_scene(parse_scene_text(text))
     assert not any(a.enabled for a in sim.attractors)
-    joints = sim.coman.mj_qpos_idx
+    joints = sim.robot.mj_qpos_idx
     run(sim, 0.2)  # the feet settle into the floor
     q0 = sim.data.qpos[joints].copy()
     qs, _ = run(sim, 3.0)

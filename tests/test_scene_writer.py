@@ -21,7 +21,7 @@ from wbmc.scene import (
     scene_text,
     simulation_from_scene,
 )
-from wbmc.scene.build import coman_for
+from wbmc.scene.build import default_robot
 from wbmc.scene.writer import toml_float, toml_string, toml_value
 from wbmc.sim import Simulation, default_attractors
 
@@ -173,7 +173,7 @@ def test_another_robots_scene_keeps_its_model() -> None:
     text = scene_text(sim, name="variant")
     assert 'model = "assets/one_link/one_link.xml"' in text
     rebuilt = simulation_from_scene(parse_scene_text(text, "<written>"))
-    assert rebuilt.coman.joint_names == ("shoulder",)
+    assert rebuilt.robot.joint_names == ("shoulder",)
     assert rebuilt.attractor("min_eff").gain == 0.30000000000000004
     assert_same_attractors(sim, rebuilt)
 
@@ -246,12 +246,12 @@ def test_text_has_units_header_and_the_events_note() -> None:
 
 
 def test_a_simulation_without_a_scene_uses_the_defaults() -> None:
-    sim = Simulation(coman_for(50.0), default_attractors(), keyframe="stand")
+    sim = Simulation(default_robot(50.0), default_attractors(), keyframe="stand")
     sim.attractor("min_eff").gain = 0.2
     text = scene_text(sim, name="bare", description="no scene")
     scene = parse_scene_text(text)
     assert (scene.keyframe, scene.duration, scene.wbmc_start) == ("stand", 30.0, 0.0)
-    assert scene.wbmc_joints == tuple(sim.coman.joint_names) and scene.events == ()
+    assert scene.wbmc_joints == tuple(sim.robot.joint_names) and scene.events == ()
     assert (scene.effort_limit, scene.gc_method) == (50.0, "eq3")
     assert_same_attractors(sim, simulation_from_scene(scene))
 

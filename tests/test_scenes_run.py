@@ -119,7 +119,7 @@ def test_waist_push_returns_to_its_pre_push_angle() -> None:
     push = sim.scene.events[0]
     hold = sim.scene.events[1]
     release = hold.t + hold.duration
-    k = sim.coman.joint_names.index("WaistSag")
+    k = sim.robot.joint_names.index("WaistSag")
     samples: dict[str, float] = {}
     peak = 0.0
     while sim.time < release + 1.0 + 1e-9:
@@ -133,7 +133,7 @@ def test_waist_push_returns_to_its_pre_push_angle() -> None:
     back = sim.read_state().q_joints[k]
     assert peak > 0.05  # the push really bent the waist
     assert abs(back - samples["pre"]) < 0.01
-    others = [i for i, n in enumerate(sim.coman.joint_names) if n not in sim.scene.wbmc_joints]
+    others = [i for i, n in enumerate(sim.robot.joint_names) if n not in sim.scene.wbmc_joints]
     q0 = simulation_from_scene(REPO / "scenes" / "waist_push.toml").read_state().q_joints
     assert np.abs(sim.read_state().q_joints[others] - q0[others]).max() < 0.02  # held
 

@@ -210,7 +210,7 @@ def test_one_step_capture_limit_of_stand() -> None:
     sim = settle(_push_scene("stand", stepping=False), 0.5)
     lim = one_step_capture_limit(sim, 180.0, 0.25, 0.3)
     expected = (
-        sim.coman.total_mass * lim["omega"] * (lim["edge_m"] + 0.25 * math.exp(-lim["omega"] * 0.3))
+        sim.robot.total_mass * lim["omega"] * (lim["edge_m"] + 0.25 * math.exp(-lim["omega"] * 0.3))
     )
     assert lim["one_step_limit_Ns"] == pytest.approx(expected)
     assert lim["one_step_limit_Ns"] > 1.25 * lim["limit_Ns"]  # what one step can do, backward

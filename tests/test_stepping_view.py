@@ -23,7 +23,7 @@ from app.playground.views.stepping import (
     stepping_view,
 )
 from wbmc.loop import AttractorView, Snapshot
-from wbmc.model import load_coman
+from wbmc.model import load_robot
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.snapshot import stepping_overlay
 
@@ -41,7 +41,7 @@ def app() -> Iterator[Playground]:
 def test_the_footstep_outline_is_the_sole_box_under_the_foot() -> None:
     """Centred on a sole's box, the outline is that box's bottom corners on the floor (from
     MuJoCo's own geom pose, an independent computation), for both soles and a turned foot."""
-    robot = load_coman()
+    robot = load_robot()
     mj = robot.mj
     data = mujoco.MjData(mj)
     mujoco.mj_resetDataKeyframe(mj, data, mj.key("stand").id)
@@ -256,7 +256,7 @@ def test_the_drawing_follows_the_overlay_through_a_step(app: Playground) -> None
         held = wait_for(lambda: snap(app), lambda s: s.paused and held_at, 180.0, "a step")
         assert 1.0 <= held_at[0] < 1.6, held_at  # chosen after the push at 1 s
         ov = held.stepping
-        assert ov["footstep"] is not None and ov["swing"] in loop.sim.coman.soles
+        assert ov["footstep"] is not None and ov["swing"] in loop.sim.robot.soles
         drawn(app)
         assert visible(app) == dict.fromkeys(NODES, True)
         view = app.view("stepping")

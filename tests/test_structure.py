@@ -16,27 +16,27 @@ from browser import free_port
 from wbmc.attractors import JointMomentum
 from wbmc.controller import WbmcController
 from wbmc.loop import SimLoop
-from wbmc.model import load_coman
+from wbmc.model import load_robot
 from wbmc.overlay import overlay_data
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.sim import Simulation, default_attractors
 
 
 @pytest.fixture(scope="module")
-def coman():
-    return load_coman()
+def robot():
+    return load_robot()
 
 
-def test_controller_runs_without_a_simulation_and_equals_the_simulations_tick(coman) -> None:
-    sim = Simulation(coman, default_attractors(), keyframe="stand")
+def test_controller_runs_without_a_simulation_and_equals_the_simulations_tick(robot) -> None:
+    sim = Simulation(robot, default_attractors(), keyframe="stand")
     for _ in range(50):
         sim.step()
     d = sim.data
-    q, v = coman.q_from_mj(d.qpos), coman.v_from_mj(d.qpos, d.qvel)
+    q, v = robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
     contacts = sim.contacts(d)
     touching = sim.contacts.touching(d)
-    ctrl = WbmcController(coman, default_attractors())  # its own attractors, same values
-    ctrl.reset(d.qpos[coman.mj_qpos_idx])
+    ctrl = WbmcController(robot, default_attractors())  # its own attractors, same values
+    ctrl.reset(d.qpos[robot.mj_qpos_idx])
     ctrl.attractor("foot_land").touchdown.update(
         copy.deepcopy(sim.attractor("foot_land").touchdown)
     )
@@ -47,24 +47,24 @@ def test_controller_runs_without_a_simulation_and_equals_the_simulations_tick(co
     assert set(out.tau_attractors) == {a.name for a in default_attractors()}
 
 
-def test_controller_holds_before_the_start_and_guards_finiteness(coman) -> None:
-    ctrl = WbmcController(coman, default_attractors(), wbmc_start=1.0)
-    data = mujoco.MjData(coman.mj)
-    mujoco.mj_resetDataKeyframe(coman.mj, data, coman.mj.key("stand").id)
-    q = coman.q_from_mj(data.qpos)
-    v = np.zeros(coman.nv)
-    ctrl.reset(data.qpos[coman.mj_qpos_idx])
+def test_controller_holds_before_the_start_and_guards_finiteness(robot) -> None:
+    ctrl = WbmcController(robot, default_attractors(), wbmc_start=1.0)
+    data = mujoco.MjData(robot.mj)
+    mujoco.mj_resetDataKeyframe(robot.mj, data, robot.mj.key("stand").id)
+    q = robot.q_from_mj(data.qpos)
+    v = np.zeros(robot.nv)
+    ctrl.reset(data.qpos[robot.mj_qpos_idx])
     before = ctrl(q, v, ("l_sole", "r_sole"), 0.5)
     assert not ctrl.wbmc_on and all(not t.any() for t in before.tau_attractors.values())
     np.testing.assert_allclose(before.tau_total, before.tau_gc, atol=1e-9)  # at rest, on target
     after = ctrl(q, v, ("l_sole", "r_sole"), 1.0)
     assert ctrl.wbmc_on and any(t.any() for t in after.tau_attractors.values())
     ctrl.attractor("mom_j").gain = np.nan
-    bad = ctrl(q, np.ones(coman.nv), (), 1.1)  # moving: MomJ's torque is nan * M v
+    bad = ctrl(q, np.ones(robot.nv), (), 1.1)  # moving: MomJ's torque is nan * M v
     assert bad.fault is not None and "mom_j" in bad.fault
 
 
-def test_reset_clears_attractor_memory(coman, monkeypatch) -> None:
+def test_reset_clears_attractor_memory(robot, monkeypatch) -> None:
     # the Python tick's memory lives in the attractors (the compiled tick's in C++:
     # test_compiled.py checks its reset)
     monkeypatch.setenv("WBMC_TICK", "python")
@@ -78,12 +78,12 @@ def test_reset_clears_attractor_memory(coman, monkeypatch) -> None:
     jlim = sim.attractor("jlim")
     sim.step()
     assert jlim.margin_cache
-    sim.controller.reset(sim.data.qpos[sim.coman.mj_qpos_idx])
+    sim.controller.reset(sim.data.qpos[sim.robot.mj_qpos_idx])
     assert jlim.margin_cache == {}
 
 
-def test_overlay_never_changes_the_contact_estimator(coman) -> None:
-    sim = Simulation(coman, default_attractors(), keyframe="stand")
+def test_overlay_never_changes_the_contact_estimator(robot) -> None:
+    sim = Simulation(robot, default_attractors(), keyframe="stand")
     for _ in range(30):
         sim.step()
     sim.data.qpos[2] += 0.02  # lift the robot: the soles stop pressing

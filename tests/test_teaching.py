@@ -17,9 +17,9 @@ from wbmc.teaching import projection_view, torque_shares
 
 
 @pytest.fixture
-def moving(coman) -> tuple[Simulation, object]:
+def moving(robot) -> tuple[Simulation, object]:
     """COMAN 0.2 s into `stand` with a hand target on and a push acting: every attractor acts."""
-    sim = Simulation(coman, default_attractors(), keyframe="stand")
+    sim = Simulation(robot, default_attractors(), keyframe="stand")
     for a in sim.attractors:
         if isinstance(a, EndEffector) and a.site == "r_wrist":
             a.enabled = True
@@ -38,7 +38,7 @@ def test_the_projection_view_is_the_request_and_what_the_tick_applied(moving) ->
     here from the Python reference's projection."""
     sim, res = moving
     full = res.state.full() if hasattr(res.state, "full") else res.state
-    n = sim.coman.n
+    n = sim.robot.n
     for a in sim.attractors:
         tau = res.out.tau_attractors[a.name]
         view = projection_view(res.state, a, tau, res.state.time)
@@ -81,10 +81,10 @@ def test_torque_shares_are_the_norms_normalised() -> None:
     assert np.all(torque_shares({"a": np.zeros(3)}, ["a"]) == 0.0)
 
 
-def test_slow_motion_paces_sim_time_at_speed_times_wall_time(coman) -> None:
+def test_slow_motion_paces_sim_time_at_speed_times_wall_time(robot) -> None:
     """The pacing rule itself, on a clock the test sets: at speed s, a wall second is s
     seconds of sim time in 1 ms control steps."""
-    loop = SimLoop(Simulation(coman, default_attractors()), pacing="realtime")
+    loop = SimLoop(Simulation(robot, default_attractors()), pacing="realtime")
     dt = loop.sim.model.opt.timestep
     pacer = loop.pacer
 
@@ -105,8 +105,8 @@ def test_slow_motion_paces_sim_time_at_speed_times_wall_time(coman) -> None:
     assert due(pacer.wall0 + 5.0) == round(pacer.max_lag_s / dt)  # debt dropped
 
 
-def test_set_speed_is_validated_and_published(coman) -> None:
-    loop = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
+def test_set_speed_is_validated_and_published(robot) -> None:
+    loop = SimLoop(Simulation(robot, default_attractors()), pacing="fast")
     lo, hi = SPEED_RANGE
     for bad in (lo / 2, hi * 2, float("nan"), "fast", None):
         with pytest.raises(ValueError, match="speed must be in"):
@@ -119,12 +119,12 @@ def test_set_speed_is_validated_and_published(coman) -> None:
         loop.stop()
 
 
-def test_the_loop_publishes_the_asked_for_projection(coman) -> None:
+def test_the_loop_publishes_the_asked_for_projection(robot) -> None:
     """The projection view's producer runs in the loop thread; its output is in the snapshot
     under its name, a producer that raises is dropped (the loop goes on), None stops it."""
     from app.playground.views.projection import ProjectionProducer
 
-    loop = SimLoop(Simulation(coman, default_attractors()), pacing="fast")
+    loop = SimLoop(Simulation(robot, default_attractors()), pacing="fast")
     loop.start()
 
     def produced():
@@ -136,7 +136,7 @@ def test_the_loop_publishes_the_asked_for_projection(coman) -> None:
         loop.set_producer("projection", ProjectionProducer("mom_j"))
         assert wait_until(lambda: (p := produced()) is not None and p.name == "mom_j")
         view = produced()
-        assert view is not None and view.f_joints.shape == (coman.n,)
+        assert view is not None and view.f_joints.shape == (robot.n,)
         loop.set_producer("projection", ProjectionProducer("no_such_attractor"))
         assert wait_until(lambda: "projection" in loop.snapshot().extra and produced() is None)
 

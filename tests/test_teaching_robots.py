@@ -369,10 +369,10 @@ def test_fig3b_mineff_minimises_every_known_disturbance() -> None:
     np.testing.assert_allclose(sim.data.qpos, [q1, phi2 - q1], atol=0.01)
     assert measures(results[-1].state).effort < 1e-3  # every disturbance cancelled
     vertical = RobotState.compute(
-        Workspace(sim.coman),
-        sim.coman.q_from_mj(np.array([math.pi / 2, 0.0])),
-        np.zeros(sim.coman.nv),
-        sim.coman.contact_sites,
+        Workspace(sim.robot),
+        sim.robot.q_from_mj(np.array([math.pi / 2, 0.0])),
+        np.zeros(sim.robot.nv),
+        sim.robot.contact_sites,
         external=[("tip", np.array(known.force))],
     )
     assert measures(vertical).effort > 0.05  # Fig. 3a's optimum is no optimum here

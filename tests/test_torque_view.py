@@ -22,7 +22,7 @@ from app.playground.torque_view import (
     sole_forces,
     torque_arcs,
 )
-from wbmc.model import Coman
+from wbmc.model import Robot
 
 RADIUS = 0.07
 FULL = 40.0  # [N m] a full turn
@@ -173,10 +173,10 @@ def test_segment_joint_indices() -> None:
     assert segments.shape == (len(expected), 2, 3)
 
 
-def test_joint_frames_match_finite_differences(coman: Coman) -> None:
-    model = coman.mj
+def test_joint_frames_match_finite_differences(robot: Robot) -> None:
+    model = robot.mj
     data = mujoco.MjData(model)
-    ids = np.array([model.joint(name).id for name in coman.joint_names])
+    ids = np.array([model.joint(name).id for name in robot.joint_names])
     assert np.all(model.jnt_type[ids] == mujoco.mjtJoint.mjJNT_HINGE)
     mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
     mujoco.mj_forward(model, data)
@@ -197,7 +197,7 @@ def test_joint_frames_match_finite_differences(coman: Coman) -> None:
         after = np.stack([probe.xpos[body], probe.xipos[body]])
         predicted = np.cross(axes[k], before - anchors[k]) * dq
         np.testing.assert_allclose(
-            after - before, predicted, atol=1e-11, err_msg=coman.joint_names[k]
+            after - before, predicted, atol=1e-11, err_msg=robot.joint_names[k]
         )
         moved = max(moved, float(np.abs(predicted).max()))
     assert moved > 1e-8  # the check is not trivially zero

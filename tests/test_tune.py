@@ -122,7 +122,7 @@ def test_the_scores_of_a_setting_are_measured_in_its_episodes() -> None:
     weak = ScoreContext(stand=factory(SCENES_DIR / "stand.toml", {}), settings=settings)
     scores = evaluate(weak, ["peak_torque", "joint_limit_margin", "settling_time", "fell"])
     sim = simulation_from_scene(SCENES_DIR / "stand.toml")
-    assert 0.0 < scores["peak_torque"] <= float(sim.coman.tau_limit.max()) + 1e-9
+    assert 0.0 < scores["peak_torque"] <= float(sim.robot.tau_limit.max()) + 1e-9
     assert 0.0 < scores["joint_limit_margin"] < 1.0 and scores["fell"] == 0.0
     assert 0.0 <= scores["settling_time"] <= settings.push_s + settings.horizon_s
     assert set(SCORES) >= {"push_survival", "resting_effort", "straighten_time", "fell"}

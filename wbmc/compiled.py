@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from wbmc.attractors.base import assignments
 from wbmc.attractors.min_effort import link_joint_limits
-from wbmc.model import Coman
+from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
 if TYPE_CHECKING:
@@ -71,14 +71,14 @@ def tick_status(tick: str = "auto", gc_method: str = "eq3") -> str:
 class CompiledRobot:
     """What the C++ side needs of the model: the pinocchio model as arrays, and site indices."""
 
-    coman: Coman
+    robot: Robot
     sites: tuple[str, ...] = ()
     total_mass: float = 0.0
 
     def __post_init__(self) -> None:
-        model = self.coman.pin
+        model = self.robot.pin
         self.sites = tuple(f.name for f in model.frames if f.type == pin.FrameType.OP_FRAME)
-        self.total_mass = self.coman.total_mass
+        self.total_mass = self.robot.total_mass
         self._site_index = {s: i for i, s in enumerate(self.sites)}
         self._masks: dict[tuple[str, ...], int] = {}
 
@@ -101,7 +101,7 @@ class CompiledRobot:
 
     def build(self) -> object:
         """The C++ controller for this model."""
-        m = self.coman.pin
+        m = self.robot.pin
         joints = range(1, m.njoints)
         homog = np.array([m.jointPlacements[j].homogeneous for j in joints])
         axes = np.zeros((len(joints), 3))
@@ -121,7 +121,7 @@ class CompiledRobot:
             np.array(m.armature, dtype=float),
             [int(f.parentJoint) for f in frames],
             np.ascontiguousarray(np.array([f.placement.homogeneous for f in frames])),
-            np.array(self.coman.tau_limit, dtype=float),
+            np.array(self.robot.tau_limit, dtype=float),
         )
 
 
@@ -133,14 +133,14 @@ class CompiledState:
     (:meth:`full`), off the hot path: for analysis code and tests."""
 
     __slots__ = (
-        "coman", "buffer", "contacts", "touching", "tau_gc", "time", "locked", "workspace",
+        "robot", "buffer", "contacts", "touching", "tau_gc", "time", "locked", "workspace",
         "_full",
     )  # fmt: skip
     gc_method = "eq3"
 
     def __init__(
         self,
-        coman: Coman,
+        robot: Robot,
         buffer: np.ndarray,
         contacts: tuple[str, ...],
         touching: tuple[str, ...],
@@ -149,7 +149,7 @@ class CompiledState:
         locked: np.ndarray | None = None,
         workspace: Workspace | None = None,
     ) -> None:
-        self.coman = coman
+        self.robot = robot
         self.buffer = buffer  # [q (nq), v (nv), hg (6), com (3), M (nv x nv)]
         self.contacts = contacts
         self.touching = touching
@@ -161,49 +161,49 @@ class CompiledState:
 
     @property
     def q(self) -> np.ndarray:
-        return self.buffer[: self.coman.pin.nq]
+        return self.buffer[: self.robot.pin.nq]
 
     @property
     def v(self) -> np.ndarray:
-        nq = self.coman.pin.nq
-        return self.buffer[nq : nq + self.coman.nv]
+        nq = self.robot.pin.nq
+        return self.buffer[nq : nq + self.robot.nv]
 
     @property
     def hg(self) -> np.ndarray:
-        start = self.coman.pin.nq + self.coman.nv
+        start = self.robot.pin.nq + self.robot.nv
         return self.buffer[start : start + 6]
 
     @property
     def com_world(self) -> np.ndarray:
-        start = self.coman.pin.nq + self.coman.nv + 6
+        start = self.robot.pin.nq + self.robot.nv + 6
         return self.buffer[start : start + 3]
 
     @property
     def mass_matrix(self) -> np.ndarray:
-        nv = self.coman.nv
-        return self.buffer[self.coman.pin.nq + nv + 9 :].reshape(nv, nv)
+        nv = self.robot.nv
+        return self.buffer[self.robot.pin.nq + nv + 9 :].reshape(nv, nv)
 
     @property
     def n(self) -> int:
-        return self.coman.n
+        return self.robot.n
 
     @property
     def nv(self) -> int:
-        return self.coman.nv
+        return self.robot.nv
 
     @property
     def q_joints(self) -> np.ndarray:
-        return self.buffer[7 : self.coman.pin.nq]
+        return self.buffer[7 : self.robot.pin.nq]
 
     @property
     def v_joints(self) -> np.ndarray:
-        nq = self.coman.pin.nq
-        return self.buffer[nq + 6 : nq + self.coman.nv]
+        nq = self.robot.pin.nq
+        return self.buffer[nq + 6 : nq + self.robot.nv]
 
     def full(self) -> RobotState:
         """The complete :class:`~wbmc.state.RobotState` of this tick (Python, computed once)."""
         if self._full is None:
-            ws = self.workspace or Workspace(self.coman)
+            ws = self.workspace or Workspace(self.robot)
             self._full = RobotState.compute(
                 ws,
                 self.q,
@@ -259,24 +259,24 @@ class CompiledTick:
     changed and repacks an attractor's parameters when its version moved.
     """
 
-    def __init__(self, coman: Coman) -> None:
+    def __init__(self, robot: Robot) -> None:
         if _wbmc_tick is None:
             raise RuntimeError(f"the compiled tick is not installed: {HOW_TO_BUILD}")
-        self.robot = CompiledRobot(coman)
+        self.robot = CompiledRobot(robot)
         self.cpp = self.robot.build()
-        point = [self.robot.site_index(s) for s in coman.point_contacts]
+        point = [self.robot.site_index(s) for s in robot.point_contacts]
         self.cpp.set_point_sites(point)  # 3D contacts (point feet); the others are 6D soles
-        if coman.floating:  # (a fixed base's state is converted in Python: no free joint)
+        if robot.floating:  # (a fixed base's state is converted in Python: no free joint)
             self.cpp.set_mujoco_map(
-                [int(i) for i in coman.mj_qpos_idx],
-                [int(i) for i in coman.mj_dof_idx],
-                coman.mj.nq,
-                coman.mj.nv,
+                [int(i) for i in robot.mj_qpos_idx],
+                [int(i) for i in robot.mj_dof_idx],
+                robot.mj.nq,
+                robot.mj.nv,
             )
-        nq, nv = coman.pin.nq, coman.nv
+        nq, nv = robot.pin.nq, robot.nv
         self._state_size = nq + nv + 9 + nv * nv
-        self._n = coman.n
-        self._rows_shape = (3, coman.n)  # (3 + slots, n): set by _rebuild
+        self._n = robot.n
+        self._rows_shape = (3, robot.n)  # (3 + slots, n): set by _rebuild
         self._bound: tuple[object, object, bool] = (None, None, False)  # (x, xd, mujoco)
         self._ctrl_qpos: object = None  # the qpos of the MjData whose ctrl is bound
         self.wrote_ctrl = False  # the last run_bound() set the bound ctrl
@@ -389,7 +389,7 @@ class CompiledTick:
         """One C++ call on pinocchio (q, v), or with ``mujoco`` on MuJoCo (qpos, qvel).
         Returns (rows [gc, total, cmd, per slot...] (3+K x n), saturated (n), state
         [q, v, hg (6), com (3), M (nv x nv)], finite)."""
-        c = self.robot.coman
+        c = self.robot.robot
         rows = np.empty((3 + len(self.slots), c.n))
         saturated = np.empty(c.n, dtype=bool)
         state = np.empty(self._state_size)
@@ -442,7 +442,7 @@ class CompiledTick:
 
     def _bind(self, x: np.ndarray, xd: np.ndarray, mujoco: bool) -> bool:
         """Bind (x, xd) for :meth:`run_bound`; False when they cannot be read in place."""
-        if mujoco and not self.robot.coman.floating:
+        if mujoco and not self.robot.robot.floating:
             return False
         try:
             self.cpp.bind(x, xd, bool(mujoco))
@@ -455,7 +455,7 @@ class CompiledTick:
         """Let :meth:`run_bound` write ``ctrl`` (an MjData's, whose qpos is ``qpos``):
         ``ctrl[mj_act_idx] = tau_cmd * per_nm`` (ctrl per N m: 1 / gear), what
         :meth:`wbmc.sim.Simulation.step` does. False when ``ctrl`` cannot be written in place."""
-        c = self.robot.coman
+        c = self.robot.robot
         try:
             self.cpp.bind_ctrl(ctrl, [int(i) for i in c.mj_act_idx], [float(g) for g in per_nm])
         except (TypeError, ValueError):
@@ -542,7 +542,7 @@ COMPILED_JOINTS = (  # the joint types cpp/types.hpp builds
 )  # fmt: skip
 
 
-def uncompiled_joints(robot: Coman) -> list[str]:
+def uncompiled_joints(robot: Robot) -> list[str]:
     """What of the robot the compiled tick does not build, by name: joints of another type
     than a hinge (a slide joint), line soles (:mod:`wbmc.line_soles`)."""
     pm = robot.pin

@@ -87,7 +87,7 @@ def compute_torques(
         else:
             tau_k = np.zeros(state.n)
         per[attractor.name] = tau_k
-    tau_cmd, saturated = apply_limits(tau_total, state.coman.tau_limit)
+    tau_cmd, saturated = apply_limits(tau_total, state.robot.tau_limit)
     return ControlOutput(
         tau_gc=state.tau_gc,
         tau_attractors=per,

@@ -29,13 +29,13 @@ def effort(state: RobotState, w_diag: np.ndarray | None = None) -> float:
 def _contact_velocity_derivative(state: RobotState, b: np.ndarray) -> np.ndarray:
     """d(Jc(q) b)/dq (rows of Jc x nv): derivative of the stacked LOCAL contact velocities for
     velocity b (a sole's 6D twist, a point foot's linear velocity)."""
-    model, data = state.coman.pin, state.ws.data
+    model, data = state.robot.pin, state.ws.data
     pin.computeForwardKinematicsDerivatives(model, data, state.q, b, np.zeros(model.nv))
     ids = state.ws.frame_ids
     out = np.empty((state.jc.shape[0], model.nv))
     start = 0
     for c in state.contacts:
-        rows = state.coman.contact_row_index(c, len(state.contacts) > 1)
+        rows = state.robot.contact_row_index(c, len(state.contacts) > 1)
         k = len(rows)
         dv_dq = pin.getFrameVelocityDerivatives(model, data, ids[c], pin.LOCAL)[0]
         out[start : start + k] = dv_dq[list(rows)]
@@ -45,7 +45,7 @@ def _contact_velocity_derivative(state: RobotState, b: np.ndarray) -> np.ndarray
 
 def effort_gradient(state: RobotState, w_diag: np.ndarray | None = None) -> np.ndarray:
     """``grad E`` (nv, tangent space) of Eq. 5, along every direction including the base."""
-    model, data = state.coman.pin, state.ws.data
+    model, data = state.robot.pin, state.ws.data
     n = state.n
     w = np.ones(n) if w_diag is None else np.asarray(w_diag, dtype=float)
     dh_dq = pin.computeGeneralizedGravityDerivatives(model, data, state.q)

@@ -476,7 +476,7 @@ def twin(sim: Simulation, tick: int = 0) -> Simulation:
     controller.driven = ctrl.driven.copy()
     controller.all_driven = ctrl.all_driven
     other = Simulation(
-        sim.coman,
+        sim.robot,
         keyframe=sim.keyframe,
         initial_q=sim.initial_q,
         base_height=sim.base_height,

@@ -439,13 +439,6 @@ def base_rotation_from_mj(qpos: np.ndarray) -> np.ndarray:
     )
 
 
-def load_coman(
-    xml_path: Path | str = COMAN_XML, effort_limit: float | np.ndarray | None = DEFAULT_EFFORT_LIMIT
-) -> Robot:
-    """Deprecated: :func:`load_robot` (COMAN by default)."""
-    return load_robot(xml_path, effort_limit)
-
-
 def load_robot(
     xml_path: Path | str = COMAN_XML,
     effort_limit: float | np.ndarray | None = None,
@@ -563,9 +556,6 @@ def is_point_foot(mj: mujoco.MjModel, site: str) -> bool:
     """A contact site whose foot geom is a sphere: a point foot (a 3D contact)."""
     gid = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_GEOM, foot_geom_name(mj, site))
     return gid >= 0 and int(mj.geom_type[gid]) == int(mujoco.mjtGeom.mjGEOM_SPHERE)
-
-
-Coman = Robot  # deprecated: the class is :class:`Robot` (COMAN is one robot)
 
 
 @lru_cache(maxsize=1)

@@ -38,7 +38,7 @@ def push_body(sim: Simulation) -> str:
     """Where a robot is pushed: its model's ``wbmc:push_body`` (COMAN's torso), by default a
     floating robot's root body (its trunk), a fixed-base robot's last body (the base itself
     cannot move)."""
-    return sim.coman.push_body
+    return sim.robot.push_body
 
 
 def __getattr__(name: str) -> str:
@@ -62,11 +62,11 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
     its parts: the CoM's distance to the support polygon's edge [m] and omega [1/s]."""
     m, d = sim.model, sim.data
     hull = convex_hull(support_corners(sim))
-    com = d.subtree_com[m.body(sim.coman.root_body).id]
+    com = d.subtree_com[m.body(sim.robot.root_body).id]
     a = math.radians(direction_deg)
     dist = distance_to_edge_along(com, hull, np.array([math.cos(a), math.sin(a)]))
     omega = omega_of(float(com[2]))
-    mass = sim.coman.total_mass
+    mass = sim.robot.total_mass
     return {"edge_m": dist, "omega": omega, "limit_Ns": mass * omega * dist}
 
 
@@ -74,14 +74,14 @@ def support_corners(sim: Simulation) -> np.ndarray:
     """World points (k x 3) [m] of the support polygon: every support's geoms' bottom points
     (a sole's box corners, a point foot's sphere bottom, a body's several geoms' bottoms:
     :func:`wbmc.support.contact_corners`)."""
-    m, d, points = sim.model, sim.data, sim.coman.contact_points
-    return np.vstack([contact_corners(m, d, points[s]) for s in sim.coman.contact_sites])
+    m, d, points = sim.model, sim.data, sim.robot.contact_points
+    return np.vstack([contact_corners(m, d, points[s]) for s in sim.robot.contact_sites])
 
 
 def feet_positions(sim: Simulation) -> dict[str, np.ndarray]:
     """World position (3,) [m] of each support's contact frame (a site, a geom or a body)."""
-    m, d, points = sim.model, sim.data, sim.coman.contact_points
-    return {s: contact_position(m, d, points[s]).copy() for s in sim.coman.contact_sites}
+    m, d, points = sim.model, sim.data, sim.robot.contact_points
+    return {s: contact_position(m, d, points[s]).copy() for s in sim.robot.contact_sites}
 
 
 def one_step_capture_limit(
@@ -100,18 +100,18 @@ def one_step_capture_limit(
     from wbmc.stepping import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
 
     lim = capture_limit(sim, direction_deg)
-    mass = sim.coman.total_mass
+    mass = sim.robot.total_mass
     lim["one_step_limit_Ns"] = one_step_limit(mass, lim["omega"], lim["edge_m"], l_max, t_s)
-    if len(sim.coman.soles) == 2:
+    if len(sim.robot.soles) == 2:
         soles = {}
-        for site in sim.coman.soles:
+        for site in sim.robot.soles:
             corners = box_sole_corners(sim.model, sim.data, foot_geom(sim.model, site))[:, :2]
             soles[site] = (corners.mean(axis=0), corners)
         step = next((a for a in sim.attractors if isinstance(a, SwingFoot)), None)
         limits = replace(step.limits() if step is not None else StepLimits(), max_step=l_max,
                          swing_s=t_s)  # fmt: skip
         a = math.radians(direction_deg)
-        com = sim.data.subtree_com[sim.model.body(sim.coman.root_body).id]
+        com = sim.data.subtree_com[sim.model.body(sim.robot.root_body).id]
         feet = one_step_limit_by_feet(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
                                       sole_sides(soles), limits, lim["omega"], mass)  # fmt: skip
         lim["feet_step_limit_Ns"] = float(feet["limit_Ns"])

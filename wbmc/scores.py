@@ -111,7 +111,7 @@ def _push_episode(ctx: ScoreContext) -> dict[str, float]:
 
     sim.add_push(push_body(sim), np.array([s.settle_push * limit / s.push_s, 0.0, 0.0]), s.push_s)
     t0 = sim.time
-    lower, upper = sim.coman.q_lower, sim.coman.q_upper
+    lower, upper = sim.robot.q_lower, sim.robot.q_upper
     margin, peak, last_moving = np.inf, 0.0, t0
     while sim.time < t0 + s.push_s + s.horizon_s:
         res = sim.step()
@@ -143,7 +143,7 @@ def straighten_time(ctx: ScoreContext) -> float:
     if ctx.bent_knees is None:
         raise ValueError("straighten_time needs the bent_knees scene")
     sim = ctx.bent_knees()
-    knee = sim.coman.joint_names.index(sim.coman.studied_joint)  # COMAN: the right knee
+    knee = sim.robot.joint_names.index(sim.robot.studied_joint)  # COMAN: the right knee
     start, horizon = sim.wbmc_start, sim.wbmc_start + ctx.settings.horizon_s
     q: list[float] = []
     t: list[float] = []

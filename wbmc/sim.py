@@ -130,7 +130,7 @@ class Simulation:
 
     def __init__(
         self,
-        coman: Robot,
+        robot: Robot,
         attractors: Sequence[Attractor] = (),
         *,
         keyframe: str | None = "stand",
@@ -146,23 +146,23 @@ class Simulation:
         scene: Scene | None = None,
         realism: RealismSettings | None = None,
     ) -> None:
-        self.coman = coman
+        self.robot = robot
         knobs = realism or RealismSettings()
-        self.model = plant_model(coman, knobs)  # coman.mj, or a copy with a payload
-        per_ctrl = np.asarray(coman.torque_per_ctrl, dtype=float)  # [N m per ctrl]: the gears
-        self._ctrl_per_nm = 1.0 / per_ctrl if per_ctrl.size else np.ones(coman.n)
+        self.model = plant_model(robot, knobs)  # coman.mj, or a copy with a payload
+        per_ctrl = np.asarray(robot.torque_per_ctrl, dtype=float)  # [N m per ctrl]: the gears
+        self._ctrl_per_nm = 1.0 / per_ctrl if per_ctrl.size else np.ones(robot.n)
         self.data = mujoco.MjData(self.model)
         self._health_views: tuple = ()
         self.controller = controller or WbmcController(
-            controller_robot(coman, knobs),  # coman, or its model with the model error
+            controller_robot(robot, knobs),  # coman, or its model with the model error
             list(attractors),
             wbmc_joints=wbmc_joints,
             wbmc_start=float(wbmc_start),
             hold=hold or HoldGains(),
             gc_method=gc_method,
         )
-        self.contacts = contact_estimator(coman, self.model)
-        self.fall_rule = coman.fall_rule
+        self.contacts = contact_estimator(robot, self.model)
+        self.fall_rule = robot.fall_rule
         self.fall_height = 0.0  # [m] the root body below this is a fall (set at reset)
         self.attractor_factory = attractor_factory
         self.events = sorted(events, key=lambda e: e.t)
@@ -179,8 +179,8 @@ class Simulation:
         # MuJoCo's integration state before the last step (wbmc.history restores a tick with it)
         self._pre_buf = np.empty(mujoco.mj_stateSize(self.model, _INTEGRATION))
         self.pre_step_state: np.ndarray | None = None
-        self.realism = Realism(knobs, coman.n, self.model.opt.timestep, coman.floating,
-                               coman.mj_qpos_idx, coman.mj_dof_idx)  # fmt: skip
+        self.realism = Realism(knobs, robot.n, self.model.opt.timestep, robot.floating,
+                               robot.mj_qpos_idx, robot.mj_dof_idx)  # fmt: skip
         self._model_knobs = knobs.model_knobs  # what the plant and controller models carry
         # the loop step in C++ (wbmc.fast_step) for the ticks it can run: advance()
         self.loop_step = fast_step.enabled()  # (False: WBMC_LOOP_STEP=python, or not built)
@@ -230,10 +230,10 @@ class Simulation:
         self.status = SimStatus()
         self.last_contacts = ()
         self._last_time = float(self.data.time)
-        if self.coman.floating:  # absolute, or relative to the start height (its model's)
+        if self.robot.floating:  # absolute, or relative to the start height (its model's)
             self.fall_height = self.fall_rule.height_threshold(float(self.data.qpos[2]))
         fresh = self.attractor_factory() if self.attractor_factory is not None else None
-        self.controller.reset(self.data.qpos[self.coman.mj_qpos_idx], fresh)
+        self.controller.reset(self.data.qpos[self.robot.mj_qpos_idx], fresh)
         self.pending = list(self.events)
         self.pre_step_state = None
         self.realism.reset()
@@ -246,9 +246,9 @@ class Simulation:
     def _build_models(self, knobs: RealismSettings) -> None:
         """The plant's and the controller's models for these model errors."""
         old = self.controller
-        self.model = plant_model(self.coman, knobs)
+        self.model = plant_model(self.robot, knobs)
         self.controller = WbmcController(
-            controller_robot(self.coman, knobs), old.attractors, wbmc_joints=old.wbmc_joints,
+            controller_robot(self.robot, knobs), old.attractors, wbmc_joints=old.wbmc_joints,
             wbmc_start=old.wbmc_start, hold=old.hold, gc_method=old.gc_method, tick=old.tick,
         )  # fmt: skip
         self.controller.driven, self.controller.all_driven = old.driven, old.all_driven
@@ -291,8 +291,8 @@ class Simulation:
 
     def hold_joints(self, names: Sequence[str], duration: float) -> None:
         """PD-hold ``names`` at their current angles for ``duration`` [s]."""
-        idx = {n: i for i, n in enumerate(self.coman.joint_names)}
-        q = self.data.qpos[self.coman.mj_qpos_idx]
+        idx = {n: i for i, n in enumerate(self.robot.joint_names)}
+        q = self.data.qpos[self.robot.mj_qpos_idx]
         self.controller.hold_joints(
             {n: float(q[idx[n]]) for n in names}, self.time + float(duration)
         )
@@ -302,7 +302,7 @@ class Simulation:
         """The current state's kinematics and dynamics (a fresh pinocchio pass, for analysis;
         the controller computes its own each tick). Reads the contacts without updating the
         contact estimator."""
-        c = self.coman
+        c = self.robot
         q = c.q_from_mj(self.data.qpos)
         v = c.v_from_mj(self.data.qpos, self.data.qvel)
         touching = self.contacts.touching(self.data)
@@ -328,7 +328,7 @@ class Simulation:
         while self.pending and self.pending[0].t <= self.time + 1e-9:
             self.pending.pop(0).apply(self)
         t0 = time.perf_counter_ns()
-        c = self.coman
+        c = self.robot
         d, _, qpos, qvel = self._views()
         contacts, touching = self.contacts.update(d)
         self.last_contacts = contacts
@@ -411,7 +411,7 @@ class Simulation:
             views = self._health_views = (d, d.warning.number, d.qpos, d.qvel)
             # the health check's common case in C++ on these arrays (None: not installed)
             self._fast_health = health_check(
-                d.qpos, d.qvel, views[1], _RESET_WARNINGS, self.coman.floating
+                d.qpos, d.qvel, views[1], _RESET_WARNINGS, self.robot.floating
             )
             # the compiled tick sets this data's ctrl itself (tau_cmd / gear) when it can
             tick = self.controller.compiled
@@ -458,7 +458,7 @@ def _check_health_slowly(
         return
     sim._last_time = t
     vv = float(qvel @ qvel)  # nan if any is; <= 1e6 means every |qvel| <= 1e3
-    if not sim.coman.floating:  # a fixed base: no fall, only a divergence
+    if not sim.robot.floating:  # a fixed base: no fall, only a divergence
         _check_fixed_base(sim, t, vv, qpos, qvel)
         return
     z, w, x, y, zq = qpos[2:7].tolist()
@@ -477,7 +477,7 @@ def _check_health_slowly(
     up = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + zq * zq)  # root z . world z
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
     if z < sim.fall_height or tilt > sim.fall_rule.tilt_deg:
-        root = sim.coman.root_body
+        root = sim.robot.root_body
         sim.status = SimStatus(
             fell=True,
             fell_at=t,

@@ -98,7 +98,7 @@ def attractor_views(sim: Simulation) -> tuple[AttractorView, ...]:
 
     def label(a: Any) -> str:
         site = getattr(a, "site", None)
-        return sim.coman.site_label(site) if isinstance(site, str) and site else ""
+        return sim.robot.site_label(site) if isinstance(site, str) and site else ""
 
     return tuple(AttractorView(a.name, a.kind, a.values(), label(a)) for a in sim.attractors)
 
@@ -190,7 +190,7 @@ def robot_fields(sim: Simulation, last: StepResult | None, views: AttractorViews
         "wbmc_on": sim.wbmc_on,
         "overlay": overlay_data(sim.model, d, sim.last_contacts, sim.contacts),
         "attractors": views(sim),
-        "robot": str(sim.coman.xml_path),
+        "robot": str(sim.robot.xml_path),
         "scene": sim.scene.name if sim.scene is not None else "",
         "tick_name": sim.controller.tick_name,
         "realism": sim.realism.settings,

@@ -80,7 +80,7 @@ def clip_to_sole(
     """``tau_total`` with the stance ankle's joints clipped to ``margin`` (0-1) of what the sole
     can push (see the module docstring), ``share`` (0-1) of the weight on it; the other
     joints untouched."""
-    mass = float(state.coman.total_mass)
+    mass = float(state.robot.total_mass)
     lo, hi = cop_torque_bounds(state, site, corners_local, joints, share * mass * G)
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * margin
     out = np.array(tau_total, dtype=float, copy=True)

@@ -22,14 +22,14 @@ from wbmc.model import Robot
 class Workspace:
     """A pinocchio Data and frame ids for one thread's ticks (not thread-safe: one per loop)."""
 
-    def __init__(self, coman: Robot) -> None:
-        self.coman = coman
-        self.data = coman.pin.createData()
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.data = robot.pin.createData()
         self.frame_ids = {
-            f.name: i for i, f in enumerate(coman.pin.frames) if f.type == pin.FrameType.OP_FRAME
+            f.name: i for i, f in enumerate(robot.pin.frames) if f.type == pin.FrameType.OP_FRAME
         }
-        self.lower_idx = np.tril_indices(coman.nv, -1)
-        for name in coman.contact_sites:
+        self.lower_idx = np.tril_indices(robot.nv, -1)
+        for name in robot.contact_sites:
             if name not in self.frame_ids:
                 raise ValueError(f"model has no frame {name!r}")
 
@@ -84,7 +84,7 @@ class RobotState:
         time: simulation time [s].
     """
 
-    coman: Robot
+    robot: Robot
     ws: Workspace
     q: np.ndarray
     v: np.ndarray
@@ -134,7 +134,7 @@ class RobotState:
         the floor right now (default: ``contacts``); the controller's ``contacts`` may keep a
         briefly lifted sole (see :class:`wbmc.contacts.SoleContacts`).
         """
-        model, data = ws.coman.pin, ws.data
+        model, data = ws.robot.pin, ws.data
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         pin.computeAllTerms(model, data, q, v)  # M, J, com, Ag, hg, kinematics
@@ -146,9 +146,9 @@ class RobotState:
         for site, force in external:  # M vdot + h = S^T tau + Jc^T lambda + J^T F
             j = pin.getFrameJacobian(model, data, ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED)
             h = h - j[:3].T @ np.asarray(force, dtype=float)
-        contacts = ws.coman.contact_sites if contacts is None else tuple(contacts)
+        contacts = ws.robot.contact_sites if contacts is None else tuple(contacts)
         shared = len(contacts) > 1  # a line sole alone is a full sole (wbmc.line_soles)
-        rows = [ws.coman.contact_rows(c, shared) for c in contacts]  # 6 a sole, 3 a point
+        rows = [ws.robot.contact_rows(c, shared) for c in contacts]  # 6 a sole, 3 a point
         jc = np.empty((sum(rows), model.nv))
         start = 0
         for c, k in zip(contacts, rows, strict=True):
@@ -156,29 +156,29 @@ class RobotState:
             if k == 6:
                 jc[start : start + k] = j6
             else:  # a point's velocity: the linear rows; a line sole: all but its free row
-                jc[start : start + k] = j6[list(ws.coman.contact_row_index(c, shared))]
+                jc[start : start + k] = j6[list(ws.robot.contact_row_index(c, shared))]
             start += k
         solver = None
         if gc_method == "eq3" and contacts:
-            solver = ContactProjection(jc, ws.coman.n)  # Eq. 3, also the gradient's solver
+            solver = ContactProjection(jc, ws.robot.n)  # Eq. 3, also the gradient's solver
             p = solver.p
         else:
-            p = projector(jc, ws.coman.n, gc_method)
+            p = projector(jc, ws.robot.n, gc_method)
         p_attractors = p
         tau_gc = gravity_compensation(p, h)
-        jc_gc = _gravity_jacobian(ws.coman, contacts, jc)
+        jc_gc = _gravity_jacobian(ws.robot, contacts, jc)
         if jc_gc is not None:  # line soles: no sideways squeeze asked of them
-            tau_gc = gravity_compensation(projector_eq3(jc_gc, ws.coman.n), h)
+            tau_gc = gravity_compensation(projector_eq3(jc_gc, ws.robot.n), h)
         if locked is not None and np.any(locked):
             # motions that keep the contacts with the locked joints still: the locked columns
             # drop out of Jc, leaving the base and the free joints
             free = np.flatnonzero(~np.asarray(locked, dtype=bool))
             keep = np.concatenate([np.arange(6), 6 + free])
             p_free = projector_eq3_basis(jc[:, keep], free.size)
-            p_attractors = np.zeros((ws.coman.n, model.nv))
+            p_attractors = np.zeros((ws.robot.n, model.nv))
             p_attractors[np.ix_(free, keep)] = p_free
         return cls(
-            coman=ws.coman,
+            robot=ws.robot,
             ws=ws,
             q=q,
             v=v,
@@ -200,11 +200,11 @@ class RobotState:
 
     @property
     def n(self) -> int:
-        return self.coman.n
+        return self.robot.n
 
     @property
     def nv(self) -> int:
-        return self.coman.nv
+        return self.robot.nv
 
     @property
     def q_joints(self) -> np.ndarray:
@@ -234,7 +234,7 @@ class RobotState:
         key = ("J", site)
         if key not in self._frame_cache:
             self._frame_cache[key] = pin.getFrameJacobian(
-                self.coman.pin, self.ws.data, self.ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED
+                self.robot.pin, self.ws.data, self.ws.frame_id(site), pin.LOCAL_WORLD_ALIGNED
             )
         return self._frame_cache[key]
 

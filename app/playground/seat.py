@@ -94,7 +94,7 @@ class Seat:
     ) -> None:
         self.cfg, self.label = cfg, label
         sim = simulation_from_scene(load_scene(scene_path))
-        self.robot = RobotInfo.of(sim.coman)
+        self.robot = RobotInfo.of(sim.robot)
         self.start_names = tuple(a.name for a in sim.attractors)
         self.recorder, self.rerun_urls = recorder, rerun_urls
         self.notices = Notices()
@@ -222,7 +222,7 @@ class Seat:
         robot_changed = snap.robot != self.robot.path
         if robot_changed:  # another robot: its view, joints and clicks
             try:
-                robot = self.loop.submit(lambda sim: sim.coman, wait=True, timeout=2.0)
+                robot = self.loop.submit(lambda sim: sim.robot, wait=True, timeout=2.0)
             except Exception as exc:  # the loop did not answer: try again at the next reset
                 log.warning("robot switch: %s", exc)
             else:

@@ -68,10 +68,10 @@ class RerunStream:
         rec = self.recorder
         if rec is None:
             return
-        joints = sim.coman.joint_names
+        joints = sim.robot.joint_names
         if tuple(res.out.tau_attractors) != rec.attractor_names or joints != rec.joint_names:
             rec.set_attractors(
-                tuple(res.out.tau_attractors), joints, sim.coman.studied_joint_among(joints)
+                tuple(res.out.tau_attractors), joints, sim.robot.studied_joint_among(joints)
             )
         if rec.wants(res.state.time):
             from wbmc.measures import measures

@@ -97,7 +97,7 @@ class LinearMomentum(Attractor):
         }
 
     def reference(self, state: RobotState) -> np.ndarray:
-        mass = state.coman.total_mass
+        mass = state.robot.total_mass
         ref = mass * np.asarray(self.v_ref, dtype=float)
         if self.com_gain > 0:
             error = np.asarray(state.com_world, dtype=float) - np.asarray(self.com_ref, float)

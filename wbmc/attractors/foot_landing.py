@@ -98,7 +98,7 @@ class FootLanding(Attractor):
         """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, slide_speed,
         feet...]."""
         gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
-        feet = [robot.site_index(s) for s in feet_of(robot.coman)]
+        feet = [robot.site_index(s) for s in feet_of(robot.robot)]
         return np.array([*gains, self.slide_speed, *feet], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
@@ -113,8 +113,8 @@ class FootLanding(Attractor):
         out: dict[str, np.ndarray] = {}
         memory = self.touchdown
         data = state.ws.data
-        points = state.ws.coman.point_contacts
-        for site in feet_of(state.ws.coman):
+        points = state.ws.robot.point_contacts
+        for site in feet_of(state.ws.robot):
             placement = data.oMf[state.ws.frame_id(site)]
             point = site in points
             if site in state.touching:

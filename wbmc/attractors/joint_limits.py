@@ -118,25 +118,25 @@ class JointLimits(Attractor):
 
     def thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         """(theta-, theta+) per joint [rad]."""
-        c = state.coman
+        c = state.robot
         delta = self.margin_vector(c.joint_names)
         span = c.q_upper - c.q_lower
         return c.q_lower + delta * span, c.q_upper - delta * span
 
-    def zone_bounds(self, coman: Robot) -> tuple[np.ndarray, np.ndarray]:
+    def zone_bounds(self, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
         """(theta-, theta+) [rad] of the joints JLim guards, -inf / +inf where it guards
         nothing (Delta = 0, or a joint without limits): the zone MinEff's push respects
         (:func:`wbmc.attractors.min_effort.fade_toward_limits`)."""
-        delta = self.margin_vector(coman.joint_names)
-        band = delta * (coman.q_upper - coman.q_lower)
+        delta = self.margin_vector(robot.joint_names)
+        band = delta * (robot.q_upper - robot.q_lower)
         guarded = band > 0
         return (
-            np.where(guarded, coman.q_lower + band, -np.inf),
-            np.where(guarded, coman.q_upper - band, np.inf),
+            np.where(guarded, robot.q_lower + band, -np.inf),
+            np.where(guarded, robot.q_upper - band, np.inf),
         )
 
     def torque(self, state: RobotState) -> np.ndarray:
-        c = state.coman
+        c = state.robot
         return joint_limit_torque(
             state.q_joints,
             state.v_joints,
@@ -149,7 +149,7 @@ class JointLimits(Attractor):
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/joint_limits.hpp: [k_spring, k_damper, q- (n), q+ (n), Delta (n)]."""
-        c = robot.coman
+        c = robot.robot
         delta = self.margin_vector(c.joint_names)
         return np.concatenate([[self.k_spring, self.k_damper], c.q_lower, c.q_upper, delta])
 

@@ -169,13 +169,13 @@ class MinEffort(Attractor):
         jlim = self.limits
         return own if jlim is None else own + jlim.version
 
-    def respected_zone(self, coman: Robot) -> tuple[np.ndarray, np.ndarray] | None:
+    def respected_zone(self, robot: Robot) -> tuple[np.ndarray, np.ndarray] | None:
         """JLim's (theta-, theta+) [rad] (-inf / +inf where it guards nothing) when the torque
         fades before them: a linked JLim enabled with weight > 0 and ``limit_fade > 0``."""
         jlim = self.limits
         if jlim is None or not jlim.enabled or jlim.weight == 0.0 or not self.limit_fade > 0.0:
             return None
-        return jlim.zone_bounds(coman)
+        return jlim.zone_bounds(robot)
 
     def w_diag(self, joint_names: tuple[str, ...]) -> np.ndarray | None:
         """W's diagonal (n) in ``joint_names`` order, or None for the identity."""
@@ -189,17 +189,17 @@ class MinEffort(Attractor):
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/min_effort.hpp: [gain, reading, tau_max, has_w, w (n if has_w)],
         then, only while the push respects JLim's zone, [limit_fade, theta- (n), theta+ (n)]."""
-        w = self.w_diag(robot.coman.joint_names)
+        w = self.w_diag(robot.robot.joint_names)
         w = np.zeros(0) if w is None else w
         head = [self.gain, MIN_EFF_READINGS.index(self.reading), self.tau_max, float(w.size > 0)]
-        zone = self.respected_zone(robot.coman)
+        zone = self.respected_zone(robot.robot)
         if zone is None:
             return np.concatenate([head, w])
         return np.concatenate([head, w, [self.limit_fade], zone[0], zone[1]])
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         """Eq. 6's ``f`` (nv) in the chosen reading (the quiet rest's fade comes after P)."""
-        w = self.w_diag(state.coman.joint_names)
+        w = self.w_diag(state.robot.joint_names)
         grad = effort_gradient(state, w)
         if self.reading == "gradient":
             return -self.gain * grad
@@ -214,7 +214,7 @@ class MinEffort(Attractor):
 
     def torque(self, state: RobotState) -> np.ndarray:
         tau = state.project(self.generalized_force(state))
-        zone = self.respected_zone(state.coman)
+        zone = self.respected_zone(state.robot)
         if zone is not None:
             tau = fade_toward_limits(tau, state.q_joints, zone[0], zone[1], self.limit_fade)
         peak = float(np.max(np.abs(tau))) if tau.size else 0.0

@@ -64,7 +64,7 @@ from wbmc.swing import flat, sole_rectangle, soles_on_floor, swing_reference, ya
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot, CompiledTick
-    from wbmc.model import Coman
+    from wbmc.model import Robot
 
 HULL_PERIOD_S = 0.01  # [s] standing on the same supports, the polygon is this old at most
 
@@ -215,30 +215,30 @@ class SwingFoot(Attractor):
         max_force, replan, land_height, land_tilt, land_after, land_timeout, cooldown,
         cop_margin, total mass [kg], then per sole sorted by name (none unless two): site,
         corners (4 x 2, the site's frame) [m], k, ankle joints (k)]."""
-        coman = robot.coman
+        model = robot.robot
         names = ("region_margin", "step_margin", "max_step", "min_width", "max_width",
                  "swing_s", "clearance", "apex", "press", "k_spring", "k_damper", "k_rot",
                  "k_rot_damper", "max_force", "replan", "land_height", "land_tilt",
                  "land_after", "land_timeout", "cooldown", "cop_margin")  # fmt: skip
-        out = [float(getattr(self, n)) for n in names] + [float(coman.total_mass)]
-        if len(coman.soles) == 2:
-            for site in sorted(coman.soles):
-                joints = self._ankle_joints(coman, site)
-                rect = self._rect_of(coman, site).reshape(-1)
+        out = [float(getattr(self, n)) for n in names] + [float(model.total_mass)]
+        if len(model.soles) == 2:
+            for site in sorted(model.soles):
+                joints = self._ankle_joints(model, site)
+                rect = self._rect_of(model, site).reshape(-1)
                 out += [robot.site_index(site), *rect, len(joints), *joints]
         return np.array(out, dtype=float)
 
     def compiles_for(self, robot: CompiledRobot) -> bool:
         """Whether the C++ twin can run on this robot: its two soles (if it has two) are sites
         with a box on their body and ankle joints (a body sole is not: Python runs it)."""
-        coman = robot.coman
-        if len(coman.soles) != 2:
+        model = robot.robot
+        if len(model.soles) != 2:
             return True  # (packs no sole: idle, as the reference)
         try:
-            for site in coman.soles:
+            for site in model.soles:
                 robot.site_index(site)
-                self._rect_of(coman, site)
-                self._ankle_joints(coman, site)
+                self._rect_of(model, site)
+                self._ankle_joints(model, site)
         except (ValueError, KeyError, IndexError, RuntimeError):
             return False
         return True
@@ -262,7 +262,7 @@ class SwingFoot(Attractor):
             self.memory.update(fields)
             return
         tick, slot = link
-        soles = sorted(tick.robot.coman.soles)
+        soles = sorted(tick.robot.robot.soles)
         mem = tick.cpp.memory()
         current = memory_from_compiled(mem[slot], soles, tick.robot.sites)
         current.update(fields)
@@ -288,7 +288,7 @@ class SwingFoot(Attractor):
             return self.memory
         tick, slot = link
         vec = tick.cpp.memory()[slot]
-        return memory_from_compiled(vec, sorted(tick.robot.coman.soles), tick.robot.sites)
+        return memory_from_compiled(vec, sorted(tick.robot.robot.soles), tick.robot.sites)
 
     def overlay(self) -> dict[str, Any]:
         """What a page draws on the floor (world x-y [m], copies): ``capture_point`` (2,) or
@@ -333,38 +333,38 @@ class SwingFoot(Attractor):
         if self.memory.get("phase") != "swing":
             return tau_total
         swing = str(self.memory["swing"])
-        stance = self.memory.get("stance") or next(s for s in state.coman.soles if s != swing)
+        stance = self.memory.get("stance") or next(s for s in state.robot.soles if s != swing)
         if stance not in state.contacts:
             return tau_total
         state = _full(state)
-        joints = self._ankle_joints(state.coman, stance)
+        joints = self._ankle_joints(state.robot, stance)
         rect = self._rect(state, stance)
         return clip_to_sole(state, tau_total, stance, rect, joints, self.cop_margin)
 
     # --- geometry -------------------------------------------------------------------------
     def _rect(self, state: RobotState, site: str) -> np.ndarray:
         """The sole's box bottom (4 corners, x-y) in the site's frame [m]."""
-        return self._rect_of(state.coman, site)
+        return self._rect_of(state.robot, site)
 
-    def _rect_of(self, coman: Coman, site: str) -> np.ndarray:
+    def _rect_of(self, robot: Robot, site: str) -> np.ndarray:
         found = self._rects.get(site)
         if found is None:
-            found = self._rects[site] = sole_rectangle(coman.mj, site)
+            found = self._rects[site] = sole_rectangle(robot.mj, site)
         return found
 
-    def _ankle_joints(self, coman: Coman, site: str) -> tuple[int, ...]:
+    def _ankle_joints(self, robot: Robot, site: str) -> tuple[int, ...]:
         joints = self._ankles.get(site)
         if joints is None:
-            joints = self._ankles[site] = ankle_joints(coman, site)
+            joints = self._ankles[site] = ankle_joints(robot, site)
         return joints
 
     def soles(self, state: RobotState) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Each sole's (centre, 4 corners) on the floor (x-y, world) [m]."""
-        model = state.coman.pin
+        model = state.robot.pin
         data = self._kin.get("data")
         if data is None:
             data = self._kin["data"] = model.createData()
-        rects = {site: self._rect(state, site) for site in state.coman.soles}
+        rects = {site: self._rect(state, site) for site in state.robot.soles}
         return soles_on_floor(model, data, state.q, rects)
 
     # --- the tick -------------------------------------------------------------------------
@@ -378,7 +378,7 @@ class SwingFoot(Attractor):
             return self._torque(state)
         # a tick the compiled one does not run (external forces): on the C++ twin's memory
         tick, slot = link
-        soles = sorted(tick.robot.coman.soles)
+        soles = sorted(tick.robot.robot.soles)
         mem = tick.cpp.memory()
         self.memory.clear()
         self.memory.update(memory_from_compiled(mem[slot], soles, tick.robot.sites))
@@ -390,10 +390,10 @@ class SwingFoot(Attractor):
 
     def _torque(self, state: RobotState) -> np.ndarray:
         mem = self.memory
-        if len(state.coman.soles) != 2:
+        if len(state.robot.soles) != 2:
             return np.zeros(state.n)
         t = float(state.time)
-        mass = float(state.coman.total_mass)
+        mass = float(state.robot.total_mass)
         xi = capture_point(np.asarray(state.com_world), np.asarray(state.hg[:3]) / mass)
         mem["xi"] = xi
         idle = mem["phase"] == "idle"

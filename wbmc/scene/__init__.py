@@ -22,7 +22,7 @@ This package imports neither viser nor rerun.
 """
 
 from wbmc.controller import HoldGains
-from wbmc.scene.build import coman_for, simulation_from_scene, site_positions
+from wbmc.scene.build import default_robot, simulation_from_scene, site_positions
 from wbmc.scene.events import (
     EVENT_TYPES,
     HoldEvent,
@@ -82,7 +82,7 @@ __all__ = [
     "StartWbmcEvent",
     "SwitchEvent",
     "attractor_checkers",
-    "coman_for",
+    "default_robot",
     "default_model_info",
     "event_types",
     "format_path",

@@ -31,13 +31,13 @@ def robot_for(
     )
 
 
-def coman_for(effort_limit: float | None) -> Robot:
+def default_robot(effort_limit: float | None) -> Robot:
     """The default robot (COMAN) with a given effort limit, loaded once per limit."""
     return robot_for(COMAN_XML, effort_limit)
 
 
 def site_positions(
-    coman: Robot,
+    robot: Robot,
     keyframe: str | None,
     sites: tuple[str, ...] | None = None,
     *,
@@ -47,9 +47,9 @@ def site_positions(
     """World positions [m] of sites at a start posture (:func:`wbmc.sim.reset_posture`: the
     keyframe or ``qpos0``, then ``initial_q`` and ``base_height``); sites None: the robot's
     hands, their rest targets."""
-    sites = coman.hand_sites if sites is None else sites
-    data = mujoco.MjData(coman.mj)
-    reset_posture(coman.mj, data, keyframe, initial_q, base_height)
+    sites = robot.hand_sites if sites is None else sites
+    data = mujoco.MjData(robot.mj)
+    reset_posture(robot.mj, data, keyframe, initial_q, base_height)
     return {s: data.site(s).xpos.copy() for s in sites}
 
 
@@ -57,11 +57,11 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
     """Build the simulation a scene describes (loading the file if given a path)."""
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    coman = robot_for(
+    robot = robot_for(
         scene.model or COMAN_XML, scene.effort_limit, scene.contacts, scene.servos_as_motors
     )
     targets = site_positions(
-        coman,
+        robot,
         scene.keyframe,
         tuple(scene.end_effectors),
         initial_q=scene.initial_q,
@@ -72,7 +72,7 @@ def simulation_from_scene(scene: Scene | Path | str) -> Simulation:
         return scene.build_attractors(targets)
 
     return Simulation(
-        coman,
+        robot,
         attractors(),
         keyframe=scene.keyframe,
         initial_q=scene.initial_q,

@@ -180,7 +180,7 @@ def _effort_limit(sim: Simulation, scene: Scene | None) -> float | None:
     """The scene's cap (None: it had none, the model's limits apply)."""
     if scene is not None:
         return None if scene.effort_limit is None else float(scene.effort_limit)
-    limits = np.asarray(getattr(sim.coman, "tau_limit", []), dtype=float)
+    limits = np.asarray(getattr(sim.robot, "tau_limit", []), dtype=float)
     if limits.size and np.all(limits == limits.flat[0]) and limits.flat[0] > 0:
         return float(limits.flat[0])
     return DEFAULT_EFFORT_LIMIT
@@ -230,7 +230,7 @@ def scene_text(sim: Simulation, *, name: str, description: str = "") -> str:
         raise ValueError(f"description: must be a string, got {description!r}")
     scene = sim.scene
     controller = sim.controller
-    joint_names = tuple(sim.coman.joint_names)
+    joint_names = tuple(sim.robot.joint_names)
     driven = tuple(n for n, on in zip(joint_names, controller.driven, strict=True) if on)
     wbmc_start = float(controller.wbmc_start)
     duration = float(scene.duration) if scene is not None else DEFAULT_DURATION_S
