@@ -15,12 +15,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from app.interrupted import interrupt_on_signals, report  # small: signal, sys, threading
-from app.playground_args import add_playground_parser  # small: argparse only
+from wbmc.app.interrupted import interrupt_on_signals, report  # small: signal, sys, threading
+from wbmc.app.playground_args import add_playground_parser  # small: argparse only
 
 
 def _cmd_check_model(args: argparse.Namespace) -> int:
-    from app.check_model import main_check_model
+    from wbmc.app.check_model import main_check_model
 
     try:
         return main_check_model(args.file, args.json, args.servos_as_motors)
@@ -36,7 +36,7 @@ def _cmd_check_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_init(args: argparse.Namespace) -> int:
-    from app.init_robot import main_init
+    from wbmc.app.init_robot import main_init
 
     try:
         return main_init(args.model, args.out, args.json, args.tune, args.servos_as_motors)
@@ -115,7 +115,7 @@ def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:
 def _headless(command: str, args: argparse.Namespace, run: Callable[[Path], dict]) -> Any:
     """``run(out)`` for a headless command (``wbmc run``, ``wbmc compare``): ``(out, its
     result)``, or the exit code of bad input (2, one line), an interrupt (128 + the signal,
-    one line: :func:`app.interrupted.report`) or a bug (3)."""
+    one line: :func:`wbmc.app.interrupted.report`) or a bug (3)."""
     from wbmc.scene import SceneError
 
     try:
@@ -136,7 +136,7 @@ def _headless(command: str, args: argparse.Namespace, run: Callable[[Path], dict
 
 def _cmd_run(args: argparse.Namespace) -> int:
     def run(out: Path) -> dict:
-        from app.headless import run_scene
+        from wbmc.app.headless import run_scene
 
         return run_scene(
             args.scene, out, duration=args.duration, progress=not args.quiet,
@@ -166,7 +166,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     def run(out: Path) -> dict:
-        from app.compare import run_compare
+        from wbmc.app.compare import run_compare
 
         return run_compare(
             args.scene, out, sets=args.set, t_from=args.t_from, duration=args.duration,
@@ -199,8 +199,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_playground(args: argparse.Namespace) -> int:
-    from app.headless import check_log_rate
-    from app.playground import PlaygroundConfig, main_playground
+    from wbmc.app.headless import check_log_rate
+    from wbmc.app.playground import PlaygroundConfig, main_playground
+
     from wbmc.scene import SceneError
 
     try:
@@ -226,7 +227,7 @@ def _cmd_playground(args: argparse.Namespace) -> int:
             )
         model = args.model
         if args.robot is not None:
-            from app.menagerie import robot_scene
+            from wbmc.app.menagerie import robot_scene
 
             model = robot_scene(args.robot)
     except ValueError as exc:
@@ -266,8 +267,8 @@ def _cmd_playground(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from app.tune.runner import HOW_TO_INSTALL, ray_available
-    from app.tune.spec import MAX_TRIALS, SpecError, load_spec
+    from wbmc.app.tune.runner import HOW_TO_INSTALL, ray_available
+    from wbmc.app.tune.spec import MAX_TRIALS, SpecError, load_spec
 
     try:
         out = output_dir(args.out)
@@ -284,7 +285,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         from dataclasses import replace
 
         spec = replace(spec, trials=args.trials)
-    from app.tune.interrupt import Interrupts
+    from wbmc.app.tune.interrupt import Interrupts
 
     interrupts = Interrupts()
     interrupts.install()  # before Ray starts: a signal from here on stops the study cleanly
@@ -296,13 +297,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _tune(args: argparse.Namespace, spec, out: Path, interrupts) -> int:  # noqa: ANN001
     """``wbmc tune`` once the input is checked: Ray joined, the scene's own setting scored, the
-    study, the files; an interrupt (:mod:`app.tune.interrupt`) writes the trials that ran."""
+    study, the files; an interrupt (:mod:`wbmc.app.tune.interrupt`) writes the trials that ran."""
     import signal
     import time
 
-    from app.tune.report import Interruption, write_report
-    from app.tune.runner import AddressError, Study, ray_session
-    from app.tune.trial import run_trial
+    from wbmc.app.tune.report import Interruption, write_report
+    from wbmc.app.tune.runner import AddressError, Study, ray_session
+    from wbmc.app.tune.trial import run_trial
 
     t0 = time.perf_counter()
     rows: list = []
@@ -363,7 +364,7 @@ def _cmd_figure(args: argparse.Namespace) -> int:
         print(f"wbmc figure: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        from app.fig4 import write_fig4
+        from wbmc.app.fig4 import write_fig4
 
         write_fig4(out)
     except ValueError as exc:  # --out cannot be created

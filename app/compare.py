@@ -12,13 +12,13 @@ Writes into ``DIR``:
   ``metrics.json``), ``max_abs_q_diff_rad`` (the largest joint angle difference over the ticks
   both ran), ``first_difference_s`` (the sim time of the first tick where any joint angle of A
   and B differs, exact ``!=`` on the float64 ``qpos``; ``null`` if never), and the inputs.
-- ``compare.png`` (:mod:`app.compare_figure`): the studied joint's angle, its total and
+- ``compare.png`` (:mod:`wbmc.app.compare_figure`): the studied joint's angle, its total and
   gravity-compensation torques, and the measures, for A and B.
 - ``recording.rrd``: both runs, as two Rerun recordings of application ``wbmc`` (recording
   names ``A`` and ``B``) in one file, each recorded as ``wbmc run`` records (every channel of
-  :mod:`app.recording`) and the two merged by the bundled ``rerun rrd merge``. The viewer shows
+  :mod:`wbmc.app.recording`) and the two merged by the bundled ``rerun rrd merge``. The viewer shows
   them as two recordings sharing one layout; :func:`read_runs` reads them back apart
-  (:func:`app.recording.read_rrd` reads the first, A).
+  (:func:`wbmc.app.recording.read_rrd` reads the first, A).
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from app.headless import check_log_rate, focus_joint, run_metrics, run_steps
+from wbmc.app.headless import check_log_rate, focus_joint, run_metrics, run_steps
+
 from wbmc.attractors import Attractor
 from wbmc.measures import measures
 from wbmc.scene import Scene, attractor_checkers, load_scene, resolve_scene, simulation_from_scene
@@ -48,7 +49,7 @@ from wbmc.trace import Trace
 from wbmc.validation import ValidationError, choices
 
 if TYPE_CHECKING:
-    from app.recording import Recorder
+    from wbmc.app.recording import Recorder
 
 Overrides = dict[str, dict[str, Any]]  # {attractor name: {field: value}}, in the order given
 RUN_LABELS = ("A", "B")  # the runs' recording names
@@ -204,7 +205,7 @@ class Difference:
 
 
 def _recorder(sim: Simulation, label: str, joint: str, rate_hz: float, path: Path) -> Recorder:
-    from app.recording import Recorder
+    from wbmc.app.recording import Recorder
 
     recorder = Recorder(
         sim.robot.joint_names,
@@ -228,12 +229,12 @@ def join_rrd(parts: Sequence[Path], path: Path, timeout_s: float = 300.0) -> Pat
     ``path`` is never a partial file. An exception while it runs (an interrupt, the timeout)
     stops the child and removes the partial file; the child also dies with this process on
     Linux (a SIGKILL included), and its temp folder carries this process's id, so the next
-    start's sweep (:func:`app.recording.remove_stale_tmpdirs`) removes it after a SIGKILL."""
+    start's sweep (:func:`wbmc.app.recording.remove_stale_tmpdirs`) removes it after a SIGKILL."""
     import subprocess
     import tempfile
 
-    from app.recording import rerun_cli_env, rerun_cli_path
-    from app.recording.server import die_with_parent_preexec, stop_process, tmpdir_prefix
+    from wbmc.app.recording import rerun_cli_env, rerun_cli_path
+    from wbmc.app.recording.server import die_with_parent_preexec, stop_process, tmpdir_prefix
 
     path = Path(path)
     unfinished = path.with_name(path.stem + PART_SUFFIX)
@@ -265,11 +266,10 @@ def join_rrd(parts: Sequence[Path], path: Path, timeout_s: float = 300.0) -> Pat
 
 def read_runs(path: str | Path) -> dict[str, dict[str, dict[str, list]]]:
     """The temporal rows of each recording of an .rrd, by recording name (``A``, ``B``; a
-    recording without one: its id), each as :func:`app.recording.read_rrd`'s first result
+    recording without one: its id), each as :func:`wbmc.app.recording.read_rrd`'s first result
     (``{entity path: {column: values}}``, sorted by sim time)."""
     from rerun.chunk import RrdReader
-
-    from app.recording.reader import add_columns, sort_by_time
+    from wbmc.app.recording.reader import add_columns, sort_by_time
 
     runs: dict[str, dict[str, dict[str, list]]] = {}
     reader = RrdReader(Path(path))
@@ -336,10 +336,10 @@ def run_compare(
     """Run A and B in lockstep; write ``compare.json``, ``compare.png`` and ``recording.rrd``
     into ``out_dir``. Every input is checked before anything runs (a ``ValueError`` naming
     the field or flag). Returns what ``compare.json`` holds. Interrupted (a
-    ``KeyboardInterrupt``: Ctrl-C, or a signal under :func:`app.interrupted.interrupt_on_signals`)
-    it stops the merge's child and removes every file it had not finished
-    (:func:`unfinished_files`) before the interrupt goes on."""
-    from app.cli import output_dir
+    ``KeyboardInterrupt``: Ctrl-C, or a signal under
+    :func:`wbmc.app.interrupted.interrupt_on_signals`) it stops the merge's child and removes
+    every file it had not finished (:func:`unfinished_files`) before the interrupt goes on."""
+    from wbmc.app.cli import output_dir
 
     check_log_rate(rate_hz)
     plan = plan_compare(scene_arg, sets, t_from, duration)
@@ -354,7 +354,7 @@ def run_compare(
             trace = Trace(sim.robot.joint_names, rate_hz=200.0)
             runs.append(CompareRun(label, sim, trace, recorder))
         return _compare(plan, runs, joint, parts, out_dir, progress)
-    except KeyboardInterrupt:  # a signal (app.interrupted): nothing unfinished is left
+    except KeyboardInterrupt:  # a signal (wbmc.app.interrupted): nothing unfinished is left
         for run in runs:
             run.recorder.close(timeout=5.0)
         for path in unfinished_files(out_dir):
@@ -376,7 +376,7 @@ def _compare(
 ) -> dict[str, Any]:  # fmt: skip
     """The lockstep run, the merge and the files; each file is written under a ``.part`` name
     and renamed once complete (``compare.json`` last: its presence means the run finished)."""
-    from app.compare_figure import compare_figure
+    from wbmc.app.compare_figure import compare_figure
 
     run_a, run_b = runs
     diff = Difference()

@@ -52,7 +52,7 @@ def fig4_data(samples: int = 721) -> dict[str, list[float]]:
 def write_fig4(out_dir: Path, samples: int = 721) -> dict[str, list[float]]:
     """Write ``fig4.png`` and ``fig4.json`` into ``out_dir`` (created: a ``ValueError`` naming
     ``--out`` when it cannot be); returns the data."""
-    from app.cli import output_dir
+    from wbmc.app.cli import output_dir
 
     out_dir = output_dir(out_dir, create=True)
     data = fig4_data(samples)

@@ -171,9 +171,9 @@ def run_scene(
 ) -> dict[str, Any]:
     """Run a scene headless; write recording, metrics and figure into ``out_dir``
     (``servos_as_motors``: as the scene key of that name, set)."""
-    from app.cli import output_dir
-    from app.figure import paper_figure
-    from app.recording import Recorder
+    from wbmc.app.cli import output_dir
+    from wbmc.app.figure import paper_figure
+    from wbmc.app.recording import Recorder
 
     check_log_rate(rate_hz)
     scene = load_scene(resolve_scene(scene_arg))

@@ -251,7 +251,7 @@ def main_init(
     report["push_body"] = found.push_body
     report.update(figures)
     if tune and figures["stands"]:
-        from app.init_robot_tune import tune_scene
+        from wbmc.app.init_robot_tune import tune_scene
 
         tuned = tune_scene(found, path, figures)
         report["tuned"] = tuned

@@ -1,12 +1,12 @@
 """``wbmc init --tune``: the written scene's attractor weights improved by ``wbmc tune`` (Ray
-Tune, :mod:`app.tune`), a small study sized for two cores.
+Tune, :mod:`wbmc.app.tune`), a small study sized for two cores.
 
 The study (:func:`spec_text`): :data:`TRIALS` random trials over the weights of the
 attractors that say so (``init_tuned``: MinEff, MomJ, LMomCOM, AMomCOM and FootLanding) in
 [0.3, 3] (log scale), scored by ``push_survival`` (the weakest of 8 directions' 0.1 s pushes
 survived, as a fraction of the capture limit, :func:`wbmc.scores.push_survival`) with a fall
 costing 10. The best scene (``best.toml``) is then measured like the init scene
-(:func:`app.init_robot.measure`); it replaces the init scene at ``--out`` only if it stands
+(:func:`wbmc.app.init_robot.measure`); it replaces the init scene at ``--out`` only if it stands
 and its weakest push fraction is higher (the init scene is kept beside it, ``<stem>_init.toml``).
 """
 
@@ -62,8 +62,8 @@ def tune_scene(found: Any, path: Path, before: dict[str, Any]) -> dict[str, Any]
     """Run the study on the scene at ``path`` (written by ``wbmc init``), measure the best
     scene, and keep it at ``path`` if it is better. Returns the report's ``tuned`` object:
     ``trials``, ``scene`` (where the tuned scene is), ``kept`` (whether it replaced the init
-    scene), ``weights`` and ``figures`` (as :func:`app.init_robot.measure`), or ``error``."""
-    from app.init_robot import measure, min_fraction
+    scene), ``weights`` and ``figures`` (as :func:`wbmc.app.init_robot.measure`), or ``error``."""
+    from wbmc.app.init_robot import measure, min_fraction
 
     soles = any(s.kind == "sole" for s in found.supports)
     with tempfile.TemporaryDirectory(prefix="wbmc-init-tune-") as tmp:
@@ -71,7 +71,7 @@ def tune_scene(found: Any, path: Path, before: dict[str, Any]) -> dict[str, Any]
         spec.write_text(spec_text(path.resolve(), soles), encoding="utf-8")
         out = Path(tmp) / "out"
         done = subprocess.run(
-            [sys.executable, "-m", "app.cli", "tune", str(spec), "--out", str(out), "--quiet"],
+            [sys.executable, "-m", "wbmc.app.cli", "tune", str(spec), "--out", str(out), "--quiet"],
             capture_output=True,
             text=True,
         )

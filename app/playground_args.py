@@ -1,4 +1,4 @@
-"""The ``wbmc playground`` command line (its options; :mod:`app.cli` runs it)."""
+"""The ``wbmc playground`` command line (its options; :mod:`wbmc.app.cli` runs it)."""
 
 from __future__ import annotations
 

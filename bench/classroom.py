@@ -1,6 +1,6 @@
 """A classroom's real-time factors: N robots, one per browser.
 
-Starts :class:`app.playground.Playground` with ``classroom=N`` (Rerun off unless ``--rerun``),
+Starts :class:`wbmc.app.playground.Playground` with ``classroom=N`` (Rerun off unless ``--rerun``),
 connects N-1 raw websocket clients (each a browser with its own id cookie: a robot each) that
 move sliders and push, as students do, and one headless Chromium page (the Nth robot, drawn
 in SwiftShader; ``--no-browser`` leaves it out and connects N raw clients). Then, for
@@ -36,8 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py)
 
 from browser import RawBrowser, chromium_page, free_port, wait_for_canvas  # noqa: E402
-
-from app.playground import Playground, PlaygroundConfig  # noqa: E402
+from wbmc.app.playground import Playground, PlaygroundConfig  # noqa: E402
 
 SAMPLE_PERIOD_S = 0.5
 

@@ -28,8 +28,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from timing import BLOCK, interleaved_us, median_us, mj_stepper  # bench/timing.py
+from wbmc.app.recording import Recorder
 
-from app.recording import Recorder
 from wbmc import history
 from wbmc.attractors import Attractor, EndEffector
 from wbmc.controller import WbmcController, compute_torques

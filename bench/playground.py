@@ -1,6 +1,6 @@
 """Real-time factor of the playground with a browser connected and Rerun streaming.
 
-Starts :class:`app.playground.Playground` (Rerun ``embedded`` on free ports unless
+Starts :class:`wbmc.app.playground.Playground` (Rerun ``embedded`` on free ports unless
 ``--no-rerun``), opens its page in headless Chromium (``tests/browser.py``; skipped with
 ``--no-browser``; ``--rerun-page`` also opens the Rerun web viewer in a second tab, besides the
 iframe the page embeds), waits for the 3D view to be drawn, then samples the loop's snapshot
@@ -48,8 +48,8 @@ sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py
 
 from browser import chromium_page, free_port, hide_notifications, wait_for_canvas  # noqa: E402
 from timing import mj_step_us as mj_step_of  # noqa: E402  (bench/timing.py)
+from wbmc.app.playground import Playground, PlaygroundConfig  # noqa: E402
 
-from app.playground import Playground, PlaygroundConfig  # noqa: E402
 from wbmc.scene import (  # noqa: E402
     load_scene,
     resolve_scene,

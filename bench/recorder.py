@@ -1,4 +1,4 @@
-"""Time :meth:`app.recording.Recorder.log_tick` per 1 kHz control tick next to one ``mj_step``.
+"""Time :meth:`wbmc.app.recording.Recorder.log_tick` per 1 kHz control tick next to one ``mj_step``.
 
 Synthetic ticks of COMAN's 23 joints and 7 attractors, logged at 100 Hz into an .rrd file in a
 temporary directory. Background sending (the default) is measured in a loop paced at 1 kHz, as
@@ -23,8 +23,8 @@ import mujoco
 import numpy as np
 from controller import print_figures  # bench/controller.py
 from timing import mj_step_us  # bench/timing.py
+from wbmc.app.recording import Recorder
 
-from app.recording import Recorder
 from wbmc.controller import ControlOutput
 from wbmc.measures import Measures
 from wbmc.model import JOINT_NAMES, load_mujoco

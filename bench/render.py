@@ -1,4 +1,4 @@
-"""Time :meth:`app.scene_view.RobotView.update` next to one ``mj_step`` of the same model.
+"""Time :meth:`wbmc.app.scene_view.RobotView.update` next to one ``mj_step`` of the same model.
 
 COMAN at keyframe ``stand`` drawn on a viser server (no browser connected), posed at the
 standing pose plus a little noise on every body (all frames move: a full batch of messages),
@@ -19,8 +19,8 @@ import numpy as np
 import viser
 from controller import print_figures  # bench/controller.py
 from timing import median_us, mj_step_us  # bench/timing.py
+from wbmc.app.scene_view import RobotView
 
-from app.scene_view import RobotView
 from wbmc.model import load_mujoco
 
 

@@ -24,7 +24,7 @@ a 1 N m torque bias a tiny push frees the left arm, which rises 70 degrees in 2 
 loss of balance.
 
 The episodes (a bisection per knob, level and direction; a stand per knob and level) are
-spread over the cores on a local Ray, as ``wbmc tune`` does (``app.tune.runner.ray_session``),
+spread over the cores on a local Ray, as ``wbmc tune`` does (``wbmc.app.tune.runner.ray_session``),
 or a process pool without Ray. Every episode is deterministic (the noise's generator is
 seeded with ``--seed``): a rerun gives the same figures.
 
@@ -247,15 +247,14 @@ def jobs_for(knobs: Sequence[str], s: Settings) -> list[dict[str, Any]]:
 def run_all(jobs: list[dict[str, Any]], workers: int) -> tuple[list[dict[str, Any]], str]:
     """Every job's result (in order) and the backend: a local Ray as ``wbmc tune`` starts it,
     or a process pool when Ray is not installed."""
-    from app.tune.runner import ray_available
+    from wbmc.app.tune.runner import ray_available
 
     if not ray_available():
         with mp.get_context("spawn").Pool(workers) as pool:
             return pool.map(run_job, jobs, chunksize=1), "multiprocessing"
     import ray
-
-    from app.tune.interrupt import Interrupts
-    from app.tune.runner import ray_session
+    from wbmc.app.tune.interrupt import Interrupts
+    from wbmc.app.tune.runner import ray_session
 
     interrupts = Interrupts()
     try:

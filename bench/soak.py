@@ -1,6 +1,6 @@
 """Soak test of the playground: several clients hammering one server for minutes.
 
-Starts :class:`app.playground.Playground` (Rerun ``embedded`` on free ports unless
+Starts :class:`wbmc.app.playground.Playground` (Rerun ``embedded`` on free ports unless
 ``--no-rerun``), opens ``--browsers`` real pages in headless Chromium (``tests/browser.py``'s
 binary and flags) for the whole run, then lets ``--clients`` client threads (each with its own
 RNG) act several times a second for ``--minutes``:
@@ -22,7 +22,7 @@ instead (callbacks in viser's thread pool, as for a real browser). Pushes hold a
 
 Instrumentation (observation only, nothing of the app is changed): a root logging handler
 counts records >= ERROR (the loop's step failures, the render thread's ``log.exception``), the
-app's refusal notices (``app.playground`` INFO records "... refused") and warnings; stderr is
+app's refusal notices (``wbmc.app.playground`` INFO records "... refused") and warnings; stderr is
 teed to count printed tracebacks (viser prints exceptions of its thread-pool callbacks);
 ``threading.excepthook`` records crashed threads; ``Playground.set_attractor`` is wrapped on the
 instance to detect GUI changes whose callback never reached it (``_syncing`` set by another
@@ -73,12 +73,12 @@ from browser import (  # noqa: E402
     image_stats,
     wait_for_canvas,
 )
-
-from app.playground import (  # noqa: E402
+from wbmc.app.playground import (  # noqa: E402
     PUSH_DIRECTIONS,
     Playground,
     PlaygroundConfig,
 )
+
 from wbmc.attractors import Attractor  # noqa: E402
 
 _WEIGHT = next(p for p in Attractor.params() if p.name == "weight")
@@ -226,7 +226,7 @@ class LogCounter(logging.Handler):
                 print(f"[soak] ERROR logged in {record.threadName}: {msg[:200]}", flush=True)
             elif record.levelno >= logging.WARNING:
                 self.warnings[f"{record.name}: {msg[:70]}"] += 1
-            elif record.name.startswith("app.playground") and record.args:
+            elif record.name.startswith("wbmc.app.playground") and record.args:
                 title = str(record.args[0])
                 if title.endswith("refused"):
                     self.total_refusals += 1
@@ -901,7 +901,7 @@ def instrumented() -> Iterator[tuple[LogCounter, StderrTee, list[str]]]:
     counter = LogCounter()
     root = logging.getLogger()
     root.addHandler(counter)
-    app_log = logging.getLogger("app.playground")
+    app_log = logging.getLogger("wbmc.app.playground")
     old_level = app_log.level
     app_log.setLevel(logging.INFO)  # the refusal notices are INFO records
     tee = StderrTee(sys.stderr)

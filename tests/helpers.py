@@ -108,10 +108,9 @@ def running_playground(
 ) -> Iterator[Any]:
     """A playground on ``scene`` (the default one: stand), Rerun off, on a free loopback port,
     serving its page (and stepping past ``min_sim_time`` [s]), stopped on exit. ``config``:
-    more :class:`~app.playground.PlaygroundConfig` fields."""
+    more :class:`~wbmc.app.playground.PlaygroundConfig` fields."""
     from browser import free_port, wait_for_http
-
-    from app.playground import Playground, PlaygroundConfig
+    from wbmc.app.playground import Playground, PlaygroundConfig
 
     extra = {} if scene is None else {"scene": scene}
     playground = Playground(PlaygroundConfig(port=free_port(), rerun="off", **extra, **config))

@@ -68,7 +68,7 @@ def test_a_published_style_humanoid_checks_out(tmp_path: Path) -> None:
 
 
 def test_check_model_json_and_exit_codes(tmp_path: Path, capsys) -> None:
-    from app.cli import main as wbmc_main
+    from wbmc.app.cli import main as wbmc_main
 
     def run(*args: str) -> SimpleNamespace:  # in this process, not a new interpreter
         capsys.readouterr()

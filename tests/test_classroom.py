@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 from browser import RawBrowser
 from helpers import CAMERA_MESSAGE, running_playground, wait_for, wait_until
-
-from app.playground import Playground
-from app.playground.security import Gate
+from wbmc.app.playground import Playground
+from wbmc.app.playground.security import Gate
 
 GRACE_S = 2.0
 
@@ -195,7 +194,7 @@ def test_the_page_gives_each_browser_an_id_cookie_once(app: Playground) -> None:
 
 
 def test_the_classroom_option_is_checked() -> None:
-    from app.cli import main
+    from wbmc.app.cli import main
 
     for args in (["--classroom", "-1"], ["--classroom", "65"], ["--classroom-grace", "nan"],
                  ["--classroom-grace", "-1"], ["--classroom-grace", "3601"]):  # fmt: skip

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import pytest
 from browser import free_port
-
-from app.cli import main as wbmc_main
-from app.cli import output_dir
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.cli import output_dir
 
 try:
     import tomllib
@@ -63,7 +62,7 @@ def test_an_unreachable_address_is_exit_2_within_10_s(tmp_path: Path) -> None:
     out = tmp_path / "out"
     try:  # a generous bound on a loaded machine, still short of the old retries' 25-30 s
         proc = subprocess.run(
-            [sys.executable, "-m", "app.cli", "tune", QUICK, "--out", str(out), "--quiet",
+            [sys.executable, "-m", "wbmc.app.cli", "tune", QUICK, "--out", str(out), "--quiet",
              "--address", address],
             cwd=REPO, capture_output=True, text=True, timeout=20, stdin=subprocess.DEVNULL,
         )  # fmt: skip

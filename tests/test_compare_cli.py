@@ -15,10 +15,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-
-from app.cli import main as wbmc_main
-from app.compare import parse_overrides, read_runs
-from app.recording import Q_PATH
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.compare import parse_overrides, read_runs
+from wbmc.app.recording import Q_PATH
 
 SCENE = "push_recovery"  # its first push comes at 1.0 s
 REAL = ["--set", "mom_j.weight=0", "--from", "0.95", "--duration", "1.2"]  # across the push

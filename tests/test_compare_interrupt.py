@@ -18,8 +18,8 @@ import sys
 from pathlib import Path
 
 import psutil
+from wbmc.app.recording import remove_stale_tmpdirs, rerun_cli_path
 
-from app.recording import remove_stale_tmpdirs, rerun_cli_path
 from tests.helpers import wait_for
 
 REPO = Path(__file__).resolve().parents[1]
@@ -34,9 +34,9 @@ exec sleep 600
 
 LAUNCH = """
 import sys
-import app.recording
-app.recording.rerun_cli_path = lambda: {stand_in!r}
-from app.cli import main
+import wbmc.app.recording
+wbmc.app.recording.rerun_cli_path = lambda: {stand_in!r}
+from wbmc.app.cli import main
 sys.exit(main({argv!r}))
 """
 

@@ -11,9 +11,8 @@ from typing import Any
 import numpy as np
 import pytest
 from helpers import wait_until
-
-from app.playground.views.compare import EDIT_OPTIONS, IDLE_TEXT
-from app.playground.views.robot import B_COLOR, B_OPACITY
+from wbmc.app.playground.views.compare import EDIT_OPTIONS, IDLE_TEXT
+from wbmc.app.playground.views.robot import B_COLOR, B_OPACITY
 
 
 def snap(app: Any) -> Any:

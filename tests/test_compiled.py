@@ -612,7 +612,7 @@ def test_mujoco_state_is_converted_in_cpp_as_in_python(robot, settled, hands) ->
 def test_info_and_the_status_line_name_the_tick(capsys, monkeypatch) -> None:
     """`wbmc info` says which tick runs; `--tick python` switches, and the simulation's
     status line (Snapshot.tick_name) follows."""
-    from app.cli import main
+    from wbmc.app.cli import main
 
     assert main(["info"]) == 0
     assert "controller tick: compiled (C++, cpp/)" in capsys.readouterr().out

@@ -9,8 +9,8 @@ import mujoco
 import numpy as np
 import pytest
 from browser import free_port
+from wbmc.app.playground import Playground, PlaygroundConfig
 
-from app.playground import Playground, PlaygroundConfig
 from wbmc.loop import SimLoop
 from wbmc.sim import Simulation, default_attractors
 

@@ -21,8 +21,8 @@ from browser import (
     wait_until_stable,
 )
 from helpers import running_playground, wait_for
+from wbmc.app.playground import Playground
 
-from app.playground import Playground
 from wbmc.scene import simulation_from_scene
 
 SCREENSHOT = "/tmp/compare.png"

@@ -11,7 +11,8 @@ from tests.robots import publisher_scene
 
 @pytest.mark.parametrize("robot", ["h1", "g1"])
 def test_a_hand_reaches_20_cm_in_front_within_3_cm(robot: str) -> None:
-    from app.init_robot import reach_error
+    from wbmc.app.init_robot import reach_error
+
     from wbmc.bringup import init_scene
 
     found = init_scene(publisher_scene(robot))
@@ -24,7 +25,8 @@ def test_a_hand_reaches_20_cm_in_front_within_3_cm(robot: str) -> None:
 def test_the_reach_is_measured_after_standing(monkeypatch: pytest.MonkeyPatch) -> None:
     """The target is set once the robot has stood REACH_SETTLE_S (H1 rises 5 cm in its first
     2 s: a target set at once fell, before line soles were summed sideways)."""
-    import app.init_robot as init_robot
+    import wbmc.app.init_robot as init_robot
+
     from wbmc.bringup import init_scene
 
     calls: list[tuple[float, float]] = []

@@ -21,7 +21,7 @@ from wbmc.bringup.posture import polygon_centroid, zone_violations
 from wbmc.bringup.scaling import COMAN, JLIM_MARGIN, RobotSize, scaled_params
 from wbmc.scene import parse_scene_text
 
-WBMC = [sys.executable, "-m", "app.cli"]
+WBMC = [sys.executable, "-m", "wbmc.app.cli"]
 
 EXPECTED_SUPPORTS = {  # robot: (kind, {contact name: number of touching geoms})
     "h1": ("sole", {"left_ankle_link": 3, "right_ankle_link": 3}),
@@ -160,7 +160,7 @@ def test_the_scaling_gives_comans_values_for_coman_and_scales_by_the_rule() -> N
 
 @pytest.mark.parametrize("robot", ["h1", "g1", "go2"])
 def test_the_init_scene_stands_ten_seconds(robot: str) -> None:
-    from app.init_robot import MAX_SLIP_M, stand_check
+    from wbmc.app.init_robot import MAX_SLIP_M, stand_check
 
     result = stand_check(_init(robot).text)
     assert result.fell_at_s is None
@@ -170,7 +170,7 @@ def test_the_init_scene_stands_ten_seconds(robot: str) -> None:
 
 def test_the_stand_check_refuses_feet_that_slide() -> None:
     """Go2 with the dimensional MinEff gain (0.34) stands but its feet slide 8 cm: refused."""
-    from app.init_robot import stand_check
+    from wbmc.app.init_robot import stand_check
 
     text = _init("go2").text
     gain = scaled_params(_init("go2").size)["min_eff"]["gain"]
@@ -182,7 +182,8 @@ def test_the_stand_check_refuses_feet_that_slide() -> None:
 
 def test_the_capture_limit_is_m_omega_d() -> None:
     """Go2's forward capture limit from its CoM and its front feet (an independent sum)."""
-    from app.init_robot import _sim
+    from wbmc.app.init_robot import _sim
+
     from wbmc.push import capture_limit, settle
 
     found = _init("go2")
@@ -199,7 +200,8 @@ def test_the_capture_limit_is_m_omega_d() -> None:
 
 def test_a_body_sole_is_the_support_polygon_and_its_slip_point() -> None:
     """G1's soles (bodies of four spheres) in the push bench's polygon and foot positions."""
-    from app.init_robot import _sim
+    from wbmc.app.init_robot import _sim
+
     from wbmc.push import feet_positions, support_corners
 
     sim = _sim(_init("g1").text)
@@ -244,7 +246,7 @@ def test_wbmc_init_json_has_the_fields(tmp_path: Path) -> None:
 
 
 def test_wbmc_init_without_hands_reports_a_null_reach() -> None:
-    from app.init_robot import reach_error
+    from wbmc.app.init_robot import reach_error
 
     assert reach_error(_init("go2").text, None) == (None, True)
     assert _init("go2").hands == ()
@@ -284,8 +286,8 @@ def test_a_model_without_a_floor_is_refused(tmp_path: Path) -> None:
 
 
 def test_the_tune_spec_is_a_valid_wbmc_tune_spec(tmp_path: Path) -> None:
-    from app.init_robot_tune import TRIALS, spec_text
-    from app.tune.spec import load_spec
+    from wbmc.app.init_robot_tune import TRIALS, spec_text
+    from wbmc.app.tune.spec import load_spec
 
     scene = _init("go2").write(tmp_path / "go2.toml")
     spec_path = tmp_path / "spec.toml"
@@ -302,7 +304,7 @@ def test_the_tune_spec_is_a_valid_wbmc_tune_spec(tmp_path: Path) -> None:
 def _fake_tune(monkeypatch: pytest.MonkeyPatch, figures: dict, returncode: int = 0) -> None:
     """``wbmc tune`` replaced by one that writes ``best.toml`` (MomJ's weight 2), and the
     measurement by ``figures``."""
-    import app.init_robot as init_robot
+    import wbmc.app.init_robot as init_robot
 
     def run(cmd, **kwargs):  # noqa: ANN001, ANN003, ANN202
         out = Path(cmd[cmd.index("--out") + 1])
@@ -328,7 +330,7 @@ def _fake_tune(monkeypatch: pytest.MonkeyPatch, figures: dict, returncode: int =
 def test_tune_keeps_the_tuned_scene_only_if_it_stands_and_is_better(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, tuned_min: float, stands: bool, kept: bool
 ) -> None:
-    from app.init_robot_tune import tune_scene
+    from wbmc.app.init_robot_tune import tune_scene
 
     found = _init("go2")
     path = found.write(tmp_path / "go2.toml")
@@ -348,7 +350,7 @@ def test_tune_keeps_the_tuned_scene_only_if_it_stands_and_is_better(
 def test_a_failed_tune_is_reported_not_raised(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from app.init_robot_tune import tune_scene
+    from wbmc.app.init_robot_tune import tune_scene
 
     found = _init("go2")
     path = found.write(tmp_path / "go2.toml")
@@ -361,7 +363,8 @@ def test_a_failed_tune_is_reported_not_raised(
 def test_the_push_bench_takes_body_soles() -> None:
     """bench/push_recovery.py's capture limit on G1's body soles (it refused them: "no geom
     'left_ankle_roll_link'"): the CoM's distance to the front edge of the four spheres."""
-    from app.init_robot import _sim
+    from wbmc.app.init_robot import _sim
+
     from bench.push_recovery import capture_limit
     from wbmc.push import settle, support_corners
 

@@ -57,7 +57,8 @@ def installed_without_compiled(tmp_path_factory: pytest.TempPathFactory) -> Path
     assert build.returncode == 0, build.stderr[-3000:]
     (wheel,) = wheels.glob("wbmc-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
-    assert "wbmc/compiled.py" in names and "app/cli.py" in names
+    assert "wbmc/compiled.py" in names and "wbmc/app/cli.py" in names  # the app, as wbmc.app
+    assert not [n for n in names if n.startswith("app/")], names  # no top-level `app` module
     assert not [n for n in names if n.endswith((".so", ".pyd"))], names
     install = subprocess.run(
         [
@@ -99,14 +100,14 @@ def test_without_the_compiled_tick_the_python_tick_runs_and_says_so(
 ) -> None:
     res = run_python(
         installed_without_compiled,
-        "import wbmc, app.cli\n"
+        "import wbmc, wbmc.app.cli\n"
         f"assert wbmc.__file__.startswith({str(installed_without_compiled)!r}), wbmc.__file__\n"
         "from wbmc.scene import simulation_from_scene\n"
         "sim = simulation_from_scene('scenes/stand.toml')\n"
         "for _ in range(200):\n"
         "    assert sim.step() is not None\n"
         "print('TICK', sim.controller.tick_name)\n"
-        "sys.exit(app.cli.main(['info']))\n",
+        "sys.exit(wbmc.app.cli.main(['info']))\n",
     )
     assert res.returncode == 0, res.stderr
     assert "TICK python (the compiled tick is not installed" in res.stdout
@@ -119,7 +120,7 @@ def test_asking_for_the_compiled_tick_without_it_is_bad_input(
 ) -> None:
     res = run_python(
         installed_without_compiled,
-        "import app.cli\nsys.exit(app.cli.main(['info', '--tick', 'compiled']))\n",
+        "import wbmc.app.cli\nsys.exit(wbmc.app.cli.main(['info', '--tick', 'compiled']))\n",
     )
     assert res.returncode == 2, (res.stdout, res.stderr)
     assert "--tick compiled" in res.stderr and "not installed" in res.stderr

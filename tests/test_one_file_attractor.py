@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from browser import free_port
 from helpers import wait_until
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.figure import torque_channels
+from wbmc.app.recording import blueprint, read_rrd, scalar_series
 
-from app.cli import main as wbmc_main
-from app.figure import torque_channels
-from app.recording import blueprint, read_rrd, scalar_series
 from wbmc.attractors import (
     Attractor,
     attractor_class,
@@ -163,7 +163,7 @@ def test_the_rerun_blueprint_has_its_panel(probe) -> None:
 
 
 def test_the_playground_gives_it_a_panel_and_rebuilds_panels_per_scene(probe, tmp_path) -> None:
-    from app.playground import Playground, PlaygroundConfig
+    from wbmc.app.playground import Playground, PlaygroundConfig
 
     scenes = tmp_path / "scenes"
     scenes.mkdir()

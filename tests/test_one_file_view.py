@@ -13,8 +13,7 @@ import time
 from pathlib import Path
 
 from browser import chromium_page, free_port, wait_for_http
-
-from app.playground.views import view_classes
+from wbmc.app.playground.views import view_classes
 
 REPO = Path(__file__).resolve().parent.parent
 VIEW_PATH = "app/playground/views/probe.py"
@@ -31,8 +30,9 @@ def readme_view() -> str:
 
 def copy_repo(dest: Path) -> Path:
     ignore = shutil.ignore_patterns(".git", ".venv", "build", "runs", "__pycache__", "*.rrd")
-    for name in ("app", "wbmc", "scenes", "assets"):
+    for name in ("wbmc", "scenes", "assets"):
         shutil.copytree(REPO / name, dest / name, ignore=ignore)
+    shutil.copytree(REPO / "app", dest / "wbmc" / "app", ignore=ignore)  # installed as wbmc.app
     return dest
 
 
@@ -42,9 +42,9 @@ import sys
 sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in type(f).__module__.lower()]
 sys.path[:] = [p for p in sys.path if p.rstrip("/") != {repo!r}]
 sys.path.insert(0, {root!r})
-import app
-assert app.__file__.startswith({root!r}), app.__file__
-from app.cli import main
+import wbmc.app
+assert wbmc.app.__file__.startswith({root!r}), wbmc.app.__file__
+from wbmc.app.cli import main
 sys.exit(main(["playground", "--port", "{port}", "--rerun", "off"]))
 """
 
@@ -53,7 +53,7 @@ def test_the_readme_view_appears_from_one_added_file(tmp_path: Path) -> None:
     source = readme_view()
     assert "probe" not in {c.name for c in view_classes()}  # not in this checkout
     root = copy_repo(tmp_path / "repo")
-    (root / VIEW_PATH).write_text(source)
+    (root / "wbmc" / VIEW_PATH).write_text(source)  # the copy has the installed layout
     port = free_port()
     code = LAUNCH.format(repo=str(REPO), root=str(root), port=port)
     env = {**os.environ, "WBMC_LOOP_NICE": "0"}

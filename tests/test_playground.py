@@ -9,8 +9,7 @@ import time
 import numpy as np
 import pytest
 from browser import free_port, listening_on
-
-from app.playground import Playground, PlaygroundConfig
+from wbmc.app.playground import Playground, PlaygroundConfig
 
 
 def wait_until(pred, timeout=30.0, period=0.02):

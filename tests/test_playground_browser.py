@@ -27,9 +27,8 @@ from browser import (
     wait_for_canvas,
 )
 from helpers import wait_for
-
-from app.playground import Playground
-from app.playground.board import BOARD_TITLE
+from wbmc.app.playground import Playground
+from wbmc.app.playground.board import BOARD_TITLE
 
 SCREENSHOT = "/tmp/playground.png"
 TORSO_BODY = (

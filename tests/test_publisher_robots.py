@@ -33,7 +33,7 @@ def wbmc_cli(*args: str) -> subprocess.CompletedProcess:
     import contextlib
     import io
 
-    from app.cli import main as wbmc_main
+    from wbmc.app.cli import main as wbmc_main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -478,7 +478,8 @@ def test_a_frame_element_and_a_fixed_root_with_its_own_hinge(tmp_path: Path) -> 
 def test_check_model_a_bug_is_one_line_and_exit_3(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
 ) -> None:
-    import app.cli
+    import wbmc.app.cli
+
     import wbmc.check
 
     def broken(path, servos_as_motors=False):  # noqa: ANN001, ANN202
@@ -486,7 +487,7 @@ def test_check_model_a_bug_is_one_line_and_exit_3(
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(wbmc.check, "check_model", broken)
-    assert app.cli.main(["check-model", str(composite(tmp_path))]) == 3
+    assert wbmc.app.cli.main(["check-model", str(composite(tmp_path))]) == 3
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert "No such node" in (tmp_path / "wbmc-error.log").read_text()
@@ -495,7 +496,7 @@ def test_check_model_a_bug_is_one_line_and_exit_3(
         raise MemoryError
 
     monkeypatch.setattr(wbmc.check, "check_model", no_memory)
-    assert app.cli.main(["check-model", "big.xml"]) == 2
+    assert wbmc.app.cli.main(["check-model", "big.xml"]) == 2
     assert "more memory than this machine has" in capsys.readouterr().err
 
 
@@ -520,7 +521,7 @@ def test_init_and_the_playground_take_the_servo_opt_in(tmp_path: Path) -> None:
     assert sim.robot.motors[0].servo and sim.robot.tau_limit[0] == pytest.approx(5.0)
     refused = wbmc_cli("init", str(path), "--out", str(tmp_path / "s.toml"))
     assert refused.returncode == 2 and "--servos-as-motors" in refused.stderr
-    from app.playground.robot_scene import write_model_scene
+    from wbmc.app.playground.robot_scene import write_model_scene
 
     written = write_model_scene(path, tmp_path, servos_as_motors=True)
     assert "servos_as_motors = true" in written.read_text()

@@ -16,8 +16,7 @@ from urllib.parse import urlsplit
 import numpy as np
 import pytest
 from helpers import wait_until
-
-from app.recording import (
+from wbmc.app.recording import (
     COM_PATH,
     FOCUS_PATH,
     MEASURE_NAMES,
@@ -40,6 +39,7 @@ from app.recording import (
     scalar_rows,
     tau_path,
 )
+
 from wbmc.controller import ControlOutput
 from wbmc.measures import Measures
 from wbmc.model import JOINT_NAMES
@@ -247,7 +247,7 @@ def test_com_and_pushes(recording) -> None:
 
 def test_import_is_cheap_and_starts_nothing() -> None:
     code = (
-        "import sys, threading, app.recording\n"
+        "import sys, threading, wbmc.app.recording\n"
         "assert 'rerun' not in sys.modules and 'pyarrow' not in sys.modules\n"
         "assert threading.active_count() == 1\n"
     )

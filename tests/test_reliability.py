@@ -23,9 +23,9 @@ import pytest
 import websockets
 from browser import free_port, listening_on
 from helpers import CAMERA_MESSAGE, wait_until
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.recording import Recorder, remove_stale_tmpdirs
 
-from app.cli import main as wbmc_main
-from app.recording import Recorder, remove_stale_tmpdirs
 from wbmc.loop import SimLoop
 from wbmc.measures import Measures
 from wbmc.model import JOINT_NAMES
@@ -82,7 +82,7 @@ def test_log_tick_never_waits_on_a_stuck_sink(tmp_path) -> None:
 
 
 def test_playground_keeps_simulating_with_rerun_stuck(tmp_path) -> None:
-    from app.playground import Playground, PlaygroundConfig
+    from wbmc.app.playground import Playground, PlaygroundConfig
 
     cfg = PlaygroundConfig(port=free_port(), rerun="off", save_rrd=tmp_path / "s.rrd")
     app = Playground(cfg)
@@ -108,7 +108,7 @@ def _playground(tmp: Path) -> tuple[subprocess.Popen, dict[str, int]]:
     args = [a for kv in ports.items() for a in (kv[0], str(kv[1]))]
     env = dict(os.environ, XDG_CONFIG_HOME=str(tmp / "xdg"), TMPDIR=str(tmp))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "playground", *args],
+        [sys.executable, "-m", "wbmc.app.cli", "playground", *args],
         cwd=REPO,
         env=env,
         stdin=subprocess.DEVNULL,
@@ -330,7 +330,7 @@ def test_an_internal_error_is_one_line_and_exit_3(tmp_path, monkeypatch, capsys)
     def broken(*args, **kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr("app.headless.run_scene", broken)
+    monkeypatch.setattr("wbmc.app.headless.run_scene", broken)
     (tmp_path / "o").mkdir()
     code = wbmc_main(["run", "scenes/stand.toml", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
@@ -473,7 +473,7 @@ def test_a_flood_of_slider_changes_leaves_the_app_running(app) -> None:
     reaches the app any more and a new client's value arrives at once. (Counts, not timings:
     on this machine the loop ran at 0.38-0.47 of real time during the flood, before 0.29 and
     a backlog worked through for 22 s afterwards.)"""
-    from app.playground.security import DISPATCH_BURST, DISPATCH_RATE_HZ, FLOOD_CLOSE_S
+    from wbmc.app.playground.security import DISPATCH_BURST, DISPATCH_RATE_HZ, FLOOD_CLOSE_S
 
     handle, n, flood_s = app.gui.weight["mom_j"], 5, FLOOD_CLOSE_S + 2.0
     seen, cb = _count_updates(handle)
@@ -615,7 +615,7 @@ def test_malformed_frames_are_a_line_per_client_and_kind(app, caplog, capfd) -> 
         await asyncio.gather(client(), client(), client())
 
     asyncio.run(three())
-    ours = [r for r in caplog.records if r.name == "app.playground.security"]
+    ours = [r for r in caplog.records if r.name == "wbmc.app.playground.security"]
     err = capfd.readouterr().err
     print("\n".join(r.getMessage() for r in ours))
     assert "Traceback" not in err and "Traceback" not in caplog.text

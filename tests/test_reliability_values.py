@@ -26,7 +26,7 @@ class Done:
     no interpreter started per case)."""
 
     def __init__(self, capsys: pytest.CaptureFixture, *args: str) -> None:
-        from app.cli import main as wbmc_main
+        from wbmc.app.cli import main as wbmc_main
 
         capsys.readouterr()
         self.returncode = wbmc_main(list(args))
@@ -57,7 +57,8 @@ def test_a_scene_with_a_subnormal_resolution_is_exit_2(tmp_path: Path, capsys) -
 def test_a_run_whose_first_tick_fails_writes_its_metrics(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import app.cli
+    import wbmc.app.cli
+
     from wbmc.sim import Simulation
 
     def fails(self):  # noqa: ANN001, ANN202
@@ -66,7 +67,7 @@ def test_a_run_whose_first_tick_fails_writes_its_metrics(
         return None
 
     monkeypatch.setattr(Simulation, "step", fails)
-    code = app.cli.main(["run", "stand", "--out", str(tmp_path / "o"), "--quiet", "--duration",
+    code = wbmc.app.cli.main(["run", "stand", "--out", str(tmp_path / "o"), "--quiet", "--duration",
                          "0.05"])  # fmt: skip
     assert code == 1  # the run diverged: not a bug
     metrics = json.loads((tmp_path / "o" / "metrics.json").read_text())
@@ -103,7 +104,7 @@ def test_the_com_offset_moves_each_links_com_by_the_knob() -> None:
 
 def _run(out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", "run", "gc_only", "--out", str(out), "--quiet",
+        [sys.executable, "-m", "wbmc.app.cli", "run", "gc_only", "--out", str(out), "--quiet",
          "--duration", "0.02", *extra],
         capture_output=True, text=True, cwd=REPO, timeout=120,
     )  # fmt: skip
@@ -131,7 +132,7 @@ def test_a_full_disk_is_exit_2_naming_the_file(
 ) -> None:
     import errno
 
-    import app.cli
+    import wbmc.app.cli
 
     real = Path.write_text
 
@@ -142,7 +143,10 @@ def test_a_full_disk_is_exit_2_naming_the_file(
 
     monkeypatch.setattr(Path, "write_text", full)
     out = tmp_path / "o"
-    assert app.cli.main(["run", "gc_only", "--out", str(out), "--quiet", "--duration", "0.02"]) == 2
+    assert (
+        wbmc.app.cli.main(["run", "gc_only", "--out", str(out), "--quiet", "--duration", "0.02"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert f"cannot write {out / 'metrics.json'}: No space left on device" in err
 
@@ -167,7 +171,7 @@ def test_one_set_is_one_field_and_one_value(
 
 
 def test_a_value_nested_within_the_limit_parses() -> None:
-    from app.compare import parse_overrides
+    from wbmc.app.compare import parse_overrides
 
     deep = "[" * 8 + "1" + "]" * 8
     assert parse_overrides([f"jlim.margin={deep}"])["jlim"]["margin"] == eval(deep)  # noqa: S307

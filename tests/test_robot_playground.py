@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import wbmc.app.playground as playground_pkg
 from browser import (
     SCENE_BOX,
     chromium_page,
@@ -28,10 +29,8 @@ from browser import (
 )
 from helpers import running_playground, wait_for
 from robots import ROBOTS_DIR, publisher_scene
-
-import app.playground as playground_pkg
-from app.cli import main
-from app.playground import Playground, PlaygroundConfig
+from wbmc.app.cli import main
+from wbmc.app.playground import Playground, PlaygroundConfig
 
 REPO = Path(__file__).resolve().parent.parent
 MENAGERIE = ROBOTS_DIR / "menagerie"
@@ -130,7 +129,7 @@ def test_scene_model_and_robot_are_exclusive(
 # --- --model: bad files -------------------------------------------------------------------
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", "playground", "--rerun", "off",
+        [sys.executable, "-m", "wbmc.app.cli", "playground", "--rerun", "off",
          "--port", str(free_port()), *args],
         cwd=REPO, capture_output=True, text=True, timeout=120,
     )  # fmt: skip

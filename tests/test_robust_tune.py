@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import wbmc.app.tune.trial as trial
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.tune.spec import SpecError, load_spec, parse_spec
 
-import app.tune.trial as trial
-from app.cli import main as wbmc_main
-from app.tune.spec import SpecError, load_spec, parse_spec
 from wbmc.measures import measures
 from wbmc.push import settle
 from wbmc.realism import RealismSettings
@@ -149,7 +149,7 @@ def test_the_trial_scores_the_mean_over_the_sampled_impairments(monkeypatch) -> 
 def test_the_runner_passes_the_impairments_to_the_trial() -> None:
     """Ray's trainable scores a setting with the spec it was given: the same figures as the
     trial called directly (the impairments travel with the spec)."""
-    from app.tune.runner import _trainable
+    from wbmc.app.tune.runner import _trainable
 
     spec = parse_spec(spec_data({"samples": 2, "torque_delay_ms": [1.0, 3.0]}))
     row = _trainable({"mom_j.weight": 0.8}, spec)

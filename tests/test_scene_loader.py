@@ -737,7 +737,7 @@ def _wbmc_run(scene: str, out: Path) -> subprocess.Popen[str]:
         resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
     return subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "run", scene, "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "wbmc.app.cli", "run", scene, "--out", str(out), "--quiet"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=cap,
     )  # fmt: skip
 

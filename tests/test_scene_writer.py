@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from wbmc.app.cli import main as wbmc_main
 
-from app.cli import main as wbmc_main
 from wbmc.scene import (
     SCENES_DIR,
     Scene,

@@ -11,8 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from app.recording import (
+from wbmc.app.recording import (
     COM_PATH,
     PUSHES_PATH,
     Q_PATH,
@@ -21,6 +20,7 @@ from app.recording import (
     scalar_series,
     tau_path,
 )
+
 from wbmc.model import JOINT_NAMES
 from wbmc.scene import list_scenes, simulation_from_scene
 
@@ -31,7 +31,7 @@ ATTRACTORS = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim", "ee_l_wr
 def wbmc_cli(*args: str, tmp: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, XDG_CONFIG_HOME=str(tmp / "xdg"))
     return subprocess.run(
-        [sys.executable, "-m", "app.cli", *args],
+        [sys.executable, "-m", "wbmc.app.cli", *args],
         capture_output=True,
         text=True,
         cwd=REPO,

@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parent.parent
 def start(tmp: Path, *args: str) -> subprocess.Popen:
     env = dict(os.environ, XDG_CONFIG_HOME=str(tmp / "xdg"), TMPDIR=str(tmp), WBMC_LOOP_NICE="0")
     return subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "playground", *args],
+        [sys.executable, "-m", "wbmc.app.cli", "playground", *args],
         cwd=REPO,
         env=env,
         stdin=subprocess.DEVNULL,
@@ -166,7 +166,7 @@ def test_the_port_check_accepts_a_port_in_time_wait() -> None:
     server binds with address reuse (asyncio does on POSIX), so must the port check."""
     import socket
 
-    from app.playground.security import check_port_free
+    from wbmc.app.playground.security import check_port_free
 
     listener = socket.socket()
     listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

@@ -18,8 +18,7 @@ from typing import Any
 import pytest
 from browser import chromium_page, hide_notifications, wait_for_canvas
 from helpers import running_playground, wait_for
-
-from app.playground import Playground
+from wbmc.app.playground import Playground
 
 NAME = "swing_foot"
 PUSH_AT_S = 1.0  # [s] the scene's push

@@ -13,15 +13,15 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import as_a_browser, running_playground, wait_for, wait_until
-
-from app.playground import Playground
-from app.playground.views.stepping import (
+from wbmc.app.playground import Playground
+from wbmc.app.playground.views.stepping import (
     ABSENT_TEXT,
     OFF_TEXT,
     SoleOutlines,
     readout,
     stepping_view,
 )
+
 from wbmc.loop import AttractorView, Snapshot
 from wbmc.model import load_robot
 from wbmc.scene import resolve_scene, simulation_from_scene

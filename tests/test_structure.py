@@ -149,7 +149,7 @@ def test_snapshot_holds_copies_and_plain_values() -> None:
 
 @pytest.fixture(scope="module")
 def app():
-    from app.playground import Playground, PlaygroundConfig
+    from wbmc.app.playground import Playground, PlaygroundConfig
 
     pg = Playground(PlaygroundConfig(port=free_port(), rerun="off"))
     pg.start()

@@ -122,7 +122,7 @@ def test_set_speed_is_validated_and_published(robot) -> None:
 def test_the_loop_publishes_the_asked_for_projection(robot) -> None:
     """The projection view's producer runs in the loop thread; its output is in the snapshot
     under its name, a producer that raises is dropped (the loop goes on), None stops it."""
-    from app.playground.views.projection import ProjectionProducer
+    from wbmc.app.playground.views.projection import ProjectionProducer
 
     loop = SimLoop(Simulation(robot, default_attractors()), pacing="fast")
     loop.start()

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from browser import chromium_page, wait_for_canvas
 from helpers import paced_steps, wait_for
+from wbmc.app.playground import Playground
+from wbmc.app.playground.board import BOARD_TITLE
 
-from app.playground import Playground
-from app.playground.board import BOARD_TITLE
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
 WIDTH, HEIGHT = 1400, 900

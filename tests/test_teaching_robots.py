@@ -16,8 +16,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from wbmc.app.cli import main as wbmc_main
 
-from app.cli import main as wbmc_main
 from wbmc.compiled import available
 from wbmc.controller import WbmcController
 from wbmc.measures import measures

@@ -9,9 +9,9 @@ import queue
 import numpy as np
 import pytest
 from helpers import paced_steps, wait_until
+from wbmc.app.playground.views.push import CLICK_MODES
+from wbmc.app.playground.views.torque_rings import RING_FULL_TURN_NM, RING_RADIUS_M
 
-from app.playground.views.push import CLICK_MODES
-from app.playground.views.torque_rings import RING_FULL_TURN_NM, RING_RADIUS_M
 from wbmc.scene import list_presets, parse_scene_text, simulation_from_scene
 
 

@@ -9,9 +9,8 @@ import math
 import numpy as np
 import pytest
 from helpers import as_a_browser, wait_until
-
-from app.playground.plots import TimedRows, plot_window, with_cursor
-from app.playground.views.timeline import slider_range
+from wbmc.app.playground.plots import TimedRows, plot_window, with_cursor
+from wbmc.app.playground.views.timeline import slider_range
 
 
 # --- the pure parts -------------------------------------------------------------------

@@ -26,12 +26,11 @@ import websockets
 import zstandard
 from browser import free_port, listening_on
 from helpers import CAMERA_MESSAGE, wait_until
-
-from app.cli import main as wbmc_main
-from app.playground import Playground, PlaygroundConfig
-from app.playground.security import Access, Gate
-from app.playground.views.rerun import rerun_host_for
-from app.recording.server import serve_urls
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.playground import Playground, PlaygroundConfig
+from wbmc.app.playground.security import Access, Gate
+from wbmc.app.playground.views.rerun import rerun_host_for
+from wbmc.app.recording.server import serve_urls
 
 REPO = Path(__file__).resolve().parent.parent
 FULL_T, VIEW_T = "full-token-0123", "view-token-4567"
@@ -314,7 +313,7 @@ def test_beyond_loopback_a_token_is_printed_and_rerun_stays_on_loopback(tmp_path
     env = dict(os.environ, XDG_CONFIG_HOME=str(tmp_path / "xdg"), TMPDIR=str(tmp_path))
     args = [a for kv in ports.items() for a in (kv[0], str(kv[1]))]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "playground", "--host", "0.0.0.0", *args],
+        [sys.executable, "-m", "wbmc.app.cli", "playground", "--host", "0.0.0.0", *args],
         cwd=REPO,
         env=env,
         stdin=subprocess.DEVNULL,

@@ -12,7 +12,7 @@ RUFF = str(Path(sys.executable).parent / "ruff")  # comes with the test extra
 
 def test_wbmc_help() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "--help"], capture_output=True, text=True, cwd=REPO
+        [sys.executable, "-m", "wbmc.app.cli", "--help"], capture_output=True, text=True, cwd=REPO
     )
     assert out.returncode == 0 and "wbmc" in out.stdout
 

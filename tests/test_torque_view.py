@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 import viser
 from browser import free_port
-
-from app.playground.torque_view import (
+from wbmc.app.playground.torque_view import (
     HEAD_HALF_ANGLE,
     MAX_ARC_ANGLE,
     TorqueView,
@@ -22,6 +21,7 @@ from app.playground.torque_view import (
     sole_forces,
     torque_arcs,
 )
+
 from wbmc.model import Robot
 
 RADIUS = 0.07

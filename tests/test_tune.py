@@ -18,12 +18,12 @@ import numpy as np
 import psutil
 import pytest
 from helpers import wait_until
+from wbmc.app.cli import main as wbmc_main
+from wbmc.app.tune.report import pareto_front
+from wbmc.app.tune.runner import _trainable
+from wbmc.app.tune.spec import SpecError, load_spec, parse_spec
+from wbmc.app.tune.trial import factory
 
-from app.cli import main as wbmc_main
-from app.tune.report import pareto_front
-from app.tune.runner import _trainable
-from app.tune.spec import SpecError, load_spec, parse_spec
-from app.tune.trial import factory
 from wbmc.push import capture_limit, settle, survives_push
 from wbmc.scene import SCENES_DIR, parse_scene_text, simulation_from_scene
 from wbmc.scores import SCORES, EpisodeSettings, ScoreContext, evaluate
@@ -97,7 +97,7 @@ def test_the_cli_refuses_a_bad_spec_before_any_trial(tmp_path: Path, capsys) -> 
 
 
 def test_without_ray_it_says_how_to_install(tmp_path: Path, capsys, monkeypatch) -> None:
-    import app.tune.runner as runner
+    import wbmc.app.tune.runner as runner
 
     monkeypatch.setattr(runner, "ray_available", lambda: False)
     assert wbmc_main(["tune", str(REPO / "tune" / "quick.toml"), "--out", str(tmp_path)]) == 2
@@ -289,7 +289,7 @@ def test_an_interrupted_study_writes_the_trials_that_ran(sig: str, tmp_path: Pat
     spec.write_text(SLOW_SPEC)
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "tune", str(spec), "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "wbmc.app.cli", "tune", str(spec), "--out", str(out), "--quiet"],
         cwd=REPO, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         start_new_session=True,
     )  # fmt: skip
@@ -335,7 +335,7 @@ def test_an_interrupted_study_writes_the_trials_that_ran(sig: str, tmp_path: Pat
 def test_a_study_interrupted_before_any_trial_writes_empty_results(tmp_path: Path) -> None:
     """Ctrl-C while the scene's own setting is scored: a header-only results.csv, a summary
     saying so, no best scene and no plot (nothing ran; the log-scale plot used to raise)."""
-    from app.tune.report import Interruption, write_report
+    from wbmc.app.tune.report import Interruption, write_report
 
     spec = parse_spec(spec_data())
     default = {"objective": float("nan"), "error": "interrupted before it was scored"}

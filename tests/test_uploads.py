@@ -19,15 +19,15 @@ import psutil
 import pytest
 from browser import free_port, wait_for_http
 from helpers import wait_until
-
-from app.playground.commands import Commands, Notices, SceneList
-from app.playground.uploads import (
+from wbmc.app.playground.commands import Commands, Notices, SceneList
+from wbmc.app.playground.uploads import (
     MAX_UPLOADED_SCENES,
     UPLOAD_MAX_BYTES,
     UploadGuardError,
     guard_uploads,
     safe_name,
 )
+
 from wbmc.scene import SCENES_DIR
 
 REPO = Path(__file__).resolve().parent.parent
@@ -363,7 +363,7 @@ def test_safe_names(raw: str, safe: str) -> None:
 def test_the_command_lines_scene_file_outside_scenes_runs(tmp_path: Path) -> None:
     """``--scene FILE`` outside scenes/ (even one named like a scene there): the playground
     starts with it in the dropdown, and it can be chosen again after another scene."""
-    from app.playground import Playground, PlaygroundConfig
+    from wbmc.app.playground import Playground, PlaygroundConfig
 
     mine = tmp_path / "stand.toml"
     mine.write_text(STAND.replace('name = "stand"', 'name = "mine"'))

@@ -17,9 +17,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pytest
+from wbmc.app.playground.commands import Commands, Notices, gui_problem, gui_refusal, in_range
+from wbmc.app.tune.spec import SpecError, parse_spec
 
-from app.playground.commands import Commands, Notices, gui_problem, gui_refusal, in_range
-from app.tune.spec import SpecError, parse_spec
 from wbmc.attractors import (
     AngularMomentum,
     EndEffector,

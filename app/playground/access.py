@@ -1,4 +1,4 @@
-"""Who may connect: the tokens, as Jupyter does it (see :mod:`app.playground.security`)."""
+"""Who may connect: the tokens, as Jupyter does it (see :mod:`wbmc.app.playground.security`)."""
 
 from __future__ import annotations
 

@@ -3,13 +3,13 @@
 Lifecycle and threads. Three kinds of thread, following :mod:`wbmc.loop`'s contract:
 
 - the loop thread (:class:`~wbmc.loop.SimLoop`) owns the simulation and streams ticks to Rerun
-  (:class:`~app.playground.stream.RerunStream`: the recorder copies rows, its own thread sends
+  (:class:`~wbmc.app.playground.stream.RerunStream`: the recorder copies rows, its own thread sends
   them);
-- viser's callback threads run :class:`~app.playground.commands.Commands`: validate, queue,
+- viser's callback threads run :class:`~wbmc.app.playground.commands.Commands`: validate, queue,
   return;
-- the render thread (:meth:`~app.playground.seat.Seat._render`, one per robot) reads
+- the render thread (:meth:`~wbmc.app.playground.seat.Seat._render`, one per robot) reads
   snapshots and alone writes the scene, the status line, notices and GUI values the app sets
-  itself, through the page's views (:mod:`app.playground.views`: one file each, discovered),
+  itself, through the page's views (:mod:`wbmc.app.playground.views`: one file each, discovered),
   which it builds, draws and tells of resets and robot switches.
 
 GUI handles are shared by every connected browser, so a control changed in one shows in all;
@@ -26,15 +26,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 import viser
+from wbmc.app.playground.commands import Commands, Notices
+from wbmc.app.playground.page import Page
+from wbmc.app.playground.panels import GuiSync
+from wbmc.app.playground.robot_scene import TempFolder, write_model_scene
+from wbmc.app.playground.seat import Seat
+from wbmc.app.playground.security import Access, check_port_free, is_wildcard, serve_viser
+from wbmc.app.playground.stream import RerunStream
+from wbmc.app.scene_view import setup_stage
 
-from app.playground.commands import Commands, Notices
-from app.playground.page import Page
-from app.playground.panels import GuiSync
-from app.playground.robot_scene import TempFolder, write_model_scene
-from app.playground.seat import Seat
-from app.playground.security import Access, check_port_free, is_wildcard, serve_viser
-from app.playground.stream import RerunStream
-from app.scene_view import setup_stage
 from wbmc.attractors import site_attractor_name
 from wbmc.loop import SimLoop
 from wbmc.scene import SCENES_DIR, resolve_scene
@@ -62,7 +62,9 @@ class PlaygroundConfig:
     render_hz: float = 40.0
     pacing: Literal["realtime", "fast"] = "realtime"
     scenes_dir: Path = SCENES_DIR
-    allowed_origins: tuple[str, ...] = ()  # besides the page's own (see app.playground.security)
+    allowed_origins: tuple[
+        str, ...
+    ] = ()  # besides the page's own (see wbmc.app.playground.security)
     token: str | None = None  # required from every client (generated beyond loopback)
     view_token: str | None = None  # a view-only link (generated with a token)
     rerun_host: str = "127.0.0.1"  # where the embedded Rerun server listens
@@ -77,7 +79,7 @@ class Playground:
     """The web app: a viser server, the simulation loop, Rerun, and the page's views between
     them. ``page.gui`` holds the GUI handles by name; ``page.views`` the views.
 
-    With ``classroom`` > 0 every browser gets its own robot (:mod:`app.playground.classroom`);
+    With ``classroom`` > 0 every browser gets its own robot (:mod:`wbmc.app.playground.classroom`);
     ``loop``, ``page`` and the rest then name the first robot's."""
 
     def __init__(self, config: PlaygroundConfig | None = None) -> None:
@@ -151,7 +153,7 @@ class Playground:
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         stage = setup_stage(self.server)
         if self.cfg.classroom > 0:
-            from app.playground.classroom import Classroom
+            from wbmc.app.playground.classroom import Classroom
 
             self.classroom = Classroom(
                 self.server, self.cfg, self.seat, self._scene_path, self._model_dirs, stage

@@ -5,7 +5,7 @@ its name and its share of the attractors' torque right now), a log-scale weight 
 label shows the weight itself (``w 0.10``; the slider's own number box, which would show the
 log10 exponent, is hidden by a page style scoped to these sliders) and a bar of the share in
 the attractor's colour. The controls are made and bound by
-:class:`~app.playground.panels.AttractorPanels`; this module holds the board's looks and its
+:class:`~wbmc.app.playground.panels.AttractorPanels`; this module holds the board's looks and its
 live update (:class:`ShareBars`, from snapshots, in the render thread).
 """
 

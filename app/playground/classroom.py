@@ -1,12 +1,12 @@
 """A classroom (``wbmc playground --classroom N``): a robot for every browser.
 
-Each browser that connects gets a seat (:class:`~app.playground.seat.Seat`): its own
+Each browser that connects gets a seat (:class:`~wbmc.app.playground.seat.Seat`): its own
 simulation on the playground's scene, its own board, timeline, compare, realism and pushes,
 drawn on that browser's own page (viser's per-client GUI and scene; the floor and lights are
 the server's, shared). Up to ``N`` seats; the next browser is told the class is full and gets
 a view-only copy of the first robot, as does a view-only link.
 
-A browser is known by a cookie the page sets (:func:`~app.playground.security.browser_id`):
+A browser is known by a cookie the page sets (:func:`~wbmc.app.playground.security.browser_id`):
 when it leaves, its robot waits ``classroom_grace_s`` for it, paused (a reload gets it back,
 as it was); after that the seat is reset to the scene's start and given to the next browser
 that needs one. Each robot's loop is its own thread; the torque traces stream to Rerun for the
@@ -23,9 +23,9 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from app.playground.clients import browser_id, client_role, gate_of
-from app.playground.seat import ClientSurface, Seat
-from app.playground.security import VIEW
+from wbmc.app.playground.clients import browser_id, client_role, gate_of
+from wbmc.app.playground.seat import ClientSurface, Seat
+from wbmc.app.playground.security import VIEW
 
 log = logging.getLogger(__name__)
 

@@ -1,13 +1,12 @@
 """What the server knows of a connected browser, read from its websocket (viser keeps the
-connections; the gate of :mod:`app.playground.security` marked each at its handshake)."""
+connections; the gate of :mod:`wbmc.app.playground.security` marked each at its handshake)."""
 
 from __future__ import annotations
 
 from urllib.parse import urlsplit
 
 import viser
-
-from app.playground.security import _BROWSER_ATTR, _ROLE_ATTR, Gate
+from wbmc.app.playground.security import _BROWSER_ATTR, _ROLE_ATTR, Gate
 
 
 def browser_id(server: viser.ViserServer, client_id: int) -> str | None:

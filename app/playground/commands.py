@@ -7,7 +7,7 @@ refused value or a request that fails in the loop becomes a notice (:class:`Noti
 The scene dropdown (:class:`SceneList`): the scene folder's files, the user's own file given
 on the command line (``--scene FILE``, wherever it is), and the last 20 scenes loaded from the
 page, each marked ``(uploaded)`` under a name of the safe characters
-(:func:`~app.playground.uploads.safe_name`). An uploaded scene may name only the models the
+(:func:`~wbmc.app.playground.uploads.safe_name`). An uploaded scene may name only the models the
 server offers (:class:`~wbmc.scene.ModelPolicy`).
 """
 
@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from wbmc.app.playground.uploads import MAX_UPLOADED_SCENES, UPLOAD_MAX_BYTES, safe_name
 
-from app.playground.uploads import MAX_UPLOADED_SCENES, UPLOAD_MAX_BYTES, safe_name
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import SPEED_RANGE, Robots, SimLoop
 from wbmc.push import push_body
@@ -488,7 +488,7 @@ class Commands:
         return True
 
     def refuse_upload(self, file_name: str, what: str) -> None:
-        """An upload refused before it was read (:mod:`app.playground.uploads`)."""
+        """An upload refused before it was read (:mod:`wbmc.app.playground.uploads`)."""
         self.notify("Scene file refused", f"uploaded file {file_name!r}: {what}")
 
     def load_scene_file(self, file_name: str, content: bytes) -> bool:

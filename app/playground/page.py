@@ -1,5 +1,5 @@
 """What every view of the page shares: the server, the loop, the commands, the GUI handles by
-name, the robot shown, and the other views (see :mod:`app.playground.views.base`)."""
+name, the robot shown, and the other views (see :mod:`wbmc.app.playground.views.base`)."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ if TYPE_CHECKING:
     from collections.abc import Iterable
 
     import viser
+    from wbmc.app.playground.app import PlaygroundConfig
+    from wbmc.app.playground.commands import Commands, Notices
+    from wbmc.app.playground.panels import GuiSync
+    from wbmc.app.playground.views.base import View
 
-    from app.playground.app import PlaygroundConfig
-    from app.playground.commands import Commands, Notices
-    from app.playground.panels import GuiSync
-    from app.playground.views.base import View
     from wbmc.loop import AttractorView, SimLoop, Snapshot
 
 log = logging.getLogger(__name__)

@@ -2,7 +2,7 @@
 from each attractor class's parameter metadata (:class:`wbmc.attractors.Param`).
 
 A changed value is checked against what the control offers, then queued for the loop
-(:class:`~app.playground.commands.Commands`); a refused one gets a notice and the control shows
+(:class:`~wbmc.app.playground.commands.Commands`); a refused one gets a notice and the control shows
 the value in use again, read from the latest snapshot (never by waiting on the loop).
 """
 
@@ -16,13 +16,14 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager
 from typing import TYPE_CHECKING, Any
 
-from app.playground.board import site_name
-from app.playground.commands import from_gui, gui_refusal, to_gui
+from wbmc.app.playground.board import site_name
+from wbmc.app.playground.commands import from_gui, gui_refusal, to_gui
+
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import AttractorView
 
 if TYPE_CHECKING:
-    from app.playground.page import Page
+    from wbmc.app.playground.page import Page
 
 log = logging.getLogger(__name__)
 
@@ -167,7 +168,7 @@ def offered(handle: Any, value: Any) -> str | None:
     """None if ``value`` is one the control offers (a raw client can send any), else what is
     wrong: a dropdown's value not among its options, a slider's or number's not a finite number
     within its range, a checkbox's not true or false."""
-    from app.playground.commands import in_range
+    from wbmc.app.playground.commands import in_range
 
     kind = type(handle).__name__  # viser's GuiDropdownHandle, GuiSliderHandle, ...
     if "Dropdown" in kind:

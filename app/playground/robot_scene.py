@@ -13,8 +13,8 @@ import tempfile
 import weakref
 from pathlib import Path
 
-from app.playground.uploads import safe_name
-from app.recording import remove_stale_tmpdirs
+from wbmc.app.playground.uploads import safe_name
+from wbmc.app.recording import remove_stale_tmpdirs
 
 TMP_PREFIX = "wbmc-playground-"  # then the app's pid
 

@@ -1,6 +1,6 @@
 """A seat: one robot and the pages that show it. Its simulation loop, its commands, its
-notices, and a render thread that draws its pages (:mod:`app.playground.app` has one seat on
-the server's shared GUI; a classroom, :mod:`app.playground.classroom`, a seat per browser).
+notices, and a render thread that draws its pages (:mod:`wbmc.app.playground.app` has one seat on
+the server's shared GUI; a classroom, :mod:`wbmc.app.playground.classroom`, a seat per browser).
 
 A page is built on a *surface*: the server itself (every browser sees the same GUI handles)
 or one browser's own GUI and scene (:class:`ClientSurface`: what viser calls per-client
@@ -15,10 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.playground.commands import Commands, Notices
-from app.playground.page import Page, RobotInfo
-from app.playground.panels import GuiSync
-from app.playground.views import view_classes
+from wbmc.app.playground.commands import Commands, Notices
+from wbmc.app.playground.page import Page, RobotInfo
+from wbmc.app.playground.panels import GuiSync
+from wbmc.app.playground.views import view_classes
+
 from wbmc.loop import SimLoop, Snapshot, attractor_views
 from wbmc.scene import load_scene, simulation_from_scene
 

@@ -55,9 +55,8 @@ from urllib.parse import parse_qs, urlsplit
 import viser
 import viser.infra._infra as viser_infra
 import websockets.asyncio.server as ws_server
+from wbmc.app.playground.access import FULL, VIEW, Access, check_token, is_loopback  # noqa: F401
 from websockets.datastructures import MultipleValuesError
-
-from app.playground.access import FULL, VIEW, Access, check_token, is_loopback  # noqa: F401
 
 log = logging.getLogger(__name__)
 

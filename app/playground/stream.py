@@ -8,10 +8,11 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
-from app.playground.security import check_port_free
+from wbmc.app.playground.security import check_port_free
 
 if TYPE_CHECKING:
-    from app.playground.app import PlaygroundConfig
+    from wbmc.app.playground.app import PlaygroundConfig
+
     from wbmc.sim import Simulation, StepResult
 
 
@@ -28,7 +29,7 @@ class RerunStream:
         cfg = self.cfg
         if cfg.rerun == "off" and cfg.save_rrd is None:
             return
-        from app.recording import Recorder
+        from wbmc.app.recording import Recorder
 
         self.recorder = Recorder(
             joint_names,

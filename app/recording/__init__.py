@@ -44,7 +44,7 @@ Importing this package is cheap: rerun and pyarrow are imported when a :class:`R
 or :func:`blueprint` is called, and no server starts before :meth:`Recorder.serve`.
 """
 
-from app.recording.entities import (
+from wbmc.app.recording.entities import (
     COM_PATH,
     FOCUS_PATH,
     MEASURE_LABELS,
@@ -61,17 +61,17 @@ from app.recording.entities import (
     measure_path,
     tau_path,
 )
-from app.recording.reader import read_rrd, read_static, scalar_rows, scalar_series
-from app.recording.recorder import DEFAULT_GRPC_URL, Recorder
-from app.recording.sender import Sender, call_with_timeout
-from app.recording.server import (
+from wbmc.app.recording.reader import read_rrd, read_static, scalar_rows, scalar_series
+from wbmc.app.recording.recorder import DEFAULT_GRPC_URL, Recorder
+from wbmc.app.recording.sender import Sender, call_with_timeout
+from wbmc.app.recording.server import (
     RerunServer,
     ServeUrls,
     remove_stale_tmpdirs,
     rerun_cli_env,
     rerun_cli_path,
 )
-from app.recording.tick_logger import TickLogger
+from wbmc.app.recording.tick_logger import TickLogger
 
 __all__ = [
     "COM_PATH",

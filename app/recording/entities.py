@@ -1,7 +1,7 @@
 """What the recording holds and how the viewer lays it out: entity paths, series, the blueprint.
 
-Pure names and layout (no Rerun stream): the per-tick logger (:mod:`app.recording.tick_logger`)
-fills these entities, the reader (:mod:`app.recording.reader`) reads them back, and
+Pure names and layout (no Rerun stream): the per-tick logger (:mod:`wbmc.app.recording.tick_logger`)
+fills these entities, the reader (:mod:`wbmc.app.recording.reader`) reads them back, and
 :func:`blueprint` arranges them in the viewer. The studied ("focus") joint is data passed in:
 ``None`` means the first joint.
 """

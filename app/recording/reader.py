@@ -6,8 +6,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-
-from app.recording.entities import SIM_TIMELINE
+from wbmc.app.recording.entities import SIM_TIMELINE
 
 
 def add_columns(cols: dict[str, list], batch: object) -> None:

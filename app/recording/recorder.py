@@ -1,8 +1,8 @@
 """The :class:`Recorder` facade: one Rerun stream, its sinks, and the parts that feed it.
 
-It composes a :class:`~app.recording.tick_logger.TickLogger` (rows and columns), a
-:class:`~app.recording.sender.Sender` (the thread and the buffer pool) and, for :meth:`serve`,
-a :class:`~app.recording.server.RerunServer` (the ``rerun`` child).
+It composes a :class:`~wbmc.app.recording.tick_logger.TickLogger` (rows and columns), a
+:class:`~wbmc.app.recording.sender.Sender` (the thread and the buffer pool) and, for :meth:`serve`,
+a :class:`~wbmc.app.recording.server.RerunServer` (the ``rerun`` child).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.recording.sender import Sender
-from app.recording.server import RerunServer, ServeUrls
-from app.recording.tick_logger import Batch, TickLogger
+from wbmc.app.recording.sender import Sender
+from wbmc.app.recording.server import RerunServer, ServeUrls
+from wbmc.app.recording.tick_logger import Batch, TickLogger
 
 if TYPE_CHECKING:
     import numpy as np
@@ -45,7 +45,7 @@ class Recorder:
             synchronously inside :meth:`log_tick`.
         focus_joint: the joint of the blueprint's "paper figure" view (the robot's studied
             joint); ``None``: the first of ``joint_names``.
-        send_blueprint: send :func:`~app.recording.blueprint` whenever sinks are attached.
+        send_blueprint: send :func:`~wbmc.app.recording.blueprint` whenever sinks are attached.
         max_wait_s: how long :meth:`log_tick` may wait for a free buffer when every one waits
             on a slow sink, before it drops the row (counted in :attr:`rows_dropped`). 0: never
             wait (a real-time loop); the default suits offline runs, which record every row
@@ -118,7 +118,7 @@ class Recorder:
 
     @property
     def channels(self) -> list[tuple[str, int]]:
-        """Every scalar entity and its instance count (:func:`~app.recording.channels`)."""
+        """Every scalar entity and its instance count (:func:`~wbmc.app.recording.channels`)."""
         return self._logger.channels
 
     @property
@@ -189,7 +189,7 @@ class Recorder:
     ) -> ServeUrls:
         """Serve the recording to a web viewer; both servers listen on ``host`` only.
 
-        Starts a :class:`~app.recording.server.RerunServer` (``rerun --bind <host> --serve-web
+        Starts a :class:`~wbmc.app.recording.server.RerunServer` (``rerun --bind <host> --serve-web
         --port <grpc_port> --web-viewer-port <web_port>``: a gRPC proxy that buffers up to
         ``server_memory_limit`` for late viewers, plus the web viewer's HTTP server, with a
         private config dir), waits up to ``timeout`` s until both ports accept connections, and
@@ -252,7 +252,7 @@ class Recorder:
         pushes: Sequence[tuple[np.ndarray, np.ndarray]] = (),
     ) -> bool:
         """Record one control tick if ``1 / rate_hz`` of sim time passed since the last row
-        (:meth:`TickLogger.log_tick <app.recording.tick_logger.TickLogger.log_tick>`: sim time
+        (:meth:`TickLogger.log_tick <wbmc.app.recording.tick_logger.TickLogger.log_tick>`: sim time
         [s], controller output, (n,) joint positions [rad], measures, pushes as world-frame
         (application point [m], force [N]) pairs). Returns whether the tick was logged."""
         return self._logger.log_tick(sim_time, out, q_joints, measures, pushes)

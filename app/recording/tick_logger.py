@@ -2,9 +2,9 @@
 
 :meth:`TickLogger.log_tick` is called every control tick (1 kHz). It logs a tick when
 ``1 / rate_hz`` of sim time passed since the last logged one (or time went back: a reset), copies
-the row into a preallocated buffer of the :class:`~app.recording.sender.Sender`'s pool, and hands
-a full buffer (``flush_every`` of sim time, or ``max_wall_latency`` of wall time) to the sender,
-which calls :func:`send_batch`: one ``send_columns`` per scalar entity on the ``sim_time``
+the row into a preallocated buffer of the :class:`~wbmc.app.recording.sender.Sender`'s pool, and
+hands a full buffer (``flush_every`` of sim time, or ``max_wall_latency`` of wall time) to the
+sender, which calls :func:`send_batch`: one ``send_columns`` per scalar entity on the ``sim_time``
 duration timeline, then the CoM and the pushes. :meth:`TickLogger.send_static` sends the series
 names, colours and styles and the blueprint.
 """
@@ -18,8 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-
-from app.recording.entities import (
+from wbmc.app.recording.entities import (
     COM_PATH,
     FOCUS_PATH,
     MEASURE_LABELS,
@@ -38,7 +37,7 @@ from app.recording.entities import (
     measure_path,
     tau_path,
 )
-from app.recording.sender import Sender
+from wbmc.app.recording.sender import Sender
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -117,7 +116,7 @@ def send_batch(
 class TickLogger:
     """Decimates ticks into buffered rows and sends them through ``sender`` to ``stream``.
 
-    See :class:`~app.recording.Recorder` for the arguments. ``sinks_attached`` is set by the
+    See :class:`~wbmc.app.recording.Recorder` for the arguments. ``sinks_attached`` is set by the
     recorder: without a sink, full buffers are recycled unsent (rerun would buffer forever).
     """
 

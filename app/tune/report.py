@@ -2,7 +2,7 @@
 (a complete scene with the best setting) and the plots (the objective against each varied
 value; the Pareto front of two scores).
 
-An interrupted study (:mod:`app.tune.interrupt`) writes the rows of the trials that ran,
+An interrupted study (:mod:`wbmc.app.tune.interrupt`) writes the rows of the trials that ran,
 ``interrupted: true`` in the summary and no ``best.toml``: the best of the trials that ran is
 ``best_so_far.toml``, whose first lines say the study was interrupted after k of n trials."""
 
@@ -21,9 +21,9 @@ import matplotlib.ticker
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from wbmc.app.tune.spec import Spec  # noqa: E402
+from wbmc.app.tune.trial import factory  # noqa: E402
 
-from app.tune.spec import Spec  # noqa: E402
-from app.tune.trial import factory  # noqa: E402
 from wbmc.scene import scene_text  # noqa: E402
 from wbmc.scores import SCORES  # noqa: E402
 

@@ -1,5 +1,5 @@
 """The search on Ray Tune: a local Ray started here (all cores) or ``--address`` joins a
-cluster; each trial scores one setting (:func:`app.tune.trial.run_trial`) in a Ray worker."""
+cluster; each trial scores one setting (:func:`wbmc.app.tune.trial.run_trial`) in a Ray worker."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from app.tune.interrupt import Interrupts, study_stopper
-from app.tune.spec import Spec, grid_size
-from app.tune.trial import run_trial
+from wbmc.app.tune.interrupt import Interrupts, study_stopper
+from wbmc.app.tune.spec import Spec, grid_size
+from wbmc.app.tune.trial import run_trial
 
 HOW_TO_INSTALL = 'pip install -e ".[tune]"  (Ray Tune and Optuna)'
 FAILED_OBJECTIVE = -1e9  # what a failed trial tells the searcher (the CSV says "failed")
@@ -108,7 +108,7 @@ def ray_session(address: str | None, interrupts: Interrupts) -> Iterator[None]:
     import ray
 
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
-    os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"  # ours stop the study (app.tune.interrupt)
+    os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"  # ours stop the study (wbmc.app.tune.interrupt)
     if not address and ray.is_initialized():  # the caller's: neither started nor ended here
         interrupts.install()
         yield
@@ -192,7 +192,7 @@ def _end_processes(pids: set[int], grace_s: float = PROCESS_GRACE_S) -> None:
 class Study:
     """One search on the Ray joined by :func:`ray_session`. :meth:`run` returns a row per trial
     that ran: the varied values, every score, the objective (None when failed), ``failed`` and
-    ``error``. Interrupted (:class:`~app.tune.interrupt.Interrupts`), the trials that never
+    ``error``. Interrupted (:class:`~wbmc.app.tune.interrupt.Interrupts`), the trials that never
     ran or were stopped are not rows; after a second signal :meth:`rows_so_far` has the rows
     the progress callback saw."""
 

@@ -2,7 +2,7 @@
 the runner calls this in its workers, the tests call it directly).
 
 With the spec's ``[episodes.impairments]`` (robust tuning) the trial is scored once
-per impairment sample (:meth:`app.tune.spec.Impairments.settings`: the scene with those realism
+per impairment sample (:meth:`wbmc.app.tune.spec.Impairments.settings`: the scene with those realism
 knobs) and every score is the mean over the samples; the objective, linear in the scores, is
 then the mean of the samples' objectives."""
 
@@ -12,7 +12,8 @@ import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 
-from app.tune.spec import Spec
+from wbmc.app.tune.spec import Spec
+
 from wbmc.realism import RealismSettings
 from wbmc.scene import SCENES_DIR, load_scene, simulation_from_scene
 from wbmc.scores import ScoreContext, evaluate

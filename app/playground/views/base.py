@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 if TYPE_CHECKING:
     from collections.abc import Iterator
 
-    from app.playground.page import Page, RobotInfo
+    from wbmc.app.playground.page import Page, RobotInfo
+
     from wbmc.loop import AttractorView, Producer, Snapshot
 
 _REGISTRY: dict[str, type[View]] = {}

@@ -1,12 +1,12 @@
 """The weights board (open on load): Eq. 1's weights, every one visible at once. One row per
 attractor of the running scene: its enable switch (labelled with its share of the attractors'
 torque right now), a log-scale weight slider whose label shows the weight, and a share bar in
-the attractor's colour (looks and live update: :mod:`app.playground.board`).
+the attractor's colour (looks and live update: :mod:`wbmc.app.playground.board`).
 
 While a comparison runs the board edits robot A or B (the switch in the view
 ``compare``): a line above the rows says which, the rows show that robot's values (written
 when the switch changes, the comparison starts or ends, or a scrub shows another moment:
-:class:`~app.playground.board.EditedRobot`) and its shares, and changes go to it
+:class:`~wbmc.app.playground.board.EditedRobot`) and its shares, and changes go to it
 (``commands.submit`` defaults to the robot edited)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import math
 import threading
 from typing import Any
 
-from app.playground.board import (
+from wbmc.app.playground.board import (
     BOARD_TITLE,
     EditedRobot,
     ShareBars,
@@ -27,9 +27,10 @@ from app.playground.board import (
     weight_label,
     weight_marks,
 )
-from app.playground.commands import to_gui
-from app.playground.panels import bind, show_values
-from app.playground.views.base import View
+from wbmc.app.playground.commands import to_gui
+from wbmc.app.playground.panels import bind, show_values
+from wbmc.app.playground.views.base import View
+
 from wbmc.attractors import attractor_class
 from wbmc.loop import AttractorView, Snapshot
 

@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 import viser
+from wbmc.app.playground.panels import offered
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.status import plain
 
-from app.playground.panels import offered
-from app.playground.views.base import View
-from app.playground.views.status import plain
 from wbmc.loop import AttractorView, Snapshot
 from wbmc.sim import SimStatus
 

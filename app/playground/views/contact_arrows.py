@@ -4,11 +4,11 @@ from MuJoCo (:data:`CONTACT_M_PER_N`), joined to the foot's centre of pressure."
 from __future__ import annotations
 
 import numpy as np
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.torque_view import TorqueView, arrow_segments, sole_forces
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.torque_rings import TORQUE_FOLDER
 
-from app.playground.panels import guard
-from app.playground.torque_view import TorqueView, arrow_segments, sole_forces
-from app.playground.views.base import View
-from app.playground.views.torque_rings import TORQUE_FOLDER
 from wbmc.loop import Snapshot
 
 CONTACT_M_PER_N = 0.0015  # [m/N] contact-force arrow length

@@ -8,9 +8,10 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-from app.playground.board import EditedRobot
-from app.playground.panels import add_control, bind, panel_title, show_values
-from app.playground.views.base import View
+from wbmc.app.playground.board import EditedRobot
+from wbmc.app.playground.panels import add_control, bind, panel_title, show_values
+from wbmc.app.playground.views.base import View
+
 from wbmc.attractors import attractor_class
 from wbmc.loop import AttractorView, Snapshot
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from app.playground.explain import WHAT_AM_I_SEEING
-from app.playground.views.base import View
+from wbmc.app.playground.explain import WHAT_AM_I_SEEING
+from wbmc.app.playground.views.base import View
 
 
 class Explain(View):

@@ -1,5 +1,5 @@
 """Plots, Fig. 4 live (the 1-link robot only): MinEff's torque of the ``gradient`` and the
-``effort_direction`` readings against the link angle (normalised, :mod:`app.fig4`), with the
+``effort_direction`` readings against the link angle (normalised, :mod:`wbmc.app.fig4`), with the
 angle now marked."""
 
 from __future__ import annotations
@@ -7,11 +7,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from wbmc.app.fig4 import ONE_LINK_XML, fig4_data
+from wbmc.app.playground.page import RobotInfo
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
 
-from app.fig4 import ONE_LINK_XML, fig4_data
-from app.playground.page import RobotInfo
-from app.playground.views.base import View
-from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
 from wbmc.loop import Snapshot
 
 

@@ -15,10 +15,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from app.playground.page import RobotInfo
-from app.playground.panels import guard
-from app.playground.plots import (
+from wbmc.app.playground.page import RobotInfo
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.plots import (
     B_COLORS,
     B_DASH,
     B_GROUPS,
@@ -30,8 +29,9 @@ from app.playground.plots import (
     group_label,
     with_cursor,
 )
-from app.playground.views.base import View
-from app.playground.views.push import CLICK_MODES
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.push import CLICK_MODES
+
 from wbmc.loop import AttractorView, Snapshot
 
 PLOTS_FOLDER = "Plots"

@@ -9,10 +9,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from wbmc.app.playground.plots import CURSOR_SERIES, PlotPool, TimedRows, plot_window, with_cursor
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER, b_series, cursor_time
 
-from app.playground.plots import CURSOR_SERIES, PlotPool, TimedRows, plot_window, with_cursor
-from app.playground.views.base import View
-from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER, b_series, cursor_time
 from wbmc.loop import AttractorView, Snapshot
 
 SERIES = (

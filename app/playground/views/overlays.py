@@ -5,11 +5,11 @@ push acts, and the *shadows* switch (off: about twice the frame rate without a G
 from __future__ import annotations
 
 import numpy as np
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.views.base import View
+from wbmc.app.scene_view import SHADOW_OPACITY
+from wbmc.app.scene_view import Overlays as OverlayNodes
 
-from app.playground.panels import guard
-from app.playground.views.base import View
-from app.scene_view import SHADOW_OPACITY
-from app.scene_view import Overlays as OverlayNodes
 from wbmc.loop import Snapshot
 
 

@@ -2,7 +2,7 @@
 the current weights, parameters and targets, downloaded as a scene file) and *Load scene file*
 (checked like any scene, naming only the models the server offers; the running scene goes on
 if it is refused). Uploads past 64 KiB are refused as they arrive
-(:func:`~app.playground.uploads.guard_uploads`, applied here, before the button exists): if
+(:func:`~wbmc.app.playground.uploads.guard_uploads`, applied here, before the button exists): if
 viser's upload handling is not what the guard expects, the page has no upload button."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import logging
 from typing import Any
 
 import viser
+from wbmc.app.playground.uploads import UploadGuardError, guard_uploads
+from wbmc.app.playground.views.base import View
 
-from app.playground.uploads import UploadGuardError, guard_uploads
-from app.playground.views.base import View
 from wbmc.scene import list_presets
 
 log = logging.getLogger(__name__)

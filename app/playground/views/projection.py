@@ -7,10 +7,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from app.playground.panels import guard
-from app.playground.plots import group_color, group_label, projection_svg
-from app.playground.views.base import View
-from app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.plots import group_color, group_label, projection_svg
+from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER
+
 from wbmc.loop import AttractorView, Producer, Snapshot
 from wbmc.sim import Simulation, StepResult
 from wbmc.teaching import ProjectionView, projection_view

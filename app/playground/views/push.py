@@ -7,10 +7,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
-from app.playground.commands import PUSH_DIRECTIONS, in_range
-from app.playground.panels import guard
-from app.playground.views.base import View
+from wbmc.app.playground.commands import PUSH_DIRECTIONS, in_range
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.views.base import View
 
 CLICK_MODES = ("pushes the link", "plots its joint", "nothing")
 

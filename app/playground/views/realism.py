@@ -11,9 +11,10 @@ import dataclasses
 import math
 from typing import Any
 
-from app.playground.board import edited
-from app.playground.panels import offered
-from app.playground.views.base import View
+from wbmc.app.playground.board import edited
+from wbmc.app.playground.panels import offered
+from wbmc.app.playground.views.base import View
+
 from wbmc.loop import Snapshot
 from wbmc.realism import REALISM_RULES, RealismSettings
 from wbmc.validation import ValidationError

@@ -13,9 +13,9 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-from app.playground.clients import browser_host
-from app.playground.security import is_loopback, is_wildcard
-from app.playground.views.base import View
+from wbmc.app.playground.clients import browser_host
+from wbmc.app.playground.security import is_loopback, is_wildcard
+from wbmc.app.playground.views.base import View
 
 
 def rerun_host_for(rerun_host: str, browser: str | None) -> str | None:

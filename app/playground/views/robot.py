@@ -9,10 +9,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from wbmc.app.playground.page import RobotInfo
+from wbmc.app.playground.views.base import View
+from wbmc.app.scene_view import RobotView
 
-from app.playground.page import RobotInfo
-from app.playground.views.base import View
-from app.scene_view import RobotView
 from wbmc.loop import Snapshot
 from wbmc.model import COMAN_XML as DEFAULT_MODEL_XML  # the stage's default camera frames it
 

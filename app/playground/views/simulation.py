@@ -7,8 +7,8 @@ from __future__ import annotations
 from typing import Any
 
 import viser
+from wbmc.app.playground.views.base import View
 
-from app.playground.views.base import View
 from wbmc.loop import SPEED_RANGE, AttractorView, Snapshot
 
 

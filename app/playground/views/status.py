@@ -7,7 +7,8 @@ from __future__ import annotations
 import re
 import time
 
-from app.playground.views.base import View
+from wbmc.app.playground.views.base import View
+
 from wbmc.loop import Snapshot
 
 STATUS_PERIOD_S = 0.25  # [s] while running normally (at once when paused or failed)

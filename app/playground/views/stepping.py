@@ -4,7 +4,7 @@ support polygon shrunk by its margin, cyan) and, while a step is chosen, the pla
 (an orange sole outline), with a readout of the steps taken and the foot swinging.
 
 The switch turns the attractor of the robot the board edits on and off through the board's
-command path (checked, then queued: :meth:`~app.playground.commands.Commands.set_attractor`)
+command path (checked, then queued: :meth:`~wbmc.app.playground.commands.Commands.set_attractor`)
 and shows that robot's value; the board's own switch follows. The drawing reads
 ``Snapshot.stepping`` (:func:`wbmc.snapshot.stepping_overlay`, taken in the loop thread only
 while the attractor is on): a scene without the attractor (a robot without two soles cannot
@@ -17,12 +17,12 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from wbmc.app.playground.board import edited
+from wbmc.app.playground.commands import gui_refusal
+from wbmc.app.playground.page import RobotInfo
+from wbmc.app.playground.views.base import View
+from wbmc.app.scene_view import Overlays as OverlayNodes
 
-from app.playground.board import edited
-from app.playground.commands import gui_refusal
-from app.playground.page import RobotInfo
-from app.playground.views.base import View
-from app.scene_view import Overlays as OverlayNodes
 from wbmc.attractors import Param
 from wbmc.attractors.swing_foot import SwingFoot
 from wbmc.contacts import foot_geom

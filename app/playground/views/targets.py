@@ -12,9 +12,9 @@ import time
 from typing import Any
 
 import numpy as np
+from wbmc.app.playground.board import edited, site_name
+from wbmc.app.playground.views.base import View
 
-from app.playground.board import edited, site_name
-from app.playground.views.base import View
 from wbmc.loop import AttractorView, Snapshot
 
 DRAG_HOLD_S = 1.0  # a gizmo dragged this recently is the user's, not the scene's

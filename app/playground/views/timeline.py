@@ -12,8 +12,8 @@ import time
 from typing import Any
 
 import viser
+from wbmc.app.playground.views.base import View
 
-from app.playground.views.base import View
 from wbmc.history import HISTORY_S
 from wbmc.loop import AttractorView, Snapshot
 

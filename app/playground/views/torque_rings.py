@@ -9,13 +9,13 @@ import html
 from typing import Any
 
 import numpy as np
+from wbmc.app.playground.board import row_name
+from wbmc.app.playground.page import RobotInfo
+from wbmc.app.playground.panels import guard
+from wbmc.app.playground.plots import group_color, group_label
+from wbmc.app.playground.torque_view import TorqueView, dominant, hex_to_rgb, torque_arcs
+from wbmc.app.playground.views.base import View
 
-from app.playground.board import row_name
-from app.playground.page import RobotInfo
-from app.playground.panels import guard
-from app.playground.plots import group_color, group_label
-from app.playground.torque_view import TorqueView, dominant, hex_to_rgb, torque_arcs
-from app.playground.views.base import View
 from wbmc.loop import AttractorView, Snapshot
 
 TORQUE_FOLDER = "Torque view"
