@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
 from wbmc.model import Robot
 from wbmc.push import steps_taken
@@ -224,12 +223,11 @@ def run_scene(
     metrics["rerun_rows_dropped"] = recorder.rows_dropped
     metrics["recording_complete"] = bool(recorder_complete)
     if len(arrays["t"]):  # (no figure of a run whose first tick failed)
-        jlim = next((a for a in sim.attractors if isinstance(a, JointLimits)), None)
         j = names.index(joint)
-        thresholds = None
-        if jlim is not None and jlim.enabled:
-            lo, hi = jlim.thresholds(sim.read_state())
-            thresholds = (float(lo[j]), float(hi[j]))
+        thresholds = None  # (those of an attractor that guards the joints: JLim's)
+        guarded = sim.controller.attractor_set.joint_thresholds(sim.read_state())
+        if guarded is not None:
+            thresholds = (float(guarded[0][j]), float(guarded[1][j]))
         write_output(
             out_dir / "figure.png",
             lambda path: paper_figure(

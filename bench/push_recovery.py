@@ -16,7 +16,7 @@ may step (survived: no fall, at rest 3 s later with both feet flat on the floor)
 the one-step capture limit (Koolen et al. 2012: ``m omega (d_edge + l_max exp(-omega t_s))``,
 l_max the attractor's ``max_step``, t_s its ``swing_s``: what any one step of that reach and
 time could do), the one-step limit of the steps this robot may take (``feet_step_limit_Ns``:
-one foot steps, the other stands, no crossing; :func:`wbmc.stepping.one_step_limit_by_feet`),
+one foot steps, the other stands, no crossing; :func:`wbmc.stepping.steps.one_step_limit_by_feet`),
 the ratios to both and ``steps_at_max`` (the steps taken in the run at the largest impulse
 survived). Without ``--stepping`` the scene's stepping attractor is off (feet in place).
 

@@ -19,7 +19,7 @@ namespace stepping {
 
 using Vector2d = Eigen::Vector2d;
 
-constexpr double kG = 9.81;  // [m/s^2] wbmc.stepping.G
+constexpr double kG = 9.81;  // [m/s^2] wbmc.stepping.steps.G
 
 // A convex polygon of at most kMaxPoints vertices (two soles' corners).
 constexpr int kMaxPoints = 8;
@@ -34,7 +34,7 @@ struct SoleOnFloor {
   std::array<Vector2d, 4> corners;
 };
 
-// The LIP's natural frequency [1/s] for a CoM height z_c [m] (wbmc.stepping.omega_of).
+// The LIP's natural frequency [1/s] for a CoM height z_c [m] (wbmc.stepping.steps.omega_of).
 inline double omega_of(double z_c) {
   if (!(std::isfinite(z_c) && z_c > 0.0))
     throw std::invalid_argument("z_c: must be a finite height > 0 m, got " + std::to_string(z_c));
@@ -49,7 +49,7 @@ inline double norm2(const Vector2d & a) { return std::sqrt(a(0) * a(0) + a(1) * 
 inline double dot2(const Vector2d & a, const Vector2d & b) { return a(0) * b(0) + a(1) * b(1); }
 
 // Counter-clockwise convex hull (Andrew's monotone chain) of k <= kMaxPoints points
-// (wbmc.support.convex_hull: duplicates dropped, sorted by (x, y)).
+// (wbmc.stepping.support.convex_hull: duplicates dropped, sorted by (x, y)).
 inline void convex_hull(const Vector2d * in, int k, Polygon & hull) {
   std::array<Vector2d, kMaxPoints> pts;
   int m = 0;
@@ -81,7 +81,7 @@ inline void convex_hull(const Vector2d * in, int k, Polygon & hull) {
   for (int i = 0; i < nu - 1; ++i) hull.p[hull.n++] = upper[i];
 }
 
-// The polygon's half-planes n_i . p >= b_i (inward unit normals; wbmc.stepping.halfplanes).
+// The polygon's half-planes n_i . p >= b_i (inward unit normals; wbmc.stepping.steps.halfplanes).
 struct HalfPlanes {
   std::array<Vector2d, kMaxPoints> normal;
   std::array<double, kMaxPoints> offset;
@@ -110,7 +110,7 @@ inline double min_distance(const HalfPlanes & planes, const Vector2d & xi) {
 }
 
 // The point of a convex CCW polygon's boundary nearest to p, and whether p is outside
-// (wbmc.support.nearest_on_boundary).
+// (wbmc.stepping.support.nearest_on_boundary).
 inline Vector2d nearest_on_boundary(const Vector2d & p, const Polygon & hull, bool & outside) {
   Vector2d best = p;
   double d_min = std::numeric_limits<double>::infinity();
@@ -143,13 +143,13 @@ inline Vector2d nearest_in_rectangle(const Vector2d & p, const std::array<Vector
   return outside ? q : p;
 }
 
-// A sole's forward axis (2D unit) from its corners (wbmc.stepping._forward).
+// A sole's forward axis (2D unit) from its corners (wbmc.stepping.steps._forward).
 inline Vector2d forward(const std::array<Vector2d, 4> & c) {
   const Vector2d fwd = (c[0] + c[3]) - (c[1] + c[2]);
   return fwd / norm2(fwd);
 }
 
-// Where the step may land (wbmc.stepping.StepLimits).
+// Where the step may land (wbmc.stepping.steps.StepLimits).
 struct StepLimits {
   double step_margin, max_step, min_width, max_width, swing_s;  // [m] x4, [s]
 };
@@ -168,7 +168,7 @@ inline void sole_sides(Soles & s) {
   s.side[1] = -s.side[0];
 }
 
-// wbmc.stepping._reachable_extremes: candidates of the largest x . u over the disc cut by the
+// wbmc.stepping.steps._reachable_extremes: candidates of the largest x . u over the disc cut by the
 // no-crossing band (at most 5).
 inline int reachable_extremes(const Vector2d & start, double radius, const Vector2d & stance,
                               const Vector2d & lat, double w_min, double w_max,
@@ -188,7 +188,7 @@ inline int reachable_extremes(const Vector2d & start, double radius, const Vecto
   return k;
 }
 
-// wbmc.stepping.stance_and_reach: (d_s, L_s) for sole `swing` stepping along u from com_xy.
+// wbmc.stepping.steps.stance_and_reach: (d_s, L_s) for sole `swing` stepping along u from com_xy.
 inline void stance_and_reach(int swing, const Vector2d & c, const Vector2d & u, const Soles & s,
                              const StepLimits & lim, double & d_s, double & reach) {
   const SoleOnFloor & st = s.sole[1 - swing];
@@ -214,7 +214,7 @@ inline void stance_and_reach(int swing, const Vector2d & c, const Vector2d & u, 
   reach = std::max(0.0, far - d_s);
 }
 
-// wbmc.stepping.best_swing: the sole (0 or 1) whose step catches the most.
+// wbmc.stepping.steps.best_swing: the sole (0 or 1) whose step catches the most.
 inline int best_swing(const Vector2d & xi, const Soles & s, const StepLimits & lim, double omega,
                       double t_left) {
   const Vector2d mid = (s.sole[0].centre + s.sole[1].centre) / 2.0;
@@ -240,7 +240,7 @@ struct StepChoice {
   Vector2d target_xy, xi_at_touchdown;  // [m] world x-y
 };
 
-// wbmc.stepping.choose_step. swing: -1 to choose; start_xy: nullptr for where it stands.
+// wbmc.stepping.steps.choose_step. swing: -1 to choose; start_xy: nullptr for where it stands.
 inline StepChoice choose_step(const Vector2d & xi, double omega, const Soles & s,
                               const StepLimits & lim, double remaining_s, int swing,
                               const Vector2d * start_xy) {
@@ -271,7 +271,7 @@ inline StepChoice choose_step(const Vector2d & xi, double omega, const Soles & s
   return out;
 }
 
-// wbmc.swing.swing_reference: the swing's position [m] and velocity [m/s] at phase s.
+// wbmc.stepping.swing.swing_reference: the swing's position [m] and velocity [m/s] at phase s.
 inline void swing_reference(const Vector3d & x0, const Vector3d & x1, double s, double duration,
                             double clearance, double apex, Vector3d & x, Vector3d & xd) {
   if (s >= 1.0) {
@@ -290,7 +290,7 @@ inline void swing_reference(const Vector3d & x0, const Vector3d & x1, double s, 
   xd(2) = ((x1(2) - x0(2)) - 2.0 * clearance * r / w) / duration;
 }
 
-// The rotation of a flat sole heading yaw [rad] (wbmc.swing.flat).
+// The rotation of a flat sole heading yaw [rad] (wbmc.stepping.swing.flat).
 inline Matrix3d flat(double yaw) {
   const double c = std::cos(yaw), s = std::sin(yaw);
   Matrix3d r;

@@ -19,7 +19,7 @@ import viser
 from wbmc.app.scene_view import Overlays, RobotView, setup_stage
 
 from wbmc.model import load_mujoco
-from wbmc.support import convex_hull
+from wbmc.stepping.support import convex_hull
 
 KP, KD = 400.0, 4.0  # joint PD hold [N m/rad], [N m s/rad]
 PUSH = np.array([0.0, 25.0, 0.0])  # [N] on the torso, for 0.15 s every 4 s

@@ -7,7 +7,7 @@ import numpy as np
 
 from wbmc.contacts import SoleContacts
 from wbmc.sim import Simulation, default_attractors
-from wbmc.support import centre_of_pressure
+from wbmc.stepping.support import centre_of_pressure
 
 
 def geometric_contacts(sim: Simulation) -> set[str]:

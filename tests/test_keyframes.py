@@ -8,7 +8,7 @@ import pytest
 
 from wbmc.contacts import foot_geom
 from wbmc.model import Robot
-from wbmc.support import (
+from wbmc.stepping.support import (
     box_sole_corners,
     convex_hull,
     distance_to_edge_along,

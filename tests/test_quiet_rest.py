@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from wbmc import compiled
+from wbmc.attractors.attractor_set import AttractorSet
 from wbmc.attractors.joint_limits import JointLimits
-from wbmc.attractors.min_effort import MinEffort, fade_toward_limits, link_joint_limits
+from wbmc.attractors.min_effort import MinEffort, fade_toward_limits
 from wbmc.controller import WbmcController, compute_torques
 from wbmc.effort import effort_gradient
 from wbmc.scene import simulation_from_scene
@@ -226,7 +227,7 @@ def test_mineff_torque_is_the_faded_projection_with_jlim_on(ws) -> None:
     me, jlim = MinEffort(tau_max=0.0), JointLimits()
     paper = state.p_attractors @ (-me.gain * effort_gradient(state))  # Eqs. 5-6, tau = P f
     np.testing.assert_allclose(me.torque(state), paper, atol=1e-12)  # unlinked: the paper's
-    link_joint_limits([me, jlim])
+    AttractorSet([me, jlim])
     theta_lo, theta_hi = jlim.thresholds(state)
     expected = paper.copy()
     for i in range(c.n):  # by hand: only a torque toward the nearer limit fades
@@ -240,24 +241,24 @@ def test_mineff_torque_is_the_faded_projection_with_jlim_on(ws) -> None:
         i = c.joint_names.index(k)
         assert paper[i] < -1.0 and faded[i] == pytest.approx(0.25 * paper[i], rel=1e-9)
     for off in ({"enabled": False}, {"weight": 0.0}):  # JLim off: the paper's MinEff again
-        link_joint_limits([me, JointLimits(**off)])
+        AttractorSet([me, JointLimits(**off)])
         np.testing.assert_allclose(me.torque(state), paper, atol=1e-12)
-    link_joint_limits([me])
+    AttractorSet([me])
     assert me.limits is None
 
 
 def test_a_change_of_jlim_moves_mineffs_version(ws) -> None:
     me, jlim = MinEffort(), JointLimits()
     v0 = me.version
-    link_joint_limits([me, jlim])
+    AttractorSet([me, jlim])
     v1 = me.version
-    link_joint_limits([me, jlim])  # the same JLim again: nothing changes
+    AttractorSet([me, jlim])  # the same JLim again: nothing changes
     assert me.version == v1 > v0
     jlim.enabled = False
     v2 = me.version
     jlim.margin = 0.2
     assert v1 < v2 < me.version
-    link_joint_limits([me])  # unlinked: still never back to an earlier value
+    AttractorSet([me])  # unlinked: still never back to an earlier value
     assert me.version > v2 + 1
 
 

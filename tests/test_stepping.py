@@ -10,7 +10,7 @@ import pytest
 
 from wbmc.push import one_step_capture_limit, settle, steps_taken
 from wbmc.scene import resolve_scene, simulation_from_scene
-from wbmc.stepping import (
+from wbmc.stepping.steps import (
     G,
     StepLimits,
     best_swing,
@@ -24,7 +24,7 @@ from wbmc.stepping import (
     sole_sides,
     stance_and_reach,
 )
-from wbmc.support import convex_hull
+from wbmc.stepping.support import convex_hull
 
 
 def _lip_final(c0: float, v0: float, omega: float, cop: float, t_end: float = 3.0) -> float:

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from wbmc.attractors.attractor_set import as_set, overrides
 from wbmc.attractors.base import assignments
-from wbmc.attractors.min_effort import link_joint_limits
 from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
@@ -298,10 +298,9 @@ class CompiledTick:
         (``compiles_for``), this robot has what its twin needs."""
         if not (type(a).kind in self.kinds and declares_compiled(type(a))):
             return False
-        fits = getattr(a, "compiles_for", None)  # (a swing foot: soles that are sites)
-        return fits is None or bool(fits(self.robot))
+        return bool(a.compiles_for(self.robot))  # (a swing foot: soles that are sites)
 
-    def sync(self, attractors: list[Attractor]) -> None:
+    def sync(self, attractors: Sequence[Attractor]) -> None:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
         for an attractor whose version moved (looked at only when some attractor was assigned
         to) or whose ``{joint: value}`` table changed in place."""
@@ -317,8 +316,8 @@ class CompiledTick:
             if a.__dict__[name] != self.slots[i].tables[name]:
                 self._pack(i, self.slots[i])
 
-    def _rebuild(self, attractors: list[Attractor]) -> None:
-        link_joint_limits(attractors)  # before packing: MinEff packs JLim's zone (quiet rest)
+    def _rebuild(self, attractors: Sequence[Attractor]) -> None:
+        attractors = as_set(attractors)  # bound before packing: MinEff packs JLim's zone
         self.cpp.clear()
         self._listed = tuple(attractors)  # held, so the ids stay theirs
         self._ids = tuple(map(id, attractors))
@@ -337,11 +336,9 @@ class CompiledTick:
                 self.order.append((False, len(self.python_only)))
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
-        self.timed = any(getattr(s.attractor, "compiled_reads_time", False) for s in self.slots)
+        self.timed = any(s.attractor.compiled_reads_time for s in self.slots)
         for i, slot in enumerate(self.slots):  # (a swing foot reads its memory from C++)
-            link = getattr(slot.attractor, "link_compiled", None)
-            if link is not None:
-                link(self, i)
+            slot.attractor.link_compiled(self, i)
         self._rows_shape = (3 + len(self.slots), self._n)
         self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
         self._tables = [  # (slot, attractor, field) of every {joint: value} table
@@ -512,9 +509,7 @@ def health_check(
 def _limits_total(a: Attractor) -> bool:
     """Whether an attractor limits the tick's total (overrides ``limit_total``, as the swing
     foot does): compiled only when every attractor is, the limit then in C++ after them all."""
-    from wbmc.attractors.base import Attractor
-
-    return type(a).limit_total is not Attractor.limit_total
+    return overrides(a, "limit_total")
 
 
 def declares_compiled(cls: type[Attractor]) -> bool:

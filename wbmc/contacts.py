@@ -8,7 +8,7 @@ import numpy as np
 from wbmc.check import ContactPoint
 from wbmc.compiled import sole_sensors
 from wbmc.model import KEY_PREFIX, custom_text, foot_geom_name, model_data
-from wbmc.support import geom_bottom_points
+from wbmc.stepping.support import geom_bottom_points
 
 MIN_SUPPORT_FORCE_N = 1.0  # a sole pressing less than this on the floor is not a support
 BODY_SOLE_FLAT_M = 0.001  # [m] a body sole is flat when its every geom is this close to the floor

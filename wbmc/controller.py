@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbmc.attractors.attractor_set import AttractorSet, as_set
 from wbmc.attractors.base import Attractor
-from wbmc.attractors.min_effort import link_joint_limits
 from wbmc.compiled import (
     CompiledState,
     CompiledTick,
@@ -76,8 +76,7 @@ def compute_torques(
     With ``active=False`` (WBMC not started yet) every attractor reports zeros: gravity
     compensation alone, with the same channels.
     """
-    attractors = list(attractors)
-    link_joint_limits(attractors)  # MinEff's push respects JLim's zone (the quiet rest)
+    attractors = as_set(attractors)  # (bound: MinEff's push respects JLim's zone)
     tau_total = state.tau_gc.copy()
     per: dict[str, np.ndarray] = {}
     for attractor in attractors:
@@ -145,8 +144,8 @@ class WbmcController:
 
     def __post_init__(self) -> None:
         self.attractors = list(self.attractors)
-        self._hooks_of: list[Attractor] | None = None  # the list _support_hooks was found in
-        self._hooks: list[Attractor] = []
+        self._set = AttractorSet()
+        self._set_ids: tuple[int, ...] = ()  # the attractors' ids the set was made of
         self.ws = Workspace(self.robot)
         use_compiled, self.tick_reason = tick_choice(
             self.tick, self.gc_method, uncompiled_joints(self.robot)
@@ -195,26 +194,19 @@ class WbmcController:
         self.holds.clear()
         self.wbmc_on = self.wbmc_start <= 0.0
 
-    def _support_hooks(self) -> list[Attractor]:
-        """The attractors whose class changes the supports (``released_sites`` or
-        ``limit_total``), found once per attractor list: the tick asks only them."""
-        if self._hooks_of is not self.attractors:  # (the list is replaced, never edited)
-            self._hooks_of = self.attractors
-            self._hooks = [
-                a
-                for a in self.attractors
-                if type(a).released_sites is not Attractor.released_sites
-                or type(a).limit_total is not Attractor.limit_total
-            ]
-        return self._hooks
+    @property
+    def attractor_set(self) -> AttractorSet:
+        """The attractors as a set (:class:`~wbmc.attractors.attractor_set.AttractorSet`: what
+        the tick asks of them), made again when the list holds other objects."""
+        ids = tuple(map(id, self.attractors))
+        if ids != self._set_ids:
+            self._set = AttractorSet(self.attractors)
+            self._set_ids = ids
+        return self._set
 
     def released_sites(self) -> tuple[str, ...]:
         """The contact sites the attractors that are on release for their swing."""
-        out: tuple[str, ...] = ()
-        for a in self._support_hooks():
-            if a.enabled and a.weight != 0.0:
-                out += a.released_sites()
-        return out
+        return self.attractor_set.released_sites()
 
     def hold_joints(self, angles: Mapping[str, float], until: float) -> None:
         """PD-hold joints at ``angles`` [rad] until time ``until`` [s]."""
@@ -318,7 +310,7 @@ class WbmcController:
                 touching=touching,
                 external=external,
             )
-            out = compute_torques(state, self.attractors, active=self.wbmc_on)
+            out = compute_torques(state, self.attractor_set, active=self.wbmc_on)
             finite = None
         if self.wbmc_on and self._limit_total(out, contacts, t, locked, touching):
             finite = None
@@ -353,9 +345,8 @@ class WbmcController:
         stance sole), each change booked on its attractor's row. Whether the total changed."""
         state = out.state
         changed = False
-        for a in self._support_hooks():
-            if type(a).limit_total is Attractor.limit_total or not (a.enabled and a.weight != 0.0):
-                continue
+        attractors = self.attractor_set
+        for a in attractors.active(attractors.limiting):
             if not isinstance(state, RobotState) and not a.reads_compiled_state:
                 state = RobotState.compute(
                     self.ws, state.q, state.v, contacts, time=t, locked=locked, touching=touching
@@ -387,7 +378,7 @@ class WbmcController:
         Returns the output and the finiteness of its total (None: to be checked)."""
         compiled = self.compiled
         assert compiled is not None
-        compiled.sync(self.attractors)
+        compiled.sync(self.attractor_set)
         contacts = tuple(contacts)
         touching = contacts if touching is None else tuple(touching)
         if compiled.timed:  # (the swing foot's timing)

@@ -114,8 +114,9 @@ def python_reason(sim: Simulation) -> str:
 def _attractors_reason(ctrl: WbmcController) -> str:
     compiled = ctrl.compiled
     python_only = {id(a) for a in compiled.python_only}
-    for a in ctrl._support_hooks():  # a compiled one releases and limits in C++ itself
-        if a.enabled and a.weight != 0.0 and id(a) in python_only:
+    attractors = ctrl.attractor_set  # a compiled one releases and limits in C++ itself
+    for a in attractors.active((*attractors.releasing, *attractors.limiting)):
+        if id(a) in python_only:
             return f"{a.name} releases supports or limits the total"
     on = [a.name for a in compiled.python_only if a.enabled and a.weight != 0.0]
     if on:  # (one that is off adds nothing: the compiled total stands, as in the Python step)

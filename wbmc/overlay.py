@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from wbmc.contacts import SoleContacts
-from wbmc.support import centre_of_pressure, convex_hull
+from wbmc.stepping.support import centre_of_pressure, convex_hull
 
 
 @dataclass(frozen=True)

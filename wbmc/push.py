@@ -15,11 +15,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from wbmc.attractors.base import Attractor
 from wbmc.contacts import foot_geom
 from wbmc.sim import Simulation
-from wbmc.stepping import omega_of
-from wbmc.support import (
+from wbmc.stepping.steps import omega_of
+from wbmc.stepping.support import (
     box_sole_corners,
     contact_corners,
     contact_position,
@@ -73,7 +72,7 @@ def capture_limit(sim: Simulation, direction_deg: float) -> dict[str, float]:
 def support_corners(sim: Simulation) -> np.ndarray:
     """World points (k x 3) [m] of the support polygon: every support's geoms' bottom points
     (a sole's box corners, a point foot's sphere bottom, a body's several geoms' bottoms:
-    :func:`wbmc.support.contact_corners`)."""
+    :func:`wbmc.stepping.support.contact_corners`)."""
     m, d, points = sim.model, sim.data, sim.robot.contact_points
     return np.vstack([contact_corners(m, d, points[s]) for s in sim.robot.contact_sites])
 
@@ -90,14 +89,13 @@ def one_step_capture_limit(
     """:func:`capture_limit` with two one-step limits beside it (Koolen et al.
     2012): ``one_step_limit_Ns`` = ``m omega (d_edge + l_max exp(-omega t_s))`` (a step of
     reach ``l_max`` [m] beyond the polygon's edge after ``t_s`` [s]: what any one step could
-    do, :func:`wbmc.stepping.one_step_limit`), and ``feet_step_limit_Ns`` for the steps this
+    do, :func:`wbmc.stepping.steps.one_step_limit`), and ``feet_step_limit_Ns`` for the steps this
     robot's stepping attractor may take (one foot steps, the other stands, no crossing:
-    :func:`wbmc.stepping.one_step_limit_by_feet`, with the attractor's limits, ``max_step =
+    :func:`wbmc.stepping.steps.one_step_limit_by_feet`, with the attractor's limits, ``max_step =
     l_max`` and ``swing_s = t_s``)."""
     from dataclasses import replace
 
-    from wbmc.attractors.swing_foot import SwingFoot
-    from wbmc.stepping import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
+    from wbmc.stepping.steps import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
 
     lim = capture_limit(sim, direction_deg)
     mass = sim.robot.total_mass
@@ -107,8 +105,8 @@ def one_step_capture_limit(
         for site in sim.robot.soles:
             corners = box_sole_corners(sim.model, sim.data, foot_geom(sim.model, site))[:, :2]
             soles[site] = (corners.mean(axis=0), corners)
-        step = next((a for a in sim.attractors if isinstance(a, SwingFoot)), None)
-        limits = replace(step.limits() if step is not None else StepLimits(), max_step=l_max,
+        steps = sim.controller.attractor_set.step_limits()  # (None: no stepping attractor)
+        limits = replace(steps if steps is not None else StepLimits(), max_step=l_max,
                          swing_s=t_s)  # fmt: skip
         a = math.radians(direction_deg)
         com = sim.data.subtree_com[sim.model.body(sim.robot.root_body).id]
@@ -121,17 +119,12 @@ def one_step_capture_limit(
 def set_stepping(sim: Simulation, on: bool) -> bool:
     """Switch the simulation's stepping attractors (those that release supports) on
     or off; whether it has one."""
-    found = False
-    for a in sim.attractors:
-        if type(a).released_sites is not Attractor.released_sites:
-            a.enabled = on
-            found = True
-    return found
+    return sim.controller.attractor_set.set_stepping(on)
 
 
 def steps_taken(sim: Simulation) -> int:
     """Steps the stepping attractors took since the last reset (0 without stepping)."""
-    return sum(int(getattr(a, "steps_taken", 0)) for a in sim.attractors)
+    return sim.controller.attractor_set.steps_taken()
 
 
 def survives_push(

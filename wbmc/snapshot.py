@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from wbmc.attractors.swing_foot import SwingFoot
 from wbmc.measures import Measures, measures
 from wbmc.overlay import OverlayData, overlay_data
 from wbmc.realism import RealismSettings
@@ -168,9 +167,11 @@ def stepping_overlay(sim: Simulation) -> dict[str, Any] | None:
     computed). In the loop thread."""
     if not sim.wbmc_on:
         return None
-    for a in sim.attractors:
-        if isinstance(a, SwingFoot) and a.enabled and a.weight != 0.0:
-            return a.overlay()
+    attractors = sim.controller.attractor_set
+    for a in attractors.active(attractors.releasing):
+        drawn = a.overlay()
+        if drawn is not None:
+            return drawn
     return None
 
 

@@ -188,7 +188,7 @@ struct SwingFoot : Attractor {
       planes.n = 0;
   }
 
-  // Each sole's centre and corners on the floor (wbmc.swing.soles_on_floor), this tick's
+  // Each sole's centre and corners on the floor (wbmc.stepping.swing.soles_on_floor), this tick's
   // frame placements.
   void soles_on_floor(const RobotState & s) {
     for (int k = 0; k < 2; ++k) {

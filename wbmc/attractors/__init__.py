@@ -29,12 +29,15 @@ for _module in pkgutil.iter_modules(__path__):
     if _module.name != "base":
         importlib.import_module(f"{__name__}.{_module.name}")
 
+from wbmc.attractors.attractor_set import AttractorSet  # noqa: E402 (after the classes)
+
 for _cls in attractor_classes():
     if _cls.__module__.startswith(f"{__name__}."):
         globals()[_cls.__name__] = _cls
 
 __all__ = [  # noqa: PLE0604 - the attractor classes are added from the registry
     "Attractor",
+    "AttractorSet",
     "Param",
     "attractor_class",
     "attractor_classes",

@@ -68,9 +68,10 @@ from wbmc.validation import (
 )
 
 if TYPE_CHECKING:
-    from wbmc.compiled import CompiledRobot
+    from wbmc.compiled import CompiledRobot, CompiledTick
     from wbmc.robot_size import RobotSize
     from wbmc.state import RobotState
+    from wbmc.stepping.steps import StepLimits
 
 ParamKind = Literal["number", "bool", "choice", "string", "vector", "joint_map"]
 
@@ -444,6 +445,46 @@ class Attractor(ABC):
         attractor's row, so the rows still add up to the total. Asked only while the
         attractor is on. Default: ``tau_total`` itself (no limit)."""
         return tau_total
+
+    # --- what the set, the compiled tick and the tools may ask (defaults: nothing) -------
+    def bind(self, members: tuple[Attractor, ...]) -> None:
+        """Called each time a set is made of this attractor and ``members`` (itself among
+        them, :class:`~wbmc.attractors.attractor_set.AttractorSet`): an attractor that works
+        with another finds it here (MinEff its JLim). Default: it needs none."""
+        return None
+
+    def joint_thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray] | None:
+        """The (lower, upper) joint angles [rad] (n) this attractor keeps the joints within,
+        for figures; None: it guards none (the default)."""
+        return None
+
+    def step_limits(self) -> StepLimits | None:
+        """Where a step of this attractor may land (a stepping attractor); None: it takes no
+        steps (the default)."""
+        return None
+
+    def overlay(self) -> dict[str, Any] | None:
+        """What the page draws on the floor for this attractor (a stepping attractor's capture
+        point, region and footstep: copies); None: nothing (the default)."""
+        return None
+
+    @property
+    def steps_taken(self) -> int:
+        """Steps this attractor completed since the last reset (0: it takes none)."""
+        return 0
+
+    # the compiled tick's questions (wbmc.compiled): whether its C++ twin reads the tick's
+    # time, whether that twin can run on a robot, and the tick and slot that run it
+    compiled_reads_time: ClassVar[bool] = False
+
+    def compiles_for(self, robot: CompiledRobot) -> bool:
+        """Whether the C++ twin (``compiled_params``) can run on this robot. Default: yes."""
+        return True
+
+    def link_compiled(self, tick: CompiledTick, slot: int) -> None:
+        """Called by the compiled tick that runs this attractor in ``slot`` (an attractor whose
+        memory then lives in C++ reads it from there). Default: nothing to link."""
+        return None
 
 
 def _is_param(cls: type, f: dataclasses.Field) -> bool:

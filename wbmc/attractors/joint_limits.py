@@ -123,6 +123,10 @@ class JointLimits(Attractor):
         span = c.q_upper - c.q_lower
         return c.q_lower + delta * span, c.q_upper - delta * span
 
+    def joint_thresholds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The thresholds it keeps the joints within (:meth:`thresholds`)."""
+        return self.thresholds(state)
+
     def zone_bounds(self, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
         """(theta-, theta+) [rad] of the joints JLim guards, -inf / +inf where it guards
         nothing (Delta = 0, or a joint without limits): the zone MinEff's push respects

@@ -36,14 +36,14 @@ the force's joint component before the projection (tried) leaves the projection 
 components (+6 N m at the knee while the legs brake) without the knee's push, and the knee
 bounces off the fade (two reversals, 0.3 rad/s back up); inside JLim's zone, a fade that
 ends at < 0.5 N m must be ~5 mm wide and rings at ~20 Hz. Without JLim (or with
-``limit_fade = 0``) MinEff is the paper's. :func:`link_joint_limits` gives each MinEff the
-set's JLim (the controller calls it every tick, the compiled tick when its list changes);
-:attr:`MinEffort.version` follows the linked JLim's, so a change of JLim repacks.
+``limit_fade = 0``) MinEff is the paper's. Each MinEff binds to its set's first JLim
+(:meth:`MinEffort.bind`, whenever a set is made of them:
+:class:`~wbmc.attractors.attractor_set.AttractorSet`); :attr:`MinEffort.version` follows the
+linked JLim's, so a change of JLim repacks.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, get_args
 
@@ -80,16 +80,6 @@ def fade_toward_limits(
     s_lo = np.clip((q_joints - theta_lo) / fade, 0.0, 1.0)
     s_hi = np.clip((theta_hi - q_joints) / fade, 0.0, 1.0)
     return tau * np.where(tau < 0.0, s_lo, np.where(tau > 0.0, s_hi, 1.0))
-
-
-def link_joint_limits(attractors: Iterable[Attractor]) -> None:
-    """Give every MinEff of ``attractors`` the set's first JLim (None without one): the zone its
-    push respects while that JLim is enabled with a weight > 0 (the quiet rest)."""
-    listed = tuple(attractors)
-    jlim = next((a for a in listed if isinstance(a, JointLimits)), None)
-    for a in listed:
-        if isinstance(a, MinEffort):
-            a.link_limits(jlim)
 
 
 @dataclass
@@ -145,10 +135,15 @@ class MinEffort(Attractor):
             "reading": "gradient",
         }
 
-    # --- the JLim whose zone the push respects (not a parameter: link_joint_limits sets it)
+    # --- the JLim whose zone the push respects (not a parameter: bind() links it)
+    def bind(self, members: tuple[Attractor, ...]) -> None:
+        """Link the set's first JLim (None without one): the zone this MinEff's push respects
+        while that JLim is enabled with a weight > 0 (the quiet rest)."""
+        self.link_limits(next((a for a in members if isinstance(a, JointLimits)), None))
+
     @property
     def limits(self) -> JointLimits | None:
-        """The linked JLim (:func:`link_joint_limits`), on or off; None: not linked."""
+        """The linked JLim (:meth:`bind`), on or off; None: not linked."""
         return self.__dict__.get("_limits")
 
     def link_limits(self, jlim: JointLimits | None) -> None:

@@ -2,14 +2,14 @@
 carried to a footstep (the paper's conclusion: "a stepping/walking strategy").
 
 Each tick the attractor reads the instantaneous capture point ``xi = c + cd / omega`` (the LIP,
-:mod:`wbmc.stepping`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,
+:mod:`wbmc.stepping.steps`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,
 it does nothing (no torque, no limit, no step: a scene with it on runs bit for bit as without
-it). When it leaves, a step is chosen (:func:`wbmc.stepping.choose_step`: the foot whose step
+it). When it leaves, a step is chosen (:func:`wbmc.stepping.steps.choose_step`: the foot whose step
 catches the most, where: the capture point predicted at touchdown plus ``step_margin``, limited
 by reach, width and step time). From the next tick the swing sole is released from the contact
 set (:meth:`~wbmc.attractors.base.Attractor.released_sites`) and an end effector on it (Eq. 16,
 position and orientation, as FootLanding's) follows a reference with clearance
-(:func:`wbmc.swing.swing_reference`) to the footstep:
+(:func:`wbmc.stepping.swing.swing_reference`) to the footstep:
 
     F = k_s (x_ref(t) - x) + k_d (xd_ref(t) - xd),  M = k_r log(R_ref R^T) - k_rd w,
     tau = P J^T [F; M]                               (|F| <= max_force, M scaled alike)
@@ -23,7 +23,7 @@ support again, FootLanding holds it where it landed. Another step may follow aft
 
 In single support Eqs. 2-3 take the stance sole for a rigid 6D contact; a sole pushes only
 down, its CoP inside it. While a foot swings, :meth:`limit_total` clips the stance ankle's
-torques to ``cop_margin`` of what the sole can push (:mod:`wbmc.sole_cop`; without it the
+torques to ``cop_margin`` of what the sole can push (:mod:`wbmc.stepping.sole_cop`; without it the
 stance foot rolls onto its heel or toe within 80 ms of lift-off), the change booked on this
 attractor's row.
 
@@ -48,9 +48,9 @@ import numpy as np
 import pinocchio as pin
 
 from wbmc.attractors.base import Attractor, param, runtime
-from wbmc.sole_cop import ankle_joints, clip_to_sole
 from wbmc.state import RobotState
-from wbmc.stepping import (
+from wbmc.stepping.sole_cop import ankle_joints, clip_to_sole
+from wbmc.stepping.steps import (
     StepLimits,
     capture_point,
     choose_step,
@@ -59,8 +59,8 @@ from wbmc.stepping import (
     omega_of,
     sole_sides,
 )
-from wbmc.support import convex_hull
-from wbmc.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
+from wbmc.stepping.support import convex_hull
+from wbmc.stepping.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot, CompiledTick
@@ -310,7 +310,7 @@ class SwingFoot(Attractor):
             "steps": int(mem.get("steps", 0)),
         }
 
-    def limits(self) -> StepLimits:
+    def step_limits(self) -> StepLimits:
         return StepLimits(self.step_margin, self.max_step, self.min_width, self.max_width,
                           self.swing_s)  # fmt: skip
 
@@ -325,9 +325,9 @@ class SwingFoot(Attractor):
 
     def limit_total(self, state: RobotState, tau_total: np.ndarray) -> np.ndarray:
         """While a foot swings, the stance sole's ankle torques clipped to ``cop_margin`` of
-        what the sole can push with the robot's weight on it (:mod:`wbmc.sole_cop`). In double
-        support Eqs. 2-3 as printed (clipped there too, the ankles go limp under a push: the
-        feet stay flat but the robot falls sooner, measured)."""
+        what the sole can push with the robot's weight on it (:mod:`wbmc.stepping.sole_cop`).
+        In double support Eqs. 2-3 as printed (clipped there too, the ankles go limp under a
+        push: the feet stay flat but the robot falls sooner, measured)."""
         if getattr(type(state), "full", None) is not None and self._link() is not None:
             return tau_total  # the compiled tick limited it (cpp/attractors/swing_foot.hpp)
         if self.memory.get("phase") != "swing":
@@ -418,7 +418,7 @@ class SwingFoot(Attractor):
 
     def _start_step(self, state: RobotState, xi: np.ndarray, soles: dict, t: float) -> None:
         choice = choose_step(xi, omega_of(float(state.com_world[2])), soles, sole_sides(soles),
-                             self.limits())  # fmt: skip
+                             self.step_limits())  # fmt: skip
         placement = state.ws.data.oMf[state.ws.frame_id(choice.swing)]
         yaw = yaw_of(placement.rotation)
         self.memory.update(
@@ -441,7 +441,7 @@ class SwingFoot(Attractor):
         s = elapsed / self.swing_s
         if s < self.replan:  # the footstep follows the capture point for a while
             choice = choose_step(xi, omega_of(float(state.com_world[2])), soles,
-                                 sole_sides(soles), self.limits(),
+                                 sole_sides(soles), self.step_limits(),
                                  remaining_s=self.swing_s - elapsed, swing=site,
                                  start_xy=mem.get("start_xy"))  # fmt: skip
             mem["target"] = self._site_target(state, site, choice.target_xy, float(mem["yaw"]))

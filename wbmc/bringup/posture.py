@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from wbmc.bringup.supports import Support, floor_distances
-from wbmc.support import convex_hull
+from wbmc.stepping.support import convex_hull
 
 CLEARANCE_FRACTION = 0.01  # a joint moved out of JLim's zone lands this far (of its range) past it
 _HINGE_OR_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))

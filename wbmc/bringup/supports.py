@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from wbmc.support import geom_bottom_points
+from wbmc.stepping.support import geom_bottom_points
 
 TOUCH_M = 0.005  # [m] a geom this close to the floor (beyond the lowest one's gap) touches it
 _SEARCH_M = 1.0  # [m] the distance mj_geomDistance looks up to

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbmc.stepping import G
+from wbmc.stepping.steps import G
 
 ANKLE_JOINTS = 2  # the distal-most hinges of a stance leg that the sole's wrench loads
 

@@ -96,7 +96,7 @@ def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bo
 def nearest_in_rectangle(point: np.ndarray, corners: np.ndarray) -> np.ndarray:
     """The point of a convex polygon (a sole's 4 corners, 2D) nearest to ``point`` (itself if
     inside)."""
-    from wbmc.support import convex_hull, nearest_on_boundary
+    from wbmc.stepping.support import convex_hull, nearest_on_boundary
 
     p = np.asarray(point, dtype=float)[:2]
     q, outside = nearest_on_boundary(p, convex_hull(corners))
