@@ -1,4 +1,4 @@
-"""A view is one file. The README's example view, dropped into a copy of the
+"""A view is one file. The docs' example view (docs/add-view.md), dropped into a copy of the
 repository with nothing else edited, appears in the page of a playground started from that copy
 (a real browser reads its text, and the time in it advances)."""
 
@@ -17,15 +17,16 @@ from wbmc.app.playground.views import view_classes
 
 REPO = Path(__file__).resolve().parent.parent
 VIEW_PATH = "app/playground/views/probe.py"
+DOCS_PAGE = "docs/add-view.md"  # the page "Adding a view"
 
 
-def readme_view() -> str:
-    """The README's code block whose first line names the view's path."""
-    text = (REPO / "README.md").read_text()
+def docs_view() -> str:
+    """The docs page's code block whose first line names the view's path."""
+    text = (REPO / DOCS_PAGE).read_text()
     for block in re.findall(r"```python\n(.*?)```", text, flags=re.S):
         if block.splitlines()[0].strip() == f"# {VIEW_PATH}":
             return block
-    raise AssertionError(f"README.md has no python block starting with '# {VIEW_PATH}'")
+    raise AssertionError(f"{DOCS_PAGE} has no python block starting with '# {VIEW_PATH}'")
 
 
 def copy_repo(dest: Path) -> Path:
@@ -49,8 +50,8 @@ sys.exit(main(["playground", "--port", "{port}", "--rerun", "off"]))
 """
 
 
-def test_the_readme_view_appears_from_one_added_file(tmp_path: Path) -> None:
-    source = readme_view()
+def test_the_docs_view_appears_from_one_added_file(tmp_path: Path) -> None:
+    source = docs_view()
     assert "probe" not in {c.name for c in view_classes()}  # not in this checkout
     root = copy_repo(tmp_path / "repo")
     (root / "wbmc" / VIEW_PATH).write_text(source)  # the copy has the installed layout
