@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import importlib.util
+import os
 import re
 import subprocess
 import sys
@@ -20,9 +21,11 @@ REPO = Path(__file__).resolve().parent.parent
 TEST_COMMAND = (
     'python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]" && .venv/bin/python -m pytest'
 )
-# "issue 24", "Issues 2 and 3", "#24": internal issue numbers (not colours like #1f77b4 or
-# #000000, not HTML entities like &#9632;)
-ISSUE_REF = re.compile(r"\bissues?\s+#?\d+|(?<![&\w#])#\d{1,5}(?![\w])", re.IGNORECASE)
+# "issue 24", "Issues 2 and 3", "#24": internal issue numbers (not colours like "#999",
+# #1f77b4 or color: #000;, not HTML entities like &#9632;)
+ISSUE_REF = re.compile(
+    r"\bissues?\s+#?\d+|(?:^|(?<=[\s(\[,]))#\d{1,5}(?![\w\"';])", re.IGNORECASE | re.MULTILINE
+)
 
 
 def _scanned_files() -> list[Path]:
@@ -58,9 +61,9 @@ def test_no_internal_issue_numbers() -> None:
 
 
 def test_the_issue_pattern_catches_what_it_should() -> None:
-    for text in ("see issue 24", "Issues 2 and 3", "(#24)", "fixed in #7.", "issue #12"):
+    for text in ("see issue 24", "Issues 2 and 3", "(#24)", "fixed in #7.", "issue #12", "#3 done"):
         assert ISSUE_REF.search(text), text
-    for text in ('"#1f77b4"', '"#000000"', "&#9632;", "# 1. install", "Eq. 17", "x#2"):
+    for text in ('"#1f77b4"', '"#000000"', 'stroke="#999"', "color: #999;", "&#9632;", "# 1. go"):
         assert not ISSUE_REF.search(text), text
 
 
@@ -90,6 +93,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
         [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(REPO / "mkdocs.yml"),
          "-d", str(out)],
         cwd=REPO, capture_output=True, text=True, timeout=600,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},  # Material's notice, not a warning
     )  # fmt: skip
     assert proc.returncode == 0, f"mkdocs build --strict failed:\n{proc.stdout}\n{proc.stderr}"
     return out

@@ -84,30 +84,47 @@ def allowed(p: Any) -> str:
     return f"{{ joint = number }}, each in {p.interval()}"
 
 
+def _markdown(doc: str) -> str:
+    """A docstring's reST roles (``:attr:`X` ``) as Markdown code spans."""
+    return re.sub(r":\w+:`~?([^`]+)`", r"`\1`", doc)
+
+
+def _cell(text: str) -> str:
+    """``text`` inside a table cell (one line, ``|`` escaped)."""
+    return " ".join(text.split()).replace("|", "\\|")
+
+
 def _attribute_notes(cls: type) -> dict[str, str]:
-    """``name: text`` entries of the ``Attributes:`` sections of the class and its bases."""
+    """``name: text`` entries of the ``Attributes:`` sections of the class and its bases
+    (``a: text; b: text`` on one line gives each its own)."""
+    names = {p.name for p in cls.params()}
     notes: dict[str, str] = {}
     for klass in reversed(cls.__mro__):
         doc = inspect.getdoc(klass) or ""
-        match = re.search(r"^Attributes:\n((?:[ \t]+.*\n?|\n)*)", doc, re.M)
-        if not match:
+        if "Attributes:" not in doc:
             continue
-        current = None
-        for line in match.group(1).splitlines():
-            entry = re.match(r"^ {4}(\w+): (.*)$", line)
-            if entry:
-                current = entry.group(1)
-                notes[current] = entry.group(2).strip()
-            elif current and line.startswith("        "):
+        current, indent = None, 0
+        for line in doc.split("Attributes:", 1)[1].splitlines()[1:]:
+            entry = re.match(r"^( *)(\w+): (.*)$", line)
+            if entry and entry.group(2) in names:
+                current, indent = entry.group(2), len(entry.group(1))
+                notes[current] = entry.group(3).strip()
+            elif current and line.strip() and len(line) - len(line.lstrip()) > indent:
                 notes[current] += " " + line.strip()
-            elif not line.strip():
+            else:
                 current = None
+    for name, text in list(notes.items()):
+        parts = re.split(r";\s+(\w+): ", text)
+        notes[name] = parts[0]
+        for other, rest in zip(parts[1::2], parts[2::2], strict=False):
+            if other in names:
+                notes.setdefault(other, rest)
     return notes
 
 
 def attractor_section(cls: type) -> list[str]:
     """The Markdown of one attractor class: its table header, law and parameters."""
-    table = f"[end_effectors.<site>]" if cls.per_site else f"[attractors.{cls.kind}]"
+    table = "[end_effectors.<site>]" if cls.per_site else f"[attractors.{cls.kind}]"
     out = [f"### `{table}`: {cls.label or cls.kind}", ""]
     if cls.summary:
         out += [cls.summary, ""]
@@ -130,7 +147,7 @@ def attractor_section(cls: type) -> list[str]:
             what = (what + " " if what else "") + "(scene only: not on the page)"
         out.append(
             f"| `{p.name}` | {_code(allowed(p))} | {_code(_value(p.default))} "
-            f"| {_code(p.unit)} | {what.replace('|', '/')} |"
+            f"| {_code(p.unit)} | {_cell(_markdown(what))} |"
         )
     return [*out, ""]
 
@@ -141,7 +158,7 @@ def render() -> str:
         sys.path.insert(0, str(REPO))
     from wbmc.attractors import attractor_classes
     from wbmc.gravity import GC_METHODS
-    from wbmc.realism import REALISM_RULES
+    from wbmc.realism import REALISM_RULES, RealismSettings
     from wbmc.scene import loader
     from wbmc.scene.events import event_types
 
@@ -169,11 +186,14 @@ def render() -> str:
     for key in loader._TOP_KEYS:
         required = "yes" if key in loader._REQUIRED else ""
         out.append(f"| `{key}` | {required} | {notes[key]} |")
-    out += ["", "An example, with every key (the loader's own docstring):", "", "```toml"]
+    out += ["", "An example (the loader's own docstring):", "", "```toml"]
     doc = inspect.getdoc(loader) or ""
-    example = doc.split("Example::", 1)[1].split("\n\n", 2)[1]
-    out += [line[4:] if line.startswith("    ") else line for line in example.splitlines()]
-    out += ["```", ""]
+    example = []
+    for line in doc.split("Example::", 1)[1].splitlines()[1:]:
+        if line.strip() and not line.startswith("    "):
+            break  # the example ends at the first unindented line
+        example.append(line[4:])
+    out += [*"\n".join(example).strip("\n").splitlines(), "```", ""]
 
     out += [
         "## Attractors",
@@ -192,10 +212,16 @@ def render() -> str:
         "",
         "Every knob off (0) by default; see [Realism](realism.md).",
         "",
-        "| key | allowed |",
-        "|---|---|",
+        "| key | allowed | what it is |",
+        "|---|---|---|",
     ]
-    out += [f"| `{k}` | {_code(rule.interval())} |" for k, rule in REALISM_RULES.items()]
+    knob_notes = dict(  # the settings' own comments: ``name: float = 0.0  # comment``
+        re.findall(r"^\s+(\w+): \w+ = [^#\n]+#\s*(.+)$", inspect.getsource(RealismSettings), re.M)
+    )
+    out += [
+        f"| `{k}` | {_code(rule.interval())} | {_cell(knob_notes.get(k, ''))} |"
+        for k, rule in REALISM_RULES.items()
+    ]
 
     out += [
         "",
@@ -209,8 +235,8 @@ def render() -> str:
     ]
     for name, cls in event_types().items():
         keys = ", ".join(f"`{k}`" for k in cls.keys) or "(none)"
-        first = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ")
-        out.append(f"| `{name}` | {keys} | {first.replace('|', '/')} |")
+        first = (inspect.getdoc(cls) or "").split("\n\n")[0]
+        out.append(f"| `{name}` | {keys} | {_cell(_markdown(first))} |")
     return "\n".join(out) + "\n"
 
 
@@ -222,9 +248,7 @@ def on_files(files: Any, config: Any) -> Any:
     for folder in IMAGE_DIRS:
         for path in sorted((REPO / folder).rglob("*.png")):
             rel = path.relative_to(REPO).as_posix()
-            files.append(
-                File(rel, str(REPO), config["site_dir"], config["use_directory_urls"])
-            )
+            files.append(File(rel, str(REPO), config["site_dir"], config["use_directory_urls"]))
     return files
 
 
