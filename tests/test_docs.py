@@ -191,3 +191,17 @@ def test_the_reference_follows_the_code() -> None:
         assert f"`[0, {hi:g}] 1/s`" in row, row
         assert row.split("|")[2].strip() == f"`{cls.params()[2].interval()}`"
     assert "docs_probe" not in hook.render()  # the registry is restored
+
+
+def test_the_library_pages_examples_run() -> None:
+    """The Python blocks of "The library on its own" run as written (from the repository)."""
+    text = (REPO / "docs" / "library.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2
+    cwd = os.getcwd()
+    try:
+        os.chdir(REPO)  # the blocks name scenes/ relative to the repository
+        for block in blocks:
+            exec(compile(block, "docs/library.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
