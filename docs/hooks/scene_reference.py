@@ -253,8 +253,10 @@ def on_files(files: Any, config: Any) -> Any:
 
 
 def on_config(config: Any) -> Any:
-    """Rebuild on a change of the code the reference is generated from (``mkdocs serve``)."""
-    for folder in ("wbmc/attractors", "wbmc/scene", "assets/figures", "assets/screenshots"):
+    """``mkdocs serve`` also watches the images it serves. (A change of the attractors' code
+    shows after a restart of ``mkdocs serve``: Python keeps the modules it imported; ``mkdocs
+    build`` always renders the code as it is.)"""
+    for folder in IMAGE_DIRS:
         path = str(REPO / folder)
         if path not in config["watch"]:
             config["watch"].append(path)
