@@ -403,6 +403,9 @@ struct SoleSensors {
 
 NB_MODULE(_wbmc_tick, m) {
   m.doc() = "The WBMC tick in C++ (wbmc.compiled); the Python tick is its reference.";
+  // Objects still referenced at interpreter exit (a simulation kept by a module-level cache,
+  // a test's fixture) are not leaks of the bindings: the process ends, the OS frees them.
+  nb::set_leak_warnings(false);
   m.def("kinds", &compiled_kinds, "The attractor kinds with a compiled counterpart.");
   nb::class_<PyController>(m, "Controller")
       .def(nb::init<const std::vector<std::string> &, const std::vector<int> &, CArray, CArray,
