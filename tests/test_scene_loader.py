@@ -199,11 +199,12 @@ def test_every_scene_loads(path: Path) -> None:
     if scene.model is None:  # COMAN: every attractor, both hands
         assert [a.name for a in attractors][: len(ORDER)] == list(ORDER)
     else:  # another robot: the attractors its sites allow (a fixed base: no foot landing;
-        # point feet: foot landing, off unless the scene turns it on)
+        # point feet: foot landing, off unless the scene's file names it)
         assert [a.name for a in attractors][: len(FIVE)] == list(FIVE)
         landing = [a for a in attractors if a.name == "foot_land"]
         assert bool(landing) == bool(scene.contacts), scene.contacts
-        assert not any(a.enabled for a in landing)
+        on_in_file = "foot_land" in tomllib.loads(path.read_text()).get("attractors", {})
+        assert [a.enabled for a in landing] == [on_in_file] * len(landing), path.name
     assert tuple(a.name for a in attractors) == scene.attractor_names
 
 
