@@ -145,7 +145,7 @@ class WbmcController:
     def __post_init__(self) -> None:
         self.attractors = list(self.attractors)
         self._set = AttractorSet()
-        self._set_ids: tuple[int, ...] = ()  # the attractors' ids the set was made of
+        self._set_of: list[Attractor] | None = None  # the list the set was made of
         self.ws = Workspace(self.robot)
         use_compiled, self.tick_reason = tick_choice(
             self.tick, self.gc_method, uncompiled_joints(self.robot)
@@ -197,11 +197,11 @@ class WbmcController:
     @property
     def attractor_set(self) -> AttractorSet:
         """The attractors as a set (:class:`~wbmc.attractors.attractor_set.AttractorSet`: what
-        the tick asks of them), made again when the list holds other objects."""
-        ids = tuple(map(id, self.attractors))
-        if ids != self._set_ids:
-            self._set = AttractorSet(self.attractors)
-            self._set_ids = ids
+        the tick asks of them), made again when the list is replaced (or grows or shrinks)."""
+        listed = self.attractors
+        if listed is not self._set_of or len(listed) != len(self._set):
+            self._set = AttractorSet(listed)
+            self._set_of = listed
         return self._set
 
     def released_sites(self) -> tuple[str, ...]:
