@@ -68,6 +68,7 @@ __all__ = [
     "Producer",
     "SimLoop",
     "Snapshot",
+    "Ticket",
     "TickView",
     "attractor_views",
 ]
@@ -136,55 +137,83 @@ class Producers:
         return out, error
 
 
+class Ticket:
+    """A request queued to the loop thread, and when the loop applied it.
+
+    The loop marks it applied after running the request (or dropping it: robot B gone), with
+    ``serial``: the serial of the first snapshot published after it, the first one showing its
+    outcome (:meth:`shown_in`). A UI that must not show stale values while its request is on
+    its way waits for that snapshot, never on wall time; :meth:`wait` blocks (scripts, tests,
+    the render thread) on the same event."""
+
+    def __init__(self) -> None:
+        self._applied = threading.Event()
+        self.serial: int | None = None  # the first snapshot showing the outcome (once applied)
+        self.result: object = None  # what the request returned (robot A's, or the only one)
+        self.error: BaseException | None = None  # what it raised, or why it was dropped
+
+    def mark_applied(self, serial: int) -> None:
+        """(The loop thread) the request ran; snapshots from ``serial`` on show its outcome."""
+        self.serial = serial
+        self._applied.set()
+
+    @property
+    def applied(self) -> bool:
+        """Whether the loop has run (or dropped) the request."""
+        return self._applied.is_set()
+
+    def shown_in(self, snap: Snapshot) -> bool:
+        """Whether ``snap`` was published after the loop applied the request."""
+        serial = self.serial
+        return serial is not None and snap.serial >= serial
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the loop applied the request (False: ``timeout`` [s] passed first)."""
+        return self._applied.wait(timeout)
+
+
 class Requests:
     """Requests from other threads, served by the loop thread between two ticks."""
 
     def __init__(self) -> None:
-        self._queue: queue.Queue[tuple[Request, threading.Event | None, list, Robots]] = (
-            queue.Queue()
-        )
+        self._queue: queue.Queue[tuple[Request, Ticket, Robots]] = queue.Queue()
 
-    def submit(self, fn: Request, wait: bool, timeout: float, robots: Robots) -> object:
-        """Queue ``fn``; with ``wait``, its result (its exception raised)."""
-        done = threading.Event() if wait else None
-        box: list = []
-        self._queue.put((fn, done, box, robots))
-        if done is None:
-            return None
-        if not done.wait(timeout):
-            raise TimeoutError("the simulation loop did not answer in time")
-        if box and isinstance(box[0], BaseException):
-            raise box[0]
-        return box[0] if box else None
+    def submit(self, fn: Request, robots: Robots) -> Ticket:
+        """Queue ``fn``; its ticket."""
+        ticket = Ticket()
+        self._queue.put((fn, ticket, robots))
+        return ticket
 
-    def run(self, targets: Callable[[Robots], list[Simulation]]) -> str | None:
-        """Serve every request waiting on its robots (``targets``), in the loop thread: None
-        if none waited, else the last failure's message ("" if none failed)."""
+    def run(
+        self, targets: Callable[[Robots], list[Simulation]], next_serial: Callable[[], int]
+    ) -> str | None:
+        """Serve every request waiting on its robots (``targets``), in the loop thread, each
+        ticket marked applied with ``next_serial()`` (the next snapshot's): None if none
+        waited, else the last failure's message ("" if none failed)."""
         error: str | None = None
         while True:
             try:
-                fn, done, box, robots = self._queue.get_nowait()
+                fn, ticket, robots = self._queue.get_nowait()
             except queue.Empty:
                 return error
             error = error or ""
             try:
                 sims = targets(robots)
             except LookupError as exc:  # its robot is gone (B, after the comparison ended)
-                box.append(exc)
+                ticket.error = exc
                 log.info("request dropped: %s", exc)
                 sims = []
             try:
                 for i, sim in enumerate(sims):
                     out = fn(sim)
                     if i == 0:
-                        box.append(out)
+                        ticket.result = out
             except Exception as exc:  # a bad request must not kill the loop
-                box.append(exc)
+                ticket.error = exc
                 error = f"{type(exc).__name__}: {exc}"
                 log.warning("request failed: %s", error)
             finally:
-                if done is not None:
-                    done.set()
+                ticket.mark_applied(next_serial())
 
 
 class SimLoop:
@@ -262,30 +291,44 @@ class SimLoop:
     # --- requests from other threads ------------------------------------------------
     def submit(
         self, fn: Request, wait: bool = False, timeout: float = 5.0, robots: Robots = "edited"
-    ) -> object:
-        """Queue ``fn(sim)`` for the loop thread. With ``wait``, block and return its result
-        (re-raising its exception). ``robots``: ``"edited"`` runs it on the robot the board
-        edits when it is served (A unless a comparison edits B), ``"all"`` on A and then B (a
-        push, an event), ``"a"`` on A, ``"b"`` on B (dropped without a comparison)."""
-        return self._requests.submit(fn, wait, timeout, robots)
+    ) -> Any:
+        """Queue ``fn(sim)`` for the loop thread and return its :class:`Ticket` (marked applied,
+        with the serial of the first snapshot showing the outcome, when the loop ran it). With
+        ``wait``, block instead and return its result (re-raising its exception; TimeoutError
+        after ``timeout`` [s]). ``robots``: ``"edited"`` runs it on the robot the board edits
+        when it is served (A unless a comparison edits B), ``"all"`` on A and then B (a push,
+        an event), ``"a"`` on A, ``"b"`` on B (dropped without a comparison)."""
+        ticket = self._requests.submit(fn, robots)
+        if not wait:
+            return ticket
+        if not ticket.wait(timeout):
+            raise TimeoutError("the simulation loop did not answer in time")
+        if ticket.error is not None:
+            raise ticket.error
+        return ticket.result
 
-    def _loop_request(self, fn: Callable[[], object]) -> None:
-        self.submit(lambda _: fn(), robots="a")
+    def ask(self, fn: Request, robots: Robots = "edited") -> Ticket:
+        """Queue ``fn(sim)`` (never waits): its :class:`Ticket` (``submit`` without ``wait``)."""
+        ticket: Ticket = self.submit(fn, robots=robots)
+        return ticket
 
-    def pause(self) -> None:
+    def _loop_request(self, fn: Callable[[], object]) -> Ticket:
+        return self.ask(lambda _: fn(), robots="a")
+
+    def pause(self) -> Ticket:
         """Stop stepping; single steps still waiting are dropped."""
-        self._loop_request(lambda: self._set_paused(True))
+        return self._loop_request(lambda: self._set_paused(True))
 
-    def resume(self) -> None:
+    def resume(self) -> Ticket:
         """Step in real time again (single steps still waiting are dropped: it runs anyway).
         From a moment of the history: a branch, with the settings now in force."""
-        self._loop_request(lambda: self._set_paused(False))
+        return self._loop_request(lambda: self._set_paused(False))
 
     def _set_paused(self, paused: bool) -> None:
         self.paused = paused
         self._single_steps = 0
 
-    def step_once(self, n: int = 1) -> None:
+    def step_once(self, n: int = 1) -> Ticket:
         """Pause, and advance ``n`` steps. At most :data:`MAX_QUEUED_STEPS` wait at any time
         (more are dropped); Pause, Resume and Reset drop those waiting."""
 
@@ -293,18 +336,18 @@ class SimLoop:
             self.paused = True
             self._single_steps = min(MAX_QUEUED_STEPS, self._single_steps + max(0, int(n)))
 
-        self._loop_request(_step)
+        return self._loop_request(_step)
 
     @property
     def queued_steps(self) -> int:
         """Single steps waiting (read by the loop thread; elsewhere a hint)."""
         return self._single_steps
 
-    def reset(self) -> None:
+    def reset(self) -> Ticket:
         """The scene from its start (a comparison ends: robot A is kept)."""
-        self._loop_request(self._do_reset)
+        return self._loop_request(self._do_reset)
 
-    def set_speed(self, speed: float) -> None:
+    def set_speed(self, speed: float) -> Ticket:
         """Slow motion: sim time per wall time in real-time pacing, in :data:`SPEED_RANGE`."""
         lo, hi = SPEED_RANGE
         if not (isinstance(speed, (int, float)) and lo <= float(speed) <= hi):
@@ -314,14 +357,14 @@ class SimLoop:
             self.pacer.speed = float(speed)
             self._restart_clock()
 
-        self._loop_request(_set)
+        return self._loop_request(_set)
 
-    def set_producer(self, name: str, producer: Producer | None) -> None:
+    def set_producer(self, name: str, producer: Producer | None) -> Ticket:
         """Publish ``producer``'s output as ``Snapshot.extra[name]`` (None: stop). Queued like
         any request: the producer runs in the loop thread only."""
-        self._loop_request(lambda: self._producers.set(name, producer))
+        return self._loop_request(lambda: self._producers.set(name, producer))
 
-    def replace_simulation(self, new_sim: Simulation) -> None:
+    def replace_simulation(self, new_sim: Simulation) -> Ticket:
         """Swap in another simulation (a scene switch), in the loop thread (a comparison
         ends)."""
 
@@ -331,16 +374,16 @@ class SimLoop:
                 self.paused = False
             self._after_reset()
 
-        self._loop_request(_swap)
+        return self._loop_request(_swap)
 
     # --- the history and a comparison ------------------------------------
-    def scrub(self, t: float) -> None:
+    def scrub(self, t: float) -> Ticket:
         """Pause and show the moment of sim time ``t`` [s] (the nearest tick the history
         keeps; both robots in a comparison): robot, torques, contacts, status. The newer
         moments are kept until the simulation steps on from there (a branch)."""
         if not (isinstance(t, (int, float)) and math.isfinite(t)):
             raise ValueError(f"timeline: a time must be a finite number of seconds, got {t!r}")
-        self._loop_request(lambda: self._scrub(float(t)))
+        return self._loop_request(lambda: self._scrub(float(t)))
 
     def _scrub(self, t: float) -> None:
         self.paused = True
@@ -353,13 +396,15 @@ class SimLoop:
             self.b.seek(tick)
         self._restart_clock()
 
-    def compare(self) -> None:
+    def compare(self) -> Ticket:
         """Start a comparison: robot B, a copy of A in its moment now (shown or newest) with
         a copy of its settings. The board then edits the robot :meth:`edit` names."""
 
-        self._loop_request(lambda: setattr(self, "b", Twin.of(self.sim, self.history, self._last)))
+        return self._loop_request(
+            lambda: setattr(self, "b", Twin.of(self.sim, self.history, self._last))
+        )
 
-    def end_compare(self, keep: str = "a") -> None:
+    def end_compare(self, keep: str = "a") -> Ticket:
         """End the comparison, keeping robot ``keep`` (``"a"`` or ``"b"``) as the robot."""
         if keep not in ("a", "b"):
             raise ValueError(f"keep: must be 'a' or 'b', got {keep!r}")
@@ -370,15 +415,15 @@ class SimLoop:
             self.b = None
             self.editing = "a"
 
-        self._loop_request(_end)
+        return self._loop_request(_end)
 
-    def edit(self, robot: str) -> None:
+    def edit(self, robot: str) -> Ticket:
         """Which robot the board's requests go to: ``"a"`` or ``"b"`` (B only while
         comparing)."""
         if robot not in ("a", "b"):
             raise ValueError(f"edit: must be 'a' or 'b', got {robot!r}")
 
-        self._loop_request(lambda: setattr(self, "editing", robot if self.b else "a"))
+        return self._loop_request(lambda: setattr(self, "editing", robot if self.b else "a"))
 
     def snapshot(self) -> Snapshot:
         with self._lock:
@@ -411,8 +456,12 @@ class SimLoop:
     def _targets(self, robots: Robots) -> list[Simulation]:
         return request_targets(self.sim, self.b, self.editing, robots)
 
+    def _next_serial(self) -> int:
+        """The serial the next snapshot published gets (the loop thread)."""
+        return self._snapshot.serial + 1
+
     def _drain_requests(self) -> None:
-        error = self._requests.run(self._targets)
+        error = self._requests.run(self._targets, self._next_serial)
         if error is None:
             return
         if error:

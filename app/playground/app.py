@@ -232,7 +232,7 @@ class Playground:
         self.notices.add(title, body)
 
     def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> bool:
-        return self.commands.set_attractor(name, field, value, check=check)
+        return self.commands.set_attractor(name, field, value, check=check) is not None
 
     def push(self, direction_deg: float, magnitude_n: float, duration_s: float) -> bool:
         return self.commands.push(direction_deg, magnitude_n, duration_s)

@@ -29,7 +29,7 @@ import numpy as np
 from wbmc.app.playground.uploads import MAX_UPLOADED_SCENES, UPLOAD_MAX_BYTES, safe_name
 
 from wbmc.attractors import Param, attractor_class
-from wbmc.loop import SPEED_RANGE, Robots, SimLoop
+from wbmc.loop import SPEED_RANGE, Robots, SimLoop, Ticket
 from wbmc.push import push_body
 from wbmc.scene import (
     ModelPolicy,
@@ -292,7 +292,8 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 class Commands:
-    """The playground's commands (any thread; each returns whether it was accepted).
+    """The playground's commands (any thread; each returns whether it was accepted: a bool, or
+    the queued request's :class:`~wbmc.loop.Ticket` and None when refused).
 
     Args:
         loop: the simulation loop the requests go to.
@@ -349,10 +350,11 @@ class Commands:
 
     def submit(
         self, fn: Callable[[Simulation], object], what: str, robots: Robots = "edited"
-    ) -> None:
+    ) -> Ticket:
         """Queue a change for the loop (for the robot the board edits now, :attr:`editing`,
         or ``robots``); a failure there becomes a notice (queued, not sent from the loop
-        thread). A change for robot B is dropped if the comparison ends first."""
+        thread). A change for robot B is dropped if the comparison ends first. Returns the
+        request's ticket (:class:`~wbmc.loop.Ticket`: when the loop applied it)."""
         notices, sender = self.notices, self.notices.current_sender  # (the loop tells it)
         if robots == "edited":
             robots = self.editing
@@ -364,25 +366,26 @@ class Commands:
                 notices.add(f"{what} refused", str(exc), to=sender)
                 raise
 
-        self.loop.submit(guarded, robots=robots)
+        return self.loop.ask(guarded, robots=robots)
 
     # --- attractor parameters -----------------------------------------------------------
-    def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> bool:
+    def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> Ticket | None:
         """Validate (``check(value)`` -> problem or None, then the field's own rule when the
         latest snapshot knows the attractor), then queue ``attractor.update(field=value)`` for
         the next control tick: the update checks again in the loop and changes nothing if the
-        value is refused there."""
+        value is refused there. Returns the queued request's ticket, None when refused."""
         if check is not None:
             problem = check(value)
             if problem:
                 self.notify("Value refused", f"{name}.{field}: {problem}, got {value!r}")
-                return False
+                return None
         refusal = self._refusal(name, field, value)
         if refusal is not None:
             self.notify("Value refused", refusal)
-            return False
-        self.submit(lambda sim: sim.attractor(name).update(**{field: value}), f"{name}.{field}")
-        return True
+            return None
+        return self.submit(
+            lambda sim: sim.attractor(name).update(**{field: value}), f"{name}.{field}"
+        )
 
     def _refusal(self, name: str, field: str, value: Any) -> str | None:
         """The engine's message if the attractor ``name`` (as of the latest snapshot) has no

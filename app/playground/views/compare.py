@@ -12,7 +12,8 @@ kept): the view is idle again.
 
 The controls follow the loop: a button or switch asks the loop (queued, never waited on) and
 the view leaves the controls as the user set them until a snapshot published after the loop
-served that request (:meth:`Compare._ask`); then the snapshot says what runs.
+applied that request (its :class:`~wbmc.loop.Ticket`, :meth:`Compare._ask`); then the snapshot
+says what runs.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from wbmc.app.playground.panels import offered
 from wbmc.app.playground.views.base import View
 from wbmc.app.playground.views.status import plain
 
-from wbmc.loop import AttractorView, Snapshot
+from wbmc.loop import AttractorView, Snapshot, Ticket
 from wbmc.sim import SimStatus
 
 COMPARE_FOLDER = "Compare A/B"
@@ -156,31 +157,22 @@ class Compare(View):
         g.compare, g.board_edits, g.compare_readout = self.start, self.switch, self.readout
         g.keep_a, g.keep_b = self.keep_a, self.keep_b
         self._lock = threading.RLock()  # viser's callback threads ask (add_b, then _ask)
-        self._asked = 0  # requests asked of the loop
-        self._answered = (0, 0)  # (request, serial of the first snapshot after it): the loop's
+        self._ticket: Ticket | None = None  # the last request asked of the loop
         self._comparing = False  # what the controls show
         self._edits = "A"  # the switch's last accepted value
         self._status = ""  # the status line's part
 
     # --- the browser's side (viser's threads): ask the loop, never wait -----------------
-    def _ask(self, request: Callable[[], None]) -> None:
-        """Queue ``request`` (it queues a loop call) and after it a note of the snapshot that
-        will show its outcome: until that one is drawn the controls stay as the user set them."""
+    def _ask(self, request: Callable[[], Ticket]) -> None:
+        """Queue ``request`` (it queues a loop call and returns its ticket): until a snapshot
+        showing its outcome is drawn the controls stay as the user set them."""
         with self._lock:
-            self._asked += 1
-            n = self._asked
-            request()
-            self.page.loop.submit(lambda _sim: self._answer(n), robots="a")
-
-    def _answer(self, n: int) -> None:
-        """(The loop thread) the next snapshot published shows request ``n`` served."""
-        self._answered = (n, self.page.loop.snapshot().serial + 1)
+            self._ticket = request()
 
     def _pending(self, snap: Snapshot | None = None) -> bool:
         """Whether the loop has not yet published the outcome of the last request."""
-        n, serial = self._answered
-        snap = snap or self.page.loop.snapshot()
-        return n != self._asked or snap.serial < serial
+        ticket = self._ticket
+        return ticket is not None and not ticket.shown_in(snap or self.page.loop.snapshot())
 
     def _comparing_now(self) -> bool:
         return self.page.loop.snapshot().b is not None or self._comparing

@@ -26,7 +26,7 @@ from wbmc.app.scene_view import Overlays as OverlayNodes
 from wbmc.attractors import Param
 from wbmc.attractors.swing_foot import SwingFoot
 from wbmc.contacts import foot_geom
-from wbmc.loop import AttractorView, Snapshot
+from wbmc.loop import AttractorView, Snapshot, Ticket
 
 STEPPING_FOLDER = "Push the torso"  # beside the pushes it answers
 CAPTURE_COLOR = (150, 40, 190)  # the capture point
@@ -137,9 +137,9 @@ class Stepping(View):
         self.outlines = SoleOutlines()
         self._param = _enabled_param()
         self._name: str | None = None  # the attractor's name in this scene (None: absent)
-        # the switch shows the value in use from this snapshot serial on (a click waits for
-        # the loop to take it: two publishes, each after the loop's requests)
-        self._hold_until = 0
+        # a click's request: the switch shows the value in use again once a snapshot shows
+        # the loop applied it (None: nothing on its way)
+        self._ticket: Ticket | None = None
         self.footstep_drawn_at: float | None = None  # [s] sim time of the last drawn footstep
         page.sync.on_update(self.switch, self._switched)
 
@@ -151,8 +151,11 @@ class Stepping(View):
             self._revert(None)
             return
         refusal = gui_refusal(name, self._param, raw)
-        self._hold_until = self.page.loop.snapshot().serial + 2
-        if refusal is None and self.page.commands.set_attractor(name, "enabled", bool(raw)):
+        ticket = None
+        if refusal is None:
+            ticket = self.page.commands.set_attractor(name, "enabled", bool(raw))
+        if ticket is not None:
+            self._ticket = ticket
             self.page.view("board").show_enabled(name, bool(raw))
             return
         if refusal is not None:
@@ -175,7 +178,7 @@ class Stepping(View):
         view = stepping_view(attractors)
         self._name = view.name if view is not None else None
         self.switch.disabled = view is None
-        self._hold_until = 0  # show the value in use from the next snapshot
+        self._ticket = None  # show the value in use from the next snapshot
         self.footstep_drawn_at = None
         self._hide()
 
@@ -183,11 +186,16 @@ class Stepping(View):
         view = stepping_view(edited(snap).attractors)
         on = bool(view.values["enabled"]) if view is not None else False
         # the value in use: after the scene, the board's switch, a scrub, the A/B switch
-        if snap.serial >= self._hold_until and self.switch.value is not on:
+        if self._shows_in_use(snap) and self.switch.value is not on:
             self.page.sync.write(lambda: setattr(self.switch, "value", on))
         text = readout(snap)
         if self.text.content != text:
             self.text.content = text
+
+    def _shows_in_use(self, snap: Snapshot) -> bool:
+        """Whether ``snap`` shows the last click's outcome (the loop applied its request)."""
+        ticket = self._ticket
+        return ticket is None or ticket.shown_in(snap)
 
     def _hide(self) -> None:
         for n in ("capture_point", "region", "footstep"):

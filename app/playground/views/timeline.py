@@ -8,20 +8,18 @@ range follows the kept span (written at most :data:`TIMELINE_PERIOD_S` apart).""
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import viser
 from wbmc.app.playground.views.base import View
 
 from wbmc.history import HISTORY_S
-from wbmc.loop import AttractorView, Snapshot
+from wbmc.loop import AttractorView, Snapshot, Ticket
 
 TIMELINE_LABEL = "timeline [s]"
 RESUME_LABEL = "Resume from here"
 TIMELINE_STEP_S = 0.01  # [s] the slider's step (the history keeps a moment every 10 ticks)
 TIMELINE_PERIOD_S = 0.25  # [s] wall time between two writes of the range and value (4 Hz)
-PENDING_S = 1.0  # [s] wall: the slider is not moved back while a scrub asked for is on its way
 PENDING_TEXT = (  # a change made while the past is on show
     f"**changed settings wait**: {RESUME_LABEL} (or Resume, Step) branches with them; "
     "moving the timeline drops them"
@@ -88,7 +86,7 @@ class Timeline(View):
         self.resume.on_click(lambda _: self.resume_here())
         g = page.gui
         g.timeline, g.resume_here, g.timeline_readout = self.slider, self.resume, self.readout
-        self._pending: tuple[float, float] | None = None  # (t asked for [s], wall time [s])
+        self._pending: Ticket | None = None  # the scrub asked for, until a snapshot shows it
 
     def scrub(self, value: Any) -> bool:
         """A browser moved the slider: show that moment (checked first: a value that is not
@@ -101,8 +99,7 @@ class Timeline(View):
             self._write_value(snap.sim_time)
             self.page.commands.notify("Timeline refused", f"{TIMELINE_LABEL}: {problem}")
             return False
-        self._pending = (float(value), time.monotonic())
-        self.page.loop.scrub(float(value))
+        self._pending = self.page.loop.scrub(float(value))
         self.page.redraw(self)
         return True
 
@@ -140,15 +137,10 @@ class Timeline(View):
             self.readout.content = text
 
     def _waiting(self, snap: Snapshot) -> bool:
-        """Whether a scrub asked for is not shown yet (the slider is left where the user put
-        it meanwhile)."""
-        if self._pending is None:
-            return False
-        t, since = self._pending
-        arrived = snap.in_past and abs(snap.sim_time - t) <= TIMELINE_STEP_S * 1.1
-        if arrived or time.monotonic() - since > PENDING_S:
-            self._pending = None
-        return self._pending is not None
+        """Whether the scrub asked for is not shown yet: ``snap`` was published before the
+        loop applied it (the slider is left where the user put it meanwhile)."""
+        ticket = self._pending
+        return ticket is not None and not ticket.shown_in(snap)
 
     def _write_value(self, t: float) -> None:
         """Show sim time ``t`` [s] on the slider (on its grid and range; callbacks skip)."""
