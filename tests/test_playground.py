@@ -232,7 +232,7 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
 
 def test_clicking_a_link_pushes_that_link(app) -> None:
     """Every drawn geom is clickable; a click pushes its body away from the viewer."""
-    assert all(h._impl.click_cb for h in app.page.robot_view.geoms.values())
+    assert all(h._impl.click_cb for h in app.view("robot").view.geoms.values())
     reset_and_wait(app)
     app.gui.push_mag.value = 30.0
     app.gui.push_dur.value = 0.5

@@ -245,7 +245,7 @@ def test_the_scene_list_switches_robots(app) -> None:
     assert app.joint_names == ("shoulder",)
     assert app.gui.joint.options == ("shoulder",) and app.gui.joint.value == "shoulder"
     assert set(app.gui.weight) == {"min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim"}
-    assert {info.body for info in app.page.robot_view.geom_info} >= {"base", "link"}
+    assert {info.body for info in app.view("robot").view.geom_info} >= {"base", "link"}
     assert wait_until(
         lambda: len(app.view("joint_plot").history) > 5
     )  # the plot fills for its joint

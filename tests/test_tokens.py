@@ -363,7 +363,7 @@ def test_a_view_only_client_cannot_drag_click_or_upload(guarded) -> None:
 
     app = guarded
     port = app.server.get_port()
-    targets = app.page.view("targets")
+    targets = app.view("targets")
     assert targets.handles, "the scene has a hand target to drag"
     name, gizmo = next(iter(targets.handles.items()))
     before = tuple(float(x) for x in gizmo.position)

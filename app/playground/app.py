@@ -27,12 +27,15 @@ from typing import Any, Literal
 
 import viser
 from wbmc.app.playground.commands import Commands, Notices
+from wbmc.app.playground.handles import GuiHandles
 from wbmc.app.playground.page import Page
 from wbmc.app.playground.panels import GuiSync
 from wbmc.app.playground.robot_scene import TempFolder, write_model_scene
 from wbmc.app.playground.seat import Seat
 from wbmc.app.playground.security import Access, check_port_free, is_wildcard, serve_viser
 from wbmc.app.playground.stream import RerunStream
+from wbmc.app.playground.views.simulation import Simulation
+from wbmc.app.playground.views.targets import Targets
 from wbmc.app.scene_view import setup_stage
 
 from wbmc.attractors import site_attractor_name
@@ -77,7 +80,8 @@ class PlaygroundConfig:
 
 class Playground:
     """The web app: a viser server, the simulation loop, Rerun, and the page's views between
-    them. ``page.gui`` holds the GUI handles by name; ``page.views`` the views.
+    them. ``page.views`` holds the views by name, ``page.view(cls)`` one by class (typed), and
+    ``page.gui`` their GUI handles by the names tests and benchmarks use.
 
     With ``classroom`` > 0 every browser gets its own robot (:mod:`wbmc.app.playground.classroom`);
     ``loop``, ``page`` and the rest then name the first robot's."""
@@ -212,8 +216,9 @@ class Playground:
         return self.stream.urls
 
     @property
-    def gui(self) -> Any:
-        """The GUI handles by name (``app.gui.push_mag``), as the views registered them."""
+    def gui(self) -> GuiHandles:
+        """The GUI handles by name (``app.gui.push_mag``), read from the views that declare
+        them (:class:`~wbmc.app.playground.handles.GuiHandles`)."""
         assert self.page is not None
         return self.page.gui
 
@@ -222,9 +227,10 @@ class Playground:
         return self.seat.robot.joint_names  # (the robot shown now)
 
     def view(self, name: str) -> Any:
-        """The page's view ``name`` (e.g. ``"joint_plot"``)."""
+        """The page's view registered as ``name`` (e.g. ``"joint_plot"``; tests and
+        benchmarks: the views reach each other by class, ``page.view(JointPlot)``)."""
         assert self.page is not None
-        return self.page.view(name)
+        return self.page.views[name]
 
     # ------------------------------------------------------------------ commands (any thread)
     def notify(self, title: str, body: str) -> None:
@@ -240,13 +246,18 @@ class Playground:
     def set_target(self, site: str, position: Any) -> bool:
         """Move the target of the end effector on ``site`` (switched on); a refused one puts
         the gizmo back."""
-        return self.view("targets").set_target(site_attractor_name(site), position)
+        return self._targets().set_target(site_attractor_name(site), position)
 
     def release_target(self, site: str) -> None:
-        self.view("targets").release(site_attractor_name(site))
+        self._targets().release(site_attractor_name(site))
 
     def load_scene(self, name: str) -> bool:
-        return bool(self.view("simulation").load_scene(name))
+        assert self.page is not None
+        return bool(self.page.view(Simulation).load_scene(name))
+
+    def _targets(self) -> Targets:
+        assert self.page is not None
+        return self.page.view(Targets)
 
 
 def _say(text: str) -> None:

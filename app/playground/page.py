@@ -1,5 +1,6 @@
-"""What every view of the page shares: the server, the loop, the commands, the GUI handles by
-name, the robot shown, and the other views (see :mod:`wbmc.app.playground.views.base`)."""
+"""What every view of the page shares: the server, the loop, the commands, the robot shown, and
+the other views, each reached by its class (``page.view(Push).mag``: the typed handles it
+declares; see :mod:`wbmc.app.playground.views.base`)."""
 
 from __future__ import annotations
 
@@ -7,9 +8,9 @@ import logging
 import math
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
-from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -19,12 +20,15 @@ if TYPE_CHECKING:
     import viser
     from wbmc.app.playground.app import PlaygroundConfig
     from wbmc.app.playground.commands import Commands, Notices
+    from wbmc.app.playground.handles import GuiHandles
     from wbmc.app.playground.panels import GuiSync
     from wbmc.app.playground.views.base import View
 
     from wbmc.loop import AttractorView, SimLoop, Snapshot
 
 log = logging.getLogger(__name__)
+
+V = TypeVar("V", bound="View")
 
 
 @dataclass(frozen=True)
@@ -44,8 +48,10 @@ class RobotInfo:
 
 
 class Page:
-    """The views' shared context. ``gui`` holds the handles tests and benchmarks reach by name
-    (``page.gui.push_mag``); ``updates`` counts what was sent to the browser (benchmarks)."""
+    """The views' shared context. A view reaches another by its class (:meth:`view`) and reads
+    what that one declares it offers (typed attributes); ``gui`` reads the same handles under
+    the names tests and benchmarks use (``page.gui.push_mag``); ``updates`` counts what was
+    sent to the browser (benchmarks)."""
 
     def __init__(
         self,
@@ -65,14 +71,12 @@ class Page:
         self.notices, self.sync, self.cfg = notices, sync, cfg
         self.robot = robot
         self.recorder, self.rerun_urls, self.stage = recorder, rerun_urls, stage
-        self.gui = SimpleNamespace()
         self.updates: Counter[str] = Counter()
-        self.views: dict[str, View] = {}
+        self.views: dict[str, View] = {}  # by name, in page order
+        self._by_class: dict[type[View], View] = {}
         self._folders: dict[str, Any] = {}
         self._last_draw: dict[str, float] = {}
         self._failed: set[tuple[str, str]] = set()  # (view, error) already logged
-        self.robot_view: Any = None  # the 3D robot (the robot view sets it)
-        self.overlays: Any = None  # the overlay nodes (the overlays view sets it)
 
     # --- the views' life ---------------------------------------------------------------
     def build(self, classes: Iterable[type[View]], *, producers: bool = True) -> None:
@@ -80,7 +84,9 @@ class Page:
         register the producers they declare with the loop (``producers``: a view-only copy
         of a page reads what the owner's views asked for)."""
         for cls in classes:
-            self.views[cls.name] = cls(self)
+            view = cls(self)
+            self.views[cls.name] = view
+            self._by_class[cls] = view
         for view in self.views.values():
             view.build()
         for view in self.views.values() if producers else ():
@@ -91,12 +97,12 @@ class Page:
         """Show another robot (at start, and when a scene brings one)."""
         self.robot = robot
         for view in self.views.values():
-            self._call(view, "on_robot", robot)
+            self._call(view, view.on_robot, robot)
 
     def reset(self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool) -> None:
         """After a reset or scene switch (and at start): every view's ``on_reset``."""
         for view in self.views.values():
-            self._call(view, "on_reset", snap, attractors, changed)
+            self._call(view, view.on_reset, snap, attractors, changed)
             self._last_draw[view.name] = -math.inf
 
     def draw(self, snap: Snapshot) -> None:
@@ -105,29 +111,44 @@ class Page:
         now = time.monotonic()
         with self.server.atomic():
             for view in self.views.values():
-                self._call(view, "observe", snap)
+                self._call(view, view.observe, snap)
                 if now - self._last_draw.get(view.name, -math.inf) >= view.period_s:
                     self._last_draw[view.name] = now
-                    self._call(view, "draw", snap)
+                    self._call(view, view.draw, snap)
 
     def redraw(self, view: View) -> None:
         """Draw ``view`` at the next frame, whatever its period (any thread)."""
         self._last_draw[view.name] = -math.inf
 
-    def _call(self, view: View, hook: str, *args: Any) -> None:
-        """One view's hook; an error is logged once per view and message, and the other views
-        go on (the page must keep updating)."""
+    def _call(self, view: View, hook: Callable[..., None], *args: Any) -> None:
+        """One view's hook (a method of :class:`~wbmc.app.playground.views.base.View`); an
+        error is logged once per view and message, and the other views go on (the page must
+        keep updating)."""
         try:
-            getattr(view, hook)(*args)
+            hook(*args)
         except Exception as exc:
-            key = (view.name, f"{hook}: {type(exc).__name__}: {exc}")
+            key = (view.name, f"{hook.__name__}: {type(exc).__name__}: {exc}")
             if key not in self._failed and len(self._failed) < 100:
                 self._failed.add(key)
                 log.exception("view %s, %s", *key)
 
-    def view(self, name: str) -> Any:
-        """The view registered as ``name`` (KeyError if the page has none)."""
-        return self.views[name]
+    def view(self, cls: type[V]) -> V:
+        """The page's view of class ``cls``, typed: what it offers is what the class declares
+        (KeyError naming the class if the page has none)."""
+        try:
+            view = self._by_class[cls]
+        except KeyError:
+            raise KeyError(f"the page has no view {cls.__qualname__} ({cls.name!r})") from None
+        assert isinstance(view, cls)
+        return view
+
+    @property
+    def gui(self) -> GuiHandles:
+        """The views' GUI handles by the names tests and benchmarks use (read-only, typed:
+        :class:`~wbmc.app.playground.handles.GuiHandles`)."""
+        from wbmc.app.playground.handles import GuiHandles
+
+        return GuiHandles(self)
 
     def folder(self, title: str, *, expand: bool = True) -> Any:
         """The page folder ``title``, created by the first view that asks (views sharing a
@@ -141,10 +162,9 @@ class Page:
 
     def click(self, body: str, ray_direction: tuple[float, float, float]) -> None:
         """A click on the robot's ``body``: every view's ``on_click`` (viser's thread)."""
+        ray = np.asarray(ray_direction, dtype=float)
         for view in self.views.values():
-            handler = getattr(view, "on_click", None)
-            if handler is not None:
-                handler(body, np.asarray(ray_direction, dtype=float))
+            view.on_click(body, ray)
 
     def status_lines(self) -> list[str]:
         lines: list[str] = []

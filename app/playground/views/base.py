@@ -2,18 +2,26 @@
 
 A view is one thing in the playground's page: its controls (``build``), what it draws from each
 snapshot (``draw``, at most every ``period_s`` of wall time; ``observe`` sees every new
-snapshot), what it does when the scene is reset or switched (``on_reset``) or the robot
-changes (``on_robot``), lines it adds to the status line (``status_lines``), and the data it
-needs beyond the common :class:`~wbmc.loop.Snapshot`: ``producers()``, computed in the loop
-thread (:class:`wbmc.loop.Producer`) and read back as ``snap.extra[name]``.
+snapshot), what it does when the scene is reset or switched (``on_reset``), the robot changes
+(``on_robot``) or the robot is clicked (``on_click``), lines it adds to the status line
+(``status_lines``), and the data it needs beyond the common :class:`~wbmc.loop.Snapshot`:
+``producers()``, computed in the loop thread (:class:`wbmc.loop.Producer`) and read back as
+``snap.extra[name]``.
 
 Defining a subclass with a ``name`` registers it (:func:`view_classes`); the package imports
 every module of its folder, so a new view is one new file. Views are built, drawn and told of
 resets in ``order``: the page's panel shows their controls top to bottom in that order.
 
+Every hook is declared here with a default that does nothing: the page calls each directly.
+
+What a view offers the others (its GUI handles, a method such as the board's ``show_enabled``)
+are typed attributes and methods of its class; another view reaches it by class,
+``page.view(Board).show_enabled(...)``, never by a name or through a shared namespace.
+
 Threads: ``build``, ``draw``, ``observe``, ``on_reset``, ``on_robot`` and ``status_lines`` run
 in the render thread (which alone writes the 3D scene and the GUI values the app sets); control
-callbacks run on viser's threads and only queue commands (``page.commands``, ``page.loop``).
+callbacks and ``on_click`` run on viser's threads and only queue commands (``page.commands``,
+``page.loop``) or leave a note for the render thread.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 if TYPE_CHECKING:
     from collections.abc import Iterator
 
+    import numpy as np
     from wbmc.app.playground.page import Page, RobotInfo
 
     from wbmc.loop import AttractorView, Producer, Snapshot
@@ -71,6 +80,10 @@ class View:
 
     def draw(self, snap: Snapshot) -> None:
         """Draw the snapshot (inside ``server.atomic()``), at most every ``period_s``."""
+
+    def on_click(self, body: str, ray_direction: np.ndarray) -> None:
+        """The robot's ``body`` was clicked, seen along ``ray_direction`` (world; viser's
+        thread: queue a command or note it for the render thread)."""
 
     def status_lines(self) -> list[str]:
         """Lines added to the status line (markdown)."""

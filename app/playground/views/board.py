@@ -15,6 +15,7 @@ import math
 import threading
 from typing import Any
 
+import viser
 from wbmc.app.playground.board import (
     BOARD_TITLE,
     EditedRobot,
@@ -36,24 +37,27 @@ from wbmc.loop import AttractorView, Snapshot
 
 
 class Board(View):
+    """The weights board. Offers: ``editing_line`` (which robot it edits), the rows' ``weight``
+    sliders and ``enabled`` switches by attractor name (new dicts on a new attractor set), and
+    :meth:`show_enabled`."""
+
     name = "board"
     order = 10.0
+
+    editing_line: viser.GuiMarkdownHandle
+    weight: dict[str, viser.GuiSliderHandle[float]]  # log10 of the weight
+    enabled: dict[str, viser.GuiCheckboxHandle]
 
     def build(self) -> None:
         self.folder = self.page.folder(BOARD_TITLE)
         with self.folder:  # first in the folder: above the rows (made again on a new set)
             self.editing_line = self.page.server.gui.add_markdown("", visible=False)
-        self.page.gui.board_editing = self.editing_line
         self.edited_robot = EditedRobot()
         self.shares = ShareBars()
         self._built: list[Any] = []
         self._lock = threading.Lock()  # viser's callback threads look handles up
-        self.weight: dict[str, Any] = {}
-        self.enabled: dict[str, Any] = {}
-        self._publish()
-
-    def _publish(self) -> None:
-        self.page.gui.weight, self.page.gui.enabled = self.weight, self.enabled
+        self.weight = {}
+        self.enabled = {}
 
     def on_reset(
         self, snap: Snapshot, attractors: tuple[AttractorView, ...], changed: bool
@@ -68,8 +72,8 @@ class Board(View):
             handle.remove()
         self._built.clear()
         gui = self.page.server.gui
-        weight: dict[str, Any] = {}
-        enabled: dict[str, Any] = {}
+        weight: dict[str, viser.GuiSliderHandle[float]] = {}
+        enabled: dict[str, viser.GuiCheckboxHandle] = {}
         rows: dict[str, tuple[Any, Any, Any]] = {}
         with self.folder:
             for view in views:
@@ -99,7 +103,6 @@ class Board(View):
         self.shares.set_rows(rows)
         with self._lock:
             self.weight, self.enabled = weight, enabled
-        self._publish()
 
     def handle(self, name: str, field: str) -> Any:
         with self._lock:

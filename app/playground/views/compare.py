@@ -125,9 +125,18 @@ def readout_text(d: Difference | None) -> str:
 
 
 class Compare(View):
+    """Compare A/B. Offers its controls: ``start`` (Compare: add robot B), ``switch`` (board
+    edits A or B), ``readout``, ``keep_a`` and ``keep_b``."""
+
     name = "compare"
     order = 12.0  # just below the weights board
     period_s = READOUT_PERIOD_S
+
+    start: viser.GuiButtonHandle
+    switch: viser.GuiDropdownHandle[str]
+    readout: viser.GuiMarkdownHandle
+    keep_a: viser.GuiButtonHandle
+    keep_b: viser.GuiButtonHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
@@ -153,9 +162,6 @@ class Compare(View):
         self.keep_a.on_click(lambda _: self.keep("a"))
         self.keep_b.on_click(lambda _: self.keep("b"))
         page.sync.on_update(self.switch, self.set_edited)
-        g = page.gui
-        g.compare, g.board_edits, g.compare_readout = self.start, self.switch, self.readout
-        g.keep_a, g.keep_b = self.keep_a, self.keep_b
         self._lock = threading.RLock()  # viser's callback threads ask (add_b, then _ask)
         self._ticket: Ticket | None = None  # the last request asked of the loop
         self._comparing = False  # what the controls show

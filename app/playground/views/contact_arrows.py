@@ -4,6 +4,7 @@ from MuJoCo (:data:`CONTACT_M_PER_N`), joined to the foot's centre of pressure."
 from __future__ import annotations
 
 import numpy as np
+import viser
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.torque_view import TorqueView, arrow_segments, sole_forces
 from wbmc.app.playground.views.base import View
@@ -17,14 +18,17 @@ CONTACT_OFFSET_M = 0.1  # [m] each sole's arrow stands this far outside its foot
 
 
 class ContactArrows(View):
+    """The contact-force arrows. Offers ``show``, their switch."""
+
     name = "contact_arrows"
     order = 51.0
     period_s = 0.045  # every other 40 Hz frame (20 Hz)
 
+    show: viser.GuiCheckboxHandle
+
     def build(self) -> None:
         with self.page.folder(TORQUE_FOLDER):
             self.show = self.page.server.gui.add_checkbox("contact forces", True)
-        self.page.gui.contact_forces = self.show
         guard(self.page, self.show, "contact forces")
         self.arrows = TorqueView(self.page.server, "/contact_forces", arrow_thickness=0.012)
 

@@ -19,15 +19,19 @@ DETAILS_FOLDER = "Attractor details: equations and parameters"
 
 
 class Details(View):
+    """The attractor details. Offers ``params``: each control by (attractor, parameter) (a
+    new dict on a new attractor set)."""
+
     name = "details"
     order = 70.0
+
+    params: dict[tuple[str, str], Any]  # viser input handles of several kinds
 
     def build(self) -> None:
         self.folder = self.page.folder(DETAILS_FOLDER, expand=False)
         self._built: list[Any] = []
         self._lock = threading.Lock()
-        self.params: dict[tuple[str, str], Any] = {}
-        self.page.gui.params = self.params
+        self.params = {}
         self._edited = EditedRobot()  # the values of the robot the board edits
 
     def on_reset(
@@ -69,7 +73,6 @@ class Details(View):
                         params[(view.name, p.name)] = handle
         with self._lock:
             self.params = params
-        self.page.gui.params = params
 
     def handle(self, name: str, field: str) -> Any:
         with self._lock:

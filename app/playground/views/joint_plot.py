@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import viser
 from wbmc.app.playground.page import RobotInfo
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.plots import (
@@ -30,7 +31,7 @@ from wbmc.app.playground.plots import (
     with_cursor,
 )
 from wbmc.app.playground.views.base import View
-from wbmc.app.playground.views.push import CLICK_MODES
+from wbmc.app.playground.views.push import CLICK_MODES, Push
 
 from wbmc.loop import AttractorView, Snapshot
 
@@ -52,9 +53,16 @@ def b_series(label: str, color: str) -> dict[str, Any]:
 
 
 class JointPlot(View):
+    """The joint's torque plot. Offers ``joint`` (the joint list), ``plot`` (the torque plot
+    shown) and ``angle_plot`` (the angle plot shown while comparing, else None)."""
+
     name = "joint_plot"
     order = 60.0
     period_s = PLOT_PERIOD_S
+
+    joint: viser.GuiDropdownHandle[str]
+    plot: viser.GuiUplotHandle | None  # (None until the first reset)
+    angle_plot: viser.GuiUplotHandle | None
 
     def build(self) -> None:
         page = self.page
@@ -65,13 +73,12 @@ class JointPlot(View):
                 hint="its torque contributions below; or click the robot with "
                 "'clicking the robot: plots its joint'",
             )  # fmt: skip
-        page.gui.joint = self.joint
         guard(page, self.joint, "joint")
         self.history = TorqueHistory()
         self.torques = PlotPool(self._make_torque_plot)  # by (comparing, cursor shown)
         self.angles = PlotPool(self._make_angle_plot)  # by cursor shown; while comparing
-        self.plot: Any = None  # the torque plot shown
-        self.page.gui.angle_plot = None  # the angle plot shown (comparing), else None
+        self.plot = None  # the torque plot shown
+        self.angle_plot = None  # the angle plot shown (comparing), else None
         self._by_name: dict[str, AttractorView] = {}
         self._sent: tuple = ()  # what the plots show (no resend of the same)
         self._selected_body: str | None = None
@@ -101,7 +108,6 @@ class JointPlot(View):
         self._by_name = {v.name: v for v in attractors}
         self.torques.clear()  # other series: other plots
         self.plot = self.torques.show((False, False))
-        self.page.gui.joint_plot = self.plot
         self._sent = ()
 
     def title(self, joint: str, comparing: bool) -> str:
@@ -149,7 +155,7 @@ class JointPlot(View):
     def on_click(self, body: str, ray_direction: np.ndarray) -> None:
         """*plots its joint* mode: show the joint that turns ``body`` (the render thread
         applies it)."""
-        if self.page.gui.click.value == CLICK_MODES[1]:
+        if self.page.view(Push).click.value == CLICK_MODES[1]:
             self._selected_body = body
 
     def observe(self, snap: Snapshot) -> None:
@@ -167,7 +173,7 @@ class JointPlot(View):
         angle = self.angles.show(shown) if comparing else None
         if not comparing:
             self.angles.hide()
-        self.page.gui.joint_plot, self.page.gui.angle_plot = plot, angle
+        self.angle_plot = angle
         joint = self.joint.value
         for handle, title in (
             (plot, self.title(joint, comparing)),

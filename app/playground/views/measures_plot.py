@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import viser
 from wbmc.app.playground.plots import CURSOR_SERIES, PlotPool, TimedRows, plot_window, with_cursor
 from wbmc.app.playground.views.base import View
 from wbmc.app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER, b_series, cursor_time
@@ -26,15 +27,18 @@ B_EFFORT_COLOR = "#7fb2e5"  # A's effort blue, lighter
 
 
 class MeasuresPlot(View):
+    """The measures plot. Offers ``plot``, the plot shown."""
+
     name = "measures_plot"
     order = 61.0
     period_s = PLOT_PERIOD_S
+
+    plot: viser.GuiUplotHandle
 
     def build(self) -> None:
         self.history = TimedRows(maxlen=400)  # rows: E/100, |Mv|, |h_lin|, |h_ang|, B's E/100
         self.plots = PlotPool(self._make_plot)  # by (comparing, cursor shown)
         self.plot = self.plots.show((False, False))
-        self.page.gui.measures_plot = self.plot
         self._sent: tuple = ()
 
     def _make_plot(self, key: Any) -> Any:
@@ -77,7 +81,6 @@ class MeasuresPlot(View):
     def draw(self, snap: Snapshot) -> None:
         comparing, cursor = snap.b is not None, cursor_time(snap)
         self.plot = self.plots.show((comparing, cursor is not None))
-        self.page.gui.measures_plot = self.plot
         if len(self.history) < 2:
             return
         sent = (len(self.history), self.history.newest, cursor, id(self.plot))

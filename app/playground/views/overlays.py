@@ -5,6 +5,7 @@ push acts, and the *shadows* switch (off: about twice the frame rate without a G
 from __future__ import annotations
 
 import numpy as np
+import viser
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.views.base import View
 from wbmc.app.scene_view import SHADOW_OPACITY
@@ -14,22 +15,27 @@ from wbmc.loop import Snapshot
 
 
 class Overlays(View):
+    """The overlays. Offers ``nodes`` (other views draw lines there too: the targets'
+    errors) and its switches ``show``, ``show_contacts`` and ``shadows``."""
+
     name = "overlays"
     order = 90.0
+
+    nodes: OverlayNodes
+    show: viser.GuiCheckboxHandle
+    show_contacts: viser.GuiCheckboxHandle
+    shadows: viser.GuiCheckboxHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
         self.nodes = OverlayNodes(page.server)
-        page.overlays = self.nodes  # other views draw lines here too (the targets' errors)
         with page.folder("Overlays"):
             self.show = gui.add_checkbox("CoM, support polygon, CoP", True)
             self.show_contacts = gui.add_checkbox("contact points", True)
-            shadows = gui.add_checkbox(
+            self.shadows = shadows = gui.add_checkbox(
                 "shadows", True, hint="off: about twice the frame rate in a browser without a GPU"
             )
         page.sync.on_update(shadows, self.set_shadows)
-        page.gui.show_overlays, page.gui.show_contacts = self.show, self.show_contacts
-        page.gui.shadows = shadows
         for handle in (self.show, self.show_contacts, shadows):
             guard(page, handle, handle.label)
 

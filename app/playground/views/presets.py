@@ -13,6 +13,7 @@ from typing import Any
 import viser
 from wbmc.app.playground.uploads import UploadGuardError, guard_uploads
 from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.simulation import Simulation
 
 from wbmc.scene import list_presets
 
@@ -20,35 +21,40 @@ log = logging.getLogger(__name__)
 
 
 class Presets(View):
+    """Presets and scene files. Offers ``buttons`` (the presets; None without any),
+    ``save`` and ``upload`` (None without the upload guard)."""
+
     name = "presets"
     order = 20.0
 
+    buttons: viser.GuiButtonGroupHandle | None
+    save: viser.GuiButtonHandle
+    upload: viser.GuiUploadButtonHandle | None
+
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
+        self.buttons = self.upload = None
         with page.folder("Presets and scene files"):
             labels = tuple(label for label, _ in list_presets(page.cfg.scenes_dir))
             if labels:
-                buttons = gui.add_button_group("presets", labels)
+                self.buttons = buttons = gui.add_button_group("presets", labels)
                 buttons.on_click(lambda _: self.choose(buttons.value))
-                page.gui.presets = buttons
-            save = gui.add_button(
+            self.save = save = gui.add_button(
                 "Save as scene",
                 icon=viser.Icon.DOWNLOAD,
                 hint="the current weights, "
                 "parameters and targets as a scene file (for wbmc run and the scene list)",
             )
             save.on_click(lambda event: page.commands.save_scene(event.client))
-            page.gui.save = save
             try:
                 guard_uploads(page.server, page.commands.refuse_upload)
             except UploadGuardError as exc:  # no upload without the guard
                 log.error("no Load scene file button: %s", exc)
                 return
-            upload = gui.add_upload_button(
+            self.upload = upload = gui.add_upload_button(
                 "Load scene file", icon=viser.Icon.UPLOAD, mime_type=".toml"
             )
-            upload.on_upload(lambda _: self.upload(upload.value))
-            page.gui.upload = upload
+            upload.on_upload(lambda _: self.load_file(upload.value))
 
     def choose(self, label: Any) -> None:
         """Run the preset scene labelled ``label`` (a raw client may send anything)."""
@@ -56,7 +62,8 @@ class Presets(View):
         if label not in presets:
             self.page.notify("Preset refused", f"{label!r} is not one of {list(presets)}")
             return
-        self.page.view("simulation").load_scene(presets[label].stem)
+        self.page.view(Simulation).load_scene(presets[label].stem)
 
-    def upload(self, uploaded: Any) -> None:
+    def load_file(self, uploaded: Any) -> None:
+        """Run the scene file a browser uploaded (checked like any scene)."""
         self.page.commands.load_scene_file(uploaded.name, uploaded.content)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import viser
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.plots import group_color, group_label, projection_svg
 from wbmc.app.playground.views.base import View
@@ -39,9 +40,14 @@ class ProjectionProducer:
 
 
 class Projection(View):
+    """The projection bars. Offers ``of`` (which attractor) and ``bars`` (the drawing)."""
+
     name = "projection"
     order = 62.0
     period_s = PLOT_PERIOD_S
+
+    of: viser.GuiDropdownHandle[str]
+    bars: viser.GuiHtmlHandle
 
     def build(self) -> None:
         gui = self.page.server.gui
@@ -51,7 +57,6 @@ class Projection(View):
                 hint="an attractor's request f beside the torque P f it becomes",
             )  # fmt: skip
             self.bars = gui.add_html("", order=102.0)
-        self.page.gui.projection_of, self.page.gui.projection = self.of, self.bars
         guard(self.page, self.of, "projection of")
         self._names: set[str] = set()
 

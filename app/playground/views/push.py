@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import viser
 from wbmc.app.playground.commands import PUSH_DIRECTIONS, in_range
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.views.base import View
@@ -15,21 +16,27 @@ CLICK_MODES = ("pushes the link", "plots its joint", "nothing")
 
 
 class Push(View):
+    """Push the torso. Offers its controls: ``mag`` [N], ``dur`` [s], ``buttons`` (the
+    directions) and ``click`` (what a click on the robot does, one of :data:`CLICK_MODES`)."""
+
     name = "push"
     order = 40.0
+
+    mag: viser.GuiSliderHandle[float]
+    dur: viser.GuiSliderHandle[float]
+    buttons: viser.GuiButtonGroupHandle
+    click: viser.GuiDropdownHandle[str]
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
         with page.folder("Push the torso"):
-            mag = gui.add_slider("force [N]", 0.0, 200.0, 1.0, 40.0)
-            dur = gui.add_slider("duration [s]", 0.01, 1.0, 0.01, 0.1)
-            buttons = gui.add_button_group("push", tuple(PUSH_DIRECTIONS))
+            self.mag = mag = gui.add_slider("force [N]", 0.0, 200.0, 1.0, 40.0)
+            self.dur = dur = gui.add_slider("duration [s]", 0.01, 1.0, 0.01, 0.1)
+            self.buttons = buttons = gui.add_button_group("push", tuple(PUSH_DIRECTIONS))
             buttons.on_click(lambda _: self.on_button(buttons.value))
-            click = gui.add_dropdown(
+            self.click = click = gui.add_dropdown(
                 "clicking the robot", CLICK_MODES, initial_value=CLICK_MODES[0]
             )
-        g = page.gui
-        g.push_mag, g.push_dur, g.push, g.click = mag, dur, buttons, click
         for handle, label in ((mag, "force [N]"), (dur, "duration [s]"), (click, "clicking")):
             guard(page, handle, label)
 
@@ -37,7 +44,7 @@ class Push(View):
         """The sliders' force [N] and duration [s], if within what the sliders offer (a raw
         client can send any value); else a notice and None."""
         out = []
-        for handle in (self.page.gui.push_mag, self.page.gui.push_dur):
+        for handle in (self.mag, self.dur):
             problem = in_range(handle.value, handle.min, handle.max)
             if problem is not None:
                 self.page.notify("Push refused", f"{handle.label}: {problem}")
@@ -58,7 +65,7 @@ class Push(View):
     def on_click(self, body: str, ray_direction: np.ndarray) -> None:
         """A click on the robot in *pushes the link* mode: push ``body`` horizontally away
         from the viewer."""
-        if self.page.gui.click.value != CLICK_MODES[0]:
+        if self.click.value != CLICK_MODES[0]:
             return
         settings = self.settings()
         if settings is None:

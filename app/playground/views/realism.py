@@ -11,6 +11,7 @@ import dataclasses
 import math
 from typing import Any
 
+import viser
 from wbmc.app.playground.board import edited
 from wbmc.app.playground.panels import offered
 from wbmc.app.playground.views.base import View
@@ -39,13 +40,17 @@ KNOBS: dict[str, tuple[str, float, float, float]] = {
 
 
 class Realism(View):
+    """The realism knobs. Offers ``handles``: each knob's slider by its key in :data:`KNOBS`."""
+
     name = "realism"
     order = 35.0  # after the simulation controls and the timeline
+
+    handles: dict[str, viser.GuiSliderHandle[float]]
 
     def build(self) -> None:
         page = self.page
         gui = page.server.gui
-        self.handles: dict[str, Any] = {}
+        self.handles = {}
         with page.folder(REALISM_FOLDER, expand=False):
             gui.add_markdown(
                 "Each knob off at 0. Torque and sensor knobs act at once, model errors at "
@@ -55,7 +60,6 @@ class Realism(View):
                 handle = gui.add_slider(label, lo, hi, step, 0.0)
                 page.sync.on_update(handle, lambda value, k=key: self.set_knob(k, value))
                 self.handles[key] = handle
-        page.gui.realism = self.handles
         self._shown: RealismSettings | None = None
 
     def set_knob(self, key: str, value: Any) -> bool:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+import viser
 from wbmc.app.playground.clients import browser_host
 from wbmc.app.playground.security import is_loopback, is_wildcard
 from wbmc.app.playground.views.base import View
@@ -29,20 +30,24 @@ def rerun_host_for(rerun_host: str, browser: str | None) -> str | None:
 
 
 class Rerun(View):
+    """The embedded Rerun viewer. Offers ``folder``: the folder each browser's viewer is put
+    in (None: no embedded viewer)."""
+
     name = "rerun"
     order = 100.0
+
+    folder: viser.GuiFolderHandle | None
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
         self._down = False
-        self._folder: Any = None
+        self.folder = None
         self._folder_lock = threading.Lock()  # a viser folder is entered by one thread at once
         with page.folder("Rerun: the full history", expand=False) as folder:
             urls = page.rerun_urls
             if urls is not None:
                 gui.add_markdown("Every torque of every joint since the start:")
-                self._folder = folder
-                page.gui.rerun = folder
+                self.folder = folder
                 page.server.on_client_connect(self._panel_for)
             elif page.cfg.classroom and page.cfg.rerun != "off":
                 gui.add_markdown(
@@ -58,7 +63,8 @@ class Rerun(View):
         """The viewer for one browser, at the address it can reach (viser's thread)."""
         page = self.page
         host = rerun_host_for(page.cfg.rerun_host, browser_host(page.server, client.client_id))
-        with self._folder_lock, self._folder:
+        assert self.folder is not None  # (registered only with one)
+        with self._folder_lock, self.folder:
             if host is None:
                 client.gui.add_markdown(
                     f"The Rerun viewer listens on `{page.cfg.rerun_host}` only (this machine): "

@@ -32,8 +32,14 @@ def camera_for(xpos: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
 
 
 class Robot(View):
+    """The robot in the 3D view. Offers ``view`` (robot A's nodes, made at the first robot)
+    and ``view_b`` (robot B's, made at the first comparison)."""
+
     name = "robot"
     order = -10.0
+
+    view: RobotView | None
+    view_b: RobotView | None
 
     def build(self) -> None:
         self.view: RobotView | None = None
@@ -48,7 +54,6 @@ class Robot(View):
             self.view_b.root.remove()
             self.view_b = None
         self.view = RobotView(self.page.server, robot.model)
-        self.page.robot_view = self.view
         for info in self.view.geom_info:
 
             @self.view.geoms[info.node].on_click

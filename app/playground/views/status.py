@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 import time
 
+import viser
 from wbmc.app.playground.views.base import View
 
 from wbmc.loop import Snapshot
@@ -31,12 +32,15 @@ def support_label(site: str) -> str:
 
 
 class Status(View):
+    """The status line. Offers ``line``, its markdown."""
+
     name = "status"
     order = 0.0
 
+    line: viser.GuiMarkdownHandle
+
     def build(self) -> None:
         self.line = self.page.server.gui.add_markdown("starting ...")
-        self.page.gui.status = self.line
         self._last = 0.0
 
     def draw(self, snap: Snapshot) -> None:

@@ -17,10 +17,12 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import viser
 from wbmc.app.playground.board import edited
 from wbmc.app.playground.commands import gui_refusal
 from wbmc.app.playground.page import RobotInfo
 from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.board import Board
 from wbmc.app.scene_view import Overlays as OverlayNodes
 
 from wbmc.attractors import Param
@@ -118,9 +120,15 @@ class SoleOutlines:
 
 
 class Stepping(View):
+    """Stepping. Offers ``switch`` (the stepping attractor on or off) and ``text`` (its
+    readout)."""
+
     name = "stepping"
     order = 41.0  # under the push controls, in their folder
     period_s = 0.045  # every other 40 Hz frame (20 Hz)
+
+    switch: viser.GuiCheckboxHandle
+    text: viser.GuiMarkdownHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
@@ -132,7 +140,6 @@ class Stepping(View):
                 "edits)",
             )  # fmt: skip
             self.text = gui.add_markdown(ABSENT_TEXT)
-        page.gui.stepping, page.gui.stepping_readout = self.switch, self.text
         self.nodes = OverlayNodes(page.server, "/stepping")
         self.outlines = SoleOutlines()
         self._param = _enabled_param()
@@ -156,7 +163,7 @@ class Stepping(View):
             ticket = self.page.commands.set_attractor(name, "enabled", bool(raw))
         if ticket is not None:
             self._ticket = ticket
-            self.page.view("board").show_enabled(name, bool(raw))
+            self.page.view(Board).show_enabled(name, bool(raw))
             return
         if refusal is not None:
             self.page.notify("Value refused", refusal)

@@ -12,8 +12,11 @@ import time
 from typing import Any
 
 import numpy as np
+import viser
 from wbmc.app.playground.board import edited, site_name
 from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.board import Board
+from wbmc.app.playground.views.overlays import Overlays
 
 from wbmc.loop import AttractorView, Snapshot
 
@@ -21,8 +24,14 @@ DRAG_HOLD_S = 1.0  # a gizmo dragged this recently is the user's, not the scene'
 
 
 class Targets(View):
+    """The hand targets. Offers ``handles`` (each gizmo by attractor name), ``sites`` (each
+    one's site), :meth:`set_target` and :meth:`release`."""
+
     name = "targets"
     order = 80.0
+
+    handles: dict[str, viser.TransformControlsHandle]
+    sites: dict[str, str]
 
     def build(self) -> None:
         with self.page.folder("Hand targets"):
@@ -30,8 +39,8 @@ class Targets(View):
                 "Drag a gizmo to switch that hand's EEff on; release it here."
             )
         self._buttons: list[Any] = []
-        self.handles: dict[str, Any] = {}  # attractor name -> transform controls
-        self.sites: dict[str, str] = {}  # attractor name -> site
+        self.handles = {}  # attractor name -> transform controls
+        self.sites = {}  # attractor name -> site
         self._lock = threading.Lock()
         self._snap: dict[str, bool] = {}
         self._dragged_at: dict[str, float] = {}
@@ -92,7 +101,7 @@ class Targets(View):
     def set_target(self, name: str, position: np.ndarray) -> bool:
         """Move an end effector's target (switching it on); a refused target puts the gizmo
         back where the target in use is."""
-        board = self.page.view("board")
+        board = self.page.view(Board)
         if self.page.commands.target_problem(position) is None:
             board.show_enabled(name, True)  # shown before the loop can take it
         if not self.page.commands.set_target(name, position):
@@ -101,7 +110,7 @@ class Targets(View):
         return True
 
     def release(self, name: str) -> None:
-        self.page.view("board").show_enabled(name, False)  # shown before the loop takes it
+        self.page.view(Board).show_enabled(name, False)  # shown before the loop takes it
         self.page.commands.release_target(name)
         self.put_back(name)
 
@@ -120,7 +129,7 @@ class Targets(View):
         if ov is None:
             return
         now = time.monotonic()
-        sync, overlays = self.page.sync, self.page.overlays
+        sync, overlays = self.page.sync, self.page.view(Overlays).nodes
         for name, gizmo in self.handles.items():
             view = shown.attractor(name)
             site_pos = ov.sites.get(self.sites[name])

@@ -65,9 +65,15 @@ def timeline_refusal(value: Any, span: tuple[float, float]) -> str | None:
 
 
 class Timeline(View):
+    """The timeline. Offers ``slider``, ``resume`` (Resume from here) and ``readout``."""
+
     name = "timeline"
     order = 31.0  # right after the simulation controls
     period_s = TIMELINE_PERIOD_S
+
+    slider: viser.GuiSliderHandle[float]
+    resume: viser.GuiButtonHandle
+    readout: viser.GuiMarkdownHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
@@ -84,8 +90,6 @@ class Timeline(View):
             self.readout = gui.add_markdown("live")
         page.sync.on_update(self.slider, self.scrub)
         self.resume.on_click(lambda _: self.resume_here())
-        g = page.gui
-        g.timeline, g.resume_here, g.timeline_readout = self.slider, self.resume, self.readout
         self._pending: Ticket | None = None  # the scrub asked for, until a snapshot shows it
 
     def scrub(self, value: Any) -> bool:

@@ -9,6 +9,7 @@ import html
 from typing import Any
 
 import numpy as np
+import viser
 from wbmc.app.playground.board import row_name
 from wbmc.app.playground.page import RobotInfo
 from wbmc.app.playground.panels import guard
@@ -27,9 +28,14 @@ RING_OFFSET_M = 0.06  # [m] along the joint axis, out of the limb (the ring stay
 
 
 class TorqueRings(View):
+    """The torque rings. Offers ``mode`` (what the rings show) and ``legend``."""
+
     name = "torque_rings"
     order = 50.0
     period_s = 0.045  # every other 40 Hz frame (20 Hz)
+
+    mode: viser.GuiDropdownHandle[str]
+    legend: viser.GuiHtmlHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
@@ -40,7 +46,6 @@ class TorqueRings(View):
                 "colours each joint by the attractor acting most there",
             )  # fmt: skip
             self.legend = gui.add_html("", order=self.mode.order + 0.5)
-        page.gui.torque, page.gui.legend = self.mode, self.legend
         guard(page, self.mode, "torque on the body")
         self.torque_view = TorqueView(page.server, thickness=0.011, arrow_thickness=0.012)
         self._views: tuple[AttractorView, ...] = ()
