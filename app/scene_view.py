@@ -12,6 +12,7 @@ floor, lights and initial camera.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -19,6 +20,9 @@ from typing import Literal
 import mujoco
 import numpy as np
 import viser
+from wbmc.app.viser_internals import ViserInternalsChanged, pose_parts
+
+log = logging.getLogger(__name__)
 
 RGB = tuple[int, int, int]
 EnvironmentMap = Literal[
@@ -123,19 +127,18 @@ def _pose_writer(handles: Sequence[viser.SceneNodeHandle]) -> PoseWriter | None:
     the handle's state, queue ``SetPositionMessage`` / ``SetOrientationMessage``), minus their
     per-call ``np.allclose`` no-change test (:meth:`RobotView.update` tests all bodies at once).
 
-    Uses viser 1.1 internals (``handle._impl``, ``SceneApi._queue_scene_message``); returns
-    None when they are not there, and the caller then uses the public setters.
+    Uses viser internals (:func:`wbmc.app.viser_internals.pose_parts`); when they are not
+    there it says so in the log and returns None, and the caller then uses the public setters
+    (the playground refuses to start on such a viser:
+    :func:`~wbmc.app.viser_internals.check_installed`).
     """
     try:
-        from viser import _messages
-
-        impls = [h._impl for h in handles]
-        for impl in impls:
-            _ = (impl.position, impl.wxyz, impl.name, impl.removed)
-        queues = [impl.api._queue_scene_message for impl in impls]
-        set_pos, set_rot = _messages.SetPositionMessage, _messages.SetOrientationMessage
-    except (AttributeError, ImportError):
+        parts = pose_parts(list(handles))
+    except ViserInternalsChanged as exc:
+        log.warning("robot poses through viser's public setters (slower): %s", exc)
         return None
+    impls, queues = parts.impls, parts.queues
+    set_pos, set_rot = parts.set_position, parts.set_orientation
 
     def write(idx: list[int], pos: list[list[float]], quat: list[list[float]]) -> None:
         for i, p, q in zip(idx, pos, quat, strict=True):

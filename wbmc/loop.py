@@ -7,7 +7,9 @@ The thread contract (every front end follows it):
   :meth:`SimLoop.submit`: a request (a function of the simulation) the loop runs before its
   next tick. A UI callback submits and returns; it never waits for the loop
   (``submit(wait=True)`` is for scripts, tests and the UI's render thread,
-  with a timeout).
+  with a timeout). Every request returns a :class:`~wbmc.loop_requests.Ticket`: the loop
+  marks it applied with the serial of the first snapshot showing its outcome, so a UI that
+  holds a control while its click is on its way waits for that snapshot, never on wall time.
 - **Snapshots are copies.** After each batch of ticks the loop publishes a :class:`Snapshot`:
   numpy copies, floats, strings and each attractor's parameter values as plain Python; never a
   live MuJoCo or pinocchio object. Any thread may read it (:meth:`SimLoop.snapshot`), under
@@ -39,7 +41,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import queue
 import threading
 import time
 import traceback
@@ -47,6 +48,7 @@ from collections.abc import Callable
 from typing import Any, Literal, Protocol
 
 from wbmc.history import HISTORY_S, History, Twin
+from wbmc.loop_requests import Request, Requests, Robots, Ticket, request_targets
 from wbmc.loop_ticks import LastResult, steps
 from wbmc.pacing import Pacer
 from wbmc.sim import Simulation, StepResult
@@ -76,11 +78,9 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 Pacing = Literal["realtime", "fast"]
-Robots = Literal["edited", "all", "a", "b"]  # which robots a request runs on
 SPEED_RANGE = (0.05, 1.0)  # slow motion: sim time per wall time, in real-time pacing
 MAX_QUEUED_STEPS = 1000  # single steps waiting at most (1 s of 1 ms steps); more are dropped
 STEPS_PER_TURN = 20  # single steps run per turn of the loop (requests are served in between)
-Request = Callable[[Simulation], object]
 
 
 class Producer(Protocol):
@@ -135,85 +135,6 @@ class Producers:
                 self._produced[name] = (now, value)
             out[name] = value
         return out, error
-
-
-class Ticket:
-    """A request queued to the loop thread, and when the loop applied it.
-
-    The loop marks it applied after running the request (or dropping it: robot B gone), with
-    ``serial``: the serial of the first snapshot published after it, the first one showing its
-    outcome (:meth:`shown_in`). A UI that must not show stale values while its request is on
-    its way waits for that snapshot, never on wall time; :meth:`wait` blocks (scripts, tests,
-    the render thread) on the same event."""
-
-    def __init__(self) -> None:
-        self._applied = threading.Event()
-        self.serial: int | None = None  # the first snapshot showing the outcome (once applied)
-        self.result: object = None  # what the request returned (robot A's, or the only one)
-        self.error: BaseException | None = None  # what it raised, or why it was dropped
-
-    def mark_applied(self, serial: int) -> None:
-        """(The loop thread) the request ran; snapshots from ``serial`` on show its outcome."""
-        self.serial = serial
-        self._applied.set()
-
-    @property
-    def applied(self) -> bool:
-        """Whether the loop has run (or dropped) the request."""
-        return self._applied.is_set()
-
-    def shown_in(self, snap: Snapshot) -> bool:
-        """Whether ``snap`` was published after the loop applied the request."""
-        serial = self.serial
-        return serial is not None and snap.serial >= serial
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """Block until the loop applied the request (False: ``timeout`` [s] passed first)."""
-        return self._applied.wait(timeout)
-
-
-class Requests:
-    """Requests from other threads, served by the loop thread between two ticks."""
-
-    def __init__(self) -> None:
-        self._queue: queue.Queue[tuple[Request, Ticket, Robots]] = queue.Queue()
-
-    def submit(self, fn: Request, robots: Robots) -> Ticket:
-        """Queue ``fn``; its ticket."""
-        ticket = Ticket()
-        self._queue.put((fn, ticket, robots))
-        return ticket
-
-    def run(
-        self, targets: Callable[[Robots], list[Simulation]], next_serial: Callable[[], int]
-    ) -> str | None:
-        """Serve every request waiting on its robots (``targets``), in the loop thread, each
-        ticket marked applied with ``next_serial()`` (the next snapshot's): None if none
-        waited, else the last failure's message ("" if none failed)."""
-        error: str | None = None
-        while True:
-            try:
-                fn, ticket, robots = self._queue.get_nowait()
-            except queue.Empty:
-                return error
-            error = error or ""
-            try:
-                sims = targets(robots)
-            except LookupError as exc:  # its robot is gone (B, after the comparison ended)
-                ticket.error = exc
-                log.info("request dropped: %s", exc)
-                sims = []
-            try:
-                for i, sim in enumerate(sims):
-                    out = fn(sim)
-                    if i == 0:
-                        ticket.result = out
-            except Exception as exc:  # a bad request must not kill the loop
-                ticket.error = exc
-                error = f"{type(exc).__name__}: {exc}"
-                log.warning("request failed: %s", error)
-            finally:
-                ticket.mark_applied(next_serial())
 
 
 class SimLoop:
@@ -292,25 +213,18 @@ class SimLoop:
     def submit(
         self, fn: Request, wait: bool = False, timeout: float = 5.0, robots: Robots = "edited"
     ) -> Any:
-        """Queue ``fn(sim)`` for the loop thread and return its :class:`Ticket` (marked applied,
-        with the serial of the first snapshot showing the outcome, when the loop ran it). With
-        ``wait``, block instead and return its result (re-raising its exception; TimeoutError
-        after ``timeout`` [s]). ``robots``: ``"edited"`` runs it on the robot the board edits
-        when it is served (A unless a comparison edits B), ``"all"`` on A and then B (a push,
-        an event), ``"a"`` on A, ``"b"`` on B (dropped without a comparison)."""
+        """Queue ``fn(sim)`` for the loop thread: its :class:`Ticket` (applied, with the serial
+        of the first snapshot showing the outcome, once the loop ran it); with ``wait``, block
+        and return its result instead (:meth:`Ticket.outcome`). ``robots``: ``"edited"`` runs
+        it on the robot the board edits when it is served (A unless a comparison edits B),
+        ``"all"`` on A and then B (a push, an event), ``"a"`` on A, ``"b"`` on B (dropped
+        without a comparison)."""
         ticket = self._requests.submit(fn, robots)
-        if not wait:
-            return ticket
-        if not ticket.wait(timeout):
-            raise TimeoutError("the simulation loop did not answer in time")
-        if ticket.error is not None:
-            raise ticket.error
-        return ticket.result
+        return ticket.outcome(timeout) if wait else ticket
 
     def ask(self, fn: Request, robots: Robots = "edited") -> Ticket:
         """Queue ``fn(sim)`` (never waits): its :class:`Ticket` (``submit`` without ``wait``)."""
-        ticket: Ticket = self.submit(fn, robots=robots)
-        return ticket
+        return self._requests.submit(fn, robots)
 
     def _loop_request(self, fn: Callable[[], object]) -> Ticket:
         return self.ask(lambda _: fn(), robots="a")
@@ -399,7 +313,6 @@ class SimLoop:
     def compare(self) -> Ticket:
         """Start a comparison: robot B, a copy of A in its moment now (shown or newest) with
         a copy of its settings. The board then edits the robot :meth:`edit` names."""
-
         return self._loop_request(
             lambda: setattr(self, "b", Twin.of(self.sim, self.history, self._last))
         )
@@ -456,12 +369,8 @@ class SimLoop:
     def _targets(self, robots: Robots) -> list[Simulation]:
         return request_targets(self.sim, self.b, self.editing, robots)
 
-    def _next_serial(self) -> int:
-        """The serial the next snapshot published gets (the loop thread)."""
-        return self._snapshot.serial + 1
-
-    def _drain_requests(self) -> None:
-        error = self._requests.run(self._targets, self._next_serial)
+    def _drain_requests(self) -> None:  # (each ticket: the serial of the next snapshot)
+        error = self._requests.run(self._targets, lambda: self._snapshot.serial + 1)
         if error is None:
             return
         if error:
@@ -578,22 +487,6 @@ class SimLoop:
                 last_publish = now
             if self.pacing == "realtime" or not stepping:
                 time.sleep(0.002 if stepping else 0.01)
-
-
-def request_targets(
-    a: Simulation, b: Twin | None, editing: str, robots: Robots
-) -> list[Simulation]:
-    """The robots a request runs on (see :meth:`SimLoop.submit`); LookupError for B without
-    a comparison."""
-    if robots == "b":
-        if b is None:
-            raise LookupError("a request for robot B after the comparison ended: dropped")
-        return [b.sim]
-    if b is None or robots == "a":
-        return [a]
-    if robots == "all":
-        return [a, b.sim]
-    return [b.sim] if editing == "b" else [a]
 
 
 def history_fields(history: History, b: Twin | None) -> dict[str, Any]:

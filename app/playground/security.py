@@ -32,6 +32,9 @@ connected client may send.
   cannot take) is one log line per client and kind, never a traceback. A view-only client's
   changes are dropped (one notice; a moved control shows the value in use again). No client
   may ask for viser's public share link.
+
+The viser internals this needs (its websocket reader, the connection behind it, GUI handles by
+uuid) are reached through :mod:`wbmc.app.viser_internals` only, checked before the server starts.
 """
 
 from __future__ import annotations
@@ -53,9 +56,17 @@ from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 import viser
-import viser.infra._infra as viser_infra
 import websockets.asyncio.server as ws_server
 from wbmc.app.playground.access import FULL, VIEW, Access, check_token, is_loopback  # noqa: F401
+from wbmc.app.viser_internals import (
+    check_installed,
+    check_server,
+    connection_parts,
+    gui_input_handles,
+    install_message_consumer,
+    is_button,
+    message_consumer,
+)
 from websockets.datastructures import MultipleValuesError
 
 log = logging.getLogger(__name__)
@@ -270,11 +281,19 @@ def serve_viser(
 
     Raises:
         PortInUse: the port was taken (viser moved to another one: it is stopped again).
+        ViserInternalsChanged: the installed viser lacks a private part the app relies on
+            (:mod:`wbmc.app.viser_internals`).
     """
+    check_installed()
     _install_consumer()
     gate = Gate(host, port, access or Access(), allowed_origins, browser_cookie)
     with _gate_new_servers(gate):
         server = viser.ViserServer(host=host, port=port, verbose=verbose)  # starts serving
+    try:
+        check_server(server)
+    except BaseException:
+        server.stop()
+        raise
     gate.viser = server
     server._wbmc_gate = gate  # type: ignore[attr-defined]  # (gate_of)
     if port and server.get_port() != port:
@@ -328,26 +347,15 @@ def _clip(exc: Exception) -> str:
     return text.encode("unicode_escape").decode("ascii")[:160]
 
 
-def _closure_vars(fn: Callable[..., Any]) -> dict[str, Any]:
-    """The free variables of viser's per-connection ``handle_incoming`` (its server, client
-    id and connection), empty if it has none (another viser version)."""
-    code, cells = getattr(fn, "__code__", None), getattr(fn, "__closure__", None) or ()
-    names = code.co_freevars if code is not None else ()
-    try:
-        return {n: c.cell_contents for n, c in zip(names, cells, strict=True)}
-    except (ValueError, TypeError):
-        return {}
-
-
 class ClientInput:
-    """One websocket's reader (viser's ``_message_consumer``, replaced): read within the
+    """One websocket's reader (in place of viser's own): read within the
     rate, refuse what the client may not send, coalesce, hand the rest to viser's handlers."""
 
     def __init__(self, websocket: Any, handle_message: Callable[[Any], None], cls: Any) -> None:
-        self.ws, self._handle, self._cls = websocket, handle_message, cls
-        found = _closure_vars(handle_message)
-        self._server, self._conn = found.get("self"), found.get("client_connection")
-        self.client_id = found.get("client_id")
+        self.ws, self._cls = websocket, cls
+        self._parts = connection_parts(handle_message)  # (a changed viser: a clear error)
+        self._conn = self._parts.connection
+        self.client_id = self._parts.client_id
         self.gate: Gate = getattr(websocket, _GATE_ATTR)
         self._view_token = getattr(websocket, _ROLE_ATTR, FULL) == VIEW
         self.reads = TokenBucket(READ_RATE_HZ, READ_BURST)
@@ -469,12 +477,8 @@ class ClientInput:
     async def _dispatch(self, message: Any) -> None:
         """viser's handlers for ``message`` (the server's, then the connection's), awaited
         here: one client's messages are handled in order, never piling up as tasks."""
-        if self._server is None or self._conn is None:
-            self._handle(message)  # another viser version: its own dispatch
-            return
         try:
-            await self._server._handle_incoming_message(self.client_id, message)  # noqa: SLF001
-            await self._conn._handle_incoming_message(self.client_id, message)  # noqa: SLF001
+            await self._parts.dispatch(message)
         except Exception as exc:
             kind = type(message).__name__
             self._once(f"bad {kind} {type(exc).__name__}", f"sent a {kind} refused: {_clip(exc)}")
@@ -484,14 +488,14 @@ class ClientInput:
         self._notify(
             "view-only", "View-only link", "this link shows the playground; changes are not applied"
         )
-        if type(message).__name__ != "GuiUpdateMessage" or self._conn is None:
+        if type(message).__name__ != "GuiUpdateMessage":
             return
         server = self.gate.viser
-        handle = server.gui._gui_input_handle_from_uuid.get(message.uuid) if server else None  # noqa: SLF001
+        handle = gui_input_handles(server.gui).get(message.uuid) if server else None
         client = server.get_clients().get(self.client_id) if server else None
         if handle is None and client is not None:  # a control of this browser's own page
-            handle = client.gui._gui_input_handle_from_uuid.get(message.uuid)  # noqa: SLF001
-        if handle is None or handle._impl.is_button:  # noqa: SLF001
+            handle = gui_input_handles(client.gui).get(message.uuid)
+        if handle is None or is_button(handle):
             return
         shown = type(message)(uuid=message.uuid, updates={"value": handle.value})
         try:  # this browser shows the value in use again
@@ -523,7 +527,7 @@ class ClientInput:
             log.debug("notice for %s: %s", self._who, exc)
 
 
-_ORIGINAL_CONSUMER = viser_infra._message_consumer  # noqa: SLF001
+_ORIGINAL_CONSUMER = message_consumer()  # viser's own (before any install)
 
 
 async def _guarded_consumer(websocket: Any, handle_message: Any, message_class: Any) -> None:
@@ -537,4 +541,4 @@ def _install_consumer() -> None:
     """Every viser websocket of this process is read by :class:`ClientInput` (connections
     the gate did not see keep viser's reader)."""
     with _PATCH_LOCK:
-        viser_infra._message_consumer = _guarded_consumer  # noqa: SLF001
+        install_message_consumer(_guarded_consumer)

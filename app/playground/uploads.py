@@ -14,8 +14,9 @@ viser's two handlers of the upload messages (``FileTransferStartUpload``,
 - a client has at most 2 transfers in flight, the server 16 (each at most the limit).
 
 Each refusal calls ``on_refused(file name, what)`` once (the playground's notice). viser's
-internals the guard needs are checked when it is applied: if a viser release renames them,
-:class:`UploadGuardError` says which (tests/test_uploads.py fails on it).
+internals the guard needs (:func:`wbmc.app.viser_internals.upload_internals`) are checked when
+it is applied: if a viser release renames them, :class:`UploadGuardError` says which
+(tests/test_uploads.py and tests/test_viser_internals.py fail on it).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import re
 import time
 from collections.abc import Callable
 from typing import Any
+
+from wbmc.app.viser_internals import ViserInternalsChanged, upload_internals
 
 from wbmc.scene import too_large
 
@@ -47,7 +50,7 @@ def safe_name(text: Any, max_chars: int = NAME_MAX_CHARS) -> str:
     return name or "scene"
 
 
-class UploadGuardError(RuntimeError):
+class UploadGuardError(ViserInternalsChanged):
     """viser's internals the upload guard relies on are not there (a changed viser)."""
 
 
@@ -112,12 +115,6 @@ class _Guard:
         return out
 
 
-def _need(obj: Any, name: str, where: str) -> Any:
-    if not hasattr(obj, name):
-        raise UploadGuardError(f"viser {where} has no {name}: the upload guard needs updating")
-    return getattr(obj, name)
-
-
 def guard_uploads(server: Any, on_refused: Refused, max_bytes: int = UPLOAD_MAX_BYTES) -> None:
     """Refuse every upload to ``server`` (a ``viser.ViserServer``) past ``max_bytes`` as soon
     as it passes (see the module docstring); ``on_refused(file name, what)`` for each.
@@ -125,28 +122,15 @@ def guard_uploads(server: Any, on_refused: Refused, max_bytes: int = UPLOAD_MAX_
     Raises:
         UploadGuardError: viser's upload handling is not what the guard expects.
     """
-    from viser import _messages
-
-    start_cls = _need(_messages, "FileTransferStartUpload", "._messages")
-    part_cls = _need(_messages, "FileTransferPart", "._messages")
-    for cls, fields in (
-        (start_cls, {"transfer_uuid", "filename", "part_count", "size_bytes"}),
-        (part_cls, {"transfer_uuid", "part_index", "content"}),
-    ):
-        missing = fields - {f.name for f in dataclasses.fields(cls)}
-        if missing:
-            raise UploadGuardError(f"viser {cls.__name__} has no {sorted(missing)}")
-    gui = server.gui
-    states = _need(gui, "_current_file_upload_states", "GuiApi")
-    handlers = _need(_need(gui, "_websock_interface", "GuiApi"), "_incoming_handlers", "server")
-    start = _need(gui, "_handle_file_transfer_start", "GuiApi")
-    part = _need(gui, "_handle_file_transfer_part", "GuiApi")
-    if not isinstance(states, dict) or not isinstance(handlers, dict):
-        raise UploadGuardError("viser's upload state or handler table is not a dict")
-    guard = _Guard(states, start, part, max_bytes, on_refused)
+    try:
+        found = upload_internals(server)
+    except ViserInternalsChanged as exc:
+        raise UploadGuardError(f"{exc.what}: the upload guard needs updating") from None
+    handlers = found.handlers
+    guard = _Guard(found.states, found.start, found.part, max_bytes, on_refused)
     for cls, original, wrapped in (
-        (start_cls, start, guard.on_start),
-        (part_cls, part, guard.on_part),
+        (found.start_cls, found.start, guard.on_start),
+        (found.part_cls, found.part, guard.on_part),
     ):
         registered = handlers.get(cls, [])
         if original not in registered:

@@ -31,6 +31,7 @@ from wbmc.app.playground.board import (
 from wbmc.app.playground.commands import to_gui
 from wbmc.app.playground.panels import bind, show_values
 from wbmc.app.playground.views.base import View
+from wbmc.app.viser_internals import handle_uuid
 
 from wbmc.attractors import attractor_class
 from wbmc.loop import AttractorView, Snapshot
@@ -98,7 +99,7 @@ class Board(View):
                 self._built += [switch, slider, bar]
                 weight[view.name], enabled[view.name] = slider, switch
                 rows[view.name] = (switch, slider, bar)
-            style = gui.add_html(hide_number_boxes_css([s._impl.uuid for s in weight.values()]))
+            style = gui.add_html(hide_number_boxes_css([handle_uuid(s) for s in weight.values()]))
             self._built.append(style)
         self.shares.set_rows(rows)
         with self._lock:
