@@ -30,7 +30,7 @@ from wbmc.attractors import (
     site_attractor_name,
 )
 from wbmc.attractors.base import assignments
-from wbmc.loop import attractor_views
+from wbmc.loop import Ticket, attractor_views
 from wbmc.scene import SceneError, parse_scene_text, simulation_from_scene
 from wbmc.scene.events import EVENT_TYPES, SceneEvent, event_types, registered
 from wbmc.scene.schema import name_of
@@ -355,7 +355,12 @@ class FakeLoop:
         self.sim = sim
 
     def submit(self, fn: Any, wait: bool = False, robots: str = "edited") -> Any:
-        return fn(self.sim)
+        out = fn(self.sim)
+        if wait:
+            return out
+        ticket = Ticket()  # what the loop returns: the request's ticket, applied
+        ticket.mark_applied(0)
+        return ticket
 
     def snapshot(self) -> Any:
         views = attractor_views(self.sim)

@@ -366,7 +366,8 @@ class Commands:
                 notices.add(f"{what} refused", str(exc), to=sender)
                 raise
 
-        return self.loop.ask(guarded, robots=robots)
+        ticket: Ticket = self.loop.submit(guarded, robots=robots)
+        return ticket
 
     # --- attractor parameters -----------------------------------------------------------
     def set_attractor(self, name: str, field: str, value: Any, *, check=None) -> Ticket | None:
