@@ -17,16 +17,18 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import viser
 from wbmc.app.playground.board import edited
 from wbmc.app.playground.commands import gui_refusal
 from wbmc.app.playground.page import RobotInfo
 from wbmc.app.playground.views.base import View
+from wbmc.app.playground.views.board import Board
 from wbmc.app.scene_view import Overlays as OverlayNodes
 
 from wbmc.attractors import Param
 from wbmc.attractors.swing_foot import SwingFoot
 from wbmc.contacts import foot_geom
-from wbmc.loop import AttractorView, Snapshot
+from wbmc.loop import AttractorView, Snapshot, Ticket
 
 STEPPING_FOLDER = "Push the torso"  # beside the pushes it answers
 CAPTURE_COLOR = (150, 40, 190)  # the capture point
@@ -118,9 +120,15 @@ class SoleOutlines:
 
 
 class Stepping(View):
+    """Stepping. Offers ``switch`` (the stepping attractor on or off) and ``text`` (its
+    readout)."""
+
     name = "stepping"
     order = 41.0  # under the push controls, in their folder
     period_s = 0.045  # every other 40 Hz frame (20 Hz)
+
+    switch: viser.GuiCheckboxHandle
+    text: viser.GuiMarkdownHandle
 
     def build(self) -> None:
         gui, page = self.page.server.gui, self.page
@@ -132,14 +140,13 @@ class Stepping(View):
                 "edits)",
             )  # fmt: skip
             self.text = gui.add_markdown(ABSENT_TEXT)
-        page.gui.stepping, page.gui.stepping_readout = self.switch, self.text
         self.nodes = OverlayNodes(page.server, "/stepping")
         self.outlines = SoleOutlines()
         self._param = _enabled_param()
         self._name: str | None = None  # the attractor's name in this scene (None: absent)
-        # the switch shows the value in use from this snapshot serial on (a click waits for
-        # the loop to take it: two publishes, each after the loop's requests)
-        self._hold_until = 0
+        # a click's request: the switch shows the value in use again once a snapshot shows
+        # the loop applied it (None: nothing on its way)
+        self._ticket: Ticket | None = None
         self.footstep_drawn_at: float | None = None  # [s] sim time of the last drawn footstep
         page.sync.on_update(self.switch, self._switched)
 
@@ -151,9 +158,12 @@ class Stepping(View):
             self._revert(None)
             return
         refusal = gui_refusal(name, self._param, raw)
-        self._hold_until = self.page.loop.snapshot().serial + 2
-        if refusal is None and self.page.commands.set_attractor(name, "enabled", bool(raw)):
-            self.page.view("board").show_enabled(name, bool(raw))
+        ticket = None
+        if refusal is None:
+            ticket = self.page.commands.set_attractor(name, "enabled", bool(raw))
+        if ticket is not None:
+            self._ticket = ticket
+            self.page.view(Board).show_enabled(name, bool(raw))
             return
         if refusal is not None:
             self.page.notify("Value refused", refusal)
@@ -175,7 +185,7 @@ class Stepping(View):
         view = stepping_view(attractors)
         self._name = view.name if view is not None else None
         self.switch.disabled = view is None
-        self._hold_until = 0  # show the value in use from the next snapshot
+        self._ticket = None  # show the value in use from the next snapshot
         self.footstep_drawn_at = None
         self._hide()
 
@@ -183,11 +193,16 @@ class Stepping(View):
         view = stepping_view(edited(snap).attractors)
         on = bool(view.values["enabled"]) if view is not None else False
         # the value in use: after the scene, the board's switch, a scrub, the A/B switch
-        if snap.serial >= self._hold_until and self.switch.value is not on:
+        if self._shows_in_use(snap) and self.switch.value is not on:
             self.page.sync.write(lambda: setattr(self.switch, "value", on))
         text = readout(snap)
         if self.text.content != text:
             self.text.content = text
+
+    def _shows_in_use(self, snap: Snapshot) -> bool:
+        """Whether ``snap`` shows the last click's outcome (the loop applied its request)."""
+        ticket = self._ticket
+        return ticket is None or ticket.shown_in(snap)
 
     def _hide(self) -> None:
         for n in ("capture_point", "region", "footstep"):
