@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from wbmc.app.interrupted import interrupt_on_signals, report  # small: signal, sys, threading
+from wbmc.app.output import output_dir  # small: os, pathlib
 from wbmc.app.playground_args import add_playground_parser  # small: argparse only
 
 
@@ -64,28 +65,6 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 EXIT_OK, EXIT_FELL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 MAX_CLASSROOM = 64  # robots at most in a classroom (each a simulation thread, ~40 MB)
-
-
-def output_dir(value: str | Path, flag: str = "--out", create: bool = False) -> Path:
-    """An output folder the user named, for every command: a ``ValueError`` naming ``flag``
-    (exit 2) when a file is in the way (the path or any folder above it) or it cannot be
-    created; nothing is created unless ``create``."""
-    out = Path(value)
-    for part in (out, *out.parents):
-        if part.exists() and not part.is_dir():
-            raise ValueError(f"{flag}: {part} is a file, not a folder; name a folder")
-    if create:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ValueError(f"{flag}: cannot create {out}: {exc.strerror or exc}") from None
-    else:
-        import os
-
-        first = next((p for p in (out, *out.parents) if p.exists()), Path("."))
-        if not os.access(first, os.W_OK | os.X_OK):
-            raise ValueError(f"{flag}: cannot create {out}: {first} is not writable")
-    return out
 
 
 def _internal_error(cmd: str, exc: BaseException, folder: Path | None) -> int:

@@ -40,6 +40,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from wbmc.app.headless import check_log_rate, focus_joint, run_metrics, run_steps
+from wbmc.app.output import output_dir
 
 from wbmc.attractors import Attractor
 from wbmc.measures import measures
@@ -339,8 +340,6 @@ def run_compare(
     ``KeyboardInterrupt``: Ctrl-C, or a signal under
     :func:`wbmc.app.interrupted.interrupt_on_signals`) it stops the merge's child and removes
     every file it had not finished (:func:`unfinished_files`) before the interrupt goes on."""
-    from wbmc.app.cli import output_dir
-
     check_log_rate(rate_hz)
     plan = plan_compare(scene_arg, sets, t_from, duration)
     out_dir = output_dir(out_dir, create=True)

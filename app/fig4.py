@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from wbmc.app.output import output_dir  # noqa: E402
 from wbmc.attractors import MinEffort  # noqa: E402
 from wbmc.model import REPO_ROOT, load_robot  # noqa: E402
 from wbmc.state import RobotState, Workspace  # noqa: E402
@@ -52,8 +53,6 @@ def fig4_data(samples: int = 721) -> dict[str, list[float]]:
 def write_fig4(out_dir: Path, samples: int = 721) -> dict[str, list[float]]:
     """Write ``fig4.png`` and ``fig4.json`` into ``out_dir`` (created: a ``ValueError`` naming
     ``--out`` when it cannot be); returns the data."""
-    from wbmc.app.cli import output_dir
-
     out_dir = output_dir(out_dir, create=True)
     data = fig4_data(samples)
     (out_dir / "fig4.json").write_text(json.dumps(data))

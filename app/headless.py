@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from wbmc.app.output import output_dir
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
 from wbmc.model import Robot
@@ -171,7 +172,6 @@ def run_scene(
 ) -> dict[str, Any]:
     """Run a scene headless; write recording, metrics and figure into ``out_dir``
     (``servos_as_motors``: as the scene key of that name, set)."""
-    from wbmc.app.cli import output_dir
     from wbmc.app.figure import paper_figure
     from wbmc.app.recording import Recorder
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from browser import free_port
 from wbmc.app.cli import main as wbmc_main
-from wbmc.app.cli import output_dir
+from wbmc.app.output import output_dir
 
 try:
     import tomllib
