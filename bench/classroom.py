@@ -27,16 +27,11 @@ import statistics
 import sys
 import threading
 import time
-from pathlib import Path
 from typing import Any
 
 import psutil
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py)
-
-from browser import RawBrowser, chromium_page, free_port, wait_for_canvas  # noqa: E402
-from wbmc.app.playground import Playground, PlaygroundConfig  # noqa: E402
+from wbmc.app.playground import Playground, PlaygroundConfig
+from wbmc.app.testing.browser import RawBrowser, chromium_page, free_port, wait_for_canvas
 
 SAMPLE_PERIOD_S = 0.5
 

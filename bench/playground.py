@@ -1,7 +1,7 @@
 """Real-time factor of the playground with a browser connected and Rerun streaming.
 
 Starts :class:`wbmc.app.playground.Playground` (Rerun ``embedded`` on free ports unless
-``--no-rerun``), opens its page in headless Chromium (``tests/browser.py``; skipped with
+``--no-rerun``), opens its page in headless Chromium (``wbmc.app.testing.browser``; skipped with
 ``--no-browser``; ``--rerun-page`` also opens the Rerun web viewer in a second tab, besides the
 iframe the page embeds), waits for the 3D view to be drawn, then samples the loop's snapshot
 every 0.5 s: sim time, real-time factor (the loop's 2 s window), median controller tick and
@@ -37,25 +37,16 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import psutil
+from timing import mj_step_us as mj_step_of  # bench/timing.py
+from wbmc.app.playground import Playground, PlaygroundConfig
+from wbmc.app.testing.browser import chromium_page, free_port, hide_notifications, wait_for_canvas
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the browser harness (tests/browser.py)
-
-from browser import chromium_page, free_port, hide_notifications, wait_for_canvas  # noqa: E402
-from timing import mj_step_us as mj_step_of  # noqa: E402  (bench/timing.py)
-from wbmc.app.playground import Playground, PlaygroundConfig  # noqa: E402
-
-from wbmc.scene import (  # noqa: E402
-    load_scene,
-    resolve_scene,
-    simulation_from_scene,  # noqa: E402
-)
-from wbmc.sim import Simulation  # noqa: E402
+from wbmc.scene import load_scene, resolve_scene, simulation_from_scene
+from wbmc.sim import Simulation
 
 SAMPLE_PERIOD_S = 0.5
 MACHINE = "machine"

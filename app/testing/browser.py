@@ -1,7 +1,10 @@
 """Helpers for end-to-end tests of viser pages in headless Chromium (playwright, sync API).
 
-Not a test module. Chromium is Debian's ``/usr/lib/chromium/chromium`` (CI installs it; a
-missing binary is an error, not a skip). WebGL runs on SwiftShader, Chromium's CPU renderer.
+Shared by the test suite (``tests/browser.py`` re-exports it) and the benchmarks in
+``bench/``. Playwright, msgspec and websockets are imported only by the helpers that use them,
+so importing this module needs neither the test extra nor a browser. Chromium is Debian's
+``/usr/lib/chromium/chromium`` (CI installs it; a missing binary is an error, not a skip).
+WebGL runs on SwiftShader, Chromium's CPU renderer.
 
 Typical use::
 

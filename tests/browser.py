@@ -1,0 +1,25 @@
+"""The browser harness of the tests: :mod:`wbmc.app.testing.browser` (shared with ``bench/``),
+re-exported so that the tests keep importing ``from browser import ...``."""
+
+from wbmc.app.testing.browser import (  # noqa: F401
+    CAMERA_MESSAGE,
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    SCENE_BOX,
+    ImageStats,
+    RawBrowser,
+    chromium_page,
+    crop,
+    decode_png,
+    free_port,
+    hide_notifications,
+    image_stats,
+    listening_on,
+    region_difference,
+    screenshot,
+    screenshot_nonblank,
+    wait_for_canvas,
+    wait_for_change,
+    wait_for_http,
+    wait_until_stable,
+)
