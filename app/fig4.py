@@ -19,8 +19,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
 from wbmc.app.output import output_dir  # noqa: E402
+
 from wbmc.attractors import MinEffort  # noqa: E402
 from wbmc.model import REPO_ROOT, load_robot  # noqa: E402
 from wbmc.state import RobotState, Workspace  # noqa: E402

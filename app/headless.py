@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from wbmc.app.output import output_dir
+
 from wbmc.attractors.joint_limits import JointLimits
 from wbmc.measures import measures
 from wbmc.model import Robot
