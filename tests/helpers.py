@@ -79,6 +79,20 @@ def wait_for(fn: Callable[[], object], ok: Callable[[object], bool], timeout: fl
         time.sleep(0.05)
 
 
+def reset_and_wait(app: Any, *, resume: bool = True, min_sim_time: float = 0.0) -> None:  # noqa: ANN401
+    """Click the playground's Reset (after resuming the loop, unless not ``resume``) and wait
+    until the loop has reset and the GUI shows it (and, with ``min_sim_time`` [s], until the
+    reset robot has stepped past it); asserted."""
+    resets = app.loop.snapshot().resets
+    if resume:
+        app.loop.resume()
+    app.gui.reset.value = True  # a click
+    assert wait_until(lambda: app.loop.snapshot().resets > resets)
+    assert wait_until(lambda: app._last_resets == app.loop.snapshot().resets)  # GUI refreshed
+    if min_sim_time > 0.0:
+        assert wait_until(lambda: app.loop.snapshot().sim_time > min_sim_time)
+
+
 def paced_steps(loop, wall_s: float) -> int:  # noqa: ANN001 - a wbmc.loop.SimLoop
     """The control steps the loop's real-time pacing grants for the next ``wall_s`` of its
     clock: ``speed * wall_s / dt`` when it follows the speed. The loop is paused for the

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import wait_until
+from helpers import reset_and_wait, wait_until
 from wbmc.app.playground.views.compare import EDIT_OPTIONS, IDLE_TEXT
 from wbmc.app.playground.views.robot import B_COLOR, B_OPACITY
 
@@ -19,18 +19,9 @@ def snap(app: Any) -> Any:
     return app.loop.snapshot()
 
 
-def reset_and_wait(app: Any) -> None:
-    resets = snap(app).resets
-    app.loop.resume()
-    app.gui.reset.value = True  # a click
-    assert wait_until(lambda: snap(app).resets > resets)
-    assert wait_until(lambda: app._last_resets == snap(app).resets)  # the GUI refreshed
-    assert wait_until(lambda: snap(app).sim_time > 0.05)
-
-
 def start_comparison(app: Any) -> None:
     """From a fresh scene: robot B, and the view showing it."""
-    reset_and_wait(app)
+    reset_and_wait(app, min_sim_time=0.05)
     app.gui.compare.value = True  # a click
     assert wait_until(lambda: snap(app).b is not None)
     assert wait_until(lambda: app.gui.compare.disabled and not app.gui.board_edits.disabled)
@@ -56,7 +47,7 @@ def pause_still(app: Any) -> Any:
 
 
 def test_idle_switch_refuses_b_and_values_it_does_not_offer(app) -> None:
-    reset_and_wait(app)
+    reset_and_wait(app, min_sim_time=0.05)
     assert snap(app).b is None and app.gui.board_edits.disabled
     assert app.gui.compare_readout.content == IDLE_TEXT
     n0 = len(app.notices)
@@ -224,7 +215,7 @@ def test_keep_a_keeps_a(app) -> None:
 def test_reset_returns_the_view_to_idle(app) -> None:
     start_comparison(app)
     edit(app, "B")
-    reset_and_wait(app)
+    reset_and_wait(app, min_sim_time=0.05)
     s = snap(app)
     assert s.b is None and s.editing == "a"
     assert not app.gui.compare.disabled
@@ -237,7 +228,7 @@ def test_reset_returns_the_view_to_idle(app) -> None:
 
 
 def test_a_scrub_shows_the_moments_values_on_the_board(app) -> None:
-    reset_and_wait(app)
+    reset_and_wait(app, min_sim_time=0.05)
     assert wait_until(lambda: snap(app).sim_time > 0.3)
     t_before = snap(app).sim_time
     app.gui.weight["mom_j"].value = math.log10(3.0)
@@ -249,7 +240,7 @@ def test_a_scrub_shows_the_moments_values_on_the_board(app) -> None:
     app.loop.scrub(snap(app).history_span[1])  # the newest moment: 3.0 again
     assert wait_until(lambda: weight(snap(app)) == pytest.approx(3.0))
     assert wait_until(lambda: app.gui.weight["mom_j"].value == pytest.approx(math.log10(3.0)))
-    reset_and_wait(app)
+    reset_and_wait(app, min_sim_time=0.05)
 
 
 def test_another_robot_ends_the_comparison_and_b_is_made_of_it(app) -> None:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import time
 import urllib.request
 
 import mujoco
 import numpy as np
 import pytest
 from browser import free_port
+from helpers import wait_until
 from wbmc.app.playground import Playground, PlaygroundConfig
 
 from wbmc.loop import SimLoop
@@ -19,15 +19,6 @@ def run(sim: Simulation, seconds: float) -> None:
     for _ in range(int(seconds / sim.model.opt.timestep)):
         if sim.step() is None:
             return
-
-
-def wait_until(pred, timeout=10.0):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_nan_reaching_an_attractor_stops_before_the_plant(robot) -> None:

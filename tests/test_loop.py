@@ -3,22 +3,13 @@
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 import pytest
+from helpers import wait_until
 
 from wbmc.loop import SimLoop
 from wbmc.sim import Simulation, default_attractors
-
-
-def wait_until(pred, timeout=10.0):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return False
 
 
 @pytest.fixture

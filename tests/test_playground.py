@@ -9,28 +9,12 @@ import time
 import numpy as np
 import pytest
 from browser import free_port, listening_on
+from helpers import reset_and_wait, wait_until
 from wbmc.app.playground import Playground, PlaygroundConfig
-
-
-def wait_until(pred, timeout=30.0, period=0.02):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        value = pred()
-        if value:
-            return value
-        time.sleep(period)
-    return False
 
 
 def sim_value(app, fn):
     return app.loop.submit(fn, wait=True)
-
-
-def reset_and_wait(app):
-    resets = app.loop.snapshot().resets
-    app.gui.reset.value = True  # a click
-    assert wait_until(lambda: app.loop.snapshot().resets > resets)
-    assert wait_until(lambda: app._last_resets == app.loop.snapshot().resets)  # GUI refreshed
 
 
 def test_server_binds_loopback_only(app) -> None:
@@ -224,7 +208,7 @@ def test_a_failing_step_pauses_once_and_reset_runs_again(app) -> None:
     for _ in range(2):  # two requests answered: the loop went round after the steps
         app.loop.submit(lambda s: None, wait=True)
     assert app.loop.exceptions == n + 1
-    reset_and_wait(app)  # the scene's attractors come back; an automatic pause ends
+    reset_and_wait(app, resume=False)  # the scene's attractors come back; an automatic pause ends
     t = app.loop.snapshot().sim_time
     assert wait_until(lambda: app.loop.snapshot().sim_time > t + 0.1)
     assert not app.loop.snapshot().paused

@@ -12,7 +12,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pytest
-from helpers import as_a_browser, running_playground, wait_for, wait_until
+from helpers import as_a_browser, reset_and_wait, running_playground, wait_for, wait_until
 from wbmc.app.playground import Playground
 from wbmc.app.playground.views.stepping import (
     ABSENT_TEXT,
@@ -148,14 +148,6 @@ def drawn(app: Playground, n: int = 4) -> None:
 def visible(app: Playground) -> dict[str, bool]:
     nodes = app.view("stepping").nodes.nodes
     return {n: bool(nodes[n].visible) if n in nodes else False for n in NODES}
-
-
-def reset_and_wait(app: Playground) -> None:
-    resets = snap(app).resets
-    app.loop.resume()
-    app.gui.reset.value = True  # a click
-    assert wait_until(lambda: snap(app).resets > resets, timeout=60.0)
-    assert wait_until(lambda: app._last_resets == snap(app).resets, timeout=60.0)
 
 
 def test_the_attractor_is_on_the_board_and_in_the_torque_view(app: Playground) -> None:
