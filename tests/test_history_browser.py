@@ -25,6 +25,8 @@ from wbmc.app.playground import Playground
 
 from wbmc.scene import simulation_from_scene
 
+pytestmark = pytest.mark.browser  # every test here starts Chromium
+
 SCREENSHOT = "/tmp/compare.png"
 PUSH_START_S, PUSH_END_S = 1.0, 1.1
 

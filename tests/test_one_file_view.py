@@ -12,8 +12,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from browser import chromium_page, free_port, wait_for_http
 from wbmc.app.playground.views import view_classes
+
+pytestmark = pytest.mark.browser  # every test here starts Chromium
 
 REPO = Path(__file__).resolve().parent.parent
 VIEW_PATH = "app/playground/views/probe.py"

@@ -30,6 +30,8 @@ from helpers import wait_for
 from wbmc.app.playground import Playground
 from wbmc.app.playground.board import BOARD_TITLE
 
+pytestmark = pytest.mark.browser  # every test here starts Chromium
+
 SCREENSHOT = "/tmp/playground.png"
 TORSO_BODY = (
     "DWYTorso"  # the pushed body: the upper body bends at the waist, the pelvis barely moves

@@ -258,6 +258,7 @@ def test_robot_view_example_runs() -> None:
     assert run.returncode == 0, run.stderr.decode()[-2000:]
 
 
+@pytest.mark.browser
 def test_robot_drawn_in_chromium(
     server: viser.ViserServer, model: mujoco.MjModel, standing: mujoco.MjData
 ) -> None:

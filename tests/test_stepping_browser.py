@@ -20,6 +20,8 @@ from browser import chromium_page, hide_notifications, wait_for_canvas
 from helpers import running_playground, wait_for
 from wbmc.app.playground import Playground
 
+pytestmark = pytest.mark.browser  # every test here starts Chromium
+
 NAME = "swing_foot"
 PUSH_AT_S = 1.0  # [s] the scene's push
 

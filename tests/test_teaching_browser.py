@@ -21,6 +21,8 @@ from wbmc.app.playground.board import BOARD_TITLE
 
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
+pytestmark = pytest.mark.browser  # every test here starts Chromium
+
 WIDTH, HEIGHT = 1400, 900
 
 
