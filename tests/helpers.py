@@ -79,7 +79,7 @@ def wait_for(fn: Callable[[], object], ok: Callable[[object], bool], timeout: fl
         time.sleep(0.05)
 
 
-def reset_and_wait(app: Any, *, resume: bool = True, min_sim_time: float = 0.0) -> None:  # noqa: ANN401
+def reset_and_wait(app: Any, *, resume: bool = True, min_sim_time: float = 0.0) -> None:
     """Click the playground's Reset (after resuming the loop, unless not ``resume``) and wait
     until the loop has reset and the GUI shows it (and, with ``min_sim_time`` [s], until the
     reset robot has stepped past it); asserted."""
