@@ -202,6 +202,7 @@ def test_the_classroom_option_is_checked() -> None:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_two_chromium_browsers_each_push_their_own_robot(app: Playground) -> None:
     """End to end: two browsers (separate cookie jars) open the link; each page draws its
     robot, and a push from one page's button pushes that browser's robot only."""

@@ -25,7 +25,8 @@ from wbmc.app.playground import Playground
 
 from wbmc.scene import simulation_from_scene
 
-pytestmark = pytest.mark.browser  # every test here starts Chromium
+# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 SCREENSHOT = "/tmp/compare.png"
 PUSH_START_S, PUSH_END_S = 1.0, 1.1

@@ -16,7 +16,8 @@ import pytest
 from browser import chromium_page, free_port, wait_for_http
 from wbmc.app.playground.views import view_classes
 
-pytestmark = pytest.mark.browser  # every test here starts Chromium
+# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parent.parent
 VIEW_PATH = "app/playground/views/probe.py"

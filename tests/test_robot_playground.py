@@ -186,6 +186,7 @@ def page(app: Playground) -> Iterator[Any]:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_the_page_draws_g1(page: Any) -> None:
     """The 3D view shows the robot: a sized canvas, then the scene box is not the empty
     background (the plots beside it keep moving: no wait for a still page)."""
@@ -212,6 +213,7 @@ def page_sim_time(page: Any) -> float:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_the_page_shows_g1_standing(app: Playground, page: Any) -> None:
     assert "unitree_g1" in app.commands.scene_names()
     assert app.loop.snapshot().robot.endswith("scene.xml")
@@ -224,6 +226,7 @@ def test_the_page_shows_g1_standing(app: Playground, page: Any) -> None:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_the_push_button_pushes_g1_and_it_stands(app: Playground, page: Any) -> None:
     app.gui.push_mag.value, app.gui.push_dur.value = PUSH_N, PUSH_S
     front = page.get_by_role("button", name="front", exact=True)

@@ -20,7 +20,8 @@ from browser import chromium_page, hide_notifications, wait_for_canvas
 from helpers import running_playground, wait_for
 from wbmc.app.playground import Playground
 
-pytestmark = pytest.mark.browser  # every test here starts Chromium
+# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 NAME = "swing_foot"
 PUSH_AT_S = 1.0  # [s] the scene's push

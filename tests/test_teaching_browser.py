@@ -21,7 +21,8 @@ from wbmc.app.playground.board import BOARD_TITLE
 
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
-pytestmark = pytest.mark.browser  # every test here starts Chromium
+# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 WIDTH, HEIGHT = 1400, 900
 
