@@ -55,9 +55,8 @@ def test_the_example_runs(name: str) -> None:
     assert expected in out, out
 
 
-@pytest.mark.slow
 def test_the_tuning_example_runs_its_spec_as_a_ray_study(tmp_path: Path) -> None:
-    """``--ray``: the same spec through ``wbmc tune`` on a local Ray (~25 s, Ray's start)."""
+    """``--ray``: the same spec through ``wbmc tune`` on a local Ray (10-25 s: Ray's start)."""
     out = run_example("tune_gains.py", "--ray", "--out", str(tmp_path), timeout=600.0)
     assert "2 trials (0 failed)" in out, out
     assert (tmp_path / "study" / "results.csv").is_file()

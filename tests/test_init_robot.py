@@ -230,6 +230,7 @@ def _run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow  # ~27 s
 def test_wbmc_init_json_has_the_fields(tmp_path: Path) -> None:
     out = tmp_path / "g1.toml"
     done = _run(str(publisher_scene("g1")), "--out", str(out), "--json")

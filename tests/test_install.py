@@ -95,6 +95,7 @@ def run_python(target: Path, code: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow  # the module's wheel build
 def test_without_the_compiled_tick_the_python_tick_runs_and_says_so(
     installed_without_compiled: Path,
 ) -> None:
@@ -115,6 +116,7 @@ def test_without_the_compiled_tick_the_python_tick_runs_and_says_so(
     assert info and "python" in info[0] and "pip install -e ." in info[0], res.stdout
 
 
+@pytest.mark.slow  # the module's wheel build
 def test_asking_for_the_compiled_tick_without_it_is_bad_input(
     installed_without_compiled: Path,
 ) -> None:

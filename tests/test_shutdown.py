@@ -133,6 +133,7 @@ def test_ctrl_c_ends_the_playground_within_5_s(mode: str, tmp_path: Path) -> Non
     assert "terminate called" not in out and "Traceback" not in out, out[-2000:]
 
 
+@pytest.mark.slow  # ~21 s
 def test_a_restart_on_the_same_port_right_after_works(tmp_path: Path) -> None:
     """With a client connected at the stop, the port is in TIME-WAIT: the port check must bind
     as the server does (address reuse), not refuse for a minute."""

@@ -190,7 +190,6 @@ def rows_of(out: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-@pytest.mark.slow  # a Ray study
 def test_a_local_ray_run_writes_every_file(tiny_run) -> None:
     out, _ = tiny_run
     rows = rows_of(out)
@@ -214,7 +213,6 @@ def test_a_local_ray_run_writes_every_file(tiny_run) -> None:
                       "--duration", "0.05"]) == 0  # fmt: skip
 
 
-@pytest.mark.slow  # a Ray study
 def test_the_run_is_reproducible(tiny_run) -> None:
     a, b = (rows_of(out) for out in tiny_run)
     key = lambda r: float(r["mom_j.weight"])  # noqa: E731
@@ -223,7 +221,6 @@ def test_the_run_is_reproducible(tiny_run) -> None:
             assert float(ra[column]) == float(rb[column]), column
 
 
-@pytest.mark.slow  # a Ray study
 @pytest.mark.parametrize("search", ["grid", "optuna"])
 def test_grid_and_the_model_based_searcher_run_on_ray(
     search: str, tmp_path: Path, one_ray: None
@@ -281,7 +278,7 @@ def _a_trial_completed(out: Path) -> bool:
     )
 
 
-@pytest.mark.slow  # a Ray study
+@pytest.mark.slow  # a Ray study interrupted: 25-50 s
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_an_interrupted_study_writes_the_trials_that_ran(sig: str, tmp_path: Path) -> None:
     """A real ``wbmc tune`` process, signalled once its first trial has a result: SIGINT to
