@@ -25,7 +25,7 @@ from wbmc.app.playground import Playground
 
 from wbmc.scene import simulation_from_scene
 
-# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+# every test here starts Chromium and takes over 20 s alone
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 SCREENSHOT = "/tmp/compare.png"

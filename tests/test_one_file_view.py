@@ -16,8 +16,7 @@ import pytest
 from browser import chromium_page, free_port, wait_for_http
 from wbmc.app.playground.views import view_classes
 
-# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = pytest.mark.browser  # every test here starts Chromium
 
 REPO = Path(__file__).resolve().parent.parent
 VIEW_PATH = "app/playground/views/probe.py"

@@ -30,8 +30,7 @@ from helpers import wait_for
 from wbmc.app.playground import Playground
 from wbmc.app.playground.board import BOARD_TITLE
 
-# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = pytest.mark.browser  # every test here starts Chromium
 
 SCREENSHOT = "/tmp/playground.png"
 TORSO_BODY = (

@@ -213,7 +213,6 @@ def page_sim_time(page: Any) -> float:
 
 
 @pytest.mark.browser
-@pytest.mark.slow
 def test_the_page_shows_g1_standing(app: Playground, page: Any) -> None:
     assert "unitree_g1" in app.commands.scene_names()
     assert app.loop.snapshot().robot.endswith("scene.xml")

@@ -259,7 +259,6 @@ def test_robot_view_example_runs() -> None:
 
 
 @pytest.mark.browser
-@pytest.mark.slow
 def test_robot_drawn_in_chromium(
     server: viser.ViserServer, model: mujoco.MjModel, standing: mujoco.MjData
 ) -> None:

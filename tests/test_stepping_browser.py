@@ -20,7 +20,7 @@ from browser import chromium_page, hide_notifications, wait_for_canvas
 from helpers import running_playground, wait_for
 from wbmc.app.playground import Playground
 
-# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
+# every test here starts Chromium and takes over 20 s alone
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 NAME = "swing_foot"

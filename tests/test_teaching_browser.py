@@ -21,8 +21,7 @@ from wbmc.app.playground.board import BOARD_TITLE
 
 from wbmc.scene import parse_scene_text, simulation_from_scene
 
-# every test here starts Chromium; alone, each takes over 20 s (the page's first frame)
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+pytestmark = pytest.mark.browser  # every test here starts Chromium
 
 WIDTH, HEIGHT = 1400, 900
 
@@ -57,6 +56,7 @@ def settled(app: Playground) -> None:
     wait_for(lambda: app._last_resets == app.loop.snapshot().resets, bool, 30.0, "GUI refresh")
 
 
+@pytest.mark.slow
 def test_on_load_every_weight_is_on_screen(app: Playground, page: Any) -> None:
     names = [a.name for a in app.loop.snapshot().attractors]
     sliders = board_sliders(page)
