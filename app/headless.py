@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from wbmc.app.output import output_dir
 
 from wbmc.measures import measures
 from wbmc.model import Robot
@@ -170,7 +171,6 @@ def run_scene(
 ) -> dict[str, Any]:
     """Run a scene headless; write recording, metrics and figure into ``out_dir``
     (``servos_as_motors``: as the scene key of that name, set)."""
-    from wbmc.app.cli import output_dir
     from wbmc.app.figure import paper_figure
     from wbmc.app.recording import Recorder
 

@@ -25,6 +25,9 @@ from wbmc.app.playground import Playground
 
 from wbmc.scene import simulation_from_scene
 
+# every test here starts Chromium and takes over 20 s alone
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
 SCREENSHOT = "/tmp/compare.png"
 PUSH_START_S, PUSH_END_S = 1.0, 1.1
 

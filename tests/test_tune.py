@@ -278,6 +278,7 @@ def _a_trial_completed(out: Path) -> bool:
     )
 
 
+@pytest.mark.slow  # a Ray study interrupted: 25-50 s
 @pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
 def test_an_interrupted_study_writes_the_trials_that_ran(sig: str, tmp_path: Path) -> None:
     """A real ``wbmc tune`` process, signalled once its first trial has a result: SIGINT to
