@@ -343,8 +343,10 @@ class RawBrowser:
 
     def set(self, handle: Any, value: Any) -> None:
         """The browser moves a control (a button: ``True`` is a click)."""
+        from wbmc.app.viser_internals import handle_uuid  # (viser's private names live there)
+
         self.send(
-            {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": value}}
+            {"type": "GuiUpdateMessage", "uuid": handle_uuid(handle), "updates": {"value": value}}
         )
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 from wbmc.app.playground import PUSH_DIRECTIONS, Playground
+from wbmc.app.viser_internals import gui_input_handles, handle_uuid
 
 from wbmc.scene import list_scenes
 
@@ -62,7 +63,7 @@ def instrument_set_attractor(shared: Shared) -> None:
 def find_button(app: Playground, label: str) -> Any | None:
     """A GUI button by label (the release buttons keep no attribute on the app)."""
     assert app.server is not None
-    for handle in list(app.server.gui._gui_input_handle_from_uuid.values()):
+    for handle in list(gui_input_handles(app.server.gui).values()):
         if getattr(handle, "label", None) == label:
             return handle
     return None
@@ -199,7 +200,7 @@ class Client(threading.Thread):
             from viser import _messages
 
             payload = list(value) if isinstance(value, tuple) else value
-            msg = _messages.GuiUpdateMessage(handle._impl.uuid, {"value": payload})
+            msg = _messages.GuiUpdateMessage(handle_uuid(handle), {"value": payload})
             cid = clients[int(self.rng.integers(len(clients)))]
             asyncio.run_coroutine_threadsafe(
                 app.server.gui._handle_gui_updates(cid, msg), app.server._event_loop
