@@ -1,5 +1,5 @@
 <!--
-  A 12-dof quadruped written for this project (issue 13: the paper's transfer claim, "the
+  A 12-dof quadruped written for this project (the paper's transfer claim, "the
   concepts ... transferable to multi-legged robots, such as quadrupeds"): a 8 kg trunk on a
   free joint, four legs of hip abduction (x), hip flexion (y) and knee (y), 0.18 m thigh and
   shank, point feet (spheres: each a 3D contact for the controller). Masses, lengths and limits

@@ -1,5 +1,5 @@
 <!--
-  A fixed-base 3-link arm written for this project (issue 21) in the style of third-party
+  A fixed-base 3-link arm written for this project (bring-your-robot tests) in the style of third-party
   models, to test that a model runs as its author wrote it: angles in degrees, motors with a
   gear of 10 and a ctrlrange of +-3 (so +-30 N m at the joint), listed in another order than
   the joints, the links' geoms in a default class "visual" (no collisions, each geom carries

@@ -1,5 +1,5 @@
 <!--
-  A small floating-base robot with point feet, written for this project (issue 21) in the
+  A small floating-base robot with point feet, written for this project (bring-your-robot tests) in the
   style of third-party models: a 3.6 kg trunk on a free joint, four legs of hip roll (about
   x), hip pitch and knee (both about y), 0.16 m thigh and shank, and a small sphere geom
   (5 mm radius) at each shank's end as its foot; 7 kg in all. No sites on the feet, no touch
