@@ -3,7 +3,7 @@
 Eq. 1 sums over a set of attractors. The controller, the compiled tick and the tools ask
 that set, never a particular attractor class: which attractors release supports (a swing
 foot) or limit the total (its stance sole), the steps the set may take, the joint
-thresholds it guards, the parameter versions the compiled tick mirrors. An attractor that
+thresholds it guards. An attractor that
 works with another binds to it itself (:meth:`Attractor.bind`, e.g. MinEff to its JLim) when a
 set is made of them.
 """
@@ -52,17 +52,6 @@ class AttractorSet(Sequence[Attractor]):
 
     def __iter__(self) -> Iterator[Attractor]:
         return iter(self.members)
-
-    def is_of(self, attractors: Sequence[Attractor]) -> bool:
-        """Whether this set holds exactly ``attractors`` (the same objects, in order)."""
-        return len(attractors) == len(self.members) and all(
-            a is b for a, b in zip(attractors, self.members, strict=True)
-        )
-
-    @property
-    def versions(self) -> tuple[int, ...]:
-        """Every member's parameter version (:attr:`Attractor.version`), in order."""
-        return tuple(a.version for a in self.members)
 
     # --- what the core asks ---------------------------------------------------------------
     def active(self, attractors: Iterable[Attractor]) -> Iterator[Attractor]:
