@@ -245,6 +245,20 @@ struct PyController {
     return finite;
   }
 
+  // MinEff's effort gradient (Eq. 5, cpp/effort.hpp) at (q, v) with these supports; w empty =
+  // identity (tests: against wbmc.effort.effort_gradient, pinocchio's derivative algorithms).
+  VectorXd effort_gradient(CArray q, CArray v, unsigned long long contacts, const VectorXd & w) {
+    check(q.shape(0) == (size_t)c->model.nq && v.shape(0) == (size_t)c->model.nv,
+          "effort_gradient: expected q (nq) and v (nv)");
+    check(w.size() == 0 || w.size() == c->state.n, "effort_gradient: w: expected n or none");
+    Eigen::Map<const VectorXd> qm(q.data(), c->model.nq), vm(v.data(), c->model.nv);
+    c->state.compute(qm, vm, contacts, contacts, nullptr);
+    EffortGradient eg;
+    VectorXd grad;
+    eg.compute(c->state, w, grad);
+    return grad;
+  }
+
   // Median time [us] of each part of the tick over `repeat` runs at one state (bench only).
   std::map<std::string, double> profile(CArray q, CArray v, unsigned long long contacts,
                                         unsigned long long touching, int repeat) {
@@ -281,7 +295,6 @@ struct PyController {
     EffortGradient eg;
     VectorXd no_w;
     out["effort_gradient"] = median_us([&] { eg.compute(s, no_w, grad); });
-    out["velocity_derivative"] = median_us([&] { eg.contact_velocity_derivative(s, s.v); });
     RowMatrixXd rows(3 + ctl.attractors.size(), s.n);
     std::vector<char> sat(s.n);
     out["tick"] = median_us([&] {
@@ -448,6 +461,9 @@ NB_MODULE(_wbmc_tick, m) {
              }
            },
            "The sites that are point feet (3D contacts); every other site is a sole (6D).")
+      .def("effort_gradient", &PyController::effort_gradient, nb::arg("q"), nb::arg("v"),
+           nb::arg("contacts"), nb::arg("w"),
+           "MinEff's effort gradient (nv) at (q, v) with these support bits (tests).")
       .def("profile", &PyController::profile);
   nb::class_<HealthCheck>(m, "HealthCheck")
       .def(nb::init<CArray, CArray, InInts, std::vector<int>, bool>(), nb::arg("qpos").noconvert(),
