@@ -7,6 +7,7 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 #include <Eigen/SVD>
+#include <vector>
 
 #include "types.hpp"
 
@@ -70,58 +71,84 @@ inline MatrixXd projector_eq3_basis(const MatrixXd & jc, Eigen::Index n) {
 // X = (I_6 - Sb Nc Sb^T)^-1, and the KKT solve the effort gradient needs.
 // With L L^T = Jc Jc^T (Cholesky) and Y = L^-1 Jc, Nc = I - Y^T Y: one k x k factorization,
 // one triangular solve and a symmetric rank-k update; buffers reused from tick to tick.
+// Only the columns of Jc that are not all zero enter (the base's and the joints between the
+// base and a support: a leg's, not an arm's): where a column c of Jc is zero, row and column c
+// of Nc are e_c, so P is the identity on such a joint (row and column) and X Sb Nc is zero in
+// its column. The factorization runs on those m columns (m = 18 of 35 for COMAN's two soles)
+// and P f is the identity plus the reduced rows; exact, not an approximation.
 struct ContactProjection {
-  Eigen::Index n = 0, nv = 0, nb = 0, k = 0;
-  MatrixXd jc;        // 6k x nv (a copy: solve() needs it)
+  Eigen::Index n = 0, nv = 0, nb = 0, k = 0, m = 0;
+  std::vector<Eigen::Index> cols;  // Jc's columns not all zero, the base's first (ascending)
+  MatrixXd jr;        // k x m: those columns of Jc
   MatrixXd gram;      // Jc Jc^T
   Eigen::LLT<MatrixXd> gram_llt;
-  MatrixXd y;         // L^-1 Jc
-  MatrixXd nc;        // Nc = I - Jc^+ Jc, nv x nv
+  MatrixXd y;         // L^-1 Jc (reduced)
+  MatrixXd nc;        // Nc on the reduced columns, m x m
   MatrixXd gram_base; // I_6 - Sb Nc Sb^T
   Eigen::PartialPivLU<MatrixXd> base_lu;
-  MatrixXd mu_base;   // X Sb Nc, nb x nv
-  MatrixXd p;         // n x nv
-  mutable VectorXd residual, jc_residual;
+  MatrixXd mu_base;   // X Sb Nc on the reduced columns, nb x m
+  MatrixXd p_rows;    // P's rows of the reduced joints on the reduced columns, (m - nb) x m
+  mutable VectorXd f_r, p_f_r, residual_r, jc_residual;
 
   void compute(const Eigen::Ref<const MatrixXd> & jc_in, Eigen::Index n_joints) {
     n = n_joints;
     nv = jc_in.cols();
     nb = nv - n;
     k = jc_in.rows();
-    jc = jc_in;
+    cols.clear();
     if (k == 0) {
-      p.setZero(n, nv);
-      p.rightCols(n).setIdentity();
+      m = 0;
       return;
     }
+    for (Eigen::Index c = 0; c < nv; ++c)
+      if (c < nb || !jc_in.col(c).isZero(0.0)) cols.push_back(c);
+    m = (Eigen::Index)cols.size();
+    jr.resize(k, m);
+    for (Eigen::Index i = 0; i < m; ++i) jr.col(i) = jc_in.col(cols[i]);
     gram.resize(k, k);
     gram.setZero();
-    gram.selfadjointView<Eigen::Lower>().rankUpdate(jc);
+    gram.selfadjointView<Eigen::Lower>().rankUpdate(jr);
     gram_llt.compute(gram);
-    y = jc;
+    y = jr;
     gram_llt.matrixL().solveInPlace(y);
-    nc.setIdentity(nv, nv);
+    nc.setIdentity(m, m);
     nc.selfadjointView<Eigen::Lower>().rankUpdate(y.transpose(), -1.0);
     nc.triangularView<Eigen::StrictlyUpper>() = nc.transpose();
     gram_base = -nc.topLeftCorner(nb, nb);
     gram_base.diagonal().array() += 1.0;
     base_lu.compute(gram_base);
     mu_base = base_lu.solve(nc.topRows(nb));
-    p = nc.bottomRows(n);
-    p.noalias() += nc.bottomLeftCorner(n, nb) * mu_base;
+    p_rows = nc.bottomRows(m - nb);
+    p_rows.noalias() += nc.bottomLeftCorner(m - nb, nb) * mu_base;
   }
 
   bool in_flight() const { return k == 0; }
 
+  // P f (n) for a generalized force f (nv): f's joint part, the reduced rows replaced.
+  template <typename Out>
+  void apply(const Eigen::Ref<const VectorXd> & f, Out && tau) const {
+    tau = f.tail(n);
+    if (k == 0) return;
+    gather(f);
+    p_f_r.noalias() = p_rows * f_r;
+    for (Eigen::Index r = 0; r < m - nb; ++r) tau(cols[nb + r] - nb) = p_f_r(r);
+  }
+
   // mu (nv; S mu = P f, Jc mu = 0) and lambda (k) for a generalized force f.
   void solve(const Eigen::Ref<const VectorXd> & f, VectorXd & mu, VectorXd & lam) const {
     mu.resize(nv);
-    mu.head(nb).noalias() = mu_base * f;
-    mu.tail(n).noalias() = p * f;
-    residual = f;
-    residual.tail(n) -= mu.tail(n);
-    jc_residual.noalias() = jc * residual;
+    apply(f, mu.tail(n));  // (gathers f_r)
+    mu.head(nb).noalias() = mu_base * f_r;
+    residual_r = f_r;  // f - [0; P f] on the reduced columns (zero on the others' joints)
+    for (Eigen::Index i = nb; i < m; ++i) residual_r(i) -= mu(cols[i]);
+    jc_residual.noalias() = jr * residual_r;
     lam = gram_llt.solve(jc_residual);
+  }
+
+ private:
+  void gather(const Eigen::Ref<const VectorXd> & f) const {
+    f_r.resize(m);
+    for (Eigen::Index i = 0; i < m; ++i) f_r(i) = f(cols[i]);
   }
 };
 

@@ -27,7 +27,7 @@ struct RobotState {
   std::vector<int> contacts;  // site indices treated as supports
   unsigned long long touching_mask = 0;  // site bits pressing on the floor now
   unsigned long long contact_mask = 0;
-  ContactProjection solver;  // Eq. 3 (p is P)
+  ContactProjection solver;  // Eq. 3 (apply() is P f)
   MatrixXd p_locked;         // P with locked joints kept still (valid when has_locked)
   bool has_locked = false;
   VectorXd tau_gc;           // P h
@@ -63,8 +63,6 @@ struct RobotState {
     frame_jac.assign(site_frames.size(), Matrix6x::Zero(6, nv));
     frame_jac_ok.assign(site_frames.size(), 0);
   }
-
-  const MatrixXd & p_attractors() const { return has_locked ? p_locked : solver.p; }
 
   bool touching(int site) const { return (touching_mask >> site) & 1ULL; }
   bool in_contact(int site) const { return (contact_mask >> site) & 1ULL; }
@@ -132,7 +130,7 @@ struct RobotState {
         }
       }
     }
-    tau_gc.noalias() = solver.p * h;
+    solver.apply(h, tau_gc);
     std::fill(frame_jac_ok.begin(), frame_jac_ok.end(), 0);
   }
 
@@ -149,10 +147,12 @@ struct RobotState {
 
   const pinocchio::SE3 & frame_placement(int site) const { return data->oMf[site_frames[site]]; }
 
-  // P f (joint torques of a generalized force), through the attractors' projection.
+  // P f (joint torques of a generalized force), through the attractors' projection (with
+  // locked joints kept still when some are).
   template <typename Out>
   void project(const Eigen::Ref<const VectorXd> & f, Out && tau) const {
-    tau.noalias() = p_attractors() * f;
+    if (has_locked) tau.noalias() = p_locked * f;
+    else solver.apply(f, tau);
   }
 };
 
