@@ -4,6 +4,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/map.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
@@ -431,6 +432,23 @@ NB_MODULE(_wbmc_tick, m) {
       .def("reset", [](PyController & p) { p.c->reset(); })
       .def("memory", [](PyController & p) { return p.c->memory(); },
            "Every slot's memory between ticks (a list of float64 vectors, slot order).")
+      .def("memory_flat",
+           [](PyController & p) {
+             const std::vector<VectorXd> mem = p.c->memory();
+             Eigen::Index total = 0;
+             for (const VectorXd & m : mem) total += m.size();
+             VectorXd flat(total);
+             std::vector<Eigen::Index> sizes;
+             sizes.reserve(mem.size());
+             Eigen::Index at = 0;
+             for (const VectorXd & m : mem) {
+               flat.segment(at, m.size()) = m;
+               at += m.size();
+               sizes.push_back(m.size());
+             }
+             return std::make_pair(flat, sizes);
+           },
+           "memory() in one array: (every slot's vector concatenated, the sizes).")
       .def("set_memory",
            [](PyController & p, const std::vector<VectorXd> & mem) { p.c->set_memory(mem); },
            "Restores memory(): one vector per slot, each of the size memory() gave.")

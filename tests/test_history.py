@@ -200,3 +200,25 @@ def test_a_realism_change_between_two_moments_is_a_moment() -> None:
         history.seek(sim, tick, sim.step)
         assert np.array_equal(_state(sim), states[tick]), tick
         assert sim.realism.settings.torque_bias_nm == (2.0 if tick >= 23 else 0.0)
+
+
+def test_a_joint_table_changed_in_place_between_two_moments_is_a_moment() -> None:
+    """MinEff's ``joint_weights`` (a {joint: value} table) edited in place at tick 13, with no
+    assignment to the attractor: the history sees the change of settings and keeps a moment
+    there; ticks after it are shown again with the new table, bit for bit."""
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History()
+    history.start(sim)
+    states = [_state(sim)]
+    table = sim.attractor("min_eff").joint_weights
+    for k in range(30):
+        if k == 13:
+            table["LKneeSag"] = 40.0
+            history.after_requests(sim)
+        sim.step()
+        history.after_step(sim)
+        states.append(_state(sim))
+    assert 13 in [m.tick for m in history.moments]  # (not a 10-tick moment)
+    history.seek(sim, 17, sim.step)
+    assert np.array_equal(_state(sim), states[17])
+    assert sim.attractor("min_eff").joint_weights.get("LKneeSag") == 40.0

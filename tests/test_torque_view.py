@@ -297,12 +297,18 @@ def test_torque_view_draws_and_hides(
     np.testing.assert_allclose(view.arcs.points, segments.astype(np.float32))
     np.testing.assert_array_equal(view.arcs.colors[:, 0], palette[joint % 3])
     first = view.arcs
-    view.draw(segments[:5], palette[joint[:5] % 3])  # re-added under the same name
-    assert view.arcs is not first and view.arcs.name == first.name and len(view.arcs.points) == 5
+    view.draw(segments[:5], palette[joint[:5] % 3])  # the same node, updated in place
+    assert view.arcs is first and len(view.arcs.points) == 5
+    np.testing.assert_allclose(view.arcs.points, segments[:5].astype(np.float32))
+    np.testing.assert_array_equal(view.arcs.colors[:, 1], palette[joint[:5] % 3])
 
     arrows = arrow_segments(np.zeros((2, 3)), np.array([[0.0, 0.0, 0.4], [0.1, 0.0, 0.3]]))
     view.draw_arrows(arrows, (250, 200, 40))
     assert view.arrows is not None and view.arrows.visible
+    np.testing.assert_allclose(view.arrows.points, arrows.astype(np.float32))
+    assert (view.arrows.colors.reshape(-1, 3) == (250, 200, 40)).all()
+    view.draw_arrows(arrows[:2], (10, 20, 30))
+    assert len(view.arrows.points) == 2 and (view.arrows.colors.reshape(-1, 3) == (10, 20, 30)).all()
     view.hide()
     assert not view.arcs.visible and not view.arrows.visible
     view.draw(segments, palette[joint % 3])

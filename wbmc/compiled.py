@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from wbmc.attractors.attractor_set import as_set, overrides
+from wbmc.attractors.attractor_set import AttractorSet, as_set, overrides
 from wbmc.attractors.base import assignments
 from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
@@ -251,6 +251,10 @@ class _Slot:
     tables: dict[str, dict] = field(default_factory=dict)  # joint-map params, as last packed
 
 
+_NO_MEMORY = np.zeros(0)  # (shared by the memoryless slots)
+_NO_MEMORY.flags.writeable = False
+
+
 class CompiledTick:
     """The compiled twin of :func:`wbmc.controller.compute_torques` (plus the state terms).
 
@@ -283,6 +287,7 @@ class CompiledTick:
         self.kinds = set(compiled_kinds())
         self._listed: tuple[Attractor, ...] = ()
         self._ids: tuple[int, ...] = ()
+        self._synced_set: AttractorSet | None = None  # the set last synced, if one was
         self._epoch = -1  # assignments() when last synced
         self._tables: list[tuple[int, Attractor, str]] = []  # {joint: value} tables
         self.slots: list[_Slot] = []
@@ -304,8 +309,10 @@ class CompiledTick:
         """Mirror ``attractors``: slots rebuilt when the list changed, parameters repacked
         for an attractor whose version moved (looked at only when some attractor was assigned
         to) or whose ``{joint: value}`` table changed in place."""
-        if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
-            self._rebuild(attractors)
+        if attractors is not self._synced_set:  # (a set's members never change: looked at once)
+            if tuple(map(id, attractors)) != self._ids:  # the same objects, in the same order
+                self._rebuild(attractors)
+            self._synced_set = attractors if isinstance(attractors, AttractorSet) else None
         epoch = assignments()
         if epoch != self._epoch:
             for i, slot in enumerate(self.slots):
@@ -365,7 +372,12 @@ class CompiledTick:
         for a memoryless attractor; FootLanding's is, per sole, [known (0/1), position (3)
         [m, world], rotation (9, row-major)], zeros for a sole with no touchdown yet.
         :meth:`set_memory` of it restores the next ticks bit for bit."""
-        return tuple(np.array(m, dtype=float) for m in self.cpp.memory())
+        flat, sizes = self.cpp.memory_flat()  # (one array made: 9 small ones cost 8 us)
+        out, at = [], 0
+        for k in sizes:  # (each its own array, as Python allocates it: the history counts them)
+            out.append(flat[at : at + k].copy() if k else _NO_MEMORY)
+            at += k
+        return tuple(out)
 
     def set_memory(self, mem: Sequence[np.ndarray]) -> None:
         """Restore :meth:`memory`'s vectors (one per compiled slot, of the sizes it gave);

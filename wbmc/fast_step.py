@@ -99,7 +99,7 @@ def python_reason(sim: Simulation) -> str:
         ctrl.wbmc_on = True  # (what the tick does first: WbmcController._tick)
     if ctrl.holds or not ctrl.all_driven:
         return "a joint held"
-    compiled.sync(ctrl.attractors)
+    compiled.sync(ctrl.attractor_set)
     key = (assignments(), ctrl.attractors)  # (what the attractors' answer depends on)
     found = sim._attractors_reason
     if found is None or found[0] != key[0] or found[1] is not key[1]:

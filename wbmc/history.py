@@ -23,15 +23,16 @@ waits (:attr:`History.pending`) and the branch starts with it; showing another m
 (that moment's settings are shown).
 
 Memory (:attr:`Moment.nbytes`, checked against tracemalloc in tests/test_history.py): a COMAN
-moment is 6.0 KB on push_recovery, 7.3 KB on stand and 8.2 KB on push_step (the stepping's
-memory; the MuJoCo state 2.5 KB); 60 s at 1 kHz with a moment every 10 ticks is 6 000 moments,
-36-49 MB (one robot), plus one moment per settings change.
+moment is 5.8 KB on push_recovery, stand and push_step alike (the compiled tick's memory, the
+stepping's included, is a fixed-size vector; the MuJoCo state 2.5 KB); 60 s at 1 kHz with a
+moment every 10 ticks is 6 000 moments, 35 MB (one robot), plus one moment per settings change.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import sys
 from collections import deque
 from collections.abc import Callable
@@ -83,7 +84,8 @@ class AttractorMemory:
     @classmethod
     def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
         held, version, shared = cache.get(id(a), (None, -1, None))
-        if held is not a or version != a.version:  # shared between moments while unchanged
+        if (held is not a or version != a.version  # shared between moments while unchanged
+                or any(a.__dict__[t] != shared.fields[t] for t in _table_params(type(a)))):  # fmt: skip
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
             if a.per_site:
                 fields["site"] = a.__dict__.get("site", "")
@@ -135,16 +137,16 @@ class Moment:
     compiled: tuple[np.ndarray, ...] | None
     realism: tuple = ()  # the actuator and sensor models' state (wbmc.realism)
 
-    @property
+    @functools.cached_property  # (computed once: when kept and again when dropped)
     def nbytes(self) -> int:
         """What Python allocates for the moment [bytes], as tracemalloc measures it
         (tests/test_history.py): its arrays, the attractors' runtime memory (deep copies:
         tracemalloc sees 1.42 times their objects' sizes), the touch memory, and a share for
-        the moment's own objects (790 B) and per attractor (98 B)."""
+        the moment's own objects (140 B) and per attractor (98 B)."""
         arrays = sum(map(sys.getsizeof, (self.mj_state, self.q_hold)))
         arrays += sum(sys.getsizeof(c) for c in self.compiled or () if c.size)
         runtime = sum(_deep_size(m.runtime) for m in self.attractor_memory if m.runtime)
-        fixed = 790 + 98 * len(self.attractors)
+        fixed = 140 + 98 * len(self.attractors)
         return int(arrays + 1.42 * runtime + _deep_size(self.touch) + fixed)
 
 
@@ -174,13 +176,26 @@ def _shared_empty(vectors: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
     return tuple(v if v.size else _EMPTY for v in vectors)
 
 
+def _table_params(cls: type[Attractor]) -> tuple[str, ...]:
+    """The parameters of an attractor class that are ``{joint: value}`` tables (dicts)."""
+    found = _TABLES.get(cls)
+    if found is None:
+        found = _TABLES[cls] = tuple(
+            p.name for p in cls.params() if p.kind == "joint_map"
+        )
+    return found
+
+
+_TABLES: dict[type, tuple[str, ...]] = {}
+
+
 def settings_key(sim: Simulation) -> tuple:
     """What a request may change, cheaply compared: the attractors (objects, versions, joint
     tables), holds, pushes, known forces, the WBMC start, the status and the realism knobs."""
     ctrl = sim.controller
     tables = tuple(
-        tuple(sorted(v.items())) for a in ctrl.attractors for v in a.__dict__.values()
-        if isinstance(v, dict) and v and all(isinstance(x, float) for x in v.values())
+        tuple(sorted(v.items())) for a in ctrl.attractors for name in _table_params(type(a))
+        if (v := a.__dict__[name])
     )  # fmt: skip
     return (
         tuple((id(a), a.version) for a in ctrl.attractors),

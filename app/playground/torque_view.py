@@ -241,8 +241,9 @@ def hex_to_rgb(color: str) -> RGB:
 
 class TorqueView:
     """The torque arcs and sole-force arrows, each layer one line-segments node under ``root``
-    (``<root>/arcs``, ``<root>/forces``), re-added in full on every draw (viser replaces a
-    node added again under its name). The caller decides what to draw and when."""
+    (``<root>/arcs``, ``<root>/forces``), added on the first draw and then updated in place
+    (its points and colours: a new node, and viser's per-handle set-up, every frame cost the
+    server more than the drawing). The caller decides what to draw and when."""
 
     def __init__(
         self,
@@ -273,11 +274,8 @@ class TorqueView:
         col = np.asarray(colors, dtype=np.uint8).reshape(-1, 3)
         if len(col) != len(seg):
             raise ValueError(f"{len(seg)} segments but {len(col)} colours")
-        self.arcs = self.server.scene.add_line_segments(
-            f"{self.root_name}/arcs",
-            points=seg,
-            colors=np.repeat(col[:, None, :], 2, axis=1),
-            thickness=self.thickness,
+        self.arcs = self._segments(
+            self.arcs, "arcs", seg, np.repeat(col[:, None, :], 2, axis=1), self.thickness
         )
 
     def draw_arrows(self, segments: np.ndarray, color: RGB | np.ndarray) -> None:
@@ -287,13 +285,28 @@ class TorqueView:
         if len(seg) == 0:
             self.hide_arrows()
             return
-        rgb = tuple(int(c) for c in np.asarray(color).reshape(3))
-        self.arrows = self.server.scene.add_line_segments(
-            f"{self.root_name}/forces",
-            points=seg,
-            colors=rgb,  # type: ignore[arg-type]
-            thickness=self.arrow_thickness,
-        )
+        rgb = np.asarray(color).reshape(3).astype(np.uint8)
+        colors = np.broadcast_to(rgb, seg.shape).copy()
+        self.arrows = self._segments(self.arrows, "forces", seg, colors, self.arrow_thickness)
+
+    def _segments(
+        self,
+        handle: viser.LineSegmentsHandle | None,
+        name: str,
+        points: np.ndarray,
+        colors: np.ndarray,
+        thickness: float,
+    ) -> viser.LineSegmentsHandle:
+        """The layer's node showing ``points`` (m, 2, 3) in ``colors`` (m, 2, 3): the first
+        time added, then its props set (viser sends only the ones that changed)."""
+        if handle is None:
+            return self.server.scene.add_line_segments(
+                f"{self.root_name}/{name}", points=points, colors=colors, thickness=thickness
+            )
+        handle.points = points
+        handle.colors = colors
+        handle.visible = True
+        return handle
 
     def hide_arcs(self) -> None:
         if self.arcs is not None:
