@@ -6,7 +6,7 @@ and in flight, weighted and not; and against central finite differences of the e
 from __future__ import annotations
 
 import itertools
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pinocchio as pin
@@ -24,7 +24,7 @@ from wbmc.state import RobotState, Workspace
 RTOL = 1e-9  # relative to the gradient's largest component
 
 
-@lru_cache(maxsize=None)
+@cache
 def settled(name: str) -> tuple[Robot, np.ndarray]:
     """A robot and its configuration after 0.2 s standing in its scene."""
     if name == "go2":
@@ -45,7 +45,9 @@ def support_sets(robot: Robot) -> list[tuple[str, ...]]:
     return [*sets, ()]
 
 
-def perturbed(robot: Robot, q0: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def perturbed(
+    robot: Robot, q0: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     q = pin.integrate(robot.pin, q0, rng.normal(scale=0.15, size=robot.nv))
     q[7:] = np.clip(q[7:], robot.q_lower, robot.q_upper)
     return q, rng.normal(scale=0.5, size=robot.nv)
@@ -87,7 +89,9 @@ def test_compiled_gradient_equals_finite_differences(name: str) -> None:
     eps = 1e-6
     for contacts in (support_sets(robot)[0], support_sets(robot)[-2], ()):
         q, v = perturbed(robot, q0, rng)
-        compiled = ctrl.compiled.cpp.effort_gradient(q, v, ctrl.compiled.robot.mask(contacts), np.array([]))
+        compiled = ctrl.compiled.cpp.effort_gradient(
+            q, v, ctrl.compiled.robot.mask(contacts), np.array([])
+        )
         numeric = np.zeros(robot.nv)
         for k in range(robot.nv):
             dq = np.zeros(robot.nv)

@@ -308,7 +308,9 @@ def test_torque_view_draws_and_hides(
     np.testing.assert_allclose(view.arrows.points, arrows.astype(np.float32))
     assert (view.arrows.colors.reshape(-1, 3) == (250, 200, 40)).all()
     view.draw_arrows(arrows[:2], (10, 20, 30))
-    assert len(view.arrows.points) == 2 and (view.arrows.colors.reshape(-1, 3) == (10, 20, 30)).all()
+    assert (
+        len(view.arrows.points) == 2 and (view.arrows.colors.reshape(-1, 3) == (10, 20, 30)).all()
+    )
     view.hide()
     assert not view.arcs.visible and not view.arrows.visible
     view.draw(segments, palette[joint % 3])

@@ -84,8 +84,9 @@ class AttractorMemory:
     @classmethod
     def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
         held, version, shared = cache.get(id(a), (None, -1, None))
+        tables = _table_params(type(a))  # (edited in place: no new version)
         if (held is not a or version != a.version  # shared between moments while unchanged
-                or any(a.__dict__[t] != shared.fields[t] for t in _table_params(type(a)))):  # fmt: skip
+                or any(a.__dict__[t] != shared.fields[t] for t in tables)):  # fmt: skip
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
             if a.per_site:
                 fields["site"] = a.__dict__.get("site", "")
@@ -180,9 +181,7 @@ def _table_params(cls: type[Attractor]) -> tuple[str, ...]:
     """The parameters of an attractor class that are ``{joint: value}`` tables (dicts)."""
     found = _TABLES.get(cls)
     if found is None:
-        found = _TABLES[cls] = tuple(
-            p.name for p in cls.params() if p.kind == "joint_map"
-        )
+        found = _TABLES[cls] = tuple(p.name for p in cls.params() if p.kind == "joint_map")
     return found
 
 
