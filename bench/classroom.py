@@ -143,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
             chrome1 = sum(_cpu(p) for p in chromium)
             last = [s.loop.snapshot().sim_time for s in seats]
             standing = [s.loop.snapshot().status.ok for s in seats]
+            in_cpp = [s.loop.sim.loop_step_ticks / max(1, s.loop.steps) for s in seats]
+            reasons = sorted({s.loop.sim.loop_step_reason for s in seats} - {""})
             rtf = [(b - a) / wall for a, b, ok in zip(first, last, standing, strict=True) if ok]
     finally:
         stop.set()
@@ -163,6 +165,8 @@ def main(argv: list[str] | None = None) -> int:
     fig["server_rss_mb"] = round(proc.memory_info().rss / 1e6, 1)
     fig["machine_cores"] = psutil.cpu_count()
     fig["robots_fallen"] = standing.count(False)  # (left out of the rtf figures)
+    fig["loop_step_share_min"] = round(min(in_cpp), 3)  # ticks run in the one C++ call
+    fig["python_tick_reasons"] = reasons  # why the last tick of a robot ran in Python
     print(f"classroom of {args.robots} on {args.scene}, {wall:.1f} s")
     for k, v in fig.items():
         print(f"  {k:<20} {v}")

@@ -15,7 +15,10 @@ import pytest
 from browser import RawBrowser
 from helpers import CAMERA_MESSAGE, running_playground, wait_for, wait_until
 from wbmc.app.playground import Playground
+from wbmc.app.playground.seat import CLASSROOM_HISTORY_EVERY
 from wbmc.app.playground.security import Gate
+
+from wbmc.history import EVERY_TICKS
 
 GRACE_S = 2.0
 
@@ -77,6 +80,9 @@ def test_each_browser_moves_its_own_robot_and_not_the_others(app: Playground) ->
         (seat_a, own_a), (seat_b, own_b) = _seated(app, a), _seated(app, b)
         assert own_a and own_b and seat_a is not seat_b
         assert seat_a.loop is not seat_b.loop and seat_a.loop.sim is not seat_b.loop.sim
+        # a classroom robot keeps a history moment every 50 ticks (a single robot: every 10)
+        assert seat_a.loop.history.every == seat_b.loop.history.every == CLASSROOM_HISTORY_EVERY
+        assert CLASSROOM_HISTORY_EVERY != EVERY_TICKS
         wait_for(seat_b.loop.snapshot, lambda s: not s.paused and s.sim_time > 0.05, 60.0, "B runs")
         page_a, page_b = _page_of(seat_a, a), _page_of(seat_b, b)
         # A's page: MomJ off; B's robot keeps it

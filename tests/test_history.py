@@ -222,3 +222,22 @@ def test_a_joint_table_changed_in_place_between_two_moments_is_a_moment() -> Non
     history.seek(sim, 17, sim.step)
     assert np.array_equal(_state(sim), states[17])
     assert sim.attractor("min_eff").joint_weights.get("LKneeSag") == 40.0
+
+
+def test_moments_every_50_ticks_show_any_tick_between_them_exactly() -> None:
+    """A history with a moment every 50 ticks (a classroom robot's): ticks between two moments
+    and on one are shown again bit for bit, replayed from the moment before them; a twin of
+    such a history keeps its cadence."""
+    sim = simulation_from_scene(SCENES / "push_recovery.toml")
+    history = History(every=50)
+    history.start(sim)
+    states = _run(sim, history, TICKS, states=[_state(sim)])
+    ticks = [m.tick for m in history.moments]
+    assert ticks[:4] == [0, 50, 100, 150] and len(ticks) == TICKS // 50 + 1 + 2  # (+ 2 inputs)
+    for tick in (1, 49, 50, 1099, 1101, 1240, TICKS):
+        history.seek(sim, tick, sim.step)
+        assert np.array_equal(_state(sim), states[tick]), tick
+    assert twin(sim, history.tick) is not None
+    from wbmc.history import Twin
+
+    assert Twin.of(sim, history, None).history.every == 50

@@ -450,9 +450,11 @@ class History:
 class Twin:
     """Robot B of a comparison: its simulation, history and last tick (the loop thread)."""
 
-    def __init__(self, sim: Simulation, tick: int, history_s: float) -> None:
+    def __init__(
+        self, sim: Simulation, tick: int, history_s: float, every: int = EVERY_TICKS
+    ) -> None:
         self.sim = sim
-        self.history = History(history_s)
+        self.history = History(history_s, every)
         self.history.adopt(sim, tick)
         self.last: StepResult | None = None
         self.views = AttractorViews()  # its snapshot's attractor views
@@ -460,7 +462,7 @@ class Twin:
     @classmethod
     def of(cls, sim: Simulation, history: History, last: StepResult | None) -> Twin:
         """B as a copy of ``sim`` in its moment now (tick ``history.tick``)."""
-        b = cls(twin(sim, history.tick), history.tick, history.span_s)
+        b = cls(twin(sim, history.tick), history.tick, history.span_s, history.every)
         b.last = last
         return b
 

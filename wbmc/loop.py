@@ -47,7 +47,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any, Literal, Protocol
 
-from wbmc.history import HISTORY_S, History, Twin
+from wbmc.history import EVERY_TICKS, HISTORY_S, History, Twin
 from wbmc.loop_requests import Request, Requests, Robots, Ticket, request_targets
 from wbmc.loop_ticks import LastResult, steps
 from wbmc.pacing import Pacer
@@ -151,6 +151,8 @@ class SimLoop:
         clock: the wall clock [s] the pacing follows (``time.perf_counter``; tests drive the
             pacing with a clock of their own, so they count steps instead of timing them).
         history_s: simulated time the history keeps [s] (:mod:`wbmc.history`).
+        history_every: ticks between two of its moments (fewer: less memory and less of the
+            interpreter's time, a longer replay to show a tick between two).
     """
 
     def __init__(
@@ -163,6 +165,7 @@ class SimLoop:
         max_lag_s: float = 0.25,
         clock: Callable[[], float] = time.perf_counter,
         history_s: float = HISTORY_S,
+        history_every: int = EVERY_TICKS,
     ) -> None:
         self._clock = clock
         self.sim = sim
@@ -186,7 +189,7 @@ class SimLoop:
         self.pacer = Pacer(clock, max_lag_s)
         self.pacer.restart(sim.time)
         self._producers = Producers()
-        self.history = History(history_s)  # robot A's (the loop thread only)
+        self.history = History(history_s, history_every)  # robot A's (the loop thread only)
         self.history.start(sim)
         self.b: Twin | None = None  # robot B of a comparison
         self.editing = "a"  # the robot the board's requests go to
@@ -485,8 +488,11 @@ class SimLoop:
                     self._error = f"snapshot failed: {type(exc).__name__}: {exc}"
                     log.error("%s\n%s", self._error, traceback.format_exc())
                 last_publish = now
-            if self.pacing == "realtime" or not stepping:
-                time.sleep(0.002 if stepping else 0.01)
+            if not stepping:
+                time.sleep(0.01)
+            elif self.pacing == "realtime":  # until a history moment's worth of ticks is due
+                batch = self.history.every * dt
+                time.sleep(self.pacer.wait_s(self._clock(), self.sim.time, batch, 0.002, 0.01))
 
 
 def history_fields(history: History, b: Twin | None) -> dict[str, Any]:

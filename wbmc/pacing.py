@@ -40,6 +40,13 @@ class Pacer:
             behind = self.max_lag_s
         return max(0, int(behind / dt + 1e-6))  # (rounding of the wall clock difference)
 
+    def wait_s(self, now: float, sim_time: float, ticks: float, lo: float, hi: float) -> float:
+        """The wall time [s] until ``ticks`` more sim time [s] is due (a batch of ticks), in
+        ``[lo, hi]``: the loop sleeps that long, so its ticks come in batches (one C++ call
+        each, few wake-ups: eight loops of a classroom share the interpreter's lock)."""
+        due = self.wall0 + (sim_time + ticks - self.sim0) / self.speed
+        return min(max(due - now, lo), hi)
+
     def realtime_factor(self, now: float, sim_time: float) -> float:
         """Sim time per wall time over the last 2 s of wall time (0 until two samples)."""
         window = self.rtf_window

@@ -20,6 +20,7 @@ from wbmc.app.playground.page import Page, RobotInfo
 from wbmc.app.playground.panels import GuiSync
 from wbmc.app.playground.views import view_classes
 
+from wbmc.history import EVERY_TICKS
 from wbmc.loop import SimLoop, Snapshot, attractor_views
 from wbmc.scene import load_scene, simulation_from_scene
 
@@ -27,6 +28,10 @@ log = logging.getLogger(__name__)
 
 # [Hz] a classroom page's frame rate and its robot's snapshot rate: N robots share the cores
 CLASSROOM_RENDER_HZ = 20.0
+# ticks between two history moments of a classroom robot (50 ms): a fifth of the moments (and
+# of their memory) of a single robot's, its ticks in longer C++ calls; showing a past tick
+# replays at most 49
+CLASSROOM_HISTORY_EVERY = 50
 
 
 class _ClientCamera:
@@ -100,9 +105,11 @@ class Seat:
         self.recorder, self.rerun_urls = recorder, rerun_urls
         self.notices = Notices()
         self.sync = GuiSync(self.notices.sender)
-        self.loop = SimLoop(sim, pacing=cfg.pacing, on_step=on_step)
+        classroom = getattr(cfg, "classroom", 0) > 0
+        every = CLASSROOM_HISTORY_EVERY if classroom else EVERY_TICKS
+        self.loop = SimLoop(sim, pacing=cfg.pacing, on_step=on_step, history_every=every)
         self.render_hz = float(cfg.render_hz)
-        if getattr(cfg, "classroom", 0) > 0:  # (a snapshot no page draws is time lost)
+        if classroom:  # (a snapshot no page draws is time lost)
             self.render_hz = min(self.render_hz, CLASSROOM_RENDER_HZ)
             self.loop.publish_period = max(self.loop.publish_period, 1.0 / self.render_hz)
         self.commands = Commands(self.loop, self.notices, scene_path, scenes_dir, model_dirs)
