@@ -288,6 +288,7 @@ class CompiledTick:
         self._listed: tuple[Attractor, ...] = ()
         self._ids: tuple[int, ...] = ()
         self._synced_set: AttractorSet | None = None  # the set last synced, if one was
+        self.compiled_ids: frozenset[int] = frozenset()  # the ids of the slots' attractors
         self._epoch = -1  # assignments() when last synced
         self._tables: list[tuple[int, Attractor, str]] = []  # {joint: value} tables
         self.slots: list[_Slot] = []
@@ -343,6 +344,7 @@ class CompiledTick:
                 self.order.append((False, len(self.python_only)))
                 self.python_only.append(a)
         self.names = tuple(slot.attractor.name for slot in self.slots)
+        self.compiled_ids = frozenset(id(slot.attractor) for slot in self.slots)
         self.timed = any(s.attractor.compiled_reads_time for s in self.slots)
         for i, slot in enumerate(self.slots):  # (a swing foot reads its memory from C++)
             slot.attractor.link_compiled(self, i)
@@ -398,10 +400,7 @@ class CompiledTick:
         """One C++ call on pinocchio (q, v), or with ``mujoco`` on MuJoCo (qpos, qvel).
         Returns (rows [gc, total, cmd, per slot...] (3+K x n), saturated (n), state
         [q, v, hg (6), com (3), M (nv x nv)], finite)."""
-        c = self.robot.robot
-        rows = np.empty((3 + len(self.slots), c.n))
-        saturated = np.empty(c.n, dtype=bool)
-        state = np.empty(self._state_size)
+        rows, saturated, state = self.new_outputs()
         lock = _NO_LOCK if locked is None else np.ascontiguousarray(locked, dtype=bool)
         finite = self.cpp.run(
             x,
@@ -416,6 +415,12 @@ class CompiledTick:
             state,
         )
         return rows, saturated, state, bool(finite)
+
+    def new_outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fresh (rows (3+K x n), saturated (n), state) for one call (handed out with its
+        result: never shared with another call)."""
+        return (np.empty(self._rows_shape), np.empty(self._n, dtype=bool),
+                np.empty(self._state_size))  # fmt: skip
 
     def run_bound(
         self,
@@ -438,9 +443,7 @@ class CompiledTick:
             if not self._bind(x, xd, mujoco):
                 self.wrote_ctrl = False
                 return self.run(x, xd, contacts, touching, None, active, mujoco)
-        rows = np.empty(self._rows_shape)
-        saturated = np.empty(self._n, dtype=bool)
-        state = np.empty(self._state_size)
+        rows, saturated, state = self.new_outputs()
         mask = self.robot.mask
         write = write_ctrl and x is self._ctrl_qpos
         finite = self.cpp.run_bound(

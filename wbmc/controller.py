@@ -346,7 +346,12 @@ class WbmcController:
         state = out.state
         changed = False
         attractors = self.attractor_set
+        # a compiled attractor limited the total in C++ already (Controller::run)
+        compiled = self.compiled
+        in_cpp = () if compiled is None or isinstance(state, RobotState) else compiled.compiled_ids
         for a in attractors.active(attractors.limiting):
+            if id(a) in in_cpp:
+                continue
             if not isinstance(state, RobotState) and not a.reads_compiled_state:
                 state = RobotState.compute(
                     self.ws, state.q, state.v, contacts, time=t, locked=locked, touching=touching
