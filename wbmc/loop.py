@@ -148,11 +148,9 @@ class SimLoop:
         publish_hz: how often the snapshot is refreshed.
         max_lag_s: in real time, how far behind wall time the loop may fall and still catch
             up (a stall of the thread longer than this is dropped: the RTF shows it).
-        clock: the wall clock [s] the pacing follows (``time.perf_counter``; tests drive the
-            pacing with a clock of their own, so they count steps instead of timing them).
+        clock: the wall clock [s] the pacing follows (tests drive it: they count steps).
         history_s: simulated time the history keeps [s] (:mod:`wbmc.history`).
-        history_every: ticks between two of its moments (fewer: less memory and less of the
-            interpreter's time, a longer replay to show a tick between two).
+        history_every: ticks between two of its moments (fewer: less memory and GIL time).
     """
 
     def __init__(
@@ -488,11 +486,18 @@ class SimLoop:
                     self._error = f"snapshot failed: {type(exc).__name__}: {exc}"
                     log.error("%s\n%s", self._error, traceback.format_exc())
                 last_publish = now
-            if not stepping:
-                time.sleep(0.01)
-            elif self.pacing == "realtime":  # until a history moment's worth of ticks is due
-                batch = self.history.every * dt
-                time.sleep(self.pacer.wait_s(self._clock(), self.sim.time, batch, 0.002, 0.01))
+            _rest(self, stepping, dt)
+
+
+def _rest(loop: SimLoop, stepping: bool, dt: float) -> None:
+    """The loop thread's sleep after a turn: 10 ms paused or stopped; in real time until a
+    history moment's worth of ticks is due (2-10 ms: its ticks in one C++ call, few wake-ups
+    of the threads that share the GIL, requests served in between); none running fast."""
+    if not stepping:
+        time.sleep(0.01)
+    elif loop.pacing == "realtime":
+        batch = loop.history.every * dt
+        time.sleep(loop.pacer.wait_s(loop._clock(), loop.sim.time, batch, 0.002, 0.01))
 
 
 def history_fields(history: History, b: Twin | None) -> dict[str, Any]:
