@@ -7,6 +7,7 @@ loop; nothing waits on wall time but the grace period, itself waited for as a co
 from __future__ import annotations
 
 import http.client
+import re
 from collections.abc import Iterator
 from typing import Any
 
@@ -230,15 +231,18 @@ def test_two_chromium_browsers_each_push_their_own_robot(app: Playground) -> Non
             assert wait_until(lambda: room.occupied() == 2, 60.0)
             seats = [s for s in room.seats if any(True for _ in s.pages())]
             assert len(seats) == 2 and seats[0] is not seats[1]
-            clients = {k: s for s in seats for k, _, _ in s.pages()}
-            first_id = min(clients)  # the first page's client connected first
-            pushed, other = clients[first_id], next(s for k, s in clients.items() if k != first_id)
-            watches = PushWatch(pushed), PushWatch(other)
             labels = {s.label for s in seats}
             for page in pages:  # each page names its robot, and they differ
                 page.get_by_text("Your robot: robot").first.wait_for(timeout=60_000)
-            shown = {p.get_by_text("Your robot: robot").first.inner_text() for p in pages}
-            assert len(shown) == 2 and all(any(lb in t for lb in labels) for t in shown), shown
+            shown = [p.get_by_text("Your robot: robot").first.inner_text() for p in pages]
+            named = [re.search(r"Your robot: (robot \d+)", t) for t in shown]
+            assert all(named) and {m.group(1) for m in named} == labels, shown
+            owner = [next(s for s in seats if s.label == m.group(1)) for m in named]
+            # (the robot the first page names: the two pages load side by side, so which
+            # connected first is not known)
+            pushed, other = owner[0], owner[1]
+            assert pushed is not other
+            watches = PushWatch(pushed), PushWatch(other)
             button = pages[0].get_by_role("button", name="front", exact=True)
             button.click(timeout=120_000)  # (scrolled to first; two pages share the cores)
             wait_for(lambda: watches[0].seen, bool, 60.0, "the first page's robot pushed")
