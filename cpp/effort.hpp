@@ -29,8 +29,8 @@ inline double effort(const RobotState & s, const VectorXd & w) {
 //   subtree's velocity field turned, the CoM carried through the parent's field), and
 //   y . g(q) = -sum_b m_b gravity . c'_b: summed over the subtree with its mass, mass-weighted
 //   CoM and momentum.
-// tests/test_compiled.py checks the result against the Python tick (pinocchio's derivative
-// algorithms) and tests/test_effort.py the Python one against finite differences.
+// tests/test_compiled_effort_gradient.py checks the result against the Python one
+// (wbmc/effort.py: pinocchio's derivative algorithms) and against finite differences of E.
 struct EffortGradient {
   using Motion = pinocchio::Motion;
   using Force = pinocchio::Force;

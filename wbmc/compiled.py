@@ -351,10 +351,9 @@ class CompiledTick:
         self._rows_shape = (3 + len(self.slots), self._n)
         self.row_index = {name: 3 + i for i, name in enumerate(self.names)}
         self._tables = [  # (slot, attractor, field) of every {joint: value} table
-            (i, slot.attractor, p.name)
+            (i, slot.attractor, name)
             for i, slot in enumerate(self.slots)
-            for p in slot.attractor.params()
-            if p.kind == "joint_map"
+            for name in slot.attractor.table_params()
         ]
         self._epoch = -1
 

@@ -84,7 +84,7 @@ class AttractorMemory:
     @classmethod
     def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
         held, version, shared = cache.get(id(a), (None, -1, None))
-        tables = _table_params(type(a))  # (edited in place: no new version)
+        tables = type(a).table_params()  # (edited in place: no new version)
         if (held is not a or version != a.version  # shared between moments while unchanged
                 or any(a.__dict__[t] != shared.fields[t] for t in tables)):  # fmt: skip
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
@@ -177,23 +177,12 @@ def _shared_empty(vectors: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
     return tuple(v if v.size else _EMPTY for v in vectors)
 
 
-def _table_params(cls: type[Attractor]) -> tuple[str, ...]:
-    """The parameters of an attractor class that are ``{joint: value}`` tables (dicts)."""
-    found = _TABLES.get(cls)
-    if found is None:
-        found = _TABLES[cls] = tuple(p.name for p in cls.params() if p.kind == "joint_map")
-    return found
-
-
-_TABLES: dict[type, tuple[str, ...]] = {}
-
-
 def settings_key(sim: Simulation) -> tuple:
     """What a request may change, cheaply compared: the attractors (objects, versions, joint
     tables), holds, pushes, known forces, the WBMC start, the status and the realism knobs."""
     ctrl = sim.controller
     tables = tuple(
-        tuple(sorted(v.items())) for a in ctrl.attractors for name in _table_params(type(a))
+        tuple(sorted(v.items())) for a in ctrl.attractors for name in type(a).table_params()
         if (v := a.__dict__[name])
     )  # fmt: skip
     return (

@@ -235,6 +235,7 @@ def assignments() -> int:
 
 
 _PARAMS: dict[type, tuple[Param, ...]] = {}  # each class's resolved parameters
+_TABLE_PARAMS: dict[type, tuple[str, ...]] = {}  # each class's {joint: value} parameters
 
 
 @dataclass
@@ -313,6 +314,17 @@ class Attractor(ABC):
         if found is None:
             found = tuple(_param_of(f) for f in dataclasses.fields(cls) if _is_param(cls, f))
             _PARAMS[cls] = found
+        return found
+
+    @classmethod
+    def table_params(cls) -> tuple[str, ...]:
+        """The names of the parameters that are ``{joint: value}`` tables (dicts, editable in
+        place: what a version does not see), resolved once per class."""
+        found = _TABLE_PARAMS.get(cls)
+        if found is None:
+            found = _TABLE_PARAMS[cls] = tuple(
+                p.name for p in cls.params() if p.kind == "joint_map"
+            )
         return found
 
     @classmethod

@@ -327,9 +327,8 @@ class SwingFoot(Attractor):
         """While a foot swings, the stance sole's ankle torques clipped to ``cop_margin`` of
         what the sole can push with the robot's weight on it (:mod:`wbmc.stepping.sole_cop`).
         In double support Eqs. 2-3 as printed (clipped there too, the ankles go limp under a
-        push: the feet stay flat but the robot falls sooner, measured)."""
-        if getattr(type(state), "full", None) is not None and self._link() is not None:
-            return tau_total  # the compiled tick limited it (cpp/attractors/swing_foot.hpp)
+        push: the feet stay flat but the robot falls sooner, measured). Compiled, its twin
+        limits the total in C++ (cpp/attractors/swing_foot.hpp) and the controller skips this."""
         if self.memory.get("phase") != "swing":
             return tau_total
         swing = str(self.memory["swing"])
