@@ -291,9 +291,18 @@ def test_a_model_reaching_out_of_the_folders_is_never_opened(
     import mujoco
     import pinocchio
 
-    opened: list[str] = []
+    from wbmc.scene.schema import default_model_info
+
+    default_model_info()  # the server's own COMAN, loaded when it starts
+    opened: list[str] = []  # by this thread (the module's playground may load in its own)
+    me = threading.get_ident()
+
+    def record(path: Any, *args: Any, **kwargs: Any) -> None:
+        if threading.get_ident() == me:
+            opened.append(str(path))
+
     for mod, name in ((mujoco.MjModel, "from_xml_path"), (pinocchio, "buildModelFromMJCF")):
-        monkeypatch.setattr(mod, name, lambda path, *a, **k: opened.append(str(path)))
+        monkeypatch.setattr(mod, name, record)
     commands = Commands(_FakeLoop(), Notices(), SCENES_DIR / "stand.toml", SCENES_DIR,
                         (_model_dir(tmp_path, lines),))  # fmt: skip
     scene = ONE_LINK.replace("assets/one_link/one_link.xml", "arm.xml")
