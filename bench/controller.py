@@ -59,12 +59,14 @@ def print_figures(title: str, fig: dict[str, float], as_json: bool) -> None:
 
 HAND_OFFSET = np.array([0.1, 0.0, 0.05])  # [m] each hand's target from its wrist
 TRIM = 0.97  # the amortized figures: the mean of the samples below this quantile
+QUIET = 0.25  # the quiet spells: the rounds with mj_step's block in its fastest quarter
 
 
 def interleaved_amortized_us(
     fns: dict[str, Callable[[], object]], repeat: int
-) -> tuple[dict[str, float], dict[str, float]]:
-    """(medians, amortized means) [us] of each function, timed in interleaved blocks as
+) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """(medians, amortized means) [us] of each function and the quiet spells' ratios
+    (:func:`quiet_ratios`), timed in interleaved blocks as
     :func:`timing.interleaved_us` does. The median of a loop step misses what runs every Nth
     step (the snapshot at 60 Hz, a history moment every 10 ticks, the recorder's rows); the
     amortized figure is the mean of the samples below the ``TRIM`` quantile: those costs spread
@@ -81,7 +83,20 @@ def interleaved_amortized_us(
                 samples[name][i] = time.perf_counter_ns() - t0
     medians = {name: float(np.median(x) / 1e3) for name, x in samples.items()}
     means = {name: float(x[x <= np.quantile(x, TRIM)].mean() / 1e3) for name, x in samples.items()}
-    return medians, means
+    return medians, means, quiet_ratios(samples)
+
+
+def quiet_ratios(samples: dict[str, np.ndarray]) -> dict[str, float]:
+    """Each function's time over the first one's in the machine's quiet spells: per round of
+    interleaved blocks the ratio of the two block medians, the median of those ratios over
+    the rounds in which the first function's block was in its fastest quarter (another
+    tenant's load slows memory-bound Python more than ``mj_step``: the plain medians move
+    with the spells, up to 1.4x here)."""
+    base, *others = samples
+    rounds = {name: np.array([np.median(x[i : i + BLOCK]) for i in range(0, len(x), BLOCK)])
+              for name, x in samples.items()}  # fmt: skip
+    quiet = rounds[base] <= np.quantile(rounds[base], QUIET)
+    return {name: float(np.median(rounds[name][quiet] / rounds[base][quiet])) for name in others}
 
 
 def loop_batches_over_mj_step(
@@ -245,29 +260,33 @@ def main() -> None:
     publish_every = max(1, round(1.0 / (60.0 * robot.mj.opt.timestep)))  # 60 Hz snapshots
     count = [0]
 
-    def loop_step() -> None:
+    def loop_step(logger: Callable | None = on_step) -> None:
         """One full loop step: contacts, controller, mj_step, events, the recorder's
         decimation and (every 1/60 s of simulated time) the snapshot, amortized."""
+        loop.on_step = logger
         loop._one_step()
         count[0] += 1
         if count[0] % publish_every == 0:
             loop._publish()
 
-    loop_fig, loop_mean = interleaved_amortized_us(
-        {"mj_step": mj_step, "loop": loop_step}, args.repeat
+    # with and without the recorder's rows, in the same interleaved blocks (the machine's
+    # slow spells fall on both alike)
+    loop_fig, loop_mean, loop_quiet = interleaved_amortized_us(
+        {"mj_step": mj_step, "loop": loop_step, "no_rerun": lambda: loop_step(None)}, args.repeat
     )
+    fig["loop_mj_step_us"] = loop_fig["mj_step"]  # (the one interleaved with the loop)
     fig["loop_step_us"] = loop_fig["loop"]
     fig["loop_step_amortized_us"] = loop_mean["loop"]
     loop_over = loop_fig["loop"] / loop_fig["mj_step"]
     amortized_over = loop_mean["loop"] / loop_mean["mj_step"]
+    fig["loop_step_no_rerun_us"] = loop_fig["no_rerun"]
+    fig["loop_step_no_rerun_amortized_us"] = loop_mean["no_rerun"]
+    no_rerun_over = loop_fig["no_rerun"] / loop_fig["mj_step"]
+    no_rerun_amortized_over = loop_mean["no_rerun"] / loop_mean["mj_step"]
+    loop.on_step = on_step
     batch_over = loop_batches_over_mj_step(loop, mj_step, publish_every, args.repeat)
-    recorder.close()  # the same loop without Rerun: what the recorder's threads cost
+    recorder.close()
     loop.on_step = None
-    loop_fig, loop_mean = interleaved_amortized_us(
-        {"mj_step": mj_step, "loop": loop_step}, args.repeat
-    )
-    fig["loop_step_no_rerun_us"] = loop_fig["loop"]
-    fig["loop_step_no_rerun_amortized_us"] = loop_mean["loop"]
     # while a foot swings: the controller's call at one state, the loop step along the swing
     swing_sim, moment = swinging()
     step = swing_sim.attractor("swing_foot")
@@ -295,10 +314,12 @@ def main() -> None:
     fig["tick_over_mj_step"] = fig["tick_us"] / fig["mj_step_us"]
     fig["python_tick_over_mj_step"] = python_over
     fig["loop_step_over_mj_step"] = loop_over
-    fig["loop_step_no_rerun_over_mj_step"] = loop_fig["loop"] / loop_fig["mj_step"]
+    fig["loop_step_no_rerun_over_mj_step"] = no_rerun_over
+    fig["loop_step_quiet_over_mj_step"] = loop_quiet["loop"]
+    fig["loop_step_no_rerun_quiet_over_mj_step"] = loop_quiet["no_rerun"]
     fig["loop_step_amortized_over_mj_step"] = amortized_over
     fig["loop_batch_step_amortized_over_mj_step"] = batch_over
-    fig["loop_step_no_rerun_amortized_over_mj_step"] = loop_mean["loop"] / loop_mean["mj_step"]
+    fig["loop_step_no_rerun_amortized_over_mj_step"] = no_rerun_amortized_over
     fig["swing_tick_over_mj_step"] = swing_fig["tick"] / swing_fig["mj_step"]
     fig["swing_step_over_mj_step"] = swing_loop_fig["step"] / swing_loop_fig["mj_step"]
     fig["eq2_over_eq3"] = fig["gc_eq2_us"] / fig["gc_eq3_us"]

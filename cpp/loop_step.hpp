@@ -232,12 +232,13 @@ struct LoopStep {
   // logger's idle window [idle_lo, idle_hi), and at a fault, an unclear health or a MuJoCo
   // error. Returns (ticks done, stop, last_time [s], pushed_last_tick, the last good tick's
   // sensor bits (SoleSensors.update's) and the last tick's (a faulty one's), the rows not
-  // finite at a fault (bit r: row r), the last tick's controller time [ns], MuJoCo's error
-  // message). The outputs hold the last good tick's (untouched when none was).
+  // finite at a fault (bit r: row r), the last tick's controller time [ns] (-1 unless
+  // `timed`: the clock is read only for the ticks the loop samples), MuJoCo's error message).
+  // The outputs hold the last good tick's (untouched when none was).
   std::tuple<int, int, double, bool, unsigned long long, unsigned long long, unsigned long long,
              long long, std::string>
   run(int max_ticks, double event_t, double idle_lo, double idle_hi, double last_time,
-      double fall_height, double tilt_deg, bool pushed_last_tick) {
+      double fall_height, double tilt_deg, bool pushed_last_tick, bool timed) {
     if (!have_outputs) throw std::invalid_argument("loop step: set_outputs first");
     auto & c = *ctl->c;
     const auto & s = c.state;
@@ -262,7 +263,8 @@ struct LoopStep {
       while (ticks < max_ticks) {
         const double t = d->time;
         if (event_t <= t + 1e-9) break;  // a scene event first (Python)
-        const auto t0 = std::chrono::steady_clock::now();
+        const auto t0 = timed ? std::chrono::steady_clock::now()
+                              : std::chrono::steady_clock::time_point();
         const unsigned long long bits = sensors->update(t);
         unsigned long long contacts = 0, touching = 0;
         for (size_t i = 0; i < foot_bit.size(); ++i) {
@@ -294,8 +296,9 @@ struct LoopStep {
         write_state();
         const double * cmd = out.data() + 2 * out.shape(1);
         for (int i = 0; i < n_act; ++i) d->ctrl[ctl->ctrl_act[i]] = cmd[i] * ctl->ctrl_per_nm[i];
-        tick_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::steady_clock::now() - t0).count();
+        tick_ns = timed ? std::chrono::duration_cast<std::chrono::nanoseconds>(
+                              std::chrono::steady_clock::now() - t0).count()
+                        : -1;
         bool any_alive = false;
         for (size_t p = 0; p < k; ++p) any_alive = any_alive || is_alive[p];
         if (any_alive || pushed_last_tick) {  // Simulation.apply_pushes
@@ -357,7 +360,7 @@ void bind_loop_step(nb::module_ & m) {
            nb::arg("active").noconvert(), nb::arg("xipos").noconvert())
       .def("run", &L::run, nb::arg("max_ticks"), nb::arg("event_t"), nb::arg("idle_lo"),
            nb::arg("idle_hi"), nb::arg("last_time"), nb::arg("fall_height"),
-           nb::arg("tilt_deg"), nb::arg("pushed_last_tick"),
+           nb::arg("tilt_deg"), nb::arg("pushed_last_tick"), nb::arg("timed"),
            "Up to max_ticks loop steps with the GIL released (see cpp/loop_step.hpp).");
 }
 

@@ -83,7 +83,8 @@ struct RobotState {
     // The Python tick (wbmc/state.py) gets the same terms from computeAllTerms and
     // computeGeneralizedGravity; tests/test_compiled.py checks they agree.
     pinocchio::crba(m, d, q, pinocchio::Convention::WORLD);
-    pinocchio::updateFramePlacements(m, d);
+    // (the sites' frames only: the only frames read, by the attractors and the effort gradient)
+    for (const pinocchio::FrameIndex f : site_frames) pinocchio::updateFramePlacement(m, d, f);
     mass_matrix = d.M;
     mass_matrix.triangularView<Eigen::StrictlyLower>() =
         mass_matrix.transpose().triangularView<Eigen::StrictlyLower>();

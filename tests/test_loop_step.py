@@ -305,3 +305,21 @@ def test_a_comparison_steps_robot_b_bit_for_bit() -> None:
     assert [m.tick for m in fast.b.history.moments] == [m.tick for m in ref.b.history.moments]
     for x, y in zip(fast.b.history.moments, ref.b.history.moments, strict=True):
         assert np.array_equal(x.mj_state, y.mj_state)
+
+
+def test_the_clock_is_read_for_a_sample_of_calls() -> None:
+    """An untimed call leaves the last tick's controller time as it was; a timed one sets it;
+    the loop times one call in ``TIMED_EVERY`` of robot A's (the status line's medians)."""
+    from wbmc.loop_ticks import TIMED_EVERY
+
+    loop = make_loop(Path("scenes/stand.toml").resolve(), True)
+    sim = loop.sim
+    run_until(loop, sim.wbmc_start + 0.05)
+    sim.last_tick_ns = -7
+    assert sim.advance(3, None, timed=False)[0] == 3 and sim.last_tick_ns == -7
+    assert sim.advance(3, None, timed=True)[0] == 3 and sim.last_tick_ns > 0
+    calls, timed = loop.calls, len(loop._step_ns)
+    for _ in range(4 * TIMED_EVERY):
+        assert loop._steps(1) == 1
+    assert loop.calls == calls + 4 * TIMED_EVERY
+    assert len(loop._step_ns) == len(loop._tick_ns) == timed + 4

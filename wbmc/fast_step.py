@@ -48,6 +48,7 @@ LOOP_STEP_ENV = "WBMC_LOOP_STEP"  # "python": the Python step always
 STOP_DONE, STOP_LOGGED, STOP_FAULT, STOP_HEALTH, STOP_MJ_ERROR = range(5)  # cpp/loop_step.hpp
 _NO_FLAGS = np.zeros(0, dtype=bool)
 _NO_POINTS = np.zeros((0, 3))
+_NEVER_IDLE = (-math.inf, math.inf)  # no logger: no tick is one it acts on
 
 
 @functools.cache
@@ -193,16 +194,19 @@ def _bound(sim: Simulation) -> FastStep | None:
 
 
 def advance(
-    sim: Simulation, max_ticks: int, idle: tuple[float, float] | None = None
+    sim: Simulation, max_ticks: int, idle: tuple[float, float] | None = None, timed: bool = True
 ) -> tuple[int, bool]:
     """Up to ``max_ticks`` ticks of ``sim`` in one C++ call (see the module docstring):
     (ticks done, whether the last one is one the logger acts on: its time outside ``idle``,
     ``[lo, hi)`` of sim time [s] in which the logger does nothing; None: no logger). 0 ticks:
     the next tick is Python's (:meth:`Simulation.step`), or this one failed (the status says
-    so). :meth:`Simulation.last_result` is the last tick's result."""
-    if max_ticks <= 0 or not sim.status.ok or sim.data.time != sim._last_time:
+    so). :meth:`Simulation.last_result` is the last tick's result. ``timed``: the last tick's
+    controller time goes to :attr:`Simulation.last_tick_ns` (else it keeps the last timed)."""
+    now = sim.data.time
+    if max_ticks <= 0 or not sim.status.ok or now != sim._last_time:
         return 0, False
-    if sim.pending and sim.pending[0].t <= sim.time + 1e-9:
+    pending = sim.pending
+    if pending and pending[0].t <= now + 1e-9:
         return 0, False  # (the event first, in Python)
     why = sim.loop_step_reason = python_reason(sim)
     if why:
@@ -210,34 +214,36 @@ def advance(
     fast = _bound(sim)
     if fast is None:
         return 0, False
-    event_t = sim.pending[0].t if sim.pending else math.inf
-    lo, hi = idle if idle is not None else (-math.inf, math.inf)
+    event_t = pending[0].t if pending else math.inf
+    lo, hi = idle if idle is not None else _NEVER_IDLE
     pushes = sim.pushes
     alive, active, xipos = fast.pushes(pushes)
     rows, saturated, state = fast.outputs(sim)
     ticks, stop, last_time, pushed, good_bits, run_bits, bad_rows, tick_ns, error = fast.cpp.run(
-        max_ticks, event_t, lo, hi, sim._last_time, sim.fall_height, sim.fall_rule.tilt_deg,
-        sim._pushed_last_tick,
+        max_ticks, event_t, lo, hi, now, sim.fall_height, sim.fall_rule.tilt_deg,
+        sim._pushed_last_tick, timed,
     )  # fmt: skip
     sim.loop_step_ticks += ticks
     sim._last_time = last_time
     sim._pushed_last_tick = pushed
     if pushes:
         sim.pushes = [p for p, on in zip(pushes, alive.tolist(), strict=True) if on]
+    sets_of = sim.contacts.sets_of
     if ticks or stop != STOP_DONE:  # (the estimate of the last tick run, a faulty one's too)
-        sim.last_contacts = sim.contacts.sets_of(run_bits)[0]
+        sim.last_contacts = sets_of(run_bits)[0]
     if ticks or stop == STOP_MJ_ERROR:
         sim.pre_step_state = sim._pre_buf
-        sim.last_tick_ns = tick_ns
+        if tick_ns >= 0:
+            sim.last_tick_ns = tick_ns
     if stop == STOP_MJ_ERROR:  # (as from mujoco.mj_step; the ticks before it are lost)
         raise mujoco.FatalError(error)
     if ticks:  # the last good tick's result, built when asked for (a logger, the snapshot);
         # its controller time is its pre-step state's (mjSTATE_INTEGRATION starts with it)
-        contacts, touching = sim.contacts.sets_of(good_bits)
+        contacts, touching = sets_of(good_bits)
         applied = [(xipos[i].copy(), p.force_world.copy())
-                   for i, p in enumerate(pushes) if active[i]]  # fmt: skip
-        t = float(sim._pre_buf[0])
-        sim._result_of = (fast, rows, saturated, state, contacts, touching, applied, t)
+                   for i, p in enumerate(pushes) if active[i]] if pushes else []  # fmt: skip
+        sim._result_of = (fast, rows, saturated, state, contacts, touching, applied,
+                          float(sim._pre_buf[0]))  # fmt: skip
     if stop == STOP_FAULT:  # that tick applied nothing (the ticks before it are done)
         _fault(sim, bad_rows)
     elif stop == STOP_HEALTH:

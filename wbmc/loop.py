@@ -183,7 +183,7 @@ class SimLoop:
         self._step_ns = RecentMedian()  # [ns]
         self._error = ""
         self.exceptions = 0
-        self.steps = 0
+        self.steps = self.calls = 0  # ticks done; robot A's calls for them (several each)
         self.pacer = Pacer(clock, max_lag_s)
         self.pacer.restart(sim.time)
         self._producers = Producers()

@@ -10,6 +10,8 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING
 
+TIMED_EVERY = 8  # robot A's calls: one in this many timed (the status line's medians)
+
 if TYPE_CHECKING:
     from wbmc.history import History
     from wbmc.loop import SimLoop
@@ -64,9 +66,12 @@ def robot_ticks(loop: SimLoop, sim: Simulation, history: History, limit: int, a:
         idle = window() if window is not None else None
         if idle is None:  # a logger that looks at every tick
             limit = 1
-    t0 = time.perf_counter_ns()
+    if a:
+        loop.calls += 1
+    timed = a and not loop.calls % TIMED_EVERY  # (the clock is read for a sample of calls)
+    t0 = time.perf_counter_ns() if timed else 0
     try:
-        k, logged = sim.advance(limit, idle)
+        k, logged = sim.advance(limit, idle, timed)
     except Exception as exc:  # (as a failing step)
         loop._failed(exc)
         return 0
@@ -78,9 +83,9 @@ def robot_ticks(loop: SimLoop, sim: Simulation, history: History, limit: int, a:
         if res is None:
             return 0
         k, logged = 1, True
-    if a:
+    if timed:
         loop._step_ns.add((time.perf_counter_ns() - t0) // k)
-        loop._tick_ns.add(getattr(sim, "last_tick_ns", 0))
+        loop._tick_ns.add(sim.last_tick_ns)
     history.after_steps(sim, k)
     if a:
         if res is None:

@@ -360,13 +360,16 @@ class Simulation:
         assert out.state is not None
         return StepResult(state=out.state, out=out, pushes=applied)
 
-    def advance(self, max_ticks: int, idle: tuple[float, float] | None = None) -> tuple[int, bool]:
+    def advance(
+        self, max_ticks: int, idle: tuple[float, float] | None = None, timed: bool = True
+    ) -> tuple[int, bool]:
         """Up to ``max_ticks`` ticks in one C++ call with the GIL released, the same as as many
         :meth:`step` calls, when no tick needs Python (:mod:`wbmc.fast_step`): (ticks done,
         whether the last is one a logger idle in ``idle`` = [lo, hi) of sim time [s] acts on).
         0 ticks: :meth:`step` runs the next tick (or this one failed: see :attr:`status`).
-        :meth:`last_result` is the last tick's result."""
-        return fast_step.advance(self, max_ticks, idle)
+        :meth:`last_result` is the last tick's result; ``timed``: its controller time goes to
+        :attr:`last_tick_ns`."""
+        return fast_step.advance(self, max_ticks, idle, timed)
 
     def last_result(self) -> StepResult | None:
         """The result of the last tick :meth:`advance` ran (what :meth:`step` would have
