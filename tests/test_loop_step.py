@@ -323,3 +323,21 @@ def test_the_clock_is_read_for_a_sample_of_calls() -> None:
         assert loop._steps(1) == 1
     assert loop.calls == calls + 4 * TIMED_EVERY
     assert len(loop._step_ns) == len(loop._tick_ns) == timed + 4
+
+
+def test_a_snapshots_torques_are_its_own() -> None:
+    """The page's last tick (TickView) holds copies of the compiled tick's rows: the next
+    calls write new rows, the view keeps the torques it was made with."""
+    from wbmc.compiled import TorqueRows
+    from wbmc.snapshot import TickView
+
+    loop = make_loop(Path("scenes/stand.toml").resolve(), True)
+    run_until(loop, loop.sim.wbmc_start + 0.05)
+    res = loop._last
+    assert isinstance(res.out.tau_attractors, TorqueRows)
+    view = TickView.of(res)
+    kept = {k: v.copy() for k, v in res.out.tau_attractors.items()}
+    assert list(view.tau_attractors) == list(kept)
+    res.out.tau_attractors._rows[...] = np.nan  # (what a later write into the rows would do)
+    for k, v in kept.items():
+        assert np.array_equal(view.tau_attractors[k], v), k

@@ -74,6 +74,21 @@ def test_region_is_the_polygon_shrunk_by_the_margin() -> None:
     assert not in_recoverable_region([0.1, -0.05], square, 0.03)
 
 
+def test_region_of_a_hexagon_with_a_straight_corner() -> None:
+    """Closed form: a regular hexagon of circumradius R shrunk by m is the one of circumradius
+    R - m / cos 30 deg; a vertex in the middle of an edge (a straight corner) moves in by m
+    along that edge's normal."""
+    r, m = 0.1, 0.02
+    angles = np.radians(np.arange(0.0, 360.0, 60.0))
+    hexagon = np.column_stack([r * np.cos(angles), r * np.sin(angles)])
+    mid = (hexagon[0] + hexagon[1]) / 2.0
+    inner = offset_polygon(np.insert(hexagon, 1, mid, axis=0), m)
+    corners = inner[[0, 2, 3, 4, 5, 6]]
+    np.testing.assert_allclose(np.hypot(*corners.T), r - m / np.cos(np.radians(30.0)), atol=1e-12)
+    np.testing.assert_allclose(inner[1], mid - m * mid / np.linalg.norm(mid), atol=1e-12)
+    assert offset_polygon(hexagon, r).shape == (0, 2)  # past the inradius: nothing left
+
+
 def _soles(y_left: float = 0.073, y_right: float = -0.073) -> dict:
     """Two flat soles 0.2 x 0.1 m facing +x, centred at (0.03, y)."""
 

@@ -243,6 +243,11 @@ class TorqueRows(Mapping[str, np.ndarray]):
     def __repr__(self) -> str:
         return repr(dict(self))
 
+    def copied(self) -> dict[str, np.ndarray]:
+        """``dict(self)`` with copies: rows of one copy of the rows (a snapshot's)."""
+        rows = self._rows.copy()
+        return {name: rows[i] for name, i in self._index.items()}
+
 
 @dataclass
 class _Slot:
@@ -367,6 +372,12 @@ class CompiledTick:
     def reset(self) -> None:
         """Forget every compiled attractor's memory (FootLanding's touchdown poses)."""
         self.cpp.reset()
+
+    def slot_memory(self, slot: int) -> np.ndarray:
+        """Compiled slot ``slot``'s memory between ticks (a copy; see :meth:`memory`)."""
+        flat, sizes = self.cpp.memory_flat()
+        at = sum(sizes[:slot])
+        return flat[at : at + sizes[slot]].copy()
 
     def memory(self) -> tuple[np.ndarray, ...]:
         """Every compiled slot's memory between ticks, in slot order (copies, float64): empty

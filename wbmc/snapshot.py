@@ -6,6 +6,7 @@ the part of it that belongs to one robot (a comparison publishes robot B's besid
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,7 +73,7 @@ class TickView:
             time=float(state.time),
             q_joints=state.q_joints.copy(),
             tau_gc=out.tau_gc.copy(),
-            tau_attractors={k: v.copy() for k, v in out.tau_attractors.items()},
+            tau_attractors=_copied(out.tau_attractors),
             tau_total=out.tau_total.copy(),
             tau_cmd=out.tau_cmd.copy(),
             n_saturated=out.n_saturated,
@@ -158,6 +159,11 @@ class AttractorViews:
             self._views = attractor_views(sim)
             self._key = key
         return self._views
+
+
+def _copied(torques: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    copied = getattr(torques, "copied", None)  # (the compiled tick's rows: one copy of them)
+    return copied() if copied is not None else {k: v.copy() for k, v in torques.items()}
 
 
 def stepping_overlay(sim: Simulation) -> dict[str, Any] | None:

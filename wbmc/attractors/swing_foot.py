@@ -87,9 +87,12 @@ _SPANS = {"x0": (7, 3), "target": (10, 3), "xi_td": (13, 2), "start_xy": (15, 2)
           "footstep": (17, 2)}  # fmt: skip
 
 
-def memory_from_compiled(vec: np.ndarray, soles: list[str], sites: tuple[str, ...]) -> dict:
+def memory_from_compiled(
+    vec: np.ndarray, soles: list[str], sites: tuple[str, ...], planes: bool = True
+) -> dict:
     """The ``memory`` dict of the C++ twin's memory vector (``soles`` sorted by name, ``sites``
-    the compiled model's)."""
+    the compiled model's); ``planes``: with the hull's half-planes (the Python tick's, not
+    a reader's)."""
     v = np.asarray(vec, dtype=float)
     mem: dict[str, Any] = {"phase": "swing" if v[0] == 1.0 else "idle", "steps": int(v[1]),
                            "t_land": float(v[2])}  # fmt: skip
@@ -103,8 +106,9 @@ def memory_from_compiled(vec: np.ndarray, soles: list[str], sites: tuple[str, ..
     if math.isfinite(v[22]):
         bits = int(v[23]) | (int(v[24]) << 32)
         hull = v[26 : 26 + 2 * int(v[25])].reshape(-1, 2).copy()
-        mem.update(hull=hull, planes=halfplanes(hull) if len(hull) >= 3 else None,
-                   hull_t=float(v[22]),
+        if planes:
+            mem["planes"] = halfplanes(hull) if len(hull) >= 3 else None
+        mem.update(hull=hull, hull_t=float(v[22]),
                    hull_key=tuple(s for i, s in enumerate(sites) if bits >> i & 1))  # fmt: skip
     return mem
 
@@ -282,13 +286,14 @@ class SwingFoot(Attractor):
         return tick, slot
 
     def current_memory(self) -> dict[str, Any]:
-        """The stepping state: :attr:`memory`, or the C++ twin's when it runs compiled."""
+        """The stepping state: :attr:`memory`, or the C++ twin's when it runs compiled
+        (without ``planes``, the Python tick's own)."""
         link = self._link()
         if link is None:
             return self.memory
         tick, slot = link
-        vec = tick.cpp.memory()[slot]
-        return memory_from_compiled(vec, sorted(tick.robot.robot.soles), tick.robot.sites)
+        vec = tick.slot_memory(slot)
+        return memory_from_compiled(vec, sorted(tick.robot.robot.soles), tick.robot.sites, False)
 
     def overlay(self) -> dict[str, Any]:
         """What a page draws on the floor (world x-y [m], copies): ``capture_point`` (2,) or

@@ -57,14 +57,16 @@ def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
     if len(pts) < 3:
         return np.zeros((0, 2))
     normals, offsets = halfplanes(pts)
-    n0, n1 = np.roll(normals, 1, axis=0), normals  # edges i-1 and i
-    c0, c1 = np.roll(offsets, 1) + margin, offsets + margin
+    n0, n1 = _previous(normals), normals  # edges i-1 and i
+    c0, c1 = _previous(offsets) + margin, offsets + margin
     det = n0[:, 0] * n1[:, 1] - n0[:, 1] * n1[:, 0]
     parallel = np.abs(det) < 1e-12
     safe = np.where(parallel, 1.0, det)
-    poly = np.column_stack([(c0 * n1[:, 1] - c1 * n0[:, 1]) / safe,
-                            (n0[:, 0] * c1 - n1[:, 0] * c0) / safe])  # fmt: skip
-    poly[parallel] = pts[parallel] + margin * n1[parallel]  # a straight corner: on edge i
+    poly = np.empty_like(pts)
+    poly[:, 0] = (c0 * n1[:, 1] - c1 * n0[:, 1]) / safe
+    poly[:, 1] = (n0[:, 0] * c1 - n1[:, 0] * c0) / safe
+    if parallel.any():
+        poly[parallel] = pts[parallel] + margin * n1[parallel]  # a straight corner: on edge i
     if margin > 0 and np.min(poly @ normals.T - offsets) < margin - 1e-9:
         # past the polygon's inradius the moved edges cross (the result turns inside out):
         # nothing is left when a vertex is not margin inside every edge
@@ -72,14 +74,27 @@ def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
     return poly
 
 
+def _previous(a: np.ndarray) -> np.ndarray:
+    """``a`` with each row the one before it (the first the last's): ``np.roll(a, 1, 0)``
+    without its cost (~10 us on a few rows)."""
+    out = np.empty_like(a)
+    out[1:] = a[:-1]
+    out[0] = a[-1]
+    return out
+
+
 def halfplanes(hull: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A convex CCW polygon as half-planes ``n_i . p >= b_i`` (``n_i`` its edges' inward unit
     normals): ``n . p - b`` is then each edge line's distance, positive inside."""
     pts = np.asarray(hull, dtype=float)
-    edges = np.roll(pts, -1, axis=0) - pts
-    length = np.hypot(edges[:, 0], edges[:, 1])[:, None]
-    normals = np.column_stack([-edges[:, 1], edges[:, 0]]) / length
-    return normals, np.einsum("ij,ij->i", normals, pts)
+    edges = np.empty_like(pts)  # to the next vertex
+    edges[:-1] = pts[1:] - pts[:-1]
+    edges[-1] = pts[0] - pts[-1]
+    length = np.hypot(edges[:, 0], edges[:, 1])
+    normals = np.empty_like(pts)
+    normals[:, 0] = -edges[:, 1] / length
+    normals[:, 1] = edges[:, 0] / length
+    return normals, normals[:, 0] * pts[:, 0] + normals[:, 1] * pts[:, 1]
 
 
 def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bool:
