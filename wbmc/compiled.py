@@ -384,10 +384,10 @@ class CompiledTick:
         for a memoryless attractor; FootLanding's is, per sole, [known (0/1), position (3)
         [m, world], rotation (9, row-major)], zeros for a sole with no touchdown yet.
         :meth:`set_memory` of it restores the next ticks bit for bit."""
-        flat, sizes = self.cpp.memory_flat()  # (one array made: 9 small ones cost 8 us)
+        flat, sizes = self.cpp.memory_flat()  # (one new array: 9 small ones cost 8 us)
         out, at = [], 0
-        for k in sizes:  # (each its own array, as Python allocates it: the history counts them)
-            out.append(flat[at : at + k].copy() if k else _NO_MEMORY)
+        for k in sizes:  # (views of it: its own, made for this call)
+            out.append(flat[at : at + k] if k else _NO_MEMORY)
             at += k
         return tuple(out)
 

@@ -55,6 +55,7 @@ MAX_MOMENTS = 20_000  # a bound on memory whatever the request rate (~120-165 MB
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
 _RUNTIME: dict[type, tuple[str, ...]] = {}  # each attractor class's runtime field names
+_MISSING = (None, -1, None)  # an attractor the moments' cache has not seen
 
 
 def _runtime_fields(cls: type) -> tuple[str, ...]:
@@ -73,6 +74,27 @@ def _copied(value: Any) -> Any:
     return dict(value) if isinstance(value, dict) else value  # a joint table is mutable
 
 
+_IMMUTABLE = (int, float, bool, str, bytes, type(None), np.generic)
+
+
+def _deep(value: Any) -> Any:
+    """``copy.deepcopy(value)`` for the runtime memories' plain shapes (dicts, tuples and
+    lists of arrays and scalars), several times faster; anything else through deepcopy. (No
+    sharing between entries is kept: the memories hold none.)"""
+    kind = type(value)
+    if kind is np.ndarray:
+        return value.copy()
+    if kind is dict:
+        return {k: _deep(v) for k, v in value.items()}
+    if kind is tuple:
+        return tuple([_deep(v) for v in value])
+    if kind is list:
+        return [_deep(v) for v in value]
+    if isinstance(value, _IMMUTABLE):
+        return value
+    return copy.deepcopy(value)
+
+
 @dataclass(frozen=True)
 class AttractorMemory:
     """One attractor's parameters (as stored: floats, read-only arrays, copied joint tables)
@@ -83,10 +105,10 @@ class AttractorMemory:
 
     @classmethod
     def of(cls, a: Attractor, cache: dict[int, tuple]) -> AttractorMemory:
-        held, version, shared = cache.get(id(a), (None, -1, None))
+        held, version, shared = cache.get(id(a), _MISSING)
         tables = type(a).table_params()  # (edited in place: no new version)
-        if (held is not a or version != a.version  # shared between moments while unchanged
-                or any(a.__dict__[t] != shared.fields[t] for t in tables)):  # fmt: skip
+        same = held is a and version == a.version  # shared between moments while unchanged
+        if not same or (tables and any(a.__dict__[t] != shared.fields[t] for t in tables)):
             fields = {p.name: _copied(a.__dict__[p.name]) for p in a.params()}
             if a.per_site:
                 fields["site"] = a.__dict__.get("site", "")
@@ -95,13 +117,13 @@ class AttractorMemory:
         names = _runtime_fields(type(a))
         if not names:  # no memory between ticks: the one object serves every moment
             return shared
-        return cls(shared.fields, {name: copy.deepcopy(a.__dict__[name]) for name in names})
+        return cls(shared.fields, {name: _deep(a.__dict__[name]) for name in names})
 
     def apply(self, a: Attractor) -> None:
         for name, value in self.fields.items():
             a._keep(name, _copied(value))
         for name, value in self.runtime.items():
-            a._keep(name, copy.deepcopy(value))
+            a._keep(name, _deep(value))
         a._bump()  # the compiled tick repacks it
 
 
@@ -145,7 +167,13 @@ class Moment:
         tracemalloc sees 1.42 times their objects' sizes), the touch memory, and a share for
         the moment's own objects (140 B) and per attractor (98 B)."""
         arrays = sum(map(sys.getsizeof, (self.mj_state, self.q_hold)))
-        arrays += sum(sys.getsizeof(c) for c in self.compiled or () if c.size)
+        bases = {}  # the compiled memories: views of one array (its data counted once)
+        for c in self.compiled or ():
+            if c.size:
+                arrays += sys.getsizeof(c)
+                if c.base is not None:
+                    bases[id(c.base)] = c.base
+        arrays += sum(map(sys.getsizeof, bases.values()))
         runtime = sum(_deep_size(m.runtime) for m in self.attractor_memory if m.runtime)
         fixed = 140 + 98 * len(self.attractors)
         return int(arrays + 1.42 * runtime + _deep_size(self.touch) + fixed)
@@ -186,7 +214,7 @@ def settings_key(sim: Simulation) -> tuple:
         if (v := a.__dict__[name])
     )  # fmt: skip
     return (
-        tuple((id(a), a.version) for a in ctrl.attractors),
+        tuple([(id(a), a.version) for a in ctrl.attractors]),
         tables,
         tuple(map(id, ctrl.holds)),
         tuple(map(id, sim.pushes)),
