@@ -241,3 +241,29 @@ def test_moments_every_50_ticks_show_any_tick_between_them_exactly() -> None:
     from wbmc.history import Twin
 
     assert Twin.of(sim, history, None).history.every == 50
+
+
+def test_runtime_memories_are_copied_deeply() -> None:
+    """The moments' copy of an attractor's runtime memory equals deepcopy's and shares
+    nothing with the original (nested dicts, tuples, lists, arrays; other types through
+    deepcopy)."""
+    import copy
+    from collections import namedtuple
+
+    from wbmc.history import _deep
+
+    pair = namedtuple("pair", "a b")
+    value = {"touchdown": {"l_sole": (np.zeros(3), np.eye(3))}, "steps": 2, "xi": np.ones(2),
+             "key": ("l_sole", "r_sole"), "trail": [np.zeros(2), 1.5], "p": pair(np.ones(1), 2),
+             "phase": "swing", "t": np.float64(0.5), "none": None}  # fmt: skip
+    copied = _deep(value)
+    expected = copy.deepcopy(value)
+    assert copied.keys() == expected.keys() and type(copied["p"]) is pair
+    value["touchdown"]["l_sole"][0][:] = 7.0
+    value["xi"][0] = 7.0
+    value["trail"][0][:] = 7.0
+    value["p"].a[0] = 7.0
+    assert np.array_equal(copied["touchdown"]["l_sole"][0], np.zeros(3))
+    assert np.array_equal(copied["xi"], np.ones(2)) and np.array_equal(copied["p"].a, np.ones(1))
+    assert np.array_equal(copied["trail"][0], np.zeros(2)) and copied["trail"][1] == 1.5
+    assert copied["key"] == ("l_sole", "r_sole") and copied["steps"] == 2 and copied["t"] == 0.5
