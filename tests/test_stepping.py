@@ -329,3 +329,19 @@ def test_no_second_step_before_the_cooldown() -> None:
             assert step.stepping, (idle_ticks, t - t_land)
             break
     assert idle_ticks >= round(step.cooldown / dt) > 1
+
+
+def test_the_drawn_region_is_the_region_of_the_polygon_to_a_tenth_of_a_millimetre() -> None:
+    """The page's region (reused while the polygon moves by microns) is the region of the
+    polygon rounded to 0.1 mm: within 0.1 mm of the exact one, and a new one when the
+    polygon moves by more."""
+    from wbmc.attractors.swing_foot import drawn_region
+
+    square = convex_hull(np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.2], [0.0, 0.2]]))
+    exact = offset_polygon(square, 0.03)
+    drawn = drawn_region(square + 1e-6, 0.03)
+    np.testing.assert_allclose(drawn, exact, atol=1e-4)
+    assert drawn_region(square + 2e-6, 0.03) is drawn  # (reused)
+    moved = drawn_region(square + 0.01, 0.03)
+    np.testing.assert_allclose(moved, exact + 0.01, atol=1e-4)
+    assert drawn_region(square, 0.05).shape == offset_polygon(square, 0.05).shape

@@ -87,6 +87,22 @@ _SPANS = {"x0": (7, 3), "target": (10, 3), "xi_td": (13, 2), "start_xy": (15, 2)
           "footstep": (17, 2)}  # fmt: skip
 
 
+_REGIONS: dict[tuple[bytes, float], np.ndarray] = {}  # drawn regions by rounded polygon
+
+
+def drawn_region(hull: np.ndarray, margin: float) -> np.ndarray:
+    """The feet-in-place region as drawn: :func:`offset_polygon` of ``hull`` rounded to
+    0.1 mm (a standing robot's polygon moves by microns: the last few are reused, ~25 us
+    each)."""
+    key = (np.round(np.asarray(hull, dtype=float), 4).tobytes(), float(margin))
+    found = _REGIONS.get(key)
+    if found is None:
+        if len(_REGIONS) > 32:
+            _REGIONS.clear()
+        found = _REGIONS[key] = offset_polygon(np.round(hull, 4), margin)
+    return found
+
+
 def memory_from_compiled(
     vec: np.ndarray, soles: list[str], sites: tuple[str, ...], planes: bool = True
 ) -> dict:
@@ -304,7 +320,7 @@ class SwingFoot(Attractor):
         mem = self.current_memory()
         xi = mem.get("xi")
         hull = mem.get("hull")
-        region = offset_polygon(hull, self.region_margin) if hull is not None else np.zeros((0, 2))
+        region = drawn_region(hull, self.region_margin) if hull is not None else np.zeros((0, 2))
         swinging = mem.get("phase") == "swing"
         footstep = mem.get("footstep") if swinging else None
         return {
