@@ -109,6 +109,9 @@ def capsule_mesh(
     return vertices.astype(np.float32), np.asarray(faces, dtype=np.uint32)
 
 
+_UNSET = object()  # (no value written yet)
+
+
 @dataclass(frozen=True)
 class GeomInfo:
     """One rendered geom: its MuJoCo id and name, its body, and its scene node name."""
@@ -350,6 +353,7 @@ class Overlays:
         self.root = server.scene.add_frame(self.root_name, show_axes=False)
         self.nodes: dict[str, viser.SceneNodeHandle] = {}
         self._shape: dict[str, tuple[object, ...]] = {}
+        self._written: dict[tuple[str, str], object] = {}  # (node, prop): the value last set
 
     def _path(self, name: str) -> str:
         return f"{self.root_name}/{name.strip('/')}"
@@ -358,14 +362,31 @@ class Overlays:
         """Hide the node ``name`` if it exists."""
         node = self.nodes.get(name)
         if node is not None:
-            node.visible = False
+            self._write(name, node, "visible", False)
 
     def remove(self, name: str) -> None:
         """Remove the node ``name`` if it exists."""
         node = self.nodes.pop(name, None)
         self._shape.pop(name, None)
+        for prop in ("visible", "points", "position"):
+            self._written.pop((name, prop), None)
         if node is not None:
             node.remove()
+
+    def _write(self, name: str, node: viser.SceneNodeHandle, prop: str, value: object) -> None:
+        """``node.<prop> = value`` unless that is the value last set: viser's own check costs
+        a type-hint lookup and an ``allclose`` per assignment, every frame of every page."""
+        key = (name, prop)
+        last = self._written.get(key, _UNSET)
+        if isinstance(value, np.ndarray):
+            if isinstance(last, np.ndarray) and last.shape == value.shape:
+                if np.array_equal(last, value):
+                    return
+            value = value.copy()
+        elif last is not _UNSET and last == value:
+            return
+        setattr(node, prop, value)
+        self._written[key] = value
 
     def _reuse(self, name: str, shape: tuple[object, ...]) -> viser.SceneNodeHandle | None:
         """The existing node if it was built with the same ``shape`` key, else None (and the
@@ -382,6 +403,8 @@ class Overlays:
     ) -> viser.SceneNodeHandle:
         self.nodes[name] = node
         self._shape[name] = shape
+        for prop in ("visible", "points", "position"):  # (a new node: set as it was made)
+            self._written.pop((name, prop), None)
         return node
 
     def set_line_loop(
@@ -408,8 +431,8 @@ class Overlays:
                 self._path(name), segments, colors=color, thickness=thickness
             )
             return self._store(name, shape, node)
-        node.points = segments  # type: ignore[attr-defined]
-        node.visible = True
+        self._write(name, node, "points", segments)
+        self._write(name, node, "visible", True)
         return node
 
     def set_point(
@@ -437,8 +460,8 @@ class Overlays:
                 cast_shadow=False,
             )
             return self._store(name, shape, node)
-        node.position = p
-        node.visible = True
+        self._write(name, node, "position", p)
+        self._write(name, node, "visible", True)
         return node
 
     def set_points(
@@ -466,8 +489,8 @@ class Overlays:
                 precision="float32",
             )
             return self._store(name, shape, node)
-        node.points = pts  # type: ignore[attr-defined]
-        node.visible = True
+        self._write(name, node, "points", pts)
+        self._write(name, node, "visible", True)
         return node
 
     def set_arrow(
@@ -505,8 +528,8 @@ class Overlays:
                 head_length=head_length,
             )
             return self._store(name, shape, node)
-        node.points = points  # type: ignore[attr-defined]
-        node.visible = True
+        self._write(name, node, "points", points)
+        self._write(name, node, "visible", True)
         return node
 
 

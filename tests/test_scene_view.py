@@ -251,6 +251,49 @@ def test_overlays_update_in_place_and_hide(server: viser.ViserServer) -> None:
     assert server.scene.get_handle_by_name("/overlays/contacts") is pts
 
 
+def test_overlays_send_a_value_only_when_it_changes(
+    server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Each frame sets every overlay; an unchanged point, polygon or visibility is not sent
+    again (viser's own check costs more than the frame's other work), a changed one is."""
+    ov = Overlays(server)
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    point = ov.set_point("com", (0.1, 0.2, 0.0))
+    loop = ov.set_line_loop("support", square)
+    sent: list[tuple[str, str]] = []
+    for node in (point, loop):
+        cls = type(node)
+
+        def recording(self, k, v, _real=cls.__setattr__):  # noqa: ANN001
+            sent.append((k, v))
+            _real(self, k, v)
+
+        monkeypatch.setattr(cls, "__setattr__", recording)
+    for _ in range(3):
+        ov.set_point("com", (0.1, 0.2, 0.0))
+        ov.set_line_loop("support", square)
+    firsts = list(sent)
+    assert {k for k, _ in firsts} <= {"position", "visible", "points"}  # once each, after made
+    sent.clear()
+    for _ in range(3):
+        ov.set_point("com", (0.1, 0.2, 0.0))
+        ov.set_line_loop("support", square)
+        ov.hide("com")
+        ov.hide("com")
+        ov.set_point("com", (0.1, 0.2, 0.0))
+    assert [k for k, _ in sent].count("visible") == 6  # off and on again, each time once
+    assert not [k for k, _ in sent if k in ("points", "position")]
+    sent.clear()
+    ov.set_point("com", (0.1, 0.25, 0.0))
+    ov.set_line_loop("support", square + 0.5)
+    assert [k for k, _ in sent] == ["position", "points"]
+    np.testing.assert_allclose(point.position, [0.1, 0.25, 0.0])
+    np.testing.assert_allclose(loop.points[0, 0], [0.5, 0.5, 0.5])
+    ov.remove("com")
+    again = ov.set_point("com", (0.1, 0.25, 0.0))
+    assert again is not point and again.visible
+
+
 def test_robot_view_example_runs() -> None:
     example = Path(__file__).resolve().parents[1] / "examples" / "robot_view.py"
     args = ["--port", str(free_port()), "--seconds", "0.5"]
