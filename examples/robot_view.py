@@ -2,7 +2,7 @@
 
 COMAN stands at keyframe ``stand`` under a plain joint PD hold (no whole-body controller) and
 gets a sideways shove on the torso every 4 s. :class:`wbmc.app.scene_view.RobotView` draws the model
-once and then only moves its body frames; :class:`wbmc.app.scene_view.Overlays` marks the foot
+once and then only moves its body frames; :class:`wbmc.app.overlay_nodes.Overlays` marks the foot
 contacts, the support polygon, the CoM's ground projection and the push.
 
     python examples/robot_view.py [--port 8080] [--seconds 0]
@@ -16,7 +16,8 @@ import time
 import mujoco
 import numpy as np
 import viser
-from wbmc.app.scene_view import Overlays, RobotView, setup_stage
+from wbmc.app.overlay_nodes import Overlays
+from wbmc.app.scene_view import RobotView, setup_stage
 
 from wbmc.model import load_mujoco
 from wbmc.stepping.support import convex_hull

@@ -328,8 +328,8 @@ def test_the_clock_is_read_for_a_sample_of_calls() -> None:
 def test_a_snapshots_torques_are_its_own() -> None:
     """The page's last tick (TickView) holds copies of the compiled tick's rows: the next
     calls write new rows, the view keeps the torques it was made with."""
-    from wbmc.compiled import TorqueRows
     from wbmc.snapshot import TickView
+    from wbmc.torque_rows import TorqueRows
 
     loop = make_loop(Path("scenes/stand.toml").resolve(), True)
     run_until(loop, loop.sim.wbmc_start + 0.05)

@@ -23,7 +23,8 @@ from browser import (
     wait_for_change,
     wait_until_stable,
 )
-from wbmc.app.scene_view import Overlays, RobotView, capsule_mesh, geom_rgba, setup_stage
+from wbmc.app.overlay_nodes import Overlays
+from wbmc.app.scene_view import RobotView, capsule_mesh, geom_rgba, setup_stage
 
 from wbmc.model import load_mujoco
 

@@ -19,7 +19,7 @@ compiled one.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -32,7 +32,7 @@ from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
 if TYPE_CHECKING:
-    from collections.abc import Iterator, Sequence
+    from collections.abc import Sequence
 
     from wbmc.attractors.base import Attractor
 
@@ -219,34 +219,6 @@ class CompiledState:
         if name.startswith("_"):
             raise AttributeError(name)
         return getattr(self.full(), name)
-
-
-class TorqueRows(Mapping[str, np.ndarray]):
-    """``{attractor name: weighted torque (n)}`` over the rows the C++ call wrote: a row view
-    is made when read, not every tick."""
-
-    __slots__ = ("_index", "_rows")
-
-    def __init__(self, index: dict[str, int], rows: np.ndarray) -> None:
-        self._index = index
-        self._rows = rows
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self._rows[self._index[name]]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._index)
-
-    def __len__(self) -> int:
-        return len(self._index)
-
-    def __repr__(self) -> str:
-        return repr(dict(self))
-
-    def copied(self) -> dict[str, np.ndarray]:
-        """``dict(self)`` with copies: rows of one copy of the rows (a snapshot's)."""
-        rows = self._rows.copy()
-        return {name: rows[i] for name, i in self._index.items()}
 
 
 @dataclass

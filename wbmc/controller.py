@@ -19,13 +19,13 @@ from wbmc.attractors.base import Attractor
 from wbmc.compiled import (
     CompiledState,
     CompiledTick,
-    TorqueRows,
     tick_choice,
     uncompiled_joints,
 )
 from wbmc.gravity import GcMethod
 from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
+from wbmc.torque_rows import TorqueRows
 
 
 @dataclass

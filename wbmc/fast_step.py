@@ -38,8 +38,9 @@ import mujoco
 import numpy as np
 
 from wbmc.attractors.base import assignments
-from wbmc.compiled import HOW_TO_BUILD, CompiledState, TorqueRows, _wbmc_tick, tick_status
+from wbmc.compiled import HOW_TO_BUILD, CompiledState, _wbmc_tick, tick_status
 from wbmc.controller import ControlOutput, WbmcController
+from wbmc.torque_rows import TorqueRows
 
 if TYPE_CHECKING:
     from wbmc.sim import Simulation, StepResult

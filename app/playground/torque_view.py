@@ -254,7 +254,7 @@ class TorqueView:
         arrow_thickness: float = 0.006,
     ) -> None:
         """Args: the server; the scene path of the root node; the arcs' and the arrows'
-        line thickness [m] (world units, like :class:`wbmc.app.scene_view.Overlays`)."""
+        line thickness [m] (world units, like :class:`wbmc.app.overlay_nodes.Overlays`)."""
         self.server = server
         self.root_name = root.rstrip("/") or "/torques"
         self.root = server.scene.add_frame(self.root_name, show_axes=False)

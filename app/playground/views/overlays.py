@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import viser
+from wbmc.app.overlay_nodes import Overlays as OverlayNodes
 from wbmc.app.playground.panels import guard
 from wbmc.app.playground.views.base import View
 from wbmc.app.scene_view import SHADOW_OPACITY
-from wbmc.app.scene_view import Overlays as OverlayNodes
 
 from wbmc.loop import Snapshot
 

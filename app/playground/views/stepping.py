@@ -18,12 +18,12 @@ from typing import Any
 import mujoco
 import numpy as np
 import viser
+from wbmc.app.overlay_nodes import Overlays as OverlayNodes
 from wbmc.app.playground.board import edited
 from wbmc.app.playground.commands import gui_refusal
 from wbmc.app.playground.page import RobotInfo
 from wbmc.app.playground.views.base import View
 from wbmc.app.playground.views.board import Board
-from wbmc.app.scene_view import Overlays as OverlayNodes
 
 from wbmc.attractors import Param
 from wbmc.attractors.swing_foot import SwingFoot
