@@ -11,6 +11,7 @@ import viser
 from wbmc.app.scene_view import RGB
 
 _UNSET = object()  # (no value written yet)
+_WRITTEN_PROPS = ("visible", "points", "position")  # what the setters write every frame
 
 
 class Overlays:
@@ -41,8 +42,7 @@ class Overlays:
         """Remove the node ``name`` if it exists."""
         node = self.nodes.pop(name, None)
         self._shape.pop(name, None)
-        for prop in ("visible", "points", "position"):
-            self._written.pop((name, prop), None)
+        self._forget(name)
         if node is not None:
             node.remove()
 
@@ -76,9 +76,13 @@ class Overlays:
     ) -> viser.SceneNodeHandle:
         self.nodes[name] = node
         self._shape[name] = shape
-        for prop in ("visible", "points", "position"):  # (a new node: set as it was made)
-            self._written.pop((name, prop), None)
+        self._forget(name)  # (a new node: set as it was made)
         return node
+
+    def _forget(self, name: str) -> None:
+        """Forget the values last written to node ``name`` (it is gone or new)."""
+        for prop in _WRITTEN_PROPS:
+            self._written.pop((name, prop), None)
 
     def set_line_loop(
         self,

@@ -32,8 +32,6 @@ from wbmc.model import Robot
 from wbmc.state import RobotState, Workspace
 
 if TYPE_CHECKING:
-    from collections.abc import Sequence
-
     from wbmc.attractors.base import Attractor
 
 try:  # built by `pip install -e .` when a C++ compiler is present (CMakeLists.txt)

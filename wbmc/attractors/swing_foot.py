@@ -94,12 +94,13 @@ def drawn_region(hull: np.ndarray, margin: float) -> np.ndarray:
     """The feet-in-place region as drawn: :func:`offset_polygon` of ``hull`` rounded to
     0.1 mm (a standing robot's polygon moves by microns: the last few are reused, ~25 us
     each)."""
-    key = (np.round(np.asarray(hull, dtype=float), 4).tobytes(), float(margin))
+    rounded = np.round(np.asarray(hull, dtype=float), 4)
+    key = (rounded.tobytes(), float(margin))
     found = _REGIONS.get(key)
     if found is None:
         if len(_REGIONS) > 32:
             _REGIONS.clear()
-        found = _REGIONS[key] = offset_polygon(np.round(hull, 4), margin)
+        found = _REGIONS[key] = offset_polygon(rounded, margin)
     return found
 
 

@@ -57,8 +57,8 @@ def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
     if len(pts) < 3:
         return np.zeros((0, 2))
     normals, offsets = halfplanes(pts)
-    n0, n1 = _previous(normals), normals  # edges i-1 and i
-    c0, c1 = _previous(offsets) + margin, offsets + margin
+    n0, n1 = _rolled(normals, 1), normals  # edges i-1 and i
+    c0, c1 = _rolled(offsets, 1) + margin, offsets + margin
     det = n0[:, 0] * n1[:, 1] - n0[:, 1] * n1[:, 0]
     parallel = np.abs(det) < 1e-12
     safe = np.where(parallel, 1.0, det)
@@ -74,12 +74,14 @@ def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
     return poly
 
 
-def _previous(a: np.ndarray) -> np.ndarray:
-    """``a`` with each row the one before it (the first the last's): ``np.roll(a, 1, 0)``
-    without its cost (~10 us on a few rows)."""
+def _rolled(a: np.ndarray, shift: int) -> np.ndarray:
+    """``np.roll(a, shift, axis=0)`` for ``shift`` 1 (row i the one before it) or -1 (the
+    one after it), without np.roll's cost (~10 us on a few rows)."""
     out = np.empty_like(a)
-    out[1:] = a[:-1]
-    out[0] = a[-1]
+    if shift == 1:
+        out[1:], out[0] = a[:-1], a[-1]
+    else:
+        out[:-1], out[-1] = a[1:], a[0]
     return out
 
 
@@ -87,9 +89,7 @@ def halfplanes(hull: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A convex CCW polygon as half-planes ``n_i . p >= b_i`` (``n_i`` its edges' inward unit
     normals): ``n . p - b`` is then each edge line's distance, positive inside."""
     pts = np.asarray(hull, dtype=float)
-    edges = np.empty_like(pts)  # to the next vertex
-    edges[:-1] = pts[1:] - pts[:-1]
-    edges[-1] = pts[0] - pts[-1]
+    edges = _rolled(pts, -1) - pts  # to the next vertex
     length = np.hypot(edges[:, 0], edges[:, 1])
     normals = np.empty_like(pts)
     normals[:, 0] = -edges[:, 1] / length
