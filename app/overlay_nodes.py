@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 from wbmc.app.scene_view import RGB
+from wbmc.app.viser_internals import pose_parts
 
 _UNSET = object()  # (no value written yet)
 _WRITTEN_PROPS = ("visible", "points", "position")  # what the setters write every frame
@@ -58,8 +59,23 @@ class Overlays:
             value = value.copy()
         elif last is not _UNSET and last == value:
             return
-        setattr(node, prop, value)
+        if prop == "position":
+            self._position(node, value)  # type: ignore[arg-type]
+        else:
+            setattr(node, prop, value)
         self._written[key] = value
+
+    @staticmethod
+    def _position(node: viser.SceneNodeHandle, p: np.ndarray) -> None:
+        """``node.position = p`` as viser's setter does it (the node's state, a
+        ``SetPositionMessage`` queued) minus its cast and ``allclose`` (:meth:`_write` has
+        tested the change): a marker's position changes every frame."""
+        parts = pose_parts([node])
+        impl = parts.impls[0]
+        if impl.removed:
+            raise RuntimeError(f"overlay node {impl.name!r} was removed")
+        impl.position[:] = p
+        parts.queues[0](parts.set_position(impl.name, (float(p[0]), float(p[1]), float(p[2]))))
 
     def _reuse(self, name: str, shape: tuple[object, ...]) -> viser.SceneNodeHandle | None:
         """The existing node if it was built with the same ``shape`` key, else None (and the

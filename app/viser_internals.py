@@ -21,6 +21,10 @@ The app needs a few things viser offers no public API for (tested with the viser
   handle's ``_impl`` (``position``, ``wxyz``, ``name``, ``removed``, ``api``),
   ``SceneApi._queue_scene_message`` and ``viser._messages``' ``SetPositionMessage`` and
   ``SetOrientationMessage``.
+- **Plot data without per-call casts** (:func:`set_uplot_data`, the in-page plots): a uPlot
+  handle's ``_impl`` (``props``, ``removed``) and ``_queue_update``; viser's setter builds four
+  ``npt.NDArray[...]`` aliases per array to compare against the type hint (~0.25 ms for a
+  plot's 13 series, 20 times a second on every page).
 
 :func:`check_installed` checks every name above against the installed viser (the playground
 calls it before it starts its server, :func:`check_server` on the server it started);
@@ -36,6 +40,8 @@ import inspect
 import types
 from collections.abc import Callable, Iterator
 from typing import Any
+
+import numpy as np
 
 TESTED = "1.1"  # the viser minor version this module is tested with (pyproject.toml's pin)
 HANDLE_INCOMING_VARS = ("self", "client_id", "client_connection")
@@ -141,6 +147,14 @@ def check_installed() -> None:
     handles = _module("viser._gui_handles")
     _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"), {"uuid", "is_button"},
             "viser._gui_handles._GuiHandleState")  # fmt: skip
+    _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"), {"props", "removed"},
+            "viser._gui_handles._GuiHandleState")  # fmt: skip
+    queue_update = _need(_need(handles, "GuiUplotHandle", "viser._gui_handles"), "_queue_update",
+                         "viser._gui_handles.GuiUplotHandle")  # fmt: skip
+    if getattr(queue_update, "__isabstractmethod__", False):
+        raise ViserInternalsChanged("viser._gui_handles.GuiUplotHandle._queue_update is missing")
+    _fields(_need(messages, "GuiUplotProps", "viser._messages"), {"data"},
+            "viser._messages.GuiUplotProps")  # fmt: skip
     _fields(_need(_module("viser._scene_handles"), "_SceneNodeHandleState", "viser._scene_handles"),
             {"name", "api", "wxyz", "position", "removed"},
             "viser._scene_handles._SceneNodeHandleState")  # fmt: skip
@@ -297,3 +311,17 @@ def pose_parts(handles: list[Any]) -> PoseParts:
         _need(messages, "SetPositionMessage", "viser._messages"),
         _need(messages, "SetOrientationMessage", "viser._messages"),
     )
+
+
+# --- plot data ----------------------------------------------------------------------------
+def set_uplot_data(handle: Any, data: tuple[Any, ...]) -> None:
+    """``handle.data = data`` for a uPlot handle as viser's setter does it (float64 arrays in
+    the handle's props, a ``GuiUpdateMessage`` queued), minus its per-array type-hint casts.
+    The arrays are the caller's to give away: each is stored and sent as it is (a contiguous
+    float64 array is not copied)."""
+    impl = _need(handle, "_impl", "a viser uPlot handle")
+    if _need(impl, "removed", "_GuiHandleState"):
+        raise RuntimeError("Cannot assign to 'data' on a removed GuiUplotHandle.")
+    value = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in data)
+    _need(impl, "props", "_GuiHandleState").data = value
+    _need(handle, "_queue_update", "GuiUplotHandle")("data", value)

@@ -256,20 +256,27 @@ def test_overlays_send_a_value_only_when_it_changes(
     server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Each frame sets every overlay; an unchanged point, polygon or visibility is not sent
-    again (viser's own check costs more than the frame's other work), a changed one is."""
+    again (viser's own check costs more than the frame's other work), a changed one is: the
+    messages the scene queues for the browsers, recorded."""
+    from viser import _messages
+    from viser._scene_api import SceneApi
+
     ov = Overlays(server)
     square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
     point = ov.set_point("com", (0.1, 0.2, 0.0))
     loop = ov.set_line_loop("support", square)
-    sent: list[tuple[str, str]] = []
-    for node in (point, loop):
-        cls = type(node)
+    sent: list[tuple[str, object]] = []
 
-        def recording(self, k, v, _real=cls.__setattr__):  # noqa: ANN001
-            sent.append((k, v))
-            _real(self, k, v)
+    def recording(self, message, _real=SceneApi._queue_scene_message):  # noqa: ANN001
+        if isinstance(message, _messages.SetPositionMessage):
+            sent.append(("position", message.position))
+        elif isinstance(message, _messages.SetSceneNodeVisibilityMessage):
+            sent.append(("visible", message.visible))
+        elif isinstance(message, _messages.SceneNodeUpdateMessage):
+            sent.extend(message.updates.items())
+        return _real(self, message)
 
-        monkeypatch.setattr(cls, "__setattr__", recording)
+    monkeypatch.setattr(SceneApi, "_queue_scene_message", recording)
     for _ in range(3):
         ov.set_point("com", (0.1, 0.2, 0.0))
         ov.set_line_loop("support", square)

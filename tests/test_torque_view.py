@@ -15,11 +15,17 @@ from wbmc.app.playground.torque_view import (
     MAX_ARC_ANGLE,
     TorqueView,
     arrow_segments,
+    cross3,
     dominant,
     hex_to_rgb,
     joint_frames,
     sole_forces,
     torque_arcs,
+)
+from wbmc.app.playground.views.contact_arrows import (
+    CONTACT_M_PER_N,
+    CONTACT_OFFSET_M,
+    contact_segments,
 )
 
 from wbmc.model import Robot
@@ -264,6 +270,38 @@ def test_arrow_segments() -> None:
         np.testing.assert_allclose(w @ d / h, -np.cos(HEAD_HALF_ANGLE))
         np.testing.assert_allclose(w[0] + w[1], -2 * h * np.cos(HEAD_HALF_ANGLE) * d, atol=1e-12)
     assert arrow_segments(np.zeros((0, 3)), np.zeros((0, 3))).shape == (0, 2, 3)
+
+
+def test_cross3_is_numpys_cross_bit_for_bit() -> None:
+    """Row by row, broadcast against one vector, and on no rows: np.cross's values exactly."""
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    assert np.array_equal(cross3(a, b), np.cross(a, b))
+    assert np.array_equal(cross3(a, b[0]), np.cross(a, b[0]))
+    assert np.array_equal(cross3(a[0], b[0]), np.cross(a[0], b[0]))
+    np.testing.assert_array_equal(cross3([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]), [0.0, 0.0, 1.0])
+    assert cross3(np.zeros((0, 3)), [0.0, 0.0, 1.0]).shape == (0, 3)
+
+
+def test_contact_segments_by_hand() -> None:
+    """Two feet: each link goes from its CoP CONTACT_OFFSET_M outward (away from the mean CoP,
+    on the floor), the arrow from there along the force at CONTACT_M_PER_N; a lone foot's
+    link points +y for foot 0 and -y for another foot."""
+    found = [
+        (0, np.array([0.0, 0.1, 0.0]), np.array([0.0, 0.0, 200.0])),
+        (1, np.array([0.2, -0.1, 0.02]), np.array([10.0, 0.0, 150.0])),
+    ]
+    seg = contact_segments(found)
+    assert seg.shape == (2 + 6, 2, 3)  # two links, then two arrows of three segments
+    away = np.array([[-0.1, 0.1, 0.0], [0.1, -0.1, 0.0]]) / np.hypot(0.1, 0.1)
+    for k, (_, cop, force) in enumerate(found):
+        tail = cop + CONTACT_OFFSET_M * away[k]
+        np.testing.assert_allclose(seg[k], [cop, tail], atol=1e-12)
+        np.testing.assert_allclose(seg[2 + 3 * k], [tail, tail + CONTACT_M_PER_N * force])
+    for foot, side in ((0, 1.0), (3, -1.0)):
+        cop = np.array([0.5, 0.5, 0.0])
+        lone = contact_segments([(foot, cop, np.array([0.0, 0.0, 100.0]))])
+        np.testing.assert_allclose(lone[0, 1], cop + (0.0, side * CONTACT_OFFSET_M, 0.0))
 
 
 def test_hex_to_rgb() -> None:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import viser
 from browser import free_port
@@ -39,6 +40,8 @@ RELIED_ON = [
     ("viser._scene_api", "SceneApi._queue_scene_message"),
     ("viser._gui_handles", "_GuiHandleState"),
     ("viser._scene_handles", "_SceneNodeHandleState"),
+    ("viser._gui_handles", "GuiUplotHandle._queue_update"),
+    ("viser._messages", "GuiUplotProps"),
 ]
 
 
@@ -79,6 +82,39 @@ def test_a_running_server_has_what_the_app_reads() -> None:
         server.stop()
 
 
+def test_plot_data_is_set_as_the_public_setter_sets_it() -> None:
+    """:func:`set_uplot_data` leaves the handle and the queued update as ``handle.data = ...``
+    does (float64 values, contiguous), and refuses a removed plot as viser does."""
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        series = ({"label": "t"}, {"label": "y"})
+        public = server.gui.add_uplot(data=(np.zeros(2), np.zeros(2)), series=series)
+        fast = server.gui.add_uplot(data=(np.zeros(2), np.zeros(2)), series=series)
+        queued: dict[str, list[Any]] = {"public": [], "fast": []}
+        for key, handle in (("public", public), ("fast", fast)):
+
+            def recording(name: str, value: Any, _real=handle._queue_update, _key=key) -> None:  # noqa: ANN001
+                queued[_key].append((name, value))
+                _real(name, value)
+
+            object.__setattr__(handle, "_queue_update", recording)
+        rows = np.arange(12.0).reshape(4, 3)
+        data = (np.arange(4), rows[:, 1], rows[:, 2].astype(np.float32))
+        public.data = data
+        vi.set_uplot_data(fast, data)
+        for got in (fast.data, queued["fast"][0][1]):
+            assert len(got) == 3
+            for mine, theirs in zip(got, public.data, strict=True):
+                assert mine.dtype == theirs.dtype == np.float64 and mine.flags.c_contiguous
+                np.testing.assert_array_equal(mine, theirs)
+        assert [n for n, _ in queued["fast"]] == [n for n, _ in queued["public"]] == ["data"]
+        fast.remove()
+        with pytest.raises(RuntimeError, match="removed"):
+            vi.set_uplot_data(fast, data)
+    finally:
+        server.stop()
+
+
 def test_viser_is_pinned_to_the_tested_minor_version() -> None:
     deps = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["dependencies"]
     (spec,) = [d for d in deps if re.match(r"viser\b", d)]
@@ -110,6 +146,7 @@ def test_no_other_module_of_the_app_uses_a_private_viser_name() -> None:
         ("viser._messages", None, "FileTransferPart"),
         ("viser._gui_api", "GuiApi", "_handle_file_transfer_start"),
         ("viser._scene_api", "SceneApi", "_queue_scene_message"),
+        ("viser._gui_handles", "GuiUplotHandle", "_queue_update"),
     ],
 )
 def test_a_name_taken_away_fails_the_check_naming_it(

@@ -31,6 +31,22 @@ _NO_SEGMENTS = np.zeros((0, 2, 3))
 _NO_SEGMENTS.setflags(write=False)
 _NO_INDEX = np.zeros(0, dtype=int)
 _NO_INDEX.setflags(write=False)
+_X, _Z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` row by row ((k, 3) or (3,) each, broadcast): ``np.cross``'s values (the same
+    products and differences, bit for bit) without its axis handling, which costs ~15 us a
+    call on the few rows a frame draws."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def joint_frames(
@@ -113,7 +129,7 @@ def torque_arcs(
     p, a, sense = p[drawn], a[drawn], np.sign(t[drawn])
     sweep = np.minimum(mag[drawn] / tau_full_circle * 2.0 * np.pi, max_angle)
     u = reference_directions(a)
-    v = np.cross(a, u) * sense[:, None]  # u -> v turns in the torque's sense
+    v = cross3(a, u) * sense[:, None]  # u -> v turns in the torque's sense
     chords = np.maximum(1, np.ceil(segments_per_turn * sweep / (2.0 * np.pi)).astype(int))
 
     block = chords + 2  # rows per joint: chords, then two wings
@@ -185,7 +201,7 @@ def sole_forces(
     if not len(pts) == len(f) == len(ids):
         raise ValueError(f"points, forces, feet: {len(pts)}, {len(f)}, {len(ids)} contacts")
     out: list[tuple[int, np.ndarray, np.ndarray]] = []
-    for foot in np.unique(ids):
+    for foot in sorted(set(ids.tolist())):  # (np.unique's sort costs more on a few ids)
         mine = ids == foot
         p, fk = pts[mine], f[mine]
         w = fk[:, 2]
@@ -210,11 +226,11 @@ def arrow_segments(tails: np.ndarray, vectors: np.ndarray, head: float = 0.03) -
     if len(o) == 0:
         return _NO_SEGMENTS
     d = vec / length[:, None]
-    side = np.cross(d, [0.0, 0.0, 1.0])
+    side = cross3(d, _Z)
     vertical = np.linalg.norm(side, axis=1) < 0.1
-    side[vertical] = np.cross(d[vertical], [1.0, 0.0, 0.0])
+    side[vertical] = cross3(d[vertical], _X)
     side /= np.linalg.norm(side, axis=1, keepdims=True)
-    normal = np.cross(side, d)  # in the plane of d and z (or y), perpendicular to d
+    normal = cross3(side, d)  # in the plane of d and z (or y), perpendicular to d
     h = np.minimum(head, 0.5 * length)[:, None]
     tip = o + vec
     back = tip - np.cos(HEAD_HALF_ANGLE) * h * d

@@ -17,6 +17,26 @@ CONTACT_OFFSET_M = 0.1  # [m] each sole's arrow stands this far outside its foot
 # in the leg), joined to its centre of pressure by a line on the floor
 
 
+def contact_segments(found: list[tuple[int, np.ndarray, np.ndarray]]) -> np.ndarray:
+    """The drawing of :func:`sole_forces`' ``(foot, cop, force)`` per foot as line segments
+    (k, 2, 3): first each foot's link on the floor from its centre of pressure to its arrow's
+    tail, :data:`CONTACT_OFFSET_M` away from the feet's mean CoP (a lone foot's: +y for foot 0,
+    else -y), then the arrows (:func:`arrow_segments`) of the forces at
+    :data:`CONTACT_M_PER_N`."""
+    cops = np.array([cop for _, cop, _ in found], dtype=float).reshape(-1, 3)
+    forces = np.array([f for _, _, f in found], dtype=float).reshape(-1, 3)
+    out = cops - cops.mean(axis=0)
+    out[:, 2] = 0.0
+    norm = np.sqrt(out[:, 0] ** 2 + out[:, 1] ** 2)
+    apart = norm > 1e-3
+    out[apart] /= norm[apart, None]
+    for i in np.flatnonzero(~apart):  # (one foot, or the CoPs at one point)
+        out[i] = (0.0, 1.0 if found[i][0] == 0 else -1.0, 0.0)
+    tails = cops + CONTACT_OFFSET_M * out
+    links = np.stack([cops, tails], axis=1)
+    return np.concatenate([links, arrow_segments(tails, forces * CONTACT_M_PER_N)])
+
+
 class ContactArrows(View):
     """The contact-force arrows. Offers ``show``, their switch."""
 
@@ -41,17 +61,6 @@ class ContactArrows(View):
         if not found:
             self.arrows.hide_arrows()
             return
-        cops = np.array([cop for _, cop, _ in found])
-        forces = np.array([f for _, _, f in found])
-        centre = cops.mean(axis=0)
-        segments = []
-        for (foot, cop, _), force in zip(found, forces, strict=True):
-            out = cop - centre
-            out[2] = 0.0
-            norm = float(np.linalg.norm(out))
-            out = out / norm if norm > 1e-3 else np.array([0.0, 1.0 if foot == 0 else -1.0, 0.0])
-            base = cop + CONTACT_OFFSET_M * out
-            segments.append(np.array([[cop, base]]))
-            segments.append(arrow_segments(base[None], force[None] * CONTACT_M_PER_N))
-        self.arrows.draw_arrows(np.concatenate(segments), (220, 30, 30))
+        segments = contact_segments(found)
+        self.arrows.draw_arrows(segments, (220, 30, 30))
         self.page.updates["contact_arrows"] += 1

@@ -32,6 +32,7 @@ from wbmc.app.playground.plots import (
 )
 from wbmc.app.playground.views.base import View
 from wbmc.app.playground.views.push import CLICK_MODES, Push
+from wbmc.app.viser_internals import set_uplot_data
 
 from wbmc.loop import AttractorView, Snapshot
 
@@ -190,8 +191,8 @@ class JointPlot(View):
         self._sent = sent
         i = names.index(joint)
         data = self.history.series(i, with_b=comparing, center=cursor)
-        plot.data = data if cursor is None else with_cursor(data, cursor)
+        set_uplot_data(plot, data if cursor is None else with_cursor(data, cursor))
         if angle is not None:
             q = self.history.angles(i, center=cursor)
-            angle.data = q if cursor is None else with_cursor(q, cursor)
+            set_uplot_data(angle, q if cursor is None else with_cursor(q, cursor))
         self.page.updates["joint_plot"] += 1

@@ -13,6 +13,7 @@ import viser
 from wbmc.app.playground.plots import CURSOR_SERIES, PlotPool, TimedRows, plot_window, with_cursor
 from wbmc.app.playground.views.base import View
 from wbmc.app.playground.views.joint_plot import PLOT_PERIOD_S, PLOTS_FOLDER, b_series, cursor_time
+from wbmc.app.viser_internals import set_uplot_data
 
 from wbmc.loop import AttractorView, Snapshot
 
@@ -92,5 +93,5 @@ class MeasuresPlot(View):
         rows = np.array(self.history.rows())[keep]
         columns = rows.shape[1] if comparing else rows.shape[1] - 1
         data = (t[keep], *(rows[:, c] for c in range(columns)))
-        self.plot.data = data if cursor is None else with_cursor(data, cursor)
+        set_uplot_data(self.plot, data if cursor is None else with_cursor(data, cursor))
         self.page.updates["measures_plot"] += 1
