@@ -214,25 +214,53 @@ inline void stance_and_reach(int swing, const Vector2d & c, const Vector2d & u, 
   reach = std::max(0.0, far - d_s);
 }
 
-// wbmc.stepping.steps.best_swing: the sole (0 or 1) whose step catches the most.
-inline int best_swing(const Vector2d & xi, const Soles & s, const StepLimits & lim, double omega,
-                      double t_left) {
-  const Vector2d mid = (s.sole[0].centre + s.sole[1].centre) / 2.0;
-  Vector2d u = xi - mid;
+// wbmc.stepping.steps._excursion: the feet's midpoint and the unit direction to xi from it.
+inline void excursion(const Vector2d & xi, const Soles & s, Vector2d & mid, Vector2d & u) {
+  mid = (s.sole[0].centre + s.sole[1].centre) / 2.0;
+  u = xi - mid;
   const double norm = norm2(u);
   u = norm > 1e-9 ? Vector2d(u / norm) : Vector2d(1.0, 0.0);
+}
+
+// wbmc.stepping.steps._swing_scores: the sole (0 or 1) whose step catches the most along u, and
+// how far past mid it catches [m] (score).
+inline int swing_scores(const Vector2d & mid, const Vector2d & u, const Soles & s,
+                        const StepLimits & lim, double omega, double t_left, double & score) {
   int best = -1;
-  double best_score = -std::numeric_limits<double>::infinity();
+  score = -std::numeric_limits<double>::infinity();
   for (int swing = 0; swing < 2; ++swing) {
     double d_s, reach;
     stance_and_reach(swing, mid, u, s, lim, d_s, reach);
-    const double score = d_s + reach * std::exp(-omega * t_left);
-    if (score > best_score + 1e-9) {
+    const double sc = d_s + reach * std::exp(-omega * t_left);
+    if (sc > score + 1e-9) {
       best = swing;
-      best_score = score;
+      score = sc;
     }
   }
   return best;
+}
+
+// wbmc.stepping.steps.best_swing: the sole (0 or 1) whose step catches the most.
+inline int best_swing(const Vector2d & xi, const Soles & s, const StepLimits & lim, double omega,
+                      double t_left) {
+  Vector2d mid, u;
+  excursion(xi, s, mid, u);
+  double score;
+  return swing_scores(mid, u, s, lim, omega, t_left, score);
+}
+
+// wbmc.stepping.steps.step_gain: how much farther [m] the best step catches than the feet in
+// place (the support polygon `hull`) along the capture point's excursion.
+inline double step_gain(const Vector2d & xi, const Soles & s, const StepLimits & lim, double omega,
+                        const Polygon & hull) {
+  Vector2d mid, u;
+  excursion(xi, s, mid, u);
+  double score;
+  swing_scores(mid, u, s, lim, omega, lim.swing_s, score);
+  if (hull.n == 0) return std::numeric_limits<double>::infinity();
+  double extent = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < hull.n; ++i) extent = std::max(extent, dot2(hull.p[i] - mid, u));
+  return score - extent;
 }
 
 struct StepChoice {

@@ -88,9 +88,10 @@ def test_idle_stand_runs_as_python(monkeypatch) -> None:
 
 
 def test_push_step_closed_loop_matches_the_python_tick(monkeypatch) -> None:
-    """`push_step` (a push past the feet-in-place limit, met with two steps) under each tick
-    for 2.5 s, through both swings and touchdowns: each swing starting and ending on the same
-    tick, the same supports (the swing sole released alike), every torque row and qpos alike.
+    """`push_step` (a push past the feet-in-place limit, met with a step; a second, which would
+    catch no more than the feet in place, declined) under each tick for 2.5 s, through the swing
+    and touchdown: the swing starting and ending on the same tick, the same supports (the swing
+    sole released alike), every torque row and qpos alike.
     Measured: torques within 1.7e-9 N m (rounding, 1e-11 per tick, grows through the single
     support), qpos within 7e-12; later (past 4 s, feet in place) a contact flips a tick apart
     in the two runs and the closed loops part: the per-tick equality is the next test's."""
@@ -101,10 +102,10 @@ def test_push_step_closed_loop_matches_the_python_tick(monkeypatch) -> None:
         f"qpos {got['qpos']:.3e}; swing start/end ticks {got['phases'][0]}"
     )
     assert got["phases"][0] == got["phases"][1]
-    assert len(got["phases"][0]) >= 4  # two steps taken and ended
+    assert len(got["phases"][0]) >= 2  # a step taken and ended
     assert len(got["supports"]) > 1  # single support while a foot swings
     assert got["tau"] <= 1e-8 and got["qpos"] <= TOL
-    assert steps_taken(sc) == steps_taken(sp) >= 2
+    assert steps_taken(sc) == steps_taken(sp) >= 1
 
 
 def _per_tick(monkeypatch, seconds: float, **settings: object) -> dict[str, object]:
@@ -150,8 +151,9 @@ def test_push_step_every_tick_matches_the_python_tick(monkeypatch) -> None:
     """The whole `push_step` run (6 s), every tick: every attractor's torque row (the swing
     foot's with its stance-sole CoP clip), the total and the command within 1e-9 N m of the
     Python tick's on the same inputs, and the same stepping decisions (the swings' start and
-    end ticks, the released sole). Measured: 7.7e-12 N m."""
-    got = _per_tick(monkeypatch, 6.0)
+    end ticks, the released sole), through two steps (``min_gain`` 0: the second step, which
+    gains nothing, taken too). Measured: 7.7e-12 N m."""
+    got = _per_tick(monkeypatch, 6.0, min_gain=0.0)
     print(f"\n[push_step per tick] max torque diff {got['tau']:.3e} N m; swings {got['phases'][0]}")
     assert got["phases"][0] == got["phases"][1] and len(got["phases"][0]) >= 4
     assert got["tau"] <= TOL
@@ -161,7 +163,7 @@ NON_DEFAULT = [  # every packed field of the swing foot away from its default, i
     {"region_margin": 0.035, "step_margin": 0.05, "max_step": 0.22, "min_width": 0.14,
      "max_width": 0.3, "swing_s": 0.35, "clearance": 0.05, "apex": 0.4, "press": 0.008,
      "k_spring": 3000.0, "k_damper": 100.0, "max_force": 120.0, "replan": 0.6,
-     "cop_margin": 0.7, "weight": 0.9},
+     "cop_margin": 0.7, "min_gain": 0.02, "weight": 0.9},
     {"k_rot": 120.0, "k_rot_damper": 2.5, "land_height": 0.012, "land_tilt": 12.0,
      "land_after": 0.6, "land_timeout": 0.05, "cooldown": 0.1, "max_force": 0.0},
 ]  # fmt: skip
@@ -265,7 +267,7 @@ def test_only_two_soles_step(monkeypatch) -> None:
     sc, _ = _pair(monkeypatch, "stand")
     step: SwingFoot = sc.attractor("swing_foot")
     params = step.compiled_params(sc.controller.compiled.robot)
-    assert len(params) == 22 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.robot, "l_sole")))
+    assert len(params) == 23 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.robot, "l_sole")))
 
 
 def test_a_tick_with_a_known_force_runs_the_reference_on_the_cpp_memory(monkeypatch) -> None:

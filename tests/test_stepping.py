@@ -23,6 +23,7 @@ from wbmc.stepping.steps import (
     one_step_limit_by_feet,
     sole_sides,
     stance_and_reach,
+    step_gain,
 )
 from wbmc.stepping.support import convex_hull
 
@@ -141,6 +142,31 @@ def test_one_step_limit_by_feet() -> None:
         < diag["limit_Ns"]
         < (one_step_limit(mass, omega, diag["d_stance_m"], 0.25, 0.3))
     )
+
+
+def test_step_gain_by_hand() -> None:
+    """Ahead (and behind) a step gains its reach's share, ``L exp(-omega T)`` (the toe line is
+    both the stance sole's and the polygon's); sideways nothing (the loaded foot stepping out
+    catches less than its sole, the other cannot cross); diagonally in between."""
+    soles, omega = _soles(), omega_of(0.54)
+    sides = sole_sides(soles)
+    limits = StepLimits(max_step=0.25, min_width=0.12, max_width=0.35, swing_s=0.3)
+    hull = convex_hull(np.vstack([c for _, c in soles.values()]))
+    share = math.exp(-omega * 0.3)
+    for xi in ((0.4, 0.0), (-0.3, 0.0)):
+        gain = step_gain(np.array(xi), soles, sides, limits, omega, hull)
+        assert gain == pytest.approx(0.25 * share, abs=1e-9)
+    for xi in ((0.03, 0.3), (0.03, -0.3)):
+        assert step_gain(np.array(xi), soles, sides, limits, omega, hull) == pytest.approx(
+            0.0, abs=1e-12
+        )
+    # by hand, sideways: the loaded left foot's step catches 0.35 - 0.023 m past the midpoint
+    # at most, its share of it less than the 12.3 cm the left sole's edge holds
+    assert -0.023 + (0.35 + 0.023) * share < 0.123
+    diag = step_gain(np.array([0.3, 0.3]), soles, sides, limits, omega, hull)
+    assert 0.0 < diag < 0.25 * share
+    nothing = np.zeros((0, 2))
+    assert step_gain(np.array([0.4, 0.0]), soles, sides, limits, omega, nothing) == math.inf
 
 
 def test_step_choice_where() -> None:
@@ -267,6 +293,19 @@ def test_push_step_is_survived_with_a_step() -> None:
     assert float(np.abs(sim.data.qvel).max()) < 0.2  # at rest
     out = sim.step()
     assert out is not None and set(out.state.contacts) == {"l_sole", "r_sole"}
+
+
+def test_no_step_that_gains_less_than_min_gain() -> None:
+    """The push_step push with ``min_gain`` above what its step catches more than the feet in
+    place (6 cm): no step is taken, and the robot falls as with stepping off."""
+    sim = _push_scene("push_step", stepping=False)
+    step = sim.attractor("swing_foot")
+    step.update(min_gain=0.1)
+    stepped = False
+    while sim.time < 6.0 and sim.step() is not None:
+        stepped |= step.stepping
+    assert not stepped and steps_taken(sim) == 0
+    assert not sim.status.ok
 
 
 def test_without_stepping_the_push_step_push_is_a_fall() -> None:

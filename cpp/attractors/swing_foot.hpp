@@ -19,7 +19,7 @@ namespace wbmc {
 
 struct SwingFoot : Attractor {
   static constexpr double kHullPeriodS = 0.01;  // [s] wbmc.attractors.swing_foot.HULL_PERIOD_S
-  static constexpr int kParams = 22;            // the scalars before the soles
+  static constexpr int kParams = 23;            // the scalars before the soles
   double region_margin = kUnset;                // [m]
   stepping::StepLimits limits{kUnset, kUnset, kUnset, kUnset, kUnset};
   double clearance = kUnset, apex = kUnset, press = kUnset;  // [m], fraction, [m]
@@ -29,6 +29,7 @@ struct SwingFoot : Attractor {
   double replan = kUnset, land_height = kUnset, land_tilt = kUnset;  // -, [m], [deg]
   double land_after = kUnset, land_timeout = kUnset, cooldown = kUnset;  // -, [s], [s]
   double cop_margin = kUnset, total_mass = kUnset;                       // -, [kg]
+  double min_gain = kUnset;  // [m] a step catches at least this much more than the feet in place
   // the soles, sorted by name: site index, the box bottom's 4 corners in the site's frame
   // (x-y) [m], the ankle joints (indices into the actuated joints), deepest first
   int n_soles = 0;
@@ -59,7 +60,7 @@ struct SwingFoot : Attractor {
 
   // params: [region_margin, step_margin, max_step, min_width, max_width, swing_s, clearance,
   //   apex, press, k_spring, k_damper, k_rot, k_rot_damper, max_force, replan, land_height,
-  //   land_tilt, land_after, land_timeout, cooldown, cop_margin, total_mass,
+  //   land_tilt, land_after, land_timeout, cooldown, cop_margin, total_mass, min_gain,
   //   then per sole (sorted by name): site, corners (8, x y each), k, ankle joints (k)]
   void set(const VectorXd & p, const RobotState & s) override {
     if (p.size() < kParams) expect_size(p, kParams, "swing_foot");
@@ -103,6 +104,7 @@ struct SwingFoot : Attractor {
     cooldown = p(19);
     cop_margin = p(20);
     total_mass = p(21);
+    min_gain = p(22);
     if (count != n_soles || new_site != site) reset();  // other soles: the memory is not theirs
     n_soles = count;
     site = new_site;
@@ -242,6 +244,8 @@ struct SwingFoot : Attractor {
       if (planes.n == 0 || stepping::min_distance(planes, xi) >= region_margin) return;
       if (t - mem.t_land < cooldown) return;
       if (!have_soles) soles_on_floor(s);
+      const double omega = stepping::omega_of(s.com_world(2));
+      if (stepping::step_gain(xi, soles, limits, omega, mem.hull) < min_gain) return;  // feet in place
       start_step(s, xi, t);
       return;  // released from the next tick
     }

@@ -4,9 +4,12 @@ carried to a footstep (the paper's conclusion: "a stepping/walking strategy").
 Each tick the attractor reads the instantaneous capture point ``xi = c + cd / omega`` (the LIP,
 :mod:`wbmc.stepping.steps`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,
 it does nothing (no torque, no limit, no step: a scene with it on runs bit for bit as without
-it). When it leaves, a step is chosen (:func:`wbmc.stepping.steps.choose_step`: the foot whose step
-catches the most, where: the capture point predicted at touchdown plus ``step_margin``, limited
-by reach, width and step time). From the next tick the swing sole is released from the contact
+it). When it leaves, and a step would catch at least ``min_gain`` farther than the feet in place
+(:func:`wbmc.stepping.steps.step_gain`; no step does in a sideways push, and taking one there
+only removes the foot the ankle and hip strategies push on), a step is chosen
+(:func:`wbmc.stepping.steps.choose_step`: the foot whose step catches the most, where: the
+capture point predicted at touchdown plus ``step_margin``, limited by reach, width and step
+time). From the next tick the swing sole is released from the contact
 set (:meth:`~wbmc.attractors.base.Attractor.released_sites`) and an end effector on it (Eq. 16,
 position and orientation, as FootLanding's) follows a reference with clearance
 (:func:`wbmc.stepping.swing.swing_reference`) to the footstep:
@@ -58,6 +61,7 @@ from wbmc.stepping.steps import (
     offset_polygon,
     omega_of,
     sole_sides,
+    step_gain,
 )
 from wbmc.stepping.support import convex_hull
 from wbmc.stepping.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
@@ -167,6 +171,8 @@ class SwingFoot(Attractor):
         cooldown [s] between a touchdown and the next step.
     cop_margin: the stance ankle's torques kept within this fraction of what its sole can
         push (1: to the sole's edge).
+    min_gain: a step is taken only when it catches at least this much farther than the feet
+        in place [m] (:func:`~wbmc.stepping.steps.step_gain`: none sideways).
     """
 
     kind: ClassVar[str] = "swing_foot"
@@ -207,6 +213,7 @@ class SwingFoot(Attractor):
     land_timeout: float = param(0.3, lo=0.0, hi=2.0, unit="s", step=0.01)
     cooldown: float = param(0.05, lo=0.0, hi=2.0, unit="s", step=0.01)
     cop_margin: float = param(0.8, lo=0.0, hi=1.0, step=0.05)
+    min_gain: float = param(0.005, lo=0.0, hi=0.1, unit="m", step=0.005)
     # the stepping state (phase, swing foot, trajectory, steps taken), mutated in place
     memory: dict[str, Any] = runtime(_idle_memory)
     # computed once from the models: each sole's rectangle (4 x 2) in its site's frame [m],
@@ -234,14 +241,14 @@ class SwingFoot(Attractor):
         """cpp/attractors/swing_foot.hpp: [region_margin, step_margin, max_step, min_width,
         max_width, swing_s, clearance, apex, press, k_spring, k_damper, k_rot, k_rot_damper,
         max_force, replan, land_height, land_tilt, land_after, land_timeout, cooldown,
-        cop_margin, total mass [kg], then per sole sorted by name (none unless two): site,
+        cop_margin, total mass [kg], min_gain, then per sole sorted by name (none unless two): site,
         corners (4 x 2, the site's frame) [m], k, ankle joints (k)]."""
         model = robot.robot
         names = ("region_margin", "step_margin", "max_step", "min_width", "max_width",
                  "swing_s", "clearance", "apex", "press", "k_spring", "k_damper", "k_rot",
                  "k_rot_damper", "max_force", "replan", "land_height", "land_tilt",
                  "land_after", "land_timeout", "cooldown", "cop_margin")  # fmt: skip
-        out = [float(getattr(self, n)) for n in names] + [float(model.total_mass)]
+        out = [float(getattr(self, n)) for n in names] + [float(model.total_mass), self.min_gain]
         if len(model.soles) == 2:
             for site in sorted(model.soles):
                 joints = self._ankle_joints(model, site)
@@ -433,7 +440,12 @@ class SwingFoot(Attractor):
                 return np.zeros(state.n)  # the feet in place recover it
             if t - float(mem["t_land"]) < self.cooldown:
                 return np.zeros(state.n)
-            self._start_step(_full(state), xi, soles or self.soles(state), t)
+            soles = soles or self.soles(state)
+            omega = omega_of(float(state.com_world[2]))
+            gain = step_gain(xi, soles, sole_sides(soles), self.step_limits(), omega, mem["hull"])
+            if gain < self.min_gain:
+                return np.zeros(state.n)  # no step catches more: the feet in place do their best
+            self._start_step(_full(state), xi, soles, t)
             return np.zeros(state.n)  # released from the next tick
         return self._swing(_full(state), xi, soles or self.soles(state), t)
 

@@ -148,6 +148,37 @@ class StepChoice:
     xi_at_touchdown: np.ndarray
 
 
+def _excursion(
+    xi: np.ndarray, soles: dict[str, tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The feet's midpoint (2D) [m] and the unit direction of the capture point ``xi`` from it
+    (+x when ``xi`` is there)."""
+    mid = np.mean([c for c, _ in soles.values()], axis=0)
+    u = np.asarray(xi, dtype=float)[:2] - mid
+    norm = float(np.linalg.norm(u))
+    return mid, (u / norm if norm > 1e-9 else np.array([1.0, 0.0]))
+
+
+def _swing_scores(
+    mid: np.ndarray,
+    u: np.ndarray,
+    soles: dict[str, tuple[np.ndarray, np.ndarray]],
+    side: dict[str, float],
+    limits: StepLimits,
+    omega: float,
+    t_left: float,
+) -> tuple[str, float]:
+    """The foot whose step catches the most along ``u`` and how far past ``mid`` it catches
+    [m]: ``d_s + L_s exp(-omega t)`` (:func:`stance_and_reach`)."""
+    best, best_score = "", -math.inf
+    for swing in sorted(soles):  # a later foot must catch more by 1e-9 m (rounding ties)
+        d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits)
+        score = d_s + reach * math.exp(-omega * t_left)
+        if score > best_score + 1e-9:
+            best, best_score = swing, score
+    return best, best_score
+
+
 def best_swing(
     xi: np.ndarray,
     soles: dict[str, tuple[np.ndarray, np.ndarray]],
@@ -160,17 +191,27 @@ def best_swing(
     along the capture point's excursion from the feet's midpoint (:func:`stance_and_reach`,
     the rule of :func:`one_step_limit_by_feet`): in a push to the front or back either
     (the first by name on a tie), diagonally the unloaded one, stepping past the loaded one."""
-    mid = np.mean([c for c, _ in soles.values()], axis=0)
-    u = np.asarray(xi, dtype=float)[:2] - mid
-    norm = float(np.linalg.norm(u))
-    u = u / norm if norm > 1e-9 else np.array([1.0, 0.0])
-    best, best_score = "", -math.inf
-    for swing in sorted(soles):  # a later foot must catch more by 1e-9 m (rounding ties)
-        d_s, reach = stance_and_reach(swing, mid, u, soles, side, limits)
-        score = d_s + reach * math.exp(-omega * t_left)
-        if score > best_score + 1e-9:
-            best, best_score = swing, score
-    return best
+    mid, u = _excursion(xi, soles)
+    return _swing_scores(mid, u, soles, side, limits, omega, t_left)[0]
+
+
+def step_gain(
+    xi: np.ndarray,
+    soles: dict[str, tuple[np.ndarray, np.ndarray]],
+    side: dict[str, float],
+    limits: StepLimits,
+    omega: float,
+    hull: np.ndarray,
+) -> float:
+    """How much farther [m] the best step catches than the feet in place, along the capture
+    point's excursion from the feet's midpoint: :func:`best_swing`'s score (a step of
+    ``limits.swing_s``) less the support polygon's (``hull``, k x 2) extent past the midpoint.
+    0 in a sideways push, where no step gains (the loaded foot cannot leave, the other cannot
+    cross); the step would only take away the foot the ankle and hip strategies push on."""
+    mid, u = _excursion(xi, soles)
+    _, score = _swing_scores(mid, u, soles, side, limits, omega, limits.swing_s)
+    h = np.asarray(hull, dtype=float).reshape(-1, 2)
+    return score - float(np.max((h - mid) @ u)) if len(h) else math.inf
 
 
 def choose_step(
@@ -360,4 +401,5 @@ __all__ = [
     "stance_and_reach",
     "sole_sides",
     "best_swing",
+    "step_gain",
 ]
