@@ -411,6 +411,7 @@ def test_log_tick_sends_whole_batches_not_ticks(tmp_path: Path, background: bool
         rate_hz=RATE_HZ,
         flush_every=FLUSH_EVERY,
         max_wall_latency=None,  # batches close on sim time only
+        merge_fast=False,  # (logged far faster than real time: else fewer, bigger batches)
         background=background,
     )
     calls: list[tuple[int, str, int]] = []  # (tick being logged, entity path, thread)
@@ -608,6 +609,47 @@ class _CapturingSender(Sender):
         self.release(batch)
 
 
+@pytest.mark.parametrize(
+    ("wall_per_row", "merge_fast", "sizes"),
+    [
+        (0.0, True, [200, 200, 200]),  # far faster than real time: 8 batches' rows a send
+        (0.002, True, [64] * 9 + [24]),  # 5x real time: sent once 0.125 s old (64 rows)
+        (1.0 / RATE_HZ, True, [25] * 24),  # real time: every batch at flush_every, as before
+        (0.0, False, [25] * 24),  # merging off
+    ],
+    ids=["frozen", "5x", "real_time", "off"],
+)
+def test_a_loop_faster_than_real_time_sends_fewer_bigger_batches(
+    wall_per_row: float, merge_fast: bool, sizes: list[int]
+) -> None:
+    """6 s of rows at 100 Hz (600), the wall clock a counter advanced by ``wall_per_row``
+    per row: a full batch (25 rows) younger than flush_every / 2 in wall time takes more rows,
+    up to 8 batches' worth; every row recorded once, in order."""
+    sender = _CapturingSender()
+    logger = TickLogger(
+        None,  # type: ignore[arg-type]
+        sender,
+        JOINT_NAMES,
+        ATTRACTORS,
+        rate_hz=RATE_HZ,
+        flush_every=FLUSH_EVERY,
+        max_wall_latency=None,
+        focus_joint=FOCUS,
+        merge_fast=merge_fast,
+    )
+    logger.sinks_attached = True
+    now = [0.0]
+    logger.clock = lambda: now[0]
+    for row in range(600):
+        t, out, q, meas, pushes = tick_inputs(row * 10)  # (a tick at each row's time)
+        assert logger.log_tick(t, out, q, meas, pushes)
+        now[0] += wall_per_row
+    logger.dispatch()
+    assert [len(b[0]) for b in sender.batches] == sizes
+    times = np.concatenate([b[0] for b in sender.batches])
+    np.testing.assert_allclose(times, np.arange(600) / RATE_HZ, atol=1e-12)
+
+
 def test_tick_logger_alone_decimates_and_lays_out_rows() -> None:
     """The per-tick logger without a stream or a thread: rows decimated to rate_hz, batched by
     flush_every, each entity's columns holding what was logged (a missing attractor: NaN)."""
@@ -621,6 +663,7 @@ def test_tick_logger_alone_decimates_and_lays_out_rows() -> None:
         flush_every=FLUSH_EVERY,
         max_wall_latency=None,
         focus_joint=FOCUS,
+        merge_fast=False,
     )
     logger.sinks_attached = True
     ticks = 600  # 0.6 s: 60 rows, two full batches of 25 and 10 pending

@@ -53,7 +53,8 @@ def block_sends(rec: Recorder) -> threading.Event:
 
 # ----------------------------------------------------------------------------- 1. Rerun
 def test_log_tick_never_waits_on_a_stuck_sink(tmp_path) -> None:
-    rec = Recorder(JOINT_NAMES, ["a"], rate_hz=1000.0, max_wait_s=0.0, send_blueprint=False)
+    rec = Recorder(JOINT_NAMES, ["a"], rate_hz=1000.0, max_wait_s=0.0, send_blueprint=False,
+                   merge_fast=False)  # (buffers of one batch each: 4 x 250 rows)  # fmt: skip
     rec.save(tmp_path / "x.rrd")
     release = block_sends(rec)
     rec.stall_s = 0.0

@@ -38,6 +38,10 @@ class Recorder:
         rate_hz: logging rate [Hz]: a tick is logged when ``sim_time`` advanced by at least
             ``1 / rate_hz`` since the last logged one (or went backwards: a reset).
         flush_every: rows are sent in batches covering this much sim time [s].
+        merge_fast: a loop faster than real time sends fewer, bigger batches: a full batch less
+            than ``flush_every / 2`` old in wall time takes more rows, up to 8 batches' worth
+            (in real time every batch is sent at ``flush_every``); ``False``: every batch is sent
+            at ``flush_every`` of sim time.
         max_wall_latency: also send a partial batch once its first row is this old in wall-clock
             seconds (keeps slow or stepped runs live); ``None`` disables.
         push_scale: arrow length per unit force [m/N].
@@ -62,6 +66,7 @@ class Recorder:
         rate_hz: float = 100.0,
         flush_every: float = 0.25,
         max_wall_latency: float | None = 0.5,
+        merge_fast: bool = True,
         push_scale: float = 0.01,
         background: bool = True,
         focus_joint: str | None = None,
@@ -88,6 +93,7 @@ class Recorder:
             rate_hz=rate_hz,
             flush_every=flush_every,
             max_wall_latency=max_wall_latency,
+            merge_fast=merge_fast,
             push_scale=push_scale,
             focus_joint=focus_joint,
             send_blueprint=send_blueprint,

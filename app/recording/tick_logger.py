@@ -3,10 +3,12 @@
 :meth:`TickLogger.log_tick` is called every control tick (1 kHz). It logs a tick when
 ``1 / rate_hz`` of sim time passed since the last logged one (or time went back: a reset), copies
 the row into a preallocated buffer of the :class:`~wbmc.app.recording.sender.Sender`'s pool, and
-hands a full buffer (``flush_every`` of sim time, or ``max_wall_latency`` of wall time) to the
-sender, which calls :func:`send_batch`: one ``send_columns`` per scalar entity on the ``sim_time``
-duration timeline, then the CoM and the pushes. :meth:`TickLogger.send_static` sends the series
-names, colours and styles and the blueprint.
+hands a full buffer (``flush_every`` of sim time, or ``max_wall_latency`` of wall time; a loop
+running faster than real time fills up to :data:`MERGED_BATCHES` of them while the buffer is
+younger than ``flush_every / 2`` of wall time: fewer, bigger sends) to the sender, which calls
+:func:`send_batch`: one ``send_columns`` per scalar entity on the ``sim_time`` duration
+timeline, then the CoM and the pushes. :meth:`TickLogger.send_static` sends the series names,
+colours and styles and the blueprint.
 """
 
 from __future__ import annotations
@@ -73,6 +75,9 @@ class _ArrowBatch:
         return self._array
 
 
+MERGED_BATCHES = 8  # a loop faster than real time sends at most this many batches' rows at once
+
+
 def send_batch(
     stream: rr.RecordingStream, batch: Batch, descriptor: Any, *, yield_gil: bool = False
 ) -> None:
@@ -134,6 +139,7 @@ class TickLogger:
         focus_joint: str | None = None,
         send_blueprint: bool = True,
         max_wait_s: float = 10.0,
+        merge_fast: bool = True,
     ) -> None:
         import rerun as rr
 
@@ -160,6 +166,11 @@ class TickLogger:
         self._period = 1.0 / self.rate_hz
         self._last_time = -math.inf
         self._capacity = max(1, math.ceil(flush_every * self.rate_hz - 1e-9))
+        # merge_fast: a full batch younger than this in wall time takes more rows, up to
+        # MERGED_BATCHES batches' worth (a loop faster than real time: fewer, bigger sends)
+        self.min_batch_wall_s = 0.5 * float(flush_every) if merge_fast else None
+        self.clock = time.perf_counter  # [s] the wall clock of the batches' ages
+        self._max_rows = self._capacity * (MERGED_BATCHES if merge_fast else 1)
         self._batch: Batch | None = None
         self._descriptor = rr.Scalars.descriptor_scalars()
         self._set_layout(attractor_names)
@@ -188,7 +199,7 @@ class TickLogger:
             j = self.joint_names.index(focus)
             self._focus_src = np.array([g * n + j for g in range(n_groups)], dtype=np.intp)
         self._meas = slice(slices[-len(MEASURE_NAMES) - 1].start, start)
-        cap = self._capacity
+        cap = self._max_rows
         self._sender.new_pool(
             Batch(np.zeros(cap), np.zeros((cap, start)), np.zeros((cap, 3)), [None] * cap, layout)
             for _ in range(self._sender.n_buffers)
@@ -309,7 +320,7 @@ class TickLogger:
                 return False
             self._batch = batch
             batch.n = 0
-            batch.wall_start = time.perf_counter()
+            batch.wall_start = self.clock()
         self._last_time = sim_time
 
         k = batch.n
@@ -343,12 +354,17 @@ class TickLogger:
             batch.pushes[k] = None
         batch.n = k + 1
 
-        if batch.n >= self._capacity or (
-            self.max_wall_latency is not None
-            and time.perf_counter() - batch.wall_start >= self.max_wall_latency
-        ):
+        if batch.n >= self._capacity:
+            young = self.min_batch_wall_s
+            if batch.n >= self._max_rows or not young or self._age(batch) >= young:
+                self.dispatch()
+        elif self.max_wall_latency is not None and self._age(batch) >= self.max_wall_latency:
             self.dispatch()
         return True
+
+    def _age(self, batch: Batch) -> float:
+        """The wall time [s] since the batch's first row."""
+        return self.clock() - batch.wall_start
 
     def dispatch(self) -> None:
         """Hand the current buffer to the sender (its rows are dropped without a sink)."""
