@@ -609,6 +609,24 @@ class _CapturingSender(Sender):
         self.release(batch)
 
 
+def _lone_logger(sender: _CapturingSender, merge_fast: bool) -> TickLogger:
+    """A tick logger on ``sender`` without a stream (nothing is sent, no static rows), batches
+    closed on sim time (and with ``merge_fast`` on the wall clock's age)."""
+    logger = TickLogger(
+        None,  # type: ignore[arg-type]
+        sender,
+        JOINT_NAMES,
+        ATTRACTORS,
+        rate_hz=RATE_HZ,
+        flush_every=FLUSH_EVERY,
+        max_wall_latency=None,
+        focus_joint=FOCUS,
+        merge_fast=merge_fast,
+    )
+    logger.sinks_attached = True
+    return logger
+
+
 @pytest.mark.parametrize(
     ("wall_per_row", "merge_fast", "sizes"),
     [
@@ -626,18 +644,7 @@ def test_a_loop_faster_than_real_time_sends_fewer_bigger_batches(
     per row: a full batch (25 rows) younger than flush_every / 2 in wall time takes more rows,
     up to 8 batches' worth; every row recorded once, in order."""
     sender = _CapturingSender()
-    logger = TickLogger(
-        None,  # type: ignore[arg-type]
-        sender,
-        JOINT_NAMES,
-        ATTRACTORS,
-        rate_hz=RATE_HZ,
-        flush_every=FLUSH_EVERY,
-        max_wall_latency=None,
-        focus_joint=FOCUS,
-        merge_fast=merge_fast,
-    )
-    logger.sinks_attached = True
+    logger = _lone_logger(sender, merge_fast)
     now = [0.0]
     logger.clock = lambda: now[0]
     for row in range(600):
@@ -654,18 +661,7 @@ def test_tick_logger_alone_decimates_and_lays_out_rows() -> None:
     """The per-tick logger without a stream or a thread: rows decimated to rate_hz, batched by
     flush_every, each entity's columns holding what was logged (a missing attractor: NaN)."""
     sender = _CapturingSender()
-    logger = TickLogger(
-        None,  # type: ignore[arg-type]  # never used: nothing is sent, no static rows
-        sender,
-        JOINT_NAMES,
-        ATTRACTORS,
-        rate_hz=RATE_HZ,
-        flush_every=FLUSH_EVERY,
-        max_wall_latency=None,
-        focus_joint=FOCUS,
-        merge_fast=False,
-    )
-    logger.sinks_attached = True
+    logger = _lone_logger(sender, merge_fast=False)
     ticks = 600  # 0.6 s: 60 rows, two full batches of 25 and 10 pending
     for k in range(ticks):
         t, out, q, meas, pushes = tick_inputs(k)
