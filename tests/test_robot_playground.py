@@ -240,8 +240,9 @@ def test_the_push_button_pushes_g1_and_it_stands(app: Playground, page: Any) -> 
     def watch(sim: Any, res: Any) -> None:  # in the loop thread, after each step
         if previous is not None:
             previous(sim, res)
-        if not pushed and sim.pushes:
-            pushed.append((sim.pushes[0].start, float(sim.pushes[0].force_world[0])))
+        for push in sim.pushes:  # every push applied, each once (a second would be a bug)
+            if all(push.start != start for start, _ in pushed):
+                pushed.append((push.start, float(push.force_world[0])))
         if pushed:
             fastest[0] = max(fastest[0], float(sim.data.qvel[0]))
 
@@ -254,8 +255,9 @@ def test_the_push_button_pushes_g1_and_it_stands(app: Playground, page: Any) -> 
     finally:
         app.loop.on_step = previous
     assert force_x == pytest.approx(PUSH_N)
+    assert len(pushed) == 1, f"one click, pushes applied at {pushed}"
     assert fastest[0] > 0.05, f"the base moved forward at {fastest[0]:.3f} m/s at most"
-    assert end.status.ok, end.status.message  # still standing 2 s after the push
+    assert end.status.ok, f"{end.status.message}; pushed at {start:.3f} s"  # standing 2 s after
     wait_for(lambda: page_sim_time(page), lambda t: t > start + STAND_S, 60.0, "page time")
     text = status_line(page)
     assert "running" in text and "⚠" not in text, text
