@@ -145,9 +145,8 @@ def check_installed() -> None:
     _need(_need(_module("viser._scene_api"), "SceneApi", "viser._scene_api"),
           "_queue_scene_message", "viser.SceneApi")  # fmt: skip
     handles = _module("viser._gui_handles")
-    _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"), {"uuid", "is_button"},
-            "viser._gui_handles._GuiHandleState")  # fmt: skip
-    _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"), {"props", "removed"},
+    _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"),
+            {"uuid", "is_button", "props", "removed"},
             "viser._gui_handles._GuiHandleState")  # fmt: skip
     queue_update = _need(_need(handles, "GuiUplotHandle", "viser._gui_handles"), "_queue_update",
                          "viser._gui_handles.GuiUplotHandle")  # fmt: skip
