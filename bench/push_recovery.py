@@ -17,7 +17,10 @@ the one-step capture limit (Koolen et al. 2012: ``m omega (d_edge + l_max exp(-o
 l_max the attractor's ``max_step``, t_s its ``swing_s``: what any one step of that reach and
 time could do), the one-step limit of the steps this robot may take (``feet_step_limit_Ns``:
 one foot steps, the other stands, no crossing; :func:`wbmc.stepping.steps.one_step_limit_by_feet`),
-the ratios to both and ``steps_at_max`` (the steps taken in the run at the largest impulse
+the same with crossing steps allowed (``cross_step_limit_Ns``: the swing sole anywhere in reach,
+2 cm clear of the stance sole; :func:`wbmc.stepping.crossing.one_step_limit_crossing`), each as
+a multiple of the feet-in-place limit (``feet_step_x``, ``cross_step_x``: what one step could
+reach at best), the ratios and ``steps_at_max`` (the steps taken in the run at the largest impulse
 survived). Without ``--stepping`` the scene's stepping attractor is off (feet in place).
 
     python bench/push_recovery.py [--scene stand] [--iters 7] [--directions 16]
@@ -143,12 +146,16 @@ def main() -> None:
             if "feet_step_limit_Ns" in lim:  # the steps this robot may take (no crossing)
                 row["feet_step_limit_Ns"] = round(lim["feet_step_limit_Ns"], 3)
                 row["ratio_feet_step"] = round(res["max_impulse_Ns"] / lim["feet_step_limit_Ns"], 3)
+                row["feet_step_x"] = round(lim["feet_step_limit_Ns"] / lim["limit_Ns"], 3)
+                row["cross_step_limit_Ns"] = round(lim["cross_step_limit_Ns"], 3)
+                row["cross_step_x"] = round(lim["cross_step_limit_Ns"] / lim["limit_Ns"], 3)
             row["steps_at_max"] = int(res["steps_at_max"])
         rows.append(row)
     mode = "stepping on" if args.stepping else "feet in place"
     print(f"push recovery, scene {args.scene}, pushes on the torso, {mode}")
     extra = (
-        f" {'1-step [N s]':>13} {'ratio1':>6} {'feet-step':>10} {'ratioF':>6} {'steps':>5}"
+        f" {'1-step [N s]':>13} {'ratio1':>6} {'feet-step':>10} {'ratioF':>6} {'stepX':>6}"
+        f" {'crossX':>6} {'steps':>5}"
         if args.stepping
         else ""
     )
@@ -160,7 +167,10 @@ def main() -> None:
         tail = (
             f" {r['one_step_limit_Ns']:>13.2f} {r['ratio_one_step']:>6.2f}"
             f" {r.get('feet_step_limit_Ns', float('nan')):>10.2f}"
-            f" {r.get('ratio_feet_step', float('nan')):>6.2f} {r['steps_at_max']:>5d}"
+            f" {r.get('ratio_feet_step', float('nan')):>6.2f}"
+            f" {r.get('feet_step_x', float('nan')):>6.2f}"
+            f" {r.get('cross_step_x', float('nan')):>6.2f}"
+            f" {r['steps_at_max']:>5d}"
             if args.stepping
             else ""
         )

@@ -92,9 +92,11 @@ def one_step_capture_limit(
     do, :func:`wbmc.stepping.steps.one_step_limit`), and ``feet_step_limit_Ns`` for the steps this
     robot's stepping attractor may take (one foot steps, the other stands, no crossing:
     :func:`wbmc.stepping.steps.one_step_limit_by_feet`, with the attractor's limits, ``max_step =
-    l_max`` and ``swing_s = t_s``)."""
+    l_max`` and ``swing_s = t_s``), and ``cross_step_limit_Ns`` with crossing steps allowed
+    too (the soles 2 cm apart: :func:`wbmc.stepping.crossing.one_step_limit_crossing`)."""
     from dataclasses import replace
 
+    from wbmc.stepping.crossing import one_step_limit_crossing
     from wbmc.stepping.steps import StepLimits, one_step_limit, one_step_limit_by_feet, sole_sides
 
     lim = capture_limit(sim, direction_deg)
@@ -113,6 +115,9 @@ def one_step_capture_limit(
         feet = one_step_limit_by_feet(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
                                       sole_sides(soles), limits, lim["omega"], mass)  # fmt: skip
         lim["feet_step_limit_Ns"] = float(feet["limit_Ns"])
+        cross = one_step_limit_crossing(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
+                                        limits, lim["omega"], mass)  # fmt: skip
+        lim["cross_step_limit_Ns"] = float(cross["limit_Ns"])
     return lim
 
 
