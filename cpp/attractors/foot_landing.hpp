@@ -93,7 +93,7 @@ struct FootLanding : Attractor {
       const bool point = s.rows(site) == 3;
       if (s.touching(site)) {
         bool sliding = false;
-        if (slide_speed > 0 && touchdown[i].known) {
+        if (slide_speed > 0 && touchdown[i].known && s.in_contact(site)) {  // (a support)
           vel.noalias() = s.frame_jacobian(site) * s.v;
           sliding = vel.head<3>().norm() > slide_speed;
         }

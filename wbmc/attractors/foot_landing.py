@@ -20,8 +20,10 @@ the swing hip is not pushed into its joint-limit zone and held there by JLim).
 
 A point foot (a quadruped's, a 3D contact) gets the position spring alone (``M = 0``, no
 orientation to hold). An unloaded foot may also slide while it still touches (Go2's front point
-feet under a backward push, on friction 0.4): with ``slide_speed`` > 0 a touching foot moving
-faster than it keeps its touchdown pose and is pulled back to it like a lifted one.
+feet under a backward push, on friction 0.4; COMAN's unloaded sole under a push diagonally in
+front with the trunk kept upright): with ``slide_speed`` > 0 a touching support moving faster
+than it keeps its touchdown pose and is pulled back to it like a lifted one (a sole released for
+a step is no support: it swings, it does not slide).
 """
 
 from __future__ import annotations
@@ -56,8 +58,9 @@ class FootLanding(Attractor):
     k_spring: [N/m]; k_damper: [N s/m] (position of the sole).
     k_rot: [N m/rad]; k_rot_damper: [N m s/rad] (orientation of the sole).
     max_force: bound on |F| [N] (the moment is bounded by the same factor).
-    slide_speed: a touching foot faster than this [m/s] is sliding: pulled back to its
-        touchdown pose; 0 = only a lifted one (the paper's robot's default).
+    slide_speed: a touching foot that is a support and moves faster than this [m/s] is
+        sliding: pulled back to its touchdown pose (a sole released for a step is not); 0 =
+        only a lifted one (the paper's robot's default).
     """
 
     kind: ClassVar[str] = "foot_land"
@@ -118,9 +121,10 @@ class FootLanding(Attractor):
             placement = data.oMf[state.ws.frame_id(site)]
             point = site in points
             if site in state.touching:
-                sliding = (
+                sliding = (  # (a support: a sole released for its step swings, it does not slide)
                     self.slide_speed > 0
                     and site in memory
+                    and site in state.contacts
                     and float(np.linalg.norm(state.frame_jacobian(site)[:3] @ state.v))
                     > self.slide_speed
                 )
