@@ -15,6 +15,7 @@
 #include "attractors/joint_momentum.hpp"
 #include "attractors/min_effort.hpp"
 #include "attractors/swing_foot.hpp"
+#include "attractors/upright.hpp"
 #include "robot_state.hpp"
 
 namespace wbmc {
@@ -43,6 +44,7 @@ inline constexpr CompiledKind kCompiledKinds[] = {
     {"foot_land", &make_of<FootLanding>},
     {"ee", &make_of<EndEffector>},
     {"swing_foot", &make_of<SwingFoot>},
+    {"upright", &make_of<Upright>},
 };
 
 inline std::vector<std::string> compiled_kinds() {

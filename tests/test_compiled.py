@@ -666,6 +666,15 @@ def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object
             {"enabled": False},
         ],
         "mom_j": [{"weight": 0.9, "gain": 4.0}, {"enabled": False}],
+        "upright": [  # (off by default; on another site than the torso's)
+            {
+                "enabled": True,
+                "site": "l_wrist",
+                "weight": 0.7,
+                "k_rot": 800.0,
+                "k_rot_damper": 25.0,
+            },  # fmt: skip
+        ],
         "lin_mom_com": [
             {"weight": 1.1, "gain": 2.0, "v_ref": np.array([0.1, -0.05, 0.02]), "eps": 0.2},
             {"gain": 2.0, "form": "squared", "v_ref": np.array([0.1, -0.05, 0.02])},
