@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from wbmc.contacts import foot_geom
-from wbmc.sim import Simulation
+from wbmc.sim import PUSH_MAX_FORCE_N, Simulation
 from wbmc.stepping.steps import omega_of
 from wbmc.stepping.support import (
     box_sole_corners,
@@ -180,18 +180,22 @@ def max_impulse(
     stepping: bool = False,
 ) -> tuple[float, float]:
     """The largest impulse [N s] survived in a direction, by bisection (``iters`` steps from a
-    bracket grown from ``guess``): (survived, first failed). ``stepping``: see
-    :func:`survives_push`."""
+    bracket grown from ``guess``): (survived, first failed). The bracket grows up to the largest
+    push a simulation takes (``PUSH_MAX_FORCE_N`` for ``push_s``); survived there: (that, inf).
+    ``stepping``: see :func:`survives_push`."""
 
     def ok(impulse: float) -> bool:
         sim = settle(make_sim())
         return survives_push(sim, direction_deg, impulse, push_s, after_s, stepping)
 
-    lo, hi = 0.0, guess
+    cap = PUSH_MAX_FORCE_N * push_s  # [N s]
+    lo, hi = 0.0, min(guess, cap)
     if ok(hi):  # grow the bracket if the guess was too low
-        lo, hi = hi, hi * 2.0
-        while ok(hi) and hi < 200:
-            lo, hi = hi, hi * 2.0
+        lo, hi = hi, min(hi * 2.0, cap)
+        while lo < cap and ok(hi):
+            lo, hi = hi, min(hi * 2.0, cap)
+        if lo >= cap:
+            return lo, math.inf  # the largest push allowed is survived
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
         if ok(mid):
