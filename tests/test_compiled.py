@@ -673,7 +673,8 @@ def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object
                 "weight": 0.7,
                 "k_rot": 800.0,
                 "k_rot_damper": 25.0,
-            },  # fmt: skip
+                "free_tilt": 0.05,
+            },
         ],
         "lin_mom_com": [
             {"weight": 1.1, "gain": 2.0, "v_ref": np.array([0.1, -0.05, 0.02]), "eps": 0.2},

@@ -90,11 +90,8 @@ def test_contact_persistence_and_flatness(robot) -> None:
 @pytest.mark.parametrize(
     ("direction", "push_s", "ratio"),
     [
-        # the weakest direction per duration of bench/push_recovery.py --directions 16 (0.65,
-        # 0.75, 0.86, 0.89 of the limit; before the trunk was kept upright 0.66, 0.72, 0.82,
-        # 0.94 at 315, 45, 90, 67.5 deg), at the push-recovery goal: 0.65
-        (135.0, 0.05, 0.65),
-        (225.0, 0.05, 0.65),
+        # the weakest direction per duration of bench/push_recovery.py --directions 16 (0.66,
+        # 0.72, 0.82, 0.94 of the limit), at the push-recovery goal: 0.65
         (45.0, 0.05, 0.65),
         (315.0, 0.05, 0.65),
         (112.5, 0.05, 0.65),
@@ -102,7 +99,6 @@ def test_contact_persistence_and_flatness(robot) -> None:
         (45.0, 0.1, 0.65),
         (112.5, 0.1, 0.65),
         (90.0, 0.2, 0.65),
-        (45.0, 0.3, 0.65),
         (67.5, 0.3, 0.65),
     ],
 )

@@ -26,41 +26,57 @@ def ws(robot):
 
 def test_tilt_vector_is_the_shortest_rotation_to_the_vertical(rng) -> None:
     """exp(r) takes z to e_z, r is horizontal (no yaw) and |r| is the angle between them, for
-    axes all round (tilted past 90 deg too); upright gives zero."""
+    axes all round (tilted past 90 deg too); upright gives zero. With a free tilt: the same
+    axis, the angle less the free tilt, zero within it."""
     for _ in range(50):
         z = rng.normal(size=3)
         z /= np.linalg.norm(z)
         r = tilt_vector(z)
+        angle = math.acos(np.clip(z @ E_Z, -1, 1))
         assert np.allclose(pin.exp3(r) @ z, E_Z, atol=1e-12)
         assert r[2] == 0.0
-        assert math.isclose(np.linalg.norm(r), math.acos(np.clip(z @ E_Z, -1, 1)), abs_tol=1e-9)
+        assert math.isclose(np.linalg.norm(r), angle, abs_tol=1e-9)
+        free = tilt_vector(z, 0.3)
+        if angle > 0.3:
+            assert np.allclose(free, r * (angle - 0.3) / angle, atol=1e-12)
+        else:
+            assert np.array_equal(free, np.zeros(3))
     assert np.array_equal(tilt_vector(E_Z), np.zeros(3))
 
 
-def _tilt_energy(ws, q: np.ndarray, site: str, k_rot: float) -> float:
-    """V = k_rot theta^2 / 2, theta the angle of the site's z axis from the vertical."""
+def _tilt(ws, q: np.ndarray, site: str) -> float:
+    """The angle [rad] of the site's z axis from the vertical."""
     s = state_at(ws, q)
     z = s.ws.data.oMf[s.ws.frame_id(site)].rotation[:, 2]
-    return 0.5 * k_rot * math.acos(np.clip(z @ E_Z, -1.0, 1.0)) ** 2
+    return math.acos(np.clip(z @ E_Z, -1.0, 1.0))
 
 
-@pytest.mark.parametrize("site", ["torso", "l_wrist"])
-def test_the_spring_is_minus_the_gradient_of_its_energy(ws, rng, site) -> None:
-    """f = J_w^T k_rot r is -dV/dq for V = k_rot theta^2 / 2 (central differences along
-    pin.integrate, every coordinate), the generalized force before the projection."""
-    a = Upright(enabled=True, site=site, k_rot=300.0, k_rot_damper=0.0)
-    for _ in range(3):
+@pytest.mark.parametrize(("site", "free_tilt"), [("torso", 0.0), ("torso", 0.1), ("l_wrist", 0.0)])
+def test_the_spring_is_minus_the_gradient_of_its_energy(ws, rng, site, free_tilt) -> None:
+    """f = J_w^T k_rot r is -dV/dq for V = k_rot max(0, theta - free_tilt)^2 / 2 (central
+    differences along pin.integrate, every coordinate), the generalized force before the
+    projection, at postures tilted past the free tilt."""
+    a = Upright(enabled=True, site=site, k_rot=300.0, k_rot_damper=0.0, free_tilt=free_tilt)
+
+    def energy(q: np.ndarray) -> float:
+        return 0.5 * a.k_rot * max(0.0, _tilt(ws, q, site) - free_tilt) ** 2
+
+    done = 0
+    while done < 3:
         q = random_posture(ws.robot, rng)
+        if _tilt(ws, q, site) < free_tilt + 0.05:
+            continue
         f = a.generalized_force(state_at(ws, q))
         numeric = np.zeros(ws.robot.nv)
         for k in range(ws.robot.nv):
             dq = np.zeros(ws.robot.nv)
             dq[k] = 1e-6
-            plus = _tilt_energy(ws, pin.integrate(ws.robot.pin, q, dq), site, a.k_rot)
-            minus = _tilt_energy(ws, pin.integrate(ws.robot.pin, q, -dq), site, a.k_rot)
+            plus = energy(pin.integrate(ws.robot.pin, q, dq))
+            minus = energy(pin.integrate(ws.robot.pin, q, -dq))
             numeric[k] = -(plus - minus) / 2e-6
         assert np.abs(numeric).max() > 1.0  # tilted: a real force
         assert np.abs(f - numeric).max() < 1e-5 * np.abs(numeric).max()
+        done += 1
 
 
 def test_the_damper_brakes_the_tilt_and_leaves_the_yaw(ws, rng) -> None:
@@ -77,6 +93,32 @@ def test_the_damper_brakes_the_tilt_and_leaves_the_yaw(ws, rng) -> None:
     yaw_only = np.linalg.lstsq(jac_w, E_Z, rcond=None)[0]  # a velocity turning the site about z
     assert np.allclose(jac_w @ yaw_only, E_Z, atol=1e-9)
     assert np.abs(a.generalized_force(state_at(ws, q, yaw_only))).max() < 1e-9
+
+
+def _held_at_rest(free_tilt: float) -> float:
+    """stand with Upright on, 8 s: the largest torque [N m] by which two attractors push one
+    joint opposite ways over the last second (the quiet rest's measure)."""
+    sim = simulation_from_scene(resolve_scene("stand"))
+    upright = sim.attractor("upright")
+    upright.enabled, upright.free_tilt = True, free_tilt
+    taus = []
+    while sim.time < 8.0 - 1e-9:
+        res = sim.step()
+        assert res is not None
+        if sim.time > 7.0:
+            taus.append(np.array([res.out.tau_attractors[a.name] for a in sim.attractors]))
+    stack = np.array(taus).transpose(1, 0, 2)  # (attractors, ticks, n)
+    pos = np.where(stack > 0, stack, 0.0).max(axis=0)
+    neg = np.where(stack < 0, -stack, 0.0).max(axis=0)
+    return float(np.minimum(pos, neg).max())
+
+
+def test_at_rest_upright_and_mineff_do_not_hold_the_waist_between_them() -> None:
+    """MinEff leans COMAN's trunk 0.14 rad forward at rest: a spring from the vertical holds the
+    waist against it (4.7 N m each way), one that is free to 0.15 rad does not (< 0.5 N m,
+    tests/test_quiet_rest.py's bound)."""
+    assert _held_at_rest(0.15) < 0.5
+    assert _held_at_rest(0.0) > 2.0
 
 
 def _front_push_survives(upright_on: bool) -> bool:

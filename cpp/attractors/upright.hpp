@@ -1,5 +1,5 @@
-// Upright: the trunk turned back to vertical, M = k_rot r - k_rot_damper w_tilt, tau = P J_w^T M
-// (Eq. 16's form on a trunk site); wbmc/attractors/upright.py.
+// Upright: the trunk turned back toward vertical past a free tilt, M = k_rot r - k_rot_damper
+// w_tilt, tau = P J_w^T M (Eq. 16's form on a trunk site); wbmc/attractors/upright.py.
 #pragma once
 
 #include <cmath>
@@ -11,31 +11,34 @@ namespace wbmc {
 struct Upright : Attractor {
   int site = -1;
   double k_rot = kUnset, k_rot_damper = kUnset;  // [N m/rad], [N m s/rad]
+  double free_tilt = kUnset;                      // [rad]
   VectorXd f;
 
-  // params: [site, k_rot, k_rot_damper]
+  // params: [site, k_rot, k_rot_damper, free_tilt]
   void set(const VectorXd & p, const RobotState & s) override {
-    expect_size(p, 3, "upright");
+    expect_size(p, 4, "upright");
     site = site_of(p(0), s, "upright");
     k_rot = p(1);
     k_rot_damper = p(2);
+    free_tilt = p(3);
   }
 
-  // The rotation vector of the shortest rotation taking the unit axis z to the vertical
-  // (upright.tilt_vector): theta a / |a|, a = z x e_z.
-  static Vector3d tilt_vector(const Vector3d & z) {
+  // The rotation vector of the shortest rotation taking the unit axis z to the vertical, less
+  // free of its angle (upright.tilt_vector): max(0, theta - free) a / |a|, a = z x e_z.
+  static Vector3d tilt_vector(const Vector3d & z, double free) {
     const Vector3d a(z.y(), -z.x(), 0.0);
     const double s = std::hypot(a.x(), a.y());
     if (s <= 1e-12) return Vector3d::Zero();
-    return (std::atan2(s, z.z()) / s) * a;
+    const double excess = std::atan2(s, z.z()) - free;
+    return excess > 0.0 ? Vector3d((excess / s) * a) : Vector3d::Zero();
   }
 
   void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override {
     const auto jac_w = s.frame_jacobian(site).bottomRows<3>();  // world axes
     const Vector3d w = jac_w * s.v;
     const Vector3d w_tilt(w.x(), w.y(), 0.0);
-    const Vector3d moment =
-        k_rot * tilt_vector(s.frame_placement(site).rotation().col(2)) - k_rot_damper * w_tilt;
+    const Vector3d tilt = tilt_vector(s.frame_placement(site).rotation().col(2), free_tilt);
+    const Vector3d moment = k_rot * tilt - k_rot_damper * w_tilt;
     f.noalias() = jac_w.transpose() * moment;
     s.project(f, tau);
   }

@@ -6,14 +6,17 @@ turns it back: MomJ and AMomCOM brake the motion, MinEff pulls toward less effor
 and the trunk bows (measured on COMAN: 70 deg of pelvis pitch after a 13.5 N s push in front,
 the fall rule's 50 deg passed while the feet and the CoM were still over the soles). This
 attractor is a spring and a damper on the tilt of the site's z axis from the world's vertical,
-its yaw left free:
+its yaw left free; the spring acts only past ``free_tilt`` (as JLim acts only in its zone), so
+at rest the trunk leans where the other attractors put it (MinEff leans COMAN's 7.9 deg
+forward) and no joint is held between the two:
 
-    a = z x e_z,   theta = atan2(|a|, z . e_z),   r = theta a / |a|   (r = 0 when upright)
+    a = z x e_z,   theta = atan2(|a|, z . e_z),   r = max(0, theta - free_tilt) a / |a|
     M = k_rot r - k_rot_damper (w - (w . e_z) e_z),   f = J_w^T M,   tau = P f
 
 ``z`` the site's z axis and ``w`` its angular velocity (world frame), ``J_w`` the site's
-angular Jacobian (world axes). ``r`` is the rotation vector of the shortest rotation taking
-``z`` to the vertical (its yaw component is zero). Its C++ twin: cpp/attractors/upright.hpp.
+angular Jacobian (world axes). ``a / |a|`` is the axis of the shortest rotation taking ``z``
+to the vertical (horizontal: no yaw). The spring is the gradient of ``V = k_rot max(0, theta -
+free_tilt)^2 / 2``. Its C++ twin: cpp/attractors/upright.hpp.
 """
 
 from __future__ import annotations
@@ -31,15 +34,17 @@ if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
 
 
-def tilt_vector(z_axis: np.ndarray) -> np.ndarray:
+def tilt_vector(z_axis: np.ndarray, free_tilt: float = 0.0) -> np.ndarray:
     """The rotation vector [rad] (world frame) of the shortest rotation taking the unit axis
-    ``z_axis`` to the world's vertical: ``theta a / |a|``, ``a = z x e_z`` (zero yaw)."""
+    ``z_axis`` to the world's vertical, less ``free_tilt`` [rad] of its angle: ``max(0, theta -
+    free_tilt) a / |a|``, ``a = z x e_z`` (zero yaw)."""
     z = np.asarray(z_axis, dtype=float)
     a = np.array([z[1], -z[0], 0.0])  # z x e_z
     s = math.hypot(a[0], a[1])
     if s <= 1e-12:
         return np.zeros(3)  # upright (upside down has no one shortest rotation: none either)
-    return (math.atan2(s, float(z[2])) / s) * a
+    excess = math.atan2(s, float(z[2])) - free_tilt
+    return (excess / s) * a if excess > 0.0 else np.zeros(3)
 
 
 @dataclass
@@ -48,17 +53,19 @@ class Upright(Attractor):
 
     Attributes:
         site: the trunk site whose z axis is kept vertical (COMAN's ``torso``).
-        k_rot: the tilt spring [N m/rad]; k_rot_damper: the tilt damper [N m s/rad] (the
-            angular velocity's horizontal part).
+        k_rot: the tilt spring [N m/rad], past ``free_tilt`` [rad]; k_rot_damper: the tilt
+            damper [N m s/rad] (the angular velocity's horizontal part).
     """
 
     kind: ClassVar[str] = "upright"
     label: ClassVar[str] = "Upright: the trunk's tilt (Eq. 16's form)"
     short: ClassVar[str] = "Upright"
-    equation: ClassVar[str] = "M = k_r theta (z x e_z)/|z x e_z| - k_d w_tilt;  tau = P J_w^T M"
+    equation: ClassVar[str] = (
+        "M = k_r max(0, theta - theta_free) (z x e_z)/|z x e_z| - k_d w_tilt;  tau = P J_w^T M"
+    )
     summary: ClassVar[str] = (
-        "Turns the trunk back to vertical after a push, so the robot does not bow over: a "
-        "spring and a damper on the tilt of a trunk site (its yaw left free)."
+        "Turns the trunk back toward vertical after a push, so the robot does not bow over: a "
+        "spring on the tilt of a trunk site past a free tilt, and a damper (its yaw left free)."
     )
     color: ClassVar[str] = "#d62728"
     order: ClassVar[float] = 4.5  # after AMomCOM, before JLim
@@ -70,10 +77,12 @@ class Upright(Attractor):
     k_rot_damper: float = param(
         10.0, lo=0.0, unit="N m s/rad", label="k_rot,D", slider=(0.0, 100.0), step=0.5
     )
+    free_tilt: float = param(0.2, lo=0.0, hi=1.5, unit="rad", label="free tilt", step=0.01)
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
-        """cpp/attractors/upright.hpp: [site, k_rot, k_rot_damper]."""
-        return np.array([robot.site_index(self.site), self.k_rot, self.k_rot_damper], dtype=float)
+        """cpp/attractors/upright.hpp: [site, k_rot, k_rot_damper, free_tilt]."""
+        site = robot.site_index(self.site)
+        return np.array([site, self.k_rot, self.k_rot_damper, self.free_tilt], dtype=float)
 
     def compiles_for(self, robot: CompiledRobot) -> bool:
         """Whether the robot has the site (else it runs in Python, where an enabled one on a
@@ -89,5 +98,6 @@ class Upright(Attractor):
         rotation = state.ws.data.oMf[state.ws.frame_id(self.site)].rotation
         w = jac_w @ state.v
         w_tilt = np.array([w[0], w[1], 0.0])
-        moment = self.k_rot * tilt_vector(rotation[:, 2]) - self.k_rot_damper * w_tilt
+        tilt = tilt_vector(rotation[:, 2], self.free_tilt)
+        moment = self.k_rot * tilt - self.k_rot_damper * w_tilt
         return jac_w.T @ moment
