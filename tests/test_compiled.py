@@ -636,7 +636,8 @@ def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(robo
     tick = compiled.CompiledTick(robot)
     for kind in declared:  # at its defaults (on a site of the model), each packs a vector
         cls = attractor_class(kind)
-        packed = (cls(site="l_wrist") if cls.per_site else cls()).compiled_params(tick.robot)
+        sited = cls.per_site or "site" in {p.name for p in cls.params()}  # (a required site)
+        packed = (cls(site="l_wrist") if sited else cls()).compiled_params(tick.robot)
         assert isinstance(packed, np.ndarray) and packed.ndim == 1, kind
         tick.cpp.clear()
         tick.cpp.set(tick.cpp.add(kind), True, 1.0, packed)

@@ -21,6 +21,7 @@ from wbmc.attractors import (
     JointMomentum,
     LinearMomentum,
     MinEffort,
+    Upright,
     attractor_class,
     kinds,
 )
@@ -60,7 +61,7 @@ ATTRACTOR_PARAMS = {
 }
 END_EFFECTOR_PARAMS = {k: c for k, c in attractor_checkers(EndEffector).items() if k not in COMMON}
 FIVE = ("min_eff", "mom_j", "lin_mom_com", "ang_mom_com", "jlim")
-KINDS = (*FIVE, "foot_land", "swing_foot")
+KINDS = (*FIVE, "foot_land", "swing_foot", "upright")
 ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")
 
 # Which attractors each shipped scene starts with enabled.
@@ -219,13 +220,15 @@ def test_stand_parameters() -> None:
     scene = load_scene(SCENES_DIR / "stand.toml")
     assert (scene.keyframe, scene.duration, scene.wbmc_start) == ("stand", 30.0, 0.0)
     assert len(scene.wbmc_joints) == 23
-    me, mj, lm, am, jl, fl, _step, el, er = scene.build_attractors()
+    me, mj, lm, am, jl, fl, _step, up, el, er = scene.build_attractors()
     assert isinstance(me, MinEffort) and (me.gain, me.tau_max) == (0.1, 10.0)
     assert isinstance(mj, JointMomentum) and mj.gain == 10.0
     assert isinstance(lm, LinearMomentum) and lm.gain == 1.0
     assert isinstance(am, AngularMomentum) and am.gain == 0.5
     assert isinstance(jl, JointLimits)
     assert (jl.margin, jl.k_spring, jl.k_damper) == (0.174, 3000.0, 2.0)
+    assert isinstance(up, Upright) and not up.enabled and up.site == "torso"
+    assert (up.k_rot, up.k_rot_damper, up.free_tilt) == (500.0, 10.0, 0.15)
     for ee, site in ((el, "l_wrist"), (er, "r_wrist")):
         assert isinstance(ee, EndEffector) and ee.site == site and not ee.enabled
         assert scene.end_effectors[site].listed
@@ -250,7 +253,7 @@ def test_bent_knees_and_waist_push() -> None:
 def test_reach_and_push_recovery() -> None:
     reach = load_scene(SCENES_DIR / "reach.toml")
     hand = reach.build_attractors({"l_wrist": [0.1, 0.2, 0.5], "r_wrist": [9.0, 9.0, 9.0]})
-    el, er = hand[7], hand[8]
+    el, er = hand[-2], hand[-1]
     np.testing.assert_allclose(el.target, [0.1, 0.2, 0.5])  # filled: no target in the file
     shoulder = np.array([0.005, -0.156, 0.839])
     assert np.linalg.norm(er.target - shoulder) > 0.37  # beyond the arm (given target kept)

@@ -85,7 +85,7 @@ def test_the_damper_brakes_the_tilt_and_leaves_the_yaw(ws, rng) -> None:
     q = random_posture(ws.robot, rng)
     s0 = state_at(ws, q)
     jac_w = s0.frame_jacobian("torso")[3:]
-    a = Upright(enabled=True, k_rot=0.0, k_rot_damper=7.0)
+    a = Upright(enabled=True, site="torso", k_rot=0.0, k_rot_damper=7.0)
     v = rng.normal(size=ws.robot.nv)
     f = a.generalized_force(state_at(ws, q, v))
     w = jac_w @ v

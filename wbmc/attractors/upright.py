@@ -52,7 +52,8 @@ class Upright(Attractor):
     """``M = k_rot r - k_rot_damper w_tilt``, ``tau = P J_w^T M`` (see the module docstring).
 
     Attributes:
-        site: the trunk site whose z axis is kept vertical (COMAN's ``torso``).
+        site: the trunk site whose z axis is kept upright (required; COMAN's scenes name
+            its torso's).
         k_rot: the tilt spring [N m/rad], past ``free_tilt`` [rad]; k_rot_damper: the tilt
             damper [N m s/rad] (the angular velocity's horizontal part).
     """
@@ -68,9 +69,10 @@ class Upright(Attractor):
         "spring on the tilt of a trunk site past a free tilt, and a damper (its yaw left free)."
     )
     color: ClassVar[str] = "#d62728"
-    order: ClassVar[float] = 4.5  # after AMomCOM, before JLim
+    order: ClassVar[float] = 7.5  # after the paper's, foot landing and stepping
+    requires_feet: ClassVar[bool] = True  # a floating base standing on its feet
     enabled: bool = param(False, label="enabled")
-    site: str = param("torso", gui=False)
+    site: str = param("", gui=False)  # (required: the scene names it, COMAN's "torso")
     k_rot: float = param(
         500.0, lo=0.0, unit="N m/rad", label="k_rot", slider=(0.0, 2000.0), step=10.0
     )
