@@ -31,7 +31,7 @@ from timing import BLOCK, interleaved_us, median_us, mj_stepper  # bench/timing.
 from wbmc.app.recording import Recorder
 
 from wbmc import history
-from wbmc.attractors import Attractor, EndEffector
+from wbmc.attractors import Attractor, EndEffector, Upright
 from wbmc.controller import WbmcController, compute_torques
 from wbmc.effort import effort_gradient
 from wbmc.gravity import ContactKKT, projector_eq2, projector_eq3, projector_eq3_basis
@@ -135,6 +135,9 @@ def moving_stand() -> tuple[Robot, list[Attractor], Simulation]:
     0.05 rad/s (every velocity term non-zero). Also bench/placo_compare.py's."""
     robot = load_robot()
     atts = default_attractors()
+    for a in atts:
+        if isinstance(a, Upright):
+            a.site = "torso"  # (its scene's site; off, as in stand: timed on its own below)
     sim = Simulation(robot, atts, keyframe="stand")
     for _ in range(300):  # settle into steady double support
         sim.step()

@@ -135,3 +135,30 @@ def _front_push_survives(upright_on: bool) -> bool:
 def test_a_push_in_front_bows_the_trunk_over_without_it_and_not_with_it() -> None:
     assert not _front_push_survives(upright_on=False)
     assert _front_push_survives(upright_on=True)
+
+
+def test_without_a_site_it_pushes_nothing(ws, rng) -> None:
+    """A robot's scene that names no trunk site (the default): zero, not an error."""
+    q = random_posture(ws.robot, rng)
+    f = Upright(enabled=True).generalized_force(state_at(ws, q, rng.normal(size=ws.robot.nv)))
+    assert np.array_equal(f, np.zeros(ws.robot.nv))
+
+
+def test_without_a_site_it_stays_compiled_and_keeps_stepping_in_cpp(robot) -> None:
+    """The library's default attractors (Upright off, no site) with stepping on: every one
+    compiled, so the stepping attractor's limit on the total stays in C++ (an attractor in
+    Python, even off, would take it out); the compiled and Python ticks agree (both zero)."""
+    from wbmc.compiled import compiled_kinds
+    from wbmc.controller import WbmcController
+    from wbmc.sim import default_attractors
+
+    if "upright" not in compiled_kinds():
+        pytest.skip("the compiled tick is not installed")
+    atts = default_attractors()
+    for a in atts:
+        a.enabled = a.enabled or a.kind == "swing_foot"
+    ctrl = WbmcController(robot, atts, tick="compiled")
+    assert ctrl.compiled is not None
+    ctrl.compiled.sync(ctrl.attractor_set)  # (the slots, as the first tick builds them)
+    assert ctrl.compiled.python_only == []
+    assert "upright" in ctrl.compiled.names

@@ -14,10 +14,10 @@ struct Upright : Attractor {
   double free_tilt = kUnset;                      // [rad]
   VectorXd f;
 
-  // params: [site, k_rot, k_rot_damper, free_tilt]
+  // params: [site (-1: none named, no torque), k_rot, k_rot_damper, free_tilt]
   void set(const VectorXd & p, const RobotState & s) override {
     expect_size(p, 4, "upright");
-    site = site_of(p(0), s, "upright");
+    site = p(0) == -1.0 ? -1 : site_of(p(0), s, "upright");
     k_rot = p(1);
     k_rot_damper = p(2);
     free_tilt = p(3);
@@ -34,6 +34,10 @@ struct Upright : Attractor {
   }
 
   void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override {
+    if (site < 0) {  // no trunk named: nothing (Upright.generalized_force)
+      tau.setZero();
+      return;
+    }
     const auto jac_w = s.frame_jacobian(site).bottomRows<3>();  // world axes
     const Vector3d w = jac_w * s.v;
     const Vector3d w_tilt(w.x(), w.y(), 0.0);

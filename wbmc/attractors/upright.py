@@ -82,13 +82,17 @@ class Upright(Attractor):
     free_tilt: float = param(0.2, lo=0.0, hi=1.5, unit="rad", label="free tilt", step=0.01)
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
-        """cpp/attractors/upright.hpp: [site, k_rot, k_rot_damper, free_tilt]."""
-        site = robot.site_index(self.site)
+        """cpp/attractors/upright.hpp: [site (-1: none named), k_rot, k_rot_damper,
+        free_tilt]."""
+        site = robot.site_index(self.site) if self.site else -1
         return np.array([site, self.k_rot, self.k_rot_damper, self.free_tilt], dtype=float)
 
     def compiles_for(self, robot: CompiledRobot) -> bool:
-        """Whether the robot has the site (else it runs in Python, where an enabled one on a
-        missing site says which sites there are)."""
+        """Whether the robot has the site, or none is named (compiled either way: an attractor
+        in Python, even off, takes the stepping limit out of C++); an unknown site runs in
+        Python, which says which sites there are."""
+        if not self.site:
+            return True
         try:
             robot.site_index(self.site)
         except (ValueError, KeyError, IndexError):
@@ -96,6 +100,8 @@ class Upright(Attractor):
         return True
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
+        if not self.site:  # no trunk named (a robot's scene that does not use it): nothing
+            return np.zeros(state.nv)
         jac_w = state.frame_jacobian(self.site)[3:]  # (3 x nv) world axes
         rotation = state.ws.data.oMf[state.ws.frame_id(self.site)].rotation
         w = jac_w @ state.v
