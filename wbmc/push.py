@@ -111,12 +111,12 @@ def one_step_capture_limit(
         limits = replace(steps if steps is not None else StepLimits(), max_step=l_max,
                          swing_s=t_s)  # fmt: skip
         a = math.radians(direction_deg)
+        u = np.array([math.cos(a), math.sin(a)])
         com = sim.data.subtree_com[sim.model.body(sim.robot.root_body).id]
-        feet = one_step_limit_by_feet(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
-                                      sole_sides(soles), limits, lim["omega"], mass)  # fmt: skip
+        feet = one_step_limit_by_feet(com[:2], u, soles, sole_sides(soles), limits, lim["omega"],
+                                      mass)  # fmt: skip
         lim["feet_step_limit_Ns"] = float(feet["limit_Ns"])
-        cross = one_step_limit_crossing(com[:2], np.array([math.cos(a), math.sin(a)]), soles,
-                                        limits, lim["omega"], mass)  # fmt: skip
+        cross = one_step_limit_crossing(com[:2], u, soles, limits, lim["omega"], mass)
         lim["cross_step_limit_Ns"] = float(cross["limit_Ns"])
     return lim
 

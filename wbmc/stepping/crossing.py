@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from wbmc.stepping.steps import StepLimits, offset_polygon
+from wbmc.stepping.steps import StepLimits, halfplanes, offset_polygon
 from wbmc.stepping.support import convex_hull
 
 
@@ -39,12 +39,10 @@ def forbidden_centres(
 
 
 def _allowed(x: np.ndarray, polygon: np.ndarray) -> bool:
-    """Outside the convex CCW ``polygon`` or on its boundary (within 1e-12 m)."""
-    nxt = np.roll(polygon, -1, axis=0)
-    edges = nxt - polygon
-    cross = edges[:, 0] * (x[1] - polygon[:, 1]) - edges[:, 1] * (x[0] - polygon[:, 0])
-    lengths = np.hypot(edges[:, 0], edges[:, 1])
-    return bool(np.min(cross / lengths) <= 1e-12)
+    """Outside the convex CCW ``polygon`` or on its boundary (within 1e-12 m): some edge's
+    line distance (:func:`~wbmc.stepping.steps.halfplanes`, positive inside) is not positive."""
+    normals, offsets = halfplanes(polygon)
+    return bool(np.min(normals @ x - offsets) <= 1e-12)
 
 
 def crossing_far(start: np.ndarray, radius: float, forbidden: np.ndarray, u: np.ndarray) -> float:
@@ -87,7 +85,7 @@ def one_step_limit_crossing(
                                     "reach_m": 0.0}  # fmt: skip
     for swing in sorted(soles):
         stance = next(f for f in soles if f != swing)
-        c_st, q_st = (np.asarray(x, dtype=float) for x in soles[stance])
+        q_st = np.asarray(soles[stance][1], dtype=float)
         c_sw, q_sw = (np.asarray(x, dtype=float) for x in soles[swing])
         d_s = float(np.max(q_st[:, :2] @ u)) - c
         offsets = q_sw[:, :2] - c_sw[:2]
