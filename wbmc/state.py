@@ -160,7 +160,11 @@ class RobotState:
             start += k
         solver = None
         if gc_method == "eq3" and contacts:
-            solver = ContactProjection(jc, ws.robot.n)  # Eq. 3, also the gradient's solver
+            try:  # Eq. 3, also the gradient's solver
+                solver = ContactProjection(jc, ws.robot.n)
+            except np.linalg.LinAlgError:  # a lone point foot cannot hold the base
+                solver = None
+        if solver is not None:
             p = solver.p
         else:
             p = projector(jc, ws.robot.n, gc_method)

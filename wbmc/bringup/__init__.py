@@ -205,9 +205,12 @@ def scene_text_for(
         _line("gc_method", toml_string("eq3")),
     ]
     soles = any(s.kind == "sole" for s in supports)
+    points = all(s.kind == "point" for s in supports)
     written = [c for c in attractor_classes() if c.in_init_scene and c.kind in params]
     for cls in written:
-        if not cls.per_site and (soles or not cls.requires_soles):
+        if cls.per_site or (cls.requires_soles and not soles):
+            continue
+        if points or not cls.requires_points:
             lines += _table(f"[attractors.{cls.kind}]", cls, {"weight": 1.0, **params[cls.kind]})
     for cls in written:
         if cls.per_site:
