@@ -273,6 +273,8 @@ class Attractor(ABC):
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
     requires_feet: ClassVar[bool] = False  # only for a floating base on feet (soles, points)
     requires_points: ClassVar[bool] = False  # in a ``wbmc init`` scene only on point feet
+    # ``wbmc init`` sets its ``site`` to a site of the root body (none there: not in the scene)
+    init_root_site: ClassVar[bool] = False
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")
     summary: ClassVar[str] = ""  # one plain sentence of what it does, for the GUI
     # a robot brought in from its model alone (``wbmc init``, :mod:`wbmc.bringup`): whether its

@@ -20,15 +20,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
+from wbmc.robot_size import spring_scale
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
+
+# ``wbmc init``'s gains at COMAN's scale (scaled to the robot by :meth:`Upright.scaled`), chosen
+# on Go2 (its scene: 118 N m/rad, 14.9 N m s/rad); a spring and damper heavier than the
+# defaults (COMAN's stand), as a point-footed trunk turns on four legs
+INIT_K_ROT = 400.0  # [N m/rad]
+INIT_K_ROT_DAMPER = 72.0  # [N m s/rad]
 
 
 def tilt_vector(z_axis: np.ndarray) -> np.ndarray:
@@ -62,6 +70,11 @@ class Upright(Attractor):
     )
     color: ClassVar[str] = "#d62728"
     order: ClassVar[float] = 4.5  # after AMomCOM, before JLim
+    # in a ``wbmc init`` scene on point feet (measured on Go2 only), on a site of the trunk
+    requires_points: ClassVar[bool] = True
+    in_init_scene: ClassVar[bool] = True
+    init_root_site: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "Upright: the trunk's tilt (Eq. 16's form)"
     enabled: bool = param(False, label="enabled")
     site: str = param("torso", gui=False)
     k_rot: float = param(
@@ -70,6 +83,18 @@ class Upright(Attractor):
     k_rot_damper: float = param(
         10.0, lo=0.0, unit="N m s/rad", label="k_rot,D", slider=(0.0, 100.0), step=0.5
     )
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """On, ``k_rot`` [N m/rad] as ``m g L``, ``k_rot_damper`` [N m s/rad] as ``m g L /
+        omega`` (:func:`~wbmc.robot_size.spring_scale`) from :data:`INIT_K_ROT` and
+        :data:`INIT_K_ROT_DAMPER` (the site: ``wbmc init`` names one on the root body)."""
+        scale = spring_scale(robot)
+        return {
+            "enabled": True,
+            "k_rot": INIT_K_ROT * scale["k_rot"],
+            "k_rot_damper": INIT_K_ROT_DAMPER * scale["k_rot_damper"],
+        }
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/upright.hpp: [site, k_rot, k_rot_damper]."""

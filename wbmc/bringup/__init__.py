@@ -268,6 +268,13 @@ def init_scene(
     )
     size = _size(robot, posture, supports)
     params = scaled_params(size)
+    root_sites = [mj.site(i).name for i in range(mj.nsite) if int(mj.site_bodyid[i]) == root]
+    for cls in attractor_classes():  # a trunk attractor on a site of the root body, or none
+        if cls.init_root_site and cls.kind in params:
+            if root_sites:
+                params[cls.kind] = {"site": root_sites[0], **params[cls.kind]}
+            else:
+                del params[cls.kind]
     hands = find_hands(mj, root, [mj.body(s.body).id for s in supports])
     name = name or f"{model_path.parent.name}_{model_path.stem}_wbmc"
     text = scene_text_for(model_path, supports, posture, hands, params, size, name)
