@@ -558,6 +558,9 @@ def default_attractors(robot: Robot | None = None) -> list[Attractor]:
             continue
         if robot is not None and cls.requires_feet and not (robot.floating and robot.contact_sites):
             continue
+        points = robot is not None and robot.floating and bool(robot.point_contacts)
+        if cls.requires_points and not (points and not robot.soles):  # (COMAN: soles)
+            continue
         if cls.per_site:
             out += [cls(site=site) for site in sites]  # type: ignore[call-arg]
         else:

@@ -272,7 +272,8 @@ class Attractor(ABC):
     per_site: ClassVar[bool] = False
     requires_soles: ClassVar[bool] = False  # only for a robot standing on soles (6D feet)
     requires_feet: ClassVar[bool] = False  # only for a floating base on feet (soles, points)
-    requires_points: ClassVar[bool] = False  # in a ``wbmc init`` scene only on point feet
+    requires_points: ClassVar[bool] = False  # only for a floating base on point feet alone
+    init_points_only: ClassVar[bool] = False  # in a ``wbmc init`` scene only on point feet
     # ``wbmc init`` sets its ``site`` to a site of the root body (none there: not in the scene)
     init_root_site: ClassVar[bool] = False
     equation: ClassVar[str] = ""  # its law in plain text, for the GUI (e.g. "f = -k M v")

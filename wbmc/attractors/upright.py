@@ -71,7 +71,7 @@ class Upright(Attractor):
     color: ClassVar[str] = "#d62728"
     order: ClassVar[float] = 4.5  # after AMomCOM, before JLim
     # in a ``wbmc init`` scene on point feet (measured on Go2 only), on a site of the trunk
-    requires_points: ClassVar[bool] = True
+    init_points_only: ClassVar[bool] = True
     in_init_scene: ClassVar[bool] = True
     init_root_site: ClassVar[bool] = True
     init_comment: ClassVar[str] = "Upright: the trunk's tilt (Eq. 16's form)"

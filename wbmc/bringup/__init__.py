@@ -210,7 +210,7 @@ def scene_text_for(
     for cls in written:
         if cls.per_site or (cls.requires_soles and not soles):
             continue
-        if points or not cls.requires_points:
+        if points or not (cls.requires_points or cls.init_points_only):
             lines += _table(f"[attractors.{cls.kind}]", cls, {"weight": 1.0, **params[cls.kind]})
     for cls in written:
         if cls.per_site:

@@ -348,11 +348,13 @@ def parse_scene(
         **{k: ctx.check(REALISM_RULES[k], ("realism", k), v) for k, v in realism_table.items()}
     )
 
+    points = bool(info.standing_feet) and not info.soles  # a floating base on point feet
     scene_kinds = tuple(  # the attractors the model can have (no feet: no foot landing)
         k
         for k in kinds()
         if (info.soles or not attractor_class(k).requires_soles)
         and (info.standing_feet or not attractor_class(k).requires_feet)
+        and (points or not attractor_class(k).requires_points)
     )
     att_table = table(
         ctx, ("attractors",), top.get("attractors", {}), scene_kinds, what="attractor"
