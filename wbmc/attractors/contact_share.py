@@ -135,7 +135,10 @@ class ContactShare(Attractor):
     in_init_scene: ClassVar[bool] = True  # on, for a robot on point feet
     init_comment: ClassVar[str] = "the feet's forces inside their friction cones"
     reads_compiled_state: ClassVar[bool] = True  # idle in torque(); limit_total asks for all
-    equation: ClassVar[str] = "tau_c = -Jj^T (lambda_W - lambda),  Jb^T (lambda_W - lambda) = 0"
+    equation: ClassVar[str] = (
+        "lambda_W = argmin |t|^2/(mu n) s.t. Jb^T lambda_W = Jb^T lambda, capped to the cones;"
+        "  tau_c = -G^+ (lambda_W - lambda)"
+    )
     summary: ClassVar[str] = (
         "Shares the sideways force of the feet by their load, so none slides before the others."
     )
