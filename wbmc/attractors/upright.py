@@ -23,15 +23,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from wbmc.attractors.base import Attractor, param
+from wbmc.robot_size import spring_scale
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot
+    from wbmc.robot_size import RobotSize
+
+# ``wbmc init``'s gains at COMAN's scale (scaled to the robot by :meth:`Upright.scaled`), chosen
+# on Go2 (its scene: 118 N m/rad, 14.9 N m s/rad); a spring and damper heavier than the
+# defaults (COMAN's stand), as a point-footed trunk turns on four legs
+INIT_K_ROT = 400.0  # [N m/rad]
+INIT_K_ROT_DAMPER = 72.0  # [N m s/rad]
 
 
 def tilt_vector(z_axis: np.ndarray, free_tilt: float = 0.0) -> np.ndarray:
@@ -71,6 +79,11 @@ class Upright(Attractor):
     color: ClassVar[str] = "#d62728"
     order: ClassVar[float] = 7.5  # after the paper's, foot landing and stepping
     requires_feet: ClassVar[bool] = True  # a floating base standing on its feet
+    # in a ``wbmc init`` scene on point feet (measured on Go2 only), on a site of the trunk
+    init_points_only: ClassVar[bool] = True
+    in_init_scene: ClassVar[bool] = True
+    init_root_site: ClassVar[bool] = True
+    init_comment: ClassVar[str] = "Upright: the trunk's tilt (Eq. 16's form)"
     enabled: bool = param(False, label="enabled")
     site: str = param("", gui=False)  # (required: the scene names it, COMAN's "torso")
     k_rot: float = param(
@@ -80,6 +93,20 @@ class Upright(Attractor):
         10.0, lo=0.0, unit="N m s/rad", label="k_rot,D", slider=(0.0, 100.0), step=0.5
     )
     free_tilt: float = param(0.2, lo=0.0, hi=1.5, unit="rad", label="free tilt", step=0.01)
+
+    @classmethod
+    def scaled(cls, robot: RobotSize) -> dict[str, Any]:
+        """On, ``k_rot`` [N m/rad] as ``m g L``, ``k_rot_damper`` [N m s/rad] as ``m g L /
+        omega`` (:func:`~wbmc.robot_size.spring_scale`) from :data:`INIT_K_ROT` and
+        :data:`INIT_K_ROT_DAMPER`, no free tilt (a quadruped's trunk stands level; the site:
+        ``wbmc init`` names one on the root body)."""
+        scale = spring_scale(robot)
+        return {
+            "enabled": True,
+            "k_rot": INIT_K_ROT * scale["k_rot"],
+            "k_rot_damper": INIT_K_ROT_DAMPER * scale["k_rot_damper"],
+            "free_tilt": 0.0,
+        }
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/upright.hpp: [site (-1: none named), k_rot, k_rot_damper,

@@ -205,9 +205,12 @@ def scene_text_for(
         _line("gc_method", toml_string("eq3")),
     ]
     soles = any(s.kind == "sole" for s in supports)
+    points = all(s.kind == "point" for s in supports)
     written = [c for c in attractor_classes() if c.in_init_scene and c.kind in params]
     for cls in written:
-        if not cls.per_site and (soles or not cls.requires_soles):
+        if cls.per_site or (cls.requires_soles and not soles):
+            continue
+        if points or not (cls.requires_points or cls.init_points_only):
             lines += _table(f"[attractors.{cls.kind}]", cls, {"weight": 1.0, **params[cls.kind]})
     for cls in written:
         if cls.per_site:
@@ -265,6 +268,13 @@ def init_scene(
     )
     size = _size(robot, posture, supports)
     params = scaled_params(size)
+    root_sites = [mj.site(i).name for i in range(mj.nsite) if int(mj.site_bodyid[i]) == root]
+    for cls in attractor_classes():  # a trunk attractor on a site of the root body, or none
+        if cls.init_root_site and cls.kind in params:
+            if root_sites:
+                params[cls.kind] = {"site": root_sites[0], **params[cls.kind]}
+            else:
+                del params[cls.kind]
     hands = find_hands(mj, root, [mj.body(s.body).id for s in supports])
     name = name or f"{model_path.parent.name}_{model_path.stem}_wbmc"
     text = scene_text_for(model_path, supports, posture, hands, params, size, name)
