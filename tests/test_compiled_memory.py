@@ -27,7 +27,7 @@ pytestmark = pytest.mark.skipif(
 
 STAND = Path(__file__).resolve().parent.parent / "scenes" / "stand.toml"
 BOTH = ("l_sole", "r_sole")
-PER_SOLE = 13  # [known, position (3), rotation (9, row-major)]
+PER_SOLE = 17  # [known, position (3), rotation (9), landed, where it landed (3)]
 
 
 def _settled() -> Simulation:
@@ -81,7 +81,8 @@ def test_memory_layout_is_the_touchdown_poses() -> None:
         assert fl[k, 0] == 1.0
         # the sim's last tick saw the state before its mj_step: within a step's motion
         np.testing.assert_allclose(fl[k, 1:4], oMf.translation, atol=1e-4)
-        np.testing.assert_allclose(fl[k, 4:].reshape(3, 3), oMf.rotation, atol=1e-3)
+        np.testing.assert_allclose(fl[k, 4:13].reshape(3, 3), oMf.rotation, atol=1e-3)
+        assert not fl[k, 13:].any()  # (stand holds no support where it landed: creep off)
     mem[slot][:] = -1.0  # a copy: the controller's memory is untouched
     assert tick.memory()[slot][0] == 1.0
     ctrl.reset(sim.data.qpos[c.mj_qpos_idx])  # forgotten: zeros
@@ -210,7 +211,7 @@ def test_wrong_memory_raises_naming_the_slot() -> None:
         tick.set_memory(mem[:-1])
     short = list(mem)
     short[slot] = mem[slot][:-1]
-    with pytest.raises(ValueError, match=rf"slot {slot} \(foot_land\): expected 26 values, got 25"):
+    with pytest.raises(ValueError, match=rf"slot {slot} \(foot_land\): expected 34 values, got 33"):
         tick.set_memory(short)
     other = 0 if slot != 0 else 1
     extra = list(mem)
@@ -220,6 +221,10 @@ def test_wrong_memory_raises_naming_the_slot() -> None:
     flag = [m.copy() for m in mem]
     flag[slot][PER_SOLE] = 0.5
     with pytest.raises(ValueError, match=r"foot_land\.memory: sole 1's known flag must be 0 or 1"):
+        tick.set_memory(flag)
+    flag = [m.copy() for m in mem]
+    flag[slot][13] = 2.0
+    with pytest.raises(ValueError, match=r"foot_land\.memory: sole 0's landed flag must be 0 or 1"):
         tick.set_memory(flag)
     kept = tick.memory()  # nothing changed
     assert all(np.array_equal(a, b) for a, b in zip(mem, kept, strict=True))

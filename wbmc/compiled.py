@@ -352,7 +352,8 @@ class CompiledTick:
     def memory(self) -> tuple[np.ndarray, ...]:
         """Every compiled slot's memory between ticks, in slot order (copies, float64): empty
         for a memoryless attractor; FootLanding's is, per sole, [known (0/1), position (3)
-        [m, world], rotation (9, row-major)], zeros for a sole with no touchdown yet.
+        [m, world], rotation (9, row-major), landed (0/1), where it landed as a support (3)
+        [m, world]], zeros for a sole with no touchdown yet.
         :meth:`set_memory` of it restores the next ticks bit for bit."""
         flat, sizes = self.cpp.memory_flat()  # (one new array: 9 small ones cost 8 us)
         out, at = [], 0

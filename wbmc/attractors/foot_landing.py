@@ -24,6 +24,18 @@ feet under a backward push, on friction 0.4; COMAN's unloaded sole under a push 
 front with the trunk kept upright): with ``slide_speed`` > 0 a touching support moving faster
 than it keeps its touchdown pose and is pulled back to it like a lifted one (a sole released for
 a step is no support: it swings, it does not slide).
+
+A support may also creep: MuJoCo's soft friction lets a sole under a steady tangential force
+slip at a speed in proportion to it (G1's soles, pushed apart by Eq. 3's contact forces at
+0.7 N of 158 N, spread from 0.12 to 0.46 m from its centre in 110 s and the robot fell; a
+wider stance pushes harder, so the creep grows). With ``creep_tolerance`` > 0 each sole that
+is a support keeps where it landed (``x_land``, from its first tick as a support) and, once it
+is farther than the tolerance from it, is pulled back at its leg's joints by the position
+spring on the excess alone (zero at the tolerance: no step in the torque). Point feet are
+left out: Go2's stand without any creep (0.5 mm in 10 s), and held so its pushes survived
+0.38 of its limit in front instead of 0.75 (their slip under a push is ContactShare's):
+
+    d = x - x_land,   F = -k_s max(0, |d| - creep_tolerance) d / |d|,   tau = (J^T [F; 0])_joints
 """
 
 from __future__ import annotations
@@ -45,6 +57,7 @@ if TYPE_CHECKING:
     from wbmc.robot_size import RobotSize
 
 SLIDE_FRACTION = 0.03  # slide_speed in a scene wbmc init writes, x sqrt(g L) [m/s]
+CREEP_FRACTION = 0.01  # creep_tolerance in a scene wbmc init writes, x the leg length [m]
 
 
 def feet_of(robot: Robot) -> tuple[str, ...]:
@@ -61,6 +74,8 @@ class FootLanding(Attractor):
     slide_speed: a touching foot that is a support and moves faster than this [m/s] is
         sliding: pulled back to its touchdown pose (a sole released for a step is not); 0 =
         only a lifted one (the paper's robot's default).
+    creep_tolerance: how far a sole that is a support may creep from where it landed [m]
+        before it is pulled back (the module docstring); 0 = off (COMAN's scenes).
     """
 
     kind: ClassVar[str] = "foot_land"
@@ -82,8 +97,11 @@ class FootLanding(Attractor):
     k_rot_damper: float = param(3.0, lo=0.0, unit="N m s/rad", slider=(0.0, 10.0), step=0.1)
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
     slide_speed: float = param(0.0, lo=0.0, unit="m/s", slider=(0.0, 0.5), step=0.01)
+    creep_tolerance: float = param(0.0, lo=0.0, unit="m", slider=(0.0, 0.05), step=0.001)
     # each foot's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
+    # each support's position where it landed (its first tick as a support) [m], world frame
+    landed: dict[str, np.ndarray] = runtime(dict)
 
     @classmethod
     def scaled(cls, robot: RobotSize) -> dict[str, Any]:
@@ -91,18 +109,20 @@ class FootLanding(Attractor):
         (:func:`~wbmc.robot_size.spring_scale`): ``k_spring`` [N/m] as ``m g / L``,
         ``k_damper`` [N s/m] as ``m omega``, ``k_rot`` [N m/rad] as ``m g L``, ``k_rot_damper``
         [N m s/rad] as ``m g L / omega``, ``max_force`` [N] as ``m g``. ``slide_speed``
-        [m/s] :data:`SLIDE_FRACTION` of ``sqrt(g L)`` (COMAN's 0: off)."""
+        [m/s] :data:`SLIDE_FRACTION` of ``sqrt(g L)``, ``creep_tolerance`` [m]
+        :data:`CREEP_FRACTION` of ``L`` (COMAN's 0 for both: off)."""
         scale = spring_scale(robot)
         out = {k: cls.default_value(k) * f for k, f in scale.items()}
         out["slide_speed"] = SLIDE_FRACTION * math.sqrt(G * robot.leg_length_m)
+        out["creep_tolerance"] = CREEP_FRACTION * robot.leg_length_m
         return out
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, slide_speed,
-        feet...]."""
+        creep_tolerance, feet...]."""
         gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
         feet = [robot.site_index(s) for s in feet_of(robot.robot)]
-        return np.array([*gains, self.slide_speed, *feet], dtype=float)
+        return np.array([*gains, self.slide_speed, self.creep_tolerance, *feet], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
@@ -111,7 +131,7 @@ class FootLanding(Attractor):
         return f
 
     def sole_forces(self, state: RobotState) -> dict[str, np.ndarray]:
-        """Each lifted (or sliding) foot's generalized force ``J^T [F; M]`` (nv), by
+        """Each lifted (sliding, creeping) foot's generalized force ``J^T [F; M]`` (nv), by
         site."""
         out: dict[str, np.ndarray] = {}
         memory = self.touchdown
@@ -120,17 +140,23 @@ class FootLanding(Attractor):
         for site in feet_of(state.ws.robot):
             placement = data.oMf[state.ws.frame_id(site)]
             point = site in points
+            support = site in state.contacts
             if site in state.touching:
                 sliding = (  # (a support: a sole released for its step swings, it does not slide)
                     self.slide_speed > 0
                     and site in memory
-                    and site in state.contacts
+                    and support
                     and float(np.linalg.norm(state.frame_jacobian(site)[:3] @ state.v))
                     > self.slide_speed
                 )
                 if not sliding:
                     memory[site] = (placement.translation.copy(), placement.rotation.copy())
+                    creep = self.creep_force(site, placement.translation, support and not point)
+                    if creep is not None:
+                        out[site] = state.frame_jacobian(site)[:3].T @ creep
                     continue
+            else:
+                self.landed.pop(site, None)
             if site not in memory:
                 continue  # never stood on it (e.g. started in the air): nothing to return to
             x_td, r_td = memory[site]
@@ -149,6 +175,25 @@ class FootLanding(Attractor):
                 moment *= scale
             out[site] = jac.T @ np.concatenate([force, moment])
         return out
+
+    def creep_force(self, site: str, position: np.ndarray, holds: bool) -> np.ndarray | None:
+        """The pull [N] (world) on a touching foot at ``position`` [m] back toward where it
+        landed, past ``creep_tolerance``; None within it, off, or unless ``holds`` (a sole that
+        is a support: one released for a step forgets where it landed)."""
+        if self.creep_tolerance <= 0.0 or not holds:
+            self.landed.pop(site, None)
+            return None
+        anchor = self.landed.setdefault(site, position.copy())
+        d = position - anchor
+        dist = float(np.linalg.norm(d))
+        excess = dist - self.creep_tolerance
+        if excess <= 0.0:
+            return None
+        force = (-self.k_spring * excess / dist) * d
+        norm = float(np.linalg.norm(force))
+        if self.max_force > 0 and norm > self.max_force:
+            force *= self.max_force / norm
+        return force
 
     def torque(self, state: RobotState) -> np.ndarray:
         """Joint torques (n) [N m]: a sole still counted as a support acts at its leg's joints
