@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "attractors/centroidal_momentum.hpp"
+#include "attractors/contact_share.hpp"
 #include "attractors/end_effector.hpp"
 #include "attractors/foot_landing.hpp"
 #include "attractors/joint_limits.hpp"
@@ -45,6 +46,7 @@ inline constexpr CompiledKind kCompiledKinds[] = {
     {"ee", &make_of<EndEffector>},
     {"swing_foot", &make_of<SwingFoot>},
     {"upright", &make_of<Upright>},
+    {"contact_share", &make_of<ContactShare>},
 };
 
 inline std::vector<std::string> compiled_kinds() {

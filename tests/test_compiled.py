@@ -642,8 +642,9 @@ def test_compiled_kinds_are_the_python_classes_that_declare_a_compiled_form(robo
         tick.cpp.clear()
         tick.cpp.set(tick.cpp.add(kind), True, 1.0, packed)
     # every compiled kind is in the drift test (the stepping attractor's fields act over a
-    # run, not in one tick: tests/test_compiled_swing.py runs it at non-default values)
-    assert set(non_default(hands)) == declared - {"swing_foot"}
+    # run, not in one tick: tests/test_compiled_swing.py runs it at non-default values;
+    # ContactShare acts on point feet only: tests/test_contact_share.py runs it on Go2)
+    assert set(non_default(hands)) == declared - {"swing_foot", "contact_share"}
     assert not compiled.declares_compiled(DoubledMomJ)  # the torque is overridden in Python
     with pytest.raises(ValueError, match="no compiled attractor of kind 'probe'; compiled: "):
         tick.cpp.add("probe")
@@ -766,7 +767,8 @@ def _one_attractor_torque(
     [
         c.kind
         for c in attractor_classes()
-        if compiled.declares_compiled(c) and c.kind != "swing_foot"  # (its own file's)
+        if compiled.declares_compiled(c)
+        and c.kind not in ("swing_foot", "contact_share")  # (their own files')
     ],
 )
 def test_every_packed_field_reaches_cpp_at_non_default_values(robot, settled, hands, kind) -> None:

@@ -146,6 +146,9 @@ class ContactProjection:
         nc.flat[:: nv + 1] += 1.0  # Nc = I - Jc^+ Jc, in place
         gram_base = -nc[:nb, :nb]
         gram_base.flat[:: nb + 1] += 1.0  # I_6 - S_b Nc S_b^T
+        if np.linalg.cond(gram_base) > 1.0 / RANK_RTOL:  # (a lone point foot: the base is free
+            # to turn about it, X does not exist; inv() may not see it in the rounding)
+            raise np.linalg.LinAlgError("the contacts do not hold the base: X has no inverse")
         self.mu_base = np.linalg.inv(gram_base) @ nc[:nb]  # X S_b Nc: f -> mu_b
         self.p = nc[nb:] + nc[nb:, :nb] @ self.mu_base
 

@@ -1,7 +1,7 @@
 // FootLanding: a lifted foot is attracted back to where it last stood (EEff on the feet; a
 // point foot: the position spring alone; a touching foot faster than slide_speed pulled back
-// too; a sole support farther than creep_tolerance from where it landed pulled back on the
-// excess);
+// too; a full sole support farther than creep_tolerance from where it landed pulled back on
+// the excess);
 // wbmc/attractors/foot_landing.py.
 #pragma once
 
@@ -150,7 +150,7 @@ struct FootLanding : Attractor {
           touchdown[i].position = placement.translation();
           touchdown[i].rotation = placement.rotation();
           Vector3d creep;
-          if (creep_force(i, placement.translation(), support && !point, creep)) {
+          if (creep_force(i, placement.translation(), support && s.rows(site) == 6, creep)) {
             f_sole.noalias() = s.frame_jacobian(site).topRows<3>().transpose() * creep;
             tau += f_sole.tail(s.n);
           }

@@ -27,7 +27,8 @@ contact model, ``dtau = -G^+ delta`` (:func:`force_map`), on the standing legs' 
 = 0`` (:func:`rigid_contact_forces`); with ``measured`` the last tick's forces from the legs'
 joint rows and the measured acceleration (:func:`joint_row_forces`: a push on the trunk, which
 the model does not know, is in them) plus the rigid model's change for this tick's torque.
-Robots on soles (6D contacts) are left alone.
+Robots on soles (6D contacts) are left alone. Its C++ twin: cpp/attractors/contact_share.hpp
+(the same operations; the least squares by the pseudo-inverse at the same ``rcond``).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from wbmc.attractors.base import Attractor, param, runtime
 from wbmc.state import RobotState
 
 if TYPE_CHECKING:
+    from wbmc.compiled import CompiledRobot
     from wbmc.robot_size import RobotSize
 
 MIN_LOAD_FRACTION = 0.05  # a foot's load in the weights at least this x the mean [1]
@@ -60,10 +62,14 @@ def least_cost_forces(
 
 def velocity_terms(state: RobotState) -> np.ndarray:
     """``b = C(q, v) v + h`` (nv): the controller's ``h`` (gravity plus known forces) with the
-    velocity terms. Leaves ``data.a`` the acceleration at ``qdd = 0`` (the feet's drift)."""
+    velocity terms. Leaves ``data.a`` the acceleration at ``qdd = 0`` (the feet's drift):
+    ``nonLinearEffects`` does not set it, and the attractors' derivatives before this one
+    leave other values there (8.5 m/s^2 off on Go2 standing, when it was read as it was)."""
     model, data = state.robot.pin, state.ws.data
     gravity = pin.computeGeneralizedGravity(model, data, state.q).copy()
-    return state.h + pin.nonLinearEffects(model, data, state.q, state.v) - gravity
+    b = state.h + pin.nonLinearEffects(model, data, state.q, state.v) - gravity
+    pin.forwardKinematics(model, data, state.q, state.v, np.zeros(model.nv))
+    return b
 
 
 def rigid_contact_forces(
@@ -156,6 +162,19 @@ class ContactShare(Attractor):
     def scaled(cls, robot: RobotSize) -> dict[str, Any]:
         """On, at its defaults (every parameter is a ratio: nothing to scale)."""
         return {"enabled": True}
+
+    compiled_reads_time: ClassVar[bool] = True  # (the measured forces' finite difference)
+
+    def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
+        """cpp/attractors/contact_share.hpp: [normal_weight, cone_fraction, load_margin,
+        measured, k, the point feet's sites (k), their friction (k), the torque limits (n)]."""
+        model = robot.robot
+        points = model.contact_points
+        feet = [s for s in model.contact_sites if s in model.point_contacts]
+        mu = [float(model.mj.geom_friction[points[s].geoms[0], 0]) for s in feet]
+        head = [self.normal_weight, self.cone_fraction, self.load_margin, float(self.measured)]
+        sites = [robot.site_index(s) for s in feet]
+        return np.array([*head, len(feet), *sites, *mu, *model.tau_limit], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         return np.zeros(state.nv)  # it only redistributes the total's forces (limit_total)

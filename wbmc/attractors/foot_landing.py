@@ -31,9 +31,11 @@ slip at a speed in proportion to it (G1's soles, pushed apart by Eq. 3's contact
 wider stance pushes harder, so the creep grows). With ``creep_tolerance`` > 0 each sole that
 is a support keeps where it landed (``x_land``, from its first tick as a support) and, once it
 is farther than the tolerance from it, is pulled back at its leg's joints by the position
-spring on the excess alone (zero at the tolerance: no step in the torque). Point feet are
-left out: Go2's stand without any creep (0.5 mm in 10 s), and held so its pushes survived
-0.38 of its limit in front instead of 0.75 (their slip under a push is ContactShare's):
+spring on the excess alone (zero at the tolerance: no step in the torque). Point feet and
+line soles are left out: Go2 stands without any creep (0.5 mm in 10 s), and held its pushes
+survived 0.38 of its limit in front instead of 0.75 (their slip under a push is
+ContactShare's); H1's line soles slide 8-10 cm 15-25 s after the start and then stand, and
+held H1 fell at 34 s:
 
     d = x - x_land,   F = -k_s max(0, |d| - creep_tolerance) d / |d|,   tau = (J^T [F; 0])_joints
 """
@@ -74,8 +76,9 @@ class FootLanding(Attractor):
     slide_speed: a touching foot that is a support and moves faster than this [m/s] is
         sliding: pulled back to its touchdown pose (a sole released for a step is not); 0 =
         only a lifted one (the paper's robot's default).
-    creep_tolerance: how far a sole that is a support may creep from where it landed [m]
-        before it is pulled back (the module docstring); 0 = off (COMAN's scenes).
+    creep_tolerance: how far a full sole (not a point foot, not a line sole) that is a
+        support may creep from where it landed [m] before it is pulled back (the module
+        docstring); 0 = off (COMAN's scenes).
     """
 
     kind: ClassVar[str] = "foot_land"
@@ -151,7 +154,8 @@ class FootLanding(Attractor):
                 )
                 if not sliding:
                     memory[site] = (placement.translation.copy(), placement.rotation.copy())
-                    creep = self.creep_force(site, placement.translation, support and not point)
+                    full_sole = not point and site not in state.ws.robot.line_soles
+                    creep = self.creep_force(site, placement.translation, support and full_sole)
                     if creep is not None:
                         out[site] = state.frame_jacobian(site)[:3].T @ creep
                     continue
