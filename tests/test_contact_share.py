@@ -25,6 +25,7 @@ from wbmc.attractors.contact_share import (
     velocity_terms,
 )
 from wbmc.bringup import init_scene
+from wbmc.effort import effort_gradient
 from wbmc.gravity import ContactProjection, projector_eq3_basis
 from wbmc.push import capture_limit, push_body, settle, survives_push
 from wbmc.scene import parse_scene_text, simulation_from_scene
@@ -212,3 +213,5 @@ def test_the_python_state_stands_on_one_point_foot() -> None:
     with pytest.raises(np.linalg.LinAlgError):
         ContactProjection(lone.jc, state.n)
     assert np.allclose(lone.p, projector_eq3_basis(lone.jc, state.n), atol=1e-12)
+    assert lone.solver is None  # (no KKT solver: the effort gradient takes the flight form)
+    assert np.isfinite(effort_gradient(lone)).all()

@@ -102,6 +102,7 @@ class RobotState:
     time: float = 0.0
     touching: tuple[str, ...] = ()
     _solver: ContactProjection | None = field(default=None, repr=False)
+    _no_solver: bool = field(default=False, repr=False)  # (the contacts do not hold the base)
     _frame_cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -199,6 +200,7 @@ class RobotState:
             gc_method=gc_method,
             time=time,
             _solver=solver,
+            _no_solver=gc_method == "eq3" and bool(contacts) and solver is None,
             touching=contacts if touching is None else tuple(touching),
         )
 
@@ -220,9 +222,13 @@ class RobotState:
 
     @property
     def solver(self) -> ContactProjection | None:
-        """The contact KKT solver of Eq. 3 (None in flight), built at most once per tick."""
-        if self._solver is None and self.contacts:
-            self._solver = ContactProjection(self.jc, self.n)
+        """The contact KKT solver of Eq. 3 (None in flight, or on contacts that do not hold the
+        base: a lone point foot, whose P is the basis form's), built at most once per tick."""
+        if self._solver is None and self.contacts and not self._no_solver:
+            try:
+                self._solver = ContactProjection(self.jc, self.n)
+            except np.linalg.LinAlgError:
+                self._no_solver = True
         return self._solver
 
     def project(self, f: np.ndarray) -> np.ndarray:
