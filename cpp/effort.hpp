@@ -112,7 +112,8 @@ struct EffortGradient {
   // grad E (nv, tangent space), every direction including the base; w empty = identity.
   void compute(RobotState & s, const VectorXd & w, VectorXd & grad) {
     const Eigen::Index n = s.n;
-    if (s.solver.in_flight()) {  // tau = S h, E = |h_j|_W^2: grad = d/dq [2 S^T W h_j . g(q)]
+    if (!s.solver.kkt()) {  // flight (or contacts that do not hold the base, as in Python):
+      // tau = S h, E = |h_j|_W^2: grad = d/dq [2 S^T W h_j . g(q)]
       y_flight.setZero(s.nv);
       y_flight.tail(n) = 2.0 * s.h.tail(n);
       if (w.size()) y_flight.tail(n) = y_flight.tail(n).cwiseProduct(w);

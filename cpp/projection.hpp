@@ -76,6 +76,9 @@ inline MatrixXd projector_eq3_basis(const MatrixXd & jc, Eigen::Index n) {
 // of Nc are e_c, so P is the identity on such a joint (row and column) and X Sb Nc is zero in
 // its column. The factorization runs on those m columns (m = 18 of 35 for COMAN's two soles)
 // and P f is the identity plus the reduced rows; exact, not an approximation.
+// Contacts that do not hold the base (a lone point foot: the base turns freely about it, X has
+// no inverse; I_6 - Sb Nc Sb^T's LU reciprocal condition below kRankRtol) take P from the
+// explicit basis (projector_eq3_basis, as wbmc.state does) and have no KKT solve (kkt()).
 struct ContactProjection {
   Eigen::Index n = 0, nv = 0, nb = 0, k = 0, m = 0;
   std::vector<Eigen::Index> cols;  // Jc's columns not all zero, the base's first (ascending)
@@ -88,6 +91,8 @@ struct ContactProjection {
   Eigen::PartialPivLU<MatrixXd> base_lu;
   MatrixXd mu_base;   // X Sb Nc on the reduced columns, nb x m
   MatrixXd p_rows;    // P's rows of the reduced joints on the reduced columns, (m - nb) x m
+  bool holds = true;  // the contacts hold the base (else p_basis is P)
+  MatrixXd p_basis;   // n x nv, when they do not
   mutable VectorXd f_r, p_f_r, residual_r, jc_residual;
 
   void compute(const Eigen::Ref<const MatrixXd> & jc_in, Eigen::Index n_joints) {
@@ -96,6 +101,7 @@ struct ContactProjection {
     nb = nv - n;
     k = jc_in.rows();
     cols.clear();
+    holds = true;
     if (k == 0) {
       m = 0;
       return;
@@ -117,16 +123,26 @@ struct ContactProjection {
     gram_base = -nc.topLeftCorner(nb, nb);
     gram_base.diagonal().array() += 1.0;
     base_lu.compute(gram_base);
+    if (!(base_lu.rcond() > kRankRtol)) {
+      holds = false;
+      p_basis = projector_eq3_basis(jc_in, n);
+      return;
+    }
     mu_base = base_lu.solve(nc.topRows(nb));
     p_rows = nc.bottomRows(m - nb);
     p_rows.noalias() += nc.bottomLeftCorner(m - nb, nb) * mu_base;
   }
 
   bool in_flight() const { return k == 0; }
+  bool kkt() const { return k > 0 && holds; }  // solve() is defined
 
   // P f (n) for a generalized force f (nv): f's joint part, the reduced rows replaced.
   template <typename Out>
   void apply(const Eigen::Ref<const VectorXd> & f, Out && tau) const {
+    if (!holds) {
+      tau.noalias() = p_basis * f;
+      return;
+    }
     tau = f.tail(n);
     if (k == 0) return;
     gather(f);

@@ -132,3 +132,20 @@ def test_go2_runs_in_cpp_with_it() -> None:
     sim.step()
     reason = fast_step.python_reason(sim)
     assert "contact_share" not in reason and "attractors in Python" not in reason, reason
+
+
+def test_a_lone_point_foot_is_the_python_states_in_cpp() -> None:
+    """One point foot cannot hold the base (Eq. 3's X has no inverse): the compiled tick takes
+    P from the explicit basis and MinEff's gradient its flight form, as the Python state does
+    (before, its LU went on with the singular X: P 0.49 off)."""
+    robot, start, ticks = _go2_run()
+    q, v, _, _, t = ticks[300]
+    worst = 0.0
+    for lone in (("FL",), ("RR",)):
+        ctrls = _pair(robot, start)
+        a, b = (c(q, v, lone, t, touching=lone) for c in ctrls)
+        assert np.isfinite(a.tau_total).all()
+        rows = [(a.tau_gc, b.tau_gc), (a.tau_total, b.tau_total)]
+        rows += [(a.tau_attractors[n], b.tau_attractors[n]) for n in b.tau_attractors]
+        worst = max(worst, *(float(np.abs(x - y).max()) for x, y in rows))
+    assert worst <= TOL, worst
