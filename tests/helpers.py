@@ -46,6 +46,20 @@ def state_at(
     return RobotState.compute(ws, q, v, contacts, gc_method=gc_method)
 
 
+def settled_stand(ticks: int = 300) -> tuple[Robot, np.ndarray, np.ndarray]:
+    """COMAN's model (scenes/stand.toml's effort limit) and (q, v) after ``ticks`` ticks of
+    that scene."""
+    from wbmc.scene import load_scene, simulation_from_scene
+    from wbmc.scene.build import default_robot
+
+    robot = default_robot(float(load_scene("scenes/stand.toml").effort_limit))
+    sim = simulation_from_scene("scenes/stand.toml")
+    for _ in range(ticks):
+        assert sim.step() is not None
+    d = sim.data
+    return robot, robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
+
+
 def nullspace(jc: np.ndarray) -> np.ndarray:
     """Independent null-space basis of Jc (SVD with a generous rank cut)."""
     if jc.shape[0] == 0:

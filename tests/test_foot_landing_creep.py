@@ -11,15 +11,14 @@ import re
 import numpy as np
 import pinocchio as pin
 import pytest
-from robots import publisher_scene
 
+from tests.helpers import settled_stand
+from tests.robots import publisher_scene
 from wbmc.attractors import FootLanding
 from wbmc.bringup import init_scene
 from wbmc.controller import WbmcController
-from wbmc.scene import load_scene, parse_scene_text, simulation_from_scene
-from wbmc.scene.build import default_robot
+from wbmc.scene import parse_scene_text, simulation_from_scene
 
-STAND = "scenes/stand.toml"
 BOTH = ("l_sole", "r_sole")
 K_SPRING = 3000.0  # [N/m]
 
@@ -28,12 +27,7 @@ K_SPRING = 3000.0  # [N/m]
 def standing():
     """COMAN's model, (q, v) after 0.3 s of stand, and q with the left sole moved by the left
     hip and knee (the base kept: the sole ~1 cm away from where it stood)."""
-    robot = default_robot(float(load_scene(STAND).effort_limit))
-    sim = simulation_from_scene(STAND)
-    for _ in range(300):
-        assert sim.step() is not None
-    d = sim.data
-    q, v = robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
+    robot, q, v = settled_stand()
     q_moved = q.copy()
     for name, dq in (("LHipSag", 0.02), ("LKneeSag", -0.01), ("LHipLat", 0.01)):
         q_moved[7 + robot.joint_names.index(name)] += dq

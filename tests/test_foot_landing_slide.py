@@ -7,12 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.helpers import settled_stand
 from wbmc.attractors import FootLanding
 from wbmc.controller import WbmcController
-from wbmc.scene import load_scene, simulation_from_scene
-from wbmc.scene.build import default_robot
 
-STAND = "scenes/stand.toml"
 BOTH = ("l_sole", "r_sole")
 
 
@@ -20,12 +18,7 @@ BOTH = ("l_sole", "r_sole")
 def standing():
     """The robot, (q, v) after 0.3 s of stand, and a velocity moving the left sole at
     ~0.5 m/s (the left leg's joints only)."""
-    robot = default_robot(float(load_scene(STAND).effort_limit))
-    sim = simulation_from_scene(STAND)
-    for _ in range(300):
-        assert sim.step() is not None
-    d = sim.data
-    q, v = robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
+    robot, q, v = settled_stand()
     v_slide = v.copy()
     for name in ("LHipSag", "LKneeSag"):
         v_slide[6 + robot.joint_names.index(name)] += 1.0  # [rad/s]
