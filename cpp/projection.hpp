@@ -77,7 +77,7 @@ inline MatrixXd projector_eq3_basis(const MatrixXd & jc, Eigen::Index n) {
 // its column. The factorization runs on those m columns (m = 18 of 35 for COMAN's two soles)
 // and P f is the identity plus the reduced rows; exact, not an approximation.
 // Contacts that do not hold the base (a lone point foot: the base turns freely about it, X has
-// no inverse; I_6 - Sb Nc Sb^T's LU reciprocal condition below kRankRtol) take P from the
+// no inverse; a pivot of I_6 - Sb Nc Sb^T's LU below kRankRtol of the largest) take P from the
 // explicit basis (projector_eq3_basis, as wbmc.state does) and have no KKT solve (kkt()).
 struct ContactProjection {
   Eigen::Index n = 0, nv = 0, nb = 0, k = 0, m = 0;
@@ -123,7 +123,11 @@ struct ContactProjection {
     gram_base = -nc.topLeftCorner(nb, nb);
     gram_base.diagonal().array() += 1.0;
     base_lu.compute(gram_base);
-    if (!(base_lu.rcond() > kRankRtol)) {
+    // (I_6 - Sb Nc Sb^T is symmetric with eigenvalues in [0, 1]: a pivot of its LU below
+    // kRankRtol of the largest is a zero eigenvalue; cheaper than rcond(), which solves with
+    // the LU again, every tick)
+    const auto pivots = base_lu.matrixLU().diagonal().cwiseAbs();
+    if (!(pivots.minCoeff() > kRankRtol * pivots.maxCoeff())) {
       holds = false;
       p_basis = projector_eq3_basis(jc_in, n);
       return;
