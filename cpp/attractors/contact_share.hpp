@@ -9,11 +9,11 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <Eigen/SVD>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
-#include "../projection.hpp"
 #include "attractor.hpp"
 
 namespace wbmc {
@@ -33,12 +33,16 @@ struct ContactShare : Attractor {
   double mem_t = -std::numeric_limits<double>::infinity();
   VectorXd mem_v, mem_tau;
   Eigen::Index nv_ = 0;
-  // per-tick buffers
+  // per-tick buffers (sized on the first tick of a contact set, then reused)
   std::vector<int> sites;
-  MatrixXd jc, m_inv_jt, a_mat, g_map;
-  VectorXd b, lam, drift, rhs, lam_w, delta, dtau, zero_a;
+  std::vector<Eigen::Index> legs;
+  MatrixXd jc, m_inv_jt, a_mat, g_map, jj_t, jb_t, aw, gram6, g_legs;
+  VectorXd gravity, b, lam, drift, rhs, lam_w, delta, dtau, zero_a, work_3k, v_prev, qdd,
+      joint_rhs, tau_change, w_diag, ref, mu_k, wrench, x_base, x_legs, work_joints, work_base,
+      work_legs;
   Eigen::LLT<MatrixXd> mass_llt;
   Eigen::PartialPivLU<MatrixXd> a_lu;
+  Eigen::JacobiSVD<MatrixXd> svd_joints, svd_base, svd_legs;
 
   // params: [normal_weight, cone_fraction, load_margin, measured (0/1), k, sites (k), mu (k),
   // tau_limit (n)]
@@ -116,8 +120,17 @@ struct ContactShare : Attractor {
 
   void torque(RobotState & s, Eigen::Ref<VectorXd> tau) override { tau.setZero(); }
 
-  // x = pinv(A, rcond) rhs: numpy's lstsq (the minimum-norm least-squares solution).
-  static VectorXd lstsq(const MatrixXd & a, const VectorXd & rhs) { return pinv(a, kRcond) * rhs; }
+  // out = the minimum-norm least-squares solution of A x = rhs, singular values at or below
+  // kRcond of the largest dropped (numpy's lstsq at that rcond); `svd` keeps its storage.
+  static void lstsq(Eigen::JacobiSVD<MatrixXd> & svd, const MatrixXd & a, const VectorXd & rhs,
+                    VectorXd & work, VectorXd & out) {
+    svd.compute(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const VectorXd & sv = svd.singularValues();
+    const double cutoff = kRcond * (sv.size() ? sv(0) : 0.0);
+    work.noalias() = svd.matrixU().transpose() * rhs;
+    for (Eigen::Index i = 0; i < sv.size(); ++i) work(i) = sv(i) > cutoff ? work(i) / sv(i) : 0.0;
+    out.noalias() = svd.matrixV() * work;
+  }
 
   bool limit_total(RobotState & s, Eigen::Ref<VectorXd> total) override {
     bool all_points = s.contacts.size() >= 2;
@@ -142,7 +155,7 @@ struct ContactShare : Attractor {
     const Eigen::Index nv = s.nv, n = s.n, k = (Eigen::Index)sites.size();
     // b = C v + h (velocity_terms); data.a the acceleration at qdd = 0, for the feet's drift
     pinocchio::computeGeneralizedGravity(model, data, s.q);
-    const VectorXd gravity = data.g;
+    gravity = data.g;
     pinocchio::nonLinearEffects(model, data, s.q, s.v);
     b = s.h + data.nle - gravity;
     zero_a.setZero(nv);
@@ -163,7 +176,9 @@ struct ContactShare : Attractor {
     a_lu.compute(a_mat);
     rhs = b;
     rhs.tail(n) -= total;
-    lam = a_lu.solve(m_inv_jt.transpose() * rhs - drift);
+    work_3k.noalias() = m_inv_jt.transpose() * rhs;
+    work_3k -= drift;
+    lam = a_lu.solve(work_3k);
     g_map = a_lu.solve(m_inv_jt.bottomRows(n).transpose());  // (3k x n)
     // measured_forces: the last tick's forces from the legs' joint rows, plus the model's
     // change for this tick's torque
@@ -171,24 +186,29 @@ struct ContactShare : Attractor {
       const double dt = s.time - (has_sites ? mem_t : -std::numeric_limits<double>::infinity());
       const bool known = has_sites && mem_sites == site_mask && 0.0 < dt && dt < 0.1 && has_tau;
       const bool had_v = has_v;
-      const VectorXd v_prev = mem_v;
+      v_prev = mem_v;
       has_sites = true;
       mem_sites = site_mask;
       mem_t = s.time;
       has_v = true;
       mem_v = s.v;
       if (known && had_v) {
-        const VectorXd qdd = (s.v - v_prev) / dt;
-        const VectorXd joint_rhs = s.mass_matrix.bottomRows(n) * qdd + b.tail(n) - mem_tau;
-        const MatrixXd jj_t = jc.rightCols(n).transpose();
-        lam = lstsq(jj_t, joint_rhs) - g_map * (total - mem_tau);
+        qdd = (s.v - v_prev) / dt;
+        joint_rhs.noalias() = s.mass_matrix.bottomRows(n) * qdd;
+        joint_rhs += b.tail(n) - mem_tau;
+        jj_t = jc.rightCols(n).transpose();
+        lstsq(svd_joints, jj_t, joint_rhs, work_joints, lam);
+        tau_change = total - mem_tau;
+        lam.noalias() -= g_map * tau_change;
       }
     }
     // least_cost_forces: tangential shares by mu N, the normal forces kept
     double n_bar = 0.0;
     for (Eigen::Index i = 0; i < k; ++i) n_bar += lam(3 * i + 2);
     n_bar = std::max(n_bar / (double)k, 1e-6);
-    VectorXd w_diag(3 * k), ref = VectorXd::Zero(3 * k), mu_k(k);
+    w_diag.resize(3 * k);
+    ref.setZero(3 * k);
+    mu_k.resize(k);
     for (Eigen::Index i = 0; i < k; ++i) {
       mu_k(i) = foot_mu(sites[i]);
       const double load = std::max(lam(3 * i + 2), kMinLoadFraction * n_bar);
@@ -196,10 +216,14 @@ struct ContactShare : Attractor {
       w_diag(3 * i + 2) = normal_weight / n_bar;
       ref(3 * i + 2) = lam(3 * i + 2);
     }
-    const MatrixXd jb_t = jc.leftCols(6).transpose();  // (6 x 3k)
-    const VectorXd wrench = jb_t * lam;
-    const MatrixXd aw = jb_t * w_diag.cwiseInverse().asDiagonal();
-    lam_w = ref + aw.transpose() * lstsq(aw * jb_t.transpose(), wrench - jb_t * ref);
+    jb_t = jc.leftCols(6).transpose();  // (6 x 3k)
+    aw = jb_t * w_diag.cwiseInverse().asDiagonal();
+    gram6.noalias() = aw * jb_t.transpose();
+    wrench.noalias() = jb_t * lam;
+    wrench.noalias() -= jb_t * ref;
+    lstsq(svd_base, gram6, wrench, work_base, x_base);
+    lam_w = ref;
+    lam_w.noalias() += aw.transpose() * x_base;
     if (cone_fraction > 0) {  // clip_to_cones
       const double margin = load_margin * n_bar;
       for (Eigen::Index i = 0; i < k; ++i) {
@@ -213,15 +237,15 @@ struct ContactShare : Attractor {
       }
     }
     delta = lam_w - lam;
-    dtau = VectorXd::Zero(n);
+    dtau.setZero(n);
     if (cone_fraction > 0) {  // the torque of the change, on the standing legs' joints
-      std::vector<Eigen::Index> legs;
+      legs.clear();
       for (Eigen::Index j = 0; j < n; ++j)
         if (jc.col(6 + j).cwiseAbs().maxCoeff() > 0.0) legs.push_back(j);
-      MatrixXd g_legs(3 * k, (Eigen::Index)legs.size());
+      g_legs.resize(3 * k, (Eigen::Index)legs.size());
       for (size_t j = 0; j < legs.size(); ++j) g_legs.col(j) = g_map.col(legs[j]);
-      const VectorXd x = lstsq(g_legs, delta);
-      for (size_t j = 0; j < legs.size(); ++j) dtau(legs[j]) = -x(j);
+      lstsq(svd_legs, g_legs, delta, work_legs, x_legs);
+      for (size_t j = 0; j < legs.size(); ++j) dtau(legs[j]) = -x_legs(j);
     } else {
       dtau.noalias() = -(jc.rightCols(n).transpose() * delta);
     }
