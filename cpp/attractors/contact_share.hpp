@@ -80,8 +80,8 @@ struct ContactShare : Attractor {
     has_sites = has_v = has_tau = false;
     mem_sites = 0;
     mem_t = -std::numeric_limits<double>::infinity();
-    mem_v = VectorXd::Zero(nv_);
-    mem_tau = VectorXd::Zero(tau_limit.size());
+    mem_v.setZero(nv_);  // (in place: reset() also runs on every tick not on point feet)
+    mem_tau.setZero(tau_limit.size());
   }
 
   // [has_sites, sites (a bit mask), t [s], has_v, v (nv), has_tau, tau (n)]; what is not

@@ -150,7 +150,8 @@ struct FootLanding : Attractor {
           touchdown[i].position = placement.translation();
           touchdown[i].rotation = placement.rotation();
           Vector3d creep;
-          if (creep_force(i, placement.translation(), support && s.rows(site) == 6, creep)) {
+          // (a full sole: the compiled tick has no line soles, they run in Python)
+          if (creep_force(i, placement.translation(), support && !point, creep)) {
             f_sole.noalias() = s.frame_jacobian(site).topRows<3>().transpose() * creep;
             tau += f_sole.tail(s.n);
           }

@@ -34,8 +34,8 @@ is farther than the tolerance from it, is pulled back at its leg's joints by the
 spring on the excess alone (zero at the tolerance: no step in the torque). Point feet and
 line soles are left out: Go2 stands without any creep (0.5 mm in 10 s), and held its pushes
 survived 0.38 of its limit in front instead of 0.75 (their slip under a push is
-ContactShare's); H1's line soles slide 8-10 cm 15-25 s after the start and then stand, and
-held H1 fell at 34 s:
+ContactShare's); H1's line soles turn out about the vertical and slip 8-10 cm 15-25 s after
+the start, then stand, and held H1 fell at 34 s:
 
     d = x - x_land,   F = -k_s max(0, |d| - creep_tolerance) d / |d|,   tau = (J^T [F; 0])_joints
 """
