@@ -711,6 +711,7 @@ def non_default(hands: dict[str, np.ndarray]) -> dict[str, list[dict[str, object
             {"k_spring": 2500.0, "max_force": 20.0},
             {"slide_speed": 0.1},  # the touching l_sole moves faster: pulled back too
             {"creep_tolerance": 1e-4},  # the l_sole support moved from where it landed
+            {"press": 0.03},  # the lifted r_sole's target below where it stood
             {"enabled": False},
         ],
         "ee": [
@@ -837,7 +838,7 @@ def test_an_unset_or_badly_packed_attractor_is_refused(robot, settled, hands) ->
         "ee": [(0, 99.0, r"ee\.site: expected a site index in \[0, "), (1, 2.0, r"ee\.mode")],
         "min_eff": [(1, 3.0, r"min_eff\.reading: expected an index in \[0, 2\]")],
         "lin_mom_com": [(1, 0.5, r"lin_mom_com\.form")],
-        "foot_land": [(7, -1.0, r"foot_land\.site")],
+        "foot_land": [(8, -1.0, r"foot_land\.site")],
     }
     for a in every_attractor(hands)[:7]:
         for index, value, message in bad_choices.get(a.kind, []):

@@ -1,7 +1,8 @@
 // FootLanding: a lifted foot is attracted back to where it last stood (EEff on the feet; a
 // point foot: the position spring alone; a touching foot faster than slide_speed pulled back
 // too; a full sole support farther than creep_tolerance from where it landed pulled back on
-// the excess);
+// the excess; a lifted one's target `press` below its touchdown pose, so it comes down onto
+// the floor);
 // wbmc/attractors/foot_landing.py.
 #pragma once
 
@@ -20,6 +21,7 @@ struct FootLanding : Attractor {
   double max_force = kUnset;                     // [N]
   double slide_speed = kUnset;                   // [m/s] a touching foot faster is sliding
   double creep_tolerance = kUnset;               // [m] a support farther from x_land creeps
+  double press = kUnset;                         // [m] a lifted foot's target below x_td
   std::vector<int> soles;                        // the feet's site indices (soles, point feet)
   struct Touchdown {
     bool known = false;
@@ -36,11 +38,11 @@ struct FootLanding : Attractor {
   VectorXd f_sole, tau_sole;
 
   // params: [k_spring, k_damper, k_rot, k_rot_damper, max_force, slide_speed,
-  // creep_tolerance, feet...]
+  // creep_tolerance, press, feet...]
   void set(const VectorXd & p, const RobotState & s) override {
-    if (p.size() < 7) expect_size(p, 7, "foot_land");
+    if (p.size() < 8) expect_size(p, 8, "foot_land");
     std::vector<int> new_soles;
-    for (Eigen::Index i = 7; i < p.size(); ++i) new_soles.push_back(site_of(p(i), s, "foot_land"));
+    for (Eigen::Index i = 8; i < p.size(); ++i) new_soles.push_back(site_of(p(i), s, "foot_land"));
     k_spring = p(0);
     k_damper = p(1);
     k_rot = p(2);
@@ -48,6 +50,7 @@ struct FootLanding : Attractor {
     max_force = p(4);
     slide_speed = p(5);
     creep_tolerance = p(6);
+    press = p(7);
     if (new_soles != soles) {
       soles = new_soles;
       touchdown.assign(soles.size(), Touchdown());
@@ -163,8 +166,9 @@ struct FootLanding : Attractor {
       if (!touchdown[i].known) continue;
       const Matrix6x & jac = s.frame_jacobian(site);
       vel.noalias() = jac * s.v;
-      Vector3d force =
-          k_spring * (touchdown[i].position - placement.translation()) - k_damper * vel.head<3>();
+      Vector3d target = touchdown[i].position;
+      target.z() -= press;
+      Vector3d force = k_spring * (target - placement.translation()) - k_damper * vel.head<3>();
       Vector3d moment = Vector3d::Zero();  // a point foot: no orientation to hold
       if (!point) {
         const Matrix3d r_err = touchdown[i].rotation * placement.rotation().transpose();

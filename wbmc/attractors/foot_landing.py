@@ -9,7 +9,10 @@ support for a moment, see :class:`wbmc.contacts.SoleContacts`), with its touchdo
 
     F = k_s (x_td - x) - k_d xd,   M = k_r log(R_td R^T) - k_rd w,   f = J^T [F; M]
 
-(world axes, J the sole's 6D Jacobian). The force is bounded by ``max_force``.
+(world axes, J the sole's 6D Jacobian). The force is bounded by ``max_force``. With ``press``
+> 0 the position target is that far below the touchdown pose (``x_td - press e_z``): without
+it MinEff's gradient, which a lifted leg costs nothing to follow, balances the spring with the
+foot a centimetre or two above the floor, and COMAN stands on one leg after a sideways push.
 
 While the controller still counts the lifted sole as a support, P treats that sole as fixed
 and would remove any force on it: the force then acts at the leg's own joints, ``tau =
@@ -79,6 +82,8 @@ class FootLanding(Attractor):
     creep_tolerance: how far a full sole (not a point foot, not a line sole) that is a
         support may creep from where it landed [m] before it is pulled back (the module
         docstring); 0 = off (COMAN's scenes).
+    press: a lifted foot's position target this far below its touchdown pose [m], so it
+        comes down onto the floor; 0 = at the pose (the default; `stand` presses 0.04).
     """
 
     kind: ClassVar[str] = "foot_land"
@@ -86,7 +91,8 @@ class FootLanding(Attractor):
     short: ClassVar[str] = "FootLanding"
     requires_feet: ClassVar[bool] = True  # a floating base's supports (:func:`feet_of`)
     equation: ClassVar[str] = (
-        "F = k_s (x_td - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  tau = P J^T [F; M]"
+        "F = k_s (x_td - press e_z - x) - k_d xd,  M = k_r log(R_td R^T) - k_rd w;  "
+        "tau = P J^T [F; M]"
     )
     summary: ClassVar[str] = "Brings a foot that a push lifted back down to where it stood."
     color: ClassVar[str] = "#8c564b"
@@ -101,6 +107,7 @@ class FootLanding(Attractor):
     max_force: float = param(300.0, lo=0.0, unit="N", slider=(0.0, 500.0), step=5.0)
     slide_speed: float = param(0.0, lo=0.0, unit="m/s", slider=(0.0, 0.5), step=0.01)
     creep_tolerance: float = param(0.0, lo=0.0, unit="m", slider=(0.0, 0.05), step=0.001)
+    press: float = param(0.0, lo=0.0, hi=0.1, unit="m", step=0.001)
     # each foot's last pose in contact: site -> (position [m], rotation), world frame
     touchdown: dict[str, tuple[np.ndarray, np.ndarray]] = runtime(dict)
     # each support's position where it landed (its first tick as a support) [m], world frame
@@ -122,10 +129,11 @@ class FootLanding(Attractor):
 
     def compiled_params(self, robot: CompiledRobot) -> np.ndarray:
         """cpp/attractors/foot_landing.hpp: [k_s, k_d, k_rot, k_rot_d, max_force, slide_speed,
-        creep_tolerance, feet...]."""
+        creep_tolerance, press, feet...]."""
         gains = [self.k_spring, self.k_damper, self.k_rot, self.k_rot_damper, self.max_force]
         feet = [robot.site_index(s) for s in feet_of(robot.robot)]
-        return np.array([*gains, self.slide_speed, self.creep_tolerance, *feet], dtype=float)
+        extra = [self.slide_speed, self.creep_tolerance, self.press]
+        return np.array([*gains, *extra, *feet], dtype=float)
 
     def generalized_force(self, state: RobotState) -> np.ndarray:
         f = np.zeros(state.nv)
@@ -166,7 +174,8 @@ class FootLanding(Attractor):
             x_td, r_td = memory[site]
             jac = state.frame_jacobian(site)
             vel = jac @ state.v
-            force = self.k_spring * (x_td - placement.translation) - self.k_damper * vel[:3]
+            target = x_td - np.array([0.0, 0.0, self.press])  # (world z: onto the floor)
+            force = self.k_spring * (target - placement.translation) - self.k_damper * vel[:3]
             if point:
                 moment = np.zeros(3)  # a point foot: no orientation to hold
             else:
