@@ -84,6 +84,8 @@ def _python_twin(est: SoleContacts, model: mujoco.MjModel) -> SoleContacts:
 def test_cpp_contact_estimator_equals_the_python_one() -> None:
     """Pushed sideways and back: single, double and no support; a reset (time back) too."""
     sim = _stand(100)
+    # (the feet in place: a sole released for a step is the controller's, not the estimator's)
+    sim.attractor("swing_foot").enabled = False
     est = sim.contacts
     assert isinstance(est, SoleContacts) and est._fast is not None
     twin = _python_twin(est, sim.model)

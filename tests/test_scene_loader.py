@@ -17,10 +17,12 @@ from hypothesis import strategies as st
 from wbmc.attractors import (
     AngularMomentum,
     EndEffector,
+    FootLanding,
     JointLimits,
     JointMomentum,
     LinearMomentum,
     MinEffort,
+    SwingFoot,
     Upright,
     attractor_class,
     kinds,
@@ -66,7 +68,7 @@ ORDER = (*KINDS, "ee_l_wrist", "ee_r_wrist")
 
 # Which attractors each shipped scene starts with enabled.
 EXPECTED_ENABLED: dict[str, set[str]] = {
-    "stand": {*FIVE, "foot_land", "swing_foot"},
+    "stand": {*FIVE, "foot_land", "swing_foot", "upright"},
     "bent_knees": set(FIVE),
     "waist_push": {"min_eff", "mom_j"},
     "reach": {*FIVE, "foot_land", "ee_r_wrist"},
@@ -220,15 +222,18 @@ def test_stand_parameters() -> None:
     scene = load_scene(SCENES_DIR / "stand.toml")
     assert (scene.keyframe, scene.duration, scene.wbmc_start) == ("stand", 30.0, 0.0)
     assert len(scene.wbmc_joints) == 23
-    me, mj, lm, am, jl, fl, _step, up, el, er = scene.build_attractors()
+    me, mj, lm, am, jl, fl, step, up, el, er = scene.build_attractors()
     assert isinstance(me, MinEffort) and (me.gain, me.tau_max) == (0.1, 10.0)
     assert isinstance(mj, JointMomentum) and mj.gain == 10.0
     assert isinstance(lm, LinearMomentum) and lm.gain == 1.0
     assert isinstance(am, AngularMomentum) and am.gain == 0.5
     assert isinstance(jl, JointLimits)
     assert (jl.margin, jl.k_spring, jl.k_damper) == (0.174, 3000.0, 2.0)
-    assert isinstance(up, Upright) and not up.enabled and up.site == "torso"
-    assert (up.k_rot, up.k_rot_damper, up.free_tilt) == (500.0, 10.0, 0.15)
+    assert isinstance(up, Upright) and up.enabled and up.site == "torso"
+    assert (up.k_rot, up.k_rot_damper, up.free_tilt) == (500.0, 5.0, 0.15)
+    assert isinstance(fl, FootLanding) and (fl.k_spring, fl.press) == (4000.0, 0.04)
+    assert isinstance(step, SwingFoot) and step.enabled
+    assert (step.max_step, step.swing_s, step.region_margin) == (0.35, 0.25, 0.03)
     for ee, site in ((el, "l_wrist"), (er, "r_wrist")):
         assert isinstance(ee, EndEffector) and ee.site == site and not ee.enabled
         assert scene.end_effectors[site].listed
