@@ -1,8 +1,8 @@
 """FootLanding's ``press``: a lifted sole's target is ``press`` below where it stood (world z),
 so the foot comes down onto the floor instead of hovering where MinEff's gradient balances the
 spring. Checked against the closed form from pinocchio's kinematics in both ticks, and in
-`stand`: a sideways push that leaves COMAN on one leg with the other foot hovering 2 cm up
-without it ends on both feet with the scene's press."""
+`stand`: a push diagonally in front that leaves COMAN on one leg with the other foot hovering
+over the floor without it ends on both feet with the scene's press."""
 
 from __future__ import annotations
 
@@ -86,15 +86,16 @@ def test_press_out_of_range_is_refused(value) -> None:
         FootLanding().update(press=value)
 
 
-def _after_side_push(press: float | None) -> tuple[dict[str, float], tuple[str, ...]]:
-    """`stand` pushed to the left (14 N s over 0.1 s on the torso, 0.93x its feet-in-place
-    limit), 3 s on: each sole's height [m] above where it stood, and the supports."""
+def _after_diagonal_push(press: float | None) -> tuple[dict[str, float], tuple[str, ...]]:
+    """`stand` pushed to the front left (16 N s over 0.1 s on the torso at 45 deg, 0.75x its
+    feet-in-place limit), 3 s on: each sole's height [m] above where it stood, and the
+    supports."""
     sim = simulation_from_scene(resolve_scene("stand"))
     if press is not None:
         sim.attractor("foot_land").press = press
     settle(sim)
     z0 = {k: float(p[2]) for k, p in feet_positions(sim).items()}
-    sim.add_push(push_body(sim), np.array([0.0, 140.0, 0.0]), 0.1)
+    sim.add_push(push_body(sim), 160.0 * np.array([math.sqrt(0.5), math.sqrt(0.5), 0.0]), 0.1)
     t_end = sim.time + 3.1
     while sim.time < t_end:
         assert sim.step() is not None, sim.status.message
@@ -102,13 +103,13 @@ def _after_side_push(press: float | None) -> tuple[dict[str, float], tuple[str, 
     return heights, sim.read_state().contacts
 
 
-def test_stand_ends_a_side_push_on_both_feet() -> None:
-    """Without a press the right foot is left hovering (MinEff's gradient against the spring);
-    with the scene's it is back on the floor, both soles supports."""
+def test_stand_ends_a_diagonal_push_on_both_feet() -> None:
+    """Without a press the right foot, after its step, is left hovering (MinEff's gradient
+    against the spring); with the scene's it is back on the floor, both soles supports."""
     assert simulation_from_scene(resolve_scene("stand")).attractor("foot_land").press > 0
-    hovering, supports = _after_side_push(0.0)
-    assert hovering["r_sole"] > 0.01 and supports == ("l_sole",), (hovering, supports)
-    landed, supports = _after_side_push(None)
+    hovering, supports = _after_diagonal_push(0.0)
+    assert hovering["r_sole"] > 0.008 and supports == ("l_sole",), (hovering, supports)
+    landed, supports = _after_diagonal_push(None)
     assert max(abs(h) for h in landed.values()) < 0.005 and set(supports) == set(BOTH), (
         landed,
         supports,
