@@ -60,6 +60,20 @@ def settled_stand(ticks: int = 300) -> tuple[Robot, np.ndarray, np.ndarray]:
     return robot, robot.q_from_mj(d.qpos), robot.v_from_mj(d.qpos, d.qvel)
 
 
+def sole_and_jacobian(
+    robot: Robot, q: np.ndarray, site: str = "l_sole"
+) -> tuple[np.ndarray, np.ndarray]:
+    """(a site's position [m], its 3 x nv world-aligned linear Jacobian) at q, from pinocchio."""
+    import pinocchio as pin
+
+    data = robot.pin.createData()
+    frame = robot.pin.getFrameId(site)
+    pin.computeJointJacobians(robot.pin, data, q)
+    pin.updateFramePlacements(robot.pin, data)
+    jac = pin.getFrameJacobian(robot.pin, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return data.oMf[frame].translation.copy(), jac
+
+
 def nullspace(jc: np.ndarray) -> np.ndarray:
     """Independent null-space basis of Jc (SVD with a generous rank cut)."""
     if jc.shape[0] == 0:

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tests.helpers import settled_stand
+from tests.helpers import settled_stand, sole_and_jacobian
 from tests.robots import publisher_scene
 from wbmc.attractors import FootLanding
 from wbmc.bringup import init_scene
@@ -34,16 +34,6 @@ def standing():
     return robot, q, v * 0.0, q_moved
 
 
-def _sole(robot, q) -> tuple[np.ndarray, np.ndarray]:
-    """(l_sole position [m], its 3 x nv world-aligned linear Jacobian) at q, from pinocchio."""
-    data = robot.pin.createData()
-    frame = robot.pin.getFrameId("l_sole")
-    pin.computeJointJacobians(robot.pin, data, q)
-    pin.updateFramePlacements(robot.pin, data)
-    jac = pin.getFrameJacobian(robot.pin, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-    return data.oMf[frame].translation.copy(), jac
-
-
 def _controller(robot, tick: str, tolerance: float, q) -> WbmcController:
     ctrl = WbmcController(
         robot, [FootLanding(k_spring=K_SPRING, creep_tolerance=tolerance)], tick=tick
@@ -61,8 +51,8 @@ def _creep_torque(ctrl, q, v, q_moved, contacts=BOTH, touching=BOTH) -> np.ndarr
 @pytest.mark.parametrize("tick", ["python", "compiled"])
 def test_a_creeping_support_is_pulled_back_on_the_excess(standing, tick) -> None:
     robot, q, v, q_moved = standing
-    x_land, _ = _sole(robot, q)
-    x, jac = _sole(robot, q_moved)
+    x_land, _ = sole_and_jacobian(robot, q)
+    x, jac = sole_and_jacobian(robot, q_moved)
     d = x - x_land
     dist = float(np.linalg.norm(d))
     assert 0.005 < dist < 0.03, dist  # (the setting moves the sole by ~1 cm)
@@ -82,8 +72,8 @@ def test_a_creeping_support_is_pulled_back_on_the_excess(standing, tick) -> None
 @pytest.mark.parametrize("tick", ["python", "compiled"])
 def test_a_released_or_lifted_sole_forgets_where_it_landed(standing, tick) -> None:
     robot, q, v, q_moved = standing
-    x_land, _ = _sole(robot, q)
-    tolerance = float(np.linalg.norm(_sole(robot, q_moved)[0] - x_land)) / 3
+    x_land, _ = sole_and_jacobian(robot, q)
+    tolerance = float(np.linalg.norm(sole_and_jacobian(robot, q_moved)[0] - x_land)) / 3
     # released for a step (touching, no support): nothing, and the landing is forgotten, so
     # standing on it again at q_moved is landing there (no pull)
     ctrl = _controller(robot, tick, tolerance, q)

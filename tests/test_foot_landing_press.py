@@ -9,10 +9,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
-from tests.helpers import settled_stand
+from tests.helpers import settled_stand, sole_and_jacobian
 from wbmc.attractors import FootLanding
 from wbmc.controller import WbmcController
 from wbmc.push import feet_positions, push_body, settle
@@ -34,16 +33,6 @@ def standing():
     return robot, q, v * 0.0, q_lifted
 
 
-def _left_sole_jacobian(robot, q) -> tuple[np.ndarray, np.ndarray]:
-    """(l_sole position [m], its 3 x nv world-aligned linear Jacobian) at q, from pinocchio."""
-    data = robot.pin.createData()
-    frame = robot.pin.getFrameId("l_sole")
-    pin.computeJointJacobians(robot.pin, data, q)
-    pin.updateFramePlacements(robot.pin, data)
-    jac = pin.getFrameJacobian(robot.pin, data, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
-    return data.oMf[frame].translation.copy(), jac
-
-
 def _lifted_torque(robot, tick: str, press: float, q, v, q_lifted) -> np.ndarray:
     """FootLanding's torque with the left sole lifted to q_lifted, still counted a support (the
     force at its leg's joints, unprojected), after a tick standing at q."""
@@ -57,8 +46,8 @@ def _lifted_torque(robot, tick: str, press: float, q, v, q_lifted) -> np.ndarray
 @pytest.mark.parametrize("tick", ["python", "compiled"])
 def test_press_pulls_a_lifted_sole_below_where_it_stood(standing, tick) -> None:
     robot, q, v, q_lifted = standing
-    x_td, _ = _left_sole_jacobian(robot, q)
-    x, jac = _left_sole_jacobian(robot, q_lifted)
+    x_td, _ = sole_and_jacobian(robot, q)
+    x, jac = sole_and_jacobian(robot, q_lifted)
     assert 0.005 < x[2] - x_td[2] < 0.03, x - x_td  # (lifted ~1 cm)
     press = 0.02
     with_press = _lifted_torque(robot, tick, press, q, v, q_lifted)
