@@ -17,6 +17,10 @@ scaled parameters) it writes a scene, then checks it and prints a report:
   heading), the distance [m] from it after :data:`REACH_S` s, the feet still in place
   (``reach_error_m``; null without hands).
 
+On a robot standing on full soles it also measures the scene with FootLanding's ``press``
+(a lifted sole pressed back onto the floor, :mod:`wbmc.app.init_robot_press`) and keeps it if
+the weakest push is stronger (``press`` in the report).
+
 ``--tune`` then improves the weights with ``wbmc tune`` (Ray, a small study on the written
 scene) and reports the figures before and after. Exit codes: 0 the robot stands; 1 it falls
 (the report says when); 2 bad input (naming what); 3 a bug (one line, the traceback in
@@ -241,6 +245,11 @@ def main_init(
         return 2
     found.write(path)
     figures = measure(found.text, found.hands)
+    from wbmc.app.init_robot_press import choose_press
+
+    press = choose_press(found, path, figures, measure, min_fraction)
+    if press is not None and press["kept"]:
+        figures = press["figures"]
     report: dict[str, Any] = {"scene": str(path), "model": str(found.model_path)}
     report["supports"] = [
         {"name": s.name, "body": s.body, "kind": s.kind, "geoms": list(s.geoms),
@@ -250,6 +259,8 @@ def main_init(
     report["hands"] = list(found.hands)
     report["push_body"] = found.push_body
     report.update(figures)
+    if press is not None:
+        report["press"] = {k: v for k, v in press.items() if k != "figures"}
     if tune and figures["stands"]:
         from wbmc.app.init_robot_tune import tune_scene
 
@@ -260,6 +271,11 @@ def main_init(
     else:
         for line in _found_lines(found, path) + _report_lines(found, figures, "init"):
             print(line)
+        if press is not None:
+            was, now = press["push_fraction_min"]
+            verdict = "kept" if press["kept"] else "not kept"
+            print(f"  FootLanding's press {press['press_m']:.3f} m {verdict}: weakest push "
+                  f"{was:.2f} without it, {now:.2f} with it")  # fmt: skip
         tuned = report.get("tuned")
         if tuned is not None and "error" in tuned:
             print(f"tune: failed ({tuned['error']})")

@@ -4,6 +4,7 @@ every refusal."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -14,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from wbmc.app.init_robot_press import PRESS_FRACTION, choose_press, press_to_try, with_press
 
 from tests.robots import REPO_ROOT, publisher_scene
 from wbmc.bringup import init_scene
@@ -244,6 +246,71 @@ def test_wbmc_init_json_has_the_fields(tmp_path: Path) -> None:
     assert all(isinstance(v, float) and v >= 0 for v in report["push_fraction"].values())
     assert isinstance(report["reach_error_m"], float)
     assert out.is_file() and "Traceback" not in done.stderr
+    # G1 stands on full soles: the press is measured, and kept (0.53 -> 0.81 when measured)
+    press = report["press"]
+    before, after = press["push_fraction_min"]
+    assert press["kept"] is True and after > before, press
+    assert math.isclose(press["press_m"], PRESS_FRACTION * _init("g1").size.leg_length_m)
+    written = parse_scene_text(out.read_text()).attractors["foot_land"].params["press"]
+    assert written == pytest.approx(press["press_m"], rel=1e-3)
+    assert min(report["push_fraction"].values()) == after  # the report is the kept scene's
+
+
+@pytest.mark.parametrize(("robot", "tried"), [("g1", True), ("h1", False), ("go2", False)])
+def test_the_press_is_tried_on_full_soles_only(robot: str, tried: bool) -> None:
+    """G1's soles are full; H1's are line soles and Go2 has point feet (the press harmed
+    both when measured)."""
+    found = _init(robot)
+    press = press_to_try(found)
+    if tried:
+        assert press == pytest.approx(PRESS_FRACTION * found.size.leg_length_m)
+    else:
+        assert press is None
+
+
+def test_with_press_writes_the_foot_landing_table_and_reads_back() -> None:
+    text = _init("g1").text
+    pressed = with_press(text, 0.05)
+    assert parse_scene_text(pressed).attractors["foot_land"].params["press"] == 0.05
+    again = with_press(pressed, 0.02)  # replaced, not added
+    assert again.count("\npress =") == 1
+    assert parse_scene_text(again).attractors["foot_land"].params["press"] == 0.02
+    rest = [line for line in again.splitlines() if not line.startswith("press =")]
+    assert rest == text.splitlines()  # nothing else changed
+    with pytest.raises(ValueError, match=r"press: must be a number >= 0"):
+        with_press(text, -0.01)
+    without = text.replace("[attractors.foot_land]", "[attractors.other]")
+    with pytest.raises(ValueError, match=r"no \[attractors.foot_land\] table"):
+        with_press(without, 0.05)
+
+
+@pytest.mark.parametrize(
+    ("with_min", "stands", "kept"),
+    [(0.8, True, True), (0.6, True, False), (0.5, True, False), (0.9, False, False)],
+)
+def test_the_press_is_kept_only_if_it_stands_and_is_stronger(
+    tmp_path: Path, with_min: float, stands: bool, kept: bool
+) -> None:
+    from wbmc.app.init_robot import min_fraction
+
+    found = dataclasses.replace(_init("g1"))  # (a copy: choose_press may change its text)
+    path = found.write(tmp_path / "g1.toml")
+    before = {"stands": True, "push_fraction": {"0": 0.6, "90": 0.7}}
+    seen = []
+
+    def measure(text: str, hands: tuple[str, ...]) -> dict:
+        seen.append(text)
+        return {"stands": stands, "push_fraction": {"0": with_min, "90": 1.0}}
+
+    press = choose_press(found, path, before, measure, min_fraction)
+    assert press is not None and press["kept"] is kept
+    assert press["push_fraction_min"] == [0.6, with_min]
+    assert len(seen) == 1 and "press =" in seen[0]
+    assert ("press =" in path.read_text()) is kept and ("press =" in found.text) is kept
+    # not tried: a robot on point feet, or a scene that did not stand
+    assert choose_press(_init("go2"), path, before, measure, min_fraction) is None
+    assert choose_press(found, path, {"stands": False}, measure, min_fraction) is None
+    assert len(seen) == 1
 
 
 def test_wbmc_init_without_hands_reports_a_null_reach() -> None:
