@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from wbmc.app.init_robot_press import choose_press
 
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)  # from +x toward +y
 STAND_S = 10.0  # [s]
@@ -245,9 +246,7 @@ def main_init(
         return 2
     found.write(path)
     figures = measure(found.text, found.hands)
-    from wbmc.app.init_robot_press import choose_press
-
-    press = choose_press(found, path, figures, measure, min_fraction)
+    press = choose_press(found, path, figures)
     if press is not None and press["kept"]:
         figures = press["figures"]
     report: dict[str, Any] = {"scene": str(path), "model": str(found.model_path)}

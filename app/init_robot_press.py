@@ -57,13 +57,14 @@ def choose_press(
     found: Any,  # noqa: ANN401 - a wbmc.bringup.InitScene
     path: Path,
     before: dict[str, Any],
-    measure: Any,  # noqa: ANN401 - wbmc.app.init_robot.measure
-    min_fraction: Any,  # noqa: ANN401 - wbmc.app.init_robot.min_fraction
 ) -> dict[str, Any] | None:
-    """Measure the scene with :func:`press_to_try`'s press; if the robot stands and its weakest
-    push fraction is higher than ``before``'s, write it to ``path`` (``found.text`` too).
-    Returns ``{"press_m", "kept", "push_fraction_min": [before, with it], "figures"}``, or
-    None when no press is tried (not full soles, or the scene did not stand)."""
+    """Measure the scene with :func:`press_to_try`'s press (as the init scene is,
+    :func:`wbmc.app.init_robot.measure`); if the robot stands and its weakest push fraction is
+    higher than ``before``'s, write it to ``path`` (``found.text`` too). Returns ``{"press_m",
+    "kept", "push_fraction_min": [before, with it], "figures"}``, or None when no press is tried
+    (not full soles, or the scene did not stand)."""
+    from wbmc.app.init_robot import measure, min_fraction
+
     press = press_to_try(found)
     if press is None or not before.get("stands"):
         return None

@@ -289,9 +289,9 @@ def test_with_press_writes_the_foot_landing_table_and_reads_back() -> None:
     [(0.8, True, True), (0.6, True, False), (0.5, True, False), (0.9, False, False)],
 )
 def test_the_press_is_kept_only_if_it_stands_and_is_stronger(
-    tmp_path: Path, with_min: float, stands: bool, kept: bool
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, with_min: float, stands: bool, kept: bool
 ) -> None:
-    from wbmc.app.init_robot import min_fraction
+    from wbmc.app import init_robot
 
     found = dataclasses.replace(_init("g1"))  # (a copy: choose_press may change its text)
     path = found.write(tmp_path / "g1.toml")
@@ -302,14 +302,15 @@ def test_the_press_is_kept_only_if_it_stands_and_is_stronger(
         seen.append(text)
         return {"stands": stands, "push_fraction": {"0": with_min, "90": 1.0}}
 
-    press = choose_press(found, path, before, measure, min_fraction)
+    monkeypatch.setattr(init_robot, "measure", measure)
+    press = choose_press(found, path, before)
     assert press is not None and press["kept"] is kept
     assert press["push_fraction_min"] == [0.6, with_min]
     assert len(seen) == 1 and "press =" in seen[0]
     assert ("press =" in path.read_text()) is kept and ("press =" in found.text) is kept
     # not tried: a robot on point feet, or a scene that did not stand
-    assert choose_press(_init("go2"), path, before, measure, min_fraction) is None
-    assert choose_press(found, path, {"stands": False}, measure, min_fraction) is None
+    assert choose_press(_init("go2"), path, before) is None
+    assert choose_press(found, path, {"stands": False}) is None
     assert len(seen) == 1
 
 
