@@ -25,6 +25,10 @@ The app needs a few things viser offers no public API for (tested with the viser
   handle's ``_impl`` (``props``, ``removed``) and ``_queue_update``; viser's setter builds four
   ``npt.NDArray[...]`` aliases per array to compare against the type hint (~0.25 ms for a
   plot's 13 series, 20 times a second on every page).
+- **The value a browser's message set** (:class:`wbmc.app.playground.panels.GuiSync`): a
+  handle state's ``sync_cb``, which viser calls on its event loop with the message's value
+  (cast as stored) right after storing it and before the update callbacks; another thread may
+  write ``handle.value`` in between, so a callback reading it could see that value instead.
 
 :func:`check_installed` checks every name above against the installed viser (the playground
 calls it before it starts its server, :func:`check_server` on the server it started);
@@ -146,7 +150,7 @@ def check_installed() -> None:
           "_queue_scene_message", "viser.SceneApi")  # fmt: skip
     handles = _module("viser._gui_handles")
     _fields(_need(handles, "_GuiHandleState", "viser._gui_handles"),
-            {"uuid", "is_button", "props", "removed"},
+            {"uuid", "is_button", "props", "removed", "sync_cb"},
             "viser._gui_handles._GuiHandleState")  # fmt: skip
     queue_update = _need(_need(handles, "GuiUplotHandle", "viser._gui_handles"), "_queue_update",
                          "viser._gui_handles.GuiUplotHandle")  # fmt: skip
@@ -246,6 +250,23 @@ def handle_uuid(handle: Any) -> str:
 def is_button(handle: Any) -> bool:
     """Whether a GUI input handle is a button (it has no value to show back)."""
     return bool(_need(_need(handle, "_impl", "a viser GUI handle"), "is_button", "_GuiHandleState"))
+
+
+def watch_sent_values(handle: Any, record: Callable[[Any], None]) -> None:
+    """Call ``record(value)`` on viser's event loop with each value a browser's message sets
+    on ``handle``, before the handle's update callbacks run (a button has none: viser
+    broadcasts no value for it)."""
+    state = _need(handle, "_impl", "a viser GUI handle")
+    sync = _need(state, "sync_cb", "_GuiHandleState")
+    if sync is None:
+        return
+
+    def sync_and_record(client_id: Any, updates: dict[str, Any]) -> None:
+        if "value" in updates:
+            record(updates["value"])
+        sync(client_id, updates)
+
+    state.sync_cb = sync_and_record
 
 
 # --- uploads ------------------------------------------------------------------------------

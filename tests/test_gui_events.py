@@ -54,6 +54,28 @@ def test_a_knob_takes_the_value_the_browser_sent(app) -> None:  # noqa: ANN001
     wait_for(lambda: _settings(app), lambda s: not s.active, 30, "off again")
 
 
+def test_a_knob_takes_its_message_value_though_another_thread_wrote_first(app) -> None:  # noqa: ANN001
+    """Another thread writes the knob between viser storing the browser's value and the
+    callback reading it (an earlier callback stands in for it, on viser's loop): the value
+    taken is the message's."""
+    handle = app.gui.realism["torque_noise_nm"]
+
+    wrote = threading.Event()
+
+    async def written_in_between(_event: Any) -> None:  # noqa: ANN401
+        app.sync.write(lambda: setattr(handle, "value", 0.0))
+        wrote.set()
+
+    handle._impl.update_cb.insert(0, written_in_between)
+    try:
+        as_a_browser(app, [([(handle, 0.25)], wrote.is_set)])
+    finally:
+        handle._impl.update_cb.remove(written_in_between)
+    wait_for(lambda: _settings(app), lambda s: s.torque_noise_nm == 0.25, 30, "the message's")
+    assert app.view("realism").set_knob("torque_noise_nm", 0.0)
+    wait_for(lambda: _settings(app), lambda s: not s.active, 30, "off again")
+
+
 def test_a_drag_takes_the_position_the_browser_sent(app) -> None:  # noqa: ANN001
     from viser import _messages
 

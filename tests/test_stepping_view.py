@@ -207,6 +207,27 @@ def test_a_value_the_switch_does_not_offer_is_refused(app: Playground) -> None:
     assert enabled_in_sim(app) and snap(app).attractor(NAME).values["enabled"] is True
 
 
+def test_a_click_is_the_value_its_message_set(app: Playground) -> None:
+    """The render thread shows the value in use on the switch (``observe``, before the click's
+    request is queued) right after viser stored the browser's value and before the callback
+    runs: the click still turns stepping off, and on again."""
+    reset_and_wait(app)
+    switch = app.gui.stepping
+
+    async def shown_in_use(_event: Any) -> None:  # the render thread's write, just then
+        on = enabled_in_sim(app)
+        app.sync.write(lambda: setattr(switch, "value", on))
+
+    switch._impl.update_cb.insert(0, shown_in_use)  # before the view's own callbacks
+    try:
+        as_a_browser(app, [
+            ([(switch, False)], lambda: not enabled_in_sim(app)),
+            ([(switch, True)], lambda: enabled_in_sim(app)),
+        ])  # fmt: skip
+    finally:
+        switch._impl.update_cb.remove(shown_in_use)
+
+
 def test_the_drawing_follows_the_overlay_through_a_step(app: Playground) -> None:
     """The push at 1 s: before it the capture point and the region are drawn, no footstep;
     held where a step is chosen, the footstep too (an outline around the planned sole centre)

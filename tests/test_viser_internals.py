@@ -115,6 +115,38 @@ def test_plot_data_is_set_as_the_public_setter_sets_it() -> None:
         server.stop()
 
 
+def test_a_browsers_value_is_handed_over_as_viser_stores_it() -> None:
+    """:func:`watch_sent_values` gets the message's value as stored (cast: a slider's int to
+    a float) while viser still broadcasts it to the other browsers; a button is left as it is;
+    a handle state without ``sync_cb`` is a clear error."""
+    import asyncio
+
+    from viser import _messages
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        slider = server.gui.add_slider("x", 0.0, 2.0, 0.1, 0.5)
+        broadcast: list[dict[str, Any]] = []
+        real = slider._impl.sync_cb
+        slider._impl.sync_cb = lambda cid, updates: (broadcast.append(updates), real(cid, updates))
+        seen: list[tuple[Any, Any]] = []
+        vi.watch_sent_values(slider, lambda value: seen.append((value, slider.value)))
+        message = _messages.GuiUpdateMessage(slider._impl.uuid, {"value": 1})
+        asyncio.run_coroutine_threadsafe(
+            server.gui._handle_gui_updates(7, message), server._event_loop
+        ).result(30)
+        assert seen == [(1.0, 1.0)] and type(seen[0][0]) is float
+        assert broadcast == [{"value": 1.0}]
+        button = server.gui.add_button("b")
+        vi.watch_sent_values(button, seen.append)
+        assert button._impl.sync_cb is None
+    finally:
+        server.stop()
+    fake = type("Handle", (), {"_impl": object()})()
+    with pytest.raises(vi.ViserInternalsChanged, match="sync_cb"):
+        vi.watch_sent_values(fake, print)
+
+
 def test_viser_is_pinned_to_the_tested_minor_version() -> None:
     deps = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["dependencies"]
     (spec,) = [d for d in deps if re.match(r"viser\b", d)]

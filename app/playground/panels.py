@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from wbmc.app.playground.board import site_name
 from wbmc.app.playground.commands import from_gui, gui_refusal, to_gui
+from wbmc.app.viser_internals import watch_sent_values
 
 from wbmc.attractors import Param, attractor_class
 from wbmc.loop import AttractorView
@@ -32,11 +33,13 @@ class GuiSync:
     """Marks the app's own writes to GUI values, per thread, so their callbacks skip: a
     browser's change arriving on viser's thread while the render thread writes still counts.
 
-    A browser's change is read as its message set it: on viser's event loop, in an ``async``
-    callback that viser awaits right after it stored the message's value (the render thread
-    may write the same handle a moment later, e.g. a snapshot's value), and the callback then
-    runs with that value in this object's worker thread, the browsers' changes in the order
-    they came (:meth:`later`). Writes from the server's side run the callback at once."""
+    A browser's change is the value its message set: viser hands it over on its event loop
+    as it stores it (:func:`~wbmc.app.viser_internals.watch_sent_values`), before any other
+    thread can write the handle (the render thread showing a snapshot's value, say, before the
+    click reached the loop; reading ``handle.value`` in the callback could then see that value
+    and lose the click), and the callback runs with it in this object's worker thread, the
+    browsers' changes in the order they came (:meth:`later`). Writes from the server's side
+    run the callback at once."""
 
     def __init__(self, sender: Callable[[Any], AbstractContextManager[None]] | None = None) -> None:
         self._tls = threading.local()
@@ -82,10 +85,14 @@ class GuiSync:
             if event.client_id is None and not self.active:
                 fn(handle.value)
 
+        sent: dict[str, Any] = {}  # the value a browser's message set (viser's loop only)
+        watch_sent_values(handle, lambda value: sent.__setitem__("value", value))
+
         @handle.on_update
-        async def _browser(event: Any) -> None:  # viser's loop, as the message set it
-            if event.client_id is not None:
-                self.later(self.from_client, event.client_id, fn, handle.value)
+        async def _browser(event: Any) -> None:  # viser's loop, right after the message
+            if event.client_id is not None:  # (a button's message sets no value)
+                value = sent.pop("value", handle.value)
+                self.later(self.from_client, event.client_id, fn, value)
 
     def from_client(self, client_id: Any, fn: Callable[..., None], *args: Any) -> None:
         """``fn(*args)`` for browser ``client_id``'s change: the notices it makes go there."""
