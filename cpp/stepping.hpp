@@ -100,12 +100,18 @@ inline void halfplanes(const Polygon & hull, HalfPlanes & out) {
   }
 }
 
-// The least edge-line distance of a point, positive inside (the in/out test's value).
-inline double min_distance(const HalfPlanes & planes, const Vector2d & xi) {
+// How far inside the feet-in-place region xi is [m] (negative: outside): the least over the
+// edges of n.xi - b less the edge's margin, margin + front_margin max(0, -n.heading)
+// (wbmc.stepping.steps.region_distance, edge_margins).
+inline double region_distance(const HalfPlanes & planes, const Vector2d & xi, double margin,
+                              const Vector2d & heading, double front_margin) {
   double best = std::numeric_limits<double>::infinity();
-  for (int i = 0; i < planes.n; ++i)
-    best = std::min(best, planes.normal[i](0) * xi(0) + planes.normal[i](1) * xi(1) -
-                              planes.offset[i]);
+  for (int i = 0; i < planes.n; ++i) {
+    const Vector2d & n = planes.normal[i];
+    const double inside = n(0) * xi(0) + n(1) * xi(1) - planes.offset[i];
+    const double facing = -(n(0) * heading(0) + n(1) * heading(1));
+    best = std::min(best, inside - (margin + front_margin * std::max(0.0, facing)));
+  }
   return best;
 }
 

@@ -108,13 +108,20 @@ def test_push_step_closed_loop_matches_the_python_tick(monkeypatch) -> None:
     assert steps_taken(sc) == steps_taken(sp) >= 1
 
 
-def _per_tick(monkeypatch, seconds: float, **settings: object) -> dict[str, object]:
-    """`push_step` under the compiled tick (the swing foot's ``settings`` applied) for
-    ``seconds`` or until it falls; at every tick the Python tick's controller (its own
-    attractors and stepping memory, the same settings) given the same inputs (qpos, qvel,
-    supports, touching, time). The largest difference of any torque row, the total and the
-    command, the ticks each swing started and ended under each, the Python torques."""
-    sc, sp = _pair(monkeypatch, "push_step")
+def _per_tick(
+    monkeypatch,
+    seconds: float,
+    scene: str = "push_step",
+    push: tuple | None = None,
+    **settings: object,
+) -> dict[str, object]:
+    """``scene`` under the compiled tick (the swing foot's ``settings`` applied) for
+    ``seconds`` or until it falls (``push``: (tick, force (3) [N], duration [s]) on the torso,
+    besides the scene's); at every tick the Python tick's controller (its own attractors and
+    stepping memory, the same settings) given the same inputs (qpos, qvel, supports, touching,
+    time). The largest difference of any torque row, the total and the command, the ticks each
+    swing started and ended under each, the Python torques."""
+    sc, sp = _pair(monkeypatch, scene)
     for sim in (sc, sp):
         sim.attractor("swing_foot").update(**settings)
     ref = sp.controller
@@ -130,6 +137,8 @@ def _per_tick(monkeypatch, seconds: float, **settings: object) -> dict[str, obje
     step_c, step_p = sc.attractor("swing_foot"), sp.attractor("swing_foot")
     worst, phases, was, torques = 0.0, ([], []), [False, False], []
     for k in range(round(seconds / float(sc.model.opt.timestep))):
+        if push is not None and k == push[0]:
+            sc.add_push("DWYTorso", np.asarray(push[1], dtype=float), push[2])
         if sc.step() is None:
             break
         qpos, qvel, contacts, t, touching, a = calls[-1]
@@ -159,11 +168,27 @@ def test_push_step_every_tick_matches_the_python_tick(monkeypatch) -> None:
     assert got["tau"] <= TOL
 
 
+FRONT_PUSH = (300, (116.0, 0.0, 0.0), 0.1)  # 11.6 N s in front at 0.3 s: 0.75x the limit
+
+
+@pytest.mark.parametrize("front_margin", [0.02, 0.0])
+def test_the_front_margin_steps_sooner_alike(monkeypatch, front_margin: float) -> None:
+    """`stand`, a push in front of 0.75x the feet-in-place limit: with the scene's front margin
+    (2 cm more on the toe edges) the capture point leaves the region and a step is taken, on
+    the same tick under both ticks, every torque row within 1e-9 N m; without it the feet stay
+    in place (the region reaches the toes)."""
+    got = _per_tick(monkeypatch, 1.5, "stand", FRONT_PUSH, front_margin=front_margin)
+    print(f"\n[front push, front_margin {front_margin}] max diff {got['tau']:.3e}; {got['phases']}")
+    assert got["phases"][0] == got["phases"][1]
+    assert got["tau"] <= TOL
+    assert bool(got["phases"][0]) == (front_margin > 0)
+
+
 NON_DEFAULT = [  # every packed field of the swing foot away from its default, in two runs
     {"region_margin": 0.035, "step_margin": 0.05, "max_step": 0.22, "min_width": 0.14,
      "max_width": 0.3, "swing_s": 0.35, "clearance": 0.05, "apex": 0.4, "press": 0.008,
      "k_spring": 3000.0, "k_damper": 100.0, "max_force": 120.0, "replan": 0.6,
-     "cop_margin": 0.7, "min_gain": 0.02, "weight": 0.9},
+     "cop_margin": 0.7, "min_gain": 0.02, "front_margin": 0.01, "weight": 0.9},
     {"k_rot": 120.0, "k_rot_damper": 2.5, "land_height": 0.012, "land_tilt": 12.0,
      "land_after": 0.6, "land_timeout": 0.05, "cooldown": 0.1, "max_force": 0.0},
 ]  # fmt: skip
@@ -267,7 +292,7 @@ def test_only_two_soles_step(monkeypatch) -> None:
     sc, _ = _pair(monkeypatch, "stand")
     step: SwingFoot = sc.attractor("swing_foot")
     params = step.compiled_params(sc.controller.compiled.robot)
-    assert len(params) == 23 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.robot, "l_sole")))
+    assert len(params) == 24 + 2 * (1 + 8 + 1 + len(step._ankle_joints(sc.robot, "l_sole")))
 
 
 def test_a_tick_with_a_known_force_runs_the_reference_on_the_cpp_memory(monkeypatch) -> None:

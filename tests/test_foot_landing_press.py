@@ -78,8 +78,11 @@ def test_press_out_of_range_is_refused(value) -> None:
 def _after_diagonal_push(press: float | None) -> tuple[dict[str, float], tuple[str, ...]]:
     """`stand` pushed to the front left (16 N s over 0.1 s on the torso at 45 deg, 0.75x its
     feet-in-place limit), 3 s on: each sole's height [m] above where it stood, and the
-    supports."""
+    supports. The stepping's front margin off: the step then comes late, once the push has
+    rolled the feet (with it the step comes sooner and this push ends on both feet, pressed
+    or not)."""
     sim = simulation_from_scene(resolve_scene("stand"))
+    sim.attractor("swing_foot").front_margin = 0.0
     if press is not None:
         sim.attractor("foot_land").press = press
     settle(sim)

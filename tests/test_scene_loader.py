@@ -233,7 +233,12 @@ def test_stand_parameters() -> None:
     assert (up.k_rot, up.k_rot_damper, up.free_tilt) == (500.0, 5.0, 0.15)
     assert isinstance(fl, FootLanding) and (fl.k_spring, fl.press) == (4000.0, 0.04)
     assert isinstance(step, SwingFoot) and step.enabled
-    assert (step.max_step, step.swing_s, step.region_margin) == (0.35, 0.25, 0.03)
+    assert (step.max_step, step.swing_s, step.region_margin, step.front_margin) == (
+        0.35,
+        0.25,
+        0.03,
+        0.02,
+    )
     for ee, site in ((el, "l_wrist"), (er, "r_wrist")):
         assert isinstance(ee, EndEffector) and ee.site == site and not ee.enabled
         assert scene.end_effectors[site].listed

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from wbmc.push import one_step_capture_limit, settle, steps_taken
+from wbmc.push import capture_limit, one_step_capture_limit, settle, steps_taken, survives_push
 from wbmc.scene import resolve_scene, simulation_from_scene
 from wbmc.stepping.steps import (
     G,
@@ -16,11 +16,14 @@ from wbmc.stepping.steps import (
     best_swing,
     capture_point,
     choose_step,
+    edge_margins,
+    halfplanes,
     in_recoverable_region,
     offset_polygon,
     omega_of,
     one_step_limit,
     one_step_limit_by_feet,
+    region_distance,
     sole_sides,
     stance_and_reach,
     step_gain,
@@ -73,6 +76,43 @@ def test_region_is_the_polygon_shrunk_by_the_margin() -> None:
     assert in_recoverable_region([0.1, 0.031], square, 0.03)
     assert not in_recoverable_region([0.1, 0.029], square, 0.03)
     assert not in_recoverable_region([0.1, -0.05], square, 0.03)
+
+
+def test_the_front_margin_moves_the_edges_that_face_the_heading() -> None:
+    """Closed form on a 0.2 m square: heading +x, the front edge (x = 0.2) gets the margin
+    plus the front margin, the back and side edges the margin alone; heading at 45 deg, the
+    front and left edges get cos 45 of it. The region drawn and the distance the idle test
+    reads agree on it."""
+    square = convex_hull(np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.2], [0.0, 0.2]]))
+    normals, _ = halfplanes(square)
+    m, fm = 0.03, 0.02
+    got = edge_margins(normals, m, np.array([1.0, 0.0]), fm)
+    facing_front = normals[:, 0] < -0.5  # inward normal -x: the edge at x = 0.2
+    np.testing.assert_allclose(got, np.where(facing_front, m + fm, m), atol=1e-15)
+    diagonal = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    got = edge_margins(normals, m, diagonal, fm)
+    faces = (normals @ diagonal) < -1e-9  # the front and the left edge
+    np.testing.assert_allclose(got, np.where(faces, m + fm / math.sqrt(2.0), m), atol=1e-15)
+    assert faces.sum() == 2
+    inner = offset_polygon(square, edge_margins(normals, m, np.array([1.0, 0.0]), fm))
+    np.testing.assert_allclose(np.sort(inner[:, 0]), [m, m, 0.2 - m - fm, 0.2 - m - fm],
+                               atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(np.sort(inner[:, 1]), [m, m, 0.2 - m, 0.2 - m], atol=1e-12)
+    planes = halfplanes(square)
+    ahead = np.array([1.0, 0.0])
+    # 4 cm from the toe edge: inside the 3 cm region, outside the 5 cm one in front
+    assert region_distance(planes, [0.16, 0.1], m, ahead, 0.0) == pytest.approx(0.01)
+    assert region_distance(planes, [0.16, 0.1], m, ahead, fm) == pytest.approx(-0.01)
+    # 4 cm from the heel edge: the front margin does not reach it; no heading, no front margin
+    assert region_distance(planes, [0.04, 0.1], m, ahead, fm) == pytest.approx(0.01)
+    assert region_distance(planes, [0.16, 0.1], m, np.zeros(2), fm) == pytest.approx(0.01)
+    # the same test as in_recoverable_region's without a front margin
+    for xi in ([0.1, 0.1], [0.1, 0.031], [0.1, 0.029], [0.1, -0.05]):
+        assert (region_distance(planes, xi, m, ahead, 0.0) >= 0.0) == in_recoverable_region(
+            xi, square, m
+        )
+    # per-edge margins past the inradius: nothing left
+    assert offset_polygon(square, edge_margins(normals, 0.06, ahead, 0.09)).shape == (0, 2)
 
 
 def test_region_of_a_hexagon_with_a_straight_corner() -> None:
@@ -269,6 +309,25 @@ def test_no_step_for_the_push_recovery_pushes() -> None:
     assert steps_taken(sim) == 0
 
 
+def test_pushes_in_front_are_met_sooner_with_the_front_margin() -> None:
+    """`stand`, 0.1 s pushes in front of 1.2-1.5x the feet-in-place limit: with the scene's
+    front margin the step comes sooner and the robot stands again, on both feet and at rest,
+    after three of the four; without it the step comes once the push has rolled the feet onto
+    their toes, and it falls after every one (measured: 1.3-1.5x survived, and none)."""
+    limit = capture_limit(settle(_push_scene("stand")), 0.0)["limit_Ns"]
+    survived = {}
+    for front_margin in (0.02, 0.0):
+        count = 0
+        for fraction in (1.2, 1.3, 1.4, 1.5):
+            sim = settle(_push_scene("stand"))
+            assert sim.attractor("swing_foot").front_margin == 0.02  # the scene's
+            sim.attractor("swing_foot").update(front_margin=front_margin)
+            count += survives_push(sim, 0.0, fraction * limit, 0.1, stepping=True)
+            assert steps_taken(sim) >= 1
+        survived[front_margin] = count
+    assert survived[0.02] >= 3 and survived[0.0] <= 1, survived
+
+
 def _run_push_step():  # noqa: ANN202
     sim = _push_scene("push_step", stepping=False)  # the scene turns it on
     assert sim.attractor("swing_foot").enabled
@@ -384,3 +443,7 @@ def test_the_drawn_region_is_the_region_of_the_polygon_to_a_tenth_of_a_millimetr
     moved = drawn_region(square + 0.01, 0.03)
     np.testing.assert_allclose(moved, exact + 0.01, atol=1e-4)
     assert drawn_region(square, 0.05).shape == offset_polygon(square, 0.05).shape
+    ahead = np.array([1.0, 0.0])  # the front margin: the toe edge moved 2 cm more
+    fronted = drawn_region(square, 0.03, ahead, 0.02)
+    np.testing.assert_allclose(fronted.max(axis=0), [0.15, 0.17], atol=1e-12)
+    np.testing.assert_allclose(fronted.min(axis=0), [0.03, 0.03], atol=1e-12)

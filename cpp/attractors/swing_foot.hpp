@@ -19,8 +19,8 @@ namespace wbmc {
 
 struct SwingFoot : Attractor {
   static constexpr double kHullPeriodS = 0.01;  // [s] wbmc.attractors.swing_foot.HULL_PERIOD_S
-  static constexpr int kParams = 23;            // the scalars before the soles
-  double region_margin = kUnset;                // [m]
+  static constexpr int kParams = 24;            // the scalars before the soles
+  double region_margin = kUnset, front_margin = kUnset;  // [m]
   stepping::StepLimits limits{kUnset, kUnset, kUnset, kUnset, kUnset};
   double clearance = kUnset, apex = kUnset, press = kUnset;  // [m], fraction, [m]
   double k_spring = kUnset, k_damper = kUnset;               // [N/m], [N s/m]
@@ -52,6 +52,7 @@ struct SwingFoot : Attractor {
     double hull_t = -std::numeric_limits<double>::infinity();  // [s]
     unsigned long long hull_key = 0;                             // the supports' bits then
     stepping::Polygon hull;
+    stepping::Vector2d heading = stepping::Vector2d::Zero();  // the feet's, with the hull
   } mem;
   stepping::HalfPlanes planes;  // of mem.hull (none below 3 vertices)
   stepping::Soles soles;        // this tick's, when computed
@@ -61,7 +62,8 @@ struct SwingFoot : Attractor {
   // params: [region_margin, step_margin, max_step, min_width, max_width, swing_s, clearance,
   //   apex, press, k_spring, k_damper, k_rot, k_rot_damper, max_force, replan, land_height,
   //   land_tilt, land_after, land_timeout, cooldown, cop_margin, total_mass, min_gain,
-  //   then per sole (sorted by name): site, corners (8, x y each), k, ankle joints (k)]
+  //   front_margin, then per sole (sorted by name): site, corners (8, x y each), k, ankle
+  //   joints (k)]
   void set(const VectorXd & p, const RobotState & s) override {
     if (p.size() < kParams) expect_size(p, kParams, "swing_foot");
     Eigen::Index i = kParams;
@@ -105,6 +107,7 @@ struct SwingFoot : Attractor {
     cop_margin = p(20);
     total_mass = p(21);
     min_gain = p(22);
+    front_margin = p(23);
     if (count != n_soles || new_site != site) reset();  // other soles: the memory is not theirs
     n_soles = count;
     site = new_site;
@@ -119,8 +122,9 @@ struct SwingFoot : Attractor {
 
   // --- memory: [swing (0/1), steps, t_land, foot, stance, t0, yaw, x0 (3), target (3),
   //   xi_td (2), start_xy (2), footstep (2), has_xi, xi (2), hull_t, hull_key low 32 bits,
-  //   high 32 bits, hull count, hull (8 x 2)]
+  //   high 32 bits, hull count, hull (8 x 2), heading (2), one spare]
   static constexpr Eigen::Index kMemory = 29 + 2 * stepping::kMaxPoints;
+  static constexpr Eigen::Index kHeading = 26 + 2 * stepping::kMaxPoints;  // after the hull
 
   VectorXd memory() const override {
     VectorXd m = VectorXd::Zero(kMemory);
@@ -143,6 +147,7 @@ struct SwingFoot : Attractor {
     m(24) = (double)(mem.hull_key >> 32);
     m(25) = mem.hull.n;
     for (int k = 0; k < mem.hull.n; ++k) m.segment<2>(26 + 2 * k) = mem.hull.p[k];
+    m.segment<2>(kHeading) = mem.heading;
     return m;
   }
 
@@ -175,6 +180,7 @@ struct SwingFoot : Attractor {
     out.hull_key = (unsigned long long)m(23) | ((unsigned long long)m(24) << 32);
     out.hull.n = (int)m(25);
     for (int k = 0; k < out.hull.n; ++k) out.hull.p[k] = m.segment<2>(26 + 2 * k);
+    out.heading = m.segment<2>(kHeading);
     mem = out;
     update_planes();
   }
@@ -205,6 +211,18 @@ struct SwingFoot : Attractor {
       out.centre = (((out.corners[0] + out.corners[1]) + out.corners[2]) + out.corners[3]) / 4.0;
     }
     stepping::sole_sides(soles);
+  }
+
+  // The way the feet point (x-y, unit; zero if opposite): the soles' x axes summed
+  // (wbmc.stepping.swing.feet_heading).
+  stepping::Vector2d heading(const RobotState & s) const {
+    stepping::Vector2d total = stepping::Vector2d::Zero();
+    for (int k = 0; k < 2; ++k) {
+      const Matrix3d & r = s.frame_placement(site[k]).rotation();
+      total = total + stepping::Vector2d(r(0, 0), r(1, 0));
+    }
+    const double norm = std::sqrt(total(0) * total(0) + total(1) * total(1));
+    return norm > 1e-9 ? stepping::Vector2d(total / norm) : stepping::Vector2d::Zero();
   }
 
   // Where the site goes for the sole's centre to land on centre_xy (z: -press).
@@ -239,9 +257,12 @@ struct SwingFoot : Attractor {
       update_planes();
       mem.hull_t = t;
       mem.hull_key = s.contact_mask;
+      mem.heading = heading(s);
     }
     if (idle) {
-      if (planes.n == 0 || stepping::min_distance(planes, xi) >= region_margin) return;
+      if (planes.n == 0 ||
+          stepping::region_distance(planes, xi, region_margin, mem.heading, front_margin) >= 0.0)
+        return;  // the feet in place recover it
       if (t - mem.t_land < cooldown) return;
       if (!have_soles) soles_on_floor(s);
       const double omega = stepping::omega_of(s.com_world(2));

@@ -2,9 +2,12 @@
 carried to a footstep (the paper's conclusion: "a stepping/walking strategy").
 
 Each tick the attractor reads the instantaneous capture point ``xi = c + cd / omega`` (the LIP,
-:mod:`wbmc.stepping.steps`). While ``xi`` stays in the support polygon shrunk by ``region_margin``,
-it does nothing (no torque, no limit, no step: a scene with it on runs bit for bit as without
-it). When it leaves, and a step would catch at least ``min_gain`` farther than the feet in place
+:mod:`wbmc.stepping.steps`). While ``xi`` stays in the support polygon shrunk by ``region_margin``
+(and by ``front_margin`` more on the edges that face the way the feet point, weighted by how
+squarely: :func:`~wbmc.stepping.steps.edge_margins`; in front a push rolls the feet onto their
+toes before the capture point reaches the edge), it does nothing (no torque, no limit, no
+step: a scene with it on runs bit for bit as without it). When it leaves, and a step would
+catch at least ``min_gain`` farther than the feet in place
 (:func:`wbmc.stepping.steps.step_gain`; no step does in a sideways push, and taking one there
 only removes the foot the ankle and hip strategies push on), a step is chosen
 (:func:`wbmc.stepping.steps.choose_step`: the foot whose step catches the most, where: the
@@ -57,14 +60,23 @@ from wbmc.stepping.steps import (
     StepLimits,
     capture_point,
     choose_step,
+    edge_margins,
     halfplanes,
     offset_polygon,
     omega_of,
+    region_distance,
     sole_sides,
     step_gain,
 )
 from wbmc.stepping.support import convex_hull
-from wbmc.stepping.swing import flat, sole_rectangle, soles_on_floor, swing_reference, yaw_of
+from wbmc.stepping.swing import (
+    feet_heading,
+    flat,
+    sole_rectangle,
+    soles_on_floor,
+    swing_reference,
+    yaw_of,
+)
 
 if TYPE_CHECKING:
     from wbmc.compiled import CompiledRobot, CompiledTick
@@ -84,9 +96,11 @@ def _idle_memory() -> dict[str, Any]:
 
 # cpp/attractors/swing_foot.hpp's memory vector: [swing (0/1), steps, t_land, foot, stance, t0,
 # yaw, x0 (3), target (3), xi_td (2), start_xy (2), footstep (2), has_xi, xi (2), hull_t,
-# hull_key (the supports' site bits, low and high 32), hull count, hull (8 x 2)]; feet: indices
-# into the soles sorted by name
+# hull_key (the supports' site bits, low and high 32), hull count, hull (8 x 2), the feet's
+# heading then (2), one spare]; feet: indices into the soles sorted by name
 MEMORY_SIZE = 29 + 2 * 8
+_HEADING = 42  # where the feet's heading (x-y) is kept
+_NOWHERE = np.zeros(2)  # no heading: no edge gets the front margin
 _SPANS = {"x0": (7, 3), "target": (10, 3), "xi_td": (13, 2), "start_xy": (15, 2),
           "footstep": (17, 2)}  # fmt: skip
 
@@ -94,17 +108,26 @@ _SPANS = {"x0": (7, 3), "target": (10, 3), "xi_td": (13, 2), "start_xy": (15, 2)
 _REGIONS: dict[tuple[bytes, float], np.ndarray] = {}  # drawn regions by rounded polygon
 
 
-def drawn_region(hull: np.ndarray, margin: float) -> np.ndarray:
+def drawn_region(
+    hull: np.ndarray,
+    margin: float,
+    heading: np.ndarray | None = None,
+    front_margin: float = 0.0,
+) -> np.ndarray:
     """The feet-in-place region as drawn: :func:`offset_polygon` of ``hull`` rounded to
-    0.1 mm (a standing robot's polygon moves by microns: the last few are reused, ~25 us
-    each)."""
+    0.1 mm, each edge by its margin (:func:`edge_margins`; the heading rounded to 1e-4) (a
+    standing robot's polygon moves by microns: the last few are reused, ~25 us each)."""
     rounded = np.round(np.asarray(hull, dtype=float), 4)
-    key = (rounded.tobytes(), float(margin))
+    facing = np.round(np.zeros(2) if heading is None else np.asarray(heading, dtype=float), 4)
+    key = (rounded.tobytes(), float(margin), facing.tobytes(), float(front_margin))
     found = _REGIONS.get(key)
     if found is None:
         if len(_REGIONS) > 32:
             _REGIONS.clear()
-        found = _REGIONS[key] = offset_polygon(rounded, margin)
+        margins: float | np.ndarray = margin
+        if front_margin and len(rounded) >= 3:
+            margins = edge_margins(halfplanes(rounded)[0], margin, facing, front_margin)
+        found = _REGIONS[key] = offset_polygon(rounded, margins)
     return found
 
 
@@ -130,7 +153,8 @@ def memory_from_compiled(
         if planes:
             mem["planes"] = halfplanes(hull) if len(hull) >= 3 else None
         mem.update(hull=hull, hull_t=float(v[22]),
-                   hull_key=tuple(s for i, s in enumerate(sites) if bits >> i & 1))  # fmt: skip
+                   hull_key=tuple(s for i, s in enumerate(sites) if bits >> i & 1),
+                   heading=v[_HEADING : _HEADING + 2].copy())  # fmt: skip
     return mem
 
 
@@ -154,13 +178,24 @@ def memory_to_compiled(mem: dict, soles: list[str], robot: CompiledRobot) -> np.
         hull = np.asarray(mem["hull"], dtype=float).reshape(-1, 2)
         v[23:26] = (bits & 0xFFFFFFFF, bits >> 32, len(hull))
         v[26 : 26 + hull.size] = hull.reshape(-1)
+        v[_HEADING : _HEADING + 2] = mem.get("heading", np.zeros(2))
     return v
+
+
+def feet_in_place_hold(mem: dict, xi: np.ndarray, margin: float, front_margin: float) -> bool:
+    """Whether no step is due: the memory's support polygon (its half-planes, its heading) has
+    ``xi`` inside the feet-in-place region (:func:`region_distance`), or there is none."""
+    planes = mem["planes"]
+    if planes is None:
+        return True
+    return region_distance(planes, xi, margin, mem.get("heading", _NOWHERE), front_margin) >= 0.0
 
 
 @dataclass
 class SwingFoot(Attractor):
     """Attributes (see the module docstring):
-    region_margin: the feet-in-place region: the support polygon shrunk by this [m].
+    region_margin: the feet-in-place region: the support polygon shrunk by this [m];
+        front_margin: by this much more on the edges facing the way the feet point [m].
     step_margin, max_step, min_width, max_width [m], swing_s [s]: :class:`StepLimits`.
     clearance: the swing's apex above the straight line [m], at ``apex`` of the swing;
         press: the target's depth below the floor [m].
@@ -193,6 +228,7 @@ class SwingFoot(Attractor):
     compiled_reads_time: ClassVar[bool] = True  # its C++ twin reads the tick's time
     enabled: bool = param(False, label="enabled")
     region_margin: float = param(0.03, lo=0.0, hi=0.1, unit="m", step=0.005)
+    front_margin: float = param(0.0, lo=0.0, hi=0.1, unit="m", step=0.005)
     step_margin: float = param(0.03, lo=0.0, hi=0.2, unit="m", step=0.005)
     max_step: float = param(0.25, lo=0.0, hi=0.5, lo_open=True, unit="m", step=0.01)
     min_width: float = param(0.12, lo=0.0, hi=0.4, unit="m", step=0.005)
@@ -241,14 +277,15 @@ class SwingFoot(Attractor):
         """cpp/attractors/swing_foot.hpp: [region_margin, step_margin, max_step, min_width,
         max_width, swing_s, clearance, apex, press, k_spring, k_damper, k_rot, k_rot_damper,
         max_force, replan, land_height, land_tilt, land_after, land_timeout, cooldown,
-        cop_margin, total mass [kg], min_gain, then per sole sorted by name (none unless two): site,
-        corners (4 x 2, the site's frame) [m], k, ankle joints (k)]."""
+        cop_margin, total mass [kg], min_gain, front_margin, then per sole sorted by name (none
+        unless two): site, corners (4 x 2, the site's frame) [m], k, ankle joints (k)]."""
         model = robot.robot
         names = ("region_margin", "step_margin", "max_step", "min_width", "max_width",
                  "swing_s", "clearance", "apex", "press", "k_spring", "k_damper", "k_rot",
                  "k_rot_damper", "max_force", "replan", "land_height", "land_tilt",
                  "land_after", "land_timeout", "cooldown", "cop_margin")  # fmt: skip
-        out = [float(getattr(self, n)) for n in names] + [float(model.total_mass), self.min_gain]
+        out = [float(getattr(self, n)) for n in names]
+        out += [float(model.total_mass), self.min_gain, self.front_margin]
         if len(model.soles) == 2:
             for site in sorted(model.soles):
                 joints = self._ankle_joints(model, site)
@@ -322,13 +359,14 @@ class SwingFoot(Attractor):
     def overlay(self) -> dict[str, Any]:
         """What a page draws on the floor (world x-y [m], copies): ``capture_point`` (2,) or
         None before the first tick, ``region`` (k x 2) the feet-in-place region (the support
-        polygon shrunk by ``region_margin``; empty when it vanishes), ``footstep`` (2,) the
-        planned sole centre while a step is chosen, else None, ``swing`` the swing sole's site
-        or None, ``steps`` the steps taken."""
+        polygon shrunk by ``region_margin`` and ``front_margin``; empty when it vanishes),
+        ``footstep`` (2,) the planned sole centre while a step is chosen, else None, ``swing``
+        the swing sole's site or None, ``steps`` the steps taken."""
         mem = self.current_memory()
         xi = mem.get("xi")
         hull = mem.get("hull")
-        region = drawn_region(hull, self.region_margin) if hull is not None else np.zeros((0, 2))
+        margins = (self.region_margin, mem.get("heading"), self.front_margin)
+        region = np.zeros((0, 2)) if hull is None else drawn_region(hull, *margins)
         swinging = mem.get("phase") == "swing"
         footstep = mem.get("footstep") if swinging else None
         return {
@@ -433,11 +471,11 @@ class SwingFoot(Attractor):
             on_floor = [c for s, (_, c) in soles.items() if s in state.contacts]
             hull = convex_hull(np.vstack(on_floor)) if on_floor else np.zeros((0, 2))
             planes = halfplanes(hull) if len(hull) >= 3 else None
-            mem.update(hull=hull, planes=planes, hull_t=t, hull_key=key)
+            heading = feet_heading(state.robot.pin, self._kin["data"], state.robot.soles)
+            mem.update(hull=hull, planes=planes, hull_t=t, hull_key=key, heading=heading)
         if idle:
-            planes = mem["planes"]
-            if planes is None or float(np.min(planes[0] @ xi - planes[1])) >= self.region_margin:
-                return np.zeros(state.n)  # the feet in place recover it
+            if feet_in_place_hold(mem, xi, self.region_margin, self.front_margin):
+                return np.zeros(state.n)
             if t - float(mem["t_land"]) < self.cooldown:
                 return np.zeros(state.n)
             soles = soles or self.soles(state)

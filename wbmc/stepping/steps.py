@@ -49,29 +49,58 @@ def capture_point(com_world: np.ndarray, com_vel_world: np.ndarray) -> np.ndarra
     return c[:2] + cd[:2] / omega_of(float(c[2]))
 
 
-def offset_polygon(hull: np.ndarray, margin: float) -> np.ndarray:
+def offset_polygon(hull: np.ndarray, margin: float | np.ndarray) -> np.ndarray:
     """A convex CCW polygon (k x 2) with every edge moved ``margin`` [m] inward (outward for a
-    negative margin): the region drawn on the floor. Empty (0 x 2) when it shrinks away.
-    Vertex i is where the moved edges i-1 and i meet (``n . p = b + margin``, Cramer's rule)."""
+    negative margin; an array: each edge its own, edge i from vertex i to i + 1): the region
+    drawn on the floor. Empty (0 x 2) when it shrinks away. Vertex i is where the moved edges
+    i-1 and i meet (``n . p = b + margin``, Cramer's rule)."""
     pts = np.asarray(hull, dtype=float)[:, :2]
     if len(pts) < 3:
         return np.zeros((0, 2))
     normals, offsets = halfplanes(pts)
+    m = np.broadcast_to(np.asarray(margin, dtype=float), (len(pts),))
     n0, n1 = _rolled(normals, 1), normals  # edges i-1 and i
-    c0, c1 = _rolled(offsets, 1) + margin, offsets + margin
+    c0, c1 = _rolled(offsets + m, 1), offsets + m
     det = n0[:, 0] * n1[:, 1] - n0[:, 1] * n1[:, 0]
     parallel = np.abs(det) < 1e-12
     safe = np.where(parallel, 1.0, det)
     poly = np.empty_like(pts)
     poly[:, 0] = (c0 * n1[:, 1] - c1 * n0[:, 1]) / safe
     poly[:, 1] = (n0[:, 0] * c1 - n1[:, 0] * c0) / safe
-    if parallel.any():
-        poly[parallel] = pts[parallel] + margin * n1[parallel]  # a straight corner: on edge i
-    if margin > 0 and np.min(poly @ normals.T - offsets) < margin - 1e-9:
+    if parallel.any():  # a straight corner: on edge i
+        poly[parallel] = pts[parallel] + m[parallel, None] * n1[parallel]
+    if np.max(m) > 0 and np.min(poly @ normals.T - offsets - m) < -1e-9:
         # past the polygon's inradius the moved edges cross (the result turns inside out):
-        # nothing is left when a vertex is not margin inside every edge
+        # nothing is left when a vertex is not its edge's margin inside every edge
         return np.zeros((0, 2))
     return poly
+
+
+def edge_margins(
+    normals: np.ndarray, margin: float, heading: np.ndarray, front_margin: float
+) -> np.ndarray:
+    """Each edge's margin of the feet-in-place region [m]: ``margin``, plus ``front_margin``
+    times how squarely the edge faces ``heading`` (the feet's forward direction, x-y: its
+    outward normal's component along it; nothing for an edge that faces back or sideways). In
+    front the push rolls the feet onto their toes before the capture point reaches the edge:
+    the region ends sooner there, and so a step comes sooner."""
+    facing = -(np.asarray(normals, dtype=float) @ np.asarray(heading, dtype=float))
+    return margin + front_margin * np.maximum(0.0, facing)
+
+
+def region_distance(
+    planes: tuple[np.ndarray, np.ndarray],
+    xi: np.ndarray,
+    margin: float,
+    heading: np.ndarray,
+    front_margin: float,
+) -> float:
+    """How far inside the feet-in-place region ``xi`` is [m] (negative: outside): the least
+    over the support polygon's edges (``planes``: :func:`halfplanes`) of its distance to the
+    edge less that edge's margin (:func:`edge_margins`)."""
+    normals, offsets = planes
+    inside = normals @ np.asarray(xi, dtype=float)[:2] - offsets
+    return float(np.min(inside - edge_margins(normals, margin, heading, front_margin)))
 
 
 def _rolled(a: np.ndarray, shift: int) -> np.ndarray:
@@ -392,9 +421,11 @@ __all__ = [
     "capture_point",
     "halfplanes",
     "choose_step",
+    "edge_margins",
     "in_recoverable_region",
     "nearest_in_rectangle",
     "offset_polygon",
+    "region_distance",
     "omega_of",
     "one_step_limit",
     "one_step_limit_by_feet",

@@ -10,6 +10,9 @@ line plus the clearance ``h``, a parabola up to its apex at ``s = a`` and one do
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -48,6 +51,17 @@ def soles_on_floor(
         corners = placement.translation[:2] + rect @ placement.rotation[:2, :2].T
         out[site] = (corners.mean(axis=0), corners)
     return out
+
+
+def feet_heading(model: pin.Model, data: pin.Data, soles: Iterable[str]) -> np.ndarray:
+    """The way the feet point (x-y, unit; zero if they point opposite ways): the soles' x axes
+    summed, in sorted order, from ``data``'s frame placements (:func:`soles_on_floor` run just
+    before). The C++ twin's ``SwingFoot::heading`` is the same sum."""
+    total = np.zeros(2)
+    for site in sorted(soles):
+        total = total + data.oMf[model.getFrameId(site)].rotation[:2, 0]
+    norm = math.sqrt(total[0] * total[0] + total[1] * total[1])  # (as the C++ twin)
+    return total / norm if norm > 1e-9 else np.zeros(2)
 
 
 def yaw_of(rotation: np.ndarray) -> float:
