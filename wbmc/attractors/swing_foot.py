@@ -118,7 +118,7 @@ def drawn_region(
     0.1 mm, each edge by its margin (:func:`edge_margins`; the heading rounded to 1e-4) (a
     standing robot's polygon moves by microns: the last few are reused, ~25 us each)."""
     rounded = np.round(np.asarray(hull, dtype=float), 4)
-    facing = np.round(np.zeros(2) if heading is None else np.asarray(heading, dtype=float), 4)
+    facing = np.round(_NOWHERE if heading is None else np.asarray(heading, dtype=float), 4)
     key = (rounded.tobytes(), float(margin), facing.tobytes(), float(front_margin))
     found = _REGIONS.get(key)
     if found is None:
@@ -178,7 +178,7 @@ def memory_to_compiled(mem: dict, soles: list[str], robot: CompiledRobot) -> np.
         hull = np.asarray(mem["hull"], dtype=float).reshape(-1, 2)
         v[23:26] = (bits & 0xFFFFFFFF, bits >> 32, len(hull))
         v[26 : 26 + hull.size] = hull.reshape(-1)
-        v[_HEADING : _HEADING + 2] = mem.get("heading", np.zeros(2))
+        v[_HEADING : _HEADING + 2] = mem.get("heading", _NOWHERE)
     return v
 
 

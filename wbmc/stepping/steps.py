@@ -132,9 +132,8 @@ def in_recoverable_region(xi: np.ndarray, hull: np.ndarray, margin: float) -> bo
     if len(hull) < 3:
         return False
     # inside a convex polygon the distance to its boundary is the least distance to its edges'
-    # lines (outside, some line's is negative)
-    normals, offsets = halfplanes(hull)
-    return bool(np.min(normals @ np.asarray(xi, dtype=float)[:2] - offsets) >= margin)
+    # lines (outside, some line's is negative): the region test with no front margin
+    return region_distance(halfplanes(hull), xi, margin, np.zeros(2), 0.0) >= 0.0
 
 
 def nearest_in_rectangle(point: np.ndarray, corners: np.ndarray) -> np.ndarray:
