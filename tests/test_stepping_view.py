@@ -221,7 +221,9 @@ def test_a_click_is_the_value_its_message_set(app: Playground) -> None:
     switch._impl.update_cb.insert(0, shown_in_use)  # before the view's own callbacks
     try:
         as_a_browser(app, [
-            ([(switch, False)], lambda: not enabled_in_sim(app)),
+            # (the switch then shows the value in use, off, as a browser sees it before the
+            # next click: viser drops a message that changes nothing)
+            ([(switch, False)], lambda: not enabled_in_sim(app) and switch.value is False),
             ([(switch, True)], lambda: enabled_in_sim(app)),
         ])  # fmt: skip
     finally:
